@@ -1,0 +1,328 @@
+//! Running a command: load and validate the inputs, reduce, render, and —
+//! unless `--dry-run` — write the plots and merge the results into the sheet.
+//! The sheet is written last, so a run that fails anywhere leaves it as it was.
+
+use crate::cli::{Cli, Command, Common};
+use crate::diagnosis::{Diagnosis, Effect, FitSummary, FoundEffect, Heldout};
+use crate::fit::Estimate;
+use crate::io::{measurements, rigfile};
+use crate::reference::{report_value, results};
+use crate::report::{plots, table, text};
+use crate::rig::{cg, inertia, pendulum};
+use crate::sheet::{self, Parameter, Sheet, Source};
+use anyhow::{Context, Result};
+use indexmap::IndexMap;
+use serde_json::{json, Map, Value};
+use std::path::{Path, PathBuf};
+
+/// What a command produced, before anything is written.
+pub struct Outcome {
+    pub json: Value,
+    pub text: String,
+    /// Keys to merge into the sheet.
+    pub updates: IndexMap<String, Parameter>,
+    /// Plots to draw into the reports directory: file name and drawer.
+    pub plots: Vec<(String, Box<dyn Fn(&Path) -> Result<(), String>>)>,
+    /// Text files to write into the reports directory.
+    pub files: Vec<(String, String)>,
+}
+
+fn parameter(e: &Estimate, unit: &str, source: Source) -> Parameter {
+    let mut extra = Map::new();
+    extra.insert("std_uncertainty".into(), json!(e.std_err));
+    if e.dof.is_finite() {
+        extra.insert("dof".into(), json!(e.dof));
+    }
+    Parameter {
+        value: e.value,
+        unit: unit.into(),
+        ci95: Some(e.ci95()),
+        source,
+        extra,
+    }
+}
+
+fn parameters_json(updates: &IndexMap<String, Parameter>) -> Value {
+    let mut m = Map::new();
+    for (k, p) in updates {
+        m.insert(
+            k.clone(),
+            json!({"value": p.value, "unit": p.unit, "ci95": p.ci95, "source": p.source}),
+        );
+    }
+    Value::Object(m)
+}
+
+fn report_json(keys: impl Iterator<Item = String>) -> Value {
+    let mut m = Map::new();
+    for k in keys {
+        if let Some(r) = report_value(&k) {
+            m.insert(k, json!({"value": r.value, "where": r.where_}));
+        }
+    }
+    Value::Object(m)
+}
+
+fn display(p: &Path) -> String {
+    p.display().to_string()
+}
+
+pub fn run_cg(file: &Path, rig_path: &Path) -> Result<Outcome> {
+    let rig: rigfile::CgRig = rigfile::read(rig_path)?;
+    rig.validate(&display(rig_path))?;
+    let tests = measurements::read_cg(file)?;
+    let red = cg::reduce(&tests, &rig);
+    let input = display(file);
+    let n_flat = red.flat.n;
+    let n_all = red.flat.n + red.raised.n;
+    let src = |method: &str, n| Source::measured("cg", &input, method, n);
+    let mut up = IndexMap::new();
+    up.insert(
+        "mass_total".into(),
+        parameter(&red.mass_total_kg, "kg", src("sum of the flat axle loads plus the shell", n_flat)),
+    );
+    up.insert(
+        "cg_lf".into(),
+        parameter(&red.cg_lf_m, "m", src("flat moment balance l_f = W_r·L/W", n_flat)),
+    );
+    up.insert(
+        "cg_lr".into(),
+        parameter(&red.cg_lr_m, "m", src("flat moment balance l_r = W_f·L/W", n_flat)),
+    );
+    up.insert(
+        "cg_height".into(),
+        parameter(&red.cg_height_m, "m", src("axle tilt h = R + L(φ − φ*)/tanθ", n_all)),
+    );
+    let json = json!({
+        "command": "cg",
+        "input": input,
+        "rig": display(rig_path),
+        "parameters": parameters_json(&up),
+        "report": report_json(up.keys().cloned()),
+        "uncertainty_method": "linear propagation (GUM) with Welch–Satterthwaite degrees of freedom",
+        "details": red,
+    });
+    Ok(Outcome {
+        text: text::cg(&red, &input),
+        json,
+        updates: up,
+        plots: vec![],
+        files: vec![],
+    })
+}
+
+pub fn run_pendulum(file: &Path, rig_path: &Path, key: &str) -> Result<Outcome> {
+    let rig: rigfile::PendulumRig = rigfile::read(rig_path)?;
+    rig.validate(&display(rig_path))?;
+    let tests = measurements::read_pendulum_counts(file)?;
+    let red = pendulum::reduce(&tests, &rig);
+    let input = display(file);
+    let n = red.tests.len();
+    let mut up = IndexMap::new();
+    up.insert(
+        key.to_string(),
+        parameter(
+            &red.rolling_resistance,
+            "1",
+            Source::measured("pendulum", &input, "coulomb-decrement", n),
+        ),
+    );
+    if let Some(e) = &red.rolling_resistance_exact {
+        up.insert(
+            format!("{key}_exact"),
+            parameter(
+                e,
+                "1",
+                Source::measured("pendulum", &input, "exact equation of motion (report Eq. 13)", n),
+            ),
+        );
+    }
+    let stem = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "pendulum".into());
+    let title = format!("Pendulum rolling resistance per test — {input}");
+    let red_plot = red.clone();
+    let json = json!({
+        "command": "pendulum",
+        "input": input,
+        "rig": display(rig_path),
+        "parameters": parameters_json(&up),
+        "report": {"asphalt": results::PENDULUM_ASPHALT, "asphalt_light": results::PENDULUM_ASPHALT_LIGHT},
+        "details": red,
+    });
+    Ok(Outcome {
+        text: text::pendulum(&red, &input, key),
+        json,
+        updates: up,
+        plots: vec![(
+            format!("pendulum-{stem}.svg"),
+            Box::new(move |p: &Path| plots::pendulum(&red_plot, &title, p)),
+        )],
+        files: vec![],
+    })
+}
+
+pub fn run_inertia(file: &Path, rig_path: &Path) -> Result<Outcome> {
+    let rig: rigfile::InertiaRig = rigfile::read(rig_path)?;
+    rig.validate(&display(rig_path))?;
+    let drops = measurements::read_inertia(file, rig.g_mps2)?;
+    let red = inertia::reduce(&drops, &rig).with_context(|| format!("reducing {}", display(file)))?;
+    let input = display(file);
+    let n = red.drops.len();
+    let mut up = IndexMap::new();
+    let method = match red.choice {
+        inertia::InertiaChoice::DropMean => "falling mass, mean of the per-drop I = m(g/a − 1)r² (friction not significant)",
+        inertia::InertiaChoice::FrictionCorrected => "falling mass, friction-corrected fit m(g − a)r = I·α + τ_f",
+    };
+    up.insert(
+        "wheel_inertia".into(),
+        parameter(&red.wheel_inertia, "kg m2", Source::measured("inertia", &input, method, n)),
+    );
+    up.insert(
+        "inertia_rig_friction".into(),
+        parameter(
+            &red.fit.friction_nm,
+            "N m",
+            Source::measured("inertia", &input, "friction-corrected fit m(g − a)r = I·α + τ_f", n),
+        ),
+    );
+    let f = &red.fit;
+    let effects = if f.significant {
+        vec![FoundEffect {
+            effect: Effect::ConstantDrag,
+            value: f.friction_nm.value,
+            unit: "N m".into(),
+            ci95: Some(f.friction_nm.ci95()),
+            delta_aicc: f.aicc - f.baseline_aicc,
+            p_value: f.friction_p_value,
+        }]
+    } else {
+        vec![]
+    };
+    let baseline = FitSummary {
+        terms: vec!["inertia".into()],
+        rmse: f.baseline_rmse_s,
+        aicc: f.baseline_aicc,
+    };
+    let extended = if f.significant {
+        FitSummary {
+            terms: vec!["inertia".into(), "constant-drag".into()],
+            rmse: f.rmse_s,
+            aicc: f.aicc,
+        }
+    } else {
+        baseline.clone()
+    };
+    let diagnosis = Diagnosis {
+        baseline,
+        effects,
+        undecidable: vec![],
+        extended,
+        heldout: Heldout {
+            baseline_rmse: f.heldout_baseline_rmse_s,
+            extended_rmse: if f.significant { f.heldout_extended_rmse_s } else { f.heldout_baseline_rmse_s },
+            scheme: "leave one drop out, drop time in s".into(),
+        },
+    };
+    let (r1, r2) = (red.clone(), red.clone());
+    let json = json!({
+        "command": "inertia",
+        "input": input,
+        "rig": display(rig_path),
+        "parameters": parameters_json(&up),
+        "report": {"wheel_inertia_front": results::WHEEL_INERTIA_FRONT, "interval_45g_1_96": results::INERTIA_45G_HALF_WIDTH},
+        "diagnosis": diagnosis,
+        "details": red,
+    });
+    Ok(Outcome {
+        text: text::inertia(&red, &input),
+        json,
+        updates: up,
+        plots: vec![
+            ("inertia-drops.svg".into(), Box::new(move |p: &Path| plots::inertia_drops(&r1, p))),
+            ("inertia-torque.svg".into(), Box::new(move |p: &Path| plots::inertia_torque(&r2, p))),
+        ],
+        files: vec![],
+    })
+}
+
+pub fn run_sheet(data: &Path) -> Result<Outcome> {
+    let sheet = Sheet::read(data)?;
+    let path = display(data);
+    let md = table::markdown(&sheet, &path);
+    let csv = table::csv(&sheet);
+    let rows = table::rows(&sheet);
+    Ok(Outcome {
+        json: json!({"command": "sheet", "input": path, "rows": rows, "written": ["vera-data.md", "vera-data.csv"]}),
+        text: md.clone(),
+        updates: IndexMap::new(),
+        plots: vec![],
+        files: vec![("vera-data.md".into(), md), ("vera-data.csv".into(), csv)],
+    })
+}
+
+fn write_outputs(common: &Common, out: &Outcome, sheet_changes: bool) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    if !out.plots.is_empty() || !out.files.is_empty() {
+        std::fs::create_dir_all(&common.reports)
+            .with_context(|| format!("creating {}", display(&common.reports)))?;
+    }
+    for (name, draw) in &out.plots {
+        let p = common.reports.join(name);
+        draw(&p).map_err(anyhow::Error::msg)?;
+        written.push(p);
+    }
+    for (name, body) in &out.files {
+        let p = common.reports.join(name);
+        std::fs::write(&p, body).with_context(|| format!("writing {}", display(&p)))?;
+        written.push(p);
+    }
+    if sheet_changes {
+        sheet::update(&common.data, &out.updates)?;
+        written.push(common.data.clone());
+    }
+    Ok(written)
+}
+
+/// Run one parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    let common = cli.common.clone();
+    let outcome = match &cli.command {
+        Command::Cg { file, rig } => run_cg(file, rig),
+        Command::Pendulum { file, rig, key } => run_pendulum(file, rig, key),
+        Command::Inertia { file, rig } => run_inertia(file, rig),
+        Command::Sheet => run_sheet(&common.data),
+    }?;
+    let changes_sheet = !outcome.updates.is_empty();
+    if changes_sheet && !common.dry_run {
+        // Fail before printing or plotting if the sheet cannot be read: then nothing is written.
+        Sheet::read(&common.data)?;
+    }
+    let written = if common.dry_run {
+        vec![]
+    } else {
+        write_outputs(&common, &outcome, changes_sheet)?
+    };
+    if common.json {
+        let mut j = outcome.json;
+        if let Value::Object(m) = &mut j {
+            m.insert("dry_run".into(), json!(common.dry_run));
+            m.insert(
+                "written".into(),
+                json!(written.iter().map(|p| display(p)).collect::<Vec<_>>()),
+            );
+        }
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        print!("{}", outcome.text);
+        if common.dry_run {
+            println!("(dry run: nothing written)");
+        } else {
+            for p in &written {
+                println!("wrote {}", display(p));
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,66 @@
+//! Command-line types (clap derive). The flags shared by every command are
+//! global, so they may stand before or after the subcommand.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Debug, Parser)]
+#[command(name = "vera-rig", version, about = "Reduce Vera's lab rigs into one parameter sheet with 95 % intervals")]
+pub struct Cli {
+    #[command(flatten)]
+    pub common: Common,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Clone, Args)]
+pub struct Common {
+    /// The parameter sheet.
+    #[arg(long, global = true, default_value = "data/vera-data.json")]
+    pub data: PathBuf,
+    /// Print one JSON object on stdout and nothing else.
+    #[arg(long, global = true)]
+    pub json: bool,
+    /// Compute and print; write nothing (no sheet update, no plots).
+    #[arg(long, global = true)]
+    pub dry_run: bool,
+    /// Where rigs write their plots and `sheet` its tables.
+    #[arg(long, global = true, default_value = "reports")]
+    pub reports: PathBuf,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Centre of gravity by axle tilt: mass_total, cg_lf, cg_lr, cg_height.
+    Cg {
+        /// Scale readings (test,condition,front_left_kg,front_right_kg,rear_kg).
+        #[arg(default_value = "data/cg.csv")]
+        file: PathBuf,
+        /// Rig description.
+        #[arg(long, default_value = "rigs/cg.json")]
+        rig: PathBuf,
+    },
+    /// Tyre rolling resistance by the rolling pendulum, from counted periods.
+    Pendulum {
+        /// Counted tests (test,start_deg,end_deg,periods,time_s).
+        #[arg(default_value = "data/asphalt.csv")]
+        file: PathBuf,
+        /// Rig description.
+        #[arg(long, default_value = "rigs/pendulum.json")]
+        rig: PathBuf,
+        /// Sheet key to write the result under (the exact-model value goes to KEY_exact).
+        #[arg(long, default_value = "rolling_resistance")]
+        key: String,
+    },
+    /// Wheel inertia by the falling mass, with the rig's friction moment.
+    Inertia {
+        /// Drops (mass_kg,drop_m,time_s, optional position_deg).
+        #[arg(default_value = "data/inertia.csv")]
+        file: PathBuf,
+        /// Rig description.
+        #[arg(long, default_value = "rigs/inertia.json")]
+        rig: PathBuf,
+    },
+    /// Write the parameter sheet as reports/vera-data.md and reports/vera-data.csv.
+    Sheet,
+}

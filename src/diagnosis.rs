@@ -1,0 +1,60 @@
+//! The diagnosis block of a rig's JSON output (INTERFACE.md, "JSON output"):
+//! the baseline fit, the effects of the vocabulary the data demand, the groups
+//! the data cannot tell apart, the extended fit and its held-out check.
+
+use serde::Serialize;
+
+/// The fixed vocabulary of effects (INTERFACE.md, "Effects").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Effect {
+    SpeedLinear,
+    ConstantDrag,
+    QuadraticDrag,
+    Wind,
+    Grade,
+    Cornering,
+    Drivetrain,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FitSummary {
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub terms: Vec<String>,
+    pub rmse: f64,
+    pub aicc: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct FoundEffect {
+    pub effect: Effect,
+    pub value: f64,
+    pub unit: String,
+    pub ci95: Option<[f64; 2]>,
+    /// AICc of the extended fit minus the baseline's (negative = better).
+    pub delta_aicc: f64,
+    pub p_value: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Undecidable {
+    pub effects: Vec<Effect>,
+    pub why: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Heldout {
+    pub baseline_rmse: f64,
+    pub extended_rmse: f64,
+    /// How the held-out data were chosen.
+    pub scheme: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Diagnosis {
+    pub baseline: FitSummary,
+    pub effects: Vec<FoundEffect>,
+    pub undecidable: Vec<Undecidable>,
+    pub extended: FitSummary,
+    pub heldout: Heldout,
+}

@@ -1,0 +1,387 @@
+//! Statistics shared by every reduction: sample moments, Student-t intervals,
+//! linear least squares with its covariance, the Welch–Satterthwaite effective
+//! degrees of freedom, and a small Gauss–Newton/Levenberg–Marquardt fit that
+//! returns its covariance (JᵀJ)⁻¹·s² — the `levenberg-marquardt` crate gives none,
+//! and for the two- and three-parameter fits of the rigs a dense solve is simpler.
+
+use nalgebra::{DMatrix, DVector};
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+/// Confidence level used everywhere in vera-rig.
+pub const LEVEL: f64 = 0.95;
+
+/// Arithmetic mean. Panics on an empty slice: callers validate counts first.
+pub fn mean(x: &[f64]) -> f64 {
+    assert!(!x.is_empty(), "mean of no values");
+    x.iter().sum::<f64>() / x.len() as f64
+}
+
+/// Sample standard deviation (divisor n − 1); 0 for a single value.
+pub fn std_dev(x: &[f64]) -> f64 {
+    if x.len() < 2 {
+        return 0.0;
+    }
+    let m = mean(x);
+    (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (x.len() - 1) as f64).sqrt()
+}
+
+/// Two-sided Student-t quantile t_{(1+level)/2, dof}; the normal quantile for
+/// infinite degrees of freedom.
+pub fn t_quantile(dof: f64, level: f64) -> f64 {
+    assert!(dof > 0.0, "Student t needs positive degrees of freedom");
+    let p = 0.5 + level / 2.0;
+    if !dof.is_finite() || dof > 1e7 {
+        return statrs::distribution::Normal::standard().inverse_cdf(p);
+    }
+    StudentsT::new(0.0, 1.0, dof)
+        .expect("valid t distribution")
+        .inverse_cdf(p)
+}
+
+/// Two-sided p-value of a t statistic with `dof` degrees of freedom.
+pub fn t_p_value(t: f64, dof: f64) -> f64 {
+    let d = StudentsT::new(0.0, 1.0, dof).expect("valid t distribution");
+    2.0 * (1.0 - d.cdf(t.abs()))
+}
+
+/// A value with its standard uncertainty and degrees of freedom, and the
+/// 95 % interval that follows from them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    pub value: f64,
+    /// Standard uncertainty (one standard deviation of the estimate).
+    pub std_err: f64,
+    /// Degrees of freedom of `std_err` (∞ for a type-B-only uncertainty).
+    pub dof: f64,
+}
+
+impl serde::Serialize for Estimate {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut st = s.serialize_struct("Estimate", 4)?;
+        st.serialize_field("value", &self.value)?;
+        st.serialize_field("ci95", &self.ci95())?;
+        st.serialize_field("std_err", &self.std_err)?;
+        // JSON has no infinity: an unbounded dof (type-B only) is written as null.
+        st.serialize_field("dof", &self.dof.is_finite().then_some(self.dof))?;
+        st.end()
+    }
+}
+
+impl Estimate {
+    /// Half-width of the 95 % interval: t_{0.975,dof}·std_err.
+    pub fn half_width(&self) -> f64 {
+        if self.std_err == 0.0 {
+            return 0.0;
+        }
+        t_quantile(self.dof, LEVEL) * self.std_err
+    }
+
+    pub fn ci95(&self) -> [f64; 2] {
+        let h = self.half_width();
+        [self.value - h, self.value + h]
+    }
+}
+
+/// Mean of a sample with its Student-t interval (dof n − 1).
+pub fn mean_estimate(x: &[f64]) -> Estimate {
+    let n = x.len() as f64;
+    Estimate {
+        value: mean(x),
+        std_err: std_dev(x) / n.sqrt(),
+        dof: n - 1.0,
+    }
+}
+
+/// Welch–Satterthwaite effective degrees of freedom of Σ cᵢ·xᵢ, given each
+/// term's contribution uᵢ = |cᵢ|·u(xᵢ) and its degrees of freedom νᵢ
+/// (GUM, JCGM 100:2008, G.4.1).
+pub fn welch_satterthwaite(contributions: &[(f64, f64)]) -> f64 {
+    let total: f64 = contributions.iter().map(|(u, _)| u * u).sum();
+    let denom: f64 = contributions
+        .iter()
+        .filter(|(u, nu)| *u > 0.0 && nu.is_finite())
+        .map(|(u, nu)| u.powi(4) / nu)
+        .sum();
+    if denom == 0.0 {
+        f64::INFINITY
+    } else {
+        total * total / denom
+    }
+}
+
+/// Result of a least-squares fit.
+#[derive(Debug, Clone)]
+pub struct Fit {
+    pub params: DVector<f64>,
+    /// Covariance of the parameters, (JᵀJ)⁻¹·s².
+    pub covariance: DMatrix<f64>,
+    pub residuals: DVector<f64>,
+    /// Residual degrees of freedom n − p.
+    pub dof: usize,
+    /// Why the iteration stopped (linear fits: `Converged`).
+    pub outcome: FitOutcome,
+}
+
+/// How an iterative fit ended: a typed outcome, never a bare bool.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FitOutcome {
+    Converged,
+    MaxIterations,
+}
+
+impl Fit {
+    pub fn estimate(&self, i: usize) -> Estimate {
+        Estimate {
+            value: self.params[i],
+            std_err: self.covariance[(i, i)].max(0.0).sqrt(),
+            dof: self.dof as f64,
+        }
+    }
+
+    pub fn sse(&self) -> f64 {
+        self.residuals.norm_squared()
+    }
+
+    pub fn rmse(&self) -> f64 {
+        (self.sse() / self.residuals.len() as f64).sqrt()
+    }
+
+    /// Small-sample Akaike criterion for Gaussian residuals:
+    /// n·ln(SSE/n) + 2k + 2k(k+1)/(n−k−1), k = parameters + 1 (the variance).
+    pub fn aicc(&self) -> f64 {
+        aicc(self.sse(), self.residuals.len(), self.params.len())
+    }
+}
+
+/// AICc of a Gaussian least-squares fit with `p` fitted parameters.
+pub fn aicc(sse: f64, n: usize, p: usize) -> f64 {
+    let n_f = n as f64;
+    let k = (p + 1) as f64;
+    let corr = if n_f - k - 1.0 > 0.0 {
+        2.0 * k * (k + 1.0) / (n_f - k - 1.0)
+    } else {
+        f64::INFINITY
+    };
+    n_f * (sse.max(f64::MIN_POSITIVE) / n_f).ln() + 2.0 * k + corr
+}
+
+/// Errors of a fit: too few points or a singular design.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum FitError {
+    #[error("{what}: {n} data points cannot determine {p} parameters with an interval (need at least {need})")]
+    TooFew {
+        what: String,
+        n: usize,
+        p: usize,
+        need: usize,
+    },
+    #[error("{what}: the data cannot separate the parameters (singular normal equations)")]
+    Singular { what: String },
+}
+
+/// Ordinary least squares y ≈ X·β with covariance (XᵀX)⁻¹·s².
+pub fn linear_least_squares(
+    what: &str,
+    x: &DMatrix<f64>,
+    y: &DVector<f64>,
+) -> Result<Fit, FitError> {
+    let (n, p) = x.shape();
+    if n < p + 1 {
+        return Err(FitError::TooFew {
+            what: what.into(),
+            n,
+            p,
+            need: p + 1,
+        });
+    }
+    let xtx = x.transpose() * x;
+    let inv = xtx.clone().try_inverse().ok_or(FitError::Singular {
+        what: what.into(),
+    })?;
+    // Solve through the QR decomposition for accuracy; use the inverse only for the covariance.
+    let beta = x
+        .clone()
+        .qr()
+        .solve(y)
+        .ok_or(FitError::Singular { what: what.into() })?;
+    let residuals = y - x * &beta;
+    let dof = n - p;
+    let s2 = residuals.norm_squared() / dof as f64;
+    Ok(Fit {
+        params: beta,
+        covariance: inv * s2,
+        residuals,
+        dof,
+        outcome: FitOutcome::Converged,
+    })
+}
+
+/// Nonlinear least squares by Levenberg–Marquardt with a forward-difference
+/// Jacobian. `model(params) -> residuals` (data minus prediction).
+pub fn nonlinear_least_squares<F>(
+    what: &str,
+    start: &[f64],
+    n: usize,
+    mut residual: F,
+) -> Result<Fit, FitError>
+where
+    F: FnMut(&[f64]) -> DVector<f64>,
+{
+    let p = start.len();
+    if n < p + 1 {
+        return Err(FitError::TooFew {
+            what: what.into(),
+            n,
+            p,
+            need: p + 1,
+        });
+    }
+    let mut beta = start.to_vec();
+    let mut r = residual(&beta);
+    let mut sse = r.norm_squared();
+    let mut lambda = 1e-3;
+    let mut outcome = FitOutcome::MaxIterations;
+    let jacobian = |beta: &[f64], r0: &DVector<f64>, f: &mut F| {
+        let mut j = DMatrix::zeros(n, p);
+        for k in 0..p {
+            let h = 1e-7 * beta[k].abs().max(1e-8);
+            let mut b = beta.to_vec();
+            b[k] += h;
+            let rk = f(&b);
+            // Residual = data − model, so ∂model/∂β = −∂r/∂β.
+            j.set_column(k, &(-(rk - r0) / h));
+        }
+        j
+    };
+    for _ in 0..200 {
+        let j = jacobian(&beta, &r, &mut residual);
+        let jtj = j.transpose() * &j;
+        let jtr = j.transpose() * &r;
+        let mut improved = false;
+        for _ in 0..30 {
+            let mut a = jtj.clone();
+            for k in 0..p {
+                a[(k, k)] += lambda * jtj[(k, k)].max(1e-30);
+            }
+            let Some(step) = a.lu().solve(&jtr) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let trial: Vec<f64> = beta.iter().zip(step.iter()).map(|(b, s)| b + s).collect();
+            let rt = residual(&trial);
+            let sse_t = rt.norm_squared();
+            if sse_t.is_finite() && sse_t <= sse {
+                let rel = (sse - sse_t) / sse.max(f64::MIN_POSITIVE);
+                let small_step = step
+                    .iter()
+                    .zip(trial.iter())
+                    .all(|(s, b)| s.abs() <= 1e-10 * b.abs().max(1e-12));
+                beta = trial;
+                r = rt;
+                sse = sse_t;
+                lambda = (lambda / 10.0).max(1e-12);
+                improved = true;
+                if rel < 1e-14 || small_step {
+                    outcome = FitOutcome::Converged;
+                }
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            // No step reduces the sum of squares: we are at the minimum to working precision.
+            outcome = FitOutcome::Converged;
+        }
+        if outcome == FitOutcome::Converged {
+            break;
+        }
+    }
+    let j = jacobian(&beta, &r, &mut residual);
+    let inv = (j.transpose() * &j)
+        .try_inverse()
+        .ok_or(FitError::Singular { what: what.into() })?;
+    let dof = n - p;
+    let s2 = sse / dof as f64;
+    Ok(Fit {
+        params: DVector::from_vec(beta),
+        covariance: inv * s2,
+        residuals: r,
+        dof,
+        outcome,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn t_quantiles_match_tables() {
+        // Student-t tables: t_{0.975,11} = 2.201, t_{0.975,5} = 2.571, normal 1.960.
+        assert_relative_eq!(t_quantile(11.0, 0.95), 2.200985, max_relative = 1e-5);
+        assert_relative_eq!(t_quantile(5.0, 0.95), 2.570582, max_relative = 1e-5);
+        assert_relative_eq!(t_quantile(f64::INFINITY, 0.95), 1.959964, max_relative = 1e-5);
+    }
+
+    #[test]
+    fn mean_and_sd_by_hand() {
+        let x = [1.0, 2.0, 3.0, 4.0];
+        assert_relative_eq!(mean(&x), 2.5);
+        // Σ(x−2.5)² = 5, /3 → sd = 1.29099
+        assert_relative_eq!(std_dev(&x), (5.0f64 / 3.0).sqrt(), max_relative = 1e-12);
+        let e = mean_estimate(&x);
+        assert_relative_eq!(e.std_err, (5.0f64 / 3.0).sqrt() / 2.0, max_relative = 1e-12);
+        assert_eq!(e.dof, 3.0);
+    }
+
+    #[test]
+    fn welch_satterthwaite_two_equal_terms() {
+        // Two equal contributions with 4 dof each → ν = (2u²)²/(2u⁴/4) = 8.
+        assert_relative_eq!(welch_satterthwaite(&[(1.0, 4.0), (1.0, 4.0)]), 8.0);
+        // A type-B term with infinite dof only raises ν.
+        assert!(welch_satterthwaite(&[(1.0, 4.0), (1.0, f64::INFINITY)]) > 4.0);
+    }
+
+    #[test]
+    fn straight_line_by_hand() {
+        // y = 1 + 2x exactly, plus a symmetric wiggle that leaves the slope alone.
+        let xs = [0.0, 1.0, 2.0, 3.0];
+        let ys = [1.1, 2.9, 5.1, 6.9];
+        let x = DMatrix::from_fn(4, 2, |i, j| if j == 0 { 1.0 } else { xs[i] });
+        let y = DVector::from_row_slice(&ys);
+        let fit = linear_least_squares("line", &x, &y).unwrap();
+        // Hand: x̄ = 1.5, ȳ = 4, Sxy = 9.4, Sxx = 5 → slope 1.88, intercept 1.18.
+        assert_relative_eq!(fit.params[1], 1.88, max_relative = 1e-12);
+        assert_relative_eq!(fit.params[0], 1.18, max_relative = 1e-12);
+        // Residuals −0.08, 0.12, −0.08, 0.12 → SSE 0.0416, s² = 0.0208, var(slope) = s²/Sxx.
+        assert_relative_eq!(fit.covariance[(1, 1)], 0.0208 / 5.0, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn nonlinear_recovers_exponential() {
+        let t: Vec<f64> = (0..20).map(|i| i as f64 * 0.25).collect();
+        let y: Vec<f64> = t.iter().map(|t| 3.0 * (-0.7 * t).exp()).collect();
+        let fit = nonlinear_least_squares("exp", &[1.0, 0.1], t.len(), |b| {
+            DVector::from_iterator(
+                t.len(),
+                t.iter().zip(&y).map(|(t, y)| y - b[0] * (-b[1] * t).exp()),
+            )
+        })
+        .unwrap();
+        assert_eq!(fit.outcome, FitOutcome::Converged);
+        assert_relative_eq!(fit.params[0], 3.0, max_relative = 1e-7);
+        assert_relative_eq!(fit.params[1], 0.7, max_relative = 1e-7);
+    }
+
+    #[test]
+    fn too_few_points_is_an_error() {
+        let x = DMatrix::from_element(2, 2, 1.0);
+        let y = DVector::from_element(2, 1.0);
+        assert!(matches!(
+            linear_least_squares("x", &x, &y),
+            Err(FitError::TooFew { .. })
+        ));
+    }
+}

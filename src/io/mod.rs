@@ -1,0 +1,286 @@
+//! Reading measurement files and rig files, validated once, with errors that
+//! name the file, the line and the column and say what was expected.
+//!
+//! CSV files have a header row; columns may come in any order and extra
+//! columns are ignored. Lines starting with `#` are comments (the bundled files
+//! use them to say where their numbers come from); line numbers in messages
+//! count every physical line of the file, comments included, so they match
+//! what an editor shows.
+
+pub mod measurements;
+pub mod rigfile;
+
+use std::path::Path;
+
+/// Everything that can be wrong with an input file.
+#[derive(Debug, thiserror::Error)]
+pub enum InputError {
+    #[error("{file}: cannot read the file: {source}")]
+    Unreadable {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}, line {line}: the file has no header row; expected the columns {expected}")]
+    Empty {
+        file: String,
+        line: u64,
+        expected: String,
+    },
+    #[error("{file}, line {line}: missing column `{column}`; the header has {found}, expected the columns {expected}")]
+    MissingColumn {
+        file: String,
+        line: u64,
+        column: String,
+        found: String,
+        expected: String,
+    },
+    #[error("{file}, line {line}, column {col} (`{column}`): `{cell}` is not a finite number; expected {expected}")]
+    NotNumber {
+        file: String,
+        line: u64,
+        col: usize,
+        column: String,
+        cell: String,
+        expected: String,
+    },
+    #[error("{file}, line {line}, column {col} (`{column}`): {cell} is not allowed; expected {expected}")]
+    BadValue {
+        file: String,
+        line: u64,
+        col: usize,
+        column: String,
+        cell: String,
+        expected: String,
+    },
+    #[error("{file}, line {line}: the row has {got} cells but the header has {want}")]
+    Ragged {
+        file: String,
+        line: u64,
+        got: usize,
+        want: usize,
+    },
+    #[error("{file}, line {line}: malformed CSV ({msg})")]
+    Csv { file: String, line: u64, msg: String },
+    #[error("{file}: {what}")]
+    TooFew { file: String, what: String },
+    #[error("{file}, line {line}, column {column}: {msg}")]
+    Json {
+        file: String,
+        line: usize,
+        column: usize,
+        msg: String,
+    },
+    #[error("{file}: `{key}` = {value} is not allowed; expected {expected}")]
+    BadRigValue {
+        file: String,
+        key: String,
+        value: f64,
+        expected: String,
+    },
+}
+
+/// A parsed CSV file: header, rows with their physical line numbers.
+#[derive(Debug, Clone)]
+pub struct Table {
+    pub file: String,
+    pub header: Vec<String>,
+    pub header_line: u64,
+    pub rows: Vec<Row>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Row {
+    /// Physical line number (1-based) in the file.
+    pub line: u64,
+    pub cells: Vec<String>,
+}
+
+/// Read a whole file as text, mapping the I/O error to one that names the file.
+pub fn read_text(path: &Path) -> Result<String, InputError> {
+    std::fs::read_to_string(path).map_err(|source| InputError::Unreadable {
+        file: path.display().to_string(),
+        source,
+    })
+}
+
+impl Table {
+    /// Read and parse a CSV file. `expected` lists the columns for error messages.
+    pub fn read(path: &Path, expected: &str) -> Result<Table, InputError> {
+        let text = read_text(path)?;
+        Table::parse(&path.display().to_string(), &text, expected)
+    }
+
+    /// Parse CSV text; `file` is used in messages.
+    pub fn parse(file: &str, text: &str, expected: &str) -> Result<Table, InputError> {
+        let mut header: Option<(u64, Vec<String>)> = None;
+        let mut rows = Vec::new();
+        // Parse line by line through the csv crate so that every record keeps its
+        // physical line number even with comment lines interleaved. Quoted cells
+        // spanning lines are not used by any vera-rig format.
+        for (idx, raw) in text.lines().enumerate() {
+            let line = idx as u64 + 1;
+            let trimmed = raw.trim();
+            if trimmed.is_empty() || trimmed.starts_with('#') {
+                continue;
+            }
+            let mut rdr = csv::ReaderBuilder::new()
+                .has_headers(false)
+                .trim(csv::Trim::All)
+                .from_reader(trimmed.as_bytes());
+            let mut record = csv::StringRecord::new();
+            match rdr.read_record(&mut record) {
+                Ok(_) => {}
+                Err(e) => {
+                    return Err(InputError::Csv {
+                        file: file.into(),
+                        line,
+                        msg: e.to_string(),
+                    })
+                }
+            }
+            let cells: Vec<String> = record.iter().map(str::to_string).collect();
+            match &header {
+                None => header = Some((line, cells)),
+                Some((_, h)) => {
+                    if cells.len() != h.len() {
+                        return Err(InputError::Ragged {
+                            file: file.into(),
+                            line,
+                            got: cells.len(),
+                            want: h.len(),
+                        });
+                    }
+                    rows.push(Row { line, cells });
+                }
+            }
+        }
+        let (header_line, header) = header.ok_or_else(|| InputError::Empty {
+            file: file.into(),
+            line: text.lines().count() as u64 + 1,
+            expected: expected.into(),
+        })?;
+        Ok(Table {
+            file: file.into(),
+            header,
+            header_line,
+            rows,
+        })
+    }
+
+    /// Index of a required column.
+    pub fn column(&self, name: &str, expected: &str) -> Result<usize, InputError> {
+        self.optional_column(name)
+            .ok_or_else(|| InputError::MissingColumn {
+                file: self.file.clone(),
+                line: self.header_line,
+                column: name.into(),
+                found: self
+                    .header
+                    .iter()
+                    .map(|h| format!("`{h}`"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                expected: expected.into(),
+            })
+    }
+
+    pub fn optional_column(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+
+    /// A finite number in row `r`, column `c`.
+    pub fn number(&self, r: &Row, c: usize, expected: &str) -> Result<f64, InputError> {
+        let cell = &r.cells[c];
+        match cell.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(v),
+            _ => Err(InputError::NotNumber {
+                file: self.file.clone(),
+                line: r.line,
+                col: c + 1,
+                column: self.header[c].clone(),
+                cell: cell.clone(),
+                expected: expected.into(),
+            }),
+        }
+    }
+
+    /// A number that must satisfy `ok`; `expected` says what is allowed.
+    pub fn number_where(
+        &self,
+        r: &Row,
+        c: usize,
+        expected: &str,
+        ok: impl Fn(f64) -> bool,
+    ) -> Result<f64, InputError> {
+        let v = self.number(r, c, expected)?;
+        if ok(v) {
+            Ok(v)
+        } else {
+            Err(self.bad_value(r, c, expected))
+        }
+    }
+
+    pub fn positive(&self, r: &Row, c: usize, what: &str) -> Result<f64, InputError> {
+        self.number_where(r, c, &format!("a positive {what}"), |v| v > 0.0)
+    }
+
+    pub fn bad_value(&self, r: &Row, c: usize, expected: &str) -> InputError {
+        InputError::BadValue {
+            file: self.file.clone(),
+            line: r.line,
+            col: c + 1,
+            column: self.header[c].clone(),
+            cell: format!("`{}`", r.cells[c]),
+            expected: expected.into(),
+        }
+    }
+
+    pub fn too_few(&self, what: impl Into<String>) -> InputError {
+        InputError::TooFew {
+            file: self.file.clone(),
+            what: what.into(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_numbers_count_comments() {
+        let t = Table::parse("x.csv", "# note\na,b\n# mid\n1,2\n\n3,4\n", "a,b").unwrap();
+        assert_eq!(t.header_line, 2);
+        assert_eq!(t.rows[0].line, 4);
+        assert_eq!(t.rows[1].line, 6);
+    }
+
+    #[test]
+    fn non_numeric_cell_names_line_and_column() {
+        let t = Table::parse("x.csv", "a,b\n1,nine\n", "a,b").unwrap();
+        let e = t.number(&t.rows[0], 1, "a count").unwrap_err().to_string();
+        assert!(e.contains("x.csv, line 2, column 2 (`b`)"), "{e}");
+        assert!(e.contains("`nine`"), "{e}");
+    }
+
+    #[test]
+    fn non_finite_is_rejected() {
+        let t = Table::parse("x.csv", "a\nNaN\ninf\n", "a").unwrap();
+        assert!(t.number(&t.rows[0], 0, "x").is_err());
+        assert!(t.number(&t.rows[1], 0, "x").is_err());
+    }
+
+    #[test]
+    fn missing_column_lists_header() {
+        let t = Table::parse("x.csv", "a,b\n1,2\n", "a,b,c").unwrap();
+        let e = t.column("c", "a,b,c").unwrap_err().to_string();
+        assert!(e.contains("missing column `c`") && e.contains("line 1"), "{e}");
+    }
+
+    #[test]
+    fn ragged_row_is_rejected() {
+        let e = Table::parse("x.csv", "a,b\n1\n", "a,b").unwrap_err().to_string();
+        assert!(e.contains("line 2"), "{e}");
+    }
+}

@@ -1,0 +1,172 @@
+//! Rig description files `rigs/*.json`: the constants of each test rig.
+//! Unknown keys are errors (a typo must fail loudly), every length and mass
+//! must be positive.
+
+use super::{read_text, InputError};
+use serde::de::DeserializeOwned;
+use std::path::Path;
+
+/// `rigs/cg.json`: the axle-tilt CG rig (report C.1).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct CgRig {
+    /// Wheelbase L, m.
+    pub wheelbase_m: f64,
+    /// Vertical rise p of the front wheel centres over the rear ones, m.
+    pub raise_m: f64,
+    /// Loaded rolling radius R (height of the wheel centres when flat), m.
+    pub loaded_radius_m: f64,
+    /// Display resolution of the scales, kg (a reading is uniform within ±res/2).
+    pub scale_resolution_kg: f64,
+    /// Resolution of the ruler that measured L, p and R, m (default 0: exact).
+    #[serde(default)]
+    pub length_resolution_m: f64,
+    /// Mass added on the front axle after the weighing (the shell), kg (default 0).
+    #[serde(default)]
+    pub shell_front_kg: f64,
+    /// Mass added on the rear axle after the weighing, kg (default 0).
+    #[serde(default)]
+    pub shell_rear_kg: f64,
+    /// Free text: where the constants come from.
+    #[serde(default)]
+    pub note: Option<String>,
+}
+
+/// `rigs/pendulum.json`: the rolling-resistance pendulum (report C.3).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct PendulumRig {
+    /// Loaded wheel radius r, m.
+    pub wheel_radius_m: f64,
+    /// Distance h of the pendulum's CG below the wheel axle, m.
+    pub cg_below_axle_m: f64,
+    /// Whole pendulum mass m, kg.
+    pub mass_kg: f64,
+    /// Pendulum inertia about its CG, kg m²; inferred from the measured period when absent.
+    #[serde(default)]
+    pub inertia_cg_kgm2: Option<f64>,
+    /// Gravity, m/s² (default 9.81).
+    #[serde(default = "default_g")]
+    pub g_mps2: f64,
+    #[serde(default)]
+    pub note: Option<String>,
+}
+
+/// `rigs/inertia.json`: the falling-mass wheel inertia rig (report C.4).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct InertiaRig {
+    /// Radius at which the string acts, m.
+    pub radius_m: f64,
+    /// Gravity, m/s².
+    pub g_mps2: f64,
+    #[serde(default)]
+    pub note: Option<String>,
+}
+
+fn default_g() -> f64 {
+    crate::units::G_MPS2
+}
+
+/// Parse a rig file, mapping serde's error to file, line and column.
+pub fn read<T: DeserializeOwned>(path: &Path) -> Result<T, InputError> {
+    let text = read_text(path)?;
+    parse(&path.display().to_string(), &text)
+}
+
+pub fn parse<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, InputError> {
+    serde_json::from_str(text).map_err(|e| InputError::Json {
+        file: file.into(),
+        line: e.line(),
+        column: e.column(),
+        msg: e.to_string(),
+    })
+}
+
+fn require(file: &str, key: &str, value: f64, ok: bool, expected: &str) -> Result<(), InputError> {
+    if ok && value.is_finite() {
+        Ok(())
+    } else {
+        Err(InputError::BadRigValue {
+            file: file.into(),
+            key: key.into(),
+            value,
+            expected: expected.into(),
+        })
+    }
+}
+
+impl CgRig {
+    pub fn validate(&self, file: &str) -> Result<(), InputError> {
+        require(file, "wheelbase_m", self.wheelbase_m, self.wheelbase_m > 0.0, "a positive length in m")?;
+        require(
+            file,
+            "raise_m",
+            self.raise_m,
+            self.raise_m > 0.0 && self.raise_m < self.wheelbase_m,
+            "a positive rise in m, smaller than the wheelbase",
+        )?;
+        require(file, "loaded_radius_m", self.loaded_radius_m, self.loaded_radius_m > 0.0, "a positive radius in m")?;
+        require(
+            file,
+            "scale_resolution_kg",
+            self.scale_resolution_kg,
+            self.scale_resolution_kg >= 0.0,
+            "a resolution of at least 0 kg",
+        )?;
+        require(
+            file,
+            "length_resolution_m",
+            self.length_resolution_m,
+            self.length_resolution_m >= 0.0,
+            "a resolution of at least 0 m",
+        )?;
+        require(file, "shell_front_kg", self.shell_front_kg, self.shell_front_kg >= 0.0, "a mass of at least 0 kg")?;
+        require(file, "shell_rear_kg", self.shell_rear_kg, self.shell_rear_kg >= 0.0, "a mass of at least 0 kg")
+    }
+}
+
+impl PendulumRig {
+    pub fn validate(&self, file: &str) -> Result<(), InputError> {
+        require(file, "wheel_radius_m", self.wheel_radius_m, self.wheel_radius_m > 0.0, "a positive radius in m")?;
+        require(
+            file,
+            "cg_below_axle_m",
+            self.cg_below_axle_m,
+            self.cg_below_axle_m > 0.0,
+            "a positive distance in m (the CG must hang below the axle)",
+        )?;
+        require(file, "mass_kg", self.mass_kg, self.mass_kg > 0.0, "a positive mass in kg")?;
+        require(file, "g_mps2", self.g_mps2, self.g_mps2 > 0.0, "a positive gravity in m/s²")?;
+        if let Some(i) = self.inertia_cg_kgm2 {
+            require(file, "inertia_cg_kgm2", i, i > 0.0, "a positive inertia in kg m²")?;
+        }
+        Ok(())
+    }
+}
+
+impl InertiaRig {
+    pub fn validate(&self, file: &str) -> Result<(), InputError> {
+        require(file, "radius_m", self.radius_m, self.radius_m > 0.0, "a positive radius in m")?;
+        require(file, "g_mps2", self.g_mps2, self.g_mps2 > 0.0, "a positive gravity in m/s²")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_key_fails_with_position() {
+        let e = parse::<InertiaRig>("r.json", "{\n \"radius_m\": 0.2,\n \"g\": 9.81\n}")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("r.json, line 3") && e.contains("unknown field `g`"), "{e}");
+    }
+
+    #[test]
+    fn negative_radius_rejected() {
+        let r: InertiaRig = parse("r.json", r#"{"radius_m": -0.2, "g_mps2": 9.81}"#).unwrap();
+        assert!(r.validate("r.json").unwrap_err().to_string().contains("radius_m"));
+    }
+}

@@ -1,0 +1,17 @@
+//! vera-rig: lab-rig reductions for the Shell Eco-marathon prototype Vera
+//! (Chalmers TME180 report), feeding one parameter sheet with 95 % intervals
+//! and provenance.
+//!
+//! Data flow: files → typed measurements ([`io`]) → pure reductions ([`rig`])
+//! → the parameter sheet ([`sheet`]) → reports ([`report`]).
+
+pub mod app;
+pub mod cli;
+pub mod diagnosis;
+pub mod fit;
+pub mod io;
+pub mod reference;
+pub mod report;
+pub mod rig;
+pub mod sheet;
+pub mod units;

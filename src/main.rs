@@ -1,0 +1,9 @@
+use clap::Parser;
+
+fn main() {
+    let cli = vera_rig::cli::Cli::parse();
+    if let Err(e) = vera_rig::app::run(cli) {
+        eprintln!("Error: {e:#}");
+        std::process::exit(1);
+    }
+}

@@ -1,0 +1,6 @@
+//! One module per rig, each a pure `reduce()` from typed measurements and the
+//! rig's constants to a typed result: no file access, printing or plotting.
+
+pub mod cg;
+pub mod inertia;
+pub mod pendulum;

@@ -1,0 +1,362 @@
+//! The parameter sheet `vera-data.json`: types, validation, and the locked,
+//! atomic update that every reduction goes through.
+//!
+//! Guarantees (INTERFACE.md, "The parameter sheet"):
+//! - a reduction replaces only its own keys; every other key, every extension
+//!   and every unknown field of the file is kept as it was;
+//! - a failed run writes nothing: the new sheet is written to a temporary file
+//!   in the same directory, flushed to disk, and renamed over the old one, so a
+//!   reader sees either the old or the new file, never half of one;
+//! - concurrent runs do not clobber each other: the read–merge–write happens
+//!   under an exclusive lock on `<sheet>.lock`, so the second run merges into
+//!   the first run's result instead of overwriting it.
+
+use indexmap::IndexMap;
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Where a value comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SourceKind {
+    /// A rig reduction.
+    Measured,
+    /// Taken from the Vera report (`where` says where).
+    Report,
+    /// Chosen without measurement (`note` says why).
+    Assumed,
+    /// Fitted by `diagnose`.
+    Fitted,
+}
+
+/// Provenance of one value.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Source {
+    pub kind: SourceKind,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rig: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub method: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub n: Option<usize>,
+    #[serde(rename = "where", skip_serializing_if = "Option::is_none")]
+    pub where_: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub note: Option<String>,
+    /// Anything else a tool put there, kept untouched.
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+impl Source {
+    /// Provenance of a rig reduction.
+    pub fn measured(rig: &str, input: &str, method: &str, n: usize) -> Source {
+        Source {
+            kind: SourceKind::Measured,
+            rig: Some(rig.into()),
+            input: Some(input.into()),
+            method: Some(method.into()),
+            n: Some(n),
+            where_: None,
+            note: None,
+            extra: Map::new(),
+        }
+    }
+
+    /// One line saying where the value comes from, for tables.
+    pub fn describe(&self) -> String {
+        let kind = match self.kind {
+            SourceKind::Measured => "measured",
+            SourceKind::Report => "report",
+            SourceKind::Assumed => "assumed",
+            SourceKind::Fitted => "fitted",
+        };
+        let mut parts = vec![kind.to_string()];
+        if let Some(r) = &self.rig {
+            parts.push(format!("rig {r}"));
+        }
+        if let Some(i) = &self.input {
+            parts.push(i.clone());
+        }
+        if let Some(m) = &self.method {
+            parts.push(m.clone());
+        }
+        if let Some(n) = self.n {
+            parts.push(format!("n = {n}"));
+        }
+        if let Some(w) = &self.where_ {
+            parts.push(w.clone());
+        }
+        if let Some(n) = &self.note {
+            parts.push(n.clone());
+        }
+        parts.join("; ")
+    }
+}
+
+/// One parameter: value in SI (unless the key names another unit), unit,
+/// 95 % interval (`null` where unknown) and provenance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Parameter {
+    pub value: f64,
+    pub unit: String,
+    pub ci95: Option<[f64; 2]>,
+    pub source: Source,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// The whole sheet.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Sheet {
+    pub schema: u32,
+    pub parameters: IndexMap<String, Parameter>,
+    #[serde(default)]
+    pub extensions: Vec<Value>,
+    #[serde(flatten)]
+    pub extra: Map<String, Value>,
+}
+
+/// What can go wrong with the sheet.
+#[derive(Debug, thiserror::Error)]
+pub enum SheetError {
+    #[error("{file}: cannot read the parameter sheet: {source} (the bundled sheet is data/vera-data.json; pass another with --data)")]
+    Unreadable {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}, line {line}, column {column}: not a valid parameter sheet: {msg}")]
+    Invalid {
+        file: String,
+        line: usize,
+        column: usize,
+        msg: String,
+    },
+    #[error("{file}: {msg}")]
+    Semantics { file: String, msg: String },
+    #[error("{file}: cannot write the parameter sheet ({what}): {source}; the sheet was left as it was")]
+    Write {
+        file: String,
+        what: &'static str,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl Sheet {
+    /// Parse and validate sheet text.
+    pub fn parse(file: &str, text: &str) -> Result<Sheet, SheetError> {
+        let sheet: Sheet = serde_json::from_str(text).map_err(|e| SheetError::Invalid {
+            file: file.into(),
+            line: e.line(),
+            column: e.column(),
+            msg: e.to_string(),
+        })?;
+        sheet.validate(file)?;
+        Ok(sheet)
+    }
+
+    pub fn read(path: &Path) -> Result<Sheet, SheetError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SheetError::Unreadable {
+            file: path.display().to_string(),
+            source,
+        })?;
+        Sheet::parse(&path.display().to_string(), &text)
+    }
+
+    /// Schema 1; finite values; intervals ordered.
+    pub fn validate(&self, file: &str) -> Result<(), SheetError> {
+        let bad = |msg: String| SheetError::Semantics {
+            file: file.into(),
+            msg,
+        };
+        if self.schema != 1 {
+            return Err(bad(format!(
+                "schema {} is not supported; this vera-rig reads schema 1",
+                self.schema
+            )));
+        }
+        for (k, p) in &self.parameters {
+            if !p.value.is_finite() {
+                return Err(bad(format!("parameter `{k}` has a non-finite value")));
+            }
+            if let Some([lo, hi]) = p.ci95 {
+                if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                    return Err(bad(format!(
+                        "parameter `{k}` has ci95 [{lo}, {hi}]; expected finite [low, high] with low ≤ high"
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub fn get(&self, key: &str) -> Option<&Parameter> {
+        self.parameters.get(key)
+    }
+
+    /// Replace (or add) the given keys, in place; new keys go at the end.
+    pub fn merge(&mut self, updates: &IndexMap<String, Parameter>) {
+        for (k, p) in updates {
+            self.parameters.insert(k.clone(), p.clone());
+        }
+    }
+
+    pub fn to_json_text(&self) -> String {
+        let mut s = serde_json::to_string_pretty(self).expect("a sheet always serialises");
+        s.push('\n');
+        s
+    }
+}
+
+fn lock_path(path: &Path) -> PathBuf {
+    let mut name = path
+        .file_name()
+        .map(|n| n.to_os_string())
+        .unwrap_or_default();
+    name.push(".lock");
+    path.with_file_name(name)
+}
+
+/// Merge `updates` into the sheet at `path`, under an exclusive lock, with an
+/// atomic replace. On any error the file on disk is unchanged.
+pub fn update(path: &Path, updates: &IndexMap<String, Parameter>) -> Result<Sheet, SheetError> {
+    let file = path.display().to_string();
+    let werr = |what: &'static str| {
+        let file = file.clone();
+        move |source: std::io::Error| SheetError::Write {
+            file: file.clone(),
+            what,
+            source,
+        }
+    };
+    let lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(lock_path(path))
+        .map_err(werr("opening the lock file"))?;
+    lock.lock().map_err(werr("locking"))?;
+    // Read under the lock: another run may have just replaced the file.
+    let mut sheet = Sheet::read(path)?;
+    sheet.merge(updates);
+    sheet.validate(&file)?;
+    let text = sheet.to_json_text();
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let tmp = dir.join(format!(
+        ".{}.tmp.{}",
+        path.file_name().and_then(|n| n.to_str()).unwrap_or("sheet"),
+        std::process::id()
+    ));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp).map_err(werr("creating the temporary file"))?;
+        f.write_all(text.as_bytes())
+            .map_err(werr("writing the temporary file"))?;
+        f.sync_all().map_err(werr("flushing the temporary file"))?;
+        std::fs::rename(&tmp, path).map_err(werr("replacing the sheet"))?;
+        // Make the rename itself durable (best effort: not every platform can open a directory).
+        if let Ok(d) = std::fs::File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map(|_| sheet)
+    // The lock is released when `lock` is dropped here.
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = r#"{
+  "schema": 1,
+  "parameters": {
+    "a": {"value": 1.0, "unit": "m", "ci95": null, "source": {"kind": "report", "where": "appendix 8"}},
+    "b": {"value": 2.0, "unit": "kg", "ci95": [1.5, 2.5], "source": {"kind": "assumed", "note": "why"}, "keep": true}
+  },
+  "extensions": [{"effect": "wind", "value": 1.0}],
+  "other_tool": {"x": 1}
+}"#;
+
+    fn param(v: f64) -> Parameter {
+        Parameter {
+            value: v,
+            unit: "m".into(),
+            ci95: Some([v - 1.0, v + 1.0]),
+            source: Source::measured("cg", "data/cg.csv", "tilt", 3),
+            extra: Map::new(),
+        }
+    }
+
+    #[test]
+    fn update_touches_only_its_keys() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("vera-data.json");
+        std::fs::write(&path, TEXT).unwrap();
+        let mut up = IndexMap::new();
+        up.insert("a".to_string(), param(5.0));
+        update(&path, &up).unwrap();
+        let after: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        let before: Value = serde_json::from_str(TEXT).unwrap();
+        assert_eq!(after["parameters"]["a"]["value"], 5.0);
+        assert_eq!(after["parameters"]["b"], before["parameters"]["b"]);
+        assert_eq!(after["extensions"], before["extensions"]);
+        assert_eq!(after["other_tool"], before["other_tool"]);
+    }
+
+    #[test]
+    fn invalid_sheet_is_not_touched() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("vera-data.json");
+        std::fs::write(&path, "{\"schema\": 1, \"parameters\": {").unwrap();
+        let mut up = IndexMap::new();
+        up.insert("a".to_string(), param(5.0));
+        let e = update(&path, &up).unwrap_err().to_string();
+        assert!(e.contains("line 1"), "{e}");
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            "{\"schema\": 1, \"parameters\": {"
+        );
+    }
+
+    #[test]
+    fn concurrent_updates_all_land() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("vera-data.json");
+        std::fs::write(&path, TEXT).unwrap();
+        std::thread::scope(|s| {
+            for i in 0..8 {
+                let path = path.clone();
+                s.spawn(move || {
+                    let mut up = IndexMap::new();
+                    up.insert(format!("k{i}"), param(i as f64));
+                    update(&path, &up).unwrap();
+                });
+            }
+        });
+        let sheet = Sheet::read(&path).unwrap();
+        for i in 0..8 {
+            assert_eq!(sheet.get(&format!("k{i}")).unwrap().value, i as f64);
+        }
+        assert_eq!(sheet.get("b").unwrap().value, 2.0);
+    }
+
+    #[test]
+    fn wrong_schema_rejected() {
+        let e = Sheet::parse("s.json", r#"{"schema": 2, "parameters": {}}"#)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("schema 2"), "{e}");
+    }
+}
