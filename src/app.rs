@@ -15,6 +15,9 @@ use indexmap::IndexMap;
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 
+/// Draws one plot into the given file.
+pub type PlotDrawer = Box<dyn Fn(&Path) -> Result<(), String>>;
+
 /// What a command produced, before anything is written.
 pub struct Outcome {
     pub json: Value,
@@ -22,7 +25,7 @@ pub struct Outcome {
     /// Keys to merge into the sheet.
     pub updates: IndexMap<String, Parameter>,
     /// Plots to draw into the reports directory: file name and drawer.
-    pub plots: Vec<(String, Box<dyn Fn(&Path) -> Result<(), String>>)>,
+    pub plots: Vec<(String, PlotDrawer)>,
     /// Text files to write into the reports directory.
     pub files: Vec<(String, String)>,
 }
@@ -79,19 +82,35 @@ pub fn run_cg(file: &Path, rig_path: &Path) -> Result<Outcome> {
     let mut up = IndexMap::new();
     up.insert(
         "mass_total".into(),
-        parameter(&red.mass_total_kg, "kg", src("sum of the flat axle loads plus the shell", n_flat)),
+        parameter(
+            &red.mass_total_kg,
+            "kg",
+            src("sum of the flat axle loads plus the shell", n_flat),
+        ),
     );
     up.insert(
         "cg_lf".into(),
-        parameter(&red.cg_lf_m, "m", src("flat moment balance l_f = W_r·L/W", n_flat)),
+        parameter(
+            &red.cg_lf_m,
+            "m",
+            src("flat moment balance l_f = W_r·L/W", n_flat),
+        ),
     );
     up.insert(
         "cg_lr".into(),
-        parameter(&red.cg_lr_m, "m", src("flat moment balance l_r = W_f·L/W", n_flat)),
+        parameter(
+            &red.cg_lr_m,
+            "m",
+            src("flat moment balance l_r = W_f·L/W", n_flat),
+        ),
     );
     up.insert(
         "cg_height".into(),
-        parameter(&red.cg_height_m, "m", src("axle tilt h = R + L(φ − φ*)/tanθ", n_all)),
+        parameter(
+            &red.cg_height_m,
+            "m",
+            src("axle tilt h = R + L(φ − φ*)/tanθ", n_all),
+        ),
     );
     let json = json!({
         "command": "cg",
@@ -133,7 +152,12 @@ pub fn run_pendulum(file: &Path, rig_path: &Path, key: &str) -> Result<Outcome> 
             parameter(
                 e,
                 "1",
-                Source::measured("pendulum", &input, "exact equation of motion (report Eq. 13)", n),
+                Source::measured(
+                    "pendulum",
+                    &input,
+                    "exact equation of motion (report Eq. 13)",
+                    n,
+                ),
             ),
         );
     }
@@ -167,24 +191,38 @@ pub fn run_inertia(file: &Path, rig_path: &Path) -> Result<Outcome> {
     let rig: rigfile::InertiaRig = rigfile::read(rig_path)?;
     rig.validate(&display(rig_path))?;
     let drops = measurements::read_inertia(file, rig.g_mps2)?;
-    let red = inertia::reduce(&drops, &rig).with_context(|| format!("reducing {}", display(file)))?;
+    let red =
+        inertia::reduce(&drops, &rig).with_context(|| format!("reducing {}", display(file)))?;
     let input = display(file);
     let n = red.drops.len();
     let mut up = IndexMap::new();
     let method = match red.choice {
-        inertia::InertiaChoice::DropMean => "falling mass, mean of the per-drop I = m(g/a − 1)r² (friction not significant)",
-        inertia::InertiaChoice::FrictionCorrected => "falling mass, friction-corrected fit m(g − a)r = I·α + τ_f",
+        inertia::InertiaChoice::DropMean => {
+            "falling mass, mean of the per-drop I = m(g/a − 1)r² (friction not significant)"
+        }
+        inertia::InertiaChoice::FrictionCorrected => {
+            "falling mass, friction-corrected fit m(g − a)r = I·α + τ_f"
+        }
     };
     up.insert(
         "wheel_inertia".into(),
-        parameter(&red.wheel_inertia, "kg m2", Source::measured("inertia", &input, method, n)),
+        parameter(
+            &red.wheel_inertia,
+            "kg m2",
+            Source::measured("inertia", &input, method, n),
+        ),
     );
     up.insert(
         "inertia_rig_friction".into(),
         parameter(
             &red.fit.friction_nm,
             "N m",
-            Source::measured("inertia", &input, "friction-corrected fit m(g − a)r = I·α + τ_f", n),
+            Source::measured(
+                "inertia",
+                &input,
+                "friction-corrected fit m(g − a)r = I·α + τ_f",
+                n,
+            ),
         ),
     );
     let f = &red.fit;
@@ -221,7 +259,11 @@ pub fn run_inertia(file: &Path, rig_path: &Path) -> Result<Outcome> {
         extended,
         heldout: Heldout {
             baseline_rmse: f.heldout_baseline_rmse_s,
-            extended_rmse: if f.significant { f.heldout_extended_rmse_s } else { f.heldout_baseline_rmse_s },
+            extended_rmse: if f.significant {
+                f.heldout_extended_rmse_s
+            } else {
+                f.heldout_baseline_rmse_s
+            },
             scheme: "leave one drop out, drop time in s".into(),
         },
     };
@@ -240,8 +282,14 @@ pub fn run_inertia(file: &Path, rig_path: &Path) -> Result<Outcome> {
         json,
         updates: up,
         plots: vec![
-            ("inertia-drops.svg".into(), Box::new(move |p: &Path| plots::inertia_drops(&r1, p))),
-            ("inertia-torque.svg".into(), Box::new(move |p: &Path| plots::inertia_torque(&r2, p))),
+            (
+                "inertia-drops.svg".into(),
+                Box::new(move |p: &Path| plots::inertia_drops(&r1, p)),
+            ),
+            (
+                "inertia-torque.svg".into(),
+                Box::new(move |p: &Path| plots::inertia_torque(&r2, p)),
+            ),
         ],
         files: vec![],
     })

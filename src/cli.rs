@@ -5,7 +5,11 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Debug, Parser)]
-#[command(name = "vera-rig", version, about = "Reduce Vera's lab rigs into one parameter sheet with 95 % intervals")]
+#[command(
+    name = "vera-rig",
+    version,
+    about = "Reduce Vera's lab rigs into one parameter sheet with 95 % intervals"
+)]
 pub struct Cli {
     #[command(flatten)]
     pub common: Common,

@@ -13,7 +13,12 @@ pub struct ReportValue {
 
 macro_rules! rv {
     ($k:expr, $v:expr, $u:expr, $w:expr) => {
-        ReportValue { key: $k, value: $v, unit: $u, where_: $w }
+        ReportValue {
+            key: $k,
+            value: $v,
+            unit: $u,
+            where_: $w,
+        }
     };
 }
 

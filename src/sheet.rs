@@ -124,7 +124,7 @@ pub struct Sheet {
 /// What can go wrong with the sheet.
 #[derive(Debug, thiserror::Error)]
 pub enum SheetError {
-    #[error("{file}: cannot read the parameter sheet: {source} (the bundled sheet is data/vera-data.json; pass another with --data)")]
+    #[error("{file}: cannot read the parameter sheet (the bundled sheet is data/vera-data.json; pass another with --data)")]
     Unreadable {
         file: String,
         #[source]
@@ -139,7 +139,7 @@ pub enum SheetError {
     },
     #[error("{file}: {msg}")]
     Semantics { file: String, msg: String },
-    #[error("{file}: cannot write the parameter sheet ({what}): {source}; the sheet was left as it was")]
+    #[error("{file}: cannot write the parameter sheet ({what}); the sheet was left as it was")]
     Write {
         file: String,
         what: &'static str,

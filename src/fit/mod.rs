@@ -196,15 +196,16 @@ pub fn linear_least_squares(
         });
     }
     let xtx = x.transpose() * x;
-    let inv = xtx.clone().try_inverse().ok_or(FitError::Singular {
-        what: what.into(),
-    })?;
-    // Solve through the QR decomposition for accuracy; use the inverse only for the covariance.
+    let inv = xtx
+        .clone()
+        .try_inverse()
+        .ok_or(FitError::Singular { what: what.into() })?;
+    // Solve through the SVD for accuracy; use the inverse only for the covariance.
     let beta = x
         .clone()
-        .qr()
-        .solve(y)
-        .ok_or(FitError::Singular { what: what.into() })?;
+        .svd(true, true)
+        .solve(y, 1e-14)
+        .map_err(|_| FitError::Singular { what: what.into() })?;
     let residuals = y - x * &beta;
     let dof = n - p;
     let s2 = residuals.norm_squared() / dof as f64;
@@ -322,7 +323,11 @@ mod tests {
         // Student-t tables: t_{0.975,11} = 2.201, t_{0.975,5} = 2.571, normal 1.960.
         assert_relative_eq!(t_quantile(11.0, 0.95), 2.200985, max_relative = 1e-5);
         assert_relative_eq!(t_quantile(5.0, 0.95), 2.570582, max_relative = 1e-5);
-        assert_relative_eq!(t_quantile(f64::INFINITY, 0.95), 1.959964, max_relative = 1e-5);
+        assert_relative_eq!(
+            t_quantile(f64::INFINITY, 0.95),
+            1.959964,
+            max_relative = 1e-5
+        );
     }
 
     #[test]
@@ -346,17 +351,18 @@ mod tests {
 
     #[test]
     fn straight_line_by_hand() {
-        // y = 1 + 2x exactly, plus a symmetric wiggle that leaves the slope alone.
+        // Four points near y = 1 + 2x.
         let xs = [0.0, 1.0, 2.0, 3.0];
         let ys = [1.1, 2.9, 5.1, 6.9];
         let x = DMatrix::from_fn(4, 2, |i, j| if j == 0 { 1.0 } else { xs[i] });
         let y = DVector::from_row_slice(&ys);
         let fit = linear_least_squares("line", &x, &y).unwrap();
-        // Hand: x̄ = 1.5, ȳ = 4, Sxy = 9.4, Sxx = 5 → slope 1.88, intercept 1.18.
-        assert_relative_eq!(fit.params[1], 1.88, max_relative = 1e-12);
-        assert_relative_eq!(fit.params[0], 1.18, max_relative = 1e-12);
-        // Residuals −0.08, 0.12, −0.08, 0.12 → SSE 0.0416, s² = 0.0208, var(slope) = s²/Sxx.
-        assert_relative_eq!(fit.covariance[(1, 1)], 0.0208 / 5.0, max_relative = 1e-9);
+        // Hand: x̄ = 1.5, ȳ = 4, Sxy = 4.35 + 0.55 + 0.55 + 4.35 = 9.8, Sxx = 5
+        // → slope 1.96, intercept 4 − 1.96·1.5 = 1.06.
+        assert_relative_eq!(fit.params[1], 1.96, max_relative = 1e-12);
+        assert_relative_eq!(fit.params[0], 1.06, max_relative = 1e-12);
+        // Residuals 0.04, −0.12, 0.12, −0.04 → SSE 0.032, s² = 0.016, var(slope) = s²/Sxx.
+        assert_relative_eq!(fit.covariance[(1, 1)], 0.016 / 5.0, max_relative = 1e-9);
     }
 
     #[test]

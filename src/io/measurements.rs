@@ -196,14 +196,20 @@ mod tests {
     fn cg_condition_must_be_flat_or_raised() {
         let t = table("test,condition,front_left_kg,front_right_kg,rear_kg\n1,tilted,24,24,25\n");
         let e = parse_cg(&t).unwrap_err().to_string();
-        assert!(e.contains("line 2, column 2 (`condition`)") && e.contains("`flat` or `raised`"), "{e}");
+        assert!(
+            e.contains("line 2, column 2 (`condition`)") && e.contains("`flat` or `raised`"),
+            "{e}"
+        );
     }
 
     #[test]
     fn cg_negative_mass_rejected() {
         let t = table("test,condition,front_left_kg,front_right_kg,rear_kg\n1,flat,-24,24,25\n");
         let e = parse_cg(&t).unwrap_err().to_string();
-        assert!(e.contains("column 3 (`front_left_kg`)") && e.contains("positive"), "{e}");
+        assert!(
+            e.contains("column 3 (`front_left_kg`)") && e.contains("positive"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -15,7 +15,7 @@ use std::path::Path;
 /// Everything that can be wrong with an input file.
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
-    #[error("{file}: cannot read the file: {source}")]
+    #[error("{file}: cannot read the file")]
     Unreadable {
         file: String,
         #[source]
@@ -61,7 +61,11 @@ pub enum InputError {
         want: usize,
     },
     #[error("{file}, line {line}: malformed CSV ({msg})")]
-    Csv { file: String, line: u64, msg: String },
+    Csv {
+        file: String,
+        line: u64,
+        msg: String,
+    },
     #[error("{file}: {what}")]
     TooFew { file: String, what: String },
     #[error("{file}, line {line}, column {column}: {msg}")]
@@ -275,12 +279,17 @@ mod tests {
     fn missing_column_lists_header() {
         let t = Table::parse("x.csv", "a,b\n1,2\n", "a,b,c").unwrap();
         let e = t.column("c", "a,b,c").unwrap_err().to_string();
-        assert!(e.contains("missing column `c`") && e.contains("line 1"), "{e}");
+        assert!(
+            e.contains("missing column `c`") && e.contains("line 1"),
+            "{e}"
+        );
     }
 
     #[test]
     fn ragged_row_is_rejected() {
-        let e = Table::parse("x.csv", "a,b\n1\n", "a,b").unwrap_err().to_string();
+        let e = Table::parse("x.csv", "a,b\n1\n", "a,b")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("line 2"), "{e}");
     }
 }

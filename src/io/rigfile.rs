@@ -98,7 +98,13 @@ fn require(file: &str, key: &str, value: f64, ok: bool, expected: &str) -> Resul
 
 impl CgRig {
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
-        require(file, "wheelbase_m", self.wheelbase_m, self.wheelbase_m > 0.0, "a positive length in m")?;
+        require(
+            file,
+            "wheelbase_m",
+            self.wheelbase_m,
+            self.wheelbase_m > 0.0,
+            "a positive length in m",
+        )?;
         require(
             file,
             "raise_m",
@@ -106,7 +112,13 @@ impl CgRig {
             self.raise_m > 0.0 && self.raise_m < self.wheelbase_m,
             "a positive rise in m, smaller than the wheelbase",
         )?;
-        require(file, "loaded_radius_m", self.loaded_radius_m, self.loaded_radius_m > 0.0, "a positive radius in m")?;
+        require(
+            file,
+            "loaded_radius_m",
+            self.loaded_radius_m,
+            self.loaded_radius_m > 0.0,
+            "a positive radius in m",
+        )?;
         require(
             file,
             "scale_resolution_kg",
@@ -121,14 +133,32 @@ impl CgRig {
             self.length_resolution_m >= 0.0,
             "a resolution of at least 0 m",
         )?;
-        require(file, "shell_front_kg", self.shell_front_kg, self.shell_front_kg >= 0.0, "a mass of at least 0 kg")?;
-        require(file, "shell_rear_kg", self.shell_rear_kg, self.shell_rear_kg >= 0.0, "a mass of at least 0 kg")
+        require(
+            file,
+            "shell_front_kg",
+            self.shell_front_kg,
+            self.shell_front_kg >= 0.0,
+            "a mass of at least 0 kg",
+        )?;
+        require(
+            file,
+            "shell_rear_kg",
+            self.shell_rear_kg,
+            self.shell_rear_kg >= 0.0,
+            "a mass of at least 0 kg",
+        )
     }
 }
 
 impl PendulumRig {
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
-        require(file, "wheel_radius_m", self.wheel_radius_m, self.wheel_radius_m > 0.0, "a positive radius in m")?;
+        require(
+            file,
+            "wheel_radius_m",
+            self.wheel_radius_m,
+            self.wheel_radius_m > 0.0,
+            "a positive radius in m",
+        )?;
         require(
             file,
             "cg_below_axle_m",
@@ -136,10 +166,28 @@ impl PendulumRig {
             self.cg_below_axle_m > 0.0,
             "a positive distance in m (the CG must hang below the axle)",
         )?;
-        require(file, "mass_kg", self.mass_kg, self.mass_kg > 0.0, "a positive mass in kg")?;
-        require(file, "g_mps2", self.g_mps2, self.g_mps2 > 0.0, "a positive gravity in m/s²")?;
+        require(
+            file,
+            "mass_kg",
+            self.mass_kg,
+            self.mass_kg > 0.0,
+            "a positive mass in kg",
+        )?;
+        require(
+            file,
+            "g_mps2",
+            self.g_mps2,
+            self.g_mps2 > 0.0,
+            "a positive gravity in m/s²",
+        )?;
         if let Some(i) = self.inertia_cg_kgm2 {
-            require(file, "inertia_cg_kgm2", i, i > 0.0, "a positive inertia in kg m²")?;
+            require(
+                file,
+                "inertia_cg_kgm2",
+                i,
+                i > 0.0,
+                "a positive inertia in kg m²",
+            )?;
         }
         Ok(())
     }
@@ -147,8 +195,20 @@ impl PendulumRig {
 
 impl InertiaRig {
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
-        require(file, "radius_m", self.radius_m, self.radius_m > 0.0, "a positive radius in m")?;
-        require(file, "g_mps2", self.g_mps2, self.g_mps2 > 0.0, "a positive gravity in m/s²")
+        require(
+            file,
+            "radius_m",
+            self.radius_m,
+            self.radius_m > 0.0,
+            "a positive radius in m",
+        )?;
+        require(
+            file,
+            "g_mps2",
+            self.g_mps2,
+            self.g_mps2 > 0.0,
+            "a positive gravity in m/s²",
+        )
     }
 }
 
@@ -161,12 +221,19 @@ mod tests {
         let e = parse::<InertiaRig>("r.json", "{\n \"radius_m\": 0.2,\n \"g\": 9.81\n}")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("r.json, line 3") && e.contains("unknown field `g`"), "{e}");
+        assert!(
+            e.contains("r.json, line 3") && e.contains("unknown field `g`"),
+            "{e}"
+        );
     }
 
     #[test]
     fn negative_radius_rejected() {
         let r: InertiaRig = parse("r.json", r#"{"radius_m": -0.2, "g_mps2": 9.81}"#).unwrap();
-        assert!(r.validate("r.json").unwrap_err().to_string().contains("radius_m"));
+        assert!(r
+            .validate("r.json")
+            .unwrap_err()
+            .to_string()
+            .contains("radius_m"));
     }
 }

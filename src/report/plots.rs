@@ -12,7 +12,9 @@ fn err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> String + '_ {
 }
 
 fn range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
     let span = (hi - lo).max(hi.abs() * 1e-3).max(1e-12);
     (lo - pad * span, hi + pad * span)
 }
@@ -28,7 +30,11 @@ pub fn pendulum(red: &PendulumReduction, title: &str, path: &Path) -> PlotResult
         .tests
         .iter()
         .map(|t| t.rolling_resistance_linear)
-        .chain(red.tests.iter().filter_map(|t| t.exact.as_ref().map(|x| x.rolling_resistance)))
+        .chain(
+            red.tests
+                .iter()
+                .filter_map(|t| t.exact.as_ref().map(|x| x.rolling_resistance)),
+        )
         .chain([lo, hi]);
     let (y0, y1) = range(ys, 0.15);
     let n = red.tests.len();
@@ -42,34 +48,55 @@ pub fn pendulum(red: &PendulumReduction, title: &str, path: &Path) -> PlotResult
     chart
         .configure_mesh()
         .x_desc("test")
+        .x_labels(n.min(20))
+        .x_label_formatter(&|v| {
+            let i = v.round() as usize;
+            if (v - i as f64).abs() < 1e-6 && i >= 1 && i <= red.tests.len() {
+                red.tests[i - 1].test.clone()
+            } else {
+                String::new()
+            }
+        })
         .y_desc("rolling resistance f_r")
         .y_label_formatter(&|v| format!("{v:.5}"))
         .draw()
         .map_err(&e)?;
     let band = RGBColor(70, 130, 180);
     chart
-        .draw_series([Rectangle::new([(0.5, lo), (n as f64 + 0.5, hi)], band.mix(0.15).filled())])
+        .draw_series([Rectangle::new(
+            [(0.5, lo), (n as f64 + 0.5, hi)],
+            band.mix(0.15).filled(),
+        )])
         .map_err(&e)?
-        .label(format!("mean ± 95 % (t): {:.5} [{lo:.5}, {hi:.5}]", mean.value))
-        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], band.mix(0.3).filled()));
+        .label(format!(
+            "mean ± 95 % (t): {:.5} [{lo:.5}, {hi:.5}]",
+            mean.value
+        ))
+        .legend(move |(x, y)| {
+            Rectangle::new([(x, y - 5), (x + 15, y + 5)], band.mix(0.3).filled())
+        });
     chart
-        .draw_series(LineSeries::new([(0.5, mean.value), (n as f64 + 0.5, mean.value)], band.stroke_width(2)))
+        .draw_series(LineSeries::new(
+            [(0.5, mean.value), (n as f64 + 0.5, mean.value)],
+            band.stroke_width(2),
+        ))
         .map_err(&e)?;
     chart
-        .draw_series(
-            red.tests
-                .iter()
-                .enumerate()
-                .map(|(i, t)| Circle::new(((i + 1) as f64, t.rolling_resistance_linear), 5, BLACK.filled())),
-        )
+        .draw_series(red.tests.iter().enumerate().map(|(i, t)| {
+            Circle::new(
+                ((i + 1) as f64, t.rolling_resistance_linear),
+                5,
+                BLACK.filled(),
+            )
+        }))
         .map_err(&e)?
         .label("per test, linearised (Eq. 16)")
         .legend(|(x, y)| Circle::new((x + 7, y), 5, BLACK.filled()));
     chart
         .draw_series(red.tests.iter().enumerate().filter_map(|(i, t)| {
-            t.exact
-                .as_ref()
-                .map(|x| TriangleMarker::new(((i + 1) as f64, x.rolling_resistance), 6, RED.filled()))
+            t.exact.as_ref().map(|x| {
+                TriangleMarker::new(((i + 1) as f64, x.rolling_resistance), 6, RED.filled())
+            })
         }))
         .map_err(&e)?
         .label("per test, exact equation of motion (Eq. 13)")
@@ -100,14 +127,18 @@ pub fn inertia_drops(red: &InertiaReduction, path: &Path) -> PlotResult {
     root.fill(&WHITE).map_err(&e)?;
     let n = red.drops.len();
     let (y0, y1) = range(
-        red.drops
-            .iter()
-            .map(|d| d.inertia_kgm2)
-            .chain(red.by_mass.iter().flat_map(|g| [g.mean_kgm2 - g.t_half_width, g.mean_kgm2 + g.t_half_width])),
+        red.drops.iter().map(|d| d.inertia_kgm2).chain(
+            red.by_mass
+                .iter()
+                .flat_map(|g| [g.mean_kgm2 - g.t_half_width, g.mean_kgm2 + g.t_half_width]),
+        ),
         0.1,
     );
     let mut chart = ChartBuilder::on(&root)
-        .caption("Wheel inertia per drop, by falling mass (95 % t-intervals)", ("sans-serif", 20))
+        .caption(
+            "Wheel inertia per drop, by falling mass (95 % t-intervals)",
+            ("sans-serif", 20),
+        )
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(80)
@@ -134,7 +165,11 @@ pub fn inertia_drops(red: &InertiaReduction, path: &Path) -> PlotResult {
         let last = members.last().map(|m| m.0).unwrap_or(start + 1) as f64;
         start = last as usize;
         chart
-            .draw_series(members.iter().map(|&(i, v)| Circle::new((i as f64, v), 4, color.filled())))
+            .draw_series(
+                members
+                    .iter()
+                    .map(|&(i, v)| Circle::new((i as f64, v), 4, color.filled())),
+            )
             .map_err(&e)?
             .label(format!(
                 "{}: {:.5} ± {:.5} (t), report's 1.96·s/√n ± {:.5}",
@@ -143,12 +178,18 @@ pub fn inertia_drops(red: &InertiaReduction, path: &Path) -> PlotResult {
             .legend(move |(x, y)| Circle::new((x + 7, y), 4, color.filled()));
         chart
             .draw_series([Rectangle::new(
-                [(first - 0.4, g.mean_kgm2 - g.t_half_width), (last + 0.4, g.mean_kgm2 + g.t_half_width)],
+                [
+                    (first - 0.4, g.mean_kgm2 - g.t_half_width),
+                    (last + 0.4, g.mean_kgm2 + g.t_half_width),
+                ],
                 color.mix(0.15).filled(),
             )])
             .map_err(&e)?;
         chart
-            .draw_series(LineSeries::new([(first - 0.4, g.mean_kgm2), (last + 0.4, g.mean_kgm2)], color.stroke_width(2)))
+            .draw_series(LineSeries::new(
+                [(first - 0.4, g.mean_kgm2), (last + 0.4, g.mean_kgm2)],
+                color.stroke_width(2),
+            ))
             .map_err(&e)?;
     }
     chart
@@ -176,7 +217,10 @@ pub fn inertia_torque(red: &InertiaReduction, path: &Path) -> PlotResult {
         0.05,
     );
     let mut chart = ChartBuilder::on(&root)
-        .caption("Falling-mass rig: torque against angular acceleration", ("sans-serif", 20))
+        .caption(
+            "Falling-mass rig: torque against angular acceleration",
+            ("sans-serif", 20),
+        )
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(80)
@@ -189,14 +233,21 @@ pub fn inertia_torque(red: &InertiaReduction, path: &Path) -> PlotResult {
         .draw()
         .map_err(&e)?;
     chart
-        .draw_series(red.drops.iter().map(|d| Circle::new((d.alpha_radps2, d.torque_nm), 4, BLACK.filled())))
+        .draw_series(
+            red.drops
+                .iter()
+                .map(|d| Circle::new((d.alpha_radps2, d.torque_nm), 4, BLACK.filled())),
+        )
         .map_err(&e)?
         .label("drops")
         .legend(|(x, y)| Circle::new((x + 7, y), 4, BLACK.filled()));
     let (i, tau) = (red.fit.inertia_kgm2, red.fit.friction_nm);
     chart
         .draw_series(LineSeries::new(
-            [(x0.max(0.0), tau.value + i.value * x0.max(0.0)), (x1, tau.value + i.value * x1)],
+            [
+                (x0.max(0.0), tau.value + i.value * x0.max(0.0)),
+                (x1, tau.value + i.value * x1),
+            ],
             RED.stroke_width(2),
         ))
         .map_err(&e)?

@@ -48,8 +48,14 @@ pub fn markdown(sheet: &Sheet, sheet_path: &str) -> String {
             .ci95
             .map(|[lo, hi]| format!("[{}, {}]", sig(lo, 4), sig(hi, 4)))
             .unwrap_or_else(|| "—".into());
-        let rep = r.report_value.map(|v| sig(v, 4)).unwrap_or_else(|| "—".into());
-        let diff = r.diff_percent.map(|d| format!("{d:+.1}")).unwrap_or_else(|| "—".into());
+        let rep = r
+            .report_value
+            .map(|v| sig(v, 4))
+            .unwrap_or_else(|| "—".into());
+        let diff = r
+            .diff_percent
+            .map(|d| format!("{d:+.1}"))
+            .unwrap_or_else(|| "—".into());
         s.push_str(&format!(
             "| `{}` | {} | {} | {} | {} | {} | {} |\n",
             r.key,
@@ -73,7 +79,14 @@ pub fn markdown(sheet: &Sheet, sheet_path: &str) -> String {
 pub fn csv(sheet: &Sheet) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([
-        "key", "value", "unit", "ci95_low", "ci95_high", "source", "report_value", "diff_percent",
+        "key",
+        "value",
+        "unit",
+        "ci95_low",
+        "ci95_high",
+        "source",
+        "report_value",
+        "diff_percent",
     ])
     .expect("in-memory CSV");
     let opt = |v: Option<f64>| v.map(|x| format!("{x}")).unwrap_or_default();

@@ -29,9 +29,16 @@ pub fn cg(red: &CgReduction, input: &str) -> String {
     let _ = writeln!(
         s,
         "  raised: {} tests, front share φ* = {:.5} (sd {:.5}), total {:.2} kg, tilt θ = {:.2}°",
-        red.raised.n, red.raised.front_share, red.raised.front_share_sd, red.raised.mean_total_kg, red.tilt_deg
+        red.raised.n,
+        red.raised.front_share,
+        red.raised.front_share_sd,
+        red.raised.mean_total_kg,
+        red.tilt_deg
     );
-    let _ = writeln!(s, "  95 % intervals: linear propagation (GUM), Welch–Satterthwaite t");
+    let _ = writeln!(
+        s,
+        "  95 % intervals: linear propagation (GUM), Welch–Satterthwaite t"
+    );
     let rows = [
         ("mass_total", "kg", &red.mass_total_kg),
         ("cg_lf", "m", &red.cg_lf_m),
@@ -62,11 +69,21 @@ pub fn cg(red: &CgReduction, input: &str) -> String {
 pub fn pendulum(red: &PendulumReduction, input: &str, key: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "Rolling resistance by pendulum — {input}");
-    let _ = writeln!(s, "  K = 4r/h = {:.2}° per unit f_r per period (report: 443.34 for r = 236, h = 122 mm)", red.attenuation_factor_deg);
-    let _ = writeln!(s, "  test  start→end   periods  time[s]  period[s]  f_r linear   f_r exact   I_cg[kg m²]");
+    let _ = writeln!(
+        s,
+        "  K = 4r/h = {:.2}° per unit f_r per period (report: 443.34 for r = 236, h = 122 mm)",
+        red.attenuation_factor_deg
+    );
+    let _ = writeln!(
+        s,
+        "  test  start→end   periods  time[s]  period[s]  f_r linear   f_r exact   I_cg[kg m²]"
+    );
     for t in &red.tests {
         let (fe, ie) = match &t.exact {
-            Some(x) => (format!("{:.6}", x.rolling_resistance), format!("{:.4}", x.inertia_cg_kgm2)),
+            Some(x) => (
+                format!("{:.6}", x.rolling_resistance),
+                format!("{:.4}", x.inertia_cg_kgm2),
+            ),
             None => ("—".into(), "—".into()),
         };
         let _ = writeln!(
@@ -95,7 +112,11 @@ pub fn pendulum(red: &PendulumReduction, input: &str, key: &str) -> String {
             );
         }
     }
-    let _ = writeln!(s, "  {key} (linearised, mean, t-interval): {}", est(&red.rolling_resistance, 3));
+    let _ = writeln!(
+        s,
+        "  {key} (linearised, mean, t-interval): {}",
+        est(&red.rolling_resistance, 3)
+    );
     if let Some(e) = &red.rolling_resistance_exact {
         let _ = writeln!(
             s,
@@ -109,7 +130,11 @@ pub fn pendulum(red: &PendulumReduction, input: &str, key: &str) -> String {
             s,
             "  pendulum inertia about its CG: {} kg m² ({})",
             est(i, 3),
-            if red.inertia_inferred { "inferred from the measured periods" } else { "from the rig file" }
+            if red.inertia_inferred {
+                "inferred from the measured periods"
+            } else {
+                "from the rig file"
+            }
         );
     }
     let _ = writeln!(
@@ -131,7 +156,10 @@ pub fn pendulum(red: &PendulumReduction, input: &str, key: &str) -> String {
 pub fn inertia(red: &InertiaReduction, input: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "Wheel inertia by falling mass — {input}");
-    let _ = writeln!(s, "  group     n   mean [kg m²]  sd        95 % t half-width  report-style 1.96·s/√n");
+    let _ = writeln!(
+        s,
+        "  group     n   mean [kg m²]  sd        95 % t half-width  report-style 1.96·s/√n"
+    );
     for g in red.by_mass.iter().chain(red.by_position.iter()) {
         let _ = writeln!(
             s,
@@ -139,7 +167,12 @@ pub fn inertia(red: &InertiaReduction, input: &str) -> String {
             g.label, g.n, g.mean_kgm2, g.sd_kgm2, g.t_half_width, g.report_half_width_1_96
         );
     }
-    let _ = writeln!(s, "  all drops: {} kg m² (t, ν = {})", est(&red.overall, 4), red.overall.dof);
+    let _ = writeln!(
+        s,
+        "  all drops: {} kg m² (t, ν = {})",
+        est(&red.overall, 4),
+        red.overall.dof
+    );
     let _ = writeln!(
         s,
         "  mean of the per-mass means: {:.5} (report: {}); report's 45 g interval ±{} is 1.96·s/√n, the t half-width is ±{:.5}",
@@ -165,6 +198,10 @@ pub fn inertia(red: &InertiaReduction, input: &str) -> String {
         InertiaChoice::DropMean => "the friction moment is not significant, so the mean of all drops (narrower interval)",
         InertiaChoice::FrictionCorrected => "the friction moment is significant, so the friction-corrected fit (the per-drop formula is biased)",
     };
-    let _ = writeln!(s, "  wheel_inertia = {} kg m²: {why}", est(&red.wheel_inertia, 4));
+    let _ = writeln!(
+        s,
+        "  wheel_inertia = {} kg m²: {why}",
+        est(&red.wheel_inertia, 4)
+    );
     s
 }

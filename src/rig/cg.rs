@@ -71,7 +71,9 @@ fn summarise(tests: &[&CgTest], res_kg: f64) -> ConditionSummary {
     let r: Vec<f64> = tests.iter().map(|t| t.rear_kg).collect();
     let shares: Vec<f64> = tests
         .iter()
-        .map(|t| (t.front_left_kg + t.front_right_kg) / (t.front_left_kg + t.front_right_kg + t.rear_kg))
+        .map(|t| {
+            (t.front_left_kg + t.front_right_kg) / (t.front_left_kg + t.front_right_kg + t.rear_kg)
+        })
         .collect();
     let (mfl, mfr, mr) = (mean(&fl), mean(&fr), mean(&r));
     let total = mfl + mfr + mr;
@@ -129,8 +131,14 @@ pub fn report_printed_height(w: f64, l_f: f64, r: f64, w_f_raised: f64, l: f64, 
 }
 
 pub fn reduce(tests: &[CgTest], rig: &CgRig) -> CgReduction {
-    let flat_t: Vec<&CgTest> = tests.iter().filter(|t| t.condition == Condition::Flat).collect();
-    let raised_t: Vec<&CgTest> = tests.iter().filter(|t| t.condition == Condition::Raised).collect();
+    let flat_t: Vec<&CgTest> = tests
+        .iter()
+        .filter(|t| t.condition == Condition::Flat)
+        .collect();
+    let raised_t: Vec<&CgTest> = tests
+        .iter()
+        .filter(|t| t.condition == Condition::Raised)
+        .collect();
     let flat = summarise(&flat_t, rig.scale_resolution_kg);
     let raised = summarise(&raised_t, rig.scale_resolution_kg);
     let (l, p, r) = (rig.wheelbase_m, rig.raise_m, rig.loaded_radius_m);
@@ -154,7 +162,10 @@ pub fn reduce(tests: &[CgTest], rig: &CgRig) -> CgReduction {
         (dh_dl.abs() * u_len, f64::INFINITY),
         (dh_dp.abs() * u_len, f64::INFINITY),
     ];
-    let cg_height_m = combine(cg_height(l, p, r, flat.front_share, raised.front_share), &h_terms);
+    let cg_height_m = combine(
+        cg_height(l, p, r, flat.front_share, raised.front_share),
+        &h_terms,
+    );
 
     // Mass: flat totals plus the shell; scatter of the totals and 3 (+2) rounded readings.
     let totals: Vec<f64> = flat_t
@@ -166,7 +177,10 @@ pub fn reduce(tests: &[CgTest], rig: &CgRig) -> CgReduction {
     let mass = mean(&totals) + shell;
     let mass_terms = [
         (std_dev(&totals) / (totals.len() as f64).sqrt(), nu_flat),
-        (resolution_u(rig.scale_resolution_kg) * n_readings.sqrt(), f64::INFINITY),
+        (
+            resolution_u(rig.scale_resolution_kg) * n_readings.sqrt(),
+            f64::INFINITY,
+        ),
     ];
     let mass_total_kg = combine(mass, &mass_terms);
 
@@ -254,9 +268,13 @@ mod tests {
 
     #[test]
     fn height_formula_by_hand() {
-        // L = 1.41, p = 0.3: θ = asin(0.21277) = 0.21441 rad, tanθ = 0.21777.
-        // φ − φ* = 0.01 → h = 0.236 + 1.41·0.01/0.21777 = 0.236 + 0.064747 = 0.300747.
-        assert_relative_eq!(cg_height(1.41, 0.3, 0.236, 0.66, 0.65), 0.300747, max_relative = 1e-5);
+        // L = 1.41, p = 0.3: θ = asin(0.212766) = 0.214405 rad, tanθ = 0.217752.
+        // φ − φ* = 0.01 → h = 0.236 + 1.41·0.01/0.217752 = 0.236 + 0.064753 = 0.300753.
+        assert_relative_eq!(
+            cg_height(1.41, 0.3, 0.236, 0.66, 0.65),
+            0.300753,
+            max_relative = 1e-5
+        );
         // No load shift → CG at the wheel-centre height.
         assert_relative_eq!(cg_height(1.41, 0.3, 0.236, 0.6, 0.6), 0.236);
     }
@@ -265,13 +283,17 @@ mod tests {
     fn height_formula_against_geometry() {
         // Place a CG at (l_r, h) and compute the raised front load by rigid-body
         // rotation, independently of the closed form.
-        let (l, p, r, l_r, h) = (1.41, 0.3, 0.236, 0.93, 0.26);
+        let (l, p, r, l_r, h): (f64, f64, f64, f64, f64) = (1.41, 0.3, 0.236, 0.93, 0.26);
         let th = (p / l).asin();
         // Vector from the rear wheel centre to the CG, rotated by θ.
         let x_cg = l_r * th.cos() - (h - r) * th.sin();
         let share_raised = x_cg / (l * th.cos());
         let share_flat = l_r / l;
-        assert_relative_eq!(cg_height(l, p, r, share_flat, share_raised), h, max_relative = 1e-12);
+        assert_relative_eq!(
+            cg_height(l, p, r, share_flat, share_raised),
+            h,
+            max_relative = 1e-12
+        );
     }
 
     #[test]
@@ -327,13 +349,25 @@ mod tests {
         ]);
         let red = reduce(&t, &rig());
         // Flat shares: 49.2/74.4, 49.1/74.6 (×2) → mean 0.659216.
-        assert_relative_eq!(red.flat.front_share, (49.2 / 74.4 + 2.0 * 49.1 / 74.6) / 3.0, max_relative = 1e-12);
+        assert_relative_eq!(
+            red.flat.front_share,
+            (49.2 / 74.4 + 2.0 * 49.1 / 74.6) / 3.0,
+            max_relative = 1e-12
+        );
         // Raised shares: 48.7/73.9, 48.4/73.9 (×2).
-        assert_relative_eq!(red.raised.front_share, (48.7 + 2.0 * 48.4) / 3.0 / 73.9, max_relative = 1e-12);
+        assert_relative_eq!(
+            red.raised.front_share,
+            (48.7 + 2.0 * 48.4) / 3.0 / 73.9,
+            max_relative = 1e-12
+        );
         // l_r = 1.41·φ ≈ 0.9295 m, the report's 929 mm (without shell).
         assert_relative_eq!(red.cg_lr_m.value, 0.9295, max_relative = 1e-3);
         assert_relative_eq!(red.cg_lf_m.value, 0.4805, max_relative = 2e-3);
-        assert_relative_eq!(red.mass_total_kg.value, (74.4 + 74.6 * 2.0) / 3.0, max_relative = 1e-12);
+        assert_relative_eq!(
+            red.mass_total_kg.value,
+            (74.4 + 74.6 * 2.0) / 3.0,
+            max_relative = 1e-12
+        );
         // h = 0.236 + 1.41·(0.659216 − 0.656292)/0.21777 ≈ 0.2549 m.
         assert_relative_eq!(red.cg_height_m.value, 0.2549, max_relative = 2e-3);
         // Needing ±10 mm takes a steeper tilt than the 12.3° used.

@@ -86,7 +86,11 @@ fn group(label: String, values: &[f64]) -> GroupSummary {
         n,
         mean_kgm2: mean(values),
         sd_kgm2: sd,
-        t_half_width: if n > 1 { t_quantile((n - 1) as f64, LEVEL) * se } else { 0.0 },
+        t_half_width: if n > 1 {
+            t_quantile((n - 1) as f64, LEVEL) * se
+        } else {
+            0.0
+        },
         report_half_width_1_96: 1.96 * se,
     }
 }
@@ -134,12 +138,20 @@ pub struct InertiaReduction {
     pub wheel_inertia: Estimate,
 }
 
-fn fit_drops(what: &str, drops: &[Drop], rig: &InertiaRig, with_friction: bool, start: &[f64]) -> Result<Fit, FitError> {
+fn fit_drops(
+    what: &str,
+    drops: &[Drop],
+    rig: &InertiaRig,
+    with_friction: bool,
+    start: &[f64],
+) -> Result<Fit, FitError> {
     nonlinear_least_squares(what, start, drops.len(), |b| {
         let tau = if with_friction { b[1] } else { 0.0 };
         DVector::from_iterator(
             drops.len(),
-            drops.iter().map(|d| d.time_s - predicted_time(d, b[0], tau, rig)),
+            drops
+                .iter()
+                .map(|d| d.time_s - predicted_time(d, b[0], tau, rig)),
         )
     })
 }
@@ -171,7 +183,11 @@ pub fn reduce(drops: &[Drop], rig: &InertiaRig) -> Result<InertiaReduction, FitE
     let by_mass: Vec<GroupSummary> = masses
         .iter()
         .map(|&m| {
-            let v: Vec<f64> = results.iter().filter(|d| d.mass_kg == m).map(|d| d.inertia_kgm2).collect();
+            let v: Vec<f64> = results
+                .iter()
+                .filter(|d| d.mass_kg == m)
+                .map(|d| d.inertia_kgm2)
+                .collect();
             group(format!("{} g", m * 1000.0), &v)
         })
         .collect();
@@ -195,7 +211,11 @@ pub fn reduce(drops: &[Drop], rig: &InertiaRig) -> Result<InertiaReduction, FitE
     let ext = fit_drops("friction-corrected inertia fit", drops, rig, true, &start)?;
     let base = fit_drops("frictionless inertia fit", drops, rig, false, &start[..1])?;
     let friction = ext.estimate(1);
-    let t_stat = if friction.std_err > 0.0 { friction.value / friction.std_err } else { 0.0 };
+    let t_stat = if friction.std_err > 0.0 {
+        friction.value / friction.std_err
+    } else {
+        0.0
+    };
     let p_value = t_p_value(t_stat, ext.dof as f64);
     let [lo, hi] = friction.ci95();
     let significant = lo > 0.0 || hi < 0.0;
@@ -204,10 +224,16 @@ pub fn reduce(drops: &[Drop], rig: &InertiaRig) -> Result<InertiaReduction, FitE
     let mut press_base = 0.0;
     let mut press_ext = 0.0;
     for i in 0..drops.len() {
-        let rest: Vec<Drop> = drops.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, d)| d.clone()).collect();
+        let rest: Vec<Drop> = drops
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, d)| d.clone())
+            .collect();
         let e = fit_drops("held-out fit", &rest, rig, true, ext.params.as_slice())?;
         let b = fit_drops("held-out fit", &rest, rig, false, base.params.as_slice())?;
-        press_ext += (drops[i].time_s - predicted_time(&drops[i], e.params[0], e.params[1], rig)).powi(2);
+        press_ext +=
+            (drops[i].time_s - predicted_time(&drops[i], e.params[0], e.params[1], rig)).powi(2);
         press_base += (drops[i].time_s - predicted_time(&drops[i], b.params[0], 0.0, rig)).powi(2);
     }
     let n = drops.len() as f64;
@@ -253,16 +279,34 @@ mod tests {
         // I = 0.045·(9.81/0.61048 − 1)·0.2375² = 0.03825 kg m².
         let a = acceleration(1.0, 1.81);
         assert_relative_eq!(a, 0.610482, max_relative = 1e-5);
-        assert_relative_eq!(drop_inertia(0.045, a, 0.2375, 9.81), 0.03825, max_relative = 2e-4);
+        assert_relative_eq!(
+            drop_inertia(0.045, a, 0.2375, 9.81),
+            0.03825,
+            max_relative = 2e-4
+        );
     }
 
     #[test]
     fn predicted_time_inverts_the_formula() {
-        let rig = InertiaRig { radius_m: 0.2375, g_mps2: 9.81, note: None };
-        let d = Drop { mass_kg: 0.1, drop_m: 1.1, time_s: 0.0, position_deg: None, line: 0 };
+        let rig = InertiaRig {
+            radius_m: 0.2375,
+            g_mps2: 9.81,
+            note: None,
+        };
+        let d = Drop {
+            mass_kg: 0.1,
+            drop_m: 1.1,
+            time_s: 0.0,
+            position_deg: None,
+            line: 0,
+        };
         let t = predicted_time(&d, 0.0404, 0.0, &rig);
         let a = acceleration(1.1, t);
-        assert_relative_eq!(drop_inertia(0.1, a, 0.2375, 9.81), 0.0404, max_relative = 1e-12);
+        assert_relative_eq!(
+            drop_inertia(0.1, a, 0.2375, 9.81),
+            0.0404,
+            max_relative = 1e-12
+        );
         // Friction slows the drop.
         assert!(predicted_time(&d, 0.0404, 0.005, &rig) > t);
     }

@@ -64,7 +64,12 @@ pub struct Decay {
 impl PendulumModel {
     /// Linear-model inertia about the CG from a measured period.
     pub fn inertia_from_period(rig: &PendulumRig, period_s: f64) -> f64 {
-        let (m, r, h, g) = (rig.mass_kg, rig.wheel_radius_m, rig.cg_below_axle_m, rig.g_mps2);
+        let (m, r, h, g) = (
+            rig.mass_kg,
+            rig.wheel_radius_m,
+            rig.cg_below_axle_m,
+            rig.g_mps2,
+        );
         m * g * h * (period_s / (2.0 * PI)).powi(2) - m * (r - h).powi(2)
     }
 
@@ -85,7 +90,10 @@ impl PendulumModel {
         );
         let (sn, cs) = theta.sin_cos();
         let w2 = omega * omega;
-        let num = -m * h * r * sn * w2 - m * g * h * sn - f_r * m * h * r * cs * w2 * s - f_r * m * g * r * s;
+        let num = -m * h * r * sn * w2
+            - m * g * h * sn
+            - f_r * m * h * r * cs * w2 * s
+            - f_r * m * g * r * s;
         let den = i + m * (r * r + h * h) - 2.0 * m * h * r * cs + f_r * m * h * r * sn * s;
         num / den
     }
@@ -109,8 +117,14 @@ impl PendulumModel {
             loop {
                 let f = |th: f64, w: f64| self.accel(th, w, s, f_r);
                 let (k1t, k1w) = (omega, f(theta, omega));
-                let (k2t, k2w) = (omega + 0.5 * dt * k1w, f(theta + 0.5 * dt * k1t, omega + 0.5 * dt * k1w));
-                let (k3t, k3w) = (omega + 0.5 * dt * k2w, f(theta + 0.5 * dt * k2t, omega + 0.5 * dt * k2w));
+                let (k2t, k2w) = (
+                    omega + 0.5 * dt * k1w,
+                    f(theta + 0.5 * dt * k1t, omega + 0.5 * dt * k1w),
+                );
+                let (k3t, k3w) = (
+                    omega + 0.5 * dt * k2w,
+                    f(theta + 0.5 * dt * k2t, omega + 0.5 * dt * k2w),
+                );
                 let (k4t, k4w) = (omega + dt * k3w, f(theta + dt * k3t, omega + dt * k3w));
                 let th1 = theta + dt / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t);
                 let w1 = omega + dt / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w);
@@ -161,17 +175,38 @@ fn at_index(series: &[f64], idx: f64) -> f64 {
     series[i] * (1.0 - frac) + series[i + 1] * frac
 }
 
-/// Bisection on a function decreasing through zero in [lo, hi].
-fn bisect_decreasing(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) > 0.0 {
-            lo = mid;
+/// Root of a function decreasing through zero in [lo, hi], by the Illinois
+/// variant of regula falsi (bracketing like bisection, superlinear like the
+/// secant method): relative tolerance 1e-10 in the argument.
+fn root_decreasing(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let (mut f_lo, mut f_hi) = (f(lo), f(hi));
+    if f_lo <= 0.0 {
+        return lo;
+    }
+    if f_hi >= 0.0 {
+        return hi;
+    }
+    let mut side = 0i8;
+    for _ in 0..100 {
+        let x = (lo * f_hi - hi * f_lo) / (f_hi - f_lo);
+        let fx = f(x);
+        if fx > 0.0 {
+            lo = x;
+            f_lo = fx;
+            if side == 1 {
+                f_hi /= 2.0;
+            }
+            side = 1;
         } else {
-            hi = mid;
+            hi = x;
+            f_hi = fx;
+            if side == -1 {
+                f_lo /= 2.0;
+            }
+            side = -1;
         }
-        if (hi - lo) <= 1e-12 * hi.abs().max(1e-300) {
-            break;
+        if fx == 0.0 || (hi - lo) <= 1e-10 * hi.abs().max(1e-300) {
+            return x;
         }
     }
     0.5 * (lo + hi)
@@ -187,7 +222,11 @@ pub struct ExactTest {
 }
 
 /// Solve f_r (and I when `inertia` is None) so that Eq. 13 reproduces a test.
-pub fn exact_test(test: &PendulumCount, rig: &PendulumRig, f_linear: f64) -> Result<ExactTest, String> {
+pub fn exact_test(
+    test: &PendulumCount,
+    rig: &PendulumRig,
+    f_linear: f64,
+) -> Result<ExactTest, String> {
     let half = 2.0 * test.periods;
     let n_half = half.ceil() as usize;
     let theta0 = test.start_deg.to_radians();
@@ -213,13 +252,16 @@ pub fn exact_test(test: &PendulumCount, rig: &PendulumRig, f_linear: f64) -> Res
         if test.end_deg > 0.0 {
             test.end_deg.to_radians()
         } else {
-            (f * rig.wheel_radius_m / rig.cg_below_axle_m).min(1.0).asin()
+            (f * rig.wheel_radius_m / rig.cg_below_axle_m)
+                .min(1.0)
+                .asin()
         }
     };
     let mut f_r = f_linear;
-    for _ in 0..4 {
+    for _ in 0..8 {
         let model = model_with(inertia);
-        let excess = |f: f64| at_index(&model.decay(theta0, f, n_half).amplitudes_rad, half) - target(f);
+        let excess =
+            |f: f64| at_index(&model.decay(theta0, f, n_half).amplitudes_rad, half) - target(f);
         let mut hi = 3.0 * f_linear.max(1e-6);
         while excess(hi) > 0.0 {
             hi *= 2.0;
@@ -227,7 +269,7 @@ pub fn exact_test(test: &PendulumCount, rig: &PendulumRig, f_linear: f64) -> Res
                 return Err("no rolling resistance below 1 reproduces the count".into());
             }
         }
-        f_r = bisect_decreasing(0.0, hi, excess);
+        f_r = root_decreasing(0.0, hi, excess);
         if rig.inertia_cg_kgm2.is_some() {
             break;
         }
@@ -237,14 +279,25 @@ pub fn exact_test(test: &PendulumCount, rig: &PendulumRig, f_linear: f64) -> Res
         let lo = 1e-9;
         let mut hi_i = 4.0 * inertia;
         if time_short(lo) < 0.0 {
-            return Err("the measured time is shorter than the exact model allows for any inertia".into());
+            return Err(
+                "the measured time is shorter than the exact model allows for any inertia".into(),
+            );
         }
         while time_short(hi_i) > 0.0 {
             hi_i *= 2.0;
         }
-        inertia = bisect_decreasing(lo, hi_i, time_short);
+        let previous = inertia;
+        inertia = root_decreasing(lo, hi_i, time_short);
+        if (inertia - previous).abs() <= 1e-9 * previous {
+            break;
+        }
     }
-    let check = at_index(&model_with(inertia).decay(theta0, f_r, n_half).amplitudes_rad, half);
+    let check = at_index(
+        &model_with(inertia)
+            .decay(theta0, f_r, n_half)
+            .amplitudes_rad,
+        half,
+    );
     Ok(ExactTest {
         inertia_cg_kgm2: inertia,
         rolling_resistance: f_r,
@@ -314,7 +367,10 @@ pub fn reduce(tests: &[PendulumCount], rig: &PendulumRig) -> PendulumReduction {
             }
         })
         .collect();
-    let lin: Vec<f64> = results.iter().map(|r| r.rolling_resistance_linear).collect();
+    let lin: Vec<f64> = results
+        .iter()
+        .map(|r| r.rolling_resistance_linear)
+        .collect();
     let exact: Vec<f64> = results
         .iter()
         .filter_map(|r| r.exact.as_ref().map(|e| e.rolling_resistance))
@@ -388,7 +444,11 @@ mod tests {
     #[test]
     fn attenuation_factor_is_the_reports_443_34() {
         // K = 4·236/122 rad = 7.7377 rad = 443.34°.
-        assert_relative_eq!(attenuation_factor_deg(0.236, 0.122), 443.34, max_relative = 2e-5);
+        assert_relative_eq!(
+            attenuation_factor_deg(0.236, 0.122),
+            443.34,
+            max_relative = 2e-5
+        );
     }
 
     #[test]
@@ -412,7 +472,9 @@ mod tests {
         };
         let f_r = 0.01;
         let (m, r, h, g, i) = (39.45, 0.236, 0.122, 9.81, 0.3);
-        let energy = |th: f64, w: f64| 0.5 * (i + m * (r * r + h * h - 2.0 * r * h * th.cos())) * w * w - m * g * h * th.cos();
+        let energy = |th: f64, w: f64| {
+            0.5 * (i + m * (r * r + h * h - 2.0 * r * h * th.cos())) * w * w - m * g * h * th.cos()
+        };
         // March one half-swing with small Euler-free RK4 steps, accumulating the work.
         let (mut th, mut w, s, dt) = (0.3f64, 0.0f64, -1.0, 1e-5);
         let e0 = energy(th, w);
@@ -422,9 +484,18 @@ mod tests {
             let normal = m * (g + h * th.sin() * a + h * th.cos() * w * w);
             work += f_r * normal * r * (w * dt).abs();
             let (k1t, k1w) = (w, a);
-            let (k2t, k2w) = (w + 0.5 * dt * k1w, model.accel(th + 0.5 * dt * k1t, w + 0.5 * dt * k1w, s, f_r));
-            let (k3t, k3w) = (w + 0.5 * dt * k2w, model.accel(th + 0.5 * dt * k2t, w + 0.5 * dt * k2w, s, f_r));
-            let (k4t, k4w) = (w + dt * k3w, model.accel(th + dt * k3t, w + dt * k3w, s, f_r));
+            let (k2t, k2w) = (
+                w + 0.5 * dt * k1w,
+                model.accel(th + 0.5 * dt * k1t, w + 0.5 * dt * k1w, s, f_r),
+            );
+            let (k3t, k3w) = (
+                w + 0.5 * dt * k2w,
+                model.accel(th + 0.5 * dt * k2t, w + 0.5 * dt * k2w, s, f_r),
+            );
+            let (k4t, k4w) = (
+                w + dt * k3w,
+                model.accel(th + dt * k3t, w + dt * k3w, s, f_r),
+            );
             th += dt / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t);
             w += dt / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w);
         }

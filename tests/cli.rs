@@ -1,0 +1,348 @@
+//! The command line as a user runs it: success, JSON shape, sheet updates
+//! that touch only their own keys, and every failure message — with the sheet
+//! left byte-for-byte unchanged.
+
+use assert_cmd::Command;
+use clap::CommandFactory;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+struct Sandbox {
+    dir: tempfile::TempDir,
+}
+
+impl Sandbox {
+    fn new() -> Sandbox {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::copy(
+            Path::new(ROOT).join("data/vera-data.json"),
+            dir.path().join("vera-data.json"),
+        )
+        .unwrap();
+        Sandbox { dir }
+    }
+    fn sheet(&self) -> PathBuf {
+        self.dir.path().join("vera-data.json")
+    }
+    fn reports(&self) -> PathBuf {
+        self.dir.path().join("reports")
+    }
+    fn sheet_bytes(&self) -> Vec<u8> {
+        std::fs::read(self.sheet()).unwrap()
+    }
+    fn sheet_json(&self) -> Value {
+        serde_json::from_slice(&self.sheet_bytes()).unwrap()
+    }
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+    fn cmd(&self, args: &[&str]) -> Command {
+        let mut c = Command::cargo_bin("vera-rig").unwrap();
+        c.current_dir(ROOT)
+            .args(args)
+            .arg("--data")
+            .arg(self.sheet())
+            .arg("--reports")
+            .arg(self.reports());
+        c
+    }
+    fn json(&self, args: &[&str]) -> Value {
+        let out = self
+            .cmd(args)
+            .arg("--json")
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        serde_json::from_slice(&out).expect("stdout is one JSON object")
+    }
+}
+
+#[test]
+fn cli_definition_is_consistent() {
+    vera_rig::cli::Cli::command().debug_assert();
+}
+
+fn assert_param(out: &Value, key: &str, value: f64, rel: f64) {
+    let p = &out["parameters"][key];
+    let v = p["value"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {out}"));
+    assert!(
+        (v - value).abs() <= rel * value.abs(),
+        "{key} = {v}, expected {value}"
+    );
+    let ci = p["ci95"].as_array().expect("an interval");
+    let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    assert!(lo < v && v < hi, "{key}: {v} outside [{lo}, {hi}]");
+    assert!(p["unit"].is_string());
+}
+
+/// Every key except `own` is unchanged between the two sheets.
+fn assert_only_own_keys_changed(before: &Value, after: &Value, own: &[&str]) {
+    let (b, a) = (
+        before["parameters"].as_object().unwrap(),
+        after["parameters"].as_object().unwrap(),
+    );
+    for (k, v) in b {
+        if !own.contains(&k.as_str()) {
+            assert_eq!(a.get(k), Some(v), "{k} was changed");
+        }
+    }
+    for k in a.keys() {
+        assert!(
+            b.contains_key(k) || own.contains(&k.as_str()),
+            "{k} appeared"
+        );
+    }
+    assert_eq!(before["extensions"], after["extensions"]);
+}
+
+#[test]
+fn pendulum_asphalt_writes_0_00242_with_t_interval() {
+    let sb = Sandbox::new();
+    let before = sb.sheet_json();
+    let out = sb.json(&["pendulum", "data/asphalt.csv"]);
+    assert_eq!(out["command"], "pendulum");
+    assert_param(&out, "rolling_resistance", 0.00242, 2e-3);
+    let after = sb.sheet_json();
+    let p = &after["parameters"]["rolling_resistance"];
+    assert_eq!(p["source"]["kind"], "measured");
+    assert_eq!(p["source"]["rig"], "pendulum");
+    assert_eq!(p["source"]["method"], "coulomb-decrement");
+    assert_eq!(p["source"]["n"], 6);
+    assert_only_own_keys_changed(
+        &before,
+        &after,
+        &["rolling_resistance", "rolling_resistance_exact"],
+    );
+    assert!(sb.reports().join("pendulum-asphalt.svg").exists());
+}
+
+#[test]
+fn inertia_and_cg_print_their_keys_and_touch_only_them() {
+    let sb = Sandbox::new();
+    let before = sb.sheet_json();
+    let out = sb.json(&["inertia"]);
+    assert_param(&out, "wheel_inertia", 0.04036, 1e-3);
+    assert!(out["parameters"]["inertia_rig_friction"]["ci95"].is_array());
+    assert_eq!(
+        out["diagnosis"]["effects"].as_array().unwrap().len(),
+        0,
+        "no friction in the report's drops"
+    );
+    assert!(out["diagnosis"]["heldout"]["baseline_rmse"].is_number());
+    let mid = sb.sheet_json();
+    assert_only_own_keys_changed(&before, &mid, &["wheel_inertia", "inertia_rig_friction"]);
+    assert!(sb.reports().join("inertia-drops.svg").exists());
+    assert!(sb.reports().join("inertia-torque.svg").exists());
+
+    let out = sb.json(&["cg"]);
+    for (k, v) in [
+        ("mass_total", 80.6),
+        ("cg_lf", 0.4844),
+        ("cg_lr", 0.9256),
+        ("cg_height", 0.2549),
+    ] {
+        assert_param(&out, k, v, 3e-3);
+    }
+    assert_eq!(out["report"]["cg_height"]["value"], 0.223);
+    let after = sb.sheet_json();
+    assert_only_own_keys_changed(&mid, &after, &["mass_total", "cg_lf", "cg_lr", "cg_height"]);
+}
+
+#[test]
+fn dry_run_writes_nothing() {
+    let sb = Sandbox::new();
+    let before = sb.sheet_bytes();
+    let out = sb.json(&["inertia", "--dry-run"]);
+    assert_eq!(out["dry_run"], true);
+    assert_eq!(sb.sheet_bytes(), before);
+    assert!(!sb.reports().exists());
+}
+
+#[test]
+fn text_output_names_the_reports_value() {
+    let sb = Sandbox::new();
+    let out = sb
+        .cmd(&["cg", "--dry-run"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let text = String::from_utf8(out).unwrap();
+    assert!(
+        text.contains("cg_height") && text.contains("0.2230"),
+        "{text}"
+    );
+    assert!(text.contains("±10 mm"), "{text}");
+}
+
+#[test]
+fn sheet_writes_markdown_and_csv_with_report_values() {
+    let sb = Sandbox::new();
+    sb.cmd(&["pendulum"]).assert().success();
+    sb.cmd(&["sheet"]).assert().success();
+    let md = std::fs::read_to_string(sb.reports().join("vera-data.md")).unwrap();
+    let csv = std::fs::read_to_string(sb.reports().join("vera-data.csv")).unwrap();
+    // The measured 0.00242 beside the report's model value 0.0019: +27 %.
+    let line = md
+        .lines()
+        .find(|l| l.starts_with("| `rolling_resistance` "))
+        .unwrap();
+    assert!(
+        line.contains("0.002423") && line.contains("0.001900") && line.contains("+27.5"),
+        "{line}"
+    );
+    assert!(csv
+        .lines()
+        .next()
+        .unwrap()
+        .starts_with("key,value,unit,ci95_low,ci95_high,source,report_value,diff_percent"));
+    let n_params = sb.sheet_json()["parameters"].as_object().unwrap().len();
+    assert_eq!(csv.lines().count(), n_params + 1);
+}
+
+#[test]
+fn concurrent_runs_all_land() {
+    let sb = Sandbox::new();
+    let children: Vec<_> = [vec!["cg"], vec!["pendulum"], vec!["inertia"]]
+        .into_iter()
+        .map(|args| {
+            std::process::Command::new(assert_cmd::cargo::cargo_bin("vera-rig"))
+                .current_dir(ROOT)
+                .args(&args)
+                .arg("--data")
+                .arg(sb.sheet())
+                .arg("--reports")
+                .arg(sb.reports())
+                .stdout(std::process::Stdio::null())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for mut c in children {
+        assert!(c.wait().unwrap().success());
+    }
+    let s = sb.sheet_json();
+    for k in ["cg_height", "rolling_resistance", "wheel_inertia"] {
+        assert_eq!(s["parameters"][k]["source"]["kind"], "measured", "{k} lost");
+    }
+}
+
+/// Run a failing command; the message must contain every `needle`, and the sheet must be unchanged.
+fn fails_with(sb: &Sandbox, args: &[&str], needles: &[&str]) {
+    let before = sb.sheet_bytes();
+    let out = sb.cmd(args).assert().failure().get_output().clone();
+    let err = String::from_utf8(out.stderr).unwrap();
+    for n in needles {
+        assert!(err.contains(n), "expected `{n}` in: {err}");
+    }
+    assert!(out.stdout.is_empty() || !args.contains(&"--json"));
+    assert_eq!(sb.sheet_bytes(), before, "the sheet changed");
+}
+
+#[test]
+fn bad_inputs_fail_clearly_and_keep_the_sheet() {
+    let sb = Sandbox::new();
+    let hdr = "test,start_deg,end_deg,periods,time_s\n";
+    let f = sb.write("nine.csv", &format!("{hdr}1,20,10,nine,8.4\n2,20,10,9,8\n"));
+    fails_with(
+        &sb,
+        &["pendulum", f.to_str().unwrap()],
+        &["nine.csv", "line 2", "column 4", "`periods`", "nine"],
+    );
+    let f = sb.write("nan.csv", &format!("{hdr}1,20,10,9,8\n2,20,10,9,NaN\n"));
+    fails_with(
+        &sb,
+        &["pendulum", f.to_str().unwrap(), "--json"],
+        &["nan.csv", "line 3", "column 5", "finite"],
+    );
+    let f = sb.write("one.csv", &format!("{hdr}1,20,10,9,8\n"));
+    fails_with(
+        &sb,
+        &["pendulum", f.to_str().unwrap()],
+        &["one.csv", "at least 2"],
+    );
+    let f = sb.write("nocol.csv", "test,start_deg,periods,time_s\n1,20,9,8\n");
+    fails_with(
+        &sb,
+        &["pendulum", f.to_str().unwrap()],
+        &["nocol.csv", "line 1", "missing column `end_deg`"],
+    );
+    fails_with(
+        &sb,
+        &["pendulum", "/no/such/file.csv"],
+        &["/no/such/file.csv", "cannot read"],
+    );
+
+    let hdr = "test,condition,front_left_kg,front_right_kg,rear_kg\n";
+    let f = sb.write(
+        "cond.csv",
+        &format!("{hdr}1,flat,24,24,25\n2,level,24,24,25\n"),
+    );
+    fails_with(
+        &sb,
+        &["cg", f.to_str().unwrap()],
+        &["cond.csv", "line 3", "column 2", "`flat` or `raised`"],
+    );
+    let f = sb.write(
+        "neg.csv",
+        &format!("{hdr}1,flat,24,24,25\n2,flat,24,-24,25\n3,raised,24,24,25\n4,raised,24,24,25\n"),
+    );
+    fails_with(
+        &sb,
+        &["cg", f.to_str().unwrap()],
+        &["neg.csv", "line 3", "column 4", "positive"],
+    );
+
+    let f = sb.write(
+        "t.csv",
+        "mass_kg,drop_m,time_s\n0.045,1,1.8\n0.045,1,-1.9\n0.045,1,1.7\n",
+    );
+    fails_with(
+        &sb,
+        &["inertia", f.to_str().unwrap()],
+        &["t.csv", "line 3", "column 3"],
+    );
+    let f = sb.write(
+        "m.csv",
+        "mass_kg,drop_m,time_s\n-0.045,1,1.8\n0.045,1,1.9\n0.045,1,1.7\n",
+    );
+    fails_with(
+        &sb,
+        &["inertia", f.to_str().unwrap()],
+        &["m.csv", "line 2", "column 1", "positive"],
+    );
+    let f = sb.write(
+        "few.csv",
+        "mass_kg,drop_m,time_s\n0.045,1,1.8\n0.075,1.1,1.5\n",
+    );
+    fails_with(
+        &sb,
+        &["inertia", f.to_str().unwrap()],
+        &["few.csv", "at least 3"],
+    );
+
+    let r = sb.write("rig.json", "{\"radius_m\": 0.2375, \"gravity\": 9.81}");
+    fails_with(
+        &sb,
+        &["inertia", "--rig", r.to_str().unwrap()],
+        &["rig.json", "line 1", "unknown field `gravity`"],
+    );
+}
+
+#[test]
+fn broken_sheet_is_reported_and_left_alone() {
+    let sb = Sandbox::new();
+    std::fs::write(sb.sheet(), "{\"schema\": 1,\n \"parameters\": [\n").unwrap();
+    fails_with(&sb, &["pendulum"], &["vera-data.json", "line 2"]);
+    // Nothing else was written either: the sheet is checked before the plots.
+    assert!(!sb.reports().exists());
+}
