@@ -67,4 +67,7 @@ pub enum Command {
     },
     /// Write the parameter sheet as reports/vera-data.md and reports/vera-data.csv.
     Sheet,
+    /// The main job: every bundled rig reduced, plots, the sheet with the results, in reports/.
+    /// Leaves the sheet file itself unchanged.
+    Report,
 }

@@ -46,6 +46,8 @@ pub const REPORT_VALUES: &[ReportValue] = &[
     rv!("wheel_thickness", 0.040, "m", "appendix 7"),
     rv!("tyre_pressure_bar", 5.0, "bar", "appendix 7 and 8"),
     rv!("rolling_resistance", 0.0019, "1", "appendix 8 (the value the model used; appendix 7 gives 0.0024)"),
+    rv!("rolling_resistance_light", 0.001608, "1", "appendix 3 (pendulum with the lower bar removed)"),
+    rv!("rolling_resistance_wet", 0.0006, "1", "section C.3 d (wet tests until stop, \"about 0.0006\", discarded)"),
     rv!("wheel_inertia", 0.0404, "kg m2", "appendix 7 and 8 (section C.4: front wheel 0.04036)"),
     rv!("rear_wheel_inertia", 0.04039, "kg m2", "section C.4 c (front wheel plus 0.00003 of the one-way clutch part)"),
     rv!("bearing_moment", 0.000265, "N m", "section E.1 c (average bearing moment of the spin-down tests)"),

@@ -346,3 +346,83 @@ fn broken_sheet_is_reported_and_left_alone() {
     // Nothing else was written either: the sheet is checked before the plots.
     assert!(!sb.reports().exists());
 }
+
+#[test]
+fn report_writes_everything_and_leaves_the_sheet() {
+    let sb = Sandbox::new();
+    let before = sb.sheet_bytes();
+    let out = sb.json(&["report"]);
+    assert_eq!(out["command"], "report");
+    assert_param(&out, "rolling_resistance", 0.00242, 2e-3);
+    assert_param(&out, "rolling_resistance_light", 0.00161, 3e-3);
+    assert_param(&out, "wheel_inertia", 0.04036, 1e-3);
+    assert_param(&out, "cg_height", 0.2549, 3e-3);
+    assert_eq!(sb.sheet_bytes(), before, "report must not change the sheet");
+    for f in [
+        "README.md",
+        "vera-data.md",
+        "vera-data.csv",
+        "pendulum-asphalt.svg",
+        "pendulum-asphalt-light.svg",
+        "pendulum-wet.svg",
+        "inertia-drops.svg",
+        "inertia-torque.svg",
+    ] {
+        assert!(sb.reports().join(f).exists(), "{f} not written");
+    }
+    let md = std::fs::read_to_string(sb.reports().join("vera-data.md")).unwrap();
+    assert!(md.contains("| `cg_height` | 0.2549 |"), "{md}");
+}
+
+#[test]
+fn seed_sheet_has_every_contract_key_and_the_reports_values() {
+    let sheet = vera_rig::sheet::Sheet::read(&Path::new(ROOT).join("data/vera-data.json")).unwrap();
+    for k in [
+        "mass_total",
+        "wheelbase",
+        "track_width",
+        "cg_lf",
+        "cg_lr",
+        "cg_height",
+        "pressure_centre_height",
+        "wheel_radius",
+        "wheel_mass",
+        "wheel_inertia",
+        "rolling_resistance",
+        "bearing_moment",
+        "wheel_aero_coefficient",
+        "owc_moment",
+        "drag_coefficient",
+        "frontal_area",
+        "air_density",
+        "gear_ratio",
+        "transmission_efficiency",
+        "coastdown_drag_coefficient",
+        "coastdown_rolling_resistance",
+        "inertia_rig_friction",
+    ] {
+        assert!(
+            sheet.get(k).is_some(),
+            "contract key {k} missing from the seed"
+        );
+    }
+    for (k, p) in &sheet.parameters {
+        use vera_rig::sheet::SourceKind;
+        match p.source.kind {
+            SourceKind::Report => {
+                let r = vera_rig::reference::report_value(k)
+                    .unwrap_or_else(|| panic!("{k}: no reference"));
+                assert_eq!(p.value, r.value, "{k}");
+                assert_eq!(p.source.where_.as_deref(), Some(r.where_), "{k}");
+            }
+            SourceKind::Assumed => assert!(p.source.note.is_some(), "{k}: assumed without a note"),
+            other => panic!("{k}: the seed holds only report and assumed values, found {other:?}"),
+        }
+    }
+    // Where the appendices disagree, the model's value is kept and the other noted.
+    let rr = sheet.get("rolling_resistance").unwrap();
+    assert_eq!(rr.value, 0.0019);
+    assert!(rr.source.note.as_deref().unwrap().contains("0.0024"));
+    let fuel = sheet.get("engine_start_fuel_l").unwrap();
+    assert!(fuel.source.note.as_deref().unwrap().contains("2.7e-6"));
+}
