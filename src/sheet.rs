@@ -360,3 +360,33 @@ mod tests {
         assert!(e.contains("schema 2"), "{e}");
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Writing and reading a sheet keeps every value, interval and unknown field.
+        #[test]
+        fn round_trip(values in proptest::collection::vec((-1e6f64..1e6, 0f64..10.0), 1..20), tag in "[a-z]{1,8}") {
+            let mut parameters = IndexMap::new();
+            for (i, (v, w)) in values.iter().enumerate() {
+                let mut extra = Map::new();
+                extra.insert("tool_field".into(), Value::String(tag.clone()));
+                parameters.insert(format!("k{i}"), Parameter {
+                    value: *v,
+                    unit: "m".into(),
+                    ci95: if i % 2 == 0 { Some([v - w, v + w]) } else { None },
+                    source: Source::measured("cg", "x.csv", "m", i),
+                    extra,
+                });
+            }
+            let mut extra = Map::new();
+            extra.insert("other".into(), Value::String(tag.clone()));
+            let sheet = Sheet { schema: 1, parameters, extensions: vec![Value::String(tag)], extra };
+            let back = Sheet::parse("s.json", &sheet.to_json_text()).unwrap();
+            prop_assert_eq!(back, sheet);
+        }
+    }
+}

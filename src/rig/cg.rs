@@ -374,3 +374,22 @@ mod tests {
         assert!(red.tilt_for_10mm_deg.unwrap() > red.tilt_deg);
     }
 }
+
+#[cfg(test)]
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// For any CG position and any tilt, the raised load computed by rigid-body
+        /// rotation gives back the height exactly.
+        #[test]
+        fn height_round_trip(l_r in 0.3f64..1.2, h in 0.15f64..0.6, p in 0.05f64..0.9) {
+            let (l, r) = (1.41, 0.236);
+            let th = (p / l).asin();
+            let x_cg = l_r * th.cos() - (h - r) * th.sin();
+            let h_back = cg_height(l, p, r, l_r / l, x_cg / (l * th.cos()));
+            prop_assert!((h_back - h).abs() < 1e-12);
+        }
+    }
+}
