@@ -295,6 +295,276 @@ pub fn run_inertia(file: &Path, rig_path: &Path) -> Result<Outcome> {
     })
 }
 
+/// A sheet value as an estimate: its stored standard uncertainty and dof, or
+/// the interval's half-width over 1.96, or no uncertainty when it has none.
+pub fn sheet_estimate(sheet: &Sheet, key: &str) -> Option<Estimate> {
+    let p = sheet.get(key)?;
+    let std_err = p
+        .extra
+        .get("std_uncertainty")
+        .and_then(Value::as_f64)
+        .or_else(|| p.ci95.map(|[lo, hi]| (hi - lo) / (2.0 * 1.96)))
+        .unwrap_or(0.0);
+    let dof = p
+        .extra
+        .get("dof")
+        .and_then(Value::as_f64)
+        .unwrap_or(f64::INFINITY);
+    Some(Estimate {
+        value: p.value,
+        std_err,
+        dof,
+    })
+}
+
+/// Combine an estimate with a relative type-B uncertainty (e.g. from the inertia).
+fn with_relative(e: Estimate, rel: f64, rel_dof: f64) -> Estimate {
+    let extra = e.value.abs() * rel;
+    let u = e.std_err.hypot(extra);
+    Estimate {
+        value: e.value,
+        std_err: u,
+        dof: crate::fit::welch_satterthwaite(&[(e.std_err, e.dof), (extra, rel_dof)]),
+    }
+}
+
+/// The free-wheel result an OWC reduction differences against.
+pub struct FreeWheel {
+    pub bearing: Estimate,
+    pub aero: Estimate,
+    pub from: String,
+}
+
+fn diagnosis_json(out: &crate::diagnose::Outcome) -> Value {
+    let mut d = serde_json::to_value(&out.diagnosis).expect("serialisable");
+    if let Value::Object(m) = &mut d {
+        m.insert(
+            "residual_tests".into(),
+            json!({"baseline": out.baseline_tests, "extended": out.extended_tests}),
+        );
+        m.insert("trials".into(), json!(out.trials));
+    }
+    d
+}
+
+/// Reduce a spin-down file. `free` is required with `with_owc`.
+pub fn run_spindown(
+    file: &Path,
+    rig_path: &Path,
+    sheet: &Sheet,
+    with_owc: bool,
+    free: Option<FreeWheel>,
+) -> Result<Outcome> {
+    use crate::rig::spindown as sd;
+    let rig: rigfile::SpindownRig = rigfile::read(rig_path)?;
+    rig.validate(&display(rig_path))?;
+    let trace = measurements::read_speed_trace(file, true)?;
+    let input = display(file);
+    let inertia = match rig.wheel_inertia_kgm2 {
+        Some(i) => Estimate {
+            value: i,
+            std_err: 0.0,
+            dof: f64::INFINITY,
+        },
+        None => sheet_estimate(sheet, "wheel_inertia").with_context(|| {
+            format!(
+                "{}: no wheel_inertia_kgm2 in the rig and no wheel_inertia in the sheet",
+                display(rig_path)
+            )
+        })?,
+    };
+    let rel_i = inertia.std_err / inertia.value;
+    let mut runs = trace.runs.clone();
+    if trace.unit != measurements::SpeedUnit::RadPerS {
+        for r in &mut runs {
+            for v in &mut r.value {
+                *v /= rig.wheel_radius_m;
+            }
+        }
+    }
+    let data = sd::SpinData {
+        runs,
+        inertia_kgm2: inertia.value,
+    };
+    let diag =
+        crate::diagnose::diagnose(&data, None).with_context(|| format!("fitting {input}"))?;
+    let ext = &diag.extended;
+    let cov_est = |i: usize| Estimate {
+        value: ext.params[i],
+        std_err: ext.std_err(i),
+        dof: ext.dof() as f64,
+    };
+    // B and C scale with the inertia: its uncertainty adds as a relative term.
+    let constant = with_relative(cov_est(0), rel_i, inertia.dof);
+    let aero = with_relative(cov_est(1), rel_i, inertia.dof);
+    let linear = ext
+        .index_of(0)
+        .map(|i| with_relative(cov_est(i), rel_i, inertia.dof));
+    let method1 = sd::energy_method(&data, constant.value)
+        .with_context(|| format!("energy method on {input}"))?;
+    let n = data.runs.len();
+    let mut up = IndexMap::new();
+    let (bearing_for_split, owc_value) = match (&free, with_owc) {
+        (Some(fw), true) => (fw.bearing.value, constant.value - fw.bearing.value),
+        _ => (constant.value, 0.0),
+    };
+    let splits: Vec<sd::EnergySplit> = data
+        .runs
+        .iter()
+        .zip(&ext.nuisance)
+        .map(|(r, nu)| {
+            sd::energy_split(
+                r,
+                nu[0],
+                inertia.value,
+                bearing_for_split,
+                owc_value,
+                aero.value,
+                linear.map(|l| l.value).unwrap_or(0.0),
+            )
+        })
+        .collect();
+    let method2_name = if linear.is_some() {
+        "spin-down, integrated fit of I·dω/dt = −(B + b·ω + C·ω²) (speed-linear found)"
+    } else {
+        "spin-down, integrated fit of I·dω/dt = −(B + C·ω²)"
+    };
+    let mut details = json!({
+        "inertia_kgm2": inertia,
+        "method2": {"constant_nm": constant, "wheel_aero_coefficient": aero, "speed_linear_nms": linear,
+                    "rmse_radps": ext.rmse(), "runs": n},
+        "method1": method1,
+        "energy_split": splits,
+    });
+    let owc_estimate;
+    if with_owc {
+        let fw = free.context("--with-owc needs the free-wheel result: run `vera-rig spindown` first, or pass --free FILE")?;
+        let m = constant.value - fw.bearing.value;
+        let u = constant.std_err.hypot(fw.bearing.std_err);
+        let dof = crate::fit::welch_satterthwaite(&[
+            (constant.std_err, constant.dof),
+            (fw.bearing.std_err, fw.bearing.dof),
+        ]);
+        let owc = Estimate {
+            value: m,
+            std_err: u,
+            dof,
+        };
+        owc_estimate = Some(owc);
+        let per_run = sd::energy_owc_per_run(&data, fw.bearing.value, fw.aero.value);
+        details["owc"] = json!({
+            "method2_nm": owc,
+            "method1_per_run_nm": per_run,
+            "method1_nm": sd::owc_energy_estimate(&per_run),
+            "free_from": fw.from,
+            "free_bearing_nm": fw.bearing,
+            "free_wheel_aero_coefficient": fw.aero,
+            "aero_with_owc_vs_free": (aero.value - fw.aero.value) / fw.aero.value,
+            "report": {"method1": 0.00361, "method2": 0.00335},
+        });
+        up.insert(
+            "owc_moment".into(),
+            parameter(
+                &owc,
+                "N m",
+                Source::measured(
+                    "spindown",
+                    &input,
+                    "spin-down with OWC minus free wheel, integrated fits (method 2)",
+                    n,
+                ),
+            ),
+        );
+    } else {
+        owc_estimate = None;
+        let load = rig
+            .bearing_load_n
+            .or_else(|| {
+                sheet
+                    .get("wheel_mass")
+                    .map(|p| p.value * crate::units::G_MPS2)
+            })
+            .unwrap_or(0.0);
+        let skf = sd::skf_moment(rig.bearing_mu, rig.bearing_bore_m, load);
+        details["skf"] = json!({"mu": rig.bearing_mu, "bore_m": rig.bearing_bore_m, "radial_load_n": load,
+                                "moment_nm": skf, "measured_over_skf": constant.value / skf});
+        up.insert(
+            "bearing_moment".into(),
+            parameter(
+                &constant,
+                "N m",
+                Source::measured("spindown", &input, method2_name, n),
+            ),
+        );
+        up.insert(
+            "wheel_aero_coefficient".into(),
+            parameter(
+                &aero,
+                "N m s2",
+                Source::measured("spindown", &input, method2_name, n),
+            ),
+        );
+    }
+    let json = json!({
+        "command": "spindown",
+        "input": input,
+        "rig": display(rig_path),
+        "with_owc": with_owc,
+        "parameters": parameters_json(&up),
+        "report": report_json(up.keys().cloned()),
+        "diagnosis": diagnosis_json(&diag),
+        "details": details,
+    });
+    let text = text::spindown(&json, &diag, with_owc, owc_estimate.as_ref());
+    let stem = if with_owc {
+        "spindown-owc"
+    } else {
+        "spindown-free"
+    };
+    let (d1, diag1) = (data.clone(), diag.clone());
+    let m1 = (
+        method1.constant_nm.value,
+        method1.wheel_aero_coefficient.value,
+    );
+    let (d2, diag2, d3, diag3) = (data.clone(), diag.clone(), data.clone(), diag.clone());
+    let splits2 = splits.clone();
+    Ok(Outcome {
+        text,
+        json,
+        updates: up,
+        plots: vec![
+            (
+                format!("{stem}-omega.svg"),
+                Box::new(move |p: &Path| plots::spindown_omega(&d1, &diag1, m1, p)),
+            ),
+            (
+                format!("{stem}-moment.svg"),
+                Box::new(move |p: &Path| plots::spindown_moment(&d2, &diag2, p)),
+            ),
+            (
+                format!("{stem}-energy.svg"),
+                Box::new(move |p: &Path| plots::energy_bars(&splits2, p)),
+            ),
+            (
+                format!("{stem}-residuals.svg"),
+                Box::new(move |p: &Path| {
+                    let times: Vec<Vec<f64>> = d3.runs.iter().map(|r| r.t_s.clone()).collect();
+                    let speeds: Vec<Vec<f64>> = d3.runs.iter().map(|r| r.value.clone()).collect();
+                    plots::residuals(
+                        &diag3,
+                        &times,
+                        &speeds,
+                        "ω residual [rad/s]",
+                        "ω [rad/s]",
+                        p,
+                    )
+                }),
+            ),
+        ],
+        files: vec![],
+    })
+}
+
 pub fn run_sheet(data: &Path) -> Result<Outcome> {
     let sheet = Sheet::read(data)?;
     let path = display(data);
@@ -310,6 +580,43 @@ pub fn run_sheet(data: &Path) -> Result<Outcome> {
         updates: IndexMap::new(),
         plots: vec![],
         files: vec![("vera-data.md".into(), md), ("vera-data.csv".into(), csv)],
+    })
+}
+
+fn free_from_updates(up: &IndexMap<String, Parameter>, from: &str) -> Result<FreeWheel> {
+    let est = |k: &str| -> Result<Estimate> {
+        let p = up
+            .get(k)
+            .with_context(|| format!("{from}: the free-wheel reduction gave no {k}"))?;
+        Ok(Estimate {
+            value: p.value,
+            std_err: p
+                .extra
+                .get("std_uncertainty")
+                .and_then(Value::as_f64)
+                .unwrap_or(0.0),
+            dof: p
+                .extra
+                .get("dof")
+                .and_then(Value::as_f64)
+                .unwrap_or(f64::INFINITY),
+        })
+    };
+    Ok(FreeWheel {
+        bearing: est("bearing_moment")?,
+        aero: est("wheel_aero_coefficient")?,
+        from: from.into(),
+    })
+}
+
+fn free_from_sheet(sheet: &Sheet, from: &str) -> Result<FreeWheel> {
+    let get = |k: &str| {
+        sheet_estimate(sheet, k).with_context(|| format!("{from}: no {k} in the sheet; run `vera-rig spindown` on free-wheel runs first, or pass --free FILE"))
+    };
+    Ok(FreeWheel {
+        bearing: get("bearing_moment")?,
+        aero: get("wheel_aero_coefficient")?,
+        from: format!("{from} (sheet)"),
     })
 }
 
@@ -425,6 +732,32 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Cg { file, rig } => run_cg(file, rig),
         Command::Pendulum { file, rig, key } => run_pendulum(file, rig, key),
         Command::Inertia { file, rig } => run_inertia(file, rig),
+        Command::Spindown {
+            file,
+            rig,
+            with_owc,
+            free,
+        } => {
+            let sheet = Sheet::read(&common.data)?;
+            let default = if *with_owc {
+                "data/spindown-owc.csv"
+            } else {
+                "data/spindown-free.csv"
+            };
+            let file = file.clone().unwrap_or_else(|| PathBuf::from(default));
+            let free_wheel = if *with_owc {
+                Some(match free {
+                    Some(f) => {
+                        let out = run_spindown(f, rig, &sheet, false, None)?;
+                        free_from_updates(&out.updates, &display(f))?
+                    }
+                    None => free_from_sheet(&sheet, &display(&common.data))?,
+                })
+            } else {
+                None
+            };
+            run_spindown(&file, rig, &sheet, *with_owc, free_wheel)
+        }
         Command::Sheet => run_sheet(&common.data),
         Command::Report => run_report(&common.data),
     }?;

@@ -65,6 +65,21 @@ pub enum Command {
         #[arg(long, default_value = "rigs/inertia.json")]
         rig: PathBuf,
     },
+    /// Wheel bearing, aero and one-way clutch moments by spin-down (both report methods).
+    Spindown {
+        /// Speed traces (run,t_s,speed_kmh or omega_radps); default data/spindown-free.csv,
+        /// or data/spindown-owc.csv with --with-owc.
+        file: Option<PathBuf>,
+        /// Rig description.
+        #[arg(long, default_value = "rigs/spindown.json")]
+        rig: PathBuf,
+        /// The runs have the one-way clutch engaged: reduce the OWC moment.
+        #[arg(long)]
+        with_owc: bool,
+        /// Free-wheel runs to difference against (default: the free result in the sheet).
+        #[arg(long, requires = "with_owc")]
+        free: Option<PathBuf>,
+    },
     /// Write the parameter sheet as reports/vera-data.md and reports/vera-data.csv.
     Sheet,
     /// The main job: every bundled rig reduced, plots, the sheet with the results, in reports/.

@@ -7,6 +7,7 @@
 
 pub mod app;
 pub mod cli;
+pub mod diagnose;
 pub mod diagnosis;
 pub mod fit;
 pub mod io;

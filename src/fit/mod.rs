@@ -180,6 +180,33 @@ pub enum FitError {
     Singular { what: String },
 }
 
+/// (JᵀJ)⁻¹, or `None` when the columns of J are (numerically) dependent:
+/// the data cannot separate the parameters. Columns are scaled to unit norm
+/// first, so the test is on the correlation structure, not on the units.
+pub fn covariance_inverse(j: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let p = j.ncols();
+    let norms: Vec<f64> = (0..p).map(|k| j.column(k).norm()).collect();
+    if norms.iter().any(|n| *n == 0.0 || !n.is_finite()) {
+        return None;
+    }
+    let js = DMatrix::from_fn(j.nrows(), p, |i, k| j[(i, k)] / norms[k]);
+    let a = js.transpose() * &js;
+    let svd = a.clone().svd(false, false);
+    let (max, min) = svd
+        .singular_values
+        .iter()
+        .fold((0f64, f64::INFINITY), |(mx, mn), s| {
+            (mx.max(*s), mn.min(*s))
+        });
+    if min <= 1e-12 * max {
+        return None;
+    }
+    let inv = a.try_inverse()?;
+    Some(DMatrix::from_fn(p, p, |i, k| {
+        inv[(i, k)] / (norms[i] * norms[k])
+    }))
+}
+
 /// Ordinary least squares y ≈ X·β with covariance (XᵀX)⁻¹·s².
 pub fn linear_least_squares(
     what: &str,
@@ -219,10 +246,26 @@ pub fn linear_least_squares(
 }
 
 /// Nonlinear least squares by Levenberg–Marquardt with a forward-difference
-/// Jacobian. `model(params) -> residuals` (data minus prediction).
+/// Jacobian. `residual(params)` returns data minus prediction.
 pub fn nonlinear_least_squares<F>(
     what: &str,
     start: &[f64],
+    n: usize,
+    residual: F,
+) -> Result<Fit, FitError>
+where
+    F: FnMut(&[f64]) -> DVector<f64>,
+{
+    let scales: Vec<f64> = start.iter().map(|b| b.abs().max(1e-8)).collect();
+    nonlinear_least_squares_scaled(what, start, &scales, n, residual)
+}
+
+/// As [`nonlinear_least_squares`], with a typical magnitude per parameter
+/// (`scales`) that sets the finite-difference step, for parameters that start at 0.
+pub fn nonlinear_least_squares_scaled<F>(
+    what: &str,
+    start: &[f64],
+    scales: &[f64],
     n: usize,
     mut residual: F,
 ) -> Result<Fit, FitError>
@@ -246,7 +289,7 @@ where
     let jacobian = |beta: &[f64], r0: &DVector<f64>, f: &mut F| {
         let mut j = DMatrix::zeros(n, p);
         for k in 0..p {
-            let h = 1e-7 * beta[k].abs().max(1e-8);
+            let h = 1e-7 * beta[k].abs().max(scales[k]);
             let mut b = beta.to_vec();
             b[k] += h;
             let rk = f(&b);
@@ -276,8 +319,8 @@ where
                 let rel = (sse - sse_t) / sse.max(f64::MIN_POSITIVE);
                 let small_step = step
                     .iter()
-                    .zip(trial.iter())
-                    .all(|(s, b)| s.abs() <= 1e-10 * b.abs().max(1e-12));
+                    .zip(trial.iter().zip(scales))
+                    .all(|(s, (b, sc))| s.abs() <= 1e-10 * b.abs().max(*sc));
                 beta = trial;
                 r = rt;
                 sse = sse_t;
@@ -299,9 +342,7 @@ where
         }
     }
     let j = jacobian(&beta, &r, &mut residual);
-    let inv = (j.transpose() * &j)
-        .try_inverse()
-        .ok_or(FitError::Singular { what: what.into() })?;
+    let inv = covariance_inverse(&j).ok_or(FitError::Singular { what: what.into() })?;
     let dof = n - p;
     let s2 = sse / dof as f64;
     Ok(Fit {

@@ -250,3 +250,161 @@ mod tests {
         assert!(parse_inertia(&t, 9.81).is_err());
     }
 }
+
+/// What a speed trace's values are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub enum SpeedUnit {
+    /// `speed_kmh`, stored in m/s.
+    Kmh,
+    /// `speed_mps`.
+    Mps,
+    /// `omega_radps` (spin-down only).
+    RadPerS,
+}
+
+/// One run of a speed trace (spin-down or coast-down).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TraceRun {
+    pub run: String,
+    /// +1 / −1 along the road (coast-down), if the file has `direction`.
+    pub direction: Option<f64>,
+    pub t_s: Vec<f64>,
+    /// Speed in m/s, or ω in rad/s for `omega_radps`.
+    pub value: Vec<f64>,
+    #[serde(skip)]
+    pub lines: Vec<u64>,
+}
+
+/// A speed trace file.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SpeedTrace {
+    pub unit: SpeedUnit,
+    pub runs: Vec<TraceRun>,
+    pub has_direction: bool,
+}
+
+/// Largest rise between consecutive samples accepted as measurement noise
+/// during a coast or spin-down, m/s (0.5 km/h: five steps of a bicycle
+/// computer's 0.1 km/h display). A larger rise means the wheel was still
+/// driven, or runs are mixed up.
+pub const MAX_RISE_MPS: f64 = 0.5 / 3.6;
+
+/// The same for ω traces, rad/s (0.5 km/h on a 0.236 m wheel is 0.59 rad/s).
+pub const MAX_RISE_RADPS: f64 = 0.6;
+
+/// Fewest samples per run: a run must constrain its start and the deceleration law.
+pub const MIN_SAMPLES_PER_RUN: usize = 5;
+
+/// Read a spin-down or coast-down trace: `run,t_s` and one of `speed_kmh`,
+/// `speed_mps` or (if `allow_omega`) `omega_radps`; optional `direction`.
+pub fn read_speed_trace(path: &Path, allow_omega: bool) -> Result<SpeedTrace, InputError> {
+    let expected = if allow_omega {
+        "run,t_s,speed_kmh (or omega_radps)"
+    } else {
+        "run,t_s,speed_kmh (or speed_mps), optional direction"
+    };
+    let t = Table::read(path, expected)?;
+    parse_speed_trace(&t, allow_omega, expected)
+}
+
+pub fn parse_speed_trace(
+    t: &Table,
+    allow_omega: bool,
+    expected: &str,
+) -> Result<SpeedTrace, InputError> {
+    let c_run = t.column("run", expected)?;
+    let c_t = t.column("t_s", expected)?;
+    let (c_v, unit, scale) = if let Some(c) = t.optional_column("speed_kmh") {
+        (c, SpeedUnit::Kmh, 1.0 / 3.6)
+    } else if let Some(c) = t.optional_column("speed_mps") {
+        (c, SpeedUnit::Mps, 1.0)
+    } else if let (true, Some(c)) = (allow_omega, t.optional_column("omega_radps")) {
+        (c, SpeedUnit::RadPerS, 1.0)
+    } else {
+        return Err(t.column("speed_kmh", expected).unwrap_err());
+    };
+    let c_dir = t.optional_column("direction");
+    let mut runs: Vec<TraceRun> = Vec::new();
+    for r in &t.rows {
+        let id = r.cells[c_run].clone();
+        let time = t.number(r, c_t, "a time in seconds")?;
+        let v = t.number_where(r, c_v, "a speed of at least 0", |v| v >= 0.0)? * scale;
+        let dir = match c_dir {
+            Some(c) => {
+                Some(t.number_where(r, c, "a direction of +1 or -1", |d| d == 1.0 || d == -1.0)?)
+            }
+            None => None,
+        };
+        let idx = match runs.iter().position(|x| x.run == id) {
+            Some(i) => i,
+            None => {
+                runs.push(TraceRun {
+                    run: id,
+                    direction: dir,
+                    t_s: vec![],
+                    value: vec![],
+                    lines: vec![],
+                });
+                runs.len() - 1
+            }
+        };
+        let run = &mut runs[idx];
+        if let (Some(c), Some(d0)) = (c_dir, run.direction) {
+            if dir != Some(d0) {
+                return Err(t.bad_value(
+                    r,
+                    c,
+                    &format!("the same direction for all of run `{}` ({d0:+})", run.run),
+                ));
+            }
+        }
+        if let Some(&prev) = run.t_s.last() {
+            if time <= prev {
+                return Err(t.bad_value(
+                    r,
+                    c_t,
+                    &format!("a time later than the previous sample of run `{}` ({prev} s): times must increase", run.run),
+                ));
+            }
+        }
+        if let Some(&prev) = run.value.last() {
+            let max_rise = if unit == SpeedUnit::RadPerS {
+                MAX_RISE_RADPS
+            } else {
+                MAX_RISE_MPS
+            };
+            if v - prev > max_rise {
+                return Err(t.bad_value(
+                    r,
+                    c_v,
+                    &format!(
+                        "a falling speed: run `{}` rises from {} to {} during the coast (more than 0.5 km/h between samples)",
+                        run.run,
+                        prev / scale,
+                        v / scale
+                    ),
+                ));
+            }
+        }
+        run.t_s.push(time);
+        run.value.push(v);
+        run.lines.push(r.line);
+    }
+    if runs.is_empty() {
+        return Err(t.too_few("no data rows; expected at least one run"));
+    }
+    for run in &runs {
+        if run.t_s.len() < MIN_SAMPLES_PER_RUN {
+            return Err(t.too_few(format!(
+                "run `{}` has {} samples; at least {MIN_SAMPLES_PER_RUN} are needed",
+                run.run,
+                run.t_s.len()
+            )));
+        }
+    }
+    Ok(SpeedTrace {
+        unit,
+        runs,
+        has_direction: c_dir.is_some(),
+    })
+}

@@ -64,6 +64,81 @@ pub struct InertiaRig {
     pub note: Option<String>,
 }
 
+/// `rigs/spindown.json`: the wheel spin-down rig (report C.6).
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpindownRig {
+    /// Radius that converts the bicycle computer's speed to ω, m.
+    pub wheel_radius_m: f64,
+    /// Wheel inertia, kg m²; the sheet's `wheel_inertia` when absent.
+    #[serde(default)]
+    pub wheel_inertia_kgm2: Option<f64>,
+    /// SKF friction coefficient for the comparison (default 0.0015, groove ball bearing).
+    #[serde(default = "default_mu")]
+    pub bearing_mu: f64,
+    /// Bearing bore, m (default 0.015).
+    #[serde(default = "default_bore")]
+    pub bearing_bore_m: f64,
+    /// Total radial load on the wheel's bearings during the test, N; the
+    /// sheet's `wheel_mass`·g when absent (the wheel spins unloaded).
+    #[serde(default)]
+    pub bearing_load_n: Option<f64>,
+    #[serde(default)]
+    pub note: Option<String>,
+}
+
+fn default_mu() -> f64 {
+    0.0015
+}
+
+fn default_bore() -> f64 {
+    0.015
+}
+
+impl SpindownRig {
+    pub fn validate(&self, file: &str) -> Result<(), InputError> {
+        require(
+            file,
+            "wheel_radius_m",
+            self.wheel_radius_m,
+            self.wheel_radius_m > 0.0,
+            "a positive radius in m",
+        )?;
+        if let Some(i) = self.wheel_inertia_kgm2 {
+            require(
+                file,
+                "wheel_inertia_kgm2",
+                i,
+                i > 0.0,
+                "a positive inertia in kg m²",
+            )?;
+        }
+        if let Some(p) = self.bearing_load_n {
+            require(
+                file,
+                "bearing_load_n",
+                p,
+                p >= 0.0,
+                "a load of at least 0 N",
+            )?;
+        }
+        require(
+            file,
+            "bearing_mu",
+            self.bearing_mu,
+            self.bearing_mu >= 0.0,
+            "a coefficient of at least 0",
+        )?;
+        require(
+            file,
+            "bearing_bore_m",
+            self.bearing_bore_m,
+            self.bearing_bore_m > 0.0,
+            "a positive bore in m",
+        )
+    }
+}
+
 fn default_g() -> f64 {
     crate::units::G_MPS2
 }

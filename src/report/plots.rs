@@ -270,3 +270,320 @@ pub fn inertia_torque(red: &InertiaReduction, path: &Path) -> PlotResult {
         .map_err(&e)?;
     root.present().map_err(&e)
 }
+
+/// Spin-down: measured ω(t) per run with the method-2 fit (integrated from
+/// each run's fitted start) and the method-1 parameters integrated the same way.
+pub fn spindown_omega(
+    data: &crate::rig::spindown::SpinData,
+    diag: &crate::diagnose::Outcome,
+    method1: (f64, f64),
+    path: &Path,
+) -> PlotResult {
+    use crate::rig::spindown::integrate;
+    let e = err(path);
+    let root = SVGBackend::new(path, (900, 550)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let t_max = data
+        .runs
+        .iter()
+        .map(|r| *r.t_s.last().unwrap())
+        .fold(0.0, f64::max);
+    let (w0, w1) = range(data.runs.iter().flat_map(|r| r.value.iter().copied()), 0.05);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Spin-down: ω(t), measured and fitted (method 2 solid, method 1 dashed)",
+            ("sans-serif", 20),
+        )
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0f64..t_max * 1.02, w0..w1)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("ω [rad/s]")
+        .draw()
+        .map_err(&e)?;
+    let ext = &diag.extended;
+    let linear = ext.index_of(0).map(|i| ext.params[i]).unwrap_or(0.0);
+    for (k, r) in data.runs.iter().enumerate() {
+        let color = PALETTE[k % PALETTE.len()];
+        let t0 = r.t_s[0];
+        chart
+            .draw_series(
+                r.t_s
+                    .iter()
+                    .zip(&r.value)
+                    .map(|(t, w)| Circle::new((t - t0, *w), 3, color.filled())),
+            )
+            .map_err(&e)?
+            .label(format!("run {}", r.run))
+            .legend(move |(x, y)| Circle::new((x + 7, y), 3, color.filled()));
+        let fine: Vec<f64> = (0..=200)
+            .map(|i| t0 + (r.t_s.last().unwrap() - t0) * i as f64 / 200.0)
+            .collect();
+        let w_fit = integrate(
+            &fine,
+            ext.nuisance[k][0],
+            data.inertia_kgm2,
+            ext.params[0],
+            ext.params[1],
+            linear,
+        );
+        chart
+            .draw_series(LineSeries::new(
+                fine.iter().zip(&w_fit).map(|(t, w)| (t - t0, *w)),
+                color.stroke_width(2),
+            ))
+            .map_err(&e)?;
+        let w_m1 = integrate(
+            &fine,
+            ext.nuisance[k][0],
+            data.inertia_kgm2,
+            method1.0,
+            method1.1,
+            0.0,
+        );
+        chart
+            .draw_series(DashedLineSeries::new(
+                fine.iter().zip(&w_m1).map(|(t, w)| (t - t0, *w)),
+                6,
+                4,
+                color.mix(0.6).stroke_width(1),
+            ))
+            .map_err(&e)?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+        .map_err(&e)?;
+    root.present().map_err(&e)
+}
+
+/// Spin-down: resisting moment I·dω/dt against ω (report figure 16). The
+/// points are finite differences of the log, for looking only; the curve is
+/// the fitted law, which was fitted to ω(t) itself.
+pub fn spindown_moment(
+    data: &crate::rig::spindown::SpinData,
+    diag: &crate::diagnose::Outcome,
+    path: &Path,
+) -> PlotResult {
+    let e = err(path);
+    let root = SVGBackend::new(path, (900, 550)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let i = data.inertia_kgm2;
+    let mut pts = Vec::new();
+    for r in &data.runs {
+        for k in 1..r.t_s.len() {
+            let dt = r.t_s[k] - r.t_s[k - 1];
+            pts.push((
+                0.5 * (r.value[k] + r.value[k - 1]),
+                -i * (r.value[k] - r.value[k - 1]) / dt,
+            ));
+        }
+    }
+    let ext = &diag.extended;
+    let linear = ext.index_of(0).map(|j| ext.params[j]).unwrap_or(0.0);
+    let (b, c) = (ext.params[0], ext.params[1]);
+    let (x0, x1) = range(pts.iter().map(|p| p.0), 0.05);
+    let (y0, y1) = range(pts.iter().map(|p| p.1).chain([0.0]), 0.05);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Resisting moment I·dω/dt against ω (points: differenced log; line: fitted law)",
+            ("sans-serif", 18),
+        )
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("ω [rad/s]")
+        .y_desc("moment [N m]")
+        .draw()
+        .map_err(&e)?;
+    chart
+        .draw_series(
+            pts.iter()
+                .map(|p| Circle::new(*p, 2, BLACK.mix(0.5).filled())),
+        )
+        .map_err(&e)?
+        .label("−I·Δω/Δt per sample pair")
+        .legend(|(x, y)| Circle::new((x + 7, y), 3, BLACK.filled()));
+    chart
+        .draw_series(LineSeries::new(
+            (0..=100).map(|k| {
+                let w = x0 + (x1 - x0) * k as f64 / 100.0;
+                (w, b + c * w * w + linear * w)
+            }),
+            RED.stroke_width(2),
+        ))
+        .map_err(&e)?
+        .label(format!(
+            "B + C·ω²{}: B = {b:.3e} N m, C = {c:.3e} N m s²",
+            if linear != 0.0 { " + b·ω" } else { "" }
+        ))
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], RED.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(&e)?;
+    root.present().map_err(&e)
+}
+
+/// Spin-down: energy split per run (report figures 14–15), stacked bars in J.
+pub fn energy_bars(splits: &[crate::rig::spindown::EnergySplit], path: &Path) -> PlotResult {
+    let e = err(path);
+    let root = SVGBackend::new(path, (800, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let top = splits.iter().map(|s| s.kinetic_drop_j).fold(0.0, f64::max) * 1.15;
+    let n = splits.len();
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Where the wheel's kinetic energy goes, per run",
+            ("sans-serif", 20),
+        )
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(-0.5f64..(n as f64 - 0.5), 0f64..top.max(1e-9))
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_desc("run")
+        .y_desc("energy [J]")
+        .x_labels(n)
+        .x_label_formatter(&|v| {
+            let k = v.round();
+            if (v - k).abs() < 0.05 && k >= 0.0 {
+                splits
+                    .get(k as usize)
+                    .map(|s| s.run.clone())
+                    .unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .draw()
+        .map_err(&e)?;
+    type Part = (
+        &'static str,
+        RGBColor,
+        fn(&crate::rig::spindown::EnergySplit) -> f64,
+    );
+    let parts: [Part; 4] = [
+        ("wheel aero C·ω²", PALETTE[0], |s| s.aero_j),
+        ("bearings B", PALETTE[1], |s| s.bearing_j),
+        ("one-way clutch", PALETTE[2], |s| s.owc_j),
+        ("speed-linear b·ω", PALETTE[3], |s| s.speed_linear_j),
+    ];
+    for (label, color, get) in parts {
+        if splits.iter().all(|s| get(s) == 0.0) {
+            continue;
+        }
+        chart
+            .draw_series(splits.iter().enumerate().map(|(k, s)| {
+                let below: f64 = parts
+                    .iter()
+                    .take_while(|p| p.0 != label)
+                    .map(|p| (p.2)(s))
+                    .sum();
+                Rectangle::new(
+                    [(k as f64 - 0.3, below), (k as f64 + 0.3, below + get(s))],
+                    color.filled(),
+                )
+            }))
+            .map_err(&e)?
+            .label(label)
+            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 15, y + 5)], color.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(&e)?;
+    root.present().map_err(&e)
+}
+
+/// Residuals of the baseline and the extended fit, against time and against speed.
+pub fn residuals(
+    diag: &crate::diagnose::Outcome,
+    times: &[Vec<f64>],
+    speeds: &[Vec<f64>],
+    y_label: &str,
+    speed_label: &str,
+    path: &Path,
+) -> PlotResult {
+    let e = err(path);
+    let root = SVGBackend::new(path, (1000, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let panels = root.split_evenly((2, 2));
+    let sets = [
+        ("baseline", &diag.baseline.residuals),
+        ("extended", &diag.extended.residuals),
+    ];
+    let (y0, y1) = range(
+        sets.iter().flat_map(|(_, r)| r.iter().flatten().copied()),
+        0.05,
+    );
+    for (row, (name, res)) in sets.iter().enumerate() {
+        for (col, (xs, xl)) in [(times, "t [s] from run start"), (speeds, speed_label)]
+            .iter()
+            .enumerate()
+        {
+            let panel = &panels[row * 2 + col];
+            let (x0, x1) = if col == 0 {
+                (
+                    0.0,
+                    xs.iter()
+                        .map(|t| t.last().unwrap() - t[0])
+                        .fold(0.0, f64::max)
+                        .max(1e-9),
+                )
+            } else {
+                range(xs.iter().flatten().copied(), 0.02)
+            };
+            let mut chart = ChartBuilder::on(panel)
+                .caption(format!("{name} residuals"), ("sans-serif", 16))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(60)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(&e)?;
+            chart
+                .configure_mesh()
+                .x_desc(*xl)
+                .y_desc(y_label)
+                .draw()
+                .map_err(&e)?;
+            for (k, (r, x)) in res.iter().zip(xs.iter()).enumerate() {
+                let color = PALETTE[k % PALETTE.len()];
+                let off = if col == 0 { x[0] } else { 0.0 };
+                chart
+                    .draw_series(
+                        x.iter()
+                            .zip(r)
+                            .map(|(xv, rv)| Circle::new((xv - off, *rv), 2, color.filled())),
+                    )
+                    .map_err(&e)?;
+            }
+            chart
+                .draw_series(LineSeries::new(
+                    [(x0, 0.0), (x1, 0.0)],
+                    BLACK.stroke_width(1),
+                ))
+                .map_err(&e)?;
+        }
+    }
+    root.present().map_err(&e)
+}

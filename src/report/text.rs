@@ -205,3 +205,187 @@ pub fn inertia(red: &InertiaReduction, input: &str) -> String {
     );
     s
 }
+
+fn json_est(v: &serde_json::Value, digits: usize) -> String {
+    let value = v["value"].as_f64().unwrap_or(f64::NAN);
+    let ci = v["ci95"].as_array().map(|a| {
+        [
+            a[0].as_f64().unwrap_or(f64::NAN),
+            a[1].as_f64().unwrap_or(f64::NAN),
+        ]
+    });
+    with_interval(value, ci, digits)
+}
+
+/// The diagnosis block as text, for every trace rig.
+pub fn diagnosis(out: &crate::diagnose::Outcome, unit: &str) -> String {
+    let mut s = String::new();
+    let d = &out.diagnosis;
+    let t = &out.baseline_tests;
+    let _ = writeln!(
+        s,
+        "  diagnosis: baseline [{}] RMSE {} {unit}, AICc {:.1}; residual runs test p = {:.2e}, Durbin–Watson {:.2} (lag-1 p = {:.2e})",
+        d.baseline.terms.join(", "),
+        sig(d.baseline.rmse, 3),
+        d.baseline.aicc,
+        t.runs_test_p,
+        t.durbin_watson,
+        t.lag1_p
+    );
+    for tr in &out.trials {
+        let _ = writeln!(
+            s,
+            "    candidate {:<15} {}  ΔAICc {}  F-test p {}  sign stable {}  → {}",
+            crate::diagnose::effect_name(tr.effect),
+            tr.value
+                .map(|v| with_interval(v, tr.ci95, 3))
+                .unwrap_or_else(|| "—".into()),
+            tr.delta_aicc
+                .map(|v| format!("{v:.1}"))
+                .unwrap_or_else(|| "—".into()),
+            tr.p_value
+                .map(|v| format!("{v:.1e}"))
+                .unwrap_or_else(|| "—".into()),
+            tr.sign_stable
+                .map(|b| if b { "yes" } else { "no" })
+                .unwrap_or("n/a"),
+            tr.note
+        );
+    }
+    if d.effects.is_empty() && d.undecidable.is_empty() {
+        let _ = writeln!(s, "  effects: none — the baseline explains the data");
+    }
+    for e in &d.effects {
+        let _ = writeln!(
+            s,
+            "  effect found: {} = {} {}",
+            crate::diagnose::effect_name(e.effect),
+            with_interval(e.value, e.ci95, 3),
+            e.unit
+        );
+    }
+    for u in &d.undecidable {
+        let names: Vec<String> = u
+            .effects
+            .iter()
+            .map(|e| crate::diagnose::effect_name(*e))
+            .collect();
+        let _ = writeln!(s, "  undecidable: {} — {}", names.join(" vs "), u.why);
+    }
+    let _ = writeln!(
+        s,
+        "  held out ({}): baseline RMSE {} , extended {} {unit}",
+        d.heldout.scheme,
+        sig(d.heldout.baseline_rmse, 3),
+        sig(d.heldout.extended_rmse, 3)
+    );
+    s
+}
+
+pub fn spindown(
+    j: &serde_json::Value,
+    diag: &crate::diagnose::Outcome,
+    with_owc: bool,
+    owc: Option<&Estimate>,
+) -> String {
+    let mut s = String::new();
+    let d = &j["details"];
+    let _ = writeln!(
+        s,
+        "Spin-down{} — {}",
+        if with_owc {
+            " with the one-way clutch"
+        } else {
+            ", free wheel"
+        },
+        j["input"].as_str().unwrap_or("")
+    );
+    let _ = writeln!(
+        s,
+        "  wheel inertia I = {} kg m²",
+        json_est(&d["inertia_kgm2"], 4)
+    );
+    let label = if with_owc {
+        "B + M_owc"
+    } else {
+        "B (bearings)"
+    };
+    let _ = writeln!(
+        s,
+        "  method 2 (integrated Newton fit): {label} = {} N m, C = {} N m s²",
+        json_est(&d["method2"]["constant_nm"], 3),
+        json_est(&d["method2"]["wheel_aero_coefficient"], 3)
+    );
+    let _ = writeln!(
+        s,
+        "  method 1 (energy balance, {} windows): {label} = {} N m, C = {} N m s²",
+        d["method1"]["windows"],
+        json_est(&d["method1"]["constant_nm"], 3),
+        json_est(&d["method1"]["wheel_aero_coefficient"], 3)
+    );
+    if let Some(cs) = d["method1"]["c_per_run_with_b_given"].as_array() {
+        let list: Vec<String> = cs
+            .iter()
+            .map(|c| sig(c.as_f64().unwrap_or(f64::NAN), 3))
+            .collect();
+        let _ = writeln!(
+            s,
+            "  C per run, the report's way (Eq. 1 with B given): {}{}",
+            list.join(", "),
+            if with_owc {
+                ""
+            } else {
+                "   (report: 1.53e-5, 1.54e-5, 1.57e-5)"
+            }
+        );
+    }
+    if let Some(o) = owc {
+        let _ = writeln!(
+            s,
+            "  OWC moment, method 2 (with-OWC B' minus free B from {}): {} N m",
+            d["owc"]["free_from"].as_str().unwrap_or(""),
+            with_interval(o.value, Some(o.ci95()), 3)
+        );
+        if !d["owc"]["method1_nm"].is_null() {
+            let _ = writeln!(
+                s,
+                "  OWC moment, method 1 (Eq. 2 per run / ∫ω dt, mean): {} N m   report: method 1 0.00361, method 2 0.00335",
+                json_est(&d["owc"]["method1_nm"], 3)
+            );
+        }
+        let _ = writeln!(
+            s,
+            "  C with the clutch differs from the free wheel's by {:+.1} %",
+            d["owc"]["aero_with_owc_vs_free"].as_f64().unwrap_or(0.0) * 100.0
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "  SKF estimate 0.5·μ·P·d = 0.5·{}·{} N·{} m = {} N m; measured B is {:.1} times that",
+            d["skf"]["mu"],
+            sig(d["skf"]["radial_load_n"].as_f64().unwrap_or(0.0), 3),
+            d["skf"]["bore_m"],
+            sig(d["skf"]["moment_nm"].as_f64().unwrap_or(0.0), 3),
+            d["skf"]["measured_over_skf"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    let _ = writeln!(s, "  energy split per run (J):  kinetic drop   aero   bearing   OWC   speed-linear   duration [s]");
+    if let Some(sp) = d["energy_split"].as_array() {
+        for r in sp {
+            let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+            let _ = writeln!(
+                s,
+                "    run {:<4} {:>10.2} {:>9.2} {:>8.3} {:>6.2} {:>10.3} {:>12.1}",
+                r["run"].as_str().unwrap_or(""),
+                f("kinetic_drop_j"),
+                f("aero_j"),
+                f("bearing_j"),
+                f("owc_j"),
+                f("speed_linear_j"),
+                f("duration_s")
+            );
+        }
+    }
+    s.push_str(&diagnosis(diag, "rad/s"));
+    s
+}

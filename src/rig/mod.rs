@@ -4,3 +4,4 @@
 pub mod cg;
 pub mod inertia;
 pub mod pendulum;
+pub mod spindown;

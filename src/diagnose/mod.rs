@@ -1,0 +1,620 @@
+//! The diagnosis engine: fit a baseline model to traces, test whether its
+//! residuals are structured, try each candidate effect of the vocabulary as a
+//! nested extension, name the ones the data demand (or none, or an
+//! `undecidable` group), and check the gain on runs the fit did not see.
+//!
+//! A model is anything that implements [`TraceModel`]: baseline physics
+//! parameters shared by all runs, one parameter per active candidate effect,
+//! and per-run nuisance parameters (an initial state), with residuals
+//! (measured − model) per run. Every fit is an integrated-model fit by
+//! Levenberg–Marquardt with covariance (JᵀJ)⁻¹·s².
+//!
+//! Selection, fixed in advance:
+//! 1. AICc falls when the candidate is added,
+//! 2. the nested F-test rejects the smaller model at p < 0.001, and
+//! 3. its coefficient keeps its sign when any one run is left out (checked
+//!    when there are at least three runs, so that each refit still has two).
+//!
+//! Several passing candidates are resolved by forward selection (add the one
+//! that lowers AICc most, then test the others given it). Two candidates that
+//! each pass alone but of which, fitted jointly, neither keeps an interval
+//! excluding zero — or whose joint fit is singular — are `undecidable`: both
+//! are reported as a group and neither is kept. A high correlation alone is
+//! not a verdict.
+
+use crate::diagnosis::{Diagnosis, Effect, FitSummary, FoundEffect, Heldout, Undecidable};
+use crate::fit::{aicc, nonlinear_least_squares_scaled, t_quantile, FitError, LEVEL};
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, FisherSnedecor, Normal};
+
+/// Significance level of the nested F-test.
+pub const F_TEST_ALPHA: f64 = 0.001;
+
+/// A candidate effect the model knows how to add.
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    pub effect: Effect,
+    /// Unit of the coefficient, as the contract gives it.
+    pub unit: &'static str,
+    /// Typical magnitude (sets the finite-difference step; the fit starts at 0).
+    pub scale: f64,
+}
+
+/// A family of trace models: baseline plus candidate extensions.
+pub trait TraceModel: Sync {
+    fn baseline_terms(&self) -> Vec<String>;
+    fn baseline_start(&self) -> Vec<f64>;
+    fn baseline_scales(&self) -> Vec<f64>;
+    fn candidates(&self) -> Vec<Candidate>;
+    fn n_runs(&self) -> usize;
+    fn nuisance_start(&self, run: usize) -> Vec<f64>;
+    fn nuisance_scales(&self, run: usize) -> Vec<f64>;
+    /// Residuals (measured − model) of one run, in the measured unit.
+    fn run_residuals(
+        &self,
+        run: usize,
+        baseline: &[f64],
+        effects: &[(Effect, f64)],
+        nuisance: &[f64],
+    ) -> Vec<f64>;
+    /// A speed for each observation of the run, for binning the residuals.
+    fn run_speed(&self, run: usize) -> Vec<f64>;
+}
+
+/// One fitted model.
+#[derive(Debug, Clone)]
+pub struct ModelFit {
+    /// Indices into `candidates()` of the effects included, in order.
+    pub active: Vec<usize>,
+    pub runs: Vec<usize>,
+    /// Baseline parameters followed by one per active effect.
+    pub params: Vec<f64>,
+    /// Covariance of `params` (the nuisance block left out).
+    pub covariance: DMatrix<f64>,
+    pub n_baseline: usize,
+    pub n_nuisance: usize,
+    pub n_obs: usize,
+    pub sse: f64,
+    pub residuals: Vec<Vec<f64>>,
+    pub nuisance: Vec<Vec<f64>>,
+}
+
+impl ModelFit {
+    /// All fitted parameters, nuisance included.
+    pub fn n_params(&self) -> usize {
+        self.params.len() + self.n_nuisance
+    }
+    pub fn dof(&self) -> usize {
+        self.n_obs.saturating_sub(self.n_params())
+    }
+    pub fn rmse(&self) -> f64 {
+        (self.sse / self.n_obs as f64).sqrt()
+    }
+    pub fn aicc(&self) -> f64 {
+        aicc(self.sse, self.n_obs, self.n_params())
+    }
+    pub fn baseline(&self) -> &[f64] {
+        &self.params[..self.n_baseline]
+    }
+    pub fn std_err(&self, i: usize) -> f64 {
+        self.covariance[(i, i)].max(0.0).sqrt()
+    }
+    pub fn ci95(&self, i: usize) -> [f64; 2] {
+        let h = t_quantile(self.dof().max(1) as f64, LEVEL) * self.std_err(i);
+        [self.params[i] - h, self.params[i] + h]
+    }
+    pub fn effects(&self, candidates: &[Candidate]) -> Vec<(Effect, f64)> {
+        self.active
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| (candidates[c].effect, self.params[self.n_baseline + k]))
+            .collect()
+    }
+    /// Index in `params` of candidate `c`, if active.
+    pub fn index_of(&self, c: usize) -> Option<usize> {
+        self.active
+            .iter()
+            .position(|&a| a == c)
+            .map(|k| self.n_baseline + k)
+    }
+}
+
+/// Fit the baseline plus `active` effects on `runs`.
+pub fn fit(model: &dyn TraceModel, active: &[usize], runs: &[usize]) -> Result<ModelFit, FitError> {
+    fit_inner(model, active, runs, None)
+}
+
+/// Fit only the nuisance of one run with the physics held at `physics`
+/// (baseline + active effects): how a held-out run is predicted from its start.
+pub fn fit_nuisance(
+    model: &dyn TraceModel,
+    active: &[usize],
+    run: usize,
+    physics: &[f64],
+) -> Result<Vec<f64>, FitError> {
+    let cands = model.candidates();
+    let nb = model.baseline_start().len();
+    let effects: Vec<(Effect, f64)> = active
+        .iter()
+        .enumerate()
+        .map(|(k, &c)| (cands[c].effect, physics[nb + k]))
+        .collect();
+    let x0 = model.nuisance_start(run);
+    let scales = model.nuisance_scales(run);
+    let n = model.run_speed(run).len();
+    let f = nonlinear_least_squares_scaled("held-out start", &x0, &scales, n, |b| {
+        DVector::from_vec(model.run_residuals(run, &physics[..nb], &effects, b))
+    })?;
+    Ok(f.params.iter().copied().collect())
+}
+
+fn fit_inner(
+    model: &dyn TraceModel,
+    active: &[usize],
+    runs: &[usize],
+    start: Option<&[f64]>,
+) -> Result<ModelFit, FitError> {
+    let cands = model.candidates();
+    let nb = model.baseline_start().len();
+    let mut x0 = model.baseline_start();
+    let mut scales = model.baseline_scales();
+    for &c in active {
+        x0.push(0.0);
+        scales.push(cands[c].scale);
+    }
+    let n_phys = x0.len();
+    if let Some(s) = start {
+        let k = s.len().min(n_phys);
+        x0[..k].copy_from_slice(&s[..k]);
+    }
+    let mut offsets = Vec::with_capacity(runs.len());
+    let mut lens = Vec::with_capacity(runs.len());
+    for &r in runs {
+        offsets.push(x0.len());
+        let nu = model.nuisance_start(r);
+        lens.push(nu.len());
+        x0.extend(nu);
+        scales.extend(model.nuisance_scales(r));
+    }
+    let n_obs: usize = runs.iter().map(|&r| model.run_speed(r).len()).sum();
+    let split = |b: &[f64]| -> Vec<(Effect, f64)> {
+        active
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| (cands[c].effect, b[nb + k]))
+            .collect()
+    };
+    let f = nonlinear_least_squares_scaled("trace fit", &x0, &scales, n_obs, |b| {
+        let effects = split(b);
+        let mut all = Vec::with_capacity(n_obs);
+        for (i, &r) in runs.iter().enumerate() {
+            all.extend(model.run_residuals(
+                r,
+                &b[..nb],
+                &effects,
+                &b[offsets[i]..offsets[i] + lens[i]],
+            ));
+        }
+        DVector::from_vec(all)
+    })?;
+    let params: Vec<f64> = f.params.iter().copied().collect();
+    let effects = split(&params);
+    let mut residuals = Vec::new();
+    let mut nuisance = Vec::new();
+    for (i, &r) in runs.iter().enumerate() {
+        let nu = params[offsets[i]..offsets[i] + lens[i]].to_vec();
+        residuals.push(model.run_residuals(r, &params[..nb], &effects, &nu));
+        nuisance.push(nu);
+    }
+    Ok(ModelFit {
+        active: active.to_vec(),
+        runs: runs.to_vec(),
+        covariance: f.covariance.view((0, 0), (n_phys, n_phys)).into_owned(),
+        n_nuisance: params.len() - n_phys,
+        params: params[..n_phys].to_vec(),
+        n_baseline: nb,
+        n_obs,
+        sse: f.sse(),
+        residuals,
+        nuisance,
+    })
+}
+
+/// Structure tests on a fit's residuals.
+#[derive(Debug, Clone, Serialize)]
+pub struct ResidualTests {
+    /// Wald–Wolfowitz runs test on the residual signs, within each run: z and two-sided p.
+    pub runs_test_z: f64,
+    pub runs_test_p: f64,
+    /// Durbin–Watson statistic (≈ 2 for white residuals) and the two-sided p of
+    /// the lag-1 autocorrelation r₁ (r₁·√n ~ N(0, 1) under white residuals).
+    pub durbin_watson: f64,
+    pub lag1_autocorrelation: f64,
+    pub lag1_p: f64,
+    /// Mean residual in speed bins of equal count.
+    pub bins: Vec<SpeedBin>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct SpeedBin {
+    pub speed_low: f64,
+    pub speed_high: f64,
+    pub n: usize,
+    pub mean_residual: f64,
+}
+
+pub fn residual_tests(residuals: &[Vec<f64>], speeds: &[Vec<f64>], n_bins: usize) -> ResidualTests {
+    let normal = Normal::standard();
+    let (mut runs_obs, mut runs_mean, mut runs_var) = (0.0, 0.0, 0.0);
+    let (mut num, mut den, mut lag_num, mut n_total) = (0.0, 0.0, 0.0, 0usize);
+    for r in residuals {
+        let signs: Vec<bool> = r.iter().filter(|e| **e != 0.0).map(|e| *e > 0.0).collect();
+        let n_pos = signs.iter().filter(|s| **s).count() as f64;
+        let n_neg = signs.len() as f64 - n_pos;
+        let n = n_pos + n_neg;
+        if n_pos > 0.0 && n_neg > 0.0 {
+            runs_obs += 1.0 + signs.windows(2).filter(|w| w[0] != w[1]).count() as f64;
+            runs_mean += 2.0 * n_pos * n_neg / n + 1.0;
+            runs_var +=
+                2.0 * n_pos * n_neg * (2.0 * n_pos * n_neg - n) / (n * n * (n - 1.0).max(1.0));
+        }
+        for w in r.windows(2) {
+            num += (w[1] - w[0]).powi(2);
+            lag_num += w[1] * w[0];
+        }
+        den += r.iter().map(|e| e * e).sum::<f64>();
+        n_total += r.len();
+    }
+    let runs_test_z = if runs_var > 0.0 {
+        (runs_obs - runs_mean) / runs_var.sqrt()
+    } else {
+        0.0
+    };
+    let rho = if den > 0.0 { lag_num / den } else { 0.0 };
+    let z_rho = rho * (n_total as f64).sqrt();
+    let mut pairs: Vec<(f64, f64)> = speeds
+        .iter()
+        .flatten()
+        .copied()
+        .zip(residuals.iter().flatten().copied())
+        .collect();
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let per = (pairs.len() / n_bins.max(1)).max(1);
+    let bins = pairs
+        .chunks(per)
+        .map(|c| SpeedBin {
+            speed_low: c[0].0,
+            speed_high: c[c.len() - 1].0,
+            n: c.len(),
+            mean_residual: c.iter().map(|p| p.1).sum::<f64>() / c.len() as f64,
+        })
+        .collect();
+    ResidualTests {
+        runs_test_z,
+        runs_test_p: 2.0 * normal.cdf(-runs_test_z.abs()),
+        durbin_watson: if den > 0.0 { num / den } else { 2.0 },
+        lag1_autocorrelation: rho,
+        lag1_p: 2.0 * normal.cdf(-z_rho.abs()),
+        bins,
+    }
+}
+
+/// p-value of the nested F-test of `small` against `big` (one or more extra parameters).
+pub fn nested_f_p(small: &ModelFit, big: &ModelFit) -> f64 {
+    let q = big.n_params().saturating_sub(small.n_params()).max(1) as f64;
+    let d2 = big.dof().max(1) as f64;
+    if big.sse <= 0.0 {
+        return 0.0;
+    }
+    let f = ((small.sse - big.sse).max(0.0) / q) / (big.sse / d2);
+    let dist = FisherSnedecor::new(q, d2).expect("valid F distribution");
+    1.0 - dist.cdf(f)
+}
+
+/// How one candidate fared against a reference model.
+#[derive(Debug, Clone, Serialize)]
+pub struct Trial {
+    pub effect: Effect,
+    pub value: Option<f64>,
+    pub ci95: Option<[f64; 2]>,
+    pub delta_aicc: Option<f64>,
+    pub p_value: Option<f64>,
+    pub sign_stable: Option<bool>,
+    pub passed: bool,
+    /// Why it failed or could not be fitted.
+    pub note: String,
+}
+
+/// Everything the engine found.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub baseline: ModelFit,
+    pub baseline_tests: ResidualTests,
+    pub trials: Vec<Trial>,
+    pub extended: ModelFit,
+    pub extended_tests: ResidualTests,
+    pub diagnosis: Diagnosis,
+}
+
+fn trial(
+    model: &dyn TraceModel,
+    reference: &ModelFit,
+    c: usize,
+    cands: &[Candidate],
+) -> (Trial, Option<ModelFit>) {
+    let mut active = reference.active.clone();
+    active.push(c);
+    let effect = cands[c].effect;
+    let fail = |note: String| Trial {
+        effect,
+        value: None,
+        ci95: None,
+        delta_aicc: None,
+        p_value: None,
+        sign_stable: None,
+        passed: false,
+        note,
+    };
+    let big = match fit_inner(model, &active, &reference.runs, Some(&reference.params)) {
+        Ok(f) => f,
+        Err(e) => {
+            return (
+                fail(format!("cannot be identified from these data: {e}")),
+                None,
+            )
+        }
+    };
+    let i = big.index_of(c).expect("active");
+    let value = big.params[i];
+    let delta = big.aicc() - reference.aicc();
+    let p = nested_f_p(reference, &big);
+    let sign_stable = if reference.runs.len() >= 3 {
+        let stable = reference.runs.iter().all(|&left| {
+            let rest: Vec<usize> = reference
+                .runs
+                .iter()
+                .copied()
+                .filter(|&r| r != left)
+                .collect();
+            match fit_inner(model, &active, &rest, Some(&big.params)) {
+                Ok(f) => f.params[i].signum() == value.signum(),
+                Err(_) => false,
+            }
+        });
+        Some(stable)
+    } else {
+        None
+    };
+    let passed = delta < 0.0 && p < F_TEST_ALPHA && sign_stable != Some(false);
+    let note = if passed {
+        "kept".to_string()
+    } else if delta >= 0.0 {
+        "AICc does not fall".to_string()
+    } else if p >= F_TEST_ALPHA {
+        format!("F-test p = {p:.2e} ≥ {F_TEST_ALPHA}")
+    } else {
+        "its sign flips when a run is left out".to_string()
+    };
+    (
+        Trial {
+            effect,
+            value: Some(value),
+            ci95: Some(big.ci95(i)),
+            delta_aicc: Some(delta),
+            p_value: Some(p),
+            sign_stable,
+            passed,
+            note,
+        },
+        Some(big),
+    )
+}
+
+fn excludes_zero(ci: [f64; 2]) -> bool {
+    ci[0] > 0.0 || ci[1] < 0.0
+}
+
+/// Leave each run out, fit the rest, predict the held-out run from its own
+/// start; pooled RMSE. `None` with fewer than two runs.
+pub fn heldout_rmse(
+    model: &dyn TraceModel,
+    active: &[usize],
+    runs: &[usize],
+    start: &[f64],
+) -> Option<f64> {
+    if runs.len() < 2 {
+        return None;
+    }
+    let cands = model.candidates();
+    let (mut sse, mut n) = (0.0, 0usize);
+    for &left in runs {
+        let rest: Vec<usize> = runs.iter().copied().filter(|&r| r != left).collect();
+        let f = fit_inner(model, active, &rest, Some(start)).ok()?;
+        let nu = fit_nuisance(model, active, left, &f.params).ok()?;
+        let effects = f.effects(&cands);
+        let r = model.run_residuals(left, f.baseline(), &effects, &nu);
+        sse += r.iter().map(|e| e * e).sum::<f64>();
+        n += r.len();
+    }
+    Some((sse / n as f64).sqrt())
+}
+
+/// Run the whole diagnosis. `allowed` restricts the candidates (indices into
+/// `candidates()`); `None` tries every candidate the model offers.
+pub fn diagnose(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Outcome, FitError> {
+    let cands = model.candidates();
+    let runs: Vec<usize> = (0..model.n_runs()).collect();
+    let speeds: Vec<Vec<f64>> = runs.iter().map(|&r| model.run_speed(r)).collect();
+    let baseline = fit(model, &[], &runs)?;
+    let baseline_tests = residual_tests(&baseline.residuals, &speeds, 5);
+    let pool: Vec<usize> = allowed
+        .map(|a| a.to_vec())
+        .unwrap_or_else(|| (0..cands.len()).collect());
+
+    // Each candidate alone against the baseline.
+    let mut trials = Vec::new();
+    let mut passing = Vec::new();
+    for &c in &pool {
+        let (t, _) = trial(model, &baseline, c, &cands);
+        if t.passed {
+            passing.push(c);
+        }
+        trials.push(t);
+    }
+
+    // Pairs that each pass alone but cannot be separated jointly.
+    let mut undecidable: Vec<Undecidable> = Vec::new();
+    let mut blocked: Vec<usize> = Vec::new();
+    for (i, &a) in passing.iter().enumerate() {
+        for &b in &passing[i + 1..] {
+            let why = match fit_inner(model, &[a, b], &runs, Some(&baseline.params)) {
+                Err(_) => Some(
+                    "fitted together their effects are indistinguishable (singular joint fit)"
+                        .to_string(),
+                ),
+                Ok(j) => {
+                    let (ia, ib) = (j.index_of(a).unwrap(), j.index_of(b).unwrap());
+                    if !excludes_zero(j.ci95(ia)) && !excludes_zero(j.ci95(ib)) {
+                        let corr = j.covariance[(ia, ib)] / (j.std_err(ia) * j.std_err(ib));
+                        Some(format!(
+                            "each explains the data alone, but fitted together neither interval excludes zero (correlation {corr:.3})"
+                        ))
+                    } else {
+                        None
+                    }
+                }
+            };
+            if let Some(why) = why {
+                undecidable.push(Undecidable {
+                    effects: vec![cands[a].effect, cands[b].effect],
+                    why,
+                });
+                blocked.extend([a, b]);
+            }
+        }
+    }
+
+    // Forward selection among the rest.
+    let mut current = baseline.clone();
+    let mut remaining: Vec<usize> = passing
+        .iter()
+        .copied()
+        .filter(|c| !blocked.contains(c))
+        .collect();
+    let mut found = Vec::new();
+    loop {
+        let mut best: Option<(Trial, ModelFit, usize)> = None;
+        for &c in &remaining {
+            let (t, f) = trial(model, &current, c, &cands);
+            if let (true, Some(f)) = (t.passed, f) {
+                if best.as_ref().is_none_or(|(_, bf, _)| f.aicc() < bf.aicc()) {
+                    best = Some((t, f, c));
+                }
+            }
+        }
+        match best {
+            Some((t, f, c)) => {
+                found.push(t);
+                remaining.retain(|&r| r != c);
+                current = f;
+            }
+            None => break,
+        }
+    }
+    let extended = current;
+    let extended_tests = residual_tests(&extended.residuals, &speeds, 5);
+    let effects: Vec<FoundEffect> = extended
+        .active
+        .iter()
+        .map(|&c| {
+            let i = extended.index_of(c).unwrap();
+            let t = found
+                .iter()
+                .find(|t| t.effect == cands[c].effect)
+                .expect("selected");
+            FoundEffect {
+                effect: cands[c].effect,
+                value: extended.params[i],
+                unit: cands[c].unit.into(),
+                ci95: Some(extended.ci95(i)),
+                delta_aicc: t.delta_aicc.unwrap_or(0.0),
+                p_value: t.p_value.unwrap_or(1.0),
+            }
+        })
+        .collect();
+    let held_base = heldout_rmse(model, &[], &runs, &baseline.params);
+    let held_ext = if extended.active.is_empty() {
+        held_base
+    } else {
+        heldout_rmse(model, &extended.active, &runs, &extended.params)
+    };
+    let diagnosis = Diagnosis {
+        baseline: FitSummary {
+            terms: model.baseline_terms(),
+            rmse: baseline.rmse(),
+            aicc: baseline.aicc(),
+        },
+        effects,
+        undecidable,
+        extended: FitSummary {
+            terms: model
+                .baseline_terms()
+                .into_iter()
+                .chain(
+                    extended
+                        .active
+                        .iter()
+                        .map(|&c| effect_name(cands[c].effect)),
+                )
+                .collect(),
+            rmse: extended.rmse(),
+            aicc: extended.aicc(),
+        },
+        heldout: Heldout {
+            baseline_rmse: held_base.unwrap_or(f64::NAN),
+            extended_rmse: held_ext.unwrap_or(f64::NAN),
+            scheme: if held_base.is_some() {
+                "leave one run out; the held-out run is predicted from its own start".into()
+            } else {
+                "not available: a single run".into()
+            },
+        },
+    };
+    Ok(Outcome {
+        baseline,
+        baseline_tests,
+        trials,
+        extended,
+        extended_tests,
+        diagnosis,
+    })
+}
+
+/// The contract's name of an effect.
+pub fn effect_name(e: Effect) -> String {
+    serde_json::to_value(e)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_test_and_durbin_watson_by_hand() {
+        // Alternating signs: the most runs possible, DW near 4, r₁ near −1.
+        let r = vec![vec![1.0, -1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0]];
+        let s = vec![vec![0.0; 8]];
+        let t = residual_tests(&r, &s, 2);
+        // n+ = n− = 4: μ = 2·16/8 + 1 = 5, σ² = 2·16·(32 − 8)/(64·7) = 1.714; R = 8 → z = 2.291.
+        assert!((t.runs_test_z - 2.2913).abs() < 1e-3, "{}", t.runs_test_z);
+        // DW = Σ(Δe)²/Σe² = 7·4/8 = 3.5.
+        assert!((t.durbin_watson - 3.5).abs() < 1e-12);
+        // r₁ = Σ e_t e_{t−1}/Σe² = −7/8.
+        assert!((t.lag1_autocorrelation + 0.875).abs() < 1e-12);
+        assert_eq!(t.bins.len(), 2);
+    }
+}
