@@ -565,6 +565,164 @@ pub fn run_spindown(
     })
 }
 
+fn sheet_value(sheet: &Sheet, key: &str, data: &str) -> Result<f64> {
+    sheet
+        .get(key)
+        .map(|p| p.value)
+        .with_context(|| format!("{data}: the sheet has no `{key}`, which this reduction needs"))
+}
+
+/// Resolve `--effects` names against the model's candidates.
+fn allowed_candidates(
+    names: &Option<Vec<String>>,
+    cands: &[crate::diagnose::Candidate],
+    file: &str,
+    has_direction: bool,
+) -> Result<Option<Vec<usize>>> {
+    let Some(names) = names else { return Ok(None) };
+    let mut idx = Vec::new();
+    for n in names {
+        let n = n.trim();
+        match cands.iter().position(|c| crate::diagnose::effect_name(c.effect) == n) {
+            Some(i) => idx.push(i),
+            None if (n == "wind" || n == "grade") && !has_direction => anyhow::bail!(
+                "{file}, line 1: the effect `{n}` needs the column `direction` (+1 / -1 for the way each run goes), which the file does not have"
+            ),
+            None => anyhow::bail!(
+                "--effects: `{n}` is not a candidate for this data; expected any of {}",
+                cands.iter().map(|c| crate::diagnose::effect_name(c.effect)).collect::<Vec<_>>().join(", ")
+            ),
+        }
+    }
+    Ok(Some(idx))
+}
+
+/// Uncertainty of a sheet value, 0 where none is known.
+fn sheet_u(sheet: &Sheet, key: &str) -> f64 {
+    sheet_estimate(sheet, key).map(|e| e.std_err).unwrap_or(0.0)
+}
+
+pub fn run_coastdown(file: &Path, sheet: &Sheet, data: &str, effects: &Option<Vec<String>>) -> Result<Outcome> {
+    use crate::rig::coastdown as cd;
+    let input = display(file);
+    let veh = cd::Vehicle::new(
+        sheet_value(sheet, "mass_total", data)?,
+        sheet_value(sheet, "wheel_inertia", data)?,
+        sheet_value(sheet, "wheel_radius", data)?,
+        3.0,
+        sheet_value(sheet, "frontal_area", data)?,
+        sheet_value(sheet, "air_density", data)?,
+    );
+    let radius = sheet_value(sheet, "wheel_radius", data)?;
+    let pred = cd::component_prediction(
+        &veh,
+        sheet_value(sheet, "rolling_resistance", data)?,
+        sheet_value(sheet, "bearing_moment", data)?,
+        sheet_value(sheet, "owc_moment", data)?,
+        sheet_value(sheet, "drag_coefficient", data)?,
+        sheet_value(sheet, "wheel_aero_coefficient", data)?,
+        radius,
+    );
+    // Standard uncertainty of each prediction from the components' intervals.
+    let per_force = 1.0 / (radius * veh.mass_kg * veh.g_mps2);
+    let u_roll = sheet_u(sheet, "rolling_resistance")
+        .hypot(3.0 * sheet_u(sheet, "bearing_moment") * per_force)
+        .hypot(sheet_u(sheet, "owc_moment") * per_force);
+    let u_drag = sheet_u(sheet, "drag_coefficient")
+        .hypot(6.0 * sheet_u(sheet, "wheel_aero_coefficient") / (veh.air_density * radius.powi(3) * veh.frontal_area_m2));
+    let table = crate::io::Table::read(file, "v_start_kmh,v_stop_kmh,time_s or run,t_s,speed_kmh")?;
+    let mut up = IndexMap::new();
+    let (fr, cdv, n, method, mut details, diagnosis, diag_out) = if measurements::is_coastdown_summary(&table) {
+        let rows: Vec<cd::SummaryRow> = measurements::parse_coastdown_summary(&table)?
+            .into_iter()
+            .map(|(a, b, t)| cd::SummaryRow { v_start_kmh: a, v_stop_kmh: b, time_s: t })
+            .collect();
+        let red = cd::reduce_summary(&rows, &veh).with_context(|| format!("reducing {input}"))?;
+        let d = json!({"kind": "two-speed summary", "summary": red, "vehicle": veh});
+        (red.rolling_resistance, red.drag_coefficient, rows.len(), "coast-down two-speed least squares with m_eff (Bosch form)", d, None, None)
+    } else {
+        let trace = measurements::parse_speed_trace(&table, false, "run,t_s,speed_kmh (or speed_mps), optional direction")?;
+        if trace.has_direction {
+            let ways: Vec<f64> = trace.runs.iter().filter_map(|r| r.direction).collect();
+            if !(ways.contains(&1.0) && ways.contains(&-1.0)) {
+                anyhow::bail!(
+                    "{input}: every run goes the same way; pairing needs at least one run in each direction (`direction` +1 and -1), or drop the `direction` column"
+                );
+            }
+        }
+        let model = cd::CoastData { runs: trace.runs.clone(), vehicle: veh };
+        let allowed = allowed_candidates(effects, &crate::diagnose::TraceModel::candidates(&model), &input, trace.has_direction)?;
+        let out = crate::diagnose::diagnose(&model, allowed.as_deref()).with_context(|| format!("fitting {input}"))?;
+        let ext = &out.extended;
+        let est = |i: usize| Estimate { value: ext.params[i], std_err: ext.std_err(i), dof: ext.dof() as f64 };
+        // The standards' pairing: each (+1, −1) pair fitted alone, baseline only.
+        let plus: Vec<usize> = (0..model.runs.len()).filter(|&i| model.runs[i].direction == Some(1.0)).collect();
+        let minus: Vec<usize> = (0..model.runs.len()).filter(|&i| model.runs[i].direction == Some(-1.0)).collect();
+        let mut pairs = Vec::new();
+        for (a, b) in plus.iter().zip(&minus) {
+            if let Ok(f) = crate::diagnose::fit(&model, &[], &[*a, *b]) {
+                pairs.push(json!({"runs": [model.runs[*a].run, model.runs[*b].run],
+                                  "rolling_resistance": f.params[0], "drag_coefficient": f.params[1]}));
+            }
+        }
+        let pair_mean = |k: &str| {
+            let v: Vec<f64> = pairs.iter().filter_map(|p| p[k].as_f64()).collect();
+            (v.len() >= 2).then(|| crate::fit::mean_estimate(&v))
+        };
+        let d = json!({"kind": "trace", "runs": model.runs.len(), "vehicle": veh,
+                       "pairs": pairs, "pair_mean": {"rolling_resistance": pair_mean("rolling_resistance"), "drag_coefficient": pair_mean("drag_coefficient")},
+                       "rmse_mps": ext.rmse()});
+        let method = if ext.active.is_empty() {
+            "coast-down traces, integrated fit of m_eff·dv/dt = −(f_r·m·g + ½ρC_D·A·v²)"
+        } else {
+            "coast-down traces, integrated fit with the effects the diagnosis found"
+        };
+        let n = model.runs.len();
+        (est(0), est(1), n, method, d, Some(diagnosis_json(&out)), Some((out, model)))
+    };
+    // A part agrees when the difference lies within the combined 95 % half-width
+    // (the measurement's t half-width and 1.96 × the components' uncertainty).
+    let verdict = |name: &str, m: &Estimate, p: f64, u_p: f64| {
+        let diff = m.value - p;
+        let half = m.half_width().hypot(1.96 * u_p);
+        let agrees = diff.abs() <= half;
+        json!({"part": name, "measured": m.value, "measured_ci95": m.ci95(), "components": p,
+               "difference_percent": diff / p * 100.0, "agrees": agrees})
+    };
+    details["components"] = json!({
+        "prediction": pred,
+        "rolling": verdict("rolling (tyres + bearings + one-way clutch)", &fr, pred.rolling_resistance, u_roll),
+        "drag": verdict("aerodynamic (shell + wheel rotation)", &cdv, pred.drag_coefficient, u_drag),
+    });
+    let src = |m: &str| Source::measured("coastdown", &input, m, n);
+    up.insert("coastdown_rolling_resistance".into(), parameter(&fr, "1", src(method)));
+    up.insert("coastdown_drag_coefficient".into(), parameter(&cdv, "1", src(method)));
+    let mut j = json!({
+        "command": "coastdown",
+        "input": input,
+        "parameters": parameters_json(&up),
+        "details": details,
+    });
+    if let Some(d) = diagnosis {
+        j["diagnosis"] = d;
+    }
+    let text = text::coastdown(&j, diag_out.as_ref().map(|(o, _)| o));
+    let mut plot_list: Vec<(String, PlotDrawer)> = Vec::new();
+    if let Some((out, model)) = diag_out {
+        let (o1, m1, o2, m2) = (out.clone(), model.clone(), out, model);
+        plot_list.push(("coastdown-force.svg".into(), Box::new(move |p: &Path| plots::coastdown_force(&m1, &o1, p))));
+        plot_list.push((
+            "coastdown-residuals.svg".into(),
+            Box::new(move |p: &Path| {
+                let times: Vec<Vec<f64>> = m2.runs.iter().map(|r| r.t_s.clone()).collect();
+                let speeds: Vec<Vec<f64>> = m2.runs.iter().map(|r| r.value.clone()).collect();
+                plots::residuals(&o2, &times, &speeds, "v residual [m/s]", "v [m/s]", p)
+            }),
+        ));
+    }
+    Ok(Outcome { text, json: j, updates: up, plots: plot_list, files: vec![] })
+}
+
 pub fn run_sheet(data: &Path) -> Result<Outcome> {
     let sheet = Sheet::read(data)?;
     let path = display(data);
@@ -757,6 +915,10 @@ pub fn run(cli: Cli) -> Result<()> {
                 None
             };
             run_spindown(&file, rig, &sheet, *with_owc, free_wheel)
+        }
+        Command::Coastdown { file, effects } => {
+            let sheet = Sheet::read(&common.data)?;
+            run_coastdown(file, &sheet, &display(&common.data), effects)
         }
         Command::Sheet => run_sheet(&common.data),
         Command::Report => run_report(&common.data),

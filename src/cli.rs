@@ -80,6 +80,15 @@ pub enum Command {
         #[arg(long, requires = "with_owc")]
         free: Option<PathBuf>,
     },
+    /// Whole-car coast-down: two-speed summary (Bosch) or traces fitted in integrated form.
+    Coastdown {
+        /// Summary (v_start_kmh,v_stop_kmh,time_s) or trace (run,t_s,speed_kmh|speed_mps, optional direction).
+        #[arg(default_value = "data/coastdown.csv")]
+        file: PathBuf,
+        /// Candidate effects to try, comma-separated (default: all that apply to the data).
+        #[arg(long, value_delimiter = ',')]
+        effects: Option<Vec<String>>,
+    },
     /// Write the parameter sheet as reports/vera-data.md and reports/vera-data.csv.
     Sheet,
     /// The main job: every bundled rig reduced, plots, the sheet with the results, in reports/.

@@ -408,3 +408,33 @@ pub fn parse_speed_trace(
         has_direction: c_dir.is_some(),
     })
 }
+
+/// Is this CSV a two-speed coast-down summary (it has `v_start_kmh`)?
+pub fn is_coastdown_summary(t: &Table) -> bool {
+    t.optional_column("v_start_kmh").is_some()
+}
+
+const SUMMARY_COLUMNS: &str = "v_start_kmh,v_stop_kmh,time_s";
+
+/// Rows of a coast-down summary: start and stop speed (km/h) and time (s).
+pub fn parse_coastdown_summary(t: &Table) -> Result<Vec<(f64, f64, f64)>, InputError> {
+    let c_a = t.column("v_start_kmh", SUMMARY_COLUMNS)?;
+    let c_b = t.column("v_stop_kmh", SUMMARY_COLUMNS)?;
+    let c_t = t.column("time_s", SUMMARY_COLUMNS)?;
+    let mut out = Vec::new();
+    for r in &t.rows {
+        let a = t.positive(r, c_a, "start speed in km/h")?;
+        let b = t.number_where(r, c_b, &format!("a stop speed of at least 0 and below v_start_kmh ({a}): the car must slow down"), |v| {
+            (0.0..a).contains(&v)
+        })?;
+        let time = t.positive(r, c_t, "time in seconds")?;
+        out.push((a, b, time));
+    }
+    let mut means: Vec<f64> = out.iter().map(|(a, b, _)| 0.5 * (a + b)).collect();
+    means.sort_by(f64::total_cmp);
+    means.dedup();
+    if means.len() < 2 {
+        return Err(t.too_few("the two-speed method needs at least two rows at different speeds"));
+    }
+    Ok(out)
+}

@@ -389,3 +389,55 @@ pub fn spindown(
     s.push_str(&diagnosis(diag, "rad/s"));
     s
 }
+
+pub fn coastdown(j: &serde_json::Value, diag: Option<&crate::diagnose::Outcome>) -> String {
+    let mut s = String::new();
+    let d = &j["details"];
+    let p = &j["parameters"];
+    let _ = writeln!(s, "Coast-down ({}) — {}", d["kind"].as_str().unwrap_or(""), j["input"].as_str().unwrap_or(""));
+    let _ = writeln!(
+        s,
+        "  m = {} kg, m_eff = {} kg (three wheels' J/r²), A = {} m², ρ = {} kg/m³",
+        sig(d["vehicle"]["mass_kg"].as_f64().unwrap_or(0.0), 4),
+        sig(d["vehicle"]["mass_effective_kg"].as_f64().unwrap_or(0.0), 4),
+        d["vehicle"]["frontal_area_m2"],
+        d["vehicle"]["air_density"]
+    );
+    let _ = writeln!(s, "  coastdown_rolling_resistance = {}", json_est(&p["coastdown_rolling_resistance"], 3));
+    let _ = writeln!(s, "  coastdown_drag_coefficient   = {}", json_est(&p["coastdown_drag_coefficient"], 3));
+    if let Some(sm) = d.get("summary") {
+        let _ = writeln!(
+            s,
+            "  the report's Bosch formulas on the fastest and slowest rows: C_D = {}, f_r = {} (no rotating inertia; 28.2 should be 28.3)",
+            sig(sm["bosch_drag_coefficient"].as_f64().unwrap_or(f64::NAN), 3),
+            sig(sm["bosch_rolling_resistance"].as_f64().unwrap_or(f64::NAN), 3)
+        );
+    }
+    if let Some(pairs) = d["pairs"].as_array() {
+        for pr in pairs {
+            let _ = writeln!(
+                s,
+                "  pair {}: f_r = {}, C_D = {}",
+                pr["runs"],
+                sig(pr["rolling_resistance"].as_f64().unwrap_or(f64::NAN), 3),
+                sig(pr["drag_coefficient"].as_f64().unwrap_or(f64::NAN), 3)
+            );
+        }
+    }
+    for part in ["rolling", "drag"] {
+        let c = &d["components"][part];
+        let _ = writeln!(
+            s,
+            "  {}: measured {} vs the sheet's components {} ({:+.1} %) → {}",
+            c["part"].as_str().unwrap_or(""),
+            sig(c["measured"].as_f64().unwrap_or(f64::NAN), 3),
+            sig(c["components"].as_f64().unwrap_or(f64::NAN), 3),
+            c["difference_percent"].as_f64().unwrap_or(f64::NAN),
+            if c["agrees"].as_bool().unwrap_or(false) { "agrees" } else { "DISAGREES" }
+        );
+    }
+    if let Some(o) = diag {
+        s.push_str(&diagnosis(o, "m/s"));
+    }
+    s
+}

@@ -2,6 +2,7 @@
 //! rig's constants to a typed result: no file access, printing or plotting.
 
 pub mod cg;
+pub mod coastdown;
 pub mod inertia;
 pub mod pendulum;
 pub mod spindown;

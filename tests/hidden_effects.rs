@@ -1,0 +1,219 @@
+//! Tests that hide an effect: synthetic traces from known parameters with
+//! realistic sampling and noise, generated here (the program is never told
+//! what a data set hides). Over many seeds the diagnosis must name the hidden
+//! effect with an interval that covers the truth in ≥ 90 % of seeds, must
+//! find nothing in clean data in ≥ 95 % of seeds, and must end in
+//! `undecidable` when two candidates are collinear.
+
+use rand::rngs::StdRng;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use vera_rig::diagnose::{diagnose, Outcome};
+use vera_rig::diagnosis::Effect;
+use vera_rig::io::measurements::TraceRun;
+use vera_rig::rig::spindown::SpinData;
+
+/// Bicycle computer: 1 Hz, 0.05 km/h noise, 0.1 km/h display.
+fn bicycle_computer(v_kmh: f64, rng: &mut StdRng) -> f64 {
+    let noise = Normal::new(0.0, 0.05).unwrap();
+    ((v_kmh + noise.sample(rng)) * 10.0).round() / 10.0
+}
+
+/// Spin-down runs by a fine explicit midpoint integration (not the library's RK4).
+fn spin_runs(seed: u64, b: f64, c: f64, linear: f64, n_runs: usize) -> SpinData {
+    let (inertia, radius) = (0.0404, 0.236);
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut runs = Vec::new();
+    for k in 0..n_runs {
+        let mut w = (45.0 + k as f64 * 0.3) / 3.6 / radius;
+        let (mut t, h) = (0.0, 1e-3);
+        let (mut t_s, mut value) = (vec![], vec![]);
+        let mut next = 0.0;
+        loop {
+            if t >= next - 1e-9 {
+                let v = bicycle_computer(w * radius * 3.6, &mut rng);
+                if v < 12.0 {
+                    break;
+                }
+                t_s.push(next);
+                value.push(v / 3.6 / radius);
+                next += 1.0;
+            }
+            let f = |w: f64| -(b + c * w * w + linear * w) / inertia;
+            let wm = w + 0.5 * h * f(w);
+            w += h * f(wm);
+            t += h;
+        }
+        runs.push(TraceRun { run: (k + 1).to_string(), direction: None, t_s, value, lines: vec![] });
+    }
+    SpinData { runs, inertia_kgm2: inertia }
+}
+
+fn found(out: &Outcome, e: Effect) -> Option<(f64, [f64; 2])> {
+    out.diagnosis.effects.iter().find(|x| x.effect == e).map(|x| (x.value, x.ci95.unwrap()))
+}
+
+#[test]
+fn spindown_clean_data_names_nothing() {
+    let seeds = 100;
+    let mut false_hits = 0;
+    for seed in 0..seeds {
+        let data = spin_runs(seed, 0.00053, 1.54e-5, 0.0, 4);
+        let out = diagnose(&data, None).unwrap();
+        false_hits += !out.diagnosis.effects.is_empty() as usize;
+    }
+    assert!(false_hits as f64 <= 0.05 * seeds as f64, "{false_hits} false effects in {seeds} seeds");
+}
+
+#[test]
+fn spindown_hidden_speed_linear_is_found() {
+    // A viscous moment b·ω of 1.5e-4 N m s: 0.005 N m at 35 rad/s, a quarter of
+    // the total there, as a spoke-drag or grease-shear term might be.
+    let b_true = 1.5e-4;
+    let seeds: u64 = std::env::var("SEEDS").ok().and_then(|v| v.parse().ok()).unwrap_or(100);
+    let (mut named, mut covered) = (0, 0);
+    for seed in 0..seeds {
+        let data = spin_runs(1000 + seed, 0.00053, 1.54e-5 - 1.5e-4 / 35.0, b_true, 4);
+        let out = diagnose(&data, None).unwrap();
+        if let Some((_, ci)) = found(&out, Effect::SpeedLinear) {
+            named += 1;
+            covered += (ci[0] <= b_true && b_true <= ci[1]) as usize;
+            assert!(out.diagnosis.heldout.extended_rmse <= out.diagnosis.heldout.baseline_rmse);
+        }
+    }
+    eprintln!("spin-down speed-linear: named {named}/{seeds}, covered {covered}");
+    assert!(named as f64 >= 0.9 * seeds as f64, "named in {named}/{seeds}");
+    assert!(covered as f64 >= 0.9 * named as f64, "covered in {covered}/{named}");
+}
+
+mod coastdown {
+    use super::*;
+    use vera_rig::rig::coastdown::{CoastData, Vehicle};
+
+    pub struct Truth {
+        pub f_r: f64,
+        pub cd: f64,
+        pub f1: f64,
+        pub wind: f64,
+        pub grade: f64,
+    }
+
+    pub const CLEAN: Truth = Truth { f_r: 0.0030, cd: 0.126, f1: 0.0, wind: 0.0, grade: 0.0 };
+
+    /// Coast-downs with a fine midpoint integration, GPS-like 1 Hz, 0.1 km/h.
+    /// `directions` gives each run's way along the straight.
+    pub fn runs(seed: u64, t: &Truth, directions: &[f64]) -> CoastData {
+        let veh = Vehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2);
+        let mut rng = StdRng::seed_from_u64(seed);
+        let mut runs = Vec::new();
+        for (k, &d) in directions.iter().enumerate() {
+            let force = |v: f64| {
+                let air = v + t.wind * d;
+                (t.f_r + t.f1 * v) * veh.mass_kg * veh.g_mps2
+                    + 0.5 * veh.air_density * t.cd * veh.frontal_area_m2 * air * air.abs()
+                    + veh.mass_kg * veh.g_mps2 * t.grade * d
+            };
+            // From about 48 km/h down to 12 km/h: the span the report proposes (C.2).
+            let mut v = (48.0 + 0.5 * k as f64) / 3.6;
+            let (mut time, h, mut next) = (0.0, 2e-3, 0.0);
+            let (mut t_s, mut value) = (vec![], vec![]);
+            loop {
+                if time >= next - 1e-9 {
+                    let shown = bicycle_computer(v * 3.6, &mut rng);
+                    if shown < 12.0 {
+                        break;
+                    }
+                    t_s.push(next);
+                    value.push(shown / 3.6);
+                    next += 1.0;
+                }
+                let vm = v - 0.5 * h * force(v) / veh.mass_effective_kg;
+                v -= h * force(vm) / veh.mass_effective_kg;
+                time += h;
+            }
+            runs.push(TraceRun { run: (k + 1).to_string(), direction: Some(d), t_s, value, lines: vec![] });
+        }
+        CoastData { runs, vehicle: veh }
+    }
+}
+
+const BOTH_WAYS: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
+
+/// Run the coast-down diagnosis over seeds; count how often `effect` is named
+/// and how often its interval covers `truth`; every named set must be `expect`.
+fn coast_study(t: &coastdown::Truth, seeds: u64, base: u64, effect: Effect, truth: f64) -> (usize, usize) {
+    let (mut named, mut covered) = (0, 0);
+    for seed in 0..seeds {
+        let data = coastdown::runs(base + seed, t, &BOTH_WAYS);
+        let out = diagnose(&data, None).unwrap();
+        if let Some((_, ci)) = found(&out, effect) {
+            named += 1;
+            covered += (ci[0] <= truth && truth <= ci[1]) as usize;
+        }
+    }
+    (named, covered)
+}
+
+#[test]
+fn coastdown_clean_data_names_nothing() {
+    let seeds = 60;
+    let mut false_hits = 0;
+    for seed in 0..seeds {
+        let data = coastdown::runs(seed, &coastdown::CLEAN, &BOTH_WAYS);
+        let out = diagnose(&data, None).unwrap();
+        false_hits += !(out.diagnosis.effects.is_empty() && out.diagnosis.undecidable.is_empty()) as usize;
+    }
+    assert!(false_hits as f64 <= 0.05 * seeds as f64, "{false_hits} false effects in {seeds} seeds");
+}
+
+#[test]
+fn coastdown_hidden_wind_is_found() {
+    // 1.5 m/s: a light breeze on a test day.
+    let t = coastdown::Truth { wind: 1.5, ..coastdown::CLEAN };
+    let (named, covered) = coast_study(&t, 60, 100, Effect::Wind, 1.5);
+    eprintln!("coast-down wind: named {named}/60, covered {covered}");
+    assert!(named >= 54 && covered as f64 >= 0.9 * named as f64, "named {named}, covered {covered}");
+}
+
+#[test]
+fn coastdown_hidden_grade_is_found() {
+    // 0.2 % rise met by the +1 runs: 2 m over a kilometre, a typical "flat" straight.
+    let t = coastdown::Truth { grade: 0.002, ..coastdown::CLEAN };
+    let (named, covered) = coast_study(&t, 60, 200, Effect::Grade, 0.002);
+    eprintln!("coast-down grade: named {named}/60, covered {covered}");
+    assert!(named >= 54 && covered as f64 >= 0.9 * named as f64, "named {named}, covered {covered}");
+}
+
+#[test]
+fn coastdown_hidden_speed_linear_is_found() {
+    // f_r rising by 0.0001 per m/s: +0.001 at 10 m/s, a third of the constant part.
+    let t = coastdown::Truth { f1: 1e-4, ..coastdown::CLEAN };
+    let (named, covered) = coast_study(&t, 60, 300, Effect::SpeedLinear, 1e-4);
+    eprintln!("coast-down speed-linear: named {named}/60, covered {covered}");
+    assert!(named >= 54 && covered as f64 >= 0.9 * named as f64, "named {named}, covered {covered}");
+}
+
+#[test]
+fn coastdown_one_way_wind_and_speed_linear_are_undecidable() {
+    // All runs the same way: a head wind adds a term linear in v (and a constant),
+    // exactly what a speed-linear rolling resistance adds. The data cannot tell
+    // them apart, and the diagnosis must say so instead of guessing.
+    let t = coastdown::Truth { wind: 2.0, ..coastdown::CLEAN };
+    let seeds = 20;
+    let mut undecided = 0;
+    for seed in 0..seeds {
+        let data = coastdown::runs(400 + seed, &t, &[1.0, 1.0, 1.0, 1.0]);
+        let out = diagnose(&data, None).unwrap();
+        let named: Vec<Effect> = out.diagnosis.effects.iter().map(|e| e.effect).collect();
+        assert!(
+            !named.contains(&Effect::Wind) && !named.contains(&Effect::SpeedLinear),
+            "seed {seed}: guessed {named:?}"
+        );
+        undecided += out
+            .diagnosis
+            .undecidable
+            .iter()
+            .any(|u| u.effects.contains(&Effect::Wind) && u.effects.contains(&Effect::SpeedLinear)) as usize;
+    }
+    assert!(undecided as f64 >= 0.9 * seeds as f64, "undecidable in {undecided}/{seeds}");
+}
