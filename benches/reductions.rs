@@ -4,8 +4,9 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use std::path::Path;
+use vera_rig::diagnose::diagnose;
 use vera_rig::io::{measurements, rigfile};
-use vera_rig::rig::{cg, inertia, pendulum};
+use vera_rig::rig::{cg, coastdown, inertia, pendulum, spindown};
 
 fn root(p: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
@@ -30,6 +31,32 @@ fn benches(c: &mut Criterion) {
     c.bench_function("inertia reduce (48 drops, fit + leave-one-out)", |b| {
         b.iter(|| inertia::reduce(black_box(&drops), &i_rig).unwrap())
     });
+
+    let s_rig: rigfile::SpindownRig = rigfile::read(&root("rigs/spindown.json")).unwrap();
+    let mut trace = measurements::read_speed_trace(&root("data/spindown-free.csv"), true).unwrap();
+    for r in &mut trace.runs {
+        for v in &mut r.value {
+            *v /= s_rig.wheel_radius_m;
+        }
+    }
+    let spin = spindown::SpinData {
+        runs: trace.runs,
+        inertia_kgm2: 0.0404,
+    };
+    c.bench_function(
+        "spindown diagnosis (3 runs, all fits and leave-one-out)",
+        |b| b.iter(|| diagnose(black_box(&spin), None).unwrap()),
+    );
+
+    let coast = measurements::read_speed_trace(&root("data/coastdown.csv"), false).unwrap();
+    let data = coastdown::CoastData {
+        runs: coast.runs,
+        vehicle: coastdown::Vehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2),
+    };
+    c.bench_function(
+        "coastdown diagnosis (4 runs, 3 candidates, leave-one-out)",
+        |b| b.iter(|| diagnose(black_box(&data), None).unwrap()),
+    );
 }
 
 criterion_group! {

@@ -133,19 +133,69 @@ pub fn run_cg(file: &Path, rig_path: &Path) -> Result<Outcome> {
 pub fn run_pendulum(file: &Path, rig_path: &Path, key: &str) -> Result<Outcome> {
     let rig: rigfile::PendulumRig = rigfile::read(rig_path)?;
     rig.validate(&display(rig_path))?;
-    let tests = measurements::read_pendulum_counts(file)?;
+    let table = crate::io::Table::read(
+        file,
+        "test,start_deg,end_deg,periods,time_s or t_s,angle_deg",
+    )?;
+    if measurements::is_pendulum_trace(&table) {
+        return run_pendulum_trace(file, &table, rig_path, rig, key);
+    }
+    let tests = measurements::parse_pendulum_counts(&table)?;
     let red = pendulum::reduce(&tests, &rig);
     let input = display(file);
     let n = red.tests.len();
+    // The counts as a model: Coulomb alone, or Coulomb plus a speed-linear part.
+    let counts = crate::rig::pendulum_trace::PendulumCounts {
+        tests: tests.clone(),
+        rig: rig.clone(),
+    };
+    let diag = crate::diagnose::diagnose(&counts, None)
+        .with_context(|| format!("fitting the counts of {input}"))?;
     let mut up = IndexMap::new();
-    up.insert(
-        key.to_string(),
-        parameter(
-            &red.rolling_resistance,
-            "1",
-            Source::measured("pendulum", &input, "coulomb-decrement", n),
-        ),
-    );
+    let speed_linear = diag.extended.index_of(0);
+    if let Some(i) = speed_linear {
+        let ext = &diag.extended;
+        let est = |k: usize| Estimate {
+            value: ext.params[k],
+            std_err: ext.std_err(k),
+            dof: ext.dof() as f64,
+        };
+        up.insert(
+            key.to_string(),
+            parameter(
+                &est(0),
+                "1",
+                Source::measured(
+                    "pendulum",
+                    &input,
+                    "counts from several amplitudes, Coulomb + speed-linear (f0)",
+                    n,
+                ),
+            ),
+        );
+        up.insert(
+            format!("{key}_speed_linear"),
+            parameter(
+                &est(i),
+                "s/m",
+                Source::measured(
+                    "pendulum",
+                    &input,
+                    "counts from several amplitudes, Coulomb + speed-linear (f1)",
+                    n,
+                ),
+            ),
+        );
+    } else {
+        up.insert(
+            key.to_string(),
+            parameter(
+                &red.rolling_resistance,
+                "1",
+                Source::measured("pendulum", &input, "coulomb-decrement", n),
+            ),
+        );
+    }
     if let Some(e) = &red.rolling_resistance_exact {
         up.insert(
             format!("{key}_exact"),
@@ -173,15 +223,166 @@ pub fn run_pendulum(file: &Path, rig_path: &Path, key: &str) -> Result<Outcome> 
         "rig": display(rig_path),
         "parameters": parameters_json(&up),
         "report": {"asphalt": results::PENDULUM_ASPHALT, "asphalt_light": results::PENDULUM_ASPHALT_LIGHT},
+        "diagnosis": diagnosis_json(&diag),
         "details": red,
     });
+    let mut text = text::pendulum(&red, &input, key);
+    text.push_str("  counts as a model (periods from A0 to A1, linearised energy balance):\n");
+    // Per protocol: observed mean count against the Coulomb-only and the extended model.
+    let predict = |f: &crate::diagnose::ModelFit, p: &pendulum::ProtocolSummary| {
+        let members: Vec<&measurements::PendulumCount> = tests
+            .iter()
+            .filter(|t| t.start_deg == p.start_deg && t.end_deg == p.end_deg)
+            .collect();
+        let f1 = f.index_of(0).map(|i| f.params[i]).unwrap_or(0.0);
+        let n: Vec<f64> = members
+            .iter()
+            .map(|t| {
+                let omega = 2.0 * std::f64::consts::PI * t.periods / t.time_s;
+                counts.periods(
+                    t.start_deg.to_radians(),
+                    t.end_deg.to_radians(),
+                    f.params[0],
+                    f1,
+                    omega,
+                )
+            })
+            .collect();
+        let obs: Vec<f64> = members.iter().map(|t| t.periods).collect();
+        (crate::fit::mean(&obs), crate::fit::mean(&n))
+    };
+    for p in &red.protocols {
+        let (obs, coulomb) = predict(&diag.baseline, p);
+        let (_, ext) = predict(&diag.extended, p);
+        text.push_str(&format!(
+            "    {}°→{}°: {:.2} periods observed ({:.2} per degree); Coulomb-only fit {:.2}; {} {:.2}\n",
+            p.start_deg,
+            p.end_deg,
+            obs,
+            obs / (p.start_deg - p.end_deg),
+            coulomb,
+            if speed_linear.is_some() { "Coulomb + speed-linear" } else { "extended (= baseline)" },
+            ext
+        ));
+    }
+    text.push_str(&text::diagnosis(&diag, "periods"));
+    if speed_linear.is_some() {
+        text.push_str(&format!(
+            "  written: {key} = f0 = {}, {key}_speed_linear = f1 = {} s/m (Coulomb alone does not fit these counts)\n",
+            crate::report::with_interval(up[key].value, up[key].ci95, 3),
+            crate::report::with_interval(up[&format!("{key}_speed_linear")].value, up[&format!("{key}_speed_linear")].ci95, 3)
+        ));
+    }
     Ok(Outcome {
-        text: text::pendulum(&red, &input, key),
+        text,
         json,
         updates: up,
         plots: vec![(
             format!("pendulum-{stem}.svg"),
             Box::new(move |p: &Path| plots::pendulum(&red_plot, &title, p)),
+        )],
+        files: vec![],
+    })
+}
+
+fn run_pendulum_trace(
+    file: &Path,
+    table: &crate::io::Table,
+    rig_path: &Path,
+    rig: rigfile::PendulumRig,
+    key: &str,
+) -> Result<Outcome> {
+    use crate::rig::pendulum_trace::{AngleRun, PendulumTraces};
+    let input = display(file);
+    let runs: Vec<AngleRun> = measurements::parse_angle_trace(table)?
+        .into_iter()
+        .map(|(test, t_s, theta_rad)| AngleRun {
+            test,
+            t_s,
+            theta_rad,
+        })
+        .collect();
+    let inertia_start = rig
+        .inertia_cg_kgm2
+        .or_else(|| PendulumTraces::inertia_from_crossings(&runs, &rig))
+        .with_context(|| format!("{input}: the first test does not swing through zero three times; cannot start the fit"))?;
+    let model = PendulumTraces {
+        runs,
+        rig,
+        inertia_start,
+    };
+    let diag =
+        crate::diagnose::diagnose(&model, None).with_context(|| format!("fitting {input}"))?;
+    let ext = &diag.extended;
+    let est = |k: usize| Estimate {
+        value: ext.params[k],
+        std_err: ext.std_err(k),
+        dof: ext.dof() as f64,
+    };
+    let n = model.runs.len();
+    let mut up = IndexMap::new();
+    let method = if ext.active.is_empty() {
+        "pendulum trace, exact Eq. 13 fitted for f0 and the inertia"
+    } else {
+        "pendulum trace, exact Eq. 13 with f0 + f1·|rθ̇| fitted"
+    };
+    up.insert(
+        key.to_string(),
+        parameter(
+            &est(0),
+            "1",
+            Source::measured("pendulum", &input, method, n),
+        ),
+    );
+    if let Some(i) = ext.index_of(0) {
+        up.insert(
+            format!("{key}_speed_linear"),
+            parameter(
+                &est(i),
+                "s/m",
+                Source::measured("pendulum", &input, method, n),
+            ),
+        );
+    }
+    let json = json!({
+        "command": "pendulum",
+        "input": input,
+        "rig": display(rig_path),
+        "parameters": parameters_json(&up),
+        "diagnosis": diagnosis_json(&diag),
+        "details": {"kind": "trace", "tests": n, "inertia_cg_kgm2": est(1), "rmse_rad": ext.rmse()},
+    });
+    let mut text = format!(
+        "Pendulum trace — {input}\n  exact Eq. 13 fit over {n} test(s): f0 = {}, I_cg = {} kg m²\n",
+        crate::report::with_interval(est(0).value, Some(est(0).ci95()), 3),
+        crate::report::with_interval(est(1).value, Some(est(1).ci95()), 3)
+    );
+    text.push_str(&text::diagnosis(&diag, "rad"));
+    let (d1, m1) = (diag.clone(), model.clone());
+    let stem = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "trace".into());
+    Ok(Outcome {
+        text,
+        json,
+        updates: up,
+        plots: vec![(
+            format!("pendulum-{stem}-residuals.svg"),
+            Box::new(move |p: &Path| {
+                let times: Vec<Vec<f64>> = m1.runs.iter().map(|r| r.t_s.clone()).collect();
+                let speeds: Vec<Vec<f64>> = (0..m1.runs.len())
+                    .map(|k| crate::diagnose::TraceModel::run_speed(&m1, k))
+                    .collect();
+                plots::residuals(
+                    &d1,
+                    &times,
+                    &speeds,
+                    "θ residual [rad]",
+                    "rolling speed r|θ̇| [m/s]",
+                    p,
+                )
+            }),
         )],
         files: vec![],
     })
@@ -602,7 +803,12 @@ fn sheet_u(sheet: &Sheet, key: &str) -> f64 {
     sheet_estimate(sheet, key).map(|e| e.std_err).unwrap_or(0.0)
 }
 
-pub fn run_coastdown(file: &Path, sheet: &Sheet, data: &str, effects: &Option<Vec<String>>) -> Result<Outcome> {
+pub fn run_coastdown(
+    file: &Path,
+    sheet: &Sheet,
+    data: &str,
+    effects: &Option<Vec<String>>,
+) -> Result<Outcome> {
     use crate::rig::coastdown as cd;
     let input = display(file);
     let veh = cd::Vehicle::new(
@@ -628,58 +834,103 @@ pub fn run_coastdown(file: &Path, sheet: &Sheet, data: &str, effects: &Option<Ve
     let u_roll = sheet_u(sheet, "rolling_resistance")
         .hypot(3.0 * sheet_u(sheet, "bearing_moment") * per_force)
         .hypot(sheet_u(sheet, "owc_moment") * per_force);
-    let u_drag = sheet_u(sheet, "drag_coefficient")
-        .hypot(6.0 * sheet_u(sheet, "wheel_aero_coefficient") / (veh.air_density * radius.powi(3) * veh.frontal_area_m2));
+    let u_drag = sheet_u(sheet, "drag_coefficient").hypot(
+        6.0 * sheet_u(sheet, "wheel_aero_coefficient")
+            / (veh.air_density * radius.powi(3) * veh.frontal_area_m2),
+    );
     let table = crate::io::Table::read(file, "v_start_kmh,v_stop_kmh,time_s or run,t_s,speed_kmh")?;
     let mut up = IndexMap::new();
-    let (fr, cdv, n, method, mut details, diagnosis, diag_out) = if measurements::is_coastdown_summary(&table) {
-        let rows: Vec<cd::SummaryRow> = measurements::parse_coastdown_summary(&table)?
-            .into_iter()
-            .map(|(a, b, t)| cd::SummaryRow { v_start_kmh: a, v_stop_kmh: b, time_s: t })
-            .collect();
-        let red = cd::reduce_summary(&rows, &veh).with_context(|| format!("reducing {input}"))?;
-        let d = json!({"kind": "two-speed summary", "summary": red, "vehicle": veh});
-        (red.rolling_resistance, red.drag_coefficient, rows.len(), "coast-down two-speed least squares with m_eff (Bosch form)", d, None, None)
-    } else {
-        let trace = measurements::parse_speed_trace(&table, false, "run,t_s,speed_kmh (or speed_mps), optional direction")?;
-        if trace.has_direction {
-            let ways: Vec<f64> = trace.runs.iter().filter_map(|r| r.direction).collect();
-            if !(ways.contains(&1.0) && ways.contains(&-1.0)) {
-                anyhow::bail!(
+    let (fr, cdv, n, method, mut details, diagnosis, diag_out) =
+        if measurements::is_coastdown_summary(&table) {
+            let rows: Vec<cd::SummaryRow> = measurements::parse_coastdown_summary(&table)?
+                .into_iter()
+                .map(|(a, b, t)| cd::SummaryRow {
+                    v_start_kmh: a,
+                    v_stop_kmh: b,
+                    time_s: t,
+                })
+                .collect();
+            let red =
+                cd::reduce_summary(&rows, &veh).with_context(|| format!("reducing {input}"))?;
+            let d = json!({"kind": "two-speed summary", "summary": red, "vehicle": veh});
+            (
+                red.rolling_resistance,
+                red.drag_coefficient,
+                rows.len(),
+                "coast-down two-speed least squares with m_eff (Bosch form)",
+                d,
+                None,
+                None,
+            )
+        } else {
+            let trace = measurements::parse_speed_trace(
+                &table,
+                false,
+                "run,t_s,speed_kmh (or speed_mps), optional direction",
+            )?;
+            if trace.has_direction {
+                let ways: Vec<f64> = trace.runs.iter().filter_map(|r| r.direction).collect();
+                if !(ways.contains(&1.0) && ways.contains(&-1.0)) {
+                    anyhow::bail!(
                     "{input}: every run goes the same way; pairing needs at least one run in each direction (`direction` +1 and -1), or drop the `direction` column"
                 );
+                }
             }
-        }
-        let model = cd::CoastData { runs: trace.runs.clone(), vehicle: veh };
-        let allowed = allowed_candidates(effects, &crate::diagnose::TraceModel::candidates(&model), &input, trace.has_direction)?;
-        let out = crate::diagnose::diagnose(&model, allowed.as_deref()).with_context(|| format!("fitting {input}"))?;
-        let ext = &out.extended;
-        let est = |i: usize| Estimate { value: ext.params[i], std_err: ext.std_err(i), dof: ext.dof() as f64 };
-        // The standards' pairing: each (+1, −1) pair fitted alone, baseline only.
-        let plus: Vec<usize> = (0..model.runs.len()).filter(|&i| model.runs[i].direction == Some(1.0)).collect();
-        let minus: Vec<usize> = (0..model.runs.len()).filter(|&i| model.runs[i].direction == Some(-1.0)).collect();
-        let mut pairs = Vec::new();
-        for (a, b) in plus.iter().zip(&minus) {
-            if let Ok(f) = crate::diagnose::fit(&model, &[], &[*a, *b]) {
-                pairs.push(json!({"runs": [model.runs[*a].run, model.runs[*b].run],
+            let model = cd::CoastData {
+                runs: trace.runs.clone(),
+                vehicle: veh,
+            };
+            let allowed = allowed_candidates(
+                effects,
+                &crate::diagnose::TraceModel::candidates(&model),
+                &input,
+                trace.has_direction,
+            )?;
+            let out = crate::diagnose::diagnose(&model, allowed.as_deref())
+                .with_context(|| format!("fitting {input}"))?;
+            let ext = &out.extended;
+            let est = |i: usize| Estimate {
+                value: ext.params[i],
+                std_err: ext.std_err(i),
+                dof: ext.dof() as f64,
+            };
+            // The standards' pairing: each (+1, −1) pair fitted alone, baseline only.
+            let plus: Vec<usize> = (0..model.runs.len())
+                .filter(|&i| model.runs[i].direction == Some(1.0))
+                .collect();
+            let minus: Vec<usize> = (0..model.runs.len())
+                .filter(|&i| model.runs[i].direction == Some(-1.0))
+                .collect();
+            let mut pairs = Vec::new();
+            for (a, b) in plus.iter().zip(&minus) {
+                if let Ok(f) = crate::diagnose::fit(&model, &[], &[*a, *b]) {
+                    pairs.push(json!({"runs": [model.runs[*a].run, model.runs[*b].run],
                                   "rolling_resistance": f.params[0], "drag_coefficient": f.params[1]}));
+                }
             }
-        }
-        let pair_mean = |k: &str| {
-            let v: Vec<f64> = pairs.iter().filter_map(|p| p[k].as_f64()).collect();
-            (v.len() >= 2).then(|| crate::fit::mean_estimate(&v))
-        };
-        let d = json!({"kind": "trace", "runs": model.runs.len(), "vehicle": veh,
+            let pair_mean = |k: &str| {
+                let v: Vec<f64> = pairs.iter().filter_map(|p| p[k].as_f64()).collect();
+                (v.len() >= 2).then(|| crate::fit::mean_estimate(&v))
+            };
+            let d = json!({"kind": "trace", "runs": model.runs.len(), "vehicle": veh,
                        "pairs": pairs, "pair_mean": {"rolling_resistance": pair_mean("rolling_resistance"), "drag_coefficient": pair_mean("drag_coefficient")},
                        "rmse_mps": ext.rmse()});
-        let method = if ext.active.is_empty() {
-            "coast-down traces, integrated fit of m_eff·dv/dt = −(f_r·m·g + ½ρC_D·A·v²)"
-        } else {
-            "coast-down traces, integrated fit with the effects the diagnosis found"
+            let method = if ext.active.is_empty() {
+                "coast-down traces, integrated fit of m_eff·dv/dt = −(f_r·m·g + ½ρC_D·A·v²)"
+            } else {
+                "coast-down traces, integrated fit with the effects the diagnosis found"
+            };
+            let n = model.runs.len();
+            (
+                est(0),
+                est(1),
+                n,
+                method,
+                d,
+                Some(diagnosis_json(&out)),
+                Some((out, model)),
+            )
         };
-        let n = model.runs.len();
-        (est(0), est(1), n, method, d, Some(diagnosis_json(&out)), Some((out, model)))
-    };
     // A part agrees when the difference lies within the combined 95 % half-width
     // (the measurement's t half-width and 1.96 × the components' uncertainty).
     let verdict = |name: &str, m: &Estimate, p: f64, u_p: f64| {
@@ -695,8 +946,14 @@ pub fn run_coastdown(file: &Path, sheet: &Sheet, data: &str, effects: &Option<Ve
         "drag": verdict("aerodynamic (shell + wheel rotation)", &cdv, pred.drag_coefficient, u_drag),
     });
     let src = |m: &str| Source::measured("coastdown", &input, m, n);
-    up.insert("coastdown_rolling_resistance".into(), parameter(&fr, "1", src(method)));
-    up.insert("coastdown_drag_coefficient".into(), parameter(&cdv, "1", src(method)));
+    up.insert(
+        "coastdown_rolling_resistance".into(),
+        parameter(&fr, "1", src(method)),
+    );
+    up.insert(
+        "coastdown_drag_coefficient".into(),
+        parameter(&cdv, "1", src(method)),
+    );
     let mut j = json!({
         "command": "coastdown",
         "input": input,
@@ -710,7 +967,10 @@ pub fn run_coastdown(file: &Path, sheet: &Sheet, data: &str, effects: &Option<Ve
     let mut plot_list: Vec<(String, PlotDrawer)> = Vec::new();
     if let Some((out, model)) = diag_out {
         let (o1, m1, o2, m2) = (out.clone(), model.clone(), out, model);
-        plot_list.push(("coastdown-force.svg".into(), Box::new(move |p: &Path| plots::coastdown_force(&m1, &o1, p))));
+        plot_list.push((
+            "coastdown-force.svg".into(),
+            Box::new(move |p: &Path| plots::coastdown_force(&m1, &o1, p)),
+        ));
         plot_list.push((
             "coastdown-residuals.svg".into(),
             Box::new(move |p: &Path| {
@@ -720,7 +980,13 @@ pub fn run_coastdown(file: &Path, sheet: &Sheet, data: &str, effects: &Option<Ve
             }),
         ));
     }
-    Ok(Outcome { text, json: j, updates: up, plots: plot_list, files: vec![] })
+    Ok(Outcome {
+        text,
+        json: j,
+        updates: up,
+        plots: plot_list,
+        files: vec![],
+    })
 }
 
 pub fn run_sheet(data: &Path) -> Result<Outcome> {
@@ -778,69 +1044,125 @@ fn free_from_sheet(sheet: &Sheet, from: &str) -> Result<FreeWheel> {
     })
 }
 
-/// The bundled reductions `report` runs: (title, outcome).
-fn bundled_reductions() -> Result<Vec<(&'static str, Outcome)>> {
-    let p = |s: &str| PathBuf::from(s);
-    Ok(vec![
-        (
-            "CG by axle tilt",
-            run_cg(&p("data/cg.csv"), &p("rigs/cg.json"))?,
-        ),
-        (
-            "Rolling resistance, dry asphalt",
-            run_pendulum(
-                &p("data/asphalt.csv"),
-                &p("rigs/pendulum.json"),
-                "rolling_resistance",
-            )?,
-        ),
-        (
-            "Rolling resistance, lower bar removed",
-            run_pendulum(
-                &p("data/asphalt-light.csv"),
-                &p("rigs/pendulum-light.json"),
-                "rolling_resistance_light",
-            )?,
-        ),
-        (
-            "Rolling resistance, wet, until stop",
-            run_pendulum(
-                &p("data/wet.csv"),
-                &p("rigs/pendulum.json"),
-                "rolling_resistance_wet",
-            )?,
-        ),
-        (
-            "Wheel inertia",
-            run_inertia(&p("data/inertia.csv"), &p("rigs/inertia.json"))?,
-        ),
-    ])
-}
-
-/// Everything bundled, into `reports/`: the rig reductions merged into an
-/// in-memory copy of the sheet (the sheet file is not changed), their plots,
-/// the sheet tables, and `reports/README.md` with each reduction's text.
+/// Everything bundled, into `reports/`: each rig reduction in turn, merged
+/// into an in-memory copy of the sheet so later reductions use earlier
+/// results (the spin-down uses the measured inertia, the OWC the free wheel,
+/// the coast-down comparison all components) — the sheet file is not changed.
+/// Writes the plots, the sheet tables and `reports/README.md` with each
+/// reduction's text.
 pub fn run_report(data: &Path) -> Result<Outcome> {
+    let p = |s: &str| PathBuf::from(s);
     let mut sheet = Sheet::read(data)?;
-    let runs = bundled_reductions()?;
+    let data_label = display(data);
     let mut readme = String::from(
-        "# vera-rig report\n\nGenerated by `vera-rig report` from the bundled data (`data/`, transcribed from the Vera report) \
-         and the sheet; the sheet file itself is not changed (run the rig commands to update it). \
-         `vera-data.md` / `vera-data.csv` show the sheet with these results merged in.\n",
+        "# vera-rig report\n\nGenerated by `vera-rig report` from the bundled data and the sheet; the sheet file itself \
+         is not changed (run the rig commands to update it). `vera-data.md` / `vera-data.csv` show the sheet with \
+         these results merged in. Data from the Vera report are transcribed; the spin-down logs are reconstructed \
+         from its figures; the coast-downs and the pendulum trace are synthetic (see `data/README.md`).\n",
     );
     let mut plots = Vec::new();
     let mut all = IndexMap::new();
     let mut json_runs = Vec::new();
-    for (title, out) in runs {
+    let mut add = |title: &str, out: Outcome, merge: bool, sheet: &mut Sheet| {
         readme.push_str(&format!("\n## {title}\n\n```text\n{}```\n", out.text));
         for (name, _) in &out.plots {
             readme.push_str(&format!("\n![{name}]({name})\n"));
         }
-        sheet.merge(&out.updates);
-        all.extend(out.updates.clone());
+        if merge {
+            sheet.merge(&out.updates);
+            all.extend(out.updates.clone());
+        }
         plots.extend(out.plots);
         json_runs.push(out.json);
-    }
+    };
+    add(
+        "CG by axle tilt",
+        run_cg(&p("data/cg.csv"), &p("rigs/cg.json"))?,
+        true,
+        &mut sheet,
+    );
+    add(
+        "Rolling resistance, dry asphalt",
+        run_pendulum(
+            &p("data/asphalt.csv"),
+            &p("rigs/pendulum.json"),
+            "rolling_resistance",
+        )?,
+        true,
+        &mut sheet,
+    );
+    add(
+        "Rolling resistance, lower bar removed",
+        run_pendulum(
+            &p("data/asphalt-light.csv"),
+            &p("rigs/pendulum-light.json"),
+            "rolling_resistance_light",
+        )?,
+        true,
+        &mut sheet,
+    );
+    add(
+        "Rolling resistance, wet, until stop, three amplitudes",
+        run_pendulum(
+            &p("data/wet.csv"),
+            &p("rigs/pendulum.json"),
+            "rolling_resistance_wet",
+        )?,
+        true,
+        &mut sheet,
+    );
+    add(
+        "Rolling resistance from a pendulum trace (synthetic)",
+        run_pendulum(
+            &p("data/pendulum-trace.csv"),
+            &p("rigs/pendulum.json"),
+            "rolling_resistance_trace",
+        )?,
+        true,
+        &mut sheet,
+    );
+    add(
+        "Wheel inertia",
+        run_inertia(&p("data/inertia.csv"), &p("rigs/inertia.json"))?,
+        true,
+        &mut sheet,
+    );
+    let free = run_spindown(
+        &p("data/spindown-free.csv"),
+        &p("rigs/spindown.json"),
+        &sheet,
+        false,
+        None,
+    )?;
+    let free_wheel = free_from_updates(&free.updates, "data/spindown-free.csv")?;
+    add(
+        "Spin-down, free wheel (reconstructed logs)",
+        free,
+        true,
+        &mut sheet,
+    );
+    let owc = run_spindown(
+        &p("data/spindown-owc.csv"),
+        &p("rigs/spindown.json"),
+        &sheet,
+        true,
+        Some(free_wheel),
+    )?;
+    add(
+        "Spin-down with the one-way clutch (reconstructed logs)",
+        owc,
+        true,
+        &mut sheet,
+    );
+    let trace = run_coastdown(&p("data/coastdown.csv"), &sheet, &data_label, &None)?;
+    add("Coast-down traces (synthetic)", trace, true, &mut sheet);
+    let summary = run_coastdown(&p("data/coastdown-summary.csv"), &sheet, &data_label, &None)?;
+    add(
+        "Coast-down two-speed summary (synthetic; not merged: the traces are)",
+        summary,
+        false,
+        &mut sheet,
+    );
     let origin = format!(
         "Generated by `vera-rig report` from `{}` with the bundled reductions merged in (the file itself unchanged).",
         display(data)

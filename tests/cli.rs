@@ -426,3 +426,160 @@ fn seed_sheet_has_every_contract_key_and_the_reports_values() {
     let fuel = sheet.get("engine_start_fuel_l").unwrap();
     assert!(fuel.source.note.as_deref().unwrap().contains("2.7e-6"));
 }
+
+#[test]
+fn spindown_free_then_with_owc_by_both_methods() {
+    let sb = Sandbox::new();
+    let before = sb.sheet_json();
+    let out = sb.json(&["spindown"]);
+    // Reconstructed from C ≈ 1.53–1.57e-5 and B = 0.00053 (examples/reconstruct_spindown.rs).
+    assert_param(&out, "wheel_aero_coefficient", 1.55e-5, 0.03);
+    assert_param(&out, "bearing_moment", 0.00053, 0.3);
+    let d = &out["details"];
+    for m in ["method1", "method2"] {
+        assert!(
+            d[m]["wheel_aero_coefficient"]["ci95"].is_array(),
+            "{m} has no C interval"
+        );
+        assert!(
+            d[m]["constant_nm"]["ci95"].is_array(),
+            "{m} has no B interval"
+        );
+    }
+    assert_eq!(d["energy_split"].as_array().unwrap().len(), 3);
+    assert!(d["skf"]["moment_nm"].as_f64().unwrap() > 0.0);
+    assert!(out["diagnosis"]["effects"].is_array());
+    let mid = sb.sheet_json();
+    assert_only_own_keys_changed(&before, &mid, &["wheel_aero_coefficient", "bearing_moment"]);
+
+    let out = sb.json(&["spindown", "--with-owc"]);
+    assert_param(&out, "owc_moment", 0.00342, 0.1);
+    let owc = &out["details"]["owc"];
+    assert!(owc["method1_nm"]["ci95"].is_array() && owc["method2_nm"]["ci95"].is_array());
+    let split = &out["details"]["energy_split"][0];
+    let sum = ["aero_j", "bearing_j", "owc_j", "speed_linear_j"]
+        .iter()
+        .map(|k| split[k].as_f64().unwrap())
+        .sum::<f64>();
+    assert!(
+        (sum - split["kinetic_drop_j"].as_f64().unwrap()).abs() < 1e-6 * sum,
+        "energy split does not close"
+    );
+    assert_only_own_keys_changed(&mid, &sb.sheet_json(), &["owc_moment"]);
+
+    // --free FILE gives the same OWC moment as the sheet's free result.
+    let again = sb.json(&[
+        "spindown",
+        "--with-owc",
+        "--free",
+        "data/spindown-free.csv",
+        "--dry-run",
+    ]);
+    let a = out["parameters"]["owc_moment"]["value"].as_f64().unwrap();
+    let b = again["parameters"]["owc_moment"]["value"].as_f64().unwrap();
+    assert!((a - b).abs() < 1e-9, "{a} vs {b}");
+}
+
+#[test]
+fn coastdown_trace_and_summary() {
+    let sb = Sandbox::new();
+    let before = sb.sheet_json();
+    let out = sb.json(&["coastdown"]);
+    assert!(out["parameters"]["coastdown_drag_coefficient"]["ci95"].is_array());
+    assert!(out["parameters"]["coastdown_rolling_resistance"]["ci95"].is_array());
+    assert!(out["details"]["components"]["rolling"]["agrees"].is_boolean());
+    assert_eq!(out["details"]["pairs"].as_array().unwrap().len(), 2);
+    assert_only_own_keys_changed(
+        &before,
+        &sb.sheet_json(),
+        &["coastdown_drag_coefficient", "coastdown_rolling_resistance"],
+    );
+    let out = sb.json(&["coastdown", "data/coastdown-summary.csv", "--dry-run"]);
+    assert_eq!(out["details"]["kind"], "two-speed summary");
+    assert!(out["details"]["summary"]["bosch_drag_coefficient"].is_number());
+}
+
+#[test]
+fn pendulum_trace_and_wet_counts() {
+    let sb = Sandbox::new();
+    let out = sb.json(&["pendulum", "data/pendulum-trace.csv", "--dry-run"]);
+    assert_param(&out, "rolling_resistance", 0.0020, 0.05);
+    assert_eq!(out["diagnosis"]["effects"][0]["effect"], "speed-linear");
+    // Wet counts: periods do not grow in proportion to the amplitude, so the
+    // Coulomb-only model is rejected in favour of a speed-linear part.
+    let out = sb.json(&["pendulum", "data/wet.csv", "--dry-run"]);
+    assert_eq!(out["diagnosis"]["effects"][0]["effect"], "speed-linear");
+    assert!(out["parameters"]["rolling_resistance_speed_linear"]["ci95"].is_array());
+    // Dry asphalt from one amplitude: no effect can be named.
+    let out = sb.json(&["pendulum", "--dry-run"]);
+    assert_eq!(out["diagnosis"]["effects"].as_array().unwrap().len(), 0);
+}
+
+#[test]
+fn trace_bad_inputs_fail_clearly_and_keep_the_sheet() {
+    let sb = Sandbox::new();
+    let rows = |body: &str| format!("run,t_s,speed_kmh\n{body}");
+    let f = sb.write(
+        "back.csv",
+        &rows("1,0,40\n1,1,39.5\n1,1,39.0\n1,3,38.5\n1,4,38\n"),
+    );
+    fails_with(
+        &sb,
+        &["spindown", f.to_str().unwrap()],
+        &["back.csv", "line 4", "column 2", "times must increase"],
+    );
+    let f = sb.write(
+        "rise.csv",
+        &rows("1,0,40\n1,1,39.5\n1,2,41\n1,3,38.5\n1,4,38\n"),
+    );
+    fails_with(
+        &sb,
+        &["spindown", f.to_str().unwrap()],
+        &["rise.csv", "line 4", "column 3", "falling speed"],
+    );
+    let f = sb.write("short.csv", &rows("1,0,40\n1,1,39.5\n1,2,39\n"));
+    fails_with(
+        &sb,
+        &["spindown", f.to_str().unwrap()],
+        &["short.csv", "at least 5"],
+    );
+    let f = sb.write(
+        "oneway.csv",
+        "run,direction,t_s,speed_kmh\n1,1,0,40\n1,1,1,39.9\n1,1,2,39.8\n1,1,3,39.7\n1,1,4,39.6\n",
+    );
+    fails_with(
+        &sb,
+        &["coastdown", f.to_str().unwrap()],
+        &["oneway.csv", "each direction"],
+    );
+    let f = sb.write(
+        "nodir.csv",
+        &rows("1,0,40\n1,1,39.9\n1,2,39.8\n1,3,39.7\n1,4,39.6\n1,5,39.5\n"),
+    );
+    fails_with(
+        &sb,
+        &["coastdown", f.to_str().unwrap(), "--effects", "wind"],
+        &["nodir.csv", "direction"],
+    );
+    let f = sb.write("sum.csv", "v_start_kmh,v_stop_kmh,time_s\n50,47,11\n");
+    fails_with(
+        &sb,
+        &["coastdown", f.to_str().unwrap()],
+        &["sum.csv", "two rows"],
+    );
+    let f = sb.write(
+        "sumup.csv",
+        "v_start_kmh,v_stop_kmh,time_s\n50,47,11\n15,18,30\n",
+    );
+    fails_with(
+        &sb,
+        &["coastdown", f.to_str().unwrap()],
+        &["sumup.csv", "line 3", "column 2", "slow down"],
+    );
+    let f = sb.write("angle.csv", "t_s,angle_deg\n0,20\n0.02,19.9\n");
+    fails_with(
+        &sb,
+        &["pendulum", f.to_str().unwrap()],
+        &["angle.csv", "at least 20"],
+    );
+}

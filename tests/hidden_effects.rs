@@ -44,13 +44,26 @@ fn spin_runs(seed: u64, b: f64, c: f64, linear: f64, n_runs: usize) -> SpinData 
             w += h * f(wm);
             t += h;
         }
-        runs.push(TraceRun { run: (k + 1).to_string(), direction: None, t_s, value, lines: vec![] });
+        runs.push(TraceRun {
+            run: (k + 1).to_string(),
+            direction: None,
+            t_s,
+            value,
+            lines: vec![],
+        });
     }
-    SpinData { runs, inertia_kgm2: inertia }
+    SpinData {
+        runs,
+        inertia_kgm2: inertia,
+    }
 }
 
 fn found(out: &Outcome, e: Effect) -> Option<(f64, [f64; 2])> {
-    out.diagnosis.effects.iter().find(|x| x.effect == e).map(|x| (x.value, x.ci95.unwrap()))
+    out.diagnosis
+        .effects
+        .iter()
+        .find(|x| x.effect == e)
+        .map(|x| (x.value, x.ci95.unwrap()))
 }
 
 #[test]
@@ -62,7 +75,10 @@ fn spindown_clean_data_names_nothing() {
         let out = diagnose(&data, None).unwrap();
         false_hits += !out.diagnosis.effects.is_empty() as usize;
     }
-    assert!(false_hits as f64 <= 0.05 * seeds as f64, "{false_hits} false effects in {seeds} seeds");
+    assert!(
+        false_hits as f64 <= 0.05 * seeds as f64,
+        "{false_hits} false effects in {seeds} seeds"
+    );
 }
 
 #[test]
@@ -70,7 +86,10 @@ fn spindown_hidden_speed_linear_is_found() {
     // A viscous moment b·ω of 1.5e-4 N m s: 0.005 N m at 35 rad/s, a quarter of
     // the total there, as a spoke-drag or grease-shear term might be.
     let b_true = 1.5e-4;
-    let seeds: u64 = std::env::var("SEEDS").ok().and_then(|v| v.parse().ok()).unwrap_or(100);
+    let seeds: u64 = std::env::var("SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(100);
     let (mut named, mut covered) = (0, 0);
     for seed in 0..seeds {
         let data = spin_runs(1000 + seed, 0.00053, 1.54e-5 - 1.5e-4 / 35.0, b_true, 4);
@@ -82,8 +101,14 @@ fn spindown_hidden_speed_linear_is_found() {
         }
     }
     eprintln!("spin-down speed-linear: named {named}/{seeds}, covered {covered}");
-    assert!(named as f64 >= 0.9 * seeds as f64, "named in {named}/{seeds}");
-    assert!(covered as f64 >= 0.9 * named as f64, "covered in {covered}/{named}");
+    assert!(
+        named as f64 >= 0.9 * seeds as f64,
+        "named in {named}/{seeds}"
+    );
+    assert!(
+        covered as f64 >= 0.9 * named as f64,
+        "covered in {covered}/{named}"
+    );
 }
 
 mod coastdown {
@@ -98,7 +123,13 @@ mod coastdown {
         pub grade: f64,
     }
 
-    pub const CLEAN: Truth = Truth { f_r: 0.0030, cd: 0.126, f1: 0.0, wind: 0.0, grade: 0.0 };
+    pub const CLEAN: Truth = Truth {
+        f_r: 0.0030,
+        cd: 0.126,
+        f1: 0.0,
+        wind: 0.0,
+        grade: 0.0,
+    };
 
     /// Coast-downs with a fine midpoint integration, GPS-like 1 Hz, 0.1 km/h.
     /// `directions` gives each run's way along the straight.
@@ -131,7 +162,13 @@ mod coastdown {
                 v -= h * force(vm) / veh.mass_effective_kg;
                 time += h;
             }
-            runs.push(TraceRun { run: (k + 1).to_string(), direction: Some(d), t_s, value, lines: vec![] });
+            runs.push(TraceRun {
+                run: (k + 1).to_string(),
+                direction: Some(d),
+                t_s,
+                value,
+                lines: vec![],
+            });
         }
         CoastData { runs, vehicle: veh }
     }
@@ -141,7 +178,13 @@ const BOTH_WAYS: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
 
 /// Run the coast-down diagnosis over seeds; count how often `effect` is named
 /// and how often its interval covers `truth`; every named set must be `expect`.
-fn coast_study(t: &coastdown::Truth, seeds: u64, base: u64, effect: Effect, truth: f64) -> (usize, usize) {
+fn coast_study(
+    t: &coastdown::Truth,
+    seeds: u64,
+    base: u64,
+    effect: Effect,
+    truth: f64,
+) -> (usize, usize) {
     let (mut named, mut covered) = (0, 0);
     for seed in 0..seeds {
         let data = coastdown::runs(base + seed, t, &BOTH_WAYS);
@@ -161,36 +204,58 @@ fn coastdown_clean_data_names_nothing() {
     for seed in 0..seeds {
         let data = coastdown::runs(seed, &coastdown::CLEAN, &BOTH_WAYS);
         let out = diagnose(&data, None).unwrap();
-        false_hits += !(out.diagnosis.effects.is_empty() && out.diagnosis.undecidable.is_empty()) as usize;
+        false_hits +=
+            !(out.diagnosis.effects.is_empty() && out.diagnosis.undecidable.is_empty()) as usize;
     }
-    assert!(false_hits as f64 <= 0.05 * seeds as f64, "{false_hits} false effects in {seeds} seeds");
+    assert!(
+        false_hits as f64 <= 0.05 * seeds as f64,
+        "{false_hits} false effects in {seeds} seeds"
+    );
 }
 
 #[test]
 fn coastdown_hidden_wind_is_found() {
     // 1.5 m/s: a light breeze on a test day.
-    let t = coastdown::Truth { wind: 1.5, ..coastdown::CLEAN };
+    let t = coastdown::Truth {
+        wind: 1.5,
+        ..coastdown::CLEAN
+    };
     let (named, covered) = coast_study(&t, 60, 100, Effect::Wind, 1.5);
     eprintln!("coast-down wind: named {named}/60, covered {covered}");
-    assert!(named >= 54 && covered as f64 >= 0.9 * named as f64, "named {named}, covered {covered}");
+    assert!(
+        named >= 54 && covered as f64 >= 0.9 * named as f64,
+        "named {named}, covered {covered}"
+    );
 }
 
 #[test]
 fn coastdown_hidden_grade_is_found() {
     // 0.2 % rise met by the +1 runs: 2 m over a kilometre, a typical "flat" straight.
-    let t = coastdown::Truth { grade: 0.002, ..coastdown::CLEAN };
+    let t = coastdown::Truth {
+        grade: 0.002,
+        ..coastdown::CLEAN
+    };
     let (named, covered) = coast_study(&t, 60, 200, Effect::Grade, 0.002);
     eprintln!("coast-down grade: named {named}/60, covered {covered}");
-    assert!(named >= 54 && covered as f64 >= 0.9 * named as f64, "named {named}, covered {covered}");
+    assert!(
+        named >= 54 && covered as f64 >= 0.9 * named as f64,
+        "named {named}, covered {covered}"
+    );
 }
 
 #[test]
 fn coastdown_hidden_speed_linear_is_found() {
     // f_r rising by 0.0001 per m/s: +0.001 at 10 m/s, a third of the constant part.
-    let t = coastdown::Truth { f1: 1e-4, ..coastdown::CLEAN };
+    let t = coastdown::Truth {
+        f1: 1e-4,
+        ..coastdown::CLEAN
+    };
     let (named, covered) = coast_study(&t, 60, 300, Effect::SpeedLinear, 1e-4);
     eprintln!("coast-down speed-linear: named {named}/60, covered {covered}");
-    assert!(named >= 54 && covered as f64 >= 0.9 * named as f64, "named {named}, covered {covered}");
+    assert!(
+        named >= 54 && covered as f64 >= 0.9 * named as f64,
+        "named {named}, covered {covered}"
+    );
 }
 
 #[test]
@@ -198,7 +263,10 @@ fn coastdown_one_way_wind_and_speed_linear_are_undecidable() {
     // All runs the same way: a head wind adds a term linear in v (and a constant),
     // exactly what a speed-linear rolling resistance adds. The data cannot tell
     // them apart, and the diagnosis must say so instead of guessing.
-    let t = coastdown::Truth { wind: 2.0, ..coastdown::CLEAN };
+    let t = coastdown::Truth {
+        wind: 2.0,
+        ..coastdown::CLEAN
+    };
     let seeds = 20;
     let mut undecided = 0;
     for seed in 0..seeds {
@@ -209,11 +277,143 @@ fn coastdown_one_way_wind_and_speed_linear_are_undecidable() {
             !named.contains(&Effect::Wind) && !named.contains(&Effect::SpeedLinear),
             "seed {seed}: guessed {named:?}"
         );
-        undecided += out
-            .diagnosis
-            .undecidable
-            .iter()
-            .any(|u| u.effects.contains(&Effect::Wind) && u.effects.contains(&Effect::SpeedLinear)) as usize;
+        undecided +=
+            out.diagnosis.undecidable.iter().any(|u| {
+                u.effects.contains(&Effect::Wind) && u.effects.contains(&Effect::SpeedLinear)
+            }) as usize;
     }
-    assert!(undecided as f64 >= 0.9 * seeds as f64, "undecidable in {undecided}/{seeds}");
+    assert!(
+        undecided as f64 >= 0.9 * seeds as f64,
+        "undecidable in {undecided}/{seeds}"
+    );
+}
+
+mod pendulum {
+    use super::*;
+    use vera_rig::io::rigfile::PendulumRig;
+    use vera_rig::rig::pendulum_trace::{AngleRun, PendulumTraces};
+
+    pub fn rig() -> PendulumRig {
+        PendulumRig {
+            wheel_radius_m: 0.236,
+            cg_below_axle_m: 0.122,
+            mass_kg: 39.45,
+            inertia_cg_kgm2: None,
+            g_mps2: 9.81,
+            note: None,
+        }
+    }
+
+    /// Releases at 20°, 17° and 14°, logged at 50 Hz by an encoder with 0.05° noise,
+    /// integrated here by plain RK4 at 0.1 ms with the friction sign taken per step.
+    pub fn traces(seed: u64, f0: f64, f1: f64) -> PendulumTraces {
+        let rig = rig();
+        let (m, r, h, g, i) = (
+            rig.mass_kg,
+            rig.wheel_radius_m,
+            rig.cg_below_axle_m,
+            rig.g_mps2,
+            0.32,
+        );
+        let accel = |th: f64, w: f64| {
+            let s = w.signum();
+            let f = f0 + f1 * r * w.abs();
+            let (sn, cs) = th.sin_cos();
+            let num = -m * h * r * sn * w * w
+                - m * g * h * sn
+                - f * m * h * r * cs * w * w * s
+                - f * m * g * r * s;
+            let den = i + m * (r * r + h * h) - 2.0 * m * h * r * cs + f * m * h * r * sn * s;
+            num / den
+        };
+        let mut rng = StdRng::seed_from_u64(seed);
+        let noise = Normal::new(0.0, 0.05f64.to_radians()).unwrap();
+        let mut runs = Vec::new();
+        for (k, start) in [20.0f64, 17.0, 14.0].iter().enumerate() {
+            let (mut th, mut w, mut t, dt) = (start.to_radians(), 0.0f64, 0.0, 1e-4);
+            let (mut t_s, mut theta_rad) = (vec![], vec![]);
+            let mut next = 0.0;
+            while t < 12.0 {
+                if t >= next - 1e-9 {
+                    t_s.push(next);
+                    theta_rad.push(th + noise.sample(&mut rng));
+                    next += 0.02;
+                }
+                if w == 0.0 && th.sin().abs() <= f0 * r / h {
+                    t += dt;
+                    continue;
+                }
+                let w_dir = if w == 0.0 { -th.signum() * 1e-12 } else { w };
+                let a1 = accel(th, w_dir);
+                let (th2, w2) = (th + 0.5 * dt * w, w + 0.5 * dt * a1);
+                let a2 = accel(th2, if w2 == 0.0 { w_dir } else { w2 });
+                let (th3, w3) = (th + 0.5 * dt * w2, w + 0.5 * dt * a2);
+                let a3 = accel(th3, if w3 == 0.0 { w_dir } else { w3 });
+                let (th4, w4) = (th + dt * w3, w + dt * a3);
+                let a4 = accel(th4, if w4 == 0.0 { w_dir } else { w4 });
+                th += dt / 6.0 * (w + 2.0 * w2 + 2.0 * w3 + w4);
+                w += dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+                t += dt;
+            }
+            runs.push(AngleRun {
+                test: (k + 1).to_string(),
+                t_s,
+                theta_rad,
+            });
+        }
+        let inertia_start = PendulumTraces::inertia_from_crossings(&runs, &rig).unwrap();
+        PendulumTraces {
+            runs,
+            rig,
+            inertia_start,
+        }
+    }
+}
+
+#[test]
+fn pendulum_trace_clean_data_recovers_f0_and_names_nothing() {
+    let seeds = 20;
+    let (mut false_hits, mut covered) = (0, 0);
+    for seed in 0..seeds {
+        let data = pendulum::traces(seed, 0.0024, 0.0);
+        let out = diagnose(&data, None).unwrap();
+        false_hits += !out.diagnosis.effects.is_empty() as usize;
+        let ci = out.baseline.ci95(0);
+        covered += (ci[0] <= 0.0024 && 0.0024 <= ci[1]) as usize;
+    }
+    eprintln!("pendulum clean: {false_hits} false, f0 covered {covered}/{seeds}");
+    assert!(
+        false_hits as f64 <= 0.05 * seeds as f64,
+        "{false_hits} false effects in {seeds} seeds"
+    );
+    assert!(
+        covered as f64 >= 0.9 * seeds as f64,
+        "f0 covered in {covered}/{seeds}"
+    );
+}
+
+#[test]
+fn pendulum_trace_hidden_speed_linear_is_found() {
+    // f1 = 0.002 s/m: at the 0.6 m/s peak rolling speed of a 20° swing the
+    // hysteresis adds 0.0012 to f0 = 0.0020, the kind of rise the report's
+    // wet tests show.
+    let seeds = 20;
+    let (mut named, mut covered) = (0, 0);
+    for seed in 0..seeds {
+        let data = pendulum::traces(500 + seed, 0.0020, 0.002);
+        let out = diagnose(&data, None).unwrap();
+        if let Some((_, ci)) = found(&out, Effect::SpeedLinear) {
+            named += 1;
+            covered += (ci[0] <= 0.002 && 0.002 <= ci[1]) as usize;
+        }
+    }
+    eprintln!("pendulum speed-linear: named {named}/{seeds}, covered {covered}");
+    assert!(
+        named as f64 >= 0.9 * seeds as f64,
+        "named in {named}/{seeds}"
+    );
+    assert!(
+        covered as f64 >= 0.9 * named as f64,
+        "covered in {covered}/{named}"
+    );
 }

@@ -141,6 +141,9 @@ pub fn fit_nuisance(
         .map(|(k, &c)| (cands[c].effect, physics[nb + k]))
         .collect();
     let x0 = model.nuisance_start(run);
+    if x0.is_empty() {
+        return Ok(x0);
+    }
     let scales = model.nuisance_scales(run);
     let n = model.run_speed(run).len();
     let f = nonlinear_least_squares_scaled("held-out start", &x0, &scales, n, |b| {
@@ -248,6 +251,10 @@ pub fn residual_tests(residuals: &[Vec<f64>], speeds: &[Vec<f64>], n_bins: usize
     let normal = Normal::standard();
     let (mut runs_obs, mut runs_mean, mut runs_var) = (0.0, 0.0, 0.0);
     let (mut num, mut den, mut lag_num, mut n_total) = (0.0, 0.0, 0.0, 0usize);
+    let pairs_within = residuals
+        .iter()
+        .map(|r| r.len().saturating_sub(1))
+        .sum::<usize>();
     for r in residuals {
         let signs: Vec<bool> = r.iter().filter(|e| **e != 0.0).map(|e| *e > 0.0).collect();
         let n_pos = signs.iter().filter(|s| **s).count() as f64;
@@ -290,12 +297,19 @@ pub fn residual_tests(residuals: &[Vec<f64>], speeds: &[Vec<f64>], n_bins: usize
             mean_residual: c.iter().map(|p| p.1).sum::<f64>() / c.len() as f64,
         })
         .collect();
+    // With one observation per run (pendulum counts) there is no sequence to
+    // test: the sequence statistics are NaN (null in JSON); the speed bins remain.
+    let seq = |x: f64| if pairs_within == 0 { f64::NAN } else { x };
     ResidualTests {
-        runs_test_z,
-        runs_test_p: 2.0 * normal.cdf(-runs_test_z.abs()),
-        durbin_watson: if den > 0.0 { num / den } else { 2.0 },
-        lag1_autocorrelation: rho,
-        lag1_p: 2.0 * normal.cdf(-z_rho.abs()),
+        runs_test_z: seq(runs_test_z),
+        runs_test_p: seq(if runs_var > 0.0 {
+            2.0 * normal.cdf(-runs_test_z.abs())
+        } else {
+            1.0
+        }),
+        durbin_watson: seq(if den > 0.0 { num / den } else { 2.0 }),
+        lag1_autocorrelation: seq(rho),
+        lag1_p: seq(2.0 * normal.cdf(-z_rho.abs())),
         bins,
     }
 }

@@ -424,9 +424,14 @@ pub fn parse_coastdown_summary(t: &Table) -> Result<Vec<(f64, f64, f64)>, InputE
     let mut out = Vec::new();
     for r in &t.rows {
         let a = t.positive(r, c_a, "start speed in km/h")?;
-        let b = t.number_where(r, c_b, &format!("a stop speed of at least 0 and below v_start_kmh ({a}): the car must slow down"), |v| {
-            (0.0..a).contains(&v)
-        })?;
+        let b = t.number_where(
+            r,
+            c_b,
+            &format!(
+                "a stop speed of at least 0 and below v_start_kmh ({a}): the car must slow down"
+            ),
+            |v| (0.0..a).contains(&v),
+        )?;
         let time = t.positive(r, c_t, "time in seconds")?;
         out.push((a, b, time));
     }
@@ -437,4 +442,59 @@ pub fn parse_coastdown_summary(t: &Table) -> Result<Vec<(f64, f64, f64)>, InputE
         return Err(t.too_few("the two-speed method needs at least two rows at different speeds"));
     }
     Ok(out)
+}
+
+/// Is this CSV a pendulum trace (it has `angle_deg`)?
+pub fn is_pendulum_trace(t: &Table) -> bool {
+    t.optional_column("angle_deg").is_some()
+}
+
+/// Fewest samples per pendulum trace test: several swings at any sensible rate.
+pub const MIN_TRACE_SAMPLES: usize = 20;
+
+/// One test of a pendulum trace: (test, times in s, angles in rad).
+pub type AngleTest = (String, Vec<f64>, Vec<f64>);
+
+/// Pendulum trace: `t_s,angle_deg`, optional `test`.
+pub fn parse_angle_trace(t: &Table) -> Result<Vec<AngleTest>, InputError> {
+    const COLS: &str = "t_s,angle_deg (optional test)";
+    let c_t = t.column("t_s", COLS)?;
+    let c_a = t.column("angle_deg", COLS)?;
+    let c_test = t.optional_column("test");
+    let mut runs: Vec<AngleTest> = Vec::new();
+    for r in &t.rows {
+        let id = c_test
+            .map(|c| r.cells[c].clone())
+            .unwrap_or_else(|| "1".into());
+        let time = t.number(r, c_t, "a time in seconds")?;
+        let a = t.number_where(r, c_a, "an angle in degrees between -90 and 90", |v| {
+            v.abs() < 90.0
+        })?;
+        let i = match runs.iter().position(|x| x.0 == id) {
+            Some(i) => i,
+            None => {
+                runs.push((id, vec![], vec![]));
+                runs.len() - 1
+            }
+        };
+        if let Some(&prev) = runs[i].1.last() {
+            if time <= prev {
+                return Err(t.bad_value(r, c_t, &format!("a time later than the previous sample of test `{}` ({prev} s): times must increase", runs[i].0)));
+            }
+        }
+        runs[i].1.push(time);
+        runs[i].2.push(a.to_radians());
+    }
+    if runs.is_empty() {
+        return Err(t.too_few("no data rows; expected at least one test"));
+    }
+    for (id, ts, _) in &runs {
+        if ts.len() < MIN_TRACE_SAMPLES {
+            return Err(t.too_few(format!(
+                "test `{id}` has {} samples; at least {MIN_TRACE_SAMPLES} are needed",
+                ts.len()
+            )));
+        }
+    }
+    Ok(runs)
 }

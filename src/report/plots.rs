@@ -590,7 +590,11 @@ pub fn residuals(
 
 /// Coast-down: resisting force against speed for each direction — points
 /// from the differenced log (for looking only), lines from the fitted law.
-pub fn coastdown_force(model: &crate::rig::coastdown::CoastData, out: &crate::diagnose::Outcome, path: &Path) -> PlotResult {
+pub fn coastdown_force(
+    model: &crate::rig::coastdown::CoastData,
+    out: &crate::diagnose::Outcome,
+    path: &Path,
+) -> PlotResult {
     use crate::diagnose::TraceModel;
     use crate::rig::coastdown::decel;
     let e = err(path);
@@ -602,28 +606,47 @@ pub fn coastdown_force(model: &crate::rig::coastdown::CoastData, out: &crate::di
         let d = r.direction.unwrap_or(1.0);
         for k in 1..r.t_s.len() {
             let dt = r.t_s[k] - r.t_s[k - 1];
-            pts.push((0.5 * (r.value[k] + r.value[k - 1]), -veh.mass_effective_kg * (r.value[k] - r.value[k - 1]) / dt, d));
+            pts.push((
+                0.5 * (r.value[k] + r.value[k - 1]),
+                -veh.mass_effective_kg * (r.value[k] - r.value[k - 1]) / dt,
+                d,
+            ));
         }
     }
     let (x0, x1) = range(pts.iter().map(|p| p.0), 0.05);
     let (y0, y1) = range(pts.iter().map(|p| p.1).chain([0.0]), 0.05);
     let mut chart = ChartBuilder::on(&root)
-        .caption("Coast-down: resisting force against speed, by direction", ("sans-serif", 20))
+        .caption(
+            "Coast-down: resisting force against speed, by direction",
+            ("sans-serif", 20),
+        )
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(60)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(&e)?;
-    chart.configure_mesh().x_desc("v [m/s]").y_desc("force [N]").draw().map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("v [m/s]")
+        .y_desc("force [N]")
+        .draw()
+        .map_err(&e)?;
     let cands = model.candidates();
     let ext = &out.extended;
     let effects = ext.effects(&cands);
-    for (dir, color, name) in [(1.0, PALETTE[0], "direction +1"), (-1.0, PALETTE[3], "direction −1")] {
+    for (dir, color, name) in [
+        (1.0, PALETTE[0], "direction +1"),
+        (-1.0, PALETTE[3], "direction −1"),
+    ] {
         if !pts.iter().any(|p| p.2 == dir) && dir < 0.0 {
             continue;
         }
         chart
-            .draw_series(pts.iter().filter(|p| p.2 == dir).map(|p| Circle::new((p.0, p.1), 2, color.mix(0.5).filled())))
+            .draw_series(
+                pts.iter()
+                    .filter(|p| p.2 == dir)
+                    .map(|p| Circle::new((p.0, p.1), 2, color.mix(0.5).filled())),
+            )
             .map_err(&e)?
             .label(format!("{name}: −m_eff·Δv/Δt"))
             .legend(move |(x, y)| Circle::new((x + 7, y), 3, color.filled()));
@@ -631,7 +654,11 @@ pub fn coastdown_force(model: &crate::rig::coastdown::CoastData, out: &crate::di
             .draw_series(LineSeries::new(
                 (0..=100).map(|k| {
                     let v = x0 + (x1 - x0) * k as f64 / 100.0;
-                    (v, -veh.mass_effective_kg * decel(v, veh, ext.params[0], ext.params[1], &effects, dir))
+                    (
+                        v,
+                        -veh.mass_effective_kg
+                            * decel(v, veh, ext.params[0], ext.params[1], &effects, dir),
+                    )
                 }),
                 color.stroke_width(2),
             ))

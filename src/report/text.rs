@@ -394,7 +394,12 @@ pub fn coastdown(j: &serde_json::Value, diag: Option<&crate::diagnose::Outcome>)
     let mut s = String::new();
     let d = &j["details"];
     let p = &j["parameters"];
-    let _ = writeln!(s, "Coast-down ({}) — {}", d["kind"].as_str().unwrap_or(""), j["input"].as_str().unwrap_or(""));
+    let _ = writeln!(
+        s,
+        "Coast-down ({}) — {}",
+        d["kind"].as_str().unwrap_or(""),
+        j["input"].as_str().unwrap_or("")
+    );
     let _ = writeln!(
         s,
         "  m = {} kg, m_eff = {} kg (three wheels' J/r²), A = {} m², ρ = {} kg/m³",
@@ -403,8 +408,16 @@ pub fn coastdown(j: &serde_json::Value, diag: Option<&crate::diagnose::Outcome>)
         d["vehicle"]["frontal_area_m2"],
         d["vehicle"]["air_density"]
     );
-    let _ = writeln!(s, "  coastdown_rolling_resistance = {}", json_est(&p["coastdown_rolling_resistance"], 3));
-    let _ = writeln!(s, "  coastdown_drag_coefficient   = {}", json_est(&p["coastdown_drag_coefficient"], 3));
+    let _ = writeln!(
+        s,
+        "  coastdown_rolling_resistance = {}",
+        json_est(&p["coastdown_rolling_resistance"], 3)
+    );
+    let _ = writeln!(
+        s,
+        "  coastdown_drag_coefficient   = {}",
+        json_est(&p["coastdown_drag_coefficient"], 3)
+    );
     if let Some(sm) = d.get("summary") {
         let _ = writeln!(
             s,
@@ -433,7 +446,11 @@ pub fn coastdown(j: &serde_json::Value, diag: Option<&crate::diagnose::Outcome>)
             sig(c["measured"].as_f64().unwrap_or(f64::NAN), 3),
             sig(c["components"].as_f64().unwrap_or(f64::NAN), 3),
             c["difference_percent"].as_f64().unwrap_or(f64::NAN),
-            if c["agrees"].as_bool().unwrap_or(false) { "agrees" } else { "DISAGREES" }
+            if c["agrees"].as_bool().unwrap_or(false) {
+                "agrees"
+            } else {
+                "DISAGREES"
+            }
         );
     }
     if let Some(o) = diag {

@@ -36,7 +36,14 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
-    pub fn new(mass_kg: f64, wheel_inertia: f64, wheel_radius: f64, wheels: f64, frontal_area_m2: f64, air_density: f64) -> Vehicle {
+    pub fn new(
+        mass_kg: f64,
+        wheel_inertia: f64,
+        wheel_radius: f64,
+        wheels: f64,
+        frontal_area_m2: f64,
+        air_density: f64,
+    ) -> Vehicle {
         Vehicle {
             mass_kg,
             mass_effective_kg: mass_kg + wheels * wheel_inertia / (wheel_radius * wheel_radius),
@@ -75,10 +82,20 @@ pub struct SummaryReduction {
 }
 
 pub fn reduce_summary(rows: &[SummaryRow], veh: &Vehicle) -> Result<SummaryReduction, FitError> {
-    let a: Vec<f64> = rows.iter().map(|r| (r.v_start_kmh - r.v_stop_kmh) / r.time_s).collect();
-    let v: Vec<f64> = rows.iter().map(|r| 0.5 * (r.v_start_kmh + r.v_stop_kmh)).collect();
-    let hi = (0..rows.len()).max_by(|&i, &j| v[i].total_cmp(&v[j])).unwrap();
-    let lo = (0..rows.len()).min_by(|&i, &j| v[i].total_cmp(&v[j])).unwrap();
+    let a: Vec<f64> = rows
+        .iter()
+        .map(|r| (r.v_start_kmh - r.v_stop_kmh) / r.time_s)
+        .collect();
+    let v: Vec<f64> = rows
+        .iter()
+        .map(|r| 0.5 * (r.v_start_kmh + r.v_stop_kmh))
+        .collect();
+    let hi = (0..rows.len())
+        .max_by(|&i, &j| v[i].total_cmp(&v[j]))
+        .unwrap();
+    let lo = (0..rows.len())
+        .min_by(|&i, &j| v[i].total_cmp(&v[j]))
+        .unwrap();
     let (bcd, bfr) = bosch(veh.mass_kg, veh.frontal_area_m2, a[hi], v[hi], a[lo], v[lo]);
     // a [(km/h)/s] = α + β·V² with α = 3.6·f_r·g·m/m_eff, β = ρ·C_D·A/(2·3.6·m_eff).
     let to_fr = veh.mass_effective_kg / (3.6 * veh.g_mps2 * veh.mass_kg);
@@ -90,10 +107,18 @@ pub fn reduce_summary(rows: &[SummaryRow], veh: &Vehicle) -> Result<SummaryReduc
     } else {
         let beta = (a[hi] - a[lo]) / (v[hi] * v[hi] - v[lo] * v[lo]);
         let alpha = a[lo] - beta * v[lo] * v[lo];
-        let exact = |x| Estimate { value: x, std_err: 0.0, dof: f64::INFINITY };
+        let exact = |x| Estimate {
+            value: x,
+            std_err: 0.0,
+            dof: f64::INFINITY,
+        };
         (exact(alpha), exact(beta), false)
     };
-    let scale = |e: Estimate, k: f64| Estimate { value: e.value * k, std_err: e.std_err * k, dof: e.dof };
+    let scale = |e: Estimate, k: f64| Estimate {
+        value: e.value * k,
+        std_err: e.std_err * k,
+        dof: e.dof,
+    };
     Ok(SummaryReduction {
         rows: rows.len(),
         bosch_drag_coefficient: bcd,
@@ -112,7 +137,14 @@ pub struct CoastData {
 }
 
 /// dv/dt of the coast-down law with the candidate effects.
-pub fn decel(v: f64, veh: &Vehicle, f_r: f64, cd: f64, effects: &[(Effect, f64)], direction: f64) -> f64 {
+pub fn decel(
+    v: f64,
+    veh: &Vehicle,
+    f_r: f64,
+    cd: f64,
+    effects: &[(Effect, f64)],
+    direction: f64,
+) -> f64 {
     let mut f = f_r;
     let mut air = v;
     let mut grade = 0.0;
@@ -131,7 +163,15 @@ pub fn decel(v: f64, veh: &Vehicle, f_r: f64, cd: f64, effects: &[(Effect, f64)]
 }
 
 /// Integrate v from (t[0], v₀) to every time of `t` (RK4, 4 sub-steps per interval).
-pub fn integrate(t: &[f64], v0: f64, veh: &Vehicle, f_r: f64, cd: f64, effects: &[(Effect, f64)], direction: f64) -> Vec<f64> {
+pub fn integrate(
+    t: &[f64],
+    v0: f64,
+    veh: &Vehicle,
+    f_r: f64,
+    cd: f64,
+    effects: &[(Effect, f64)],
+    direction: f64,
+) -> Vec<f64> {
     let f = |v: f64| decel(v, veh, f_r, cd, effects, direction);
     let mut out = Vec::with_capacity(t.len());
     let mut v = v0;
@@ -172,10 +212,22 @@ impl TraceModel for CoastData {
         vec![0.003, 0.15]
     }
     fn candidates(&self) -> Vec<Candidate> {
-        let mut c = vec![Candidate { effect: Effect::SpeedLinear, unit: "s/m", scale: 1e-4 }];
+        let mut c = vec![Candidate {
+            effect: Effect::SpeedLinear,
+            unit: "s/m",
+            scale: 1e-4,
+        }];
         if self.has_direction() {
-            c.push(Candidate { effect: Effect::Wind, unit: "m/s", scale: 1.0 });
-            c.push(Candidate { effect: Effect::Grade, unit: "1", scale: 1e-3 });
+            c.push(Candidate {
+                effect: Effect::Wind,
+                unit: "m/s",
+                scale: 1.0,
+            });
+            c.push(Candidate {
+                effect: Effect::Grade,
+                unit: "1",
+                scale: 1e-3,
+            });
         }
         c
     }
@@ -188,10 +240,24 @@ impl TraceModel for CoastData {
     fn nuisance_scales(&self, run: usize) -> Vec<f64> {
         vec![self.runs[run].value[0].abs().max(1.0)]
     }
-    fn run_residuals(&self, run: usize, baseline: &[f64], effects: &[(Effect, f64)], nuisance: &[f64]) -> Vec<f64> {
+    fn run_residuals(
+        &self,
+        run: usize,
+        baseline: &[f64],
+        effects: &[(Effect, f64)],
+        nuisance: &[f64],
+    ) -> Vec<f64> {
         let r = &self.runs[run];
         let d = r.direction.unwrap_or(1.0);
-        let model = integrate(&r.t_s, nuisance[0], &self.vehicle, baseline[0], baseline[1], effects, d);
+        let model = integrate(
+            &r.t_s,
+            nuisance[0],
+            &self.vehicle,
+            baseline[0],
+            baseline[1],
+            effects,
+            d,
+        );
         r.value.iter().zip(model).map(|(m, p)| m - p).collect()
     }
     fn run_speed(&self, run: usize) -> Vec<f64> {
@@ -225,12 +291,20 @@ pub fn component_prediction(
     let bearings = 3.0 * bearing_nm * per_force;
     let owc = owc_nm * per_force;
     // A moment C·ω² = C·v²/r² resists like a force C·v²/r³ = ½ρ·ΔC_D·A·v².
-    let wheels_cd = 3.0 * 2.0 * wheel_aero / (veh.air_density * radius_m.powi(3) * veh.frontal_area_m2);
+    let wheels_cd =
+        3.0 * 2.0 * wheel_aero / (veh.air_density * radius_m.powi(3) * veh.frontal_area_m2);
     ComponentPrediction {
         rolling_resistance: tyre + bearings + owc,
-        rolling_parts: vec![("tyres".into(), tyre), ("bearings".into(), bearings), ("one-way clutch".into(), owc)],
+        rolling_parts: vec![
+            ("tyres".into(), tyre),
+            ("bearings".into(), bearings),
+            ("one-way clutch".into(), owc),
+        ],
         drag_coefficient: shell_cd + wheels_cd,
-        drag_parts: vec![("shell".into(), shell_cd), ("wheel rotation".into(), wheels_cd)],
+        drag_parts: vec![
+            ("shell".into(), shell_cd),
+            ("wheel rotation".into(), wheels_cd),
+        ],
     }
 }
 
@@ -280,7 +354,8 @@ mod tests {
         let a = fr * veh.mass_kg * veh.g_mps2 / veh.mass_effective_kg;
         let b = 0.5 * veh.air_density * cd * veh.frontal_area_m2 / veh.mass_effective_kg;
         for (tk, vk) in t.iter().zip(&v) {
-            let exact = (a / b).sqrt() * ((10.0 * (b / a).sqrt()).atan() - (a * b).sqrt() * tk).tan();
+            let exact =
+                (a / b).sqrt() * ((10.0 * (b / a).sqrt()).atan() - (a * b).sqrt() * tk).tan();
             assert_relative_eq!(*vk, exact, max_relative = 1e-9);
         }
     }

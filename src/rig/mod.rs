@@ -5,4 +5,5 @@ pub mod cg;
 pub mod coastdown;
 pub mod inertia;
 pub mod pendulum;
+pub mod pendulum_trace;
 pub mod spindown;
