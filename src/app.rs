@@ -1037,10 +1037,21 @@ fn free_from_sheet(sheet: &Sheet, from: &str) -> Result<FreeWheel> {
     let get = |k: &str| {
         sheet_estimate(sheet, k).with_context(|| format!("{from}: no {k} in the sheet; run `vera-rig spindown` on free-wheel runs first, or pass --free FILE"))
     };
+    let measured = |k: &str| {
+        sheet
+            .get(k)
+            .map(|p| p.source.kind == crate::sheet::SourceKind::Measured)
+            .unwrap_or(false)
+    };
+    let note = if measured("bearing_moment") && measured("wheel_aero_coefficient") {
+        "(sheet)"
+    } else {
+        "(sheet; NOT a measured free-wheel result: run `vera-rig spindown` on the free runs first)"
+    };
     Ok(FreeWheel {
         bearing: get("bearing_moment")?,
         aero: get("wheel_aero_coefficient")?,
-        from: format!("{from} (sheet)"),
+        from: format!("{from} {note}"),
     })
 }
 
