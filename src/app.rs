@@ -18,6 +18,9 @@ use std::path::{Path, PathBuf};
 /// Draws one plot into the given file.
 pub type PlotDrawer = Box<dyn Fn(&Path) -> Result<(), String>>;
 
+/// Writes files of its own choosing; returns what it wrote.
+pub type Writer = Box<dyn Fn() -> Result<Vec<PathBuf>, String>>;
+
 /// What a command produced, before anything is written.
 pub struct Outcome {
     pub json: Value,
@@ -28,6 +31,8 @@ pub struct Outcome {
     pub plots: Vec<(String, PlotDrawer)>,
     /// Text files to write into the reports directory.
     pub files: Vec<(String, String)>,
+    /// Other outputs (figures into a directory the user named).
+    pub writers: Vec<Writer>,
 }
 
 fn parameter(e: &Estimate, unit: &str, source: Source) -> Parameter {
@@ -127,6 +132,7 @@ pub fn run_cg(file: &Path, rig_path: &Path) -> Result<Outcome> {
         updates: up,
         plots: vec![],
         files: vec![],
+        writers: vec![],
     })
 }
 
@@ -282,6 +288,7 @@ pub fn run_pendulum(file: &Path, rig_path: &Path, key: &str) -> Result<Outcome> 
             Box::new(move |p: &Path| plots::pendulum(&red_plot, &title, p)),
         )],
         files: vec![],
+        writers: vec![],
     })
 }
 
@@ -385,6 +392,7 @@ fn run_pendulum_trace(
             }),
         )],
         files: vec![],
+        writers: vec![],
     })
 }
 
@@ -493,6 +501,7 @@ pub fn run_inertia(file: &Path, rig_path: &Path) -> Result<Outcome> {
             ),
         ],
         files: vec![],
+        writers: vec![],
     })
 }
 
@@ -763,6 +772,7 @@ pub fn run_spindown(
             ),
         ],
         files: vec![],
+        writers: vec![],
     })
 }
 
@@ -986,6 +996,160 @@ pub fn run_coastdown(
         updates: up,
         plots: plot_list,
         files: vec![],
+        writers: vec![],
+    })
+}
+
+/// The strategy the race flags describe.
+pub fn strategy_of(a: &crate::cli::RaceArgs) -> Result<crate::sim::race::Strategy> {
+    use crate::cli::StrategyKind;
+    use crate::sim::race::Strategy;
+    let s = match a.strategy {
+        StrategyKind::Band => Strategy::Band {
+            on_kmh: a.on_kmh,
+            off_kmh: a.off_kmh,
+        },
+        StrategyKind::Finish => Strategy::Finish {
+            on_kmh: a.on_kmh,
+            off_kmh: a.off_kmh,
+            finish_m: a.finish_m,
+        },
+        StrategyKind::Corner => Strategy::Corner {
+            on_kmh: a.on_kmh,
+            off_kmh: a.off_kmh,
+        },
+    };
+    s.validate().map_err(anyhow::Error::msg)?;
+    if a.laps == 0 {
+        anyhow::bail!("--laps 0: a race needs at least one lap");
+    }
+    if !(a.dt > 0.0 && a.dt <= 2.0) {
+        anyhow::bail!("--dt {}: expected a step between 0 and 2 s", a.dt);
+    }
+    Ok(s)
+}
+
+/// The JSON of a race result (INTERFACE.md, `simulate --json`).
+pub fn race_json(r: &crate::sim::race::RaceResult) -> Value {
+    json!({
+        "km_per_l": r.km_per_l,
+        "fuel_l": r.fuel_l,
+        "mean_speed_kmh": r.mean_speed_kmh,
+        "time_s": r.time_s,
+        "distance_m": r.distance_m,
+        "engine_starts": r.engine_starts,
+        "engine_on_s": r.engine_on_s,
+        "final_speed_kmh": r.final_speed_kmh,
+        "max_speed_kmh": r.max_speed_kmh,
+        "valid": r.valid,
+        "invalid": r.invalid,
+        "energy": r.energy,
+    })
+}
+
+pub fn run_simulate(
+    common: &Common,
+    a: &crate::cli::RaceArgs,
+    log: &Option<PathBuf>,
+    plot_dir: &Option<PathBuf>,
+) -> Result<Outcome> {
+    let strategy = strategy_of(a)?;
+    let sheet = Sheet::read(&common.data)?;
+    let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    let track = crate::io::read_track(&a.track)?;
+    let opts = crate::sim::race::RaceOptions {
+        laps: a.laps,
+        dt_s: a.dt,
+        history: log.is_some() || plot_dir.is_some(),
+    };
+    let r = car.race(&track, &strategy, &opts);
+    let mut j = race_json(&r);
+    j["command"] = json!("simulate");
+    j["track"] = json!(display(&a.track));
+    j["laps"] = json!(a.laps);
+    j["strategy"] = json!(strategy);
+    let mut files = Vec::new();
+    if let Some(path) = log {
+        let mut s = String::from("t_s,distance_m,speed_kmh,engine,lap,fuel_ml\n");
+        for h in &r.history {
+            s.push_str(&format!(
+                "{:.3},{:.3},{:.4},{},{},{:.6}\n",
+                h.t_s, h.distance_m, h.speed_kmh, h.engine as u8, h.lap, h.fuel_ml
+            ));
+        }
+        files.push((path.display().to_string(), s));
+    }
+    let text = text::simulate(&r, &display(&a.track), a.laps, &strategy);
+    let mut writers: Vec<Writer> = Vec::new();
+    if let Some(dir) = plot_dir {
+        let (dir, r2) = (dir.clone(), r.clone());
+        writers.push(Box::new(move || {
+            crate::report::sim_plots::figures(&r2, &dir)
+        }));
+    }
+    Ok(Outcome {
+        json: j,
+        text,
+        updates: IndexMap::new(),
+        plots: vec![],
+        files,
+        writers,
+    })
+}
+
+pub fn run_calibrate(common: &Common, track_path: &Path) -> Result<Outcome> {
+    let sheet = Sheet::read(&common.data)?;
+    let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    let track = crate::io::read_track(track_path)?;
+    let c = crate::sim::calibrate::calibrate(&car, &track, &Default::default());
+    let mut up = IndexMap::new();
+    let mut source = Source::measured("calibrate", "report section D.4 strategy-0 table", "", 7);
+    source.kind = crate::sheet::SourceKind::Fitted;
+    source.rig = None;
+    source.method = Some(format!(
+        "vera-rig calibrate: secant fit of the mean log km/L ratio over the seven rows, {}, 7 laps",
+        display(track_path)
+    ));
+    source.note = Some("The one calibrated constant of the assumed engine model; the report does not describe its engine model.".into());
+    up.insert(
+        "engine_efficiency_peak".to_string(),
+        Parameter {
+            value: (c.efficiency_peak * 1e6).round() / 1e6,
+            unit: "1".into(),
+            ci95: None,
+            source,
+            extra: Map::new(),
+        },
+    );
+    let mut text = format!(
+        "Calibration of engine_efficiency_peak on the report's strategy-0 table ({}):\n",
+        display(track_path)
+    );
+    text.push_str(&format!("  engine_efficiency_peak = {:.6}\n  band       km/L   report   diff    mean km/h  report\n", c.efficiency_peak));
+    for r in &c.rows {
+        text.push_str(&format!(
+            "  {:>2}–{:<2}  {:>7.0}  {:>7.0}  {:+5.1} %  {:>8.2}  {:>7.2}\n",
+            r.on_kmh,
+            r.off_kmh,
+            r.km_per_l,
+            r.km_per_l_report,
+            (r.km_per_l / r.km_per_l_report - 1.0) * 100.0,
+            r.mean_speed_kmh,
+            r.mean_speed_kmh_report
+        ));
+    }
+    text.push_str(&format!(
+        "  worst: km/L {:.1} %, mean speed {:.2} km/h\n",
+        c.worst_km_per_l * 100.0,
+        c.worst_mean_speed_kmh
+    ));
+    Ok(Outcome {
+        json: json!({"command": "calibrate", "parameters": parameters_json(&up), "calibration": c}),
+        text,
+        updates: up,
+        plots: vec![],
+        files: vec![],
+        writers: vec![],
     })
 }
 
@@ -1004,6 +1168,7 @@ pub fn run_sheet(data: &Path) -> Result<Outcome> {
         updates: IndexMap::new(),
         plots: vec![],
         files: vec![("vera-data.md".into(), md), ("vera-data.csv".into(), csv)],
+        writers: vec![],
     })
 }
 
@@ -1061,9 +1226,10 @@ fn free_from_sheet(sheet: &Sheet, from: &str) -> Result<FreeWheel> {
 /// the coast-down comparison all components) — the sheet file is not changed.
 /// Writes the plots, the sheet tables and `reports/README.md` with each
 /// reduction's text.
-pub fn run_report(data: &Path) -> Result<Outcome> {
+pub fn run_report(data: &Path, reports: &Path) -> Result<Outcome> {
     let p = |s: &str| PathBuf::from(s);
-    let mut sheet = Sheet::read(data)?;
+    let original = Sheet::read(data)?;
+    let mut sheet = original.clone();
     let data_label = display(data);
     let mut readme = String::from(
         "# vera-rig report\n\nGenerated by `vera-rig report` from the bundled data and the sheet; the sheet file itself \
@@ -1174,6 +1340,53 @@ pub fn run_report(data: &Path) -> Result<Outcome> {
         false,
         &mut sheet,
     );
+    // The race, with the sheet as it is on disk (the calibration's sheet), not the merged one.
+    let car = crate::sim::car_from_sheet(&original, &data_label)?;
+    let track = crate::io::read_track(&p("data/tracks/lausitz.csv"))?;
+    let calib = crate::sim::calibrate::table(&car, &track, &Default::default());
+    let mut ctext = String::from("  band    km/L  report   diff   mean km/h  report\n");
+    for r in &calib {
+        ctext.push_str(&format!(
+            "  {:>2}–{:<2} {:>6.0} {:>7.0} {:+5.1} % {:>8.2} {:>7.2}\n",
+            r.on_kmh,
+            r.off_kmh,
+            r.km_per_l,
+            r.km_per_l_report,
+            (r.km_per_l / r.km_per_l_report - 1.0) * 100.0,
+            r.mean_speed_kmh,
+            r.mean_speed_kmh_report
+        ));
+    }
+    readme.push_str(&format!(
+        "\n## The report's strategy-0 table, simulated (Lausitz approximation, 7 laps, the sheet as it is)\n\n```text\n{ctext}```\n"
+    ));
+    let strategy = crate::sim::race::Strategy::Band {
+        on_kmh: 26.0,
+        off_kmh: 36.0,
+    };
+    let race = car.race(
+        &track,
+        &strategy,
+        &crate::sim::race::RaceOptions {
+            history: true,
+            ..Default::default()
+        },
+    );
+    readme.push_str(&format!(
+        "\n## Race simulation: band 26–36 km/h (the report's recommendation)\n\n```text\n{}```\n",
+        text::simulate(&race, "data/tracks/lausitz.csv", 7, &strategy)
+    ));
+    for f in [
+        "sim-speed.svg",
+        "sim-fuel.svg",
+        "sim-moments.svg",
+        "sim-aero.svg",
+        "sim-losses.svg",
+    ] {
+        readme.push_str(&format!("\n![{f}]({f})\n"));
+    }
+    let dir = reports.to_path_buf();
+    let sim_writer: Writer = Box::new(move || crate::report::sim_plots::figures(&race, &dir));
     let origin = format!(
         "Generated by `vera-rig report` from `{}` with the bundled reductions merged in (the file itself unchanged).",
         display(data)
@@ -1190,6 +1403,7 @@ pub fn run_report(data: &Path) -> Result<Outcome> {
             ("vera-data.md".into(), md),
             ("vera-data.csv".into(), csv),
         ],
+        writers: vec![sim_writer],
     })
 }
 
@@ -1205,9 +1419,20 @@ fn write_outputs(common: &Common, out: &Outcome, sheet_changes: bool) -> Result<
         written.push(p);
     }
     for (name, body) in &out.files {
-        let p = common.reports.join(name);
+        // A bare name goes into the reports directory; a path is written where it says.
+        let p = if Path::new(name).components().count() > 1 {
+            PathBuf::from(name)
+        } else {
+            common.reports.join(name)
+        };
+        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", display(dir)))?;
+        }
         std::fs::write(&p, body).with_context(|| format!("writing {}", display(&p)))?;
         written.push(p);
+    }
+    for w in &out.writers {
+        written.extend(w().map_err(anyhow::Error::msg)?);
     }
     if sheet_changes {
         sheet::update(&common.data, &out.updates)?;
@@ -1253,8 +1478,10 @@ pub fn run(cli: Cli) -> Result<()> {
             let sheet = Sheet::read(&common.data)?;
             run_coastdown(file, &sheet, &display(&common.data), effects)
         }
+        Command::Simulate { race, log, plots } => run_simulate(&common, race, log, plots),
+        Command::Calibrate { track } => run_calibrate(&common, track),
         Command::Sheet => run_sheet(&common.data),
-        Command::Report => run_report(&common.data),
+        Command::Report => run_report(&common.data, &common.reports),
     }?;
     let changes_sheet = !outcome.updates.is_empty();
     if changes_sheet && !common.dry_run {

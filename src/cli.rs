@@ -33,6 +33,37 @@ pub struct Common {
     pub reports: PathBuf,
 }
 
+/// Race settings shared by `simulate` and later commands.
+#[derive(Debug, Clone, Args)]
+pub struct RaceArgs {
+    /// Track file.
+    #[arg(long, default_value = "data/tracks/lausitz.csv")]
+    pub track: PathBuf,
+    /// Laps from a standing start.
+    #[arg(long, default_value_t = 7)]
+    pub laps: u32,
+    /// band (engine on below --on-kmh, off above --off-kmh), finish (no start within
+    /// --finish-m of the finish) or corner (start only on straights).
+    #[arg(long, value_enum, default_value_t = StrategyKind::Band)]
+    pub strategy: StrategyKind,
+    #[arg(long, default_value_t = 26.0)]
+    pub on_kmh: f64,
+    #[arg(long, default_value_t = 36.0)]
+    pub off_kmh: f64,
+    #[arg(long, default_value_t = 500.0)]
+    pub finish_m: f64,
+    /// Integration step, s (halving it from 0.5 s changes km/L by about 0.02 %).
+    #[arg(long, default_value_t = 0.5)]
+    pub dt: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum StrategyKind {
+    Band,
+    Finish,
+    Corner,
+}
+
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Centre of gravity by axle tilt: mass_total, cg_lf, cg_lr, cg_height.
@@ -88,6 +119,23 @@ pub enum Command {
         /// Candidate effects to try, comma-separated (default: all that apply to the data).
         #[arg(long, value_delimiter = ',')]
         effects: Option<Vec<String>>,
+    },
+    /// Simulate a race with the sheet's car: km/L, mean speed and where the energy goes.
+    Simulate {
+        #[command(flatten)]
+        race: RaceArgs,
+        /// Write the run log (t_s,distance_m,speed_kmh,engine,lap,…) here.
+        #[arg(long)]
+        log: Option<PathBuf>,
+        /// Write the report's five figures into this directory.
+        #[arg(long)]
+        plots: Option<PathBuf>,
+    },
+    /// Fit the engine's one calibrated constant to the report's strategy-0 table.
+    Calibrate {
+        /// Track.
+        #[arg(long, default_value = "data/tracks/lausitz.csv")]
+        track: PathBuf,
     },
     /// Write the parameter sheet as reports/vera-data.md and reports/vera-data.csv.
     Sheet,

@@ -15,4 +15,5 @@ pub mod reference;
 pub mod report;
 pub mod rig;
 pub mod sheet;
+pub mod sim;
 pub mod units;

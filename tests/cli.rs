@@ -416,6 +416,8 @@ fn seed_sheet_has_every_contract_key_and_the_reports_values() {
                 assert_eq!(p.source.where_.as_deref(), Some(r.where_), "{k}");
             }
             SourceKind::Assumed => assert!(p.source.note.is_some(), "{k}: assumed without a note"),
+            // The engine's one calibrated constant (vera-rig calibrate).
+            SourceKind::Fitted if k == "engine_efficiency_peak" => {}
             other => panic!("{k}: the seed holds only report and assumed values, found {other:?}"),
         }
     }
@@ -582,4 +584,92 @@ fn trace_bad_inputs_fail_clearly_and_keep_the_sheet() {
         &["pendulum", f.to_str().unwrap()],
         &["angle.csv", "at least 20"],
     );
+}
+
+#[test]
+fn simulate_prints_the_contract_fields_and_writes_log_and_plots() {
+    let sb = Sandbox::new();
+    let before = sb.sheet_bytes();
+    let log = sb.dir.path().join("run.csv");
+    let plots = sb.dir.path().join("figs");
+    let out = sb.json(&[
+        "simulate",
+        "--strategy",
+        "band",
+        "--on-kmh",
+        "26",
+        "--off-kmh",
+        "36",
+        "--log",
+        log.to_str().unwrap(),
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
+    // The report's recommended band: about 1300 km/L at 30.6 km/h.
+    let kml = out["km_per_l"].as_f64().unwrap();
+    assert!((kml / 1300.0 - 1.0).abs() < 0.08, "{kml}");
+    assert!((out["mean_speed_kmh"].as_f64().unwrap() - 30.6).abs() < 1.0);
+    assert_eq!(out["valid"], true);
+    let e = &out["energy"];
+    for k in [
+        "shell_aero",
+        "wheel_aero",
+        "rolling",
+        "bearing",
+        "owc",
+        "steering",
+        "transmission",
+        "slip",
+    ] {
+        assert!(e["losses"][k].is_number(), "no loss {k}");
+    }
+    let sum: f64 = e["losses"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_f64().unwrap())
+        .sum::<f64>()
+        + e["kinetic_final_j"].as_f64().unwrap()
+        + e["potential_j"].as_f64().unwrap();
+    assert!((sum / e["engine_j"].as_f64().unwrap() - 1.0).abs() < 1e-3);
+    let text = std::fs::read_to_string(&log).unwrap();
+    assert!(text.starts_with("t_s,distance_m,speed_kmh,engine,lap"));
+    assert!(text.lines().count() > 1000);
+    for f in [
+        "sim-speed.svg",
+        "sim-fuel.svg",
+        "sim-moments.svg",
+        "sim-aero.svg",
+        "sim-losses.svg",
+    ] {
+        assert!(plots.join(f).exists(), "{f}");
+    }
+    assert_eq!(
+        sb.sheet_bytes(),
+        before,
+        "simulate must not change the sheet"
+    );
+}
+
+#[test]
+fn simulate_bad_inputs() {
+    let sb = Sandbox::new();
+    fails_with(
+        &sb,
+        &["simulate", "--on-kmh", "36", "--off-kmh", "26"],
+        &["off speed", "above its on speed"],
+    );
+    let t = sb.write(
+        "t.csv",
+        "distance_m,altitude_m,radius_m,bank_deg\n0,0,0,0\n100,0,0,0\n100,0,0,0\n300,0,0,0\n",
+    );
+    fails_with(
+        &sb,
+        &["simulate", "--track", t.to_str().unwrap()],
+        &["t.csv", "line 4", "does not increase"],
+    );
+    let mut s = sb.sheet_json();
+    s["parameters"].as_object_mut().unwrap().remove("cg_height");
+    std::fs::write(sb.sheet(), serde_json::to_string(&s).unwrap()).unwrap();
+    fails_with(&sb, &["simulate"], &["vera-data.json", "`cg_height`"]);
 }

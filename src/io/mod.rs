@@ -248,6 +248,38 @@ impl Table {
     }
 }
 
+/// Read a track file (`distance_m,altitude_m,radius_m,bank_deg`).
+pub fn read_track(path: &Path) -> Result<crate::sim::track::Track, InputError> {
+    const COLS: &str = "distance_m,altitude_m,radius_m,bank_deg";
+    let t = Table::read(path, COLS)?;
+    let (cd, ca, cr, cb) = (
+        t.column("distance_m", COLS)?,
+        t.column("altitude_m", COLS)?,
+        t.column("radius_m", COLS)?,
+        t.column("bank_deg", COLS)?,
+    );
+    let mut rows = Vec::with_capacity(t.rows.len());
+    for r in &t.rows {
+        rows.push((
+            t.number(r, cd, "a distance in m")?,
+            t.number(r, ca, "an altitude in m")?,
+            t.number(r, cr, "a signed radius in m (0 = straight)")?,
+            t.number_where(r, cb, "a bank angle in degrees between -45 and 45", |v| {
+                v.abs() <= 45.0
+            })?,
+            r.line,
+        ));
+    }
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default();
+    crate::sim::track::Track::new(&name, &rows).map_err(|e| InputError::TooFew {
+        file: t.file.clone(),
+        what: format!("{e}"),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,6 +2,7 @@
 //! Nothing here computes physics; it only shows what the reductions found.
 
 pub mod plots;
+pub mod sim_plots;
 pub mod table;
 pub mod text;
 

@@ -111,7 +111,7 @@ pub fn pendulum(red: &PendulumReduction, title: &str, path: &Path) -> PlotResult
     root.present().map_err(&e)
 }
 
-const PALETTE: [RGBColor; 6] = [
+pub const PALETTE: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),

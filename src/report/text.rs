@@ -458,3 +458,66 @@ pub fn coastdown(j: &serde_json::Value, diag: Option<&crate::diagnose::Outcome>)
     }
     s
 }
+
+pub fn simulate(
+    r: &crate::sim::race::RaceResult,
+    track: &str,
+    laps: u32,
+    strategy: &crate::sim::race::Strategy,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Race: {laps} laps of {track}, strategy {strategy:?}, standing start"
+    );
+    let _ = writeln!(
+        s,
+        "  {:.0} km/L ({:.3} mL of fuel for {:.0} m), mean speed {:.2} km/h, {:.0} s, {} engine starts, engine on {:.0} s, finish at {:.1} km/h",
+        r.km_per_l,
+        r.fuel_l * 1000.0,
+        r.distance_m,
+        r.mean_speed_kmh,
+        r.time_s,
+        r.engine_starts,
+        r.engine_on_s,
+        r.final_speed_kmh
+    );
+    let _ = writeln!(
+        s,
+        "  {}",
+        if r.valid {
+            "valid: mean speed at least 30 km/h".to_string()
+        } else {
+            format!("INVALID: {}", r.invalid.clone().unwrap_or_default())
+        }
+    );
+    let e = &r.energy;
+    let _ = writeln!(s, "  energy: engine work {:.1} kJ", e.engine_j / 1000.0);
+    for (k, v) in &e.losses {
+        let _ = writeln!(
+            s,
+            "    {:<16} {:>9.2} kJ  {:>5.1} %",
+            k,
+            v / 1000.0,
+            v / e.engine_j * 100.0
+        );
+    }
+    let _ = writeln!(
+        s,
+        "    {:<16} {:>9.2} kJ",
+        "kinetic (finish)",
+        e.kinetic_final_j / 1000.0
+    );
+    let _ = writeln!(
+        s,
+        "    {:<16} {:>9.2} kJ",
+        "potential",
+        e.potential_j / 1000.0
+    );
+    let _ = writeln!(
+        s,
+        "  the balance closes to {:.1e} of the engine work",
+        e.closure_error
+    );
+    s
+}

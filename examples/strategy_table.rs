@@ -1,0 +1,27 @@
+//! Fits `engine_efficiency_peak` and prints the report's strategy-0 table
+//! beside the simulator's (the same as `vera-rig calibrate --dry-run`).
+//! Run: `cargo run --release --example strategy_table`.
+fn main() {
+    let sheet = vera_rig::sheet::Sheet::read(std::path::Path::new("data/vera-data.json")).unwrap();
+    let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
+    let track = vera_rig::io::read_track(std::path::Path::new("data/tracks/lausitz.csv")).unwrap();
+    let t0 = std::time::Instant::now();
+    let c = vera_rig::sim::calibrate::calibrate(&car, &track, &Default::default());
+    println!(
+        "efficiency {:.6} ({:.2} s)",
+        c.efficiency_peak,
+        t0.elapsed().as_secs_f64()
+    );
+    for r in &c.rows {
+        println!(
+            "{}-{}: km/L {:.0} (report {}, {:+.1} %), mean {:.2} (report {})",
+            r.on_kmh,
+            r.off_kmh,
+            r.km_per_l,
+            r.km_per_l_report,
+            (r.km_per_l / r.km_per_l_report - 1.0) * 100.0,
+            r.mean_speed_kmh,
+            r.mean_speed_kmh_report
+        );
+    }
+}

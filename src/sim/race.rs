@@ -1,0 +1,497 @@
+//! The stepping loop: a race from a standing start over N laps under a
+//! driving strategy, with an energy ledger beside every power.
+//!
+//! State: distance, speed and the running energies, advanced together by RK4
+//! (fixed step, shorter while the clutch takes up); strategy events (engine on
+//! at the on speed, off at the off speed, the finish line) are located inside
+//! the step by linear interpolation and the step is redone up to the event,
+//! so results converge with the step. The engine work equals the sum of the
+//! losses plus the final kinetic and the potential energy: the rear wheel's
+//! 3 % slip makes its speed jump when the engine engages or lets go; that
+//! jump of rotational energy is booked to `slip`.
+
+use super::engine::{drive, Engine};
+use super::track::Track;
+use super::vehicle::{Forces, Vehicle};
+use crate::units::KMH_PER_MPS;
+use serde::Serialize;
+
+/// A driving strategy (report D.4).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Strategy {
+    /// Strategy 0: engine on below `on_kmh`, off above `off_kmh`.
+    Band { on_kmh: f64, off_kmh: f64 },
+    /// Strategy 1: as `band`, but no new start within `finish_m` of the finish.
+    Finish {
+        on_kmh: f64,
+        off_kmh: f64,
+        finish_m: f64,
+    },
+    /// Strategy 2: as `band`, but the engine starts only on a straight (after a corner).
+    Corner { on_kmh: f64, off_kmh: f64 },
+}
+
+impl Strategy {
+    pub fn band(&self) -> (f64, f64) {
+        match *self {
+            Strategy::Band { on_kmh, off_kmh } | Strategy::Corner { on_kmh, off_kmh } => {
+                (on_kmh, off_kmh)
+            }
+            Strategy::Finish {
+                on_kmh, off_kmh, ..
+            } => (on_kmh, off_kmh),
+        }
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        let (on, off) = self.band();
+        if !(on.is_finite() && off.is_finite() && on > 0.0 && off > on) {
+            return Err(format!(
+                "the strategy's off speed ({off} km/h) must be above its on speed ({on} km/h), both positive"
+            ));
+        }
+        if let Strategy::Finish { finish_m, .. } = self {
+            if !(finish_m.is_finite() && *finish_m >= 0.0) {
+                return Err(format!(
+                    "--finish-m {finish_m}: expected a distance of at least 0 m"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn may_start(&self, remaining_m: f64, radius_m: f64) -> bool {
+        match *self {
+            Strategy::Band { .. } => true,
+            Strategy::Finish { finish_m, .. } => remaining_m > finish_m,
+            Strategy::Corner { .. } => radius_m == 0.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct RaceOptions {
+    pub laps: u32,
+    /// Nominal step, s.
+    pub dt_s: f64,
+    /// Keep a per-step history (plots, logs).
+    pub history: bool,
+}
+
+impl Default for RaceOptions {
+    fn default() -> Self {
+        RaceOptions {
+            laps: 7,
+            dt_s: 0.5,
+            history: false,
+        }
+    }
+}
+
+const CH_ENGINE: usize = 0;
+/// Names of the loss channels, in ledger order after the engine.
+pub const LOSS_NAMES: [&str; 17] = [
+    "shell_aero",
+    "wheel_aero",
+    "rolling",
+    "bearing",
+    "owc",
+    "steering",
+    "transmission",
+    "slip",
+    "clutch",
+    "speed-linear",
+    "constant-drag",
+    "quadratic-drag",
+    "wind",
+    "grade",
+    "cornering",
+    "drivetrain",
+    "potential",
+];
+const N_CH: usize = 1 + LOSS_NAMES.len() + 1; // engine, losses…, potential is the last "loss", fuel
+const CH_SLIP: usize = 8;
+const CH_POT: usize = 17;
+const CH_FUEL: usize = 18;
+
+/// The energy ledger of a race, J.
+#[derive(Debug, Clone, Serialize)]
+pub struct Energy {
+    pub engine_j: f64,
+    pub losses: indexmap::IndexMap<String, f64>,
+    pub kinetic_final_j: f64,
+    pub potential_j: f64,
+    /// engine − Σ losses − kinetic − potential, relative to the engine work.
+    pub closure_error: f64,
+}
+
+/// One step of the history.
+#[derive(Debug, Clone, Serialize)]
+pub struct Sample {
+    pub t_s: f64,
+    pub distance_m: f64,
+    pub speed_kmh: f64,
+    pub engine: bool,
+    pub lap: u32,
+    pub fuel_ml: f64,
+    pub fuel_rate_ml_s: f64,
+    pub roll_moment_nm: [f64; 3],
+    pub bearing_moment_nm: [f64; 3],
+    pub owc_moment_nm: f64,
+    pub wheel_aero_moment_nm: [f64; 3],
+    pub shell_aero_n: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RaceResult {
+    pub km_per_l: f64,
+    pub fuel_l: f64,
+    pub mean_speed_kmh: f64,
+    pub time_s: f64,
+    pub distance_m: f64,
+    pub engine_starts: u32,
+    pub engine_on_s: f64,
+    pub final_speed_kmh: f64,
+    pub max_speed_kmh: f64,
+    /// Mean speed at least 30 km/h and the race finished.
+    pub valid: bool,
+    /// Why not, when not.
+    pub invalid: Option<String>,
+    pub energy: Energy,
+    #[serde(skip)]
+    pub history: Vec<Sample>,
+}
+
+/// The car: vehicle and engine.
+#[derive(Debug, Clone, Serialize)]
+pub struct Car {
+    pub vehicle: Vehicle,
+    pub engine: Engine,
+}
+
+struct Deriv {
+    dv: f64,
+    rates: [f64; N_CH],
+    forces: Forces,
+    fuel_rate: f64,
+}
+
+impl Car {
+    #[allow(clippy::too_many_arguments)]
+    fn deriv(
+        &self,
+        track: &Track,
+        hint: &mut usize,
+        s: f64,
+        v: f64,
+        on: bool,
+        since_on: f64,
+        a_prev: f64,
+    ) -> Deriv {
+        let p = track.at(s, *hint);
+        *hint = p.segment;
+        let veh = &self.vehicle;
+        let mut rates = [0.0; N_CH];
+        let (mut wheel_torque, mut fuel_rate) = (0.0, 0.0);
+        let v = v.max(0.0);
+        if on {
+            let omega_r = v / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
+            let d = drive(&self.engine, omega_r * veh.gear_ratio, since_on);
+            let eta = veh.ext.drivetrain.unwrap_or(veh.transmission_efficiency);
+            wheel_torque = d.engine_torque_nm * veh.gear_ratio * eta;
+            fuel_rate = self.engine.fuel_rate_l_per_s(
+                d.engine_power_w,
+                super::engine::radps_to_rpm(d.engine_radps),
+                d.load,
+            );
+            rates[CH_ENGINE] = d.engine_power_w;
+            rates[1 + 6] = (1.0 - veh.transmission_efficiency) * d.clutch_out_w;
+            rates[1 + 8] = d.clutch_loss_w;
+            rates[1 + 15] = (veh.transmission_efficiency - eta) * d.clutch_out_w;
+        }
+        let f = veh.forces(v, &p, s.rem_euclid(track.lap_m), wheel_torque, on, a_prev);
+        rates[1] = f.p_shell_aero;
+        rates[2] = f.p_wheel_aero;
+        rates[3] = f.p_rolling;
+        rates[4] = f.p_bearing;
+        rates[5] = f.p_owc;
+        rates[6] = f.p_steering;
+        rates[CH_SLIP] = f.p_slip;
+        rates[10] = f.p_speed_linear;
+        rates[11] = f.p_constant_drag;
+        rates[12] = f.p_quadratic_drag;
+        rates[13] = f.p_wind;
+        rates[14] = f.p_grade_ext;
+        rates[15] = f.p_cornering;
+        rates[CH_POT] = f.p_potential;
+        rates[CH_FUEL] = fuel_rate;
+        // At rest the resisting moments hold the car; they do not push it backwards.
+        let dv = if v <= 0.0 {
+            f.accel_mps2.max(0.0)
+        } else {
+            f.accel_mps2
+        };
+        Deriv {
+            dv,
+            rates,
+            forces: f,
+            fuel_rate,
+        }
+    }
+
+    /// One RK4 step of length h from (s, v, ledger).
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &self,
+        track: &Track,
+        hint: &mut usize,
+        s: f64,
+        v: f64,
+        ledger: &[f64; N_CH],
+        on: bool,
+        since_on: f64,
+        a_prev: f64,
+        h: f64,
+    ) -> (f64, f64, [f64; N_CH], Deriv) {
+        let d1 = self.deriv(track, hint, s, v, on, since_on, a_prev);
+        let d2 = self.deriv(
+            track,
+            hint,
+            s + 0.5 * h * v,
+            v + 0.5 * h * d1.dv,
+            on,
+            since_on + 0.5 * h,
+            a_prev,
+        );
+        let v2 = v + 0.5 * h * d1.dv;
+        let d3 = self.deriv(
+            track,
+            hint,
+            s + 0.5 * h * v2,
+            v + 0.5 * h * d2.dv,
+            on,
+            since_on + 0.5 * h,
+            a_prev,
+        );
+        let v3 = v + 0.5 * h * d2.dv;
+        let v4 = v + h * d3.dv;
+        let d4 = self.deriv(track, hint, s + h * v3, v4, on, since_on + h, a_prev);
+        let s1 = s + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
+        let v1 = v + h / 6.0 * (d1.dv + 2.0 * d2.dv + 2.0 * d3.dv + d4.dv);
+        let mut out = *ledger;
+        for (k, o) in out.iter_mut().enumerate() {
+            *o += h / 6.0 * (d1.rates[k] + 2.0 * d2.rates[k] + 2.0 * d3.rates[k] + d4.rates[k]);
+        }
+        (s1, v1, out, d1)
+    }
+
+    /// Race `opts.laps` laps of `track` from a standing start.
+    pub fn race(&self, track: &Track, strategy: &Strategy, opts: &RaceOptions) -> RaceResult {
+        let total = opts.laps as f64 * track.lap_m;
+        let (on_kmh, off_kmh) = strategy.band();
+        let (v_on, v_off) = (on_kmh / KMH_PER_MPS, off_kmh / KMH_PER_MPS);
+        let (mut t, mut s, mut v) = (0.0f64, 0.0f64, 0.0f64);
+        let mut ledger = [0.0; N_CH];
+        let mut on = false;
+        let mut since_on = 0.0;
+        let mut starts = 0u32;
+        let mut a_prev = 0.0;
+        let mut hint = 0usize;
+        let mut on_time = 0.0;
+        let mut v_max: f64 = 0.0;
+        let mut invalid = None;
+        let mut stuck = 0.0;
+        let mut history = Vec::new();
+        let veh = &self.vehicle;
+        let slip_jump = |v: f64| veh.kinetic_energy(v, true) - veh.kinetic_energy(v, false);
+        let switch = |on_now: bool, v: f64, ledger: &mut [f64; N_CH]| {
+            // Driving adds the rear wheel's slip speed: its rotational energy jumps.
+            if on_now {
+                ledger[CH_SLIP] -= slip_jump(v);
+            } else {
+                ledger[CH_SLIP] += slip_jump(v);
+            }
+        };
+        let max_time = 20.0 * total / (30.0 / KMH_PER_MPS) + 600.0;
+        loop {
+            // Decide the engine at the start of the step.
+            let p = track.at(s, hint);
+            if !on && v < v_on + 1e-6 && strategy.may_start(total - s, p.radius_m) {
+                on = true;
+                since_on = 0.0;
+                starts += 1;
+                ledger[CH_FUEL] += self.engine.start_fuel_l;
+                switch(true, v, &mut ledger);
+            }
+            let slipping = on && since_on < self.engine.clutch_slip_time_s;
+            let mut h = if slipping {
+                self.engine.clutch_slip_time_s / 10.0
+            } else {
+                opts.dt_s
+            };
+            if slipping {
+                h = h.min(self.engine.clutch_slip_time_s - since_on).max(1e-6);
+            }
+            let (mut s1, mut v1, mut l1, d) =
+                self.step(track, &mut hint, s, v, &ledger, on, since_on, a_prev, h);
+            // Events inside the step: the finish line, the off speed, the on speed.
+            // Take the earliest, redo the step up to it.
+            #[derive(PartialEq)]
+            enum Event {
+                None,
+                Finish,
+                Off,
+                On,
+            }
+            let mut event = Event::None;
+            let mut frac = 1.0f64;
+            if s1 >= total {
+                frac = (total - s) / (s1 - s);
+                event = Event::Finish;
+            }
+            if on && v <= v_off && v1 > v_off {
+                let f = (v_off - v) / (v1 - v);
+                if f < frac {
+                    frac = f;
+                    event = Event::Off;
+                }
+            }
+            if !on && v >= v_on && v1 < v_on {
+                let f = (v - v_on) / (v - v1);
+                if f < frac {
+                    frac = f;
+                    event = Event::On;
+                }
+            }
+            if event != Event::None && frac < 1.0 {
+                h *= frac.max(1e-9);
+                let r = self.step(track, &mut hint, s, v, &ledger, on, since_on, a_prev, h);
+                s1 = r.0;
+                v1 = r.1;
+                l1 = r.2;
+            }
+            let finished = event == Event::Finish;
+            let event_off = event == Event::Off || (on && v1 > v_off);
+            if opts.history {
+                history.push(Sample {
+                    t_s: t,
+                    distance_m: s,
+                    speed_kmh: v * KMH_PER_MPS,
+                    engine: on,
+                    lap: (s / track.lap_m).floor() as u32 + 1,
+                    fuel_ml: ledger[CH_FUEL] * 1000.0,
+                    fuel_rate_ml_s: d.fuel_rate * 1000.0,
+                    roll_moment_nm: d.forces.roll_moment_nm,
+                    bearing_moment_nm: d.forces.bearing_moment_nm,
+                    owc_moment_nm: d.forces.owc_moment_nm,
+                    wheel_aero_moment_nm: d.forces.wheel_aero_moment_nm,
+                    shell_aero_n: d.forces.shell_aero_n,
+                });
+            }
+            a_prev = (v1 - v) / h;
+            t += h;
+            if on {
+                on_time += h;
+                since_on += h;
+            }
+            s = s1;
+            v = v1;
+            ledger = l1;
+            v_max = v_max.max(v);
+            if !v.is_finite() {
+                invalid = Some(format!(
+                    "the speed became non-finite at {:.0} m ({:.1} s)",
+                    s, t
+                ));
+                break;
+            }
+            if v <= 1e-6 {
+                v = v.max(0.0);
+                stuck += h;
+                if stuck > 10.0 {
+                    invalid = Some(format!("the car stalled at {:.0} m ({:.1} s): the drive cannot overcome the resistance there", s, t));
+                    break;
+                }
+            } else {
+                stuck = 0.0;
+            }
+            if finished || s >= total - 1e-9 {
+                break;
+            }
+            if t > max_time {
+                invalid = Some(format!(
+                    "did not finish: {:.0} of {:.0} m after {:.0} s",
+                    s, total, t
+                ));
+                break;
+            }
+            if event_off && on {
+                on = false;
+                switch(false, v, &mut ledger);
+            }
+        }
+        let kinetic = self.vehicle.kinetic_energy(v.max(0.0), on);
+        let engine_j = ledger[CH_ENGINE];
+        let mut losses = indexmap::IndexMap::new();
+        let mut sum = 0.0;
+        for (k, name) in LOSS_NAMES.iter().enumerate() {
+            if *name == "potential" {
+                continue;
+            }
+            let val = ledger[1 + k];
+            sum += val;
+            let is_ext = matches!(
+                *name,
+                "speed-linear"
+                    | "constant-drag"
+                    | "quadratic-drag"
+                    | "wind"
+                    | "grade"
+                    | "cornering"
+                    | "drivetrain"
+            );
+            if !is_ext || val != 0.0 {
+                losses.insert(name.to_string(), val);
+            }
+        }
+        let potential = ledger[CH_POT];
+        let closure_error = if engine_j > 0.0 {
+            (engine_j - sum - kinetic - potential) / engine_j
+        } else {
+            0.0
+        };
+        let fuel_l = ledger[CH_FUEL];
+        let mean_speed_kmh = if t > 0.0 { s / t * KMH_PER_MPS } else { 0.0 };
+        if invalid.is_none() && mean_speed_kmh < 30.0 {
+            invalid = Some(format!(
+                "mean speed {mean_speed_kmh:.2} km/h is below the 30 km/h the rules require"
+            ));
+        }
+        RaceResult {
+            km_per_l: if fuel_l > 0.0 {
+                s / 1000.0 / fuel_l
+            } else {
+                0.0
+            },
+            fuel_l,
+            mean_speed_kmh,
+            time_s: t,
+            distance_m: s,
+            engine_starts: starts,
+            engine_on_s: on_time,
+            final_speed_kmh: v * KMH_PER_MPS,
+            max_speed_kmh: v_max * KMH_PER_MPS,
+            valid: invalid.is_none(),
+            invalid,
+            energy: Energy {
+                engine_j,
+                losses,
+                kinetic_final_j: kinetic,
+                potential_j: potential,
+                closure_error,
+            },
+            history,
+        }
+    }
+}

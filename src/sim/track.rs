@@ -1,0 +1,237 @@
+//! A lap: altitude, curve radius and banking against distance.
+//!
+//! Altitude is interpolated by a periodic cubic Hermite spline whose slopes
+//! are the three-point (non-uniform) derivative at each survey point, so the
+//! slope is continuous, as the car feels it. Radius and banking hold from one
+//! row to the next. The heading follows by integrating the curvature 1/R.
+
+use serde::Serialize;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Track {
+    pub name: String,
+    pub lap_m: f64,
+    pub distance_m: Vec<f64>,
+    pub altitude_m: Vec<f64>,
+    /// dz/ds at each point.
+    pub slope: Vec<f64>,
+    pub radius_m: Vec<f64>,
+    pub bank_rad: Vec<f64>,
+    /// Heading at each point, rad, 0 = the track's +x axis, counter-clockwise.
+    pub heading_rad: Vec<f64>,
+}
+
+/// What the car sees at one position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackPoint {
+    pub altitude_m: f64,
+    /// Road inclination θ (positive uphill), rad.
+    pub grade_rad: f64,
+    /// sinθ and cosθ of the grade (computed once here, not per use).
+    pub sin_grade: f64,
+    pub cos_grade: f64,
+    /// Signed radius, m (positive left, 0 straight).
+    pub radius_m: f64,
+    pub bank_rad: f64,
+    pub heading_rad: f64,
+    /// Index of the segment, a hint for the next lookup.
+    pub segment: usize,
+}
+
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+pub enum TrackError {
+    #[error("line {line}: distance {distance} m does not increase (previous {previous} m); a track's distance_m must increase")]
+    NotIncreasing {
+        line: u64,
+        distance: f64,
+        previous: f64,
+    },
+    #[error("a track needs at least 3 rows, the first at distance 0; got {0}")]
+    TooShort(usize),
+    #[error("line {line}: radius {radius} m is not allowed; expected 0 (straight) or a radius of at least 1 m")]
+    BadRadius { line: u64, radius: f64 },
+}
+
+impl Track {
+    /// Build from rows (distance, altitude, radius, bank in degrees, line).
+    /// The last row closes the lap: its distance is the lap length.
+    pub fn new(name: &str, rows: &[(f64, f64, f64, f64, u64)]) -> Result<Track, TrackError> {
+        if rows.len() < 3 || rows[0].0 != 0.0 {
+            return Err(TrackError::TooShort(rows.len()));
+        }
+        for w in rows.windows(2) {
+            if w[1].0 <= w[0].0 {
+                return Err(TrackError::NotIncreasing {
+                    line: w[1].4,
+                    distance: w[1].0,
+                    previous: w[0].0,
+                });
+            }
+        }
+        for r in rows {
+            if r.2 != 0.0 && r.2.abs() < 1.0 {
+                return Err(TrackError::BadRadius {
+                    line: r.4,
+                    radius: r.2,
+                });
+            }
+        }
+        let n = rows.len();
+        let s: Vec<f64> = rows.iter().map(|r| r.0).collect();
+        let z: Vec<f64> = rows.iter().map(|r| r.1).collect();
+        let lap = s[n - 1];
+        // Periodic three-point derivative; the last point is the first one again.
+        let m = n - 1;
+        let slope: Vec<f64> = (0..n)
+            .map(|i| {
+                let i = i % m;
+                let (ip, im) = ((i + 1) % m, (i + m - 1) % m);
+                let hp = if ip > i {
+                    s[ip] - s[i]
+                } else {
+                    s[ip] + lap - s[i]
+                };
+                let hm = if im < i {
+                    s[i] - s[im]
+                } else {
+                    s[i] + lap - s[im]
+                };
+                let dp = (z[ip] - z[i]) / hp;
+                let dm = (z[i] - z[im]) / hm;
+                (hm * dp + hp * dm) / (hp + hm)
+            })
+            .collect();
+        let radius: Vec<f64> = rows.iter().map(|r| r.2).collect();
+        let mut heading = vec![0.0; n];
+        for i in 1..n {
+            let k = if radius[i - 1] != 0.0 {
+                1.0 / radius[i - 1]
+            } else {
+                0.0
+            };
+            heading[i] = heading[i - 1] + k * (s[i] - s[i - 1]);
+        }
+        Ok(Track {
+            name: name.into(),
+            lap_m: lap,
+            distance_m: s,
+            altitude_m: z,
+            slope,
+            radius_m: radius,
+            bank_rad: rows.iter().map(|r| r.3.to_radians()).collect(),
+            heading_rad: heading,
+        })
+    }
+
+    /// Segment i with distance_m[i] ≤ x < distance_m[i+1], x in [0, lap).
+    fn segment(&self, x: f64, hint: usize) -> usize {
+        let n = self.distance_m.len() - 1;
+        let mut i = hint.min(n - 1);
+        if self.distance_m[i] > x {
+            i = 0;
+        }
+        while i + 1 < n && self.distance_m[i + 1] <= x {
+            i += 1;
+        }
+        i
+    }
+
+    /// The track at race distance `d` (any number of laps).
+    pub fn at(&self, d: f64, hint: usize) -> TrackPoint {
+        let x = d.rem_euclid(self.lap_m);
+        let i = self.segment(x, hint);
+        let (s0, s1) = (self.distance_m[i], self.distance_m[i + 1]);
+        let h = s1 - s0;
+        let u = (x - s0) / h;
+        let (z0, z1, m0, m1) = (
+            self.altitude_m[i],
+            self.altitude_m[i + 1],
+            self.slope[i],
+            self.slope[i + 1],
+        );
+        let (u2, u3) = (u * u, u * u * u);
+        let z = (2.0 * u3 - 3.0 * u2 + 1.0) * z0
+            + (u3 - 2.0 * u2 + u) * h * m0
+            + (-2.0 * u3 + 3.0 * u2) * z1
+            + (u3 - u2) * h * m1;
+        let dz = ((6.0 * u2 - 6.0 * u) * z0
+            + (3.0 * u2 - 4.0 * u + 1.0) * h * m0
+            + (-6.0 * u2 + 6.0 * u) * z1
+            + (3.0 * u2 - 2.0 * u) * h * m1)
+            / h;
+        let r = self.radius_m[i];
+        let heading = self.heading_rad[i] + if r != 0.0 { (x - s0) / r } else { 0.0 };
+        let inv = 1.0 / (1.0 + dz * dz).sqrt();
+        TrackPoint {
+            altitude_m: z,
+            grade_rad: dz.atan(),
+            sin_grade: dz * inv,
+            cos_grade: inv,
+            radius_m: r,
+            bank_rad: self.bank_rad[i],
+            heading_rad: heading,
+            segment: i,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn rows(z: &[f64]) -> Vec<(f64, f64, f64, f64, u64)> {
+        z.iter()
+            .enumerate()
+            .map(|(i, &z)| (i as f64 * 100.0, z, 0.0, 0.0, i as u64 + 2))
+            .collect()
+    }
+
+    #[test]
+    fn interpolates_through_points_with_continuous_slope() {
+        let t = Track::new("t", &rows(&[0.0, 1.0, 3.0, 2.0, 0.0])).unwrap();
+        assert_relative_eq!(t.at(100.0, 0).altitude_m, 1.0, epsilon = 1e-12);
+        assert_relative_eq!(t.at(250.0, 0).altitude_m, t.at(250.0, 3).altitude_m);
+        // Slope continuous across a point: left and right limits agree.
+        let l = t.at(200.0 - 1e-7, 0).grade_rad;
+        let r = t.at(200.0 + 1e-7, 0).grade_rad;
+        assert_relative_eq!(l, r, epsilon = 1e-6);
+        // Periodic: the next lap repeats.
+        assert_relative_eq!(
+            t.at(450.0, 0).altitude_m,
+            t.at(50.0, 0).altitude_m,
+            epsilon = 1e-12
+        );
+    }
+
+    #[test]
+    fn heading_integrates_curvature() {
+        // A 100 m straight then a left turn of radius 100/π·... : quarter circle of R = 200 m.
+        let q = std::f64::consts::FRAC_PI_2 * 200.0;
+        let t = Track::new(
+            "t",
+            &[
+                (0.0, 0.0, 0.0, 0.0, 2),
+                (100.0, 0.0, 200.0, 0.0, 3),
+                (100.0 + q, 0.0, 0.0, 0.0, 4),
+                (200.0 + q, 0.0, 0.0, 0.0, 5),
+            ],
+        )
+        .unwrap();
+        assert_relative_eq!(
+            t.at(100.0 + q + 1.0, 0).heading_rad,
+            std::f64::consts::FRAC_PI_2,
+            epsilon = 1e-12
+        );
+    }
+
+    #[test]
+    fn distance_must_increase() {
+        let mut r = rows(&[0.0, 1.0, 2.0, 0.0]);
+        r[2].0 = 100.0;
+        assert!(matches!(
+            Track::new("t", &r),
+            Err(TrackError::NotIncreasing { line: 4, .. })
+        ));
+    }
+}

@@ -1,0 +1,372 @@
+//! The simulator against the report and against physics: the strategy-0
+//! table, energy closure, step convergence, the matrix oracle, monotonicity,
+//! conservation with zero losses, the paper-covered wheels, and bad input.
+
+use proptest::prelude::*;
+use std::path::Path;
+use vera_rig::sim::calibrate::{calibrate, table};
+use vera_rig::sim::race::{Car, RaceOptions, Strategy};
+use vera_rig::sim::track::Track;
+use vera_rig::sim::vehicle::accel_matrix;
+
+fn root(p: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn car() -> Car {
+    let sheet = vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap();
+    vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap()
+}
+
+fn lausitz() -> Track {
+    vera_rig::io::read_track(&root("data/tracks/lausitz.csv")).unwrap()
+}
+
+fn nogaro() -> Track {
+    vera_rig::io::read_track(&root("data/tracks/nogaro.csv")).unwrap()
+}
+
+const BAND: Strategy = Strategy::Band {
+    on_kmh: 26.0,
+    off_kmh: 36.0,
+};
+
+#[test]
+fn strategy_0_table_of_the_report() {
+    let car = car();
+    let rows = table(&car, &lausitz(), &RaceOptions::default());
+    for r in &rows {
+        let dv = r.mean_speed_kmh - r.mean_speed_kmh_report;
+        let dk = r.km_per_l / r.km_per_l_report - 1.0;
+        assert!(
+            dv.abs() <= 1.0,
+            "{}–{}: mean speed {:.2} vs {} km/h",
+            r.on_kmh,
+            r.off_kmh,
+            r.mean_speed_kmh,
+            r.mean_speed_kmh_report
+        );
+        assert!(
+            dk.abs() <= 0.08,
+            "{}–{}: {:.0} vs {} km/L",
+            r.on_kmh,
+            r.off_kmh,
+            r.km_per_l,
+            r.km_per_l_report
+        );
+    }
+}
+
+#[test]
+fn the_sheets_efficiency_is_the_fit_not_a_hand_value() {
+    let car = car();
+    let c = calibrate(&car, &lausitz(), &RaceOptions::default());
+    let rel = (c.efficiency_peak / car.engine.efficiency_peak - 1.0).abs();
+    assert!(
+        rel < 1e-4,
+        "sheet {} vs fit {}",
+        car.engine.efficiency_peak,
+        c.efficiency_peak
+    );
+}
+
+#[test]
+fn energy_balance_closes_for_every_strategy_and_track() {
+    let car = car();
+    for track in [lausitz(), nogaro()] {
+        for s in [
+            BAND,
+            Strategy::Finish {
+                on_kmh: 26.0,
+                off_kmh: 36.0,
+                finish_m: 500.0,
+            },
+            Strategy::Corner {
+                on_kmh: 26.0,
+                off_kmh: 36.0,
+            },
+        ] {
+            let r = car.race(&track, &s, &RaceOptions::default());
+            let e = &r.energy;
+            let sum: f64 = e.losses.values().sum::<f64>() + e.kinetic_final_j + e.potential_j;
+            assert!(
+                ((e.engine_j - sum) / e.engine_j).abs() < 1e-3,
+                "{}: {s:?}: {} vs {}",
+                track.name,
+                e.engine_j,
+                sum
+            );
+            assert!(r.km_per_l.is_finite() && r.km_per_l > 0.0);
+        }
+    }
+}
+
+#[test]
+fn halving_the_step_changes_km_per_l_by_less_than_0_1_percent() {
+    let car = car();
+    let a = car.race(&lausitz(), &BAND, &RaceOptions::default());
+    let b = car.race(
+        &lausitz(),
+        &BAND,
+        &RaceOptions {
+            dt_s: 0.25,
+            ..RaceOptions::default()
+        },
+    );
+    let rel = (a.km_per_l / b.km_per_l - 1.0).abs();
+    assert!(
+        rel < 1e-3,
+        "dt 0.5 → 0.25 s changes km/L by {:.4} %",
+        rel * 100.0
+    );
+}
+
+#[test]
+fn closed_form_agrees_with_the_matrix_solve() {
+    let car = car();
+    let track = lausitz();
+    let veh = &car.vehicle;
+    for (k, s) in [10.0, 450.0, 700.0, 1500.0, 3000.0].iter().enumerate() {
+        for &(torque, driving) in &[(0.0, false), (12.0, true)] {
+            let p = track.at(*s, 0);
+            let v = 6.0 + k as f64;
+            let f = veh.forces(v, &p, *s, torque, driving, 0.1);
+            let owc = if driving { 0.0 } else { veh.owc_moment_nm };
+            let res = [
+                f.roll_moment_nm[0] + f.bearing_moment_nm[0] + f.wheel_aero_moment_nm[0],
+                f.roll_moment_nm[1] + f.bearing_moment_nm[1] + f.wheel_aero_moment_nm[1],
+                f.roll_moment_nm[2] + f.bearing_moment_nm[2] + f.wheel_aero_moment_nm[2] + owc,
+            ];
+            let x = accel_matrix(veh, res, torque, p.grade_rad, f.external_n, driving);
+            assert!(
+                (x[6] - f.accel_mps2).abs() <= 1e-9 * f.accel_mps2.abs().max(1e-3),
+                "a: {} vs {}",
+                x[6],
+                f.accel_mps2
+            );
+            assert!((x[2] - f.traction_rear_n).abs() <= 1e-9 * f.traction_rear_n.abs().max(1.0));
+        }
+    }
+}
+
+#[test]
+fn zero_losses_on_a_flat_track_conserve_energy() {
+    let mut car = car();
+    let v = &mut car.vehicle;
+    v.rolling_resistance = 0.0;
+    v.bearing_mu = 0.0;
+    v.wheel_aero_coefficient = 0.0;
+    v.owc_moment_nm = 0.0;
+    v.drag_area_m2 = 0.0;
+    v.transmission_efficiency = 1.0;
+    v.slip_rear = 0.0;
+    let flat = Track::new(
+        "flat",
+        &[
+            (0.0, 0.0, 0.0, 0.0, 2),
+            (500.0, 0.0, 0.0, 0.0, 3),
+            (1000.0, 0.0, 0.0, 0.0, 4),
+        ],
+    )
+    .unwrap();
+    let r = car.race(
+        &flat,
+        &BAND,
+        &RaceOptions {
+            laps: 2,
+            ..RaceOptions::default()
+        },
+    );
+    let e = &r.energy;
+    // Only the clutch, which slips while the car is below its engagement speed, loses anything.
+    for (k, val) in &e.losses {
+        if k != "clutch" {
+            assert!(val.abs() < 1e-9 * e.engine_j, "{k} = {val}");
+        }
+    }
+    // Conserved to the integrator's accuracy: the ledger integrates the engine
+    // power by RK4 while the kinetic energy is evaluated from the final speed.
+    let expect = e.losses["clutch"] + e.kinetic_final_j;
+    assert!(
+        ((e.engine_j - expect) / e.engine_j).abs() < 1e-6,
+        "engine {} vs {expect}: {:?}",
+        e.engine_j,
+        e.losses
+    );
+    // With nothing to slow it down it burns once and coasts to the finish at the off speed.
+    assert_eq!(r.engine_starts, 1);
+    assert!(
+        (r.final_speed_kmh - 36.0).abs() < 0.01,
+        "{}",
+        r.final_speed_kmh
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
+    /// More drag, more rolling resistance or more mass never gives more km/L.
+    #[test]
+    fn more_resistance_never_more_km_per_l(scale in 1.1f64..1.6, which in 0usize..3) {
+        let base = car();
+        let track = lausitz();
+        let mut worse = base.clone();
+        match which {
+            0 => worse.vehicle.drag_area_m2 *= scale,
+            1 => worse.vehicle.rolling_resistance *= scale,
+            _ => worse.vehicle.mass_kg *= scale,
+        }
+        let a = base.race(&track, &BAND, &RaceOptions::default());
+        let b = worse.race(&track, &BAND, &RaceOptions::default());
+        prop_assert!(b.km_per_l <= a.km_per_l, "{which} ×{scale}: {} > {}", b.km_per_l, a.km_per_l);
+    }
+}
+
+#[test]
+fn paper_covered_wheels_gain_about_4_percent() {
+    // Report E.1: covering the spokes with paper cut the wheels' aerodynamic
+    // energy by 61.47 % and the model went from 1300 to 1353 km/L (+4.1 %)
+    // with the engine on below 25 and off above 38 km/h.
+    let base = car();
+    let mut covered = base.clone();
+    covered.vehicle.wheel_aero_coefficient *= 1.0 - 0.6147;
+    let s = Strategy::Band {
+        on_kmh: 25.0,
+        off_kmh: 38.0,
+    };
+    let a = base.race(&lausitz(), &s, &RaceOptions::default());
+    let b = covered.race(&lausitz(), &s, &RaceOptions::default());
+    let wheel_cut = 1.0 - b.energy.losses["wheel_aero"] / a.energy.losses["wheel_aero"];
+    let gain = b.km_per_l / a.km_per_l - 1.0;
+    assert!(
+        (wheel_cut - 0.6147).abs() < 0.02,
+        "wheel aero energy cut {wheel_cut}"
+    );
+    assert!((gain - 0.041).abs() < 0.015, "gain {:.2} %", gain * 100.0);
+}
+
+#[test]
+fn a_hill_the_car_cannot_climb_is_an_invalid_run_not_a_panic() {
+    let car = car();
+    // A 30 % ramp: more than the engine can pull.
+    let hill = Track::new(
+        "wall",
+        &[
+            (0.0, 0.0, 0.0, 0.0, 2),
+            (100.0, 0.0, 0.0, 0.0, 3),
+            (400.0, 90.0, 0.0, 0.0, 4),
+            (800.0, 0.0, 0.0, 0.0, 5),
+        ],
+    )
+    .unwrap();
+    let r = car.race(
+        &hill,
+        &BAND,
+        &RaceOptions {
+            laps: 1,
+            ..RaceOptions::default()
+        },
+    );
+    assert!(!r.valid);
+    assert!(
+        r.invalid.as_deref().unwrap().contains("stalled"),
+        "{:?}",
+        r.invalid
+    );
+    assert!(r.km_per_l.is_finite() && r.fuel_l.is_finite());
+}
+
+#[test]
+fn strategy_off_not_above_on_is_rejected() {
+    assert!(Strategy::Band {
+        on_kmh: 30.0,
+        off_kmh: 30.0
+    }
+    .validate()
+    .is_err());
+    assert!(Strategy::Band {
+        on_kmh: 30.0,
+        off_kmh: 25.0
+    }
+    .validate()
+    .is_err());
+    assert!(Strategy::Finish {
+        on_kmh: 25.0,
+        off_kmh: 35.0,
+        finish_m: -1.0
+    }
+    .validate()
+    .is_err());
+}
+
+#[test]
+fn every_extension_acts_and_has_its_own_loss_channel() {
+    let base_sheet = vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap();
+    let track = lausitz();
+    let base = vera_rig::sim::car_from_sheet(&base_sheet, "sheet")
+        .unwrap()
+        .race(&track, &BAND, &RaceOptions::default());
+    let cases = [
+        (
+            serde_json::json!({"effect": "speed-linear", "value": 2e-4}),
+            "speed-linear",
+        ),
+        (
+            serde_json::json!({"effect": "constant-drag", "value": 0.5}),
+            "constant-drag",
+        ),
+        (
+            serde_json::json!({"effect": "quadratic-drag", "value": 0.005}),
+            "quadratic-drag",
+        ),
+        (
+            serde_json::json!({"effect": "wind", "value": 2.0, "from_deg": 30.0}),
+            "wind",
+        ),
+        (
+            serde_json::json!({"effect": "grade", "value": 0.01, "from_m": 1000.0, "to_m": 1200.0}),
+            "grade",
+        ),
+        (
+            serde_json::json!({"effect": "cornering", "value": 0.5}),
+            "cornering",
+        ),
+        (
+            serde_json::json!({"effect": "drivetrain", "value": 0.7}),
+            "drivetrain",
+        ),
+    ];
+    for (ext, channel) in cases {
+        let mut sheet = base_sheet.clone();
+        sheet.extensions.push(ext);
+        let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
+        let r = car.race(&track, &BAND, &RaceOptions::default());
+        let loss = r.energy.losses.get(channel).copied().unwrap_or(0.0);
+        assert!(loss > 0.0, "{channel}: loss {loss}");
+        assert!(
+            r.km_per_l < base.km_per_l,
+            "{channel}: {} ≥ {}",
+            r.km_per_l,
+            base.km_per_l
+        );
+        assert!(
+            r.energy.closure_error.abs() < 1e-3,
+            "{channel}: closure {}",
+            r.energy.closure_error
+        );
+    }
+    // No extensions: none of their channels appears.
+    for ch in [
+        "speed-linear",
+        "constant-drag",
+        "quadratic-drag",
+        "wind",
+        "grade",
+        "cornering",
+        "drivetrain",
+    ] {
+        assert!(
+            !base.energy.losses.contains_key(ch),
+            "{ch} without an extension"
+        );
+    }
+}
