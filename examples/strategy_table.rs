@@ -12,16 +12,5 @@ fn main() {
         c.efficiency_peak,
         t0.elapsed().as_secs_f64()
     );
-    for r in &c.rows {
-        println!(
-            "{}-{}: km/L {:.0} (report {}, {:+.1} %), mean {:.2} (report {})",
-            r.on_kmh,
-            r.off_kmh,
-            r.km_per_l,
-            r.km_per_l_report,
-            (r.km_per_l / r.km_per_l_report - 1.0) * 100.0,
-            r.mean_speed_kmh,
-            r.mean_speed_kmh_report
-        );
-    }
+    print!("{}", vera_rig::report::text::calibration_table(&c.rows));
 }

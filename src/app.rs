@@ -1125,19 +1125,11 @@ pub fn run_calibrate(common: &Common, track_path: &Path) -> Result<Outcome> {
         "Calibration of engine_efficiency_peak on the report's strategy-0 table ({}):\n",
         display(track_path)
     );
-    text.push_str(&format!("  engine_efficiency_peak = {:.6}\n  band       km/L   report   diff    mean km/h  report\n", c.efficiency_peak));
-    for r in &c.rows {
-        text.push_str(&format!(
-            "  {:>2}–{:<2}  {:>7.0}  {:>7.0}  {:+5.1} %  {:>8.2}  {:>7.2}\n",
-            r.on_kmh,
-            r.off_kmh,
-            r.km_per_l,
-            r.km_per_l_report,
-            (r.km_per_l / r.km_per_l_report - 1.0) * 100.0,
-            r.mean_speed_kmh,
-            r.mean_speed_kmh_report
-        ));
-    }
+    text.push_str(&format!(
+        "  engine_efficiency_peak = {:.6}\n",
+        c.efficiency_peak
+    ));
+    text.push_str(&text::calibration_table(&c.rows));
     text.push_str(&format!(
         "  worst: km/L {:.1} %, mean speed {:.2} km/h\n",
         c.worst_km_per_l * 100.0,
@@ -1344,19 +1336,7 @@ pub fn run_report(data: &Path, reports: &Path) -> Result<Outcome> {
     let car = crate::sim::car_from_sheet(&original, &data_label)?;
     let track = crate::io::read_track(&p("data/tracks/lausitz.csv"))?;
     let calib = crate::sim::calibrate::table(&car, &track, &Default::default());
-    let mut ctext = String::from("  band    km/L  report   diff   mean km/h  report\n");
-    for r in &calib {
-        ctext.push_str(&format!(
-            "  {:>2}–{:<2} {:>6.0} {:>7.0} {:+5.1} % {:>8.2} {:>7.2}\n",
-            r.on_kmh,
-            r.off_kmh,
-            r.km_per_l,
-            r.km_per_l_report,
-            (r.km_per_l / r.km_per_l_report - 1.0) * 100.0,
-            r.mean_speed_kmh,
-            r.mean_speed_kmh_report
-        ));
-    }
+    let ctext = text::calibration_table(&calib);
     readme.push_str(&format!(
         "\n## The report's strategy-0 table, simulated (Lausitz approximation, 7 laps, the sheet as it is)\n\n```text\n{ctext}```\n"
     ));
@@ -1493,6 +1473,7 @@ pub fn run(cli: Cli) -> Result<()> {
     } else {
         write_outputs(&common, &outcome, changes_sheet)?
     };
+    let mut text = String::new();
     if common.json {
         let mut j = outcome.json;
         if let Value::Object(m) = &mut j {
@@ -1502,16 +1483,23 @@ pub fn run(cli: Cli) -> Result<()> {
                 json!(written.iter().map(|p| display(p)).collect::<Vec<_>>()),
             );
         }
-        println!("{}", serde_json::to_string_pretty(&j)?);
+        text.push_str(&serde_json::to_string_pretty(&j)?);
+        text.push('\n');
     } else {
-        print!("{}", outcome.text);
+        text.push_str(&outcome.text);
         if common.dry_run {
-            println!("(dry run: nothing written)");
+            text.push_str("(dry run: nothing written)\n");
         } else {
             for p in &written {
-                println!("wrote {}", display(p));
+                text.push_str(&format!("wrote {}\n", display(p)));
             }
         }
+    }
+    // A closed pipe (`| head`) is not an error of ours: stop quietly.
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => return Err(e.into()),
+        _ => {}
     }
     Ok(())
 }

@@ -354,6 +354,32 @@ where
     })
 }
 
+/// Integrate the autonomous decay dy/dt = f(y) from (t[0], y0) to every time
+/// of `t` by RK4 with `substeps` steps per interval; y stops at 0 (a wheel or
+/// a car that has stopped stays stopped). Used by the spin-down and the
+/// coast-down fits.
+pub fn integrate_decay(t: &[f64], y0: f64, substeps: usize, f: impl Fn(f64) -> f64) -> Vec<f64> {
+    let mut out = Vec::with_capacity(t.len());
+    let mut y = y0;
+    out.push(y);
+    for k in 1..t.len() {
+        let h = (t[k] - t[k - 1]) / substeps as f64;
+        for _ in 0..substeps {
+            if y <= 0.0 {
+                y = 0.0;
+                break;
+            }
+            let k1 = f(y);
+            let k2 = f(y + 0.5 * h * k1);
+            let k3 = f(y + 0.5 * h * k2);
+            let k4 = f(y + h * k3);
+            y += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+        out.push(y.max(0.0));
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

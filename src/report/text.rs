@@ -521,3 +521,22 @@ pub fn simulate(
     );
     s
 }
+
+/// The report's strategy-0 table beside the simulator's.
+pub fn calibration_table(rows: &[crate::sim::calibrate::Row]) -> String {
+    let mut s = String::from("  band     km/L  report    diff   mean km/h  report\n");
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "  {:>2}–{:<2} {:>7.0} {:>7.0} {:+6.1} % {:>9.2} {:>7.2}",
+            r.on_kmh,
+            r.off_kmh,
+            r.km_per_l,
+            r.km_per_l_report,
+            (r.km_per_l / r.km_per_l_report - 1.0) * 100.0,
+            r.mean_speed_kmh,
+            r.mean_speed_kmh_report
+        );
+    }
+    s
+}

@@ -172,27 +172,7 @@ pub fn integrate(
     effects: &[(Effect, f64)],
     direction: f64,
 ) -> Vec<f64> {
-    let f = |v: f64| decel(v, veh, f_r, cd, effects, direction);
-    let mut out = Vec::with_capacity(t.len());
-    let mut v = v0;
-    out.push(v);
-    for k in 1..t.len() {
-        let n = 4;
-        let h = (t[k] - t[k - 1]) / n as f64;
-        for _ in 0..n {
-            if v <= 0.0 {
-                v = 0.0;
-                break;
-            }
-            let k1 = f(v);
-            let k2 = f(v + 0.5 * h * k1);
-            let k3 = f(v + 0.5 * h * k2);
-            let k4 = f(v + h * k3);
-            v += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-        }
-        out.push(v.max(0.0));
-    }
-    out
+    crate::fit::integrate_decay(t, v0, 4, |v| decel(v, veh, f_r, cd, effects, direction))
 }
 
 impl CoastData {

@@ -115,19 +115,7 @@ impl PendulumModel {
             let s = -theta.signum();
             let mut omega = 0.0;
             loop {
-                let f = |th: f64, w: f64| self.accel(th, w, s, f_r);
-                let (k1t, k1w) = (omega, f(theta, omega));
-                let (k2t, k2w) = (
-                    omega + 0.5 * dt * k1w,
-                    f(theta + 0.5 * dt * k1t, omega + 0.5 * dt * k1w),
-                );
-                let (k3t, k3w) = (
-                    omega + 0.5 * dt * k2w,
-                    f(theta + 0.5 * dt * k2t, omega + 0.5 * dt * k2w),
-                );
-                let (k4t, k4w) = (omega + dt * k3w, f(theta + dt * k3t, omega + dt * k3w));
-                let th1 = theta + dt / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t);
-                let w1 = omega + dt / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w);
+                let (th1, w1) = rk4_step(theta, omega, dt, |th, w| self.accel(th, w, s, f_r));
                 if s * w1 <= 0.0 && s * omega > 0.0 {
                     // Turning point inside this step: ω is near-linear there.
                     let tau = omega / (omega - w1);
@@ -150,6 +138,24 @@ impl PendulumModel {
             stopped_at,
         }
     }
+}
+
+/// One RK4 step of (θ, θ̇) under the angular acceleration `accel(θ, θ̇)`.
+pub fn rk4_step(theta: f64, omega: f64, h: f64, accel: impl Fn(f64, f64) -> f64) -> (f64, f64) {
+    let (k1t, k1w) = (omega, accel(theta, omega));
+    let (k2t, k2w) = (
+        omega + 0.5 * h * k1w,
+        accel(theta + 0.5 * h * k1t, omega + 0.5 * h * k1w),
+    );
+    let (k3t, k3w) = (
+        omega + 0.5 * h * k2w,
+        accel(theta + 0.5 * h * k2t, omega + 0.5 * h * k2w),
+    );
+    let (k4t, k4w) = (omega + h * k3w, accel(theta + h * k3t, omega + h * k3w));
+    (
+        theta + h / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t),
+        omega + h / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w),
+    )
 }
 
 fn hermite(x: f64) -> (f64, f64, f64, f64) {

@@ -68,13 +68,8 @@ pub fn simulate(
             }
             s = -th.signum();
         }
-        let f = |a: f64, b: f64| accel(m, a, b, s, f0, f1);
-        let (k1t, k1w) = (w, f(th, w));
-        let (k2t, k2w) = (w + 0.5 * h * k1w, f(th + 0.5 * h * k1t, w + 0.5 * h * k1w));
-        let (k3t, k3w) = (w + 0.5 * h * k2w, f(th + 0.5 * h * k2t, w + 0.5 * h * k2w));
-        let (k4t, k4w) = (w + h * k3w, f(th + h * k3t, w + h * k3w));
-        let mut th1 = th + h / 6.0 * (k1t + 2.0 * k2t + 2.0 * k3t + k4t);
-        let mut w1 = w + h / 6.0 * (k1w + 2.0 * k2w + 2.0 * k3w + k4w);
+        let (mut th1, mut w1) =
+            super::pendulum::rk4_step(th, w, h, |a, b| accel(m, a, b, s, f0, f1));
         let mut dt = h;
         if s * w1 <= 0.0 && s * w > 0.0 {
             let tau = w / (w - w1);

@@ -42,27 +42,7 @@ pub fn domega_dt(omega: f64, inertia: f64, b: f64, c: f64, linear: f64) -> f64 {
 /// Integrate ω from (t[0], ω₀) to every time in `t` (RK4, 8 sub-steps per
 /// interval). ω stops at 0.
 pub fn integrate(t: &[f64], omega0: f64, inertia: f64, b: f64, c: f64, linear: f64) -> Vec<f64> {
-    let f = |w: f64| domega_dt(w, inertia, b, c, linear);
-    let mut out = Vec::with_capacity(t.len());
-    let mut w = omega0;
-    out.push(w);
-    for k in 1..t.len() {
-        let n = 8;
-        let h = (t[k] - t[k - 1]) / n as f64;
-        for _ in 0..n {
-            if w <= 0.0 {
-                w = 0.0;
-                break;
-            }
-            let k1 = f(w);
-            let k2 = f(w + 0.5 * h * k1);
-            let k3 = f(w + 0.5 * h * k2);
-            let k4 = f(w + h * k3);
-            w += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-        }
-        out.push(w.max(0.0));
-    }
-    out
+    crate::fit::integrate_decay(t, omega0, 8, |w| domega_dt(w, inertia, b, c, linear))
 }
 
 impl TraceModel for SpinData {
