@@ -33,6 +33,8 @@ pub struct Outcome {
     pub files: Vec<(String, String)>,
     /// Other outputs (figures into a directory the user named).
     pub writers: Vec<Writer>,
+    /// Extensions to put into the sheet (replacing those from the same input).
+    pub extensions: Option<(String, Vec<Value>)>,
 }
 
 fn parameter(e: &Estimate, unit: &str, source: Source) -> Parameter {
@@ -133,6 +135,7 @@ pub fn run_cg(file: &Path, rig_path: &Path) -> Result<Outcome> {
         plots: vec![],
         files: vec![],
         writers: vec![],
+        extensions: None,
     })
 }
 
@@ -289,6 +292,7 @@ pub fn run_pendulum(file: &Path, rig_path: &Path, key: &str) -> Result<Outcome> 
         )],
         files: vec![],
         writers: vec![],
+        extensions: None,
     })
 }
 
@@ -393,6 +397,7 @@ fn run_pendulum_trace(
         )],
         files: vec![],
         writers: vec![],
+        extensions: None,
     })
 }
 
@@ -443,6 +448,9 @@ pub fn run_inertia(file: &Path, rig_path: &Path) -> Result<Outcome> {
             ci95: Some(f.friction_nm.ci95()),
             delta_aicc: f.aicc - f.baseline_aicc,
             p_value: f.friction_p_value,
+            from_deg: None,
+            from_m: None,
+            to_m: None,
         }]
     } else {
         vec![]
@@ -502,6 +510,7 @@ pub fn run_inertia(file: &Path, rig_path: &Path) -> Result<Outcome> {
         ],
         files: vec![],
         writers: vec![],
+        extensions: None,
     })
 }
 
@@ -773,6 +782,7 @@ pub fn run_spindown(
         ],
         files: vec![],
         writers: vec![],
+        extensions: None,
     })
 }
 
@@ -997,6 +1007,7 @@ pub fn run_coastdown(
         plots: plot_list,
         files: vec![],
         writers: vec![],
+        extensions: None,
     })
 }
 
@@ -1094,6 +1105,7 @@ pub fn run_simulate(
         plots: vec![],
         files,
         writers,
+        extensions: None,
     })
 }
 
@@ -1142,6 +1154,129 @@ pub fn run_calibrate(common: &Common, track_path: &Path) -> Result<Outcome> {
         plots: vec![],
         files: vec![],
         writers: vec![],
+        extensions: None,
+    })
+}
+
+pub fn run_diagnose(
+    common: &Common,
+    file: &Path,
+    track_path: &Path,
+    apply: bool,
+) -> Result<Outcome> {
+    use crate::diagnose::run as dr;
+    let input = display(file);
+    let mut sheet = Sheet::read(&common.data)?;
+    // Diagnose against the model without what an earlier run of this log added:
+    // `--apply` replaces those extensions, it does not stack on them.
+    sheet.extensions.retain(|e| {
+        e.get("source")
+            .and_then(|s| s.get("input"))
+            .and_then(|i| i.as_str())
+            != Some(input.as_str())
+    });
+    let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    let track = crate::io::read_track(track_path)?;
+    let table = crate::io::Table::read(file, "t_s,distance_m,speed_kmh,engine")?;
+    let log = measurements::parse_run_log(&table)?;
+    let d = dr::diagnose_run(&car, &track, &log, &input)
+        .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
+    let segs = dr::segments(&car, &track, &log, &d.alignment);
+    let n_bins = segs[0].bins.len();
+    // Free replays: the sheet's model, the extended one, and the extended one refitted without each lap.
+    let before = dr::replay(&car, &track, &log, &d.alignment);
+    let mut ext_car = car.clone();
+    ext_car.vehicle.ext = dr::extensions_of(&d.extended, &car, n_bins);
+    let after = dr::replay(&ext_car, &track, &log, &d.alignment);
+    let mut held_se = (0.0, 0.0, 0usize);
+    for lap in 0..d.alignment.laps {
+        let Some(f) = dr::fit_without_lap(&d, &segs, &car, lap) else {
+            continue;
+        };
+        let mut c = car.clone();
+        c.vehicle.ext = dr::extensions_of(&f, &car, n_bins);
+        let r = dr::replay(&c, &track, &log, &d.alignment);
+        for i in 0..log.t_s.len() {
+            if d.alignment.lap_of[i] == lap {
+                held_se.0 += (before.speed_kmh[i] - log.speed_mps[i] * 3.6).powi(2);
+                held_se.1 += (r.speed_kmh[i] - log.speed_mps[i] * 3.6).powi(2);
+                held_se.2 += 1;
+            }
+        }
+    }
+    let held = |x: f64| (x / held_se.2.max(1) as f64).sqrt();
+    let n = log.t_s.len();
+    let measured = log.fuel_ml.as_ref().map(|f| {
+        let fuel_l = (f[n - 1] - f[0]) / 1000.0;
+        (
+            fuel_l,
+            (d.alignment.x[n - 1] - d.alignment.x[0]) / 1000.0 / fuel_l,
+        )
+    });
+    let mut warnings = Vec::new();
+    if log.spikes_excluded > 0 {
+        warnings.push(format!(
+            "{} rows left out as GPS speed spikes (> {} m/s² between samples)",
+            log.spikes_excluded,
+            measurements::MAX_LOG_ACCEL_MPS2
+        ));
+    }
+    if !log.gaps.is_empty() {
+        warnings.push(format!(
+            "{} time gaps over {} s: no segment spans them",
+            log.gaps.len(),
+            measurements::MAX_LOG_GAP_S
+        ));
+    }
+    let details = json!({
+        "alignment": d.alignment,
+        "segments": d.segments,
+        "mean_speed_kmh": d.mean_speed_mps * 3.6,
+        "warnings": warnings,
+        "replay": {
+            "speed_rmse_kmh": {"before": before.speed_rmse_kmh, "after": after.speed_rmse_kmh,
+                               "heldout_before": held(held_se.0), "heldout_after": held(held_se.1)},
+            "per_lap_rmse_kmh": {"before": before.per_lap_rmse_kmh, "after": after.per_lap_rmse_kmh},
+            "km_per_l": {"before": before.km_per_l, "after": after.km_per_l, "measured": measured.map(|m| m.1)},
+            "fuel_l": {"before": before.fuel_l, "after": after.fuel_l, "measured": measured.map(|m| m.0)},
+        },
+        "residual_force_by_position_n": d.residual_by_position,
+        "trials": d.trials,
+        "extensions": d.extensions,
+    });
+    let j = json!({
+        "command": "diagnose",
+        "input": input,
+        "track": display(track_path),
+        "parameters": {},
+        "diagnosis": d.diagnosis,
+        "details": details,
+    });
+    let text = text::diagnose_run(&j);
+    let (r1, r2, log1, al1, res_pos) = (
+        before.clone(),
+        after.clone(),
+        log.clone(),
+        d.alignment.clone(),
+        d.residual_by_position.clone(),
+    );
+    Ok(Outcome {
+        json: j,
+        text,
+        updates: IndexMap::new(),
+        plots: vec![
+            (
+                "diagnose-speed.svg".into(),
+                Box::new(move |p: &Path| plots::diagnose_speed(&log1, &al1, &r1, &r2, p)),
+            ),
+            (
+                "diagnose-residual.svg".into(),
+                Box::new(move |p: &Path| plots::diagnose_residual(&res_pos, p)),
+            ),
+        ],
+        files: vec![],
+        writers: vec![],
+        extensions: apply.then(|| (input.clone(), d.extensions.clone())),
     })
 }
 
@@ -1161,6 +1296,7 @@ pub fn run_sheet(data: &Path) -> Result<Outcome> {
         plots: vec![],
         files: vec![("vera-data.md".into(), md), ("vera-data.csv".into(), csv)],
         writers: vec![],
+        extensions: None,
     })
 }
 
@@ -1232,7 +1368,10 @@ pub fn run_report(data: &Path, reports: &Path) -> Result<Outcome> {
     let mut plots = Vec::new();
     let mut all = IndexMap::new();
     let mut json_runs = Vec::new();
+    let mut stage = 0;
     let mut add = |title: &str, out: Outcome, merge: bool, sheet: &mut Sheet| {
+        stage += 1;
+        eprintln!("report [{stage:>2}] {title}");
         readme.push_str(&format!("\n## {title}\n\n```text\n{}```\n", out.text));
         for (name, _) in &out.plots {
             readme.push_str(&format!("\n![{name}]({name})\n"));
@@ -1367,12 +1506,38 @@ pub fn run_report(data: &Path, reports: &Path) -> Result<Outcome> {
     }
     let dir = reports.to_path_buf();
     let sim_writer: Writer = Box::new(move || crate::report::sim_plots::figures(&race, &dir));
+    eprintln!("report [..] race simulation and the strategy-0 table");
+    // The bundled run log, diagnosed against the sheet on disk.
+    let common = Common {
+        data: data.to_path_buf(),
+        json: false,
+        dry_run: true,
+        reports: reports.to_path_buf(),
+    };
+    let diag = run_diagnose(
+        &common,
+        &p("data/runs/lausitz-synthetic.csv"),
+        &p("data/tracks/lausitz.csv"),
+        false,
+    )?;
+    eprintln!("report [..] diagnosis of the bundled run");
+    readme.push_str(&format!(
+        "\n## Diagnosis of a run log (synthetic, `data/runs/lausitz-synthetic.csv`)\n\nWhat the sheet's model gets wrong on this run, \
+         the effect that explains it, and the gain on laps the fit did not see.\n\n```text\n{}```\n",
+        diag.text
+    ));
+    for (name, _) in &diag.plots {
+        readme.push_str(&format!("\n![{name}]({name})\n"));
+    }
+    plots.extend(diag.plots);
     let origin = format!(
         "Generated by `vera-rig report` from `{}` with the bundled reductions merged in (the file itself unchanged).",
         display(data)
     );
     let md = table::markdown(&sheet, &origin);
     let csv = table::csv(&sheet);
+    readme.push_str("\n## The parameter sheet, with these results\n");
+    readme.push_str(md.trim_start_matches("# Vera parameter sheet\n"));
     Ok(Outcome {
         json: json!({"command": "report", "input": display(data), "parameters": parameters_json(&all), "runs": json_runs}),
         text: readme.clone(),
@@ -1384,6 +1549,7 @@ pub fn run_report(data: &Path, reports: &Path) -> Result<Outcome> {
             ("vera-data.csv".into(), csv),
         ],
         writers: vec![sim_writer],
+        extensions: None,
     })
 }
 
@@ -1416,6 +1582,10 @@ fn write_outputs(common: &Common, out: &Outcome, sheet_changes: bool) -> Result<
     }
     if sheet_changes {
         sheet::update(&common.data, &out.updates)?;
+        written.push(common.data.clone());
+    }
+    if let Some((input, ext)) = &out.extensions {
+        sheet::update_extensions(&common.data, input, ext)?;
         written.push(common.data.clone());
     }
     Ok(written)
@@ -1460,10 +1630,11 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Simulate { race, log, plots } => run_simulate(&common, race, log, plots),
         Command::Calibrate { track } => run_calibrate(&common, track),
+        Command::Diagnose { file, track, apply } => run_diagnose(&common, file, track, *apply),
         Command::Sheet => run_sheet(&common.data),
         Command::Report => run_report(&common.data, &common.reports),
     }?;
-    let changes_sheet = !outcome.updates.is_empty();
+    let changes_sheet = !outcome.updates.is_empty() || outcome.extensions.is_some();
     if changes_sheet && !common.dry_run {
         // Fail before printing or plotting if the sheet cannot be read: then nothing is written.
         Sheet::read(&common.data)?;
@@ -1471,7 +1642,7 @@ pub fn run(cli: Cli) -> Result<()> {
     let written = if common.dry_run {
         vec![]
     } else {
-        write_outputs(&common, &outcome, changes_sheet)?
+        write_outputs(&common, &outcome, !outcome.updates.is_empty())?
     };
     let mut text = String::new();
     if common.json {

@@ -137,6 +137,18 @@ pub enum Command {
         #[arg(long, default_value = "data/tracks/lausitz.csv")]
         track: PathBuf,
     },
+    /// Diagnose a measured run: where the simulation disagrees, the effect that explains it, the gain.
+    Diagnose {
+        /// Run log (t_s,distance_m,speed_kmh,engine, optional lap, fuel_ml).
+        #[arg(default_value = "data/runs/lausitz-synthetic.csv")]
+        file: PathBuf,
+        /// The track the run was driven on.
+        #[arg(long, default_value = "data/tracks/lausitz.csv")]
+        track: PathBuf,
+        /// Write the named effects into the sheet's `extensions`.
+        #[arg(long)]
+        apply: bool,
+    },
     /// Write the parameter sheet as reports/vera-data.md and reports/vera-data.csv.
     Sheet,
     /// The main job: every bundled rig reduced, plots, the sheet with the results, in reports/.

@@ -34,6 +34,14 @@ pub struct FoundEffect {
     /// AICc of the extended fit minus the baseline's (negative = better).
     pub delta_aicc: f64,
     pub p_value: f64,
+    /// `wind` on a run log: the direction it blows from, degrees (0 = the track's +x, counter-clockwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub from_deg: Option<f64>,
+    /// `grade` on a run log: the lap stretch, m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub from_m: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub to_m: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]

@@ -226,6 +226,24 @@ fn lock_path(path: &Path) -> PathBuf {
 /// Merge `updates` into the sheet at `path`, under an exclusive lock, with an
 /// atomic replace. On any error the file on disk is unchanged.
 pub fn update(path: &Path, updates: &IndexMap<String, Parameter>) -> Result<Sheet, SheetError> {
+    modify(path, |sheet| sheet.merge(updates))
+}
+
+/// Replace the extensions that came from `input` (their `source.input`) by
+/// `new`, keeping every other extension; locked and atomic like [`update`].
+pub fn update_extensions(path: &Path, input: &str, new: &[Value]) -> Result<Sheet, SheetError> {
+    modify(path, |sheet| {
+        sheet.extensions.retain(|e| {
+            e.get("source")
+                .and_then(|s| s.get("input"))
+                .and_then(|i| i.as_str())
+                != Some(input)
+        });
+        sheet.extensions.extend(new.iter().cloned());
+    })
+}
+
+fn modify(path: &Path, change: impl FnOnce(&mut Sheet)) -> Result<Sheet, SheetError> {
     let file = path.display().to_string();
     let werr = |what: &'static str| {
         let file = file.clone();
@@ -244,7 +262,7 @@ pub fn update(path: &Path, updates: &IndexMap<String, Parameter>) -> Result<Shee
     lock.lock().map_err(werr("locking"))?;
     // Read under the lock: another run may have just replaced the file.
     let mut sheet = Sheet::read(path)?;
-    sheet.merge(updates);
+    change(&mut sheet);
     sheet.validate(&file)?;
     let text = sheet.to_json_text();
     let dir = path

@@ -673,3 +673,85 @@ fn simulate_bad_inputs() {
     std::fs::write(sb.sheet(), serde_json::to_string(&s).unwrap()).unwrap();
     fails_with(&sb, &["simulate"], &["vera-data.json", "`cg_height`"]);
 }
+
+#[test]
+fn diagnose_names_the_bundled_runs_effect_and_apply_feeds_simulate() {
+    let sb = Sandbox::new();
+    let out = sb.json(&["diagnose", "data/runs/lausitz-synthetic.csv"]);
+    let e = &out["diagnosis"]["effects"];
+    assert_eq!(e.as_array().unwrap().len(), 1, "{e}");
+    assert_eq!(e[0]["effect"], "wind");
+    assert!(e[0]["ci95"].is_array() && e[0]["from_deg"].is_number());
+    let h = &out["diagnosis"]["heldout"];
+    assert!(h["extended_rmse"].as_f64().unwrap() < h["baseline_rmse"].as_f64().unwrap());
+    let r = &out["details"]["replay"]["speed_rmse_kmh"];
+    assert!(r["heldout_after"].as_f64().unwrap() < r["heldout_before"].as_f64().unwrap());
+    assert!(sb.reports().join("diagnose-speed.svg").exists());
+    // Without --apply the sheet keeps no extension; with it, simulate feels the wind.
+    assert_eq!(sb.sheet_json()["extensions"].as_array().unwrap().len(), 0);
+    let base = sb.json(&["simulate", "--dry-run"]);
+    sb.cmd(&["diagnose", "data/runs/lausitz-synthetic.csv", "--apply"])
+        .assert()
+        .success();
+    let ext = sb.sheet_json()["extensions"].clone();
+    assert_eq!(ext[0]["effect"], "wind");
+    assert_eq!(ext[0]["source"]["kind"], "fitted");
+    let with = sb.json(&["simulate", "--dry-run"]);
+    assert!(with["energy"]["losses"]["wind"].as_f64().unwrap() > 0.0);
+    assert!(base["energy"]["losses"].get("wind").is_none());
+    // Applying again replaces, not duplicates.
+    sb.cmd(&["diagnose", "data/runs/lausitz-synthetic.csv", "--apply"])
+        .assert()
+        .success();
+    assert_eq!(sb.sheet_json()["extensions"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn diagnose_bad_logs() {
+    let sb = Sandbox::new();
+    let body =
+        std::fs::read_to_string(Path::new(ROOT).join("data/runs/lausitz-synthetic.csv")).unwrap();
+    fails_with(
+        &sb,
+        &[
+            "diagnose",
+            "data/runs/lausitz-synthetic.csv",
+            "--track",
+            "data/tracks/nogaro.csv",
+        ],
+        &["lap 1", "right track"],
+    );
+    let lines: Vec<&str> = body.lines().collect();
+    let hdr = lines.iter().position(|l| l.starts_with("t_s")).unwrap();
+    let mut bad = lines.clone();
+    let row = bad[hdr + 50]
+        .replacen(",1,", ",2,", 1)
+        .replacen(",0,", ",2,", 1);
+    bad[hdr + 50] = &row;
+    let f = sb.write("engine.csv", &bad.join("\n"));
+    fails_with(
+        &sb,
+        &["diagnose", f.to_str().unwrap()],
+        &[
+            "engine.csv",
+            &format!("line {}", hdr + 51),
+            "0 (engine off) or 1",
+        ],
+    );
+    let mut back = lines.clone();
+    back.swap(hdr + 10, hdr + 11);
+    let f = sb.write("back.csv", &back.join("\n"));
+    fails_with(
+        &sb,
+        &["diagnose", f.to_str().unwrap()],
+        &["back.csv", "times must increase"],
+    );
+    // A GPS dropout: one row's speed jumps to 60 km/h. Excluded, counted, said.
+    let mut spike: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    let cells: Vec<&str> = lines[hdr + 100].split(',').collect();
+    spike[hdr + 100] = format!("{},{},60.0,{}", cells[0], cells[1], cells[3..].join(","));
+    let f = sb.write("spike.csv", &spike.join("\n"));
+    let out = sb.json(&["diagnose", f.to_str().unwrap(), "--dry-run"]);
+    let w = out["details"]["warnings"][0].as_str().unwrap();
+    assert!(w.contains("1 rows left out"), "{w}");
+}

@@ -22,6 +22,8 @@
 //! are reported as a group and neither is kept. A high correlation alone is
 //! not a verdict.
 
+pub mod run;
+
 use crate::diagnosis::{Diagnosis, Effect, FitSummary, FoundEffect, Heldout, Undecidable};
 use crate::fit::{aicc, nonlinear_least_squares_scaled, t_quantile, FitError, LEVEL};
 use nalgebra::{DMatrix, DVector};
@@ -554,6 +556,9 @@ pub fn diagnose(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Out
                 ci95: Some(extended.ci95(i)),
                 delta_aicc: t.delta_aicc.unwrap_or(0.0),
                 p_value: t.p_value.unwrap_or(1.0),
+                from_deg: None,
+                from_m: None,
+                to_m: None,
             }
         })
         .collect();

@@ -675,3 +675,100 @@ pub fn coastdown_force(
         .map_err(&e)?;
     root.present().map_err(&e)
 }
+
+/// Run diagnosis: measured speed against aligned distance, with the free
+/// replays of the sheet's model and of the extended one.
+pub fn diagnose_speed(
+    log: &crate::io::measurements::RunLog,
+    al: &crate::diagnose::run::Alignment,
+    before: &crate::diagnose::run::Replay,
+    after: &crate::diagnose::run::Replay,
+    path: &Path,
+) -> PlotResult {
+    let e = err(path);
+    let root = SVGBackend::new(path, (1100, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let x_max = al.x.last().copied().unwrap_or(1.0) / 1000.0;
+    let (y0, y1) = range(log.speed_mps.iter().map(|v| v * 3.6), 0.05);
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Measured speed and free replays (each lap from its logged start, logged engine schedule)", ("sans-serif", 16))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0f64..x_max, y0..y1)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("aligned distance [km]")
+        .y_desc("km/h")
+        .draw()
+        .map_err(&e)?;
+    let series: [(&str, Vec<f64>, RGBColor); 3] = [
+        (
+            "measured",
+            log.speed_mps.iter().map(|v| v * 3.6).collect(),
+            BLACK,
+        ),
+        ("sheet's model", before.speed_kmh.clone(), PALETTE[0]),
+        (
+            "with the found effects",
+            after.speed_kmh.clone(),
+            PALETTE[3],
+        ),
+    ];
+    for (name, ys, color) in series {
+        chart
+            .draw_series(LineSeries::new(
+                al.x.iter().zip(&ys).map(|(x, y)| (x / 1000.0, *y)),
+                color.stroke_width(1),
+            ))
+            .map_err(&e)?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+        .map_err(&e)?;
+    root.present().map_err(&e)
+}
+
+/// Run diagnosis: the residual force of the sheet's model against lap position.
+pub fn diagnose_residual(pts: &[(f64, f64)], path: &Path) -> PlotResult {
+    let e = err(path);
+    let root = SVGBackend::new(path, (900, 450)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let (x0, x1) = range(pts.iter().map(|p| p.0), 0.02);
+    let (y0, y1) = range(pts.iter().map(|p| p.1).chain([0.0]), 0.1);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Residual force the sheet's model lacks, by lap position (mean per 100 m)",
+            ("sans-serif", 16),
+        )
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("lap position [m]")
+        .y_desc("extra resistance [N]")
+        .draw()
+        .map_err(&e)?;
+    chart
+        .draw_series(LineSeries::new(pts.iter().copied(), RED.stroke_width(2)))
+        .map_err(&e)?;
+    chart
+        .draw_series(pts.iter().map(|p| Circle::new(*p, 3, RED.filled())))
+        .map_err(&e)?;
+    chart
+        .draw_series(LineSeries::new(
+            [(x0, 0.0), (x1, 0.0)],
+            BLACK.stroke_width(1),
+        ))
+        .map_err(&e)?;
+    root.present().map_err(&e)
+}

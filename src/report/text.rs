@@ -540,3 +540,115 @@ pub fn calibration_table(rows: &[crate::sim::calibrate::Row]) -> String {
     }
     s
 }
+
+pub fn diagnose_run(j: &serde_json::Value) -> String {
+    let mut s = String::new();
+    let d = &j["details"];
+    let g = &j["diagnosis"];
+    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let _ = writeln!(
+        s,
+        "Run diagnosis — {} on {}",
+        j["input"].as_str().unwrap_or(""),
+        j["track"].as_str().unwrap_or("")
+    );
+    let scales: Vec<String> = d["alignment"]["scale"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|x| format!("{:+.2} %", (1.0 / f(x) - 1.0) * 100.0))
+                .collect()
+        })
+        .unwrap_or_default();
+    let _ = writeln!(s, "  {} laps aligned to the track (odometer off by {} per lap); {} energy segments, mean speed {:.1} km/h", d["alignment"]["laps"], scales.join(", "), d["segments"], f(&d["mean_speed_kmh"]));
+    if let Some(w) = d["warnings"].as_array() {
+        for x in w {
+            let _ = writeln!(s, "  warning: {}", x.as_str().unwrap_or(""));
+        }
+    }
+    let _ = writeln!(
+        s,
+        "  residual force of the sheet's model: RMSE {:.3} N per segment",
+        f(&g["baseline"]["rmse"])
+    );
+    if let Some(tr) = d["trials"].as_array() {
+        for t in tr {
+            let _ = writeln!(
+                s,
+                "    candidate {:<15} {:>12}  ΔAICc {:>8}  p {:>9} (threshold {:.1e})  → {}",
+                t["effect"].as_str().unwrap_or(""),
+                t["value"]
+                    .as_f64()
+                    .map(|v| sig(v, 3))
+                    .unwrap_or_else(|| "—".into()),
+                t["delta_aicc"]
+                    .as_f64()
+                    .map(|v| format!("{v:.1}"))
+                    .unwrap_or_else(|| "—".into()),
+                t["p_value"]
+                    .as_f64()
+                    .map(|v| format!("{v:.1e}"))
+                    .unwrap_or_else(|| "—".into()),
+                f(&t["p_threshold"]),
+                t["note"].as_str().unwrap_or("")
+            );
+        }
+    }
+    let effects = g["effects"].as_array().cloned().unwrap_or_default();
+    if effects.is_empty() && g["undecidable"].as_array().is_none_or(|u| u.is_empty()) {
+        let _ = writeln!(s, "  effects: none — the sheet's model explains the run");
+    }
+    for e in &effects {
+        let ci = e["ci95"].as_array().map(|a| [f(&a[0]), f(&a[1])]);
+        let mut extra = String::new();
+        if let Some(d) = e["from_deg"].as_f64() {
+            extra = format!(", blowing from {d:.0}°");
+        }
+        if let (Some(a), Some(b)) = (e["from_m"].as_f64(), e["to_m"].as_f64()) {
+            extra = format!(" on {a:.0}–{b:.0} m of the lap");
+        }
+        let _ = writeln!(
+            s,
+            "  effect found: {} = {} {}{extra}",
+            e["effect"].as_str().unwrap_or(""),
+            with_interval(f(&e["value"]), ci, 3),
+            e["unit"].as_str().unwrap_or("")
+        );
+    }
+    if let Some(u) = g["undecidable"].as_array() {
+        for x in u {
+            let _ = writeln!(
+                s,
+                "  undecidable: {} — {}",
+                x["effects"],
+                x["why"].as_str().unwrap_or("")
+            );
+        }
+    }
+    let r = &d["replay"];
+    let _ = writeln!(
+        s,
+        "  held out (leave one lap out): residual force RMSE {:.3} → {:.3} N",
+        f(&g["heldout"]["baseline_rmse"]),
+        f(&g["heldout"]["extended_rmse"])
+    );
+    let _ = writeln!(
+        s,
+        "  free replay, speed RMSE: {:.3} → {:.3} km/h in sample, {:.3} → {:.3} km/h on held-out laps",
+        f(&r["speed_rmse_kmh"]["before"]),
+        f(&r["speed_rmse_kmh"]["after"]),
+        f(&r["speed_rmse_kmh"]["heldout_before"]),
+        f(&r["speed_rmse_kmh"]["heldout_after"])
+    );
+    let measured = r["km_per_l"]["measured"]
+        .as_f64()
+        .map(|m| format!(", measured {m:.0}"))
+        .unwrap_or_default();
+    let _ = writeln!(
+        s,
+        "  km/L of the run: {:.0} predicted by the sheet's model, {:.0} with the effects{measured}",
+        f(&r["km_per_l"]["before"]),
+        f(&r["km_per_l"]["after"])
+    );
+    s
+}

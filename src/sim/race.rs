@@ -495,3 +495,60 @@ impl Car {
         }
     }
 }
+
+impl Car {
+    /// Replay a stretch of a logged run: from race position `x0` and speed
+    /// `v0` at `times[0]`, with the engine on or off as logged (`engine[k]` at
+    /// `times[k]`; a change between two samples is put at their midpoint), and
+    /// `since_on0` seconds since the engine last started. Returns the speed
+    /// at every time and the fuel burnt, L. RK4 steps of at most 0.25 s.
+    pub fn replay(
+        &self,
+        track: &Track,
+        x0: f64,
+        v0: f64,
+        times: &[f64],
+        engine: &[bool],
+        since_on0: f64,
+    ) -> (Vec<f64>, f64) {
+        let mut out = Vec::with_capacity(times.len());
+        let (mut s, mut v) = (x0, v0.max(0.0));
+        let mut ledger = [0.0; N_CH];
+        let mut since_on = since_on0;
+        let mut hint = 0usize;
+        let mut a_prev = 0.0;
+        let mut was_on = engine.first().copied().unwrap_or(false);
+        out.push(v);
+        for k in 1..times.len() {
+            // A logged switch happened somewhere between two samples: at the midpoint, in expectation.
+            let halves: &[(bool, f64)] = &if engine[k - 1] == engine[k] {
+                vec![(engine[k], times[k] - times[k - 1])]
+            } else {
+                let half = 0.5 * (times[k] - times[k - 1]);
+                vec![(engine[k - 1], half), (engine[k], half)]
+            };
+            for &(on, span) in halves {
+                if on && !was_on {
+                    since_on = 0.0;
+                    ledger[CH_FUEL] += self.engine.start_fuel_l;
+                }
+                was_on = on;
+                let n = (span / 0.25).ceil().max(1.0) as usize;
+                let h = span / n as f64;
+                for _ in 0..n {
+                    let (s1, v1, l1, _) =
+                        self.step(track, &mut hint, s, v, &ledger, on, since_on, a_prev, h);
+                    a_prev = (v1 - v) / h;
+                    s = s1;
+                    v = v1.max(0.0);
+                    ledger = l1;
+                    if on {
+                        since_on += h;
+                    }
+                }
+            }
+            out.push(v);
+        }
+        (out, ledger[CH_FUEL])
+    }
+}
