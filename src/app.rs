@@ -1280,6 +1280,73 @@ pub fn run_diagnose(
     })
 }
 
+pub fn run_optimize(
+    common: &Common,
+    track_path: &Path,
+    laps: u32,
+    margin: f64,
+    step: f64,
+) -> Result<Outcome> {
+    if !(step > 0.0 && step <= 5.0) {
+        anyhow::bail!("--step-kmh {step}: expected a step between 0 and 5 km/h");
+    }
+    if !(0.0..=10.0).contains(&margin) {
+        anyhow::bail!("--margin-kmh {margin}: expected a margin between 0 and 10 km/h");
+    }
+    let sheet = Sheet::read(&common.data)?;
+    let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    let track = crate::io::read_track(track_path)?;
+    let grid = crate::optimize::Grid {
+        step_kmh: step,
+        ..Default::default()
+    };
+    let n = grid.strategies().len();
+    let bar = indicatif::ProgressBar::new(n as u64);
+    if common.json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let tick = || bar.inc(1);
+    let r = crate::optimize::grid(&car, &track, &grid, laps, margin, &tick);
+    bar.finish_and_clear();
+    let rows = crate::optimize::compare(&car, &track, laps, margin, r.best.as_ref());
+    let best_kml = r.best.as_ref().map(|b| b.km_per_l);
+    let cmp: Vec<Value> = rows
+        .iter()
+        .map(|(l, e)| {
+            json!({"strategy": l, "detail": e.strategy, "km_per_l": e.km_per_l, "mean_speed_kmh": e.mean_speed_kmh,
+                   "valid": e.valid, "admissible": e.admissible,
+                   "best_grid_gain": best_kml.map(|b| b / e.km_per_l - 1.0)})
+        })
+        .collect();
+    let j = json!({
+        "command": "optimize",
+        "method": "grid",
+        "track": display(track_path),
+        "laps": laps,
+        "evaluated": r.evaluated,
+        "seconds": r.seconds,
+        "margin_kmh": margin,
+        "best": r.best,
+        "ranking": r.ranking.iter().take(20).collect::<Vec<_>>(),
+        "compare": cmp,
+    });
+    let text = text::optimize(&r, &rows);
+    let bands = r.bands.clone();
+    let best = r.best.clone();
+    Ok(Outcome {
+        json: j,
+        text,
+        updates: IndexMap::new(),
+        plots: vec![(
+            "optimize-grid.svg".into(),
+            Box::new(move |p: &Path| plots::optimize_grid(&bands, best.as_ref(), p)),
+        )],
+        files: vec![],
+        writers: vec![],
+        extensions: None,
+    })
+}
+
 pub fn run_sheet(data: &Path) -> Result<Outcome> {
     let sheet = Sheet::read(data)?;
     let path = display(data);
@@ -1507,6 +1574,23 @@ pub fn run_report(data: &Path, reports: &Path) -> Result<Outcome> {
     let dir = reports.to_path_buf();
     let sim_writer: Writer = Box::new(move || crate::report::sim_plots::figures(&race, &dir));
     eprintln!("report [..] race simulation and the strategy-0 table");
+    // A quick strategy search (1 km/h grid) on the same model.
+    let quick = Common {
+        data: data.to_path_buf(),
+        json: true,
+        dry_run: true,
+        reports: reports.to_path_buf(),
+    };
+    let opt = run_optimize(&quick, &p("data/tracks/lausitz.csv"), 7, 0.3, 1.0)?;
+    eprintln!("report [..] strategy grid search");
+    readme.push_str(&format!(
+        "\n## Strategy search (grid, 1 km/h steps; admissible = mean speed ≥ 30.3 km/h)\n\n```text\n{}```\n",
+        opt.text
+    ));
+    for (name, _) in &opt.plots {
+        readme.push_str(&format!("\n![{name}]({name})\n"));
+    }
+    plots.extend(opt.plots);
     // The bundled run log, diagnosed against the sheet on disk.
     let common = Common {
         data: data.to_path_buf(),
@@ -1630,6 +1714,13 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Simulate { race, log, plots } => run_simulate(&common, race, log, plots),
         Command::Calibrate { track } => run_calibrate(&common, track),
+        Command::Optimize {
+            method: _,
+            track,
+            laps,
+            margin_kmh,
+            step_kmh,
+        } => run_optimize(&common, track, *laps, *margin_kmh, *step_kmh),
         Command::Diagnose { file, track, apply } => run_diagnose(&common, file, track, *apply),
         Command::Sheet => run_sheet(&common.data),
         Command::Report => run_report(&common.data, &common.reports),

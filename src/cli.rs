@@ -58,6 +58,11 @@ pub struct RaceArgs {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OptimizeMethod {
+    Grid,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum StrategyKind {
     Band,
     Finish,
@@ -130,6 +135,24 @@ pub enum Command {
         /// Write the report's five figures into this directory.
         #[arg(long)]
         plots: Option<PathBuf>,
+    },
+    /// Search strategies: a parallel grid over on/off speeds and finish-line distances.
+    Optimize {
+        /// grid (the dynamic-programming method of the issue is not built yet).
+        #[arg(long, value_enum, default_value_t = OptimizeMethod::Grid)]
+        method: OptimizeMethod,
+        /// Track file.
+        #[arg(long, default_value = "data/tracks/lausitz.csv")]
+        track: PathBuf,
+        /// Laps from a standing start.
+        #[arg(long, default_value_t = 7)]
+        laps: u32,
+        /// Safety margin on the 30 km/h mean speed, km/h.
+        #[arg(long, default_value_t = 0.3)]
+        margin_kmh: f64,
+        /// Grid step, km/h.
+        #[arg(long, default_value_t = 0.5)]
+        step_kmh: f64,
     },
     /// Fit the engine's one calibrated constant to the report's strategy-0 table.
     Calibrate {

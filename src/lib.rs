@@ -11,6 +11,7 @@ pub mod diagnose;
 pub mod diagnosis;
 pub mod fit;
 pub mod io;
+pub mod optimize;
 pub mod reference;
 pub mod report;
 pub mod rig;

@@ -755,3 +755,29 @@ fn diagnose_bad_logs() {
     let w = out["details"]["warnings"][0].as_str().unwrap();
     assert!(w.contains("1 rows left out"), "{w}");
 }
+
+#[test]
+fn optimize_grid_prints_the_contract_fields() {
+    let sb = Sandbox::new();
+    let out = sb.json(&[
+        "optimize",
+        "--method",
+        "grid",
+        "--step-kmh",
+        "2",
+        "--dry-run",
+    ]);
+    assert_eq!(out["method"], "grid");
+    assert!(out["evaluated"].as_u64().unwrap() > 10);
+    assert!(out["seconds"].as_f64().unwrap() > 0.0);
+    let b = &out["best"];
+    assert_eq!(b["valid"], true);
+    assert!(b["mean_speed_kmh"].as_f64().unwrap() >= 30.3);
+    assert!(b["km_per_l"].as_f64().unwrap() > 1000.0);
+    assert!(b["strategy"]["kind"].is_string());
+    fails_with(
+        &sb,
+        &["optimize", "--method", "dp"],
+        &["invalid value 'dp'"],
+    );
+}

@@ -772,3 +772,87 @@ pub fn diagnose_residual(pts: &[(f64, f64)], path: &Path) -> PlotResult {
         .map_err(&e)?;
     root.present().map_err(&e)
 }
+
+/// Grid search: km/L over the (on, off) plane for the plain bands; runs below
+/// 30 km/h mean speed are grey, the best admissible run is marked.
+pub fn optimize_grid(
+    bands: &[crate::optimize::Evaluated],
+    best: Option<&crate::optimize::Evaluated>,
+    path: &Path,
+) -> PlotResult {
+    let e = err(path);
+    let root = SVGBackend::new(path, (900, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let on: Vec<f64> = bands.iter().map(|b| b.strategy.band().0).collect();
+    let off: Vec<f64> = bands.iter().map(|b| b.strategy.band().1).collect();
+    let (x0, x1) = range(on.iter().copied(), 0.03);
+    let (y0, y1) = range(off.iter().copied(), 0.03);
+    let valid: Vec<f64> = bands
+        .iter()
+        .filter(|b| b.valid)
+        .map(|b| b.km_per_l)
+        .collect();
+    let (k0, k1) = valid
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(*v), b.max(*v))
+        });
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "km/L over the (on, off) plane, band strategy (grey: mean speed below 30 km/h)",
+            ("sans-serif", 16),
+        )
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("engine on below [km/h]")
+        .y_desc("engine off above [km/h]")
+        .draw()
+        .map_err(&e)?;
+    let half = 0.25;
+    chart
+        .draw_series(bands.iter().map(|b| {
+            let (x, y) = b.strategy.band();
+            let color = if !b.valid {
+                RGBColor(210, 210, 210)
+            } else {
+                let t = if k1 > k0 {
+                    (b.km_per_l - k0) / (k1 - k0)
+                } else {
+                    1.0
+                };
+                RGBColor(
+                    (255.0 * (1.0 - t)) as u8,
+                    (180.0 * t + 40.0) as u8,
+                    (120.0 * t) as u8,
+                )
+            };
+            Rectangle::new([(x - half, y - half), (x + half, y + half)], color.filled())
+        }))
+        .map_err(&e)?;
+    if let Some(b) = best {
+        let (x, y) = b.strategy.band();
+        chart
+            .draw_series([Circle::new((x, y), 8, BLACK.stroke_width(2))])
+            .map_err(&e)?
+            .label(format!(
+                "best admissible: {} ({:.0} km/L, {:.2} km/h)",
+                crate::report::text::strategy_label(&b.strategy),
+                b.km_per_l,
+                b.mean_speed_kmh
+            ))
+            .legend(|(x, y)| Circle::new((x + 7, y), 6, BLACK.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .draw()
+            .map_err(&e)?;
+    }
+    let _ = (k0, k1);
+    root.present().map_err(&e)
+}

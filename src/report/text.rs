@@ -652,3 +652,57 @@ pub fn diagnose_run(j: &serde_json::Value) -> String {
     );
     s
 }
+
+pub fn optimize(
+    r: &crate::optimize::GridResult,
+    rows: &[(String, crate::optimize::Evaluated)],
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Grid search: {} races in {:.1} s ({:.0} races/s); admissible = valid with mean speed ≥ {:.1} km/h",
+        r.evaluated,
+        r.seconds,
+        r.evaluated as f64 / r.seconds.max(1e-9),
+        30.0 + r.margin_kmh
+    );
+    let _ = writeln!(s, "  best admissible strategies:\n    strategy                               km/L   mean km/h");
+    for e in r.ranking.iter().take(10) {
+        let _ = writeln!(
+            s,
+            "    {:<36} {:>6.0} {:>10.2}",
+            strategy_label(&e.strategy),
+            e.km_per_l,
+            e.mean_speed_kmh
+        );
+    }
+    let best = r.best.as_ref().map(|b| b.km_per_l);
+    let _ = writeln!(s, "  comparison on the same model:\n    strategy                               km/L   mean km/h  valid  grid best gains");
+    for (l, e) in rows {
+        let gain = best
+            .map(|b| format!("{:+.1} %", (b / e.km_per_l - 1.0) * 100.0))
+            .unwrap_or_else(|| "—".into());
+        let _ = writeln!(
+            s,
+            "    {:<36} {:>6.0} {:>10.2}  {:<5}  {gain}",
+            l,
+            e.km_per_l,
+            e.mean_speed_kmh,
+            if e.valid { "yes" } else { "no" }
+        );
+    }
+    s
+}
+
+pub fn strategy_label(s: &crate::sim::race::Strategy) -> String {
+    use crate::sim::race::Strategy;
+    match *s {
+        Strategy::Band { on_kmh, off_kmh } => format!("band {on_kmh}–{off_kmh}"),
+        Strategy::Finish {
+            on_kmh,
+            off_kmh,
+            finish_m,
+        } => format!("finish {on_kmh}–{off_kmh}, {finish_m:.0} m"),
+        Strategy::Corner { on_kmh, off_kmh } => format!("corner {on_kmh}–{off_kmh}"),
+    }
+}

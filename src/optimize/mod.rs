@@ -1,0 +1,215 @@
+//! Strategy optimization beyond the report's fifteen hand-picked runs.
+//!
+//! `grid`: every band (on, off) on a 0.5 km/h grid and every finish-line
+//! distance of the `finish` strategy, each race simulated in full, in
+//! parallel (rayon). A run counts only when its mean speed is at least
+//! 30 km/h plus the safety margin; the best is the one with the most km/L.
+
+use crate::sim::race::{Car, RaceOptions, RaceResult, Strategy};
+use crate::sim::track::Track;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// The grid to sweep.
+#[derive(Debug, Clone, Serialize)]
+pub struct Grid {
+    pub on_kmh: (f64, f64),
+    pub off_kmh: (f64, f64),
+    pub step_kmh: f64,
+    /// Smallest band width off − on, km/h.
+    pub min_band_kmh: f64,
+    /// Finish-line distances for the `finish` strategy, m (0 = the plain band).
+    pub finish_m: Vec<f64>,
+}
+
+impl Default for Grid {
+    fn default() -> Self {
+        Grid {
+            on_kmh: (20.0, 30.0),
+            off_kmh: (28.0, 42.0),
+            step_kmh: 0.5,
+            min_band_kmh: 4.0,
+            finish_m: vec![0.0, 250.0, 500.0, 750.0, 1000.0, 1500.0],
+        }
+    }
+}
+
+impl Grid {
+    pub fn strategies(&self) -> Vec<Strategy> {
+        let mut out = Vec::new();
+        let steps = |(a, b): (f64, f64)| ((b - a) / self.step_kmh).round() as usize;
+        for i in 0..=steps(self.on_kmh) {
+            let on = self.on_kmh.0 + i as f64 * self.step_kmh;
+            for j in 0..=steps(self.off_kmh) {
+                let off = self.off_kmh.0 + j as f64 * self.step_kmh;
+                if off - on < self.min_band_kmh - 1e-9 {
+                    continue;
+                }
+                for &f in &self.finish_m {
+                    out.push(if f == 0.0 {
+                        Strategy::Band {
+                            on_kmh: on,
+                            off_kmh: off,
+                        }
+                    } else {
+                        Strategy::Finish {
+                            on_kmh: on,
+                            off_kmh: off,
+                            finish_m: f,
+                        }
+                    });
+                }
+            }
+        }
+        out
+    }
+}
+
+/// One evaluated strategy.
+#[derive(Debug, Clone, Serialize)]
+pub struct Evaluated {
+    pub strategy: Strategy,
+    pub km_per_l: f64,
+    pub mean_speed_kmh: f64,
+    pub valid: bool,
+    /// Valid with the margin: mean speed ≥ 30 km/h + margin.
+    pub admissible: bool,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct GridResult {
+    pub evaluated: usize,
+    pub seconds: f64,
+    pub margin_kmh: f64,
+    pub best: Option<Evaluated>,
+    /// Admissible runs, best first.
+    pub ranking: Vec<Evaluated>,
+    /// Every band-only run, for the (on, off) plot.
+    #[serde(skip)]
+    pub bands: Vec<Evaluated>,
+}
+
+fn evaluate(car: &Car, track: &Track, s: &Strategy, laps: u32, margin: f64) -> Evaluated {
+    let r: RaceResult = car.race(
+        track,
+        s,
+        &RaceOptions {
+            laps,
+            ..RaceOptions::default()
+        },
+    );
+    Evaluated {
+        strategy: *s,
+        km_per_l: r.km_per_l,
+        mean_speed_kmh: r.mean_speed_kmh,
+        valid: r.valid,
+        admissible: r.valid && r.mean_speed_kmh >= 30.0 + margin,
+    }
+}
+
+/// Sweep the grid. `progress` is told after each race.
+pub fn grid(
+    car: &Car,
+    track: &Track,
+    grid: &Grid,
+    laps: u32,
+    margin_kmh: f64,
+    progress: &(dyn Fn() + Sync),
+) -> GridResult {
+    let t0 = std::time::Instant::now();
+    let all: Vec<Evaluated> = grid
+        .strategies()
+        .par_iter()
+        .map(|s| {
+            let e = evaluate(car, track, s, laps, margin_kmh);
+            progress();
+            e
+        })
+        .collect();
+    let mut ranking: Vec<Evaluated> = all.iter().filter(|e| e.admissible).cloned().collect();
+    ranking.sort_by(|a, b| b.km_per_l.total_cmp(&a.km_per_l));
+    GridResult {
+        evaluated: all.len(),
+        seconds: t0.elapsed().as_secs_f64(),
+        margin_kmh,
+        best: ranking.first().cloned(),
+        bands: all
+            .iter()
+            .filter(|e| matches!(e.strategy, Strategy::Band { .. }))
+            .cloned()
+            .collect(),
+        ranking,
+    }
+}
+
+/// The report's best strategies (section D.4), for the comparison table.
+pub const REPORT_STRATEGIES: [(&str, Strategy); 4] = [
+    (
+        "report: band 26–36 (recommended)",
+        Strategy::Band {
+            on_kmh: 26.0,
+            off_kmh: 36.0,
+        },
+    ),
+    (
+        "report: band 25–36 (best strategy 0)",
+        Strategy::Band {
+            on_kmh: 25.0,
+            off_kmh: 36.0,
+        },
+    ),
+    (
+        "report: finish 26–36, 500 m",
+        Strategy::Finish {
+            on_kmh: 26.0,
+            off_kmh: 36.0,
+            finish_m: 500.0,
+        },
+    ),
+    (
+        "report: finish 25–36, 500 m",
+        Strategy::Finish {
+            on_kmh: 25.0,
+            off_kmh: 36.0,
+            finish_m: 500.0,
+        },
+    ),
+];
+
+/// The comparison rows: (label, evaluated).
+pub fn compare(
+    car: &Car,
+    track: &Track,
+    laps: u32,
+    margin: f64,
+    best: Option<&Evaluated>,
+) -> Vec<(String, Evaluated)> {
+    let mut rows: Vec<(String, Evaluated)> = REPORT_STRATEGIES
+        .iter()
+        .map(|(l, s)| (l.to_string(), evaluate(car, track, s, laps, margin)))
+        .collect();
+    if let Some(b) = best {
+        rows.push(("grid: best admissible".into(), b.clone()));
+    }
+    rows
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_respects_the_minimum_band() {
+        let g = Grid {
+            on_kmh: (24.0, 25.0),
+            off_kmh: (28.0, 30.0),
+            step_kmh: 1.0,
+            min_band_kmh: 4.0,
+            finish_m: vec![0.0],
+        };
+        let s = g.strategies();
+        // on 24: off 28, 29, 30; on 25: off 29, 30.
+        assert_eq!(s.len(), 5);
+        assert!(s.iter().all(|s| s.band().1 - s.band().0 >= 4.0));
+    }
+}
