@@ -1072,6 +1072,7 @@ pub fn run_simulate(
         laps: a.laps,
         dt_s: a.dt,
         history: log.is_some() || plot_dir.is_some(),
+        ..Default::default()
     };
     let r = car.race(&track, &strategy, &opts);
     let mut j = race_json(&r);
@@ -1282,65 +1283,146 @@ pub fn run_diagnose(
 
 pub fn run_optimize(
     common: &Common,
+    dp: bool,
     track_path: &Path,
     laps: u32,
     margin: f64,
     step: f64,
 ) -> Result<Outcome> {
+    use crate::optimize::{self as opt, Plan};
     if !(step > 0.0 && step <= 5.0) {
         anyhow::bail!("--step-kmh {step}: expected a step between 0 and 5 km/h");
     }
     if !(0.0..=10.0).contains(&margin) {
         anyhow::bail!("--margin-kmh {margin}: expected a margin between 0 and 10 km/h");
     }
+    let t0 = std::time::Instant::now();
     let sheet = Sheet::read(&common.data)?;
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
     let track = crate::io::read_track(track_path)?;
-    let grid = crate::optimize::Grid {
-        step_kmh: step,
+    // The grid: the method itself, or (with dp) the 1 km/h comparison.
+    let grid = opt::Grid {
+        step_kmh: if dp { step.max(1.0) } else { step },
         ..Default::default()
     };
-    let n = grid.strategies().len();
-    let bar = indicatif::ProgressBar::new(n as u64);
+    let bar = indicatif::ProgressBar::new(grid.strategies().len() as u64);
     if common.json {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let tick = || bar.inc(1);
-    let r = crate::optimize::grid(&car, &track, &grid, laps, margin, &tick);
+    let g = opt::grid(&car, &track, &grid, laps, margin, &tick);
     bar.finish_and_clear();
-    let rows = crate::optimize::compare(&car, &track, laps, margin, r.best.as_ref());
-    let best_kml = r.best.as_ref().map(|b| b.km_per_l);
+    let dpr = dp.then(|| {
+        opt::dp::optimize(
+            &car,
+            &track,
+            &opt::dp::DpOptions {
+                laps,
+                margin_kmh: margin,
+                ..Default::default()
+            },
+        )
+    });
+    let hist = crate::sim::race::RaceOptions {
+        laps,
+        history: true,
+        ..Default::default()
+    };
+    let burns = dpr.as_ref().map(|d| {
+        let race = car.race_schedule(&track, &d.schedule, &hist);
+        (opt::dp::burn_map(&d.schedule, &track, &race), race)
+    });
+    // Comparison on the same model.
+    let mut rows = opt::compare(&car, &track, laps, margin, g.best.as_ref());
+    if let Some(d) = &dpr {
+        rows.push(("dp: optimal on/off schedule".into(), d.full.clone()));
+    }
+    let best_kml = rows
+        .iter()
+        .filter(|r| r.1.admissible)
+        .map(|r| r.1.km_per_l)
+        .fold(0.0, f64::max);
     let cmp: Vec<Value> = rows
         .iter()
         .map(|(l, e)| {
-            json!({"strategy": l, "detail": e.strategy, "km_per_l": e.km_per_l, "mean_speed_kmh": e.mean_speed_kmh,
-                   "valid": e.valid, "admissible": e.admissible,
-                   "best_grid_gain": best_kml.map(|b| b / e.km_per_l - 1.0)})
+            json!({"strategy": l, "km_per_l": e.km_per_l, "mean_speed_kmh": e.mean_speed_kmh, "valid": e.valid,
+                   "admissible": e.admissible, "gain_of_best": best_kml / e.km_per_l - 1.0})
         })
         .collect();
+    // Robustness: late and misread.
+    let mut rob: Vec<opt::Robustness> = opt::REPORT_STRATEGIES
+        .iter()
+        .map(|(l, s)| opt::robustness(&car, &track, laps, l, &Plan::Rule(*s)))
+        .collect();
+    for e in g.ranking.iter().take(5) {
+        rob.push(opt::robustness(
+            &car,
+            &track,
+            laps,
+            &format!("grid: {}", text::strategy_label(&e.strategy)),
+            &Plan::Rule(e.strategy),
+        ));
+    }
+    if let Some(d) = &dpr {
+        rob.push(opt::robustness(
+            &car,
+            &track,
+            laps,
+            "dp: optimal schedule",
+            &Plan::Schedule(&d.schedule),
+        ));
+    }
+    let rec = opt::recommend(&rob).cloned();
+    let best = match (&dpr, &burns) {
+        (Some(d), Some((b, _))) => {
+            json!({"km_per_l": d.full.km_per_l, "mean_speed_kmh": d.full.mean_speed_kmh,
+            "valid": d.full.valid, "admissible": d.full.admissible,
+            "strategy": {"kind": "burn-map", "burns": b, "lambda_l_per_s": d.lambda},
+            "reduced_km_per_l": d.reduced_km_per_l,
+            "gain_over_best_grid": g.best.as_ref().map(|b| d.full.km_per_l / b.km_per_l - 1.0)})
+        }
+        _ => json!(g.best),
+    };
+    let evaluated = g.evaluated + dpr.as_ref().map(|d| d.evaluated).unwrap_or(0);
     let j = json!({
         "command": "optimize",
-        "method": "grid",
+        "method": if dp { "dp" } else { "grid" },
         "track": display(track_path),
         "laps": laps,
-        "evaluated": r.evaluated,
-        "seconds": r.seconds,
+        "evaluated": evaluated,
+        "seconds": t0.elapsed().as_secs_f64(),
         "margin_kmh": margin,
-        "best": r.best,
-        "ranking": r.ranking.iter().take(20).collect::<Vec<_>>(),
+        "best": best,
+        "grid_best": g.best,
+        "ranking": g.ranking.iter().take(20).collect::<Vec<_>>(),
         "compare": cmp,
+        "robustness": rob,
+        "recommendation": rec,
     });
-    let text = text::optimize(&r, &rows);
-    let bands = r.bands.clone();
-    let best = r.best.clone();
+    let mut text = text::optimize(&g, &rows);
+    text.push_str(&text::robustness(&rob, rec.as_ref()));
+    if let (Some(d), Some((b, _))) = (&dpr, &burns) {
+        text.push_str(&text::burn_map(d, b, g.best.as_ref()));
+    }
+    let bands = g.bands.clone();
+    let gbest = g.best.clone();
+    let mut plot_list: Vec<(String, PlotDrawer)> = vec![(
+        "optimize-grid.svg".into(),
+        Box::new(move |p: &Path| plots::optimize_grid(&bands, gbest.as_ref(), p)),
+    )];
+    if let (Some((_, dp_race)), Some(gb)) = (burns, g.best.clone()) {
+        let band_race = car.race(&track, &gb.strategy, &hist);
+        let label = text::strategy_label(&gb.strategy);
+        plot_list.push((
+            "optimize-dp-speed.svg".into(),
+            Box::new(move |p: &Path| plots::dp_speed(&dp_race, &band_race, &label, p)),
+        ));
+    }
     Ok(Outcome {
         json: j,
         text,
         updates: IndexMap::new(),
-        plots: vec![(
-            "optimize-grid.svg".into(),
-            Box::new(move |p: &Path| plots::optimize_grid(&bands, best.as_ref(), p)),
-        )],
+        plots: plot_list,
         files: vec![],
         writers: vec![],
         extensions: None,
@@ -1581,10 +1663,10 @@ pub fn run_report(data: &Path, reports: &Path) -> Result<Outcome> {
         dry_run: true,
         reports: reports.to_path_buf(),
     };
-    let opt = run_optimize(&quick, &p("data/tracks/lausitz.csv"), 7, 0.3, 1.0)?;
+    let opt = run_optimize(&quick, true, &p("data/tracks/lausitz.csv"), 7, 0.3, 1.0)?;
     eprintln!("report [..] strategy grid search");
     readme.push_str(&format!(
-        "\n## Strategy search (grid, 1 km/h steps; admissible = mean speed ≥ 30.3 km/h)\n\n```text\n{}```\n",
+        "\n## Strategy optimization (grid at 1 km/h and dynamic programming; admissible = mean speed ≥ 30.3 km/h)\n\n```text\n{}```\n",
         opt.text
     ));
     for (name, _) in &opt.plots {
@@ -1715,12 +1797,19 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Simulate { race, log, plots } => run_simulate(&common, race, log, plots),
         Command::Calibrate { track } => run_calibrate(&common, track),
         Command::Optimize {
-            method: _,
+            method,
             track,
             laps,
             margin_kmh,
             step_kmh,
-        } => run_optimize(&common, track, *laps, *margin_kmh, *step_kmh),
+        } => run_optimize(
+            &common,
+            *method == crate::cli::OptimizeMethod::Dp,
+            track,
+            *laps,
+            *margin_kmh,
+            *step_kmh,
+        ),
         Command::Diagnose { file, track, apply } => run_diagnose(&common, file, track, *apply),
         Command::Sheet => run_sheet(&common.data),
         Command::Report => run_report(&common.data, &common.reports),

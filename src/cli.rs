@@ -60,6 +60,7 @@ pub struct RaceArgs {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum OptimizeMethod {
     Grid,
+    Dp,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -138,7 +139,7 @@ pub enum Command {
     },
     /// Search strategies: a parallel grid over on/off speeds and finish-line distances.
     Optimize {
-        /// grid (the dynamic-programming method of the issue is not built yet).
+        /// grid (a parallel sweep of band and finish strategies) or dp (optimal on/off control).
         #[arg(long, value_enum, default_value_t = OptimizeMethod::Grid)]
         method: OptimizeMethod,
         /// Track file.

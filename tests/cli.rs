@@ -775,9 +775,19 @@ fn optimize_grid_prints_the_contract_fields() {
     assert!(b["mean_speed_kmh"].as_f64().unwrap() >= 30.3);
     assert!(b["km_per_l"].as_f64().unwrap() > 1000.0);
     assert!(b["strategy"]["kind"].is_string());
-    fails_with(
-        &sb,
-        &["optimize", "--method", "dp"],
-        &["invalid value 'dp'"],
-    );
+    assert!(out["robustness"].as_array().unwrap().len() >= 5);
+}
+
+#[test]
+fn optimize_dp_returns_a_valid_burn_map_at_least_the_grid() {
+    let sb = Sandbox::new();
+    let out = sb.json(&["optimize", "--method", "dp", "--dry-run"]);
+    assert_eq!(out["method"], "dp");
+    let b = &out["best"];
+    assert_eq!(b["valid"], true);
+    assert!(b["mean_speed_kmh"].as_f64().unwrap() >= 30.3);
+    assert_eq!(b["strategy"]["kind"], "burn-map");
+    assert!(b["strategy"]["burns"].as_array().unwrap().len() > 20);
+    assert!(b["gain_over_best_grid"].as_f64().unwrap() >= 0.0);
+    assert!(out["recommendation"]["label"].is_string());
 }

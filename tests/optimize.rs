@@ -42,3 +42,80 @@ fn best_grid_strategy_is_admissible_and_beats_the_reports() {
     assert!(r.ranking.windows(2).all(|w| w[0].km_per_l >= w[1].km_per_l));
     assert!(r.ranking.iter().all(|e| e.admissible));
 }
+
+#[test]
+fn dp_schedule_is_admissible_in_the_full_simulator_and_at_least_the_grid() {
+    let sheet = vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap();
+    let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
+    let track = vera_rig::io::read_track(&root("data/tracks/lausitz.csv")).unwrap();
+    let d = vera_rig::optimize::dp::optimize(&car, &track, &Default::default());
+    // The reported figure is the full simulator's run of the schedule.
+    let again = car.race_schedule(&track, &d.schedule, &RaceOptions::default());
+    assert!(
+        again.valid && again.mean_speed_kmh >= 30.3,
+        "{}",
+        again.mean_speed_kmh
+    );
+    assert!((again.km_per_l - d.full.km_per_l).abs() < 1e-9);
+    let g = grid(
+        &car,
+        &track,
+        &Grid {
+            step_kmh: 1.0,
+            ..Grid::default()
+        },
+        7,
+        0.3,
+        &|| {},
+    );
+    let best = g.best.unwrap();
+    assert!(
+        d.full.km_per_l >= best.km_per_l,
+        "dp {} < grid {}",
+        d.full.km_per_l,
+        best.km_per_l
+    );
+}
+
+#[test]
+fn dp_on_a_flat_straight_track_is_a_band_oscillation() {
+    let sheet = vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap();
+    let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
+    let flat = vera_rig::sim::track::Track::new(
+        "flat",
+        &[
+            (0.0, 0.0, 0.0, 0.0, 2),
+            (1600.0, 0.0, 0.0, 0.0, 3),
+            (3200.0, 0.0, 0.0, 0.0, 4),
+        ],
+    )
+    .unwrap();
+    let d = vera_rig::optimize::dp::optimize(&car, &flat, &Default::default());
+    let race = car.race_schedule(
+        &flat,
+        &d.schedule,
+        &RaceOptions {
+            history: true,
+            ..RaceOptions::default()
+        },
+    );
+    let burns = vera_rig::optimize::dp::burn_map(&d.schedule, &flat, &race);
+    // Leave out the standing start and the run-in to the finish.
+    let mid: Vec<_> = burns.iter().filter(|b| b.lap >= 2 && b.lap <= 6).collect();
+    assert!(mid.len() >= 10, "{} burns", mid.len());
+    let spread = |xs: Vec<f64>| {
+        let m = xs.iter().sum::<f64>() / xs.len() as f64;
+        xs.iter().map(|x| (x - m).abs()).fold(0.0, f64::max)
+    };
+    // Every burn starts and stops at about the same speeds: a band.
+    assert!(spread(mid.iter().map(|b| b.start_kmh).collect()) < 1.0);
+    assert!(spread(mid.iter().map(|b| b.stop_kmh).collect()) < 1.0);
+    // Burns are evenly spaced.
+    let gaps: Vec<f64> = mid
+        .windows(2)
+        .map(|w| {
+            (w[1].lap as f64 * 3200.0 + w[1].start_m) - (w[0].lap as f64 * 3200.0 + w[0].start_m)
+        })
+        .collect();
+    assert!(spread(gaps.clone()) <= 50.0, "{gaps:?}");
+}

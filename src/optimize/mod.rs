@@ -5,6 +5,8 @@
 //! parallel (rayon). A run counts only when its mean speed is at least
 //! 30 km/h plus the safety margin; the best is the one with the most km/L.
 
+pub mod dp;
+
 use crate::sim::race::{Car, RaceOptions, RaceResult, Strategy};
 use crate::sim::track::Track;
 use rayon::prelude::*;
@@ -212,4 +214,67 @@ mod tests {
         assert_eq!(s.len(), 5);
         assert!(s.iter().all(|s| s.band().1 - s.band().0 >= 4.0));
     }
+}
+
+/// What a strategy is worth when the driver is not perfect.
+#[derive(Debug, Clone, Serialize)]
+pub struct Robustness {
+    pub label: String,
+    pub km_per_l: f64,
+    pub mean_speed_kmh: f64,
+    /// The worst of: 0.5 s late with the speed read 1 km/h high, and with it read 1 km/h low.
+    pub worst_km_per_l: f64,
+    pub worst_mean_speed_kmh: f64,
+    /// (nominal − worst)/nominal.
+    pub loss: f64,
+    /// Still valid (≥ 30 km/h mean) in the worst case.
+    pub robust: bool,
+}
+
+/// A strategy to test: a band-type strategy or a burn map.
+pub enum Plan<'a> {
+    Rule(Strategy),
+    Schedule(&'a [(f64, f64)]),
+}
+
+/// Race `plan` nominally and with a driver 0.5 s late reading ±1 km/h off.
+pub fn robustness(car: &Car, track: &Track, laps: u32, label: &str, plan: &Plan) -> Robustness {
+    let run = |reaction_s: f64, bias: f64| {
+        let o = RaceOptions {
+            laps,
+            reaction_s,
+            speed_bias_kmh: bias,
+            ..RaceOptions::default()
+        };
+        match plan {
+            Plan::Rule(s) => car.race(track, s, &o),
+            Plan::Schedule(sch) => car.race_schedule(track, sch, &o),
+        }
+    };
+    let nominal = run(0.0, 0.0);
+    let cases = [run(0.5, 1.0), run(0.5, -1.0)];
+    let worst_k = cases
+        .iter()
+        .map(|r| r.km_per_l)
+        .fold(f64::INFINITY, f64::min);
+    let worst_v = cases
+        .iter()
+        .map(|r| r.mean_speed_kmh)
+        .fold(f64::INFINITY, f64::min);
+    Robustness {
+        label: label.into(),
+        km_per_l: nominal.km_per_l,
+        mean_speed_kmh: nominal.mean_speed_kmh,
+        worst_km_per_l: worst_k,
+        worst_mean_speed_kmh: worst_v,
+        loss: (nominal.km_per_l - worst_k) / nominal.km_per_l,
+        robust: cases.iter().all(|r| r.valid),
+    }
+}
+
+/// The recommendation: the best worst-case km/L among the robust plans.
+pub fn recommend(rows: &[Robustness]) -> Option<&Robustness> {
+    rows.iter()
+        .filter(|r| r.robust)
+        .max_by(|a, b| a.worst_km_per_l.total_cmp(&b.worst_km_per_l))
 }

@@ -856,3 +856,70 @@ pub fn optimize_grid(
     let _ = (k0, k1);
     root.present().map_err(&e)
 }
+
+/// Dynamic programming: the optimal schedule's speed against distance beside the best band's.
+pub fn dp_speed(
+    dp: &crate::sim::race::RaceResult,
+    band: &crate::sim::race::RaceResult,
+    band_label: &str,
+    path: &Path,
+) -> PlotResult {
+    let e = err(path);
+    let root = SVGBackend::new(path, (1100, 450)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let x_max = dp.distance_m.max(band.distance_m) / 1000.0;
+    let (y0, y1) = range(
+        dp.history
+            .iter()
+            .chain(band.history.iter())
+            .map(|h| h.speed_kmh)
+            .filter(|v| *v > 5.0),
+        0.05,
+    );
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Speed: the optimal on/off schedule (dynamic programming) beside the best grid strategy", ("sans-serif", 16))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0f64..x_max, y0..y1)
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .x_desc("distance [km]")
+        .y_desc("km/h")
+        .draw()
+        .map_err(&e)?;
+    for (name, r, color) in [
+        (
+            format!("dp: {:.0} km/L, {:.2} km/h", dp.km_per_l, dp.mean_speed_kmh),
+            dp,
+            PALETTE[3],
+        ),
+        (
+            format!(
+                "{band_label}: {:.0} km/L, {:.2} km/h",
+                band.km_per_l, band.mean_speed_kmh
+            ),
+            band,
+            PALETTE[0],
+        ),
+    ] {
+        chart
+            .draw_series(LineSeries::new(
+                r.history
+                    .iter()
+                    .map(|h| (h.distance_m / 1000.0, h.speed_kmh)),
+                color.stroke_width(1),
+            ))
+            .map_err(&e)?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], color.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .draw()
+        .map_err(&e)?;
+    root.present().map_err(&e)
+}

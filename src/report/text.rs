@@ -706,3 +706,73 @@ pub fn strategy_label(s: &crate::sim::race::Strategy) -> String {
         Strategy::Corner { on_kmh, off_kmh } => format!("corner {on_kmh}–{off_kmh}"),
     }
 }
+
+pub fn robustness(
+    rows: &[crate::optimize::Robustness],
+    rec: Option<&crate::optimize::Robustness>,
+) -> String {
+    let mut s = String::from(
+        "  robustness: the driver 0.5 s late and reading the speed 1 km/h high or low (worst case):\n    strategy                               km/L  worst km/L   loss   worst mean km/h  still valid\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "    {:<36} {:>6.0} {:>10.0} {:>6.1} % {:>12.2}      {}",
+            r.label,
+            r.km_per_l,
+            r.worst_km_per_l,
+            r.loss * 100.0,
+            r.worst_mean_speed_kmh,
+            if r.robust { "yes" } else { "no" }
+        );
+    }
+    match rec {
+        Some(r) => {
+            let _ = writeln!(s, "  recommended (best worst case that stays valid): {} — {:.0} km/L, {:.0} km/L at worst", r.label, r.km_per_l, r.worst_km_per_l);
+        }
+        None => s.push_str(
+            "  no strategy stays valid in the worst case: widen the margin (--margin-kmh)\n",
+        ),
+    }
+    s
+}
+
+pub fn burn_map(
+    d: &crate::optimize::dp::DpResult,
+    burns: &[crate::optimize::dp::Burn],
+    grid_best: Option<&crate::optimize::Evaluated>,
+) -> String {
+    let mut s = format!(
+        "  dynamic programming: {:.0} km/L at {:.2} km/h in the full simulator ({} schedules simulated, {:.2} s; the reduced model's own estimate {:.0})",
+        d.full.km_per_l, d.full.mean_speed_kmh, d.evaluated, d.seconds, d.reduced_km_per_l
+    );
+    if let Some(g) = grid_best {
+        let _ = write!(
+            s,
+            "; {:+.2} % against the best grid strategy ({:.0} km/L)",
+            (d.full.km_per_l / g.km_per_l - 1.0) * 100.0,
+            g.km_per_l
+        );
+    }
+    s.push_str("\n  burn map (start the engine at, stop at — lap position, m; speeds of the full simulation):\n");
+    let mut lap = 0;
+    for b in burns {
+        if b.lap != lap {
+            lap = b.lap;
+            let _ = write!(s, "    lap {lap}:");
+        }
+        let _ = write!(
+            s,
+            " {:.0}→{:.0} ({:.1}→{:.1} km/h)",
+            b.start_m, b.stop_m, b.start_kmh, b.stop_kmh
+        );
+        if burns
+            .iter()
+            .rfind(|x| x.lap == lap)
+            .is_some_and(|x| std::ptr::eq(x, b))
+        {
+            s.push('\n');
+        }
+    }
+    s
+}

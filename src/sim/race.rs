@@ -77,6 +77,10 @@ pub struct RaceOptions {
     pub dt_s: f64,
     /// Keep a per-step history (plots, logs).
     pub history: bool,
+    /// The driver switches this long after the moment the strategy says, s.
+    pub reaction_s: f64,
+    /// The driver's speed reading is this much high, km/h (negative: low).
+    pub speed_bias_kmh: f64,
 }
 
 impl Default for RaceOptions {
@@ -85,6 +89,8 @@ impl Default for RaceOptions {
             laps: 7,
             dt_s: 0.5,
             history: false,
+            reaction_s: 0.0,
+            speed_bias_kmh: 0.0,
         }
     }
 }
@@ -288,9 +294,42 @@ impl Car {
 
     /// Race `opts.laps` laps of `track` from a standing start.
     pub fn race(&self, track: &Track, strategy: &Strategy, opts: &RaceOptions) -> RaceResult {
+        self.race_impl(track, strategy, None, opts)
+    }
+
+    /// Race with the engine on exactly over the given race-distance intervals
+    /// [from, to) (a burn map), off elsewhere.
+    pub fn race_schedule(
+        &self,
+        track: &Track,
+        on_intervals: &[(f64, f64)],
+        opts: &RaceOptions,
+    ) -> RaceResult {
+        // The band is not used in schedule mode; any valid one will do.
+        let unused = Strategy::Band {
+            on_kmh: 1.0,
+            off_kmh: 2.0,
+        };
+        self.race_impl(track, &unused, Some(on_intervals), opts)
+    }
+
+    fn race_impl(
+        &self,
+        track: &Track,
+        strategy: &Strategy,
+        schedule: Option<&[(f64, f64)]>,
+        opts: &RaceOptions,
+    ) -> RaceResult {
+        let in_schedule =
+            |x: f64| schedule.map(|sch| sch.iter().any(|&(a, b)| x >= a - 1e-6 && x < b - 1e-6));
         let total = opts.laps as f64 * track.lap_m;
         let (on_kmh, off_kmh) = strategy.band();
-        let (v_on, v_off) = (on_kmh / KMH_PER_MPS, off_kmh / KMH_PER_MPS);
+        // A driver who reads the speed high acts at a true speed that much lower.
+        let (v_on, v_off) = (
+            (on_kmh - opts.speed_bias_kmh) / KMH_PER_MPS,
+            (off_kmh - opts.speed_bias_kmh) / KMH_PER_MPS,
+        );
+        let mut pending: Option<(bool, f64)> = None;
         let (mut t, mut s, mut v) = (0.0f64, 0.0f64, 0.0f64);
         let mut ledger = [0.0; N_CH];
         let mut on = false;
@@ -317,7 +356,35 @@ impl Car {
         loop {
             // Decide the engine at the start of the step.
             let p = track.at(s, hint);
-            if !on && v < v_on + 1e-6 && strategy.may_start(total - s, p.radius_m) {
+            let want = match in_schedule(s) {
+                Some(w) => w,
+                None if on => v < v_off - 1e-6,
+                None => v < v_on + 1e-6 && strategy.may_start(total - s, p.radius_m),
+            };
+            // The driver reacts `reaction_s` after the strategy's moment.
+            let act = if want == on {
+                pending = None;
+                None
+            } else if opts.reaction_s <= 0.0 {
+                Some(want)
+            } else {
+                match pending {
+                    Some((target, at)) if target == want && t >= at - 1e-9 => {
+                        pending = None;
+                        Some(want)
+                    }
+                    Some((target, _)) if target == want => None,
+                    _ => {
+                        pending = Some((want, t + opts.reaction_s));
+                        None
+                    }
+                }
+            };
+            if act == Some(false) {
+                on = false;
+                switch(false, v, &mut ledger);
+            }
+            if act == Some(true) {
                 on = true;
                 since_on = 0.0;
                 starts += 1;
@@ -330,6 +397,9 @@ impl Car {
             } else {
                 opts.dt_s
             };
+            if let Some((_, at)) = pending {
+                h = h.min((at - t).max(1e-6));
+            }
             if slipping {
                 h = h.min(self.engine.clutch_slip_time_s - since_on).max(1e-6);
             }
@@ -350,14 +420,26 @@ impl Car {
                 frac = (total - s) / (s1 - s);
                 event = Event::Finish;
             }
-            if on && v <= v_off && v1 > v_off {
+            if let Some(sch) = schedule {
+                // The next interval boundary inside the step.
+                for &x in sch.iter().flat_map(|(a, b)| [a, b]) {
+                    if x > s + 1e-6 && x <= s1 {
+                        let f = (x - s) / (s1 - s);
+                        if f < frac {
+                            frac = f;
+                            event = Event::On;
+                        }
+                    }
+                }
+            }
+            if schedule.is_none() && on && v <= v_off && v1 > v_off {
                 let f = (v_off - v) / (v1 - v);
                 if f < frac {
                     frac = f;
                     event = Event::Off;
                 }
             }
-            if !on && v >= v_on && v1 < v_on {
+            if schedule.is_none() && !on && v >= v_on && v1 < v_on {
                 let f = (v - v_on) / (v - v1);
                 if f < frac {
                     frac = f;
@@ -372,7 +454,7 @@ impl Car {
                 l1 = r.2;
             }
             let finished = event == Event::Finish;
-            let event_off = event == Event::Off || (on && v1 > v_off);
+
             if opts.history {
                 history.push(Sample {
                     t_s: t,
@@ -425,10 +507,6 @@ impl Car {
                     s, total, t
                 ));
                 break;
-            }
-            if event_off && on {
-                on = false;
-                switch(false, v, &mut ledger);
             }
         }
         let kinetic = self.vehicle.kinetic_energy(v.max(0.0), on);

@@ -32,6 +32,7 @@ pub fn race_log(
             laps,
             dt_s: 0.25,
             history: true,
+            ..RaceOptions::default()
         },
     );
     let h = &r.history;
