@@ -593,7 +593,11 @@ pub fn run_spindown(
         })?,
     };
     let rel_i = inertia.std_err / inertia.value;
-    let mut runs = trace.runs.clone();
+    let mut runs: Vec<measurements::TraceRun> = trace
+        .runs
+        .iter()
+        .map(|r| measurements::decimate(r, measurements::MAX_FIT_SAMPLES))
+        .collect();
     if trace.unit != measurements::SpeedUnit::RadPerS {
         for r in &mut runs {
             for v in &mut r.value {

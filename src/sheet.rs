@@ -166,7 +166,10 @@ impl Sheet {
             file: path.display().to_string(),
             source,
         })?;
-        Sheet::parse(&path.display().to_string(), &text)
+        Sheet::parse(
+            &path.display().to_string(),
+            text.strip_prefix('\u{feff}').unwrap_or(&text),
+        )
     }
 
     /// Schema 1; finite values; intervals ordered.

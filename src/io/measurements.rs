@@ -601,3 +601,26 @@ pub fn parse_run_log(t: &Table) -> Result<RunLog, InputError> {
     }
     Ok(log)
 }
+
+/// Most samples per run a trace fit uses. Longer runs (a 1 kHz logger) are
+/// averaged in consecutive blocks down to this: the block means of t and v
+/// lie on the integrated curve to second order in the block length, and the
+/// fits' cost and memory stay bounded.
+pub const MAX_FIT_SAMPLES: usize = 2000;
+
+/// Average a run down to at most `max` samples (unchanged if shorter).
+pub fn decimate(run: &TraceRun, max: usize) -> TraceRun {
+    let n = run.t_s.len();
+    if n <= max {
+        return run.clone();
+    }
+    let k = n.div_ceil(max);
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    TraceRun {
+        run: run.run.clone(),
+        direction: run.direction,
+        t_s: run.t_s.chunks(k).map(mean).collect(),
+        value: run.value.chunks(k).map(mean).collect(),
+        lines: run.lines.chunks(k).map(|c| c[0]).collect(),
+    }
+}

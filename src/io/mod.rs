@@ -33,6 +33,7 @@ pub enum InputError {
         line: u64,
         column: String,
         found: String,
+        /// The expected columns, and why this one may be missing (semicolons, another unit suffix).
         expected: String,
     },
     #[error("{file}, line {line}, column {col} (`{column}`): `{cell}` is not a finite number; expected {expected}")]
@@ -102,9 +103,14 @@ pub struct Row {
 
 /// Read a whole file as text, mapping the I/O error to one that names the file.
 pub fn read_text(path: &Path) -> Result<String, InputError> {
-    std::fs::read_to_string(path).map_err(|source| InputError::Unreadable {
+    let text = std::fs::read_to_string(path).map_err(|source| InputError::Unreadable {
         file: path.display().to_string(),
         source,
+    })?;
+    // Spreadsheet exports often start with a UTF-8 byte-order mark: it is not data.
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(rest) => rest.to_string(),
+        None => text,
     })
 }
 
@@ -128,22 +134,25 @@ impl Table {
             if trimmed.is_empty() || trimmed.starts_with('#') {
                 continue;
             }
-            let mut rdr = csv::ReaderBuilder::new()
-                .has_headers(false)
-                .trim(csv::Trim::All)
-                .from_reader(trimmed.as_bytes());
-            let mut record = csv::StringRecord::new();
-            match rdr.read_record(&mut record) {
-                Ok(_) => {}
-                Err(e) => {
+            // Plain lines (no quotes: every vera-rig format) are split directly;
+            // a quoted line goes through the csv crate.
+            let cells: Vec<String> = if !trimmed.contains('"') {
+                trimmed.split(',').map(|c| c.trim().to_string()).collect()
+            } else {
+                let mut rdr = csv::ReaderBuilder::new()
+                    .has_headers(false)
+                    .trim(csv::Trim::All)
+                    .from_reader(trimmed.as_bytes());
+                let mut record = csv::StringRecord::new();
+                if let Err(e) = rdr.read_record(&mut record) {
                     return Err(InputError::Csv {
                         file: file.into(),
                         line,
                         msg: e.to_string(),
-                    })
+                    });
                 }
-            }
-            let cells: Vec<String> = record.iter().map(str::to_string).collect();
+                record.iter().map(str::to_string).collect()
+            };
             match &header {
                 None => header = Some((line, cells)),
                 Some((_, h)) => {
@@ -185,8 +194,29 @@ impl Table {
                     .map(|h| format!("`{h}`"))
                     .collect::<Vec<_>>()
                     .join(", "),
-                expected: expected.into(),
+                expected: format!("{expected}{}", self.missing_hint(name)),
             })
+    }
+
+    /// Why a column may be missing: a semicolon-separated file, or the same
+    /// quantity with a unit suffix vera-rig does not know.
+    fn missing_hint(&self, name: &str) -> String {
+        if self.header.len() == 1 && self.header[0].contains(';') {
+            return "; the file is separated by semicolons: vera-rig reads comma-separated CSV"
+                .into();
+        }
+        let stem = |s: &str| {
+            s.rsplit_once('_')
+                .map(|(a, _)| a.to_string())
+                .unwrap_or_else(|| s.to_string())
+        };
+        let want = stem(name);
+        match self.header.iter().find(|h| h.contains('_') && stem(h) == want && h.as_str() != name) {
+            Some(other) => format!(
+                "; `{other}` has a unit suffix vera-rig does not know: use `{name}` (SI inside, units only as the contract's suffixes)"
+            ),
+            None => String::new(),
+        }
     }
 
     pub fn optional_column(&self, name: &str) -> Option<usize> {

@@ -1,0 +1,115 @@
+//! Fuzzing by proptest at a scale CI affords: random text into every reader,
+//! random valid-shaped data into the reducers. Nothing may panic, and a
+//! result that is returned holds no NaN.
+
+use proptest::prelude::*;
+use vera_rig::io::{measurements as m, rigfile, Table};
+
+fn any_csv() -> impl Strategy<Value = String> {
+    // Lines of cells drawn from numbers, words, empties, signs, quotes, separators.
+    let cell = prop_oneof![
+        any::<f64>().prop_map(|x| x.to_string()),
+        (-50i32..200).prop_map(|x| x.to_string()),
+        Just(String::new()),
+        Just("NaN".to_string()),
+        Just("\"a,b\"".to_string()),
+        "[a-z_]{1,12}",
+        Just("flat".to_string()),
+        Just("raised".to_string()),
+    ];
+    let header = prop_oneof![
+        Just("test,condition,front_left_kg,front_right_kg,rear_kg".to_string()),
+        Just("test,start_deg,end_deg,periods,time_s".to_string()),
+        Just("mass_kg,drop_m,time_s,position_deg".to_string()),
+        Just("run,t_s,speed_kmh".to_string()),
+        Just("run,direction,t_s,speed_mps".to_string()),
+        Just("v_start_kmh,v_stop_kmh,time_s".to_string()),
+        Just("t_s,angle_deg".to_string()),
+        Just("t_s,distance_m,speed_kmh,engine,lap".to_string()),
+        Just("distance_m,altitude_m,radius_m,bank_deg".to_string()),
+        "[a-z_,;]{0,40}",
+    ];
+    (
+        header,
+        prop::collection::vec(prop::collection::vec(cell, 0..7), 0..30),
+    )
+        .prop_map(|(h, rows)| {
+            std::iter::once(h)
+                .chain(rows.into_iter().map(|r| r.join(",")))
+                .collect::<Vec<_>>()
+                .join("\n")
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1500, ..ProptestConfig::default() })]
+
+    #[test]
+    fn readers_never_panic(text in any_csv()) {
+        if let Ok(t) = Table::parse("fuzz.csv", &text, "") {
+            let _ = m::parse_cg(&t);
+            let _ = m::parse_pendulum_counts(&t);
+            let _ = m::parse_inertia(&t, 9.81);
+            let _ = m::parse_speed_trace(&t, true, "");
+            let _ = m::parse_coastdown_summary(&t);
+            let _ = m::parse_angle_trace(&t);
+            let _ = m::parse_run_log(&t);
+        }
+    }
+
+    #[test]
+    fn rig_and_sheet_parsers_never_panic(text in "\\PC{0,200}") {
+        let _ = rigfile::parse::<rigfile::CgRig>("r.json", &text);
+        let _ = rigfile::parse::<rigfile::PendulumRig>("r.json", &text);
+        let _ = vera_rig::sheet::Sheet::parse("s.json", &text);
+    }
+}
+
+proptest! {
+    // Each case solves the exact pendulum equation per test: 30 cases keep CI fast.
+    #![proptest_config(ProptestConfig { cases: 30, ..ProptestConfig::default() })]
+
+    /// Random but well-formed counts and drops: the reductions return finite numbers.
+    #[test]
+    fn reducers_on_random_valid_data_are_finite(
+        counts in prop::collection::vec((5.0f64..30.0, 0.1f64..0.9, 1u32..60, 0.6f64..1.2), 2..8),
+        drops in prop::collection::vec((0.02f64..0.3, 0.5f64..2.0, 0.5f64..4.0), 3..20),
+    ) {
+        let rig: rigfile::PendulumRig = rigfile::parse("p.json", r#"{"wheel_radius_m": 0.236, "cg_below_axle_m": 0.122, "mass_kg": 39.45}"#).unwrap();
+        let tests: Vec<m::PendulumCount> = counts.iter().enumerate().map(|(i, &(a, frac, n, per))| m::PendulumCount {
+            test: i.to_string(), start_deg: a, end_deg: a * frac, periods: n as f64, time_s: n as f64 * per, line: 0,
+        }).collect();
+        let red = vera_rig::rig::pendulum::reduce(&tests, &rig);
+        prop_assert!(red.rolling_resistance.value.is_finite() && red.rolling_resistance.std_err.is_finite());
+        let irig: rigfile::InertiaRig = rigfile::parse("i.json", r#"{"radius_m": 0.2375, "g_mps2": 9.81}"#).unwrap();
+        let ds: Vec<m::Drop> = drops.iter().map(|&(mass, s, t)| m::Drop {
+            mass_kg: mass, drop_m: s, time_s: t.max((2.0 * s / 9.81).sqrt() * 1.01), position_deg: None, line: 0,
+        }).collect();
+        if let Ok(r) = vera_rig::rig::inertia::reduce(&ds, &irig) {
+            prop_assert!(r.wheel_inertia.value.is_finite());
+        }
+    }
+}
+
+#[test]
+fn degenerate_traces_give_an_error_not_nan() {
+    // A spin-down at one constant speed: no deceleration to fit.
+    let flat: Vec<m::TraceRun> = vec![m::TraceRun {
+        run: "1".into(),
+        direction: None,
+        t_s: (0..20).map(|k| k as f64).collect(),
+        value: vec![40.0; 20],
+        lines: vec![],
+    }];
+    let data = vera_rig::rig::spindown::SpinData {
+        runs: flat,
+        inertia_kgm2: 0.0404,
+    };
+    match vera_rig::diagnose::diagnose(&data, None) {
+        Err(_) => {}
+        Ok(out) => {
+            // If it fits at all, it must say so with finite numbers.
+            assert!(out.baseline.params.iter().all(|p| p.is_finite()));
+        }
+    }
+}
