@@ -1433,6 +1433,134 @@ pub fn run_optimize(
     })
 }
 
+pub fn run_uncertainty(
+    common: &Common,
+    a: &crate::cli::RaceArgs,
+    draws: usize,
+    seed: u64,
+) -> Result<Outcome> {
+    let strategy = strategy_of(a)?;
+    if draws < 10 {
+        anyhow::bail!("--draws {draws}: at least 10 are needed for an interval");
+    }
+    let sheet = Sheet::read(&common.data)?;
+    crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    let track = crate::io::read_track(&a.track)?;
+    let opts = crate::sim::race::RaceOptions {
+        laps: a.laps,
+        dt_s: a.dt,
+        ..Default::default()
+    };
+    let bar = indicatif::ProgressBar::new(draws as u64);
+    if common.json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let tick = || bar.inc(1);
+    let r = crate::uncertainty::propagate(&sheet, &track, &strategy, &opts, draws, seed, &tick)
+        .map_err(anyhow::Error::msg)?;
+    bar.finish_and_clear();
+    let mut j = serde_json::to_value(&r)?;
+    j["command"] = json!("uncertainty");
+    j["strategy"] = json!(strategy);
+    let text = text::uncertainty(&r, &strategy);
+    let shares = r.shares.clone();
+    Ok(Outcome {
+        json: j,
+        text,
+        updates: IndexMap::new(),
+        plots: vec![(
+            "uncertainty-tornado.svg".into(),
+            Box::new(move |p: &Path| plots::tornado(&shares, p)),
+        )],
+        files: vec![],
+        writers: vec![],
+        extensions: None,
+    })
+}
+
+/// The sheet with `--set` and `--extension` applied.
+pub fn changed_sheet(sheet: &Sheet, sets: &[String], exts: &[String]) -> Result<Sheet> {
+    let mut c = sheet.clone();
+    for s in sets {
+        let (k, v) = s
+            .split_once('=')
+            .with_context(|| format!("--set {s}: expected KEY=VALUE"))?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .ok()
+            .filter(|x: &f64| x.is_finite())
+            .with_context(|| format!("--set {s}: `{v}` is not a finite number"))?;
+        let p = c
+            .parameters
+            .get_mut(k.trim())
+            .with_context(|| format!("--set {s}: the sheet has no key `{k}`"))?;
+        p.value = v;
+    }
+    for e in exts {
+        let v: Value =
+            serde_json::from_str(e).with_context(|| format!("--extension {e}: not JSON"))?;
+        c.extensions.push(v);
+    }
+    Ok(c)
+}
+
+pub fn run_whatif(
+    common: &Common,
+    a: &crate::cli::RaceArgs,
+    sets: &[String],
+    exts: &[String],
+    draws: usize,
+    seed: u64,
+) -> Result<Outcome> {
+    let strategy = strategy_of(a)?;
+    let sheet = Sheet::read(&common.data)?;
+    let changed = changed_sheet(&sheet, sets, exts)?;
+    crate::sim::car_from_sheet(&changed, "the changed sheet")?;
+    let track = crate::io::read_track(&a.track)?;
+    let opts = crate::sim::race::RaceOptions {
+        laps: a.laps,
+        dt_s: a.dt,
+        ..Default::default()
+    };
+    let w = crate::uncertainty::what_if(
+        &sheet,
+        &changed,
+        &track,
+        &strategy,
+        &opts,
+        draws.max(10),
+        seed,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let mut j = serde_json::to_value(&w)?;
+    j["command"] = json!("whatif");
+    j["set"] = json!(sets);
+    j["extension"] = json!(exts);
+    j["strategy"] = json!(strategy);
+    let text = format!(
+        "What if {}{}: {:.0} → {:.0} km/L, gain {:+.2} % [{:+.2}, {:+.2}] % over {} paired draws ({})\n",
+        sets.join(", "),
+        if exts.is_empty() { String::new() } else { format!(" + {}", exts.join(", ")) },
+        w.km_per_l_base,
+        w.km_per_l,
+        w.gain.value * 100.0,
+        w.gain.ci95[0] * 100.0,
+        w.gain.ci95[1] * 100.0,
+        w.draws,
+        text::strategy_label(&strategy)
+    );
+    Ok(Outcome {
+        json: j,
+        text,
+        updates: IndexMap::new(),
+        plots: vec![],
+        files: vec![],
+        writers: vec![],
+        extensions: None,
+    })
+}
+
 pub fn run_sheet(data: &Path) -> Result<Outcome> {
     let sheet = Sheet::read(data)?;
     let path = display(data);
@@ -1677,6 +1805,59 @@ pub fn run_report(data: &Path, reports: &Path) -> Result<Outcome> {
         readme.push_str(&format!("\n![{name}]({name})\n"));
     }
     plots.extend(opt.plots);
+    // Uncertainty of the race with the measured intervals (the merged sheet), and
+    // the report's section-E design changes ranked by their gain.
+    {
+        let strategy = crate::sim::race::Strategy::Band {
+            on_kmh: 26.0,
+            off_kmh: 36.0,
+        };
+        let opts = crate::sim::race::RaceOptions::default();
+        let u = crate::uncertainty::propagate(&sheet, &track, &strategy, &opts, 300, 2010, &|| {})
+            .map_err(anyhow::Error::msg)?;
+        eprintln!("report [..] uncertainty");
+        readme.push_str(&format!(
+            "\n## Uncertainty of km/L (the sheet with the measured intervals, 300 draws)\n\n```text\n{}```\n\n![uncertainty-tornado.svg](uncertainty-tornado.svg)\n",
+            text::uncertainty(&u, &strategy)
+        ));
+        let shares = u.shares.clone();
+        plots.push((
+            "uncertainty-tornado.svg".into(),
+            Box::new(move |p: &Path| plots::tornado(&shares, p)),
+        ));
+        let changes: [(&str, &str, f64, bool); 4] = [
+            ("paper-covered wheel spokes (E.1: wheel aero −61.47 %)", "wheel_aero_coefficient", 1.0 - 0.6147, true),
+            ("toothed belt instead of the chain (E.3: 98 %)", "transmission_efficiency", 0.98, false),
+            ("tubeless tyres (E.4; ASSUMED −20 % rolling resistance, the report gives no number)", "rolling_resistance", 0.8, true),
+            ("sealed wheel-house gaps (E.5; ASSUMED −5 % shell drag, the report gives no number)", "drag_coefficient", 0.95, true),
+        ];
+        let mut ranked = Vec::new();
+        for (label, key, x, relative) in changes {
+            let mut c = sheet.clone();
+            if let Some(p) = c.parameters.get_mut(key) {
+                p.value = if relative { p.value * x } else { x };
+            }
+            let w = crate::uncertainty::what_if(&sheet, &c, &track, &strategy, &opts, 100, 2010)
+                .map_err(anyhow::Error::msg)?;
+            ranked.push((label, w));
+        }
+        ranked.sort_by(|a, b| b.1.gain.value.total_cmp(&a.1.gain.value));
+        let mut t = String::from("  design change                                                        km/L    gain [95 %]\n");
+        for (label, w) in &ranked {
+            t.push_str(&format!(
+                "  {:<68} {:>5.0}  {:+.1} % [{:+.1}, {:+.1}]\n",
+                label,
+                w.km_per_l,
+                w.gain.value * 100.0,
+                w.gain.ci95[0] * 100.0,
+                w.gain.ci95[1] * 100.0
+            ));
+        }
+        eprintln!("report [..] design what-ifs");
+        readme.push_str(&format!(
+            "\n## Design changes of the report's section E, ranked (band 26–36, paired draws of the measured intervals)\n\n```text\n{t}```\n"
+        ));
+    }
     // The bundled run log, diagnosed against the sheet on disk.
     let common = Common {
         data: data.to_path_buf(),
@@ -1800,6 +1981,14 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Simulate { race, log, plots } => run_simulate(&common, race, log, plots),
         Command::Calibrate { track } => run_calibrate(&common, track),
+        Command::Uncertainty { race, draws, seed } => run_uncertainty(&common, race, *draws, *seed),
+        Command::Whatif {
+            race,
+            set,
+            extension,
+            draws,
+            seed,
+        } => run_whatif(&common, race, set, extension, *draws, *seed),
         Command::Optimize {
             method,
             track,

@@ -155,6 +155,33 @@ pub enum Command {
         #[arg(long, default_value_t = 0.5)]
         step_kmh: f64,
     },
+    /// Propagate the sheet's intervals through the simulator (Monte Carlo): km/L with its interval.
+    Uncertainty {
+        #[command(flatten)]
+        race: RaceArgs,
+        /// Monte Carlo draws.
+        #[arg(long, default_value_t = 1000)]
+        draws: usize,
+        /// Seed of the draws.
+        #[arg(long, default_value_t = 2010)]
+        seed: u64,
+    },
+    /// The km/L change of a design change against the current sheet, with its interval.
+    Whatif {
+        #[command(flatten)]
+        race: RaceArgs,
+        /// KEY=VALUE: a sheet value to change (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// An extension to add, as JSON (e.g. '{"effect": "constant-drag", "value": 0.5}').
+        #[arg(long)]
+        extension: Vec<String>,
+        /// Paired Monte Carlo draws.
+        #[arg(long, default_value_t = 200)]
+        draws: usize,
+        #[arg(long, default_value_t = 2010)]
+        seed: u64,
+    },
     /// Fit the engine's one calibrated constant to the report's strategy-0 table.
     Calibrate {
         /// Track.

@@ -17,4 +17,5 @@ pub mod report;
 pub mod rig;
 pub mod sheet;
 pub mod sim;
+pub mod uncertainty;
 pub mod units;

@@ -791,3 +791,34 @@ fn optimize_dp_returns_a_valid_burn_map_at_least_the_grid() {
     assert!(b["gain_over_best_grid"].as_f64().unwrap() >= 0.0);
     assert!(out["recommendation"]["label"].is_string());
 }
+
+#[test]
+fn uncertainty_and_whatif_print_their_fields() {
+    let sb = Sandbox::new();
+    let u = sb.json(&["uncertainty", "--draws", "20", "--dry-run"]);
+    assert_eq!(u["draws"], 20);
+    assert!(u["km_per_l"]["value"].is_number() && u["km_per_l"]["ci95"].is_array());
+    assert!(u["mean_speed_kmh"]["ci95"].is_array());
+    assert!(u["shares"].is_array());
+    let w = sb.json(&[
+        "whatif",
+        "--set",
+        "transmission_efficiency=0.98",
+        "--draws",
+        "10",
+        "--dry-run",
+    ]);
+    assert!(w["km_per_l"].as_f64().unwrap() > w["km_per_l_base"].as_f64().unwrap());
+    assert!(w["gain"]["value"].as_f64().unwrap() > 0.1);
+    assert!(w["gain"]["ci95"].is_array());
+    fails_with(
+        &sb,
+        &["whatif", "--set", "no_such_key=1"],
+        &["no key `no_such_key`"],
+    );
+    fails_with(
+        &sb,
+        &["whatif", "--set", "transmission_efficiency"],
+        &["KEY=VALUE"],
+    );
+}

@@ -923,3 +923,52 @@ pub fn dp_speed(
         .map_err(&e)?;
     root.present().map_err(&e)
 }
+
+/// Tornado chart: each parameter's share of the km/L variance.
+pub fn tornado(shares: &[crate::uncertainty::Share], path: &Path) -> PlotResult {
+    let e = err(path);
+    let shown: Vec<&crate::uncertainty::Share> =
+        shares.iter().filter(|s| s.share > 0.001).take(15).collect();
+    let n = shown.len().max(1);
+    let root = SVGBackend::new(path, (900, 120 + 30 * n as u32)).into_drawing_area();
+    root.fill(&WHITE).map_err(&e)?;
+    let top = shown.iter().map(|s| s.share).fold(0.0, f64::max).max(1e-9) * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Share of the km/L variance per parameter",
+            ("sans-serif", 18),
+        )
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(220)
+        .build_cartesian_2d(0f64..top * 100.0, -0.5f64..(n as f64 - 0.5))
+        .map_err(&e)?;
+    chart
+        .configure_mesh()
+        .disable_y_mesh()
+        .y_labels(n)
+        .y_label_formatter(&|v| {
+            let k = v.round();
+            if (v - k).abs() < 0.05 && k >= 0.0 {
+                shown
+                    .get(n - 1 - k as usize)
+                    .map(|s| s.key.clone())
+                    .unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .x_desc("% of the variance")
+        .draw()
+        .map_err(&e)?;
+    chart
+        .draw_series(shown.iter().enumerate().map(|(i, s)| {
+            let y = (n - 1 - i) as f64;
+            Rectangle::new(
+                [(0.0, y - 0.35), (s.share * 100.0, y + 0.35)],
+                PALETTE[0].filled(),
+            )
+        }))
+        .map_err(&e)?;
+    root.present().map_err(&e)
+}

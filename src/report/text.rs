@@ -776,3 +776,45 @@ pub fn burn_map(
     }
     s
 }
+
+pub fn uncertainty(
+    r: &crate::uncertainty::UncertaintyResult,
+    strategy: &crate::sim::race::Strategy,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Uncertainty ({}, {} draws in {:.1} s): km/L {:.0} [{:.0}, {:.0}], mean speed {:.2} [{:.2}, {:.2}] km/h; {:.0} % of the draws valid",
+        strategy_label(strategy),
+        r.draws,
+        r.seconds,
+        r.km_per_l.value,
+        r.km_per_l.ci95[0],
+        r.km_per_l.ci95[1],
+        r.mean_speed_kmh.value,
+        r.mean_speed_kmh.ci95[0],
+        r.mean_speed_kmh.ci95[1],
+        r.valid_fraction * 100.0
+    );
+    let _ = writeln!(s, "  shares of the km/L variance (first order; their sum is {:.2} × the Monte Carlo variance):", r.linear_over_mc);
+    for sh in r.shares.iter().filter(|x| x.share > 0.001) {
+        let _ = writeln!(
+            s,
+            "    {:<32} {:>6.1} %   ({:+.1} km/L per σ, {})",
+            sh.key,
+            sh.share * 100.0,
+            sh.sensitivity,
+            sh.origin
+        );
+    }
+    let _ = writeln!(s, "  which measurement to improve (the km/L interval narrows by, if that source's intervals were halved):");
+    for i in r.improve.iter().filter(|x| x.interval_reduction > 0.0005) {
+        let _ = writeln!(
+            s,
+            "    {:<20} {:>5.1} %",
+            i.rig,
+            i.interval_reduction * 100.0
+        );
+    }
+    s
+}

@@ -1,0 +1,370 @@
+//! The sheet's intervals through the simulator, and design what-ifs.
+//!
+//! Each parameter with a 95 % interval is drawn from a **normal distribution**
+//! with σ its stored standard uncertainty (or the interval's half-width over
+//! 1.96), truncated at zero for quantities that must be positive; parameters a
+//! fit reduced together are drawn correlated where the sheet stores their
+//! correlation (`correlation: {other_key: ρ}` beside the value). Every draw is
+//! a full race. Shares of the km/L variance: the draws' km/L regressed on the
+//! standardized draws (km/L ≈ β₀ + Σβᵢ·zᵢ), share_i = βᵢ²/Σβ², and Σβ² is
+//! compared with the Monte Carlo variance (their ratio is the linear part);
+//! a parameter whose ±σ leaves the race unchanged (it does not enter the
+//! model) has share exactly zero.
+
+use crate::sheet::Sheet;
+use crate::sim::race::{RaceOptions, Strategy};
+use crate::sim::track::Track;
+use rand::rngs::StdRng;
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// A parameter with an uncertainty.
+#[derive(Debug, Clone, Serialize)]
+pub struct Uncertain {
+    pub key: String,
+    pub value: f64,
+    pub sigma: f64,
+    /// The rig that measured it, or the source kind.
+    pub origin: String,
+}
+
+pub fn uncertain_parameters(sheet: &Sheet) -> Vec<Uncertain> {
+    sheet
+        .parameters
+        .iter()
+        .filter_map(|(k, p)| {
+            let sigma = p
+                .extra
+                .get("std_uncertainty")
+                .and_then(|v| v.as_f64())
+                .or_else(|| p.ci95.map(|[lo, hi]| (hi - lo) / (2.0 * 1.96)))?;
+            (sigma > 0.0 && sigma.is_finite()).then(|| Uncertain {
+                key: k.clone(),
+                value: p.value,
+                sigma,
+                origin: p
+                    .source
+                    .rig
+                    .clone()
+                    .unwrap_or_else(|| format!("{:?}", p.source.kind).to_lowercase()),
+            })
+        })
+        .collect()
+}
+
+/// Correlations stored in the sheet between uncertain parameters: (i, j, ρ).
+fn correlations(sheet: &Sheet, params: &[Uncertain]) -> Vec<(usize, usize, f64)> {
+    let mut out = Vec::new();
+    for (i, u) in params.iter().enumerate() {
+        if let Some(map) = sheet
+            .get(&u.key)
+            .and_then(|p| p.extra.get("correlation"))
+            .and_then(|v| v.as_object())
+        {
+            for (other, rho) in map {
+                if let (Some(j), Some(r)) =
+                    (params.iter().position(|p| &p.key == other), rho.as_f64())
+                {
+                    if j > i && r.abs() < 1.0 {
+                        out.push((i, j, r));
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// `n` draws of standard-normal vectors with the stored correlations applied.
+fn draws(n: usize, params: &[Uncertain], corr: &[(usize, usize, f64)], seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = StdRng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let mut z: Vec<f64> = params
+                .iter()
+                .map(|_| StandardNormal.sample(&mut rng))
+                .collect();
+            for &(i, j, r) in corr {
+                z[j] = r * z[i] + (1.0 - r * r).sqrt() * z[j];
+            }
+            z
+        })
+        .collect()
+}
+
+/// A sheet with the draw applied (values truncated at zero where the
+/// nominal value is positive).
+fn drawn_sheet(base: &Sheet, params: &[Uncertain], z: &[f64]) -> Sheet {
+    let mut s = base.clone();
+    for (u, zi) in params.iter().zip(z) {
+        if let Some(p) = s.parameters.get_mut(&u.key) {
+            let v = u.value + u.sigma * zi;
+            p.value = if u.value > 0.0 {
+                v.max(u.value * 1e-3)
+            } else {
+                v
+            };
+        }
+    }
+    s
+}
+
+fn km_per_l(
+    sheet: &Sheet,
+    track: &Track,
+    strategy: &Strategy,
+    opts: &RaceOptions,
+) -> Option<(f64, f64)> {
+    let car = crate::sim::car_from_sheet(sheet, "draw").ok()?;
+    let r = car.race(track, strategy, opts);
+    (r.km_per_l.is_finite() && r.km_per_l > 0.0).then_some((r.km_per_l, r.mean_speed_kmh))
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let x = q * (sorted.len() - 1) as f64;
+    let (i, f) = (x.floor() as usize, x.fract());
+    if i + 1 < sorted.len() {
+        sorted[i] + f * (sorted[i + 1] - sorted[i])
+    } else {
+        sorted[i]
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Interval {
+    pub value: f64,
+    pub ci95: [f64; 2],
+}
+
+fn summarize(mut v: Vec<f64>, nominal: f64) -> Interval {
+    v.sort_by(f64::total_cmp);
+    Interval {
+        value: nominal,
+        ci95: [percentile(&v, 0.025), percentile(&v, 0.975)],
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Share {
+    pub key: String,
+    pub origin: String,
+    /// Share of the (first-order) km/L variance.
+    pub share: f64,
+    /// km/L change for +1σ.
+    pub sensitivity: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Improve {
+    pub rig: String,
+    /// Relative narrowing of the km/L 95 % interval if this rig's intervals were halved.
+    pub interval_reduction: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct UncertaintyResult {
+    pub draws: usize,
+    pub distribution: &'static str,
+    pub km_per_l: Interval,
+    pub mean_speed_kmh: Interval,
+    pub valid_fraction: f64,
+    pub shares: Vec<Share>,
+    /// Σ first-order variances over the Monte Carlo variance (≈ 1 when linear).
+    pub linear_over_mc: f64,
+    pub improve: Vec<Improve>,
+    pub seconds: f64,
+}
+
+pub fn propagate(
+    sheet: &Sheet,
+    track: &Track,
+    strategy: &Strategy,
+    opts: &RaceOptions,
+    n: usize,
+    seed: u64,
+    progress: &(dyn Fn() + Sync),
+) -> Result<UncertaintyResult, String> {
+    let t0 = std::time::Instant::now();
+    let params = uncertain_parameters(sheet);
+    let corr = correlations(sheet, &params);
+    let (k0, v0) =
+        km_per_l(sheet, track, strategy, opts).ok_or("the nominal car cannot be simulated")?;
+    let zs = draws(n, &params, &corr, seed);
+    let results: Vec<Option<(f64, f64, bool)>> = zs
+        .par_iter()
+        .map(|z| {
+            let s = drawn_sheet(sheet, &params, z);
+            let car = crate::sim::car_from_sheet(&s, "draw").ok();
+            let r = car.map(|c| c.race(track, strategy, opts));
+            progress();
+            r.map(|r| (r.km_per_l, r.mean_speed_kmh, r.valid))
+        })
+        .collect();
+    // (km/L, mean speed, valid) of each finished draw, and its standardized draw.
+    type Run = (f64, f64, bool);
+    let (ok, z_ok): (Vec<Run>, Vec<&Vec<f64>>) = results
+        .into_iter()
+        .zip(&zs)
+        .filter_map(|(r, z)| r.filter(|r| r.0.is_finite()).map(|r| (r, z)))
+        .unzip();
+    let ks: Vec<f64> = ok.iter().map(|r| r.0).collect();
+    let vs: Vec<f64> = ok.iter().map(|r| r.1).collect();
+    let valid_fraction = ok.iter().filter(|r| r.2).count() as f64 / ok.len().max(1) as f64;
+    let var_mc = if ks.len() > 1 {
+        crate::fit::std_dev(&ks).powi(2)
+    } else {
+        0.0
+    };
+    // First-order sensitivities by central differences at ±σ.
+    let sens: Vec<f64> = params
+        .par_iter()
+        .map(|u| {
+            let at = |d: f64| {
+                let mut s = sheet.clone();
+                if let Some(p) = s.parameters.get_mut(&u.key) {
+                    p.value = u.value + d;
+                }
+                km_per_l(&s, track, strategy, opts)
+                    .map(|r| r.0)
+                    .unwrap_or(k0)
+            };
+            (at(u.sigma) - at(-u.sigma)) / 2.0
+        })
+        .collect();
+    // Regression of km/L on the standardized draws: β in km/L per σ.
+    let np = params.len();
+    let beta: Vec<f64> = if np > 0 && ks.len() > np + 2 {
+        let x =
+            nalgebra::DMatrix::from_fn(
+                ks.len(),
+                np + 1,
+                |r, c| if c == 0 { 1.0 } else { z_ok[r][c - 1] },
+            );
+        let y = nalgebra::DVector::from_vec(ks.clone());
+        match crate::fit::linear_least_squares("uncertainty shares", &x, &y) {
+            Ok(f) => (0..np).map(|i| f.params[i + 1]).collect(),
+            Err(_) => sens.clone(),
+        }
+    } else {
+        sens.clone()
+    };
+    let beta: Vec<f64> = beta
+        .iter()
+        .zip(&sens)
+        .map(|(b, d)| if *d == 0.0 { 0.0 } else { *b })
+        .collect();
+    let total: f64 = beta.iter().map(|b| b * b).sum();
+    let mut shares: Vec<Share> = params
+        .iter()
+        .zip(&beta)
+        .zip(&sens)
+        .map(|((u, b), d)| Share {
+            key: u.key.clone(),
+            origin: u.origin.clone(),
+            share: if total > 0.0 { b * b / total } else { 0.0 },
+            sensitivity: *d,
+        })
+        .collect();
+    shares.sort_by(|a, b| b.share.total_cmp(&a.share));
+    let mut rigs: Vec<String> = params.iter().map(|u| u.origin.clone()).collect();
+    rigs.sort();
+    rigs.dedup();
+    let mut improve: Vec<Improve> = rigs
+        .into_iter()
+        .map(|rig| {
+            let own: f64 = params
+                .iter()
+                .zip(&beta)
+                .filter(|(u, _)| u.origin == rig)
+                .map(|(_, d)| d * d)
+                .sum();
+            let after = (total - 0.75 * own).max(0.0);
+            Improve {
+                rig,
+                interval_reduction: if total > 0.0 {
+                    1.0 - (after / total).sqrt()
+                } else {
+                    0.0
+                },
+            }
+        })
+        .collect();
+    improve.sort_by(|a, b| b.interval_reduction.total_cmp(&a.interval_reduction));
+    Ok(UncertaintyResult {
+        draws: ks.len(),
+        distribution: "normal with σ = the stored standard uncertainty (or ci95 half-width / 1.96), truncated at zero; stored correlations applied",
+        km_per_l: summarize(ks, k0),
+        mean_speed_kmh: summarize(vs, v0),
+        valid_fraction,
+        shares,
+        linear_over_mc: if var_mc > 0.0 { total / var_mc } else { f64::NAN },
+        improve,
+        seconds: t0.elapsed().as_secs_f64(),
+    })
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct WhatIf {
+    pub km_per_l_base: f64,
+    pub km_per_l: f64,
+    pub mean_speed_kmh_base: f64,
+    pub mean_speed_kmh: f64,
+    /// Fractional km/L change, with its interval over paired draws.
+    pub gain: Interval,
+    pub draws: usize,
+}
+
+/// km/L change of `changed` against `base`, both under the same draws of the base's uncertainties.
+pub fn what_if(
+    base: &Sheet,
+    changed: &Sheet,
+    track: &Track,
+    strategy: &Strategy,
+    opts: &RaceOptions,
+    n: usize,
+    seed: u64,
+) -> Result<WhatIf, String> {
+    let params = uncertain_parameters(base);
+    let corr = correlations(base, &params);
+    let (kb, vb) =
+        km_per_l(base, track, strategy, opts).ok_or("the current car cannot be simulated")?;
+    let (kc, vc) =
+        km_per_l(changed, track, strategy, opts).ok_or("the changed car cannot be simulated")?;
+    let zs = draws(n, &params, &corr, seed);
+    // The changed keys keep their new value in every draw.
+    let fixed: Vec<&str> = changed
+        .parameters
+        .iter()
+        .filter(|(k, p)| base.get(k).map(|b| b.value != p.value).unwrap_or(true))
+        .map(|(k, _)| k.as_str())
+        .collect();
+    let gains: Vec<f64> = zs
+        .par_iter()
+        .filter_map(|z| {
+            let b = drawn_sheet(base, &params, z);
+            let mut c = drawn_sheet(changed, &params, z);
+            for k in &fixed {
+                if let (Some(p), Some(v)) = (c.parameters.get_mut(*k), changed.get(k)) {
+                    p.value = v.value;
+                }
+            }
+            let kb = km_per_l(&b, track, strategy, opts)?.0;
+            let kc = km_per_l(&c, track, strategy, opts)?.0;
+            Some(kc / kb - 1.0)
+        })
+        .collect();
+    let n_ok = gains.len();
+    Ok(WhatIf {
+        km_per_l_base: kb,
+        km_per_l: kc,
+        mean_speed_kmh_base: vb,
+        mean_speed_kmh: vc,
+        gain: summarize(gains, kc / kb - 1.0),
+        draws: n_ok,
+    })
+}

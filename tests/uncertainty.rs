@@ -1,0 +1,126 @@
+//! Uncertainty and what-ifs: collapse without intervals, zero share for what
+//! the model does not use, the variance accounted for, the paper covers.
+
+use std::path::Path;
+use vera_rig::sheet::Sheet;
+use vera_rig::sim::race::{RaceOptions, Strategy};
+use vera_rig::uncertainty::{propagate, what_if};
+
+fn root(p: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn seed_sheet() -> Sheet {
+    Sheet::read(&root("data/vera-data.json")).unwrap()
+}
+
+/// The seed sheet with intervals on a few values, and one key the model does not use.
+fn sheet_with_intervals() -> Sheet {
+    let mut s = seed_sheet();
+    for (k, rel) in [
+        ("rolling_resistance", 0.03),
+        ("drag_coefficient", 0.03),
+        ("mass_total", 0.003),
+        ("pendulum_rod_mass", 0.05),
+    ] {
+        let p = s.parameters.get_mut(k).unwrap();
+        let h = p.value * rel * 1.96;
+        p.ci95 = Some([p.value - h, p.value + h]);
+    }
+    s
+}
+
+const BAND: Strategy = Strategy::Band {
+    on_kmh: 26.0,
+    off_kmh: 36.0,
+};
+
+fn track() -> vera_rig::sim::track::Track {
+    vera_rig::io::read_track(&root("data/tracks/lausitz.csv")).unwrap()
+}
+
+#[test]
+fn without_intervals_the_interval_collapses_to_the_point() {
+    let r = propagate(
+        &seed_sheet(),
+        &track(),
+        &BAND,
+        &RaceOptions::default(),
+        20,
+        1,
+        &|| {},
+    )
+    .unwrap();
+    assert_eq!(r.km_per_l.ci95[0], r.km_per_l.value);
+    assert_eq!(r.km_per_l.ci95[1], r.km_per_l.value);
+    assert!(r.shares.is_empty());
+}
+
+#[test]
+fn shares_zero_for_unused_keys_and_the_variance_is_accounted_for() {
+    let r = propagate(
+        &sheet_with_intervals(),
+        &track(),
+        &BAND,
+        &RaceOptions::default(),
+        400,
+        7,
+        &|| {},
+    )
+    .unwrap();
+    let unused = r
+        .shares
+        .iter()
+        .find(|s| s.key == "pendulum_rod_mass")
+        .unwrap();
+    assert_eq!(unused.share, 0.0, "a key the simulator does not read");
+    let sum: f64 = r.shares.iter().map(|s| s.share).sum();
+    assert!((sum - 1.0).abs() < 1e-9);
+    // The first-order variance explains most of the Monte Carlo variance and
+    // does not exceed it beyond Monte Carlo error (400 draws: ±21 % at 3 SE);
+    // the rest is the race's discreteness (one burn more or less).
+    assert!(
+        r.linear_over_mc > 0.5 && r.linear_over_mc < 1.21,
+        "{}",
+        r.linear_over_mc
+    );
+    let [lo, hi] = r.km_per_l.ci95;
+    assert!(lo < r.km_per_l.value && r.km_per_l.value < hi);
+}
+
+#[test]
+fn paper_covers_what_if_matches_the_design_study() {
+    let base = sheet_with_intervals();
+    let mut covered = base.clone();
+    covered
+        .parameters
+        .get_mut("wheel_aero_coefficient")
+        .unwrap()
+        .value *= 1.0 - 0.6147;
+    let s = Strategy::Band {
+        on_kmh: 25.0,
+        off_kmh: 38.0,
+    };
+    let w = what_if(
+        &base,
+        &covered,
+        &track(),
+        &s,
+        &RaceOptions::default(),
+        60,
+        3,
+    )
+    .unwrap();
+    // The simulator's design study (tests/simulator.rs) gives about +4 %.
+    assert!((w.gain.value - 0.041).abs() < 0.015, "{}", w.gain.value);
+    // Both runs under the same draws: the gain's interval is sharper than the
+    // difference of two independent km/L intervals would be.
+    let u = propagate(&base, &track(), &s, &RaceOptions::default(), 60, 3, &|| {}).unwrap();
+    let rel = (u.km_per_l.ci95[1] - u.km_per_l.ci95[0]) / u.km_per_l.value;
+    assert!(
+        w.gain.ci95[1] - w.gain.ci95[0] < rel * 2f64.sqrt(),
+        "{:?} vs {rel}",
+        w.gain.ci95
+    );
+    assert!(w.gain.ci95[0] <= w.gain.value && w.gain.value <= w.gain.ci95[1]);
+}
