@@ -727,6 +727,16 @@ pub fn run_spindown(
                 Source::measured("spindown", &input, method2_name, n),
             ),
         );
+        // B and C come from one fit: store their correlation for the uncertainty draws.
+        let rho = ext.covariance[(0, 1)] / (ext.std_err(0) * ext.std_err(1));
+        if rho.is_finite() {
+            if let Some(p) = up.get_mut("bearing_moment") {
+                p.extra.insert(
+                    "correlation".into(),
+                    json!({ "wheel_aero_coefficient": rho }),
+                );
+            }
+        }
     }
     let json = json!({
         "command": "spindown",

@@ -67,8 +67,9 @@ fn correlations(sheet: &Sheet, params: &[Uncertain]) -> Vec<(usize, usize, f64)>
                 if let (Some(j), Some(r)) =
                     (params.iter().position(|p| &p.key == other), rho.as_f64())
                 {
-                    if j > i && r.abs() < 1.0 {
-                        out.push((i, j, r));
+                    if j != i && r.abs() < 1.0 {
+                        // Applied in draw order: the later one is made to follow the earlier.
+                        out.push((i.min(j), i.max(j), r));
                     }
                 }
             }

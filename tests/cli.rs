@@ -453,6 +453,11 @@ fn spindown_free_then_with_owc_by_both_methods() {
     assert!(out["diagnosis"]["effects"].is_array());
     let mid = sb.sheet_json();
     assert_only_own_keys_changed(&before, &mid, &["wheel_aero_coefficient", "bearing_moment"]);
+    // B and C come from one fit: their correlation is stored for the uncertainty draws.
+    let rho = mid["parameters"]["bearing_moment"]["correlation"]["wheel_aero_coefficient"]
+        .as_f64()
+        .unwrap();
+    assert!(rho < -0.5 && rho > -1.0, "{rho}");
 
     let out = sb.json(&["spindown", "--with-owc"]);
     assert_param(&out, "owc_moment", 0.00342, 0.1);
