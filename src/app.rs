@@ -517,23 +517,16 @@ pub fn run_inertia(file: &Path, rig_path: &Path) -> Result<Outcome> {
 /// A sheet value as an estimate: its stored standard uncertainty and dof, or
 /// the interval's half-width over 1.96, or no uncertainty when it has none.
 pub fn sheet_estimate(sheet: &Sheet, key: &str) -> Option<Estimate> {
-    let p = sheet.get(key)?;
-    let std_err = p
-        .extra
-        .get("std_uncertainty")
-        .and_then(Value::as_f64)
-        .or_else(|| p.ci95.map(|[lo, hi]| (hi - lo) / (2.0 * 1.96)))
-        .unwrap_or(0.0);
-    let dof = p
-        .extra
-        .get("dof")
-        .and_then(Value::as_f64)
-        .unwrap_or(f64::INFINITY);
-    Some(Estimate {
+    sheet.get(key).map(estimate_of)
+}
+
+/// A parameter as an estimate (no uncertainty where none is known).
+fn estimate_of(p: &Parameter) -> Estimate {
+    Estimate {
         value: p.value,
-        std_err,
-        dof,
-    })
+        std_err: p.standard_uncertainty().unwrap_or(0.0),
+        dof: p.dof(),
+    }
 }
 
 /// Combine an estimate with a relative type-B uncertainty (e.g. from the inertia).
@@ -1593,22 +1586,9 @@ pub fn run_sheet(data: &Path) -> Result<Outcome> {
 
 fn free_from_updates(up: &IndexMap<String, Parameter>, from: &str) -> Result<FreeWheel> {
     let est = |k: &str| -> Result<Estimate> {
-        let p = up
-            .get(k)
-            .with_context(|| format!("{from}: the free-wheel reduction gave no {k}"))?;
-        Ok(Estimate {
-            value: p.value,
-            std_err: p
-                .extra
-                .get("std_uncertainty")
-                .and_then(Value::as_f64)
-                .unwrap_or(0.0),
-            dof: p
-                .extra
-                .get("dof")
-                .and_then(Value::as_f64)
-                .unwrap_or(f64::INFINITY),
-        })
+        up.get(k)
+            .map(estimate_of)
+            .with_context(|| format!("{from}: the free-wheel reduction gave no {k}"))
     };
     Ok(FreeWheel {
         bearing: est("bearing_moment")?,

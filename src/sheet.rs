@@ -110,6 +110,25 @@ pub struct Parameter {
     pub extra: Map<String, Value>,
 }
 
+impl Parameter {
+    /// Standard uncertainty: the stored `std_uncertainty`, else the interval's
+    /// half-width over 1.96; `None` when neither is known.
+    pub fn standard_uncertainty(&self) -> Option<f64> {
+        self.extra
+            .get("std_uncertainty")
+            .and_then(Value::as_f64)
+            .or_else(|| self.ci95.map(|[lo, hi]| (hi - lo) / (2.0 * 1.96)))
+    }
+
+    /// Degrees of freedom of that uncertainty (∞ when none is stored).
+    pub fn dof(&self) -> f64 {
+        self.extra
+            .get("dof")
+            .and_then(Value::as_f64)
+            .unwrap_or(f64::INFINITY)
+    }
+}
+
 /// The whole sheet.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sheet {

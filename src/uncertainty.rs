@@ -35,11 +35,7 @@ pub fn uncertain_parameters(sheet: &Sheet) -> Vec<Uncertain> {
         .parameters
         .iter()
         .filter_map(|(k, p)| {
-            let sigma = p
-                .extra
-                .get("std_uncertainty")
-                .and_then(|v| v.as_f64())
-                .or_else(|| p.ci95.map(|[lo, hi]| (hi - lo) / (2.0 * 1.96)))?;
+            let sigma = p.standard_uncertainty()?;
             (sigma > 0.0 && sigma.is_finite()).then(|| Uncertain {
                 key: k.clone(),
                 value: p.value,

@@ -4,11 +4,3 @@
 pub const KMH_PER_MPS: f64 = 3.6;
 /// Standard gravity used by the Vera report throughout, m/s².
 pub const G_MPS2: f64 = 9.81;
-
-pub fn deg_to_rad(deg: f64) -> f64 {
-    deg.to_radians()
-}
-
-pub fn rad_to_deg(rad: f64) -> f64 {
-    rad.to_degrees()
-}

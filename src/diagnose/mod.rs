@@ -43,6 +43,15 @@ pub struct Candidate {
     pub scale: f64,
 }
 
+/// The value of `effect` among the active effects (0 when it is not active).
+pub fn effect_value(effects: &[(Effect, f64)], effect: Effect) -> f64 {
+    effects
+        .iter()
+        .filter(|(e, _)| *e == effect)
+        .map(|(_, v)| *v)
+        .sum()
+}
+
 /// A family of trace models: baseline plus candidate extensions.
 pub trait TraceModel: Sync {
     fn baseline_terms(&self) -> Vec<String>;

@@ -174,11 +174,7 @@ impl TraceModel for PendulumTraces {
         nuisance: &[f64],
     ) -> Vec<f64> {
         let r = &self.runs[run];
-        let f1 = effects
-            .iter()
-            .filter(|(e, _)| *e == Effect::SpeedLinear)
-            .map(|(_, v)| *v)
-            .sum();
+        let f1 = crate::diagnose::effect_value(effects, Effect::SpeedLinear);
         let m = self.model(baseline[1].max(1e-6));
         let th = simulate(&m, baseline[0], f1, nuisance[0], nuisance[1], &r.t_s);
         r.theta_rad.iter().zip(th).map(|(a, b)| a - b).collect()
@@ -263,11 +259,7 @@ impl TraceModel for PendulumCounts {
         _nuisance: &[f64],
     ) -> Vec<f64> {
         let t = &self.tests[run];
-        let f1 = effects
-            .iter()
-            .filter(|(e, _)| *e == Effect::SpeedLinear)
-            .map(|(_, v)| *v)
-            .sum();
+        let f1 = crate::diagnose::effect_value(effects, Effect::SpeedLinear);
         let omega = 2.0 * PI * t.periods / t.time_s;
         vec![
             t.periods

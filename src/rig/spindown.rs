@@ -87,11 +87,7 @@ impl TraceModel for SpinData {
         nuisance: &[f64],
     ) -> Vec<f64> {
         let r = &self.runs[run];
-        let linear = effects
-            .iter()
-            .filter(|(e, _)| *e == Effect::SpeedLinear)
-            .map(|(_, v)| *v)
-            .sum::<f64>();
+        let linear = crate::diagnose::effect_value(effects, Effect::SpeedLinear);
         let model = integrate(
             &r.t_s,
             nuisance[0],
