@@ -1189,30 +1189,9 @@ pub fn run_diagnose(
     let log = measurements::parse_run_log(&table)?;
     let d = dr::diagnose_run(&car, &track, &log, &input)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
-    let segs = dr::segments(&car, &track, &log, &d.alignment);
-    let n_bins = segs[0].bins.len();
-    // Free replays: the sheet's model, the extended one, and the extended one refitted without each lap.
-    let before = dr::replay(&car, &track, &log, &d.alignment);
-    let mut ext_car = car.clone();
-    ext_car.vehicle.ext = dr::extensions_of(&d.extended, &car, n_bins);
-    let after = dr::replay(&ext_car, &track, &log, &d.alignment);
-    let mut held_se = (0.0, 0.0, 0usize);
-    for lap in 0..d.alignment.laps {
-        let Some(f) = dr::fit_without_lap(&d, &segs, &car, lap) else {
-            continue;
-        };
-        let mut c = car.clone();
-        c.vehicle.ext = dr::extensions_of(&f, &car, n_bins);
-        let r = dr::replay(&c, &track, &log, &d.alignment);
-        for i in 0..log.t_s.len() {
-            if d.alignment.lap_of[i] == lap {
-                held_se.0 += (before.speed_kmh[i] - log.speed_mps[i] * 3.6).powi(2);
-                held_se.1 += (r.speed_kmh[i] - log.speed_mps[i] * 3.6).powi(2);
-                held_se.2 += 1;
-            }
-        }
-    }
-    let held = |x: f64| (x / held_se.2.max(1) as f64).sqrt();
+    // Free replays with the fitted switch times: the sheet's model and the extended one.
+    let before = dr::replay(&car, &track, &log, &d.alignment, Some(&d.switch_times));
+    let after = dr::replay(&d.extended_car, &track, &log, &d.alignment, Some(&d.switch_times));
     let n = log.t_s.len();
     let measured = log.fuel_ml.as_ref().map(|f| {
         let fuel_l = (f[n - 1] - f[0]) / 1000.0;
@@ -1221,7 +1200,7 @@ pub fn run_diagnose(
             (d.alignment.x[n - 1] - d.alignment.x[0]) / 1000.0 / fuel_l,
         )
     });
-    let mut warnings = Vec::new();
+    let mut warnings = d.warnings.clone();
     if log.spikes_excluded > 0 {
         warnings.push(format!(
             "{} rows left out as GPS speed spikes (> {} m/s² between samples)",
@@ -1231,24 +1210,47 @@ pub fn run_diagnose(
     }
     if !log.gaps.is_empty() {
         warnings.push(format!(
-            "{} time gaps over {} s: no segment spans them",
+            "{} time gaps over {} s: no arc spans them",
             log.gaps.len(),
             measurements::MAX_LOG_GAP_S
         ));
     }
+    // The race under the band the log was driven with, plain and extended.
+    let band = dr::inferred_band(&log, &d.switch_times);
+    let race = band.and_then(|(on, off)| {
+        let strategy = crate::sim::race::Strategy::Band {
+            on_kmh: on,
+            off_kmh: off,
+        };
+        strategy.validate().ok()?;
+        let laps = d.alignment.laps.max(1) as u32;
+        let opts = crate::sim::race::RaceOptions {
+            laps,
+            ..Default::default()
+        };
+        let b = car.race(&track, &strategy, &opts);
+        let a = d.extended_car.race(&track, &strategy, &opts);
+        Some(json!({"band_kmh": [on, off], "laps": laps,
+                    "km_per_l": {"before": b.km_per_l, "after": a.km_per_l},
+                    "note": "simulate with the band inferred from the log (median logged speed at the fitted starts and stops)"}))
+    });
     let details = json!({
+        "method": "multiple shooting: every logged sample, arcs of about 20 s from fitted start speeds, switch times fitted inside their logged second",
         "alignment": d.alignment,
-        "segments": d.segments,
+        "arcs": d.arcs,
+        "samples": d.samples,
         "mean_speed_kmh": d.mean_speed_mps * 3.6,
+        "residual_rmse_kmh": d.residual_rmse_kmh,
         "warnings": warnings,
+        "cannot_show": d.cannot_show,
         "replay": {
-            "speed_rmse_kmh": {"before": before.speed_rmse_kmh, "after": after.speed_rmse_kmh,
-                               "heldout_before": held(held_se.0), "heldout_after": held(held_se.1)},
+            "speed_rmse_kmh": {"before": before.speed_rmse_kmh, "after": after.speed_rmse_kmh},
             "per_lap_rmse_kmh": {"before": before.per_lap_rmse_kmh, "after": after.per_lap_rmse_kmh},
             "km_per_l": {"before": before.km_per_l, "after": after.km_per_l, "measured": measured.map(|m| m.1)},
             "fuel_l": {"before": before.fuel_l, "after": after.fuel_l, "measured": measured.map(|m| m.0)},
         },
-        "residual_force_by_position_n": d.residual_by_position,
+        "race": race,
+        "residual_speed_by_position_kmh": d.residual_by_position,
         "trials": d.trials,
         "extensions": d.extensions,
     });

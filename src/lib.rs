@@ -17,5 +17,6 @@ pub mod report;
 pub mod rig;
 pub mod sheet;
 pub mod sim;
+pub mod synthetic;
 pub mod uncertainty;
 pub mod units;

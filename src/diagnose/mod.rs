@@ -23,12 +23,13 @@
 //! not a verdict.
 
 pub mod run;
+pub mod shooting;
 
 use crate::diagnosis::{Diagnosis, Effect, FitSummary, FoundEffect, Heldout, Undecidable};
 use crate::fit::{aicc, nonlinear_least_squares_scaled, t_quantile, FitError, LEVEL};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
-use statrs::distribution::{ContinuousCDF, FisherSnedecor, Normal};
+use statrs::distribution::{ContinuousCDF, Normal};
 
 /// Significance level of the nested F-test.
 pub const F_TEST_ALPHA: f64 = 0.001;
@@ -327,14 +328,8 @@ pub fn residual_tests(residuals: &[Vec<f64>], speeds: &[Vec<f64>], n_bins: usize
 
 /// p-value of the nested F-test of `small` against `big` (one or more extra parameters).
 pub fn nested_f_p(small: &ModelFit, big: &ModelFit) -> f64 {
-    let q = big.n_params().saturating_sub(small.n_params()).max(1) as f64;
-    let d2 = big.dof().max(1) as f64;
-    if big.sse <= 0.0 {
-        return 0.0;
-    }
-    let f = ((small.sse - big.sse).max(0.0) / q) / (big.sse / d2);
-    let dist = FisherSnedecor::new(q, d2).expect("valid F distribution");
-    1.0 - dist.cdf(f)
+    let q = big.n_params().saturating_sub(small.n_params()).max(1);
+    crate::fit::f_test_p(small.sse, big.sse, q, big.dof().max(1))
 }
 
 /// How one candidate fared against a reference model.

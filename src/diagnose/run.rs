@@ -3,49 +3,55 @@
 //! 1. **Align**: each lap's logged distance is scaled to the track's lap
 //!    length (a wheel circumference 1 % off drifts the odometer); a complete
 //!    lap more than 2 % off means the wrong track and is an error.
-//! 2. **Residual work, without differentiating speed**: the log is cut into
-//!    segments of up to 8 s with one engine state (the first 2 s after a start,
-//!    while the clutch takes up, are left out, and one sample is skipped
-//!    between segments so that their noise is independent). Over a segment the
-//!    simulator's net force, at the measured speed and position, does the work
-//!    ∫M_eff·a_model ds while the measured kinetic energy changes by
-//!    ½M_eff(v_end² − v_start²); the difference y = ∫F_extra ds is the work of
-//!    whatever the model lacks (positive = extra resistance).
-//! 3. **Candidates**, the contract's vocabulary, each a force whose integral
-//!    over each segment is regressed on y: `speed-linear` f1·m·g·v,
-//!    `constant-drag` F, `quadratic-drag` ½ρ·ΔCdA·v², `wind` (a wind w from φ
-//!    on the shell, through the heading integrated from the track's
-//!    curvature), `grade` (m·g·s on a lap stretch, located by scanning 25 m
-//!    bins over stretches of 50–400 m), `cornering` k·m·a_y²/g and
-//!    `drivetrain` (engine-on segments: the drive force scales with the
-//!    efficiency).
-//! 4. **Selection** as in the trace engine: AICc falls, nested F-test
-//!    p < 0.001 (divided by the number of stretches scanned, for `grade`), the
-//!    sign — for `wind` the direction within 45° — survives leaving any lap
-//!    out; forward selection; pairs that each pass alone but of which neither
-//!    keeps an interval excluding zero when fitted together are `undecidable`,
-//!    reported with their combined extra force at the run's mean speed.
-//! 5. **Gain**: leave one lap out, fit the rest, predict its residual force;
-//!    and replay every lap freely from its logged start speed with the
-//!    logged engine schedule, with and without the found effects.
+//! 2. **Fit every sample** by multiple shooting ([`super::shooting`]): arcs
+//!    of about 20 s, each integrated by the simulator from its own start
+//!    speed, with every engine start and stop a nuisance time inside its
+//!    logged second; the residuals are the logged speeds minus the model's.
+//! 3. **Candidates**, the contract's vocabulary, each a force in the
+//!    simulator's own extensions: `speed-linear` f1·v on the rolling
+//!    resistance, `constant-drag` F, `quadratic-drag` ½ρ·ΔCdA·v², `wind`
+//!    (w from φ on the shell, through the track's heading), `grade` (m·g·s
+//!    on a lap stretch, located by scanning 25 m bins over 50–400 m),
+//!    `cornering` k·m·a_y²/g and `drivetrain` (the efficiency while the
+//!    engine drives). A track without curve radii cannot show `cornering` or
+//!    a heading-dependent `wind`: they are not tested, and the output says so.
+//! 4. **Selection** by the engine the trace rigs use ([`crate::fit::f_test_p`],
+//!    [`super::F_TEST_ALPHA`], AICc): the candidate lowers AICc, the nested
+//!    F-test rejects the smaller model at p < 0.001 (divided by the number
+//!    of stretches scanned, for `grade`), its interval excludes zero, and the
+//!    laps left out one at a time are predicted better with it than without
+//!    (a held-out test, fair to an effect seen only on part of a lap).
+//!    Forward selection, refitting everything after each addition, then one
+//!    backward check. Within the speed family (speed-linear, constant-drag,
+//!    quadratic-drag) a member that the data cannot rule out beside the
+//!    chosen one (adding the chosen one to it is not significant) makes the
+//!    group `undecidable`; the chosen member — the one that lowers AICc most —
+//!    carries the group's combined force in the extended model and is
+//!    written with `form_undecidable`.
+//! 5. **Gain**: the leave-one-lap-out prediction of the speeds, and a free
+//!    replay of every lap from its logged start speed with the fitted switch
+//!    times, with and without the found effects.
 
+use super::shooting::{
+    self, extended_car, leave_one_lap_out, least_squares, Linear, Problem, Samples, State, Term,
+    BIN_M, C_BIN0, C_CONST, C_CORNER, C_DRIVE, C_QUAD, C_SPEED,
+};
+use super::F_TEST_ALPHA;
 use crate::diagnosis::{Diagnosis, Effect, FitSummary, FoundEffect, Heldout, Undecidable};
-use crate::fit::{aicc, nonlinear_least_squares_scaled, t_quantile, LEVEL};
+use crate::fit::{aicc, f_test_p, t_quantile, LEVEL};
 use crate::io::measurements::RunLog;
-use crate::sim::engine::drive;
 use crate::sim::race::Car;
 use crate::sim::track::Track;
-use crate::sim::vehicle::Extensions;
-use nalgebra::DVector;
+use nalgebra::DMatrix;
 use serde::Serialize;
-use statrs::distribution::{ContinuousCDF, FisherSnedecor};
 
-const SEG_INTERVALS: usize = 8;
-const CLUTCH_SKIP_S: f64 = 2.0;
-const BIN_M: f64 = 25.0;
-const GRADE_MIN_BINS: usize = 2;
-const GRADE_MAX_BINS: usize = 16;
-const F_ALPHA: f64 = 0.001;
+/// A hill's rise and its fall each cover 50–300 m (2–12 bins of 25 m).
+const HILL_MIN_BINS: usize = 2;
+const HILL_MAX_BINS: usize = 12;
+/// Below this speed the standing start is left out of the fit, m/s.
+const FIT_FROM_MPS: f64 = 3.0;
+/// Gauss–Newton iterations at most per fit.
+const MAX_ITER: usize = 8;
 
 /// The lap alignment.
 #[derive(Debug, Clone, Serialize)]
@@ -94,29 +100,44 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
             ));
         }
     }
-    let mean_scale = if complete.is_empty() {
-        1.0
-    } else {
-        track.lap_m * complete.len() as f64 / complete.iter().sum::<f64>()
-    };
-    let scale: Vec<f64> = (0..starts.len())
-        .map(|k| {
-            complete
-                .get(k)
-                .map(|l| track.lap_m / l)
-                .unwrap_or(mean_scale)
-        })
-        .collect();
-    let mut x = vec![0.0; n];
-    let mut lap_of = vec![0; n];
-    let mut k = 0;
-    for i in 0..n {
-        while k + 1 < starts.len() && i >= starts[k + 1] {
-            k += 1;
+    // One odometer scale c for the whole log (a wheel circumference is one
+    // number): x_i = c·(d_i − d_0). Each logged lap change at sample i says
+    // the crossing of K laps lies between samples i − 1 and i, so
+    // c ∈ [K·L/(d_i − d_0), K·L/(d_{i−1} − d_0)); the intersection over all
+    // crossings is narrow (a sample's distance over the race's), and c is
+    // taken inside it closest to the speed integral ∫v dt / (d_n − d_0),
+    // which alone fixes c when the log has no lap column.
+    let by_speed = {
+        let integral: f64 = (1..n)
+            .map(|i| 0.5 * (log.speed_mps[i] + log.speed_mps[i - 1]) * (log.t_s[i] - log.t_s[i - 1]))
+            .sum();
+        if total > 0.0 {
+            integral / total
+        } else {
+            1.0
         }
-        x[i] = k as f64 * track.lap_m + (d[i] - d[starts[k]]) * scale[k];
-        lap_of[i] = k;
+    };
+    let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+    if log.lap.is_some() {
+        for (k, &i) in starts.iter().enumerate().skip(1) {
+            let laps_done = k as f64 * track.lap_m;
+            let (da, db) = (d[i - 1] - d[0], d[i] - d[0]);
+            if db > 0.0 {
+                lo = lo.max(laps_done / db);
+            }
+            if da > 0.0 {
+                hi = hi.min(laps_done / da);
+            }
+        }
     }
+    // Inconsistent crossings (a lap column that is not the track's): the speed integral.
+    let c = if lo <= hi { by_speed.clamp(lo, hi) } else { by_speed };
+    let scale: Vec<f64> = vec![c; starts.len()];
+    let x: Vec<f64> = d.iter().map(|di| c * (di - d[0])).collect();
+    let lap_of: Vec<usize> = x
+        .iter()
+        .map(|xi| ((xi / track.lap_m).floor().max(0.0) as usize).min(starts.len().saturating_sub(1)))
+        .collect();
     Ok(Alignment {
         laps: starts.len(),
         lap_m_logged: complete,
@@ -127,332 +148,6 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
     })
 }
 
-/// One energy-balance segment.
-#[derive(Debug, Clone)]
-pub struct Segment {
-    pub lap: usize,
-    pub engine: bool,
-    pub length_m: f64,
-    pub duration_s: f64,
-    /// Work the model lacks, J (positive = extra resistance).
-    pub y: f64,
-    /// ∫ of the linear candidates' forces per unit coefficient, J.
-    pub basis: [f64; 5],
-    /// Distance covered in each 25 m bin of the lap.
-    pub bins: Vec<f64>,
-    /// (v, heading, Δs) at the trapezoid nodes, for the wind term.
-    pub wind_nodes: Vec<(f64, f64, f64)>,
-}
-
-const B_SPEED: usize = 0;
-const B_CONST: usize = 1;
-const B_QUAD: usize = 2;
-const B_CORNER: usize = 3;
-const B_DRIVE: usize = 4;
-
-/// Seconds since the engine last started, per row (∞ while off).
-fn since_start(log: &RunLog) -> Vec<f64> {
-    let mut since = vec![f64::INFINITY; log.t_s.len()];
-    // A log that starts with the engine on has been running: treat it as engaged.
-    let mut start = log.t_s[0] - 10.0;
-    for (i, slot) in since.iter_mut().enumerate() {
-        if log.engine[i] {
-            if i > 0 && !log.engine[i - 1] {
-                start = log.t_s[i];
-            }
-            *slot = log.t_s[i] - start;
-        }
-    }
-    since
-}
-
-/// Cut the log into energy-balance segments.
-pub fn segments(car: &Car, track: &Track, log: &RunLog, al: &Alignment) -> Vec<Segment> {
-    let veh = &car.vehicle;
-    let n = log.t_s.len();
-    let n_bins = (track.lap_m / BIN_M).ceil() as usize;
-    let since = since_start(log);
-    let (m, g, rho) = (veh.mass_kg, veh.g_mps2, veh.air_density);
-    // Per row: a_model, heading, a_y, drive force per unit efficiency, lap position.
-    let rows: Vec<(f64, f64, f64, f64, f64)> = (0..n)
-        .map(|i| {
-            let (v, on) = (log.speed_mps[i], log.engine[i]);
-            let p = track.at(al.x[i], 0);
-            let lap_x = al.x[i].rem_euclid(track.lap_m);
-            let (torque, per_eta) = if on {
-                let omega = v / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
-                let d = drive(&car.engine, omega * veh.gear_ratio, since[i]);
-                let eta = veh.ext.drivetrain.unwrap_or(veh.transmission_efficiency);
-                (
-                    d.engine_torque_nm * veh.gear_ratio * eta,
-                    d.engine_torque_nm * veh.gear_ratio / veh.wheel_radius_m,
-                )
-            } else {
-                (0.0, 0.0)
-            };
-            let first = veh.forces(v, &p, lap_x, torque, on, 0.0);
-            let f = veh.forces(v, &p, lap_x, torque, on, first.accel_mps2);
-            let ay = if p.radius_m != 0.0 {
-                v * v / p.radius_m
-            } else {
-                0.0
-            };
-            (f.accel_mps2, p.heading_rad, ay, per_eta, lap_x)
-        })
-        .collect();
-    let gaps: std::collections::HashSet<usize> = log.gaps.iter().copied().collect();
-    let usable = |k: usize, on: bool| log.engine[k] == on && !(on && since[k] < CLUTCH_SKIP_S);
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i + 1 < n {
-        let on = log.engine[i];
-        if !usable(i, on) {
-            i += 1;
-            continue;
-        }
-        let mut j = i;
-        while j + 1 < n
-            && j - i < SEG_INTERVALS
-            && usable(j + 1, on)
-            && !gaps.contains(&(j + 1))
-            && al.lap_of[j + 1] == al.lap_of[i]
-        {
-            j += 1;
-        }
-        if j - i >= 3 {
-            let m_eff = veh.effective_mass(on);
-            let mut seg = Segment {
-                lap: al.lap_of[i],
-                engine: on,
-                length_m: al.x[j] - al.x[i],
-                duration_s: log.t_s[j] - log.t_s[i],
-                y: 0.0,
-                basis: [0.0; 5],
-                bins: vec![0.0; n_bins],
-                wind_nodes: Vec::with_capacity(2 * (j - i)),
-            };
-            let mut model_work = 0.0;
-            for k in i..j {
-                let ds = al.x[k + 1] - al.x[k];
-                let (a, b) = (rows[k], rows[k + 1]);
-                let (va, vb) = (log.speed_mps[k], log.speed_mps[k + 1]);
-                let avg = |fa: f64, fb: f64| 0.5 * (fa + fb) * ds;
-                model_work += m_eff * avg(a.0, b.0);
-                seg.basis[B_SPEED] += avg(m * g * va, m * g * vb);
-                seg.basis[B_CONST] += ds;
-                seg.basis[B_QUAD] += avg(0.5 * rho * va * va, 0.5 * rho * vb * vb);
-                seg.basis[B_CORNER] += avg(m * a.2 * a.2 / g, m * b.2 * b.2 / g);
-                seg.basis[B_DRIVE] += avg(a.3, b.3);
-                seg.wind_nodes.push((va, a.1, 0.5 * ds));
-                seg.wind_nodes.push((vb, b.1, 0.5 * ds));
-                // Bin coverage of [lap_x, lap_x + ds), wrapping at the line.
-                let (mut xa, xb) = (a.4, a.4 + ds);
-                while xa < xb - 1e-9 {
-                    let edge = ((xa / BIN_M).floor() + 1.0) * BIN_M;
-                    let step = edge.min(xb) - xa;
-                    let bin = (xa.rem_euclid(track.lap_m) / BIN_M).floor() as usize % n_bins;
-                    seg.bins[bin] += step;
-                    xa += step.max(1e-9);
-                }
-            }
-            let ke = 0.5 * m_eff * (log.speed_mps[j].powi(2) - log.speed_mps[i].powi(2));
-            seg.y = model_work - ke;
-            out.push(seg);
-        }
-        i = j + 2;
-    }
-    out
-}
-
-/// A candidate as the fit sees it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Term {
-    Linear(Effect, usize),
-    Wind,
-    /// A grade on lap bins [from, to) (to may exceed the bin count: it wraps).
-    Grade(usize, usize),
-}
-
-impl Term {
-    fn n_params(&self) -> usize {
-        if *self == Term::Wind {
-            2
-        } else {
-            1
-        }
-    }
-    fn effect(&self) -> Effect {
-        match self {
-            Term::Linear(e, _) => *e,
-            Term::Wind => Effect::Wind,
-            Term::Grade(..) => Effect::Grade,
-        }
-    }
-    fn scale(&self) -> Vec<f64> {
-        match self {
-            Term::Linear(Effect::SpeedLinear, _) => vec![1e-4],
-            Term::Linear(Effect::ConstantDrag, _) => vec![0.1],
-            Term::Linear(Effect::QuadraticDrag, _) => vec![1e-3],
-            Term::Linear(Effect::Cornering, _) => vec![0.1],
-            Term::Linear(_, _) => vec![0.01],
-            Term::Wind => vec![0.5, 0.5],
-            Term::Grade(..) => vec![1e-3],
-        }
-    }
-}
-
-fn grade_cover(seg: &Segment, from: usize, to: usize) -> f64 {
-    let n = seg.bins.len();
-    (from..to).map(|b| seg.bins[b % n]).sum()
-}
-
-/// Contribution of `term` with parameters `p` to segment `seg`'s y.
-fn contribution(term: &Term, p: &[f64], seg: &Segment, car: &Car) -> f64 {
-    let veh = &car.vehicle;
-    match *term {
-        Term::Linear(_, b) => p[0] * seg.basis[b],
-        Term::Grade(a, b) => p[0] * veh.mass_kg * veh.g_mps2 * grade_cover(seg, a, b),
-        Term::Wind => {
-            let q = 0.5 * veh.air_density * veh.drag_area_m2;
-            seg.wind_nodes
-                .iter()
-                .map(|&(v, psi, ds)| {
-                    let air = v + p[0] * psi.cos() + p[1] * psi.sin();
-                    q * (air * air.abs() - v * v) * ds
-                })
-                .sum()
-        }
-    }
-}
-
-/// A fit of some terms to some segments.
-#[derive(Debug, Clone)]
-pub struct RunFit {
-    pub terms: Vec<Term>,
-    pub params: Vec<f64>,
-    pub covariance: nalgebra::DMatrix<f64>,
-    pub sse: f64,
-    pub n: usize,
-}
-
-impl RunFit {
-    fn dof(&self) -> usize {
-        self.n.saturating_sub(self.params.len()).max(1)
-    }
-    pub fn aicc(&self) -> f64 {
-        aicc(self.sse, self.n, self.params.len())
-    }
-    fn offset(&self, k: usize) -> usize {
-        self.terms[..k].iter().map(|t| t.n_params()).sum()
-    }
-    fn ci(&self, i: usize) -> [f64; 2] {
-        let h = t_quantile(self.dof() as f64, LEVEL) * self.covariance[(i, i)].max(0.0).sqrt();
-        [self.params[i] - h, self.params[i] + h]
-    }
-    fn predict(&self, seg: &Segment, car: &Car) -> f64 {
-        self.terms
-            .iter()
-            .enumerate()
-            .map(|(k, t)| {
-                let o = self.offset(k);
-                contribution(t, &self.params[o..o + t.n_params()], seg, car)
-            })
-            .sum()
-    }
-}
-
-/// Least squares of y on the terms over `segs` (weights: per metre, so long
-/// and short segments count alike in force terms).
-pub fn fit_terms(terms: &[Term], segs: &[&Segment], car: &Car) -> Option<RunFit> {
-    let np: usize = terms.iter().map(|t| t.n_params()).sum();
-    if np == 0 {
-        let sse = segs.iter().map(|s| (s.y / s.length_m).powi(2)).sum();
-        return Some(RunFit {
-            terms: vec![],
-            params: vec![],
-            covariance: nalgebra::DMatrix::zeros(0, 0),
-            sse,
-            n: segs.len(),
-        });
-    }
-    let scales: Vec<f64> = terms.iter().flat_map(|t| t.scale()).collect();
-    let start = vec![0.0; np];
-    let f = nonlinear_least_squares_scaled("run diagnosis", &start, &scales, segs.len(), |p| {
-        DVector::from_iterator(
-            segs.len(),
-            segs.iter().map(|s| {
-                let mut o = 0;
-                let mut pred = 0.0;
-                for t in terms {
-                    pred += contribution(t, &p[o..o + t.n_params()], s, car);
-                    o += t.n_params();
-                }
-                (s.y - pred) / s.length_m
-            }),
-        )
-    })
-    .ok()?;
-    Some(RunFit {
-        terms: terms.to_vec(),
-        params: f.params.iter().copied().collect(),
-        covariance: f.covariance.clone(),
-        sse: f.sse(),
-        n: segs.len(),
-    })
-}
-
-fn f_p(small: &RunFit, big: &RunFit) -> f64 {
-    let q = (big.params.len() - small.params.len()).max(1) as f64;
-    let d2 = big.dof() as f64;
-    if big.sse <= 0.0 {
-        return 0.0;
-    }
-    let f = ((small.sse - big.sse).max(0.0) / q) / (big.sse / d2);
-    1.0 - FisherSnedecor::new(q, d2).expect("F").cdf(f)
-}
-
-/// The best grade stretch given the current fit: the scan's SSE reduction of a
-/// one-column regression on the current residuals.
-fn scan_grade(
-    current: &RunFit,
-    segs: &[&Segment],
-    car: &Car,
-    taken: &[Term],
-) -> Option<(Term, usize)> {
-    let n_bins = segs.first()?.bins.len();
-    let resid: Vec<f64> = segs
-        .iter()
-        .map(|s| (s.y - current.predict(s, car)) / s.length_m)
-        .collect();
-    let mg = car.vehicle.mass_kg * car.vehicle.g_mps2;
-    let mut best: Option<(f64, Term)> = None;
-    let mut count = 0;
-    for from in 0..n_bins {
-        for len in GRADE_MIN_BINS..=GRADE_MAX_BINS {
-            let term = Term::Grade(from, from + len);
-            count += 1;
-            if taken
-                .iter()
-                .any(|t| matches!(t, Term::Grade(a, b) if from < *b && *a < from + len))
-            {
-                continue;
-            }
-            let (mut sxx, mut sxy) = (0.0, 0.0);
-            for (s, r) in segs.iter().zip(&resid) {
-                let x = mg * grade_cover(s, from, from + len) / s.length_m;
-                sxx += x * x;
-                sxy += x * r;
-            }
-            if sxx > 0.0 {
-                let gain = sxy * sxy / sxx;
-                if best.as_ref().is_none_or(|(g, _)| gain > *g) {
-                    best = Some((gain, term));
-                }
-            }
-        }
-    }
-    best.map(|(_, t)| (t, count))
-}
 
 /// How one candidate fared.
 #[derive(Debug, Clone, Serialize)]
@@ -463,139 +158,103 @@ pub struct RunTrial {
     pub delta_aicc: Option<f64>,
     pub p_value: Option<f64>,
     pub p_threshold: f64,
-    pub stable: Option<bool>,
+    /// Laps left out one at a time are predicted better with it (None: fewer than two laps).
+    pub heldout_better: Option<bool>,
     pub passed: bool,
     pub note: String,
 }
 
-fn direction_deg(wx: f64, wy: f64) -> f64 {
-    wy.atan2(wx).to_degrees().rem_euclid(360.0)
-}
-
-fn angle_diff_deg(a: f64, b: f64) -> f64 {
-    let d = (a - b).rem_euclid(360.0);
-    d.min(360.0 - d)
-}
-
-/// Try adding `term` to `current`.
-fn trial(
-    term: Term,
-    current: &RunFit,
-    segs: &[&Segment],
-    car: &Car,
-    laps: usize,
-    threshold: f64,
-) -> (RunTrial, Option<RunFit>) {
-    let mut terms = current.terms.clone();
-    terms.push(term);
-    let fail = |note: &str| RunTrial {
-        effect: term.effect(),
-        value: None,
-        ci95: None,
-        delta_aicc: None,
-        p_value: None,
-        p_threshold: threshold,
-        stable: None,
-        passed: false,
-        note: note.into(),
-    };
-    let Some(big) = fit_terms(&terms, segs, car) else {
-        return (fail("cannot be identified from this run"), None);
-    };
-    let o = big.offset(terms.len() - 1);
-    let (value, ci) = if term == Term::Wind {
-        let (wx, wy) = (big.params[o], big.params[o + 1]);
-        let w = wx.hypot(wy);
-        // Interval of the speed by propagating the 2×2 covariance onto |w|.
-        let (c00, c01, c11) = (
-            big.covariance[(o, o)],
-            big.covariance[(o, o + 1)],
-            big.covariance[(o + 1, o + 1)],
-        );
-        let var = if w > 0.0 {
-            (wx * wx * c00 + 2.0 * wx * wy * c01 + wy * wy * c11) / (w * w)
-        } else {
-            c00
-        };
-        let h = t_quantile(big.dof() as f64, LEVEL) * var.max(0.0).sqrt();
-        (w, [w - h, w + h])
-    } else {
-        (big.params[o], big.ci(o))
-    };
-    let delta = big.aicc() - current.aicc();
-    let p = f_p(current, &big);
-    let stable = if laps >= 3 {
-        let full_dir = if term == Term::Wind {
-            direction_deg(big.params[o], big.params[o + 1])
-        } else {
-            0.0
-        };
-        Some((0..laps).all(|left| {
-            let rest: Vec<&Segment> = segs.iter().copied().filter(|s| s.lap != left).collect();
-            match fit_terms(&terms, &rest, car) {
-                Some(f) if term == Term::Wind => {
-                    angle_diff_deg(direction_deg(f.params[o], f.params[o + 1]), full_dir) <= 45.0
-                }
-                Some(f) => f.params[o].signum() == big.params[o].signum(),
-                None => false,
-            }
-        }))
-    } else {
-        None
-    };
-    let excludes_zero = ci[0] > 0.0 || ci[1] < 0.0;
-    let passed = delta < 0.0 && p < threshold && stable != Some(false) && excludes_zero;
-    let note = if passed {
-        "kept".to_string()
-    } else if delta >= 0.0 {
-        "AICc does not fall".into()
-    } else if p >= threshold {
-        format!("F-test p = {p:.1e} ≥ {threshold:.1e}")
-    } else if stable == Some(false) {
-        "not stable when a lap is left out".into()
-    } else {
-        "its interval includes zero".into()
-    };
-    (
-        RunTrial {
-            effect: term.effect(),
-            value: Some(value),
-            ci95: Some(ci),
-            delta_aicc: Some(delta),
-            p_value: Some(p),
-            p_threshold: threshold,
-            stable,
-            passed,
-            note,
-        },
-        Some(big),
-    )
+/// What the track or the log cannot show.
+#[derive(Debug, Clone, Serialize)]
+pub struct CannotShow {
+    pub effect: Effect,
+    pub why: String,
 }
 
 /// The whole run diagnosis.
 #[derive(Debug, Clone)]
 pub struct RunDiagnosis {
     pub alignment: Alignment,
-    pub segments: usize,
-    pub baseline: RunFit,
-    pub extended: RunFit,
+    pub arcs: usize,
+    pub samples: usize,
     pub trials: Vec<RunTrial>,
     pub diagnosis: Diagnosis,
-    /// The found effects as sheet extensions.
+    /// The found effects (and each undecidable group's representative) as sheet extensions.
     pub extensions: Vec<serde_json::Value>,
-    /// Mean residual force per lap bin of 100 m, N (baseline), for plots.
+    pub cannot_show: Vec<CannotShow>,
+    pub warnings: Vec<String>,
+    /// Mean baseline speed residual per 100 m of the lap, km/h, for plots.
     pub residual_by_position: Vec<(f64, f64)>,
     pub mean_speed_mps: f64,
+    /// The sheet's car with the found effects.
+    pub extended_car: Car,
+    /// Fitted switch times, per sample index (meaningful where the logged state changes).
+    pub switch_times: Vec<f64>,
+    /// Speed residual RMSE of the extended fit, km/h (the logger's noise if the model is right).
+    pub residual_rmse_kmh: f64,
 }
 
-fn linear_terms() -> Vec<Term> {
-    vec![
-        Term::Linear(Effect::SpeedLinear, B_SPEED),
-        Term::Linear(Effect::ConstantDrag, B_CONST),
-        Term::Linear(Effect::QuadraticDrag, B_QUAD),
-        Term::Linear(Effect::Cornering, B_CORNER),
-        Term::Linear(Effect::Drivetrain, B_DRIVE),
-    ]
+/// One candidate's test against the current model.
+struct Test {
+    values: Vec<f64>,
+    cov: DMatrix<f64>,
+    p: f64,
+    delta_aicc: f64,
+    heldout_better: Option<bool>,
+    dof: usize,
+}
+
+fn join(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(a.nrows(), a.ncols() + b.ncols());
+    m.columns_mut(0, a.ncols()).copy_from(a);
+    m.columns_mut(a.ncols(), b.ncols()).copy_from(b);
+    m
+}
+
+/// Test adding the columns `cand` to the model whose projected columns are
+/// `cur`, at the linearisation `lin` of that model's converged fit.
+fn test_add(lin: &Linear, cur: &DMatrix<f64>, cand: &DMatrix<f64>, laps: usize) -> Option<Test> {
+    let n = lin.rows();
+    let small = least_squares(cur, &lin.rt)?;
+    let z = join(cur, cand);
+    let big = least_squares(&z, &lin.rt)?;
+    let (p0, q) = (cur.ncols(), cand.ncols());
+    let (k0, k1) = (lin.n_nuisance + p0, lin.n_nuisance + p0 + q);
+    let dof = n.saturating_sub(k1).max(1);
+    let s2 = big.sse / dof as f64;
+    let heldout_better = (laps >= 2).then(|| {
+        match (
+            leave_one_lap_out(cur, &lin.rt, &lin.lap),
+            leave_one_lap_out(&z, &lin.rt, &lin.lap),
+        ) {
+            (Some(a), Some(b)) => b < a,
+            _ => false,
+        }
+    });
+    Some(Test {
+        values: (p0..p0 + q).map(|i| big.beta[i]).collect(),
+        cov: big.cov.view((p0, p0), (q, q)).clone_owned() * s2,
+        p: f_test_p(small.sse, big.sse, q, dof),
+        delta_aicc: aicc(big.sse, n, k1) - aicc(small.sse, n, k0),
+        heldout_better,
+        dof,
+    })
+}
+
+fn direction_deg(wx: f64, wy: f64) -> f64 {
+    wy.atan2(wx).to_degrees().rem_euclid(360.0)
+}
+
+/// |w| and its interval from (w_x, w_y) and their covariance (delta method).
+fn wind_speed(wx: f64, wy: f64, c: &DMatrix<f64>, dof: usize) -> (f64, [f64; 2]) {
+    let w = wx.hypot(wy);
+    let var = if w > 0.0 {
+        (wx * wx * c[(0, 0)] + 2.0 * wx * wy * c[(0, 1)] + wy * wy * c[(1, 1)]) / (w * w)
+    } else {
+        c[(0, 0)]
+    };
+    let h = t_quantile(dof as f64, LEVEL) * var.max(0.0).sqrt();
+    (w, [w - h, w + h])
 }
 
 fn unit_of(e: Effect) -> &'static str {
@@ -608,235 +267,404 @@ fn unit_of(e: Effect) -> &'static str {
     }
 }
 
-pub fn diagnose_run(
-    car: &Car,
-    track: &Track,
-    log: &RunLog,
-    input: &str,
-) -> Result<RunDiagnosis, String> {
+fn in_speed_family(t: &Term) -> bool {
+    matches!(
+        t,
+        Term::Linear(
+            Effect::SpeedLinear | Effect::ConstantDrag | Effect::QuadraticDrag,
+            _
+        )
+    )
+}
+
+/// The extra force of a speed-family term with coefficient `p` at speed v, N.
+fn family_force(car: &Car, t: &Term, p: f64, v: f64) -> f64 {
+    let veh = &car.vehicle;
+    match t {
+        Term::Linear(Effect::SpeedLinear, _) => p * veh.mass_kg * veh.g_mps2 * v,
+        Term::Linear(Effect::ConstantDrag, _) => p,
+        Term::Linear(Effect::QuadraticDrag, _) => 0.5 * veh.air_density * p * v * v,
+        _ => 0.0,
+    }
+}
+
+/// The best closed hill not overlapping `taken`, by the reduction of the
+/// squared residual, and the number of hills scanned. With B the bin columns
+/// projected off the current model's, G = BᵀB and h = Bᵀr, a hill's column
+/// is c = Σ_up B − k·Σ_down B (k = up/down), so cᵀr and cᵀc are block sums
+/// of h and G, read from prefix sums over the wrapped bins.
+fn scan_hill(lin: &Linear, cur: &DMatrix<f64>, n_bins: usize, taken: &[Term]) -> Option<(Term, usize)> {
+    let bins = lin.xt.columns(C_BIN0, n_bins).clone_owned();
+    let bins = if cur.ncols() > 0 {
+        let g = cur.transpose() * cur;
+        let inv = g.try_inverse()?;
+        &bins - cur * (inv * (cur.transpose() * &bins))
+    } else {
+        bins
+    };
+    let gram = bins.transpose() * &bins;
+    let h = bins.transpose() * &lin.rt;
+    let m = 2 * n_bins + 1;
+    // P[i][j] = Σ_{a<i, b<j} G[a mod n][b mod n]; Hp[i] = Σ_{a<i} h[a mod n].
+    let mut pg = vec![0.0; m * m];
+    for i in 1..m {
+        for j in 1..m {
+            pg[i * m + j] = gram[((i - 1) % n_bins, (j - 1) % n_bins)] + pg[(i - 1) * m + j]
+                + pg[i * m + j - 1]
+                - pg[(i - 1) * m + j - 1];
+        }
+    }
+    let mut hp = vec![0.0; m];
+    for i in 1..m {
+        hp[i] = hp[i - 1] + h[(i - 1) % n_bins];
+    }
+    let block = |a0: usize, a1: usize, b0: usize, b1: usize| {
+        pg[a1 * m + b1] - pg[a0 * m + b1] - pg[a1 * m + b0] + pg[a0 * m + b0]
+    };
+    let taken_bins: Vec<usize> = taken.iter().flat_map(|t| t.bins(n_bins)).collect();
+    let mut best: Option<(f64, Term)> = None;
+    let mut count = 0;
+    for from in 0..n_bins {
+        for up in HILL_MIN_BINS..=HILL_MAX_BINS {
+            for down in HILL_MIN_BINS..=HILL_MAX_BINS {
+                count += 1;
+                let (a0, a1, d1) = (from, from + up, from + up + down);
+                if d1 > 2 * n_bins || up + down > n_bins {
+                    continue;
+                }
+                let term = Term::Hill { from, up, down };
+                if !taken_bins.is_empty() && term.bins(n_bins).iter().any(|b| taken_bins.contains(b)) {
+                    continue;
+                }
+                let k = up as f64 / down as f64;
+                let cr = (hp[a1] - hp[a0]) - k * (hp[d1] - hp[a1]);
+                let cc = block(a0, a1, a0, a1) - 2.0 * k * block(a0, a1, a1, d1) + k * k * block(a1, d1, a1, d1);
+                if cc <= 0.0 {
+                    continue;
+                }
+                let gain = cr * cr / cc;
+                if best.as_ref().is_none_or(|(g, _)| gain > *g) {
+                    best = Some((gain, term));
+                }
+            }
+        }
+    }
+    best.map(|(_, t)| (t, count))
+}
+
+/// An undecidable group of the speed family, carried by `representative`.
+struct Group {
+    members: Vec<Effect>,
+    representative: Term,
+    why: String,
+}
+
+pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Result<RunDiagnosis, String> {
     let al = align(log, track)?;
-    let all = segments(car, track, log, &al);
-    if all.len() < 20 {
+    let n = log.t_s.len();
+    let n_bins = (track.lap_m / BIN_M).ceil() as usize;
+    let s = Samples {
+        t: &log.t_s,
+        x: &al.x,
+        v: &log.speed_mps,
+        engine: &log.engine,
+        lap: &al.lap_of,
+    };
+    let start = (0..n)
+        .find(|&i| log.speed_mps[i] >= FIT_FROM_MPS)
+        .ok_or_else(|| format!("the log is never faster than {:.0} km/h: nothing to fit", FIT_FROM_MPS * 3.6))?;
+    let arcs = shooting::arcs(&s, &log.gaps, start);
+    let rows: usize = arcs.iter().map(|a| a.end - a.first).sum();
+    if arcs.len() < 3 || rows < 60 {
         return Err(format!(
-            "only {} usable segments; a run diagnosis needs at least 20",
-            all.len()
+            "only {} logged samples in {} arcs above {:.0} km/h; a run diagnosis needs at least 60 in 3",
+            rows,
+            arcs.len(),
+            FIT_FROM_MPS * 3.6
         ));
     }
-    let segs: Vec<&Segment> = all.iter().collect();
     let laps = al.laps;
-    let baseline = fit_terms(&[], &segs, car).expect("the baseline has no parameters");
-    let has_engine = segs.iter().any(|s| s.engine);
-    let has_corners = segs.iter().any(|s| s.basis[B_CORNER] > 0.0);
-    let mut pool: Vec<Term> = linear_terms()
-        .into_iter()
-        .filter(|t| match t {
-            Term::Linear(Effect::Drivetrain, _) => has_engine,
-            Term::Linear(Effect::Cornering, _) => has_corners,
-            _ => true,
-        })
-        .collect();
-    pool.push(Term::Wind);
-
-    // Alone against the baseline.
-    let mut trials = Vec::new();
-    let mut passing = Vec::new();
-    for &t in &pool {
-        let (tr, _) = trial(t, &baseline, &segs, car, laps, F_ALPHA);
-        if tr.passed {
-            passing.push(t);
-        }
-        trials.push(tr);
+    let mut warnings = Vec::new();
+    if al.lap_m_logged.is_empty() {
+        warnings.push(format!(
+            "partial: the log holds no complete lap of the track's {:.0} m; no lap can be left out, and grades are located on the part driven",
+            track.lap_m
+        ));
+    } else if laps < 2 {
+        warnings.push("partial: one lap only, so no lap can be left out".into());
     }
-    if let Some((g, count)) = scan_grade(&baseline, &segs, car, &[]) {
-        let (tr, _) = trial(g, &baseline, &segs, car, laps, F_ALPHA / count as f64);
-        if tr.passed {
-            passing.push(g);
-        }
-        trials.push(tr);
-    }
-
-    // Undecidable pairs among the single-parameter candidates.
-    let mut undecidable = Vec::new();
-    let mut blocked: Vec<Term> = Vec::new();
-    let mean_speed = segs.iter().map(|s| s.length_m).sum::<f64>()
-        / segs.iter().map(|s| s.duration_s).sum::<f64>();
-    for (i, &a) in passing.iter().enumerate() {
-        for &b in &passing[i + 1..] {
-            if a.n_params() != 1
-                || b.n_params() != 1
-                || matches!(a, Term::Grade(..))
-                || matches!(b, Term::Grade(..))
-            {
-                continue;
-            }
-            let joint = fit_terms(&[a, b], &segs, car);
-            let why = match &joint {
-                None => Some("fitted together they cannot be separated (singular)".to_string()),
-                Some(j) => {
-                    let (ca, cb) = (j.ci(0), j.ci(1));
-                    let ex = |c: [f64; 2]| c[0] > 0.0 || c[1] < 0.0;
-                    (!ex(ca) && !ex(cb)).then(|| {
-                        // Their combined extra force at the run's mean speed, with its interval.
-                        let per_m = |t: Term| match t {
-                            Term::Linear(_, b) => segs.iter().map(|s| s.basis[b]).sum::<f64>() / segs.iter().map(|s| s.length_m).sum::<f64>(),
-                            _ => 0.0,
-                        };
-                        let g = [per_m(a), per_m(b)];
-                        let f = j.params[0] * g[0] + j.params[1] * g[1];
-                        let var = g[0] * g[0] * j.covariance[(0, 0)] + 2.0 * g[0] * g[1] * j.covariance[(0, 1)] + g[1] * g[1] * j.covariance[(1, 1)];
-                        let h = t_quantile(j.dof() as f64, LEVEL) * var.max(0.0).sqrt();
-                        format!(
-                            "each explains the run alone, but fitted together neither interval excludes zero; together they add {f:.3} N [{:.3}, {:.3}] at the mean speed {:.1} km/h",
-                            f - h,
-                            f + h,
-                            mean_speed * 3.6
-                        )
-                    })
-                }
-            };
-            if let Some(why) = why {
-                undecidable.push(Undecidable {
-                    effects: vec![a.effect(), b.effect()],
-                    why,
-                });
-                blocked.extend([a, b]);
-            }
-        }
-    }
-
-    // Forward selection; grade may be added twice (a missing hill is a rise and a fall).
-    let mut current = baseline.clone();
-    let mut found: Vec<RunTrial> = Vec::new();
-    // Every candidate not blocked is re-tested given the ones already chosen:
-    // a large effect can mask a smaller one in the tests against the baseline.
-    let mut remaining: Vec<Term> = pool
-        .iter()
-        .copied()
-        .filter(|t| !blocked.contains(t))
-        .collect();
-    let grade_allowed = true;
-    let mut grades = 0;
-    loop {
-        let mut best: Option<(RunTrial, RunFit, Term)> = None;
-        let consider = |t: Term, thr: f64, best: &mut Option<(RunTrial, RunFit, Term)>| {
-            let (tr, f) = trial(t, &current, &segs, car, laps, thr);
-            if let (true, Some(f)) = (tr.passed, f) {
-                if best.as_ref().is_none_or(|(_, bf, _)| f.aicc() < bf.aicc()) {
-                    *best = Some((tr, f, t));
-                }
-            }
-        };
-        for &t in &remaining {
-            consider(t, F_ALPHA, &mut best);
-        }
-        if grade_allowed && grades < 2 {
-            if let Some((g, count)) = scan_grade(&current, &segs, car, &current.terms) {
-                consider(g, F_ALPHA / count as f64, &mut best);
-            }
-        }
-        match best {
-            Some((tr, f, t)) => {
-                if matches!(t, Term::Grade(..)) {
-                    grades += 1;
-                } else {
-                    remaining.retain(|r| *r != t);
-                }
-                found.push(tr);
-                current = f;
-            }
-            None => break,
-        }
-    }
-    // A selected force of the speed family that another passing one could
-    // replace (AICc within 2, Burnham & Anderson's "substantial support") is
-    // not identified either: it joins the undecidable groups and is dropped.
-    let family = |t: &Term| {
-        matches!(
-            t,
-            Term::Linear(
-                Effect::SpeedLinear | Effect::ConstantDrag | Effect::QuadraticDrag,
-                _
-            )
-        )
+    let prob = Problem {
+        car,
+        track,
+        s,
+        arcs,
+        n_bins,
+        t_start: log.engine[0].then_some(log.t_s[0]),
     };
-    let mut dropped = false;
-    for t in current.terms.clone() {
-        if !family(&t) {
-            continue;
+    let fitted_on = prob.arcs.iter().any(|a| (a.first..a.end).any(|i| log.engine[i]));
+    let switches = (1..n).any(|i| log.engine[i] != log.engine[i - 1]);
+    let has_curves = track.radius_m.iter().any(|&r| r != 0.0);
+    let mut cannot_show = Vec::new();
+    if !has_curves {
+        for e in [Effect::Cornering, Effect::Wind] {
+            cannot_show.push(CannotShow {
+                effect: e,
+                why: "the track has no curve radii: no lateral acceleration, and its heading never changes, so a wind would look like a speed-family force; not tested".into(),
+            });
         }
-        for &alt in passing.iter().filter(|a| family(a) && **a != t) {
-            let swapped: Vec<Term> = current
-                .terms
-                .iter()
-                .map(|x| if *x == t { alt } else { *x })
-                .collect();
-            if let Some(f) = fit_terms(&swapped, &segs, car) {
-                if f.aicc() <= current.aicc() + 2.0 {
-                    undecidable.push(Undecidable {
-                        effects: vec![t.effect(), alt.effect()],
-                        why: format!(
-                            "{} was selected, but {} explains the run as well (AICc {:+.1}); over this speed band they look alike",
-                            crate::diagnose::effect_name(t.effect()),
-                            crate::diagnose::effect_name(alt.effect()),
-                            f.aicc() - current.aicc()
-                        ),
-                    });
-                    let idx = current.terms.iter().position(|x| *x == t).unwrap();
-                    found.remove(idx);
-                    let kept: Vec<Term> =
-                        current.terms.iter().copied().filter(|x| *x != t).collect();
-                    current = fit_terms(&kept, &segs, car).unwrap_or_else(|| baseline.clone());
-                    dropped = true;
-                    break;
-                }
+    }
+    if !fitted_on {
+        cannot_show.push(CannotShow {
+            effect: Effect::Drivetrain,
+            why: "the engine is never on in the fitted part of the log: the drive's efficiency cannot be seen; not tested".into(),
+        });
+    } else if !switches {
+        warnings.push("the engine never switches: arcs start from the logged speed only, and a drivetrain effect cannot be told from a drag while it is always on".into());
+    }
+    let mut pool = vec![
+        Term::Linear(Effect::SpeedLinear, C_SPEED),
+        Term::Linear(Effect::ConstantDrag, C_CONST),
+        Term::Linear(Effect::QuadraticDrag, C_QUAD),
+    ];
+    if has_curves {
+        pool.push(Term::Linear(Effect::Cornering, C_CORNER));
+    }
+    if fitted_on {
+        pool.push(Term::Linear(Effect::Drivetrain, C_DRIVE));
+    }
+    if has_curves {
+        pool.push(Term::Wind);
+    }
+
+    let (base_state, base_lin) = prob.fit(prob.initial_state(&[], &[]), MAX_ITER);
+    let (mut st, mut lin) = (base_state.clone(), base_lin.clone());
+    let mut trials: Vec<RunTrial> = Vec::new();
+    let mut chosen_trials: Vec<RunTrial> = Vec::new();
+    let mut groups: Vec<Group> = Vec::new();
+    let mut first_round = true;
+    loop {
+        let cur = lin.term_matrix(&st.terms, n_bins);
+        let mut candidates: Vec<(Term, f64)> = pool
+            .iter()
+            .copied()
+            .filter(|t| !st.terms.contains(t))
+            .map(|t| (t, F_ALPHA_OF))
+            .collect();
+        let hills = st.terms.iter().filter(|t| matches!(t, Term::Hill { .. })).count();
+        if hills < 2 {
+            if let Some((g, count)) = scan_hill(&lin, &cur, n_bins, &st.terms) {
+                candidates.push((g, F_TEST_ALPHA / count as f64));
             }
         }
-        if dropped {
+        let mut round: Vec<(Term, RunTrial, Test)> = Vec::new();
+        for (t, thr) in candidates {
+            let thr = if thr == F_ALPHA_OF { F_TEST_ALPHA } else { thr };
+            let cols = lin.term_matrix(&[t], n_bins);
+            let Some(test) = test_add(&lin, &cur, &cols, laps) else {
+                trials.push(RunTrial {
+                    effect: t.effect(),
+                    value: None,
+                    ci95: None,
+                    delta_aicc: None,
+                    p_value: None,
+                    p_threshold: thr,
+                    heldout_better: None,
+                    passed: false,
+                    note: "cannot be identified from this run (its columns are dependent)".into(),
+                });
+                continue;
+            };
+            let tq = t_quantile(test.dof as f64, LEVEL);
+            let (value, ci) = if t == Term::Wind {
+                wind_speed(test.values[0], test.values[1], &test.cov, test.dof)
+            } else {
+                let h = tq * test.cov[(0, 0)].max(0.0).sqrt();
+                (test.values[0], [test.values[0] - h, test.values[0] + h])
+            };
+            let excludes_zero = ci[0] > 0.0 || ci[1] < 0.0;
+            let passed = test.delta_aicc < 0.0 && test.p < thr && excludes_zero && test.heldout_better != Some(false);
+            let note = if passed {
+                "passes".to_string()
+            } else if test.delta_aicc >= 0.0 {
+                "AICc does not fall".into()
+            } else if test.p >= thr {
+                format!("F-test p = {:.1e} ≥ {thr:.1e}", test.p)
+            } else if !excludes_zero {
+                "its interval includes zero".into()
+            } else {
+                "the laps left out are not predicted better with it".into()
+            };
+            let tr = RunTrial {
+                effect: t.effect(),
+                value: Some(value),
+                ci95: Some(ci),
+                delta_aicc: Some(test.delta_aicc),
+                p_value: Some(test.p),
+                p_threshold: thr,
+                heldout_better: test.heldout_better,
+                passed,
+                note,
+            };
+            round.push((t, tr, test));
+        }
+        if first_round {
+            trials.extend(round.iter().map(|r| r.1.clone()));
+            first_round = false;
+        }
+        let Some(best) = round
+            .iter()
+            .filter(|r| r.1.passed)
+            .min_by(|a, b| a.2.delta_aicc.total_cmp(&b.2.delta_aicc))
+        else {
+            break;
+        };
+        let (term, mut tr, test) = (best.0, best.1.clone(), &best.2);
+        // Within the speed family: which other members cannot be ruled out?
+        if in_speed_family(&term) && !st.terms.iter().any(in_speed_family) {
+            let mut members = vec![term.effect()];
+            let mut notes = Vec::new();
+            for (alt, atr, _) in round.iter().filter(|r| r.1.passed && in_speed_family(&r.0) && r.0 != term) {
+                let with_alt = join(&cur, &lin.term_matrix(&[*alt], n_bins));
+                if let Some(t2) = test_add(&lin, &with_alt, &lin.term_matrix(&[term], n_bins), laps) {
+                    if t2.p >= F_TEST_ALPHA {
+                        members.push(alt.effect());
+                        notes.push(format!(
+                            "{} alone explains the run nearly as well (ΔAICc {:+.1} against {:+.1}; adding {} to it: p = {:.1e})",
+                            super::effect_name(alt.effect()),
+                            atr.delta_aicc.unwrap_or(0.0),
+                            test.delta_aicc,
+                            super::effect_name(term.effect()),
+                            t2.p
+                        ));
+                    }
+                }
+            }
+            if members.len() > 1 {
+                tr.note = "kept as the representative form of an undecidable group".into();
+                groups.push(Group {
+                    members,
+                    representative: term,
+                    why: notes.join("; "),
+                });
+            }
+        }
+        if tr.note == "passes" {
+            tr.note = "kept".into();
+        }
+        chosen_trials.push(tr);
+        let mut next = st.clone();
+        next.terms.push(term);
+        next.theta.extend(test.values.iter().copied());
+        let (s2, l2) = prob.fit(next, MAX_ITER);
+        st = s2;
+        lin = l2;
+        if st.terms.len() >= 6 {
             break;
         }
     }
-    let extended = current;
+    // One backward check: a term that the others have made superfluous goes.
+    if st.terms.len() > 1 {
+        let full = lin.term_matrix(&st.terms, n_bins);
+        let mut offsets = Vec::new();
+        let mut o = 0;
+        for t in &st.terms {
+            offsets.push(o);
+            o += t.n_params();
+        }
+        let drop = (0..st.terms.len()).find(|&k| {
+            let keep: Vec<Term> = st.terms.iter().enumerate().filter(|(j, _)| *j != k).map(|(_, t)| *t).collect();
+            let small = lin.term_matrix(&keep, n_bins);
+            let col = lin.term_matrix(&[st.terms[k]], n_bins);
+            let _ = &full;
+            test_add(&lin, &small, &col, laps).is_none_or(|t| t.p >= F_TEST_ALPHA)
+        });
+        if let Some(k) = drop {
+            let mut next = st.clone();
+            let o = offsets[k];
+            let np = next.terms[k].n_params();
+            next.theta.drain(o..o + np);
+            let gone = next.terms.remove(k);
+            chosen_trials.remove(k);
+            groups.retain(|g| g.representative != gone);
+            let (s2, l2) = prob.fit(next, MAX_ITER);
+            st = s2;
+            lin = l2;
+        }
+    }
 
-    // Effects in the contract's units, and as sheet extensions.
-    let n_bins = segs[0].bins.len();
-    let sheet_eta = car.vehicle.transmission_efficiency;
+    // The extended fit's estimates and intervals.
+    let xt = lin.term_matrix(&st.terms, n_bins);
+    let np = xt.ncols();
+    let dof = lin.rows().saturating_sub(lin.n_nuisance + np).max(1);
+    let fin = least_squares(&xt, &lin.rt);
+    let s2 = lin.rt.norm_squared() / dof as f64;
+    let tq = t_quantile(dof as f64, LEVEL);
+    let mean_speed = {
+        let (a, b) = (prob.arcs[0].first, prob.arcs[prob.arcs.len() - 1].end - 1);
+        (al.x[b] - al.x[a]) / (log.t_s[b] - log.t_s[a])
+    };
+    let sheet_eta = car
+        .vehicle
+        .ext
+        .drivetrain
+        .unwrap_or(car.vehicle.transmission_efficiency);
     let mut effects = Vec::new();
     let mut extensions = Vec::new();
-    for (k, t) in extended.terms.iter().enumerate() {
-        let o = extended.offset(k);
-        let tr = &found[k];
-        let (mut value, mut ci) = (tr.value.unwrap_or(0.0), tr.ci95);
-        let (mut from_deg, mut from_m, mut to_m) = (None, None, None);
+    let mut undecidable = Vec::new();
+    let mut o = 0;
+    for (k, t) in st.terms.iter().enumerate() {
+        let p = &st.theta[o..o + t.n_params()];
+        let cov = fin
+            .as_ref()
+            .map(|f| f.cov.view((o, o), (t.n_params(), t.n_params())).clone_owned() * s2)
+            .unwrap_or_else(|| DMatrix::zeros(t.n_params(), t.n_params()));
+        o += t.n_params();
+        let tr = &chosen_trials[k];
+        let (mut value, mut ci) = if *t == Term::Wind {
+            let (w, ci) = wind_speed(p[0], p[1], &cov, dof);
+            (w, ci)
+        } else {
+            let h = tq * cov[(0, 0)].max(0.0).sqrt();
+            (p[0], [p[0] - h, p[0] + h])
+        };
+        let source = serde_json::json!({"kind": "fitted", "input": input, "method": "diagnose (multiple shooting over every logged sample)"});
+        if let Term::Hill { .. } = *t {
+            // A closed hill: its rise and its fall, each a grade on a stretch of the lap.
+            for (a, b, w) in t.grade_pieces(n_bins, track.lap_m) {
+                let (v, c) = (w * value, [w * ci[0], w * ci[1]]);
+                let c = [c[0].min(c[1]), c[0].max(c[1])];
+                effects.push(FoundEffect {
+                    effect: Effect::Grade,
+                    value: v,
+                    unit: "1".into(),
+                    ci95: Some(c),
+                    delta_aicc: tr.delta_aicc.unwrap_or(0.0),
+                    p_value: tr.p_value.unwrap_or(1.0),
+                    from_deg: None,
+                    from_m: Some(a),
+                    to_m: Some(b),
+                });
+                extensions.push(serde_json::json!({
+                    "effect": "grade", "value": v, "unit": "1", "ci95": c, "from_m": a, "to_m": b,
+                    "source": source.clone()
+                }));
+            }
+            continue;
+        }
+        let (mut from_deg, from_m, to_m) = (None, None, None);
         match *t {
-            Term::Wind => {
-                from_deg = Some(direction_deg(extended.params[o], extended.params[o + 1]))
-            }
-            Term::Grade(a, b) => {
-                from_m = Some((a % n_bins) as f64 * BIN_M);
-                to_m = Some(((b - 1) % n_bins + 1) as f64 * BIN_M);
-            }
+            Term::Wind => from_deg = Some(direction_deg(p[0], p[1])),
             Term::Linear(Effect::Drivetrain, _) => {
-                // The fitted parameter is the efficiency shortfall.
-                value = sheet_eta - value;
-                ci = ci.map(|[lo, hi]| [sheet_eta - hi, sheet_eta - lo]);
+                value += sheet_eta;
+                ci = [ci[0] + sheet_eta, ci[1] + sheet_eta];
             }
             _ => {}
         }
         let e = t.effect();
-        effects.push(FoundEffect {
-            effect: e,
-            value,
-            unit: unit_of(e).into(),
-            ci95: ci,
-            delta_aicc: tr.delta_aicc.unwrap_or(0.0),
-            p_value: tr.p_value.unwrap_or(1.0),
-            from_deg,
-            from_m,
-            to_m,
-        });
+        let group = groups.iter().find(|g| g.representative == *t);
         let mut x = serde_json::json!({
-            "effect": crate::diagnose::effect_name(e), "value": value, "unit": unit_of(e), "ci95": ci,
-            "source": {"kind": "fitted", "input": input, "method": "diagnose"}
+            "effect": super::effect_name(e), "value": value, "unit": unit_of(e), "ci95": ci,
+            "source": source
         });
         if let Some(d) = from_deg {
             x["from_deg"] = serde_json::json!(d);
@@ -845,74 +673,81 @@ pub fn diagnose_run(
             x["from_m"] = serde_json::json!(a);
             x["to_m"] = serde_json::json!(b);
         }
+        if let Some(g) = group {
+            let names: Vec<String> = g.members.iter().map(|m| super::effect_name(*m)).collect();
+            x["form_undecidable"] = serde_json::json!(names);
+            let f = family_force(car, t, value, mean_speed);
+            let fl = family_force(car, t, ci[0], mean_speed);
+            let fh = family_force(car, t, ci[1], mean_speed);
+            undecidable.push(Undecidable {
+                effects: g.members.clone(),
+                why: format!(
+                    "over this run's speeds they look alike: {}. The extended model carries their combined force in the form of {}: {:.3} N [{:.3}, {:.3}] at the mean speed {:.1} km/h",
+                    g.why,
+                    super::effect_name(e),
+                    f,
+                    fl.min(fh),
+                    fl.max(fh),
+                    mean_speed * 3.6
+                ),
+            });
+        } else {
+            effects.push(FoundEffect {
+                effect: e,
+                value,
+                unit: unit_of(e).into(),
+                ci95: Some(ci),
+                delta_aicc: tr.delta_aicc.unwrap_or(0.0),
+                p_value: tr.p_value.unwrap_or(1.0),
+                from_deg,
+                from_m,
+                to_m,
+            });
+        }
         extensions.push(x);
     }
-
-    // Held out: leave one lap out.
-    let heldout = |terms: &[Term]| -> Option<f64> {
-        if laps < 2 {
-            return None;
-        }
-        let (mut sse, mut n) = (0.0, 0usize);
-        for left in 0..laps {
-            let train: Vec<&Segment> = segs.iter().copied().filter(|s| s.lap != left).collect();
-            let test: Vec<&Segment> = segs.iter().copied().filter(|s| s.lap == left).collect();
-            let f = fit_terms(terms, &train, car)?;
-            for s in test {
-                sse += ((s.y - f.predict(s, car)) / s.length_m).powi(2);
-                n += 1;
-            }
-        }
-        Some((sse / n.max(1) as f64).sqrt())
-    };
-    let hb = heldout(&[]);
-    let he = if extended.terms.is_empty() {
-        hb
+    let n_rows = lin.rows() as f64;
+    let kmh = |sse: f64| (sse / n_rows).sqrt() * 3.6;
+    let base_sse = base_lin.rt.norm_squared();
+    let ext_cv = if laps >= 2 {
+        leave_one_lap_out(&xt, &lin.rt, &lin.lap).unwrap_or(f64::NAN)
     } else {
-        heldout(&extended.terms)
+        f64::NAN
     };
-    let rmse = |f: &RunFit| (f.sse / f.n as f64).sqrt();
-    let names = |f: &RunFit| -> Vec<String> {
+    let names = |terms: &[Term]| -> Vec<String> {
         std::iter::once("sheet model".to_string())
-            .chain(
-                f.terms
-                    .iter()
-                    .map(|t| crate::diagnose::effect_name(t.effect())),
-            )
+            .chain(terms.iter().map(|t| super::effect_name(t.effect())))
             .collect()
     };
     let diagnosis = Diagnosis {
         baseline: FitSummary {
-            terms: names(&baseline),
-            rmse: rmse(&baseline),
-            aicc: baseline.aicc(),
+            terms: names(&[]),
+            rmse: kmh(base_sse),
+            aicc: aicc(base_sse, lin.rows(), base_lin.n_nuisance),
         },
         effects,
         undecidable,
         extended: FitSummary {
-            terms: names(&extended),
-            rmse: rmse(&extended),
-            aicc: extended.aicc(),
+            terms: names(&st.terms),
+            rmse: kmh(lin.rt.norm_squared()),
+            aicc: aicc(lin.rt.norm_squared(), lin.rows(), lin.n_nuisance + np),
         },
         heldout: Heldout {
-            baseline_rmse: hb.unwrap_or(f64::NAN),
-            extended_rmse: he.unwrap_or(f64::NAN),
-            scheme: "leave one lap out; residual force per segment, N".into(),
+            baseline_rmse: kmh(base_sse),
+            extended_rmse: if ext_cv.is_finite() { kmh(ext_cv) } else { f64::NAN },
+            scheme: "leave one lap out; logged speed minus the model's after each arc's start speed and switch times are fitted, km/h".into(),
         },
     };
-    // Residual force of the baseline by lap position (100 m bins), for plots.
+    // Baseline residual by lap position (100 m bins), for plots.
     let mut by = vec![(0.0, 0.0); (track.lap_m / 100.0).ceil() as usize];
-    for s in &segs {
-        let centre = s
-            .bins
-            .iter()
-            .enumerate()
-            .map(|(b, d)| (b as f64 + 0.5) * BIN_M * d)
-            .sum::<f64>()
-            / s.length_m;
-        let k = ((centre / 100.0) as usize).min(by.len() - 1);
-        by[k].0 += s.y / s.length_m;
-        by[k].1 += 1.0;
+    let mut row = 0;
+    for a in &prob.arcs {
+        for i in a.first..a.end {
+            let k = ((al.x[i].rem_euclid(track.lap_m) / 100.0) as usize).min(by.len() - 1);
+            by[k].0 += base_lin.rt[row] * 3.6;
+            by[k].1 += 1.0;
+            row += 1;
+        }
     }
     let residual_by_position = by
         .iter()
@@ -920,72 +755,28 @@ pub fn diagnose_run(
         .filter(|(_, b)| b.1 > 0.0)
         .map(|(k, b)| ((k as f64 + 0.5) * 100.0, b.0 / b.1))
         .collect();
-    let mut trials_all = trials;
-    trials_all.extend(found.iter().skip(1).cloned());
+    trials.extend(chosen_trials.iter().skip(1).cloned());
+    let extended_car = extended_car(car, &st.terms, &st.theta, n_bins, track.lap_m);
+    let _ = State::clone(&base_state);
     Ok(RunDiagnosis {
-        alignment: al,
-        segments: segs.len(),
-        baseline,
-        extended,
-        trials: trials_all,
+        alignment: al.clone(),
+        arcs: prob.arcs.len(),
+        samples: lin.rows(),
+        trials,
         diagnosis,
         extensions,
+        cannot_show,
+        warnings,
         residual_by_position,
         mean_speed_mps: mean_speed,
+        extended_car,
+        switch_times: st.tau.clone(),
+        residual_rmse_kmh: kmh(lin.rt.norm_squared()),
     })
 }
 
-/// A fit's terms as model extensions (for the replay).
-pub fn extensions_of(fit: &RunFit, car: &Car, n_bins: usize) -> Extensions {
-    let mut ext = car.vehicle.ext.clone();
-    for (k, t) in fit.terms.iter().enumerate() {
-        let o = fit.offset(k);
-        let p = fit.params[o];
-        match *t {
-            Term::Linear(Effect::SpeedLinear, _) => ext.speed_linear += p,
-            Term::Linear(Effect::ConstantDrag, _) => ext.constant_drag += p,
-            Term::Linear(Effect::QuadraticDrag, _) => ext.quadratic_cda += p,
-            Term::Linear(Effect::Cornering, _) => ext.cornering += p,
-            Term::Linear(Effect::Drivetrain, _) => {
-                ext.drivetrain = Some(
-                    ext.drivetrain
-                        .unwrap_or(car.vehicle.transmission_efficiency)
-                        - p,
-                )
-            }
-            Term::Linear(..) => {}
-            Term::Wind => {
-                let (wx, wy) = (fit.params[o], fit.params[o + 1]);
-                ext.wind = Some((wx.hypot(wy), wy.atan2(wx)));
-            }
-            Term::Grade(a, b) => {
-                let (from, to) = (
-                    (a % n_bins) as f64 * BIN_M,
-                    ((b - 1) % n_bins + 1) as f64 * BIN_M,
-                );
-                if to > from {
-                    ext.grade.push((from, to, p));
-                } else {
-                    // A stretch across the line: two pieces.
-                    ext.grade.push((from, n_bins as f64 * BIN_M, p));
-                    ext.grade.push((0.0, to, p));
-                }
-            }
-        }
-    }
-    ext
-}
-
-/// Refit the extended model without lap `left` (the held-out replay's model).
-pub fn fit_without_lap(
-    d: &RunDiagnosis,
-    segs: &[Segment],
-    car: &Car,
-    left: usize,
-) -> Option<RunFit> {
-    let train: Vec<&Segment> = segs.iter().filter(|s| s.lap != left).collect();
-    fit_terms(&d.extended.terms, &train, car)
-}
+/// Marks a candidate that takes the ordinary threshold.
+const F_ALPHA_OF: f64 = -1.0;
 
 /// Free replay of every lap from its logged start: speed RMSE (km/h) and km/L.
 #[derive(Debug, Clone, Serialize)]
@@ -998,40 +789,49 @@ pub struct Replay {
     pub speed_kmh: Vec<f64>,
 }
 
-pub fn replay(car: &Car, track: &Track, log: &RunLog, al: &Alignment) -> Replay {
+/// Replay every lap freely from its logged start speed, the engine switched
+/// at `switch_times` (per sample index; `None`: the middle of the logged second).
+pub fn replay(car: &Car, track: &Track, log: &RunLog, al: &Alignment, switch_times: Option<&[f64]>) -> Replay {
     let n = log.t_s.len();
-    let since = since_start(log);
+    let mid: Vec<f64> = (0..n)
+        .map(|k| if k == 0 { log.t_s[0] } else { 0.5 * (log.t_s[k - 1] + log.t_s[k]) })
+        .collect();
+    let tau = switch_times.unwrap_or(&mid);
+    let s = Samples {
+        t: &log.t_s,
+        x: &al.x,
+        v: &log.speed_mps,
+        engine: &log.engine,
+        lap: &al.lap_of,
+    };
     let mut sim = vec![0.0; n];
     let (mut fuel, mut per_lap) = (0.0, Vec::new());
     for k in 0..al.starts.len() {
         let a = al.starts[k];
-        let b = if k + 1 < al.starts.len() {
-            al.starts[k + 1]
-        } else {
-            n - 1
-        };
+        let b = if k + 1 < al.starts.len() { al.starts[k + 1] } else { n - 1 };
         if b <= a {
             continue;
         }
-        let (v, f) = car.replay(
-            track,
-            al.x[a],
-            log.speed_mps[a],
-            &log.t_s[a..=b],
-            &log.engine[a..=b],
-            since[a].min(1e6),
-        );
-        fuel += f;
+        // Seconds since the last start at the lap's first sample.
+        let since = if log.engine[a] {
+            let mut j = a;
+            while j > 0 && log.engine[j - 1] {
+                j -= 1;
+            }
+            log.t_s[a] - if j == 0 { log.t_s[0] } else { tau[j] }
+        } else {
+            0.0
+        };
+        let shot = shooting::shoot(car, track, &s, a, b, log.speed_mps[a], since, tau, 0);
+        fuel += shot.fuel_l;
         let mut se = 0.0;
-        for (i, vs) in (a..=b).zip(&v) {
+        for (i, vs) in (a..=b).zip(&shot.v) {
             sim[i] = vs * 3.6;
             se += (vs * 3.6 - log.speed_mps[i] * 3.6).powi(2);
         }
         per_lap.push((se / (b - a + 1) as f64).sqrt());
     }
-    let se: f64 = (0..n)
-        .map(|i| (sim[i] - log.speed_mps[i] * 3.6).powi(2))
-        .sum();
+    let se: f64 = (0..n).map(|i| (sim[i] - log.speed_mps[i] * 3.6).powi(2)).sum();
     let dist_km = (al.x[n - 1] - al.x[0]) / 1000.0;
     Replay {
         speed_rmse_kmh: (se / n as f64).sqrt(),
@@ -1040,4 +840,27 @@ pub fn replay(car: &Car, track: &Track, log: &RunLog, al: &Alignment) -> Replay 
         km_per_l: if fuel > 0.0 { dist_km / fuel } else { 0.0 },
         speed_kmh: sim,
     }
+}
+
+/// The band a log was driven with, as the median logged speed at the fitted
+/// engine starts and stops, km/h (None without both).
+pub fn inferred_band(log: &RunLog, switch_times: &[f64]) -> Option<(f64, f64)> {
+    let (mut on, mut off) = (Vec::new(), Vec::new());
+    for k in 1..log.t_s.len() {
+        if log.engine[k] != log.engine[k - 1] {
+            let (t0, t1) = (log.t_s[k - 1], log.t_s[k]);
+            let u = ((switch_times[k] - t0) / (t1 - t0)).clamp(0.0, 1.0);
+            let v = (log.speed_mps[k - 1] + u * (log.speed_mps[k] - log.speed_mps[k - 1])) * 3.6;
+            if log.engine[k] {
+                on.push(v);
+            } else {
+                off.push(v);
+            }
+        }
+    }
+    let median = |mut x: Vec<f64>| {
+        x.sort_by(f64::total_cmp);
+        x[x.len() / 2]
+    };
+    (!on.is_empty() && !off.is_empty()).then(|| (median(on), median(off)))
 }

@@ -154,6 +154,20 @@ impl Fit {
     }
 }
 
+/// p-value of the nested F-test: F = ((SSE₀ − SSE₁)/q) / (SSE₁/ν₁), with q
+/// extra parameters and ν₁ residual degrees of freedom of the bigger model.
+/// The one test every diagnosis (trace rigs and race logs) selects with.
+pub fn f_test_p(sse_small: f64, sse_big: f64, q: usize, dof_big: usize) -> f64 {
+    if sse_big <= 0.0 {
+        return 0.0;
+    }
+    let (q, d2) = (q.max(1) as f64, dof_big.max(1) as f64);
+    let f = ((sse_small - sse_big).max(0.0) / q) / (sse_big / d2);
+    1.0 - statrs::distribution::FisherSnedecor::new(q, d2)
+        .map(|d| statrs::distribution::ContinuousCDF::cdf(&d, f))
+        .unwrap_or(0.0)
+}
+
 /// AICc of a Gaussian least-squares fit with `p` fitted parameters.
 pub fn aicc(sse: f64, n: usize, p: usize) -> f64 {
     let n_f = n as f64;

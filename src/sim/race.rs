@@ -574,6 +574,72 @@ impl Car {
     }
 }
 
+/// The model at one instant, as the diagnosis's shooting integrator needs it.
+#[derive(Debug, Clone, Copy)]
+pub struct Instant {
+    /// dv/dt, m/s² (never negative at rest).
+    pub accel_mps2: f64,
+    /// The mass the net force accelerates, kg.
+    pub mass_eff_kg: f64,
+    /// Drive force at the contact per unit transmission efficiency, N (0 with the engine off).
+    pub drive_per_eta_n: f64,
+    /// Fuel volume rate, L/s.
+    pub fuel_rate_l_s: f64,
+    pub point: super::track::TrackPoint,
+}
+
+impl Car {
+    /// The model's acceleration, effective mass, drive force per unit
+    /// efficiency and fuel rate at race position `s`, speed `v`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn instant(
+        &self,
+        track: &Track,
+        hint: &mut usize,
+        s: f64,
+        v: f64,
+        on: bool,
+        since_on: f64,
+        a_prev: f64,
+    ) -> Instant {
+        let d = self.deriv(track, hint, s, v, on, since_on, a_prev);
+        let veh = &self.vehicle;
+        let drive_per_eta_n = if on {
+            let omega = v.max(0.0) / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
+            let dr = drive(&self.engine, omega * veh.gear_ratio, since_on);
+            dr.engine_torque_nm * veh.gear_ratio / veh.wheel_radius_m
+        } else {
+            0.0
+        };
+        Instant {
+            accel_mps2: d.dv,
+            mass_eff_kg: veh.effective_mass(on),
+            drive_per_eta_n,
+            fuel_rate_l_s: d.fuel_rate,
+            point: track.at(s, *hint),
+        }
+    }
+
+    /// One RK4 step of length `h` (the race's own step): the new position,
+    /// speed, and the fuel burnt over the step, L.
+    #[allow(clippy::too_many_arguments)]
+    pub fn advance(
+        &self,
+        track: &Track,
+        hint: &mut usize,
+        s: f64,
+        v: f64,
+        on: bool,
+        since_on: f64,
+        a_prev: f64,
+        h: f64,
+    ) -> (f64, f64, f64) {
+        let zero = [0.0; N_CH];
+        let (s1, v1, l1, _) = self.step(track, hint, s, v, &zero, on, since_on, a_prev, h);
+        (s1, v1, l1[CH_FUEL])
+    }
+}
+
 impl Car {
     /// Replay a stretch of a logged run: from race position `x0` and speed
     /// `v0` at `times[0]`, with the engine on or off as logged (`engine[k]` at

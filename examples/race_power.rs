@@ -1,0 +1,252 @@
+//! The race diagnosis's power study (issue 11): for each effect of the
+//! vocabulary at two realistic sizes, and for clean logs, on Lausitz and
+//! Nogaro, over many seeds: how often it is named, how often its interval
+//! covers the truth, how often another effect is named beside it, the km/L
+//! of `simulate` with the same strategy before and after `--apply` against
+//! the truth, and the time per diagnosis.
+//!
+//! The logs are SYNTHETIC: the simulator's race with the hidden effect in
+//! the car's extensions, logged at 1 Hz with 0.2 km/h speed noise, 0.5 m
+//! distance jitter and a ±0.3 % odometer drift (`vera_rig::synthetic`).
+//! Seeds 1000 and up; the tests use seeds below 1000.
+//!
+//! Run: `cargo run --release --example race_power [-- --seeds 20]`.
+
+use rayon::prelude::*;
+use serde_json::{json, Value};
+use std::path::Path;
+use std::time::Instant;
+use vera_rig::diagnosis::Effect;
+use vera_rig::sim::race::{Car, RaceOptions, Strategy};
+use vera_rig::synthetic::{race_log, Logger};
+
+const BAND: Strategy = Strategy::Band {
+    on_kmh: 26.0,
+    off_kmh: 36.0,
+};
+
+struct Case {
+    label: String,
+    effect: Option<Effect>,
+    /// The hidden extensions for a seed.
+    hidden: Box<dyn Fn(u64) -> Vec<Value> + Sync>,
+    /// The true value the interval should cover (wind: its speed; grade: the rise's slope).
+    truth: f64,
+}
+
+fn family(e: Effect) -> bool {
+    matches!(e, Effect::SpeedLinear | Effect::ConstantDrag | Effect::QuadraticDrag)
+}
+
+/// Extra force of a speed-family effect at speed v, N.
+fn force(e: Effect, value: f64, car: &Car, v: f64) -> f64 {
+    let veh = &car.vehicle;
+    match e {
+        Effect::SpeedLinear => value * veh.mass_kg * veh.g_mps2 * v,
+        Effect::ConstantDrag => value,
+        Effect::QuadraticDrag => 0.5 * veh.air_density * value * v * v,
+        _ => 0.0,
+    }
+}
+
+fn cases(car: &Car, curves: bool, hill_at: f64) -> Vec<Case> {
+    let cda = car.vehicle.drag_area_m2;
+    let mut c: Vec<Case> = vec![Case {
+        label: "clean".into(),
+        effect: None,
+        hidden: Box::new(|_| vec![]),
+        truth: 0.0,
+    }];
+    let simple = |e: Effect, name: &'static str, v: f64, label: String| Case {
+        label,
+        effect: Some(e),
+        hidden: Box::new(move |_| vec![json!({"effect": name, "value": v})]),
+        truth: v,
+    };
+    for v in [0.9, 0.7] {
+        c.push(simple(Effect::Drivetrain, "drivetrain", v, format!("drivetrain {v}")));
+    }
+    if curves {
+        for v in [0.3, 0.6] {
+            c.push(simple(Effect::Cornering, "cornering", v, format!("cornering {v}")));
+        }
+        for w in [1.0, 2.0] {
+            c.push(Case {
+                label: format!("wind {w} m/s"),
+                effect: Some(Effect::Wind),
+                hidden: Box::new(move |seed| {
+                    vec![json!({"effect": "wind", "value": w, "from_deg": (seed * 47 % 360) as f64})]
+                }),
+                truth: w,
+            });
+        }
+    }
+    for g in [0.004, 0.008] {
+        c.push(Case {
+            label: format!("hill ±{:.1} %", g * 100.0),
+            effect: Some(Effect::Grade),
+            hidden: Box::new(move |_| {
+                vec![
+                    json!({"effect": "grade", "value": g, "from_m": hill_at, "to_m": hill_at + 150.0}),
+                    json!({"effect": "grade", "value": -g, "from_m": hill_at + 150.0, "to_m": hill_at + 300.0}),
+                ]
+            }),
+            truth: g,
+        });
+    }
+    for f in [0.5, 1.0] {
+        c.push(simple(Effect::ConstantDrag, "constant-drag", f, format!("constant-drag +{f} N")));
+    }
+    for k in [0.3, 0.6] {
+        c.push(simple(
+            Effect::QuadraticDrag,
+            "quadratic-drag",
+            k * cda,
+            format!("quadratic-drag +{:.0} %", k * 100.0),
+        ));
+    }
+    for f1 in [7.5e-5, 1.5e-4] {
+        c.push(simple(Effect::SpeedLinear, "speed-linear", f1, format!("speed-linear {f1:e} s/m")));
+    }
+    c
+}
+
+#[derive(Default, Clone)]
+struct Tally {
+    named: usize,
+    covered: usize,
+    other: usize,
+    err_before: Vec<f64>,
+    err_after: Vec<f64>,
+    ms: Vec<f64>,
+    n: usize,
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let seeds: u64 = args
+        .iter()
+        .position(|a| a == "--seeds")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(20);
+    let only: Option<String> = args
+        .iter()
+        .position(|a| a == "--case")
+        .and_then(|i| args.get(i + 1))
+        .cloned();
+    let sheet = vera_rig::sheet::Sheet::read(Path::new("data/vera-data.json")).expect("sheet");
+    let model = vera_rig::sim::car_from_sheet(&sheet, "sheet").expect("car");
+    println!("Race diagnosis power study: SYNTHETIC 1 Hz logs, 0.2 km/h speed noise, 0.5 m distance jitter, ±0.3 % odometer drift,");
+    println!("7 laps, band 26–36 km/h, {seeds} seeds per row (seeds 1000 + k). km/L errors: `simulate` with the band, against the truth.");
+    println!();
+    println!("| track | hidden | km/L effect | named % | coverage % | other named % | km/L error before | km/L error after (max) | ms per diagnosis |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for (track_file, curves, hill_at) in [("data/tracks/lausitz.csv", true, 1500.0), ("data/tracks/nogaro.csv", false, 2000.0)] {
+        let track = vera_rig::io::read_track(Path::new(track_file)).expect("track");
+        let opts = RaceOptions::default();
+        let plain = model.race(&track, &BAND, &opts).km_per_l;
+        for case in cases(&model, curves, hill_at) {
+            if only.as_ref().is_some_and(|o| !case.label.contains(o.as_str())) {
+                continue;
+            }
+            let tallies: Vec<Tally> = (0..seeds)
+                .into_par_iter()
+                .map(|k| {
+                    let seed = 1000 + k;
+                    let mut truth_sheet = sheet.clone();
+                    truth_sheet.extensions.extend((case.hidden)(seed));
+                    let truth = vera_rig::sim::car_from_sheet(&truth_sheet, "truth").expect("truth car");
+                    let drift = 0.003 * (((seed * 7919) % 21) as f64 / 10.0 - 1.0);
+                    let log = race_log(&truth, &track, &BAND, 7, &Logger::gps(seed, drift));
+                    let t0 = Instant::now();
+                    let d = vera_rig::diagnose::run::diagnose_run(&model, &track, &log, "study");
+                    let ms = t0.elapsed().as_secs_f64() * 1e3;
+                    let mut t = Tally { n: 1, ms: vec![ms], ..Default::default() };
+                    let Ok(d) = d else {
+                        return t;
+                    };
+                    let km_truth = truth.race(&track, &BAND, &opts).km_per_l;
+                    let km_after = d.extended_car.race(&track, &BAND, &opts).km_per_l;
+                    t.err_before.push((plain / km_truth - 1.0) * 100.0);
+                    t.err_after.push((km_after / km_truth - 1.0) * 100.0);
+                    let g = &d.diagnosis;
+                    let v_mean = d.mean_speed_mps;
+                    match case.effect {
+                        None => {
+                            t.other = (!g.effects.is_empty() || !g.undecidable.is_empty()) as usize;
+                        }
+                        Some(e) => {
+                            let hits: Vec<_> = g.effects.iter().filter(|x| x.effect == e).collect();
+                            let group = g.undecidable.iter().find(|u| u.effects.contains(&e));
+                            t.named = (!hits.is_empty() || group.is_some()) as usize;
+                            t.other = (g.effects.iter().any(|x| x.effect != e)
+                                || g.undecidable.iter().any(|u| !u.effects.contains(&e)))
+                                as usize;
+                            if let Some(h) = hits.first() {
+                                let ci = h.ci95.unwrap_or([f64::NAN; 2]);
+                                t.covered = match e {
+                                    Effect::Grade => hits.iter().all(|h| {
+                                        let ci = h.ci95.unwrap_or([f64::NAN; 2]);
+                                        let tv = case.truth * h.value.signum();
+                                        ci[0] <= tv && tv <= ci[1]
+                                    }),
+                                    _ => ci[0] <= case.truth && case.truth <= ci[1],
+                                } as usize;
+                            } else if group.is_some() && family(e) {
+                                // The representative's force interval at the mean speed covers the truth's force.
+                                if let Some(x) = d.extensions.iter().find(|x| x.get("form_undecidable").is_some()) {
+                                    let rep = match x["effect"].as_str() {
+                                        Some("speed-linear") => Effect::SpeedLinear,
+                                        Some("constant-drag") => Effect::ConstantDrag,
+                                        _ => Effect::QuadraticDrag,
+                                    };
+                                    let ci = [x["ci95"][0].as_f64().unwrap_or(f64::NAN), x["ci95"][1].as_f64().unwrap_or(f64::NAN)];
+                                    let (lo, hi) = (force(rep, ci[0], &model, v_mean), force(rep, ci[1], &model, v_mean));
+                                    let f_true = force(e, case.truth, &model, v_mean);
+                                    t.covered = (lo.min(hi) <= f_true && f_true <= lo.max(hi)) as usize;
+                                }
+                            }
+                        }
+                    }
+                    if std::env::var("STUDY_VERBOSE").is_ok() {
+                        eprintln!(
+                            "{} seed {seed}: effects {:?} groups {:?} after {:+.2} %",
+                            case.label,
+                            g.effects.iter().map(|x| (x.effect, x.value, x.ci95)).collect::<Vec<_>>(),
+                            g.undecidable.iter().map(|u| &u.effects).collect::<Vec<_>>(),
+                            t.err_after[0]
+                        );
+                    }
+                    t
+                })
+                .collect();
+            let mut s = Tally::default();
+            for t in tallies {
+                s.named += t.named;
+                s.covered += t.covered;
+                s.other += t.other;
+                s.err_before.extend(t.err_before);
+                s.err_after.extend(t.err_after);
+                s.ms.extend(t.ms);
+                s.n += t.n;
+            }
+            let pct = |k: usize, n: usize| if n == 0 { "—".to_string() } else { format!("{:.0}", 100.0 * k as f64 / n as f64) };
+            let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len().max(1) as f64;
+            let maxabs = |x: &[f64]| x.iter().fold(0.0f64, |m, v| if v.abs() > m.abs() { *v } else { m });
+            let name = track_file.rsplit('/').next().unwrap_or(track_file).trim_end_matches(".csv");
+            println!(
+                "| {name} | {} | {:+.1} % | {} | {} | {} | {:+.2} % | {:+.2} % ({:+.2} %) | {:.0} |",
+                case.label,
+                mean(&s.err_before) * -1.0,
+                if case.effect.is_some() { pct(s.named, s.n) } else { "—".into() },
+                if case.effect.is_some() { pct(s.covered, s.named) } else { "—".into() },
+                pct(s.other, s.n),
+                mean(&s.err_before),
+                mean(&s.err_after),
+                maxabs(&s.err_after),
+                mean(&s.ms)
+            );
+        }
+    }
+}
