@@ -42,7 +42,7 @@ use crate::fit::{aicc, f_test_p, t_quantile, LEVEL};
 use crate::io::measurements::RunLog;
 use crate::sim::race::Car;
 use crate::sim::track::Track;
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 /// A hill's rise and its fall each cover 50–300 m (2–12 bins of 25 m).
@@ -57,6 +57,8 @@ const MAX_ITER: usize = 8;
 #[derive(Debug, Clone, Serialize)]
 pub struct Alignment {
     pub laps: usize,
+    /// The odometer scale's bounds from the logged lap changes (track m per logged m).
+    pub scale_bounds: [f64; 2],
     /// Logged distance of each complete lap, m.
     pub lap_m_logged: Vec<f64>,
     /// Track lap length over logged lap length, per lap.
@@ -131,7 +133,14 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
         }
     }
     // Inconsistent crossings (a lap column that is not the track's): the speed integral.
-    let c = if lo <= hi { by_speed.clamp(lo, hi) } else { by_speed };
+    // Without lap changes the speed integral fixes c to about ±3e-4
+    // (0.2 km/h noise over a race); the fit may move it within that.
+    let (lo, hi) = if lo <= hi && hi.is_finite() {
+        (lo, hi)
+    } else {
+        (by_speed * (1.0 - 3e-4), by_speed * (1.0 + 3e-4))
+    };
+    let c = by_speed.clamp(lo, hi);
     let scale: Vec<f64> = vec![c; starts.len()];
     let x: Vec<f64> = d.iter().map(|di| c * (di - d[0])).collect();
     let lap_of: Vec<usize> = x
@@ -140,6 +149,7 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
         .collect();
     Ok(Alignment {
         laps: starts.len(),
+        scale_bounds: [lo, hi],
         lap_m_logged: complete,
         scale,
         x,
@@ -400,6 +410,7 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         arcs,
         n_bins,
         t_start: log.engine[0].then_some(log.t_s[0]),
+        odo_bounds: (al.scale_bounds[0] / al.scale[0] - 1.0, al.scale_bounds[1] / al.scale[0] - 1.0),
     };
     let fitted_on = prob.arcs.iter().any(|a| (a.first..a.end).any(|i| log.engine[i]));
     let switches = (1..n).any(|i| log.engine[i] != log.engine[i - 1]);
@@ -443,7 +454,7 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
     let mut groups: Vec<Group> = Vec::new();
     let mut first_round = true;
     loop {
-        let cur = lin.term_matrix(&st.terms, n_bins);
+        let cur = lin.model_matrix(&st.terms, n_bins);
         let mut candidates: Vec<(Term, f64)> = pool
             .iter()
             .copied()
@@ -563,37 +574,50 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         }
     }
     // One backward check: a term that the others have made superfluous goes.
+    // At the converged fit the residual is orthogonal to every column, so
+    // leaving term k out raises the SSE by the Wald form θ_kᵀ C_kk⁻¹ θ_k
+    // (C the unscaled covariance), tested by the same F-test.
     if st.terms.len() > 1 {
-        let full = lin.term_matrix(&st.terms, n_bins);
-        let mut offsets = Vec::new();
-        let mut o = 0;
-        for t in &st.terms {
-            offsets.push(o);
-            o += t.n_params();
-        }
-        let drop = (0..st.terms.len()).find(|&k| {
-            let keep: Vec<Term> = st.terms.iter().enumerate().filter(|(j, _)| *j != k).map(|(_, t)| *t).collect();
-            let small = lin.term_matrix(&keep, n_bins);
-            let col = lin.term_matrix(&[st.terms[k]], n_bins);
-            let _ = &full;
-            test_add(&lin, &small, &col, laps).is_none_or(|t| t.p >= F_TEST_ALPHA)
+        let full = lin.model_matrix(&st.terms, n_bins);
+        let p_all = full.ncols();
+        let dof = lin.rows().saturating_sub(lin.n_nuisance + p_all).max(1);
+        let sse = lin.rt.norm_squared();
+        let weakest = least_squares(&full, &lin.rt).and_then(|f| {
+            let mut o = 0;
+            let mut worst: Option<(usize, usize, f64)> = None;
+            // Column 0 is the odometer scale, never dropped.
+            for (k, t) in st.terms.iter().enumerate() {
+                let q = t.n_params();
+                let th = DVector::from_column_slice(&st.theta[o..o + q]);
+                let c = f.cov.view((lin.odo_cols() + o, lin.odo_cols() + o), (q, q)).clone_owned();
+                if let Some(ci) = c.try_inverse() {
+                    let rise = (th.transpose() * ci * &th)[(0, 0)];
+                    let p = f_test_p(sse + rise, sse, q, dof);
+                    if worst.is_none_or(|w| p > w.2) {
+                        worst = Some((k, o, p));
+                    }
+                }
+                o += q;
+            }
+            worst
         });
-        if let Some(k) = drop {
-            let mut next = st.clone();
-            let o = offsets[k];
-            let np = next.terms[k].n_params();
-            next.theta.drain(o..o + np);
-            let gone = next.terms.remove(k);
-            chosen_trials.remove(k);
-            groups.retain(|g| g.representative != gone);
-            let (s2, l2) = prob.fit(next, MAX_ITER);
-            st = s2;
-            lin = l2;
+        if let Some((k, o, p)) = weakest {
+            if p >= F_TEST_ALPHA {
+                let mut next = st.clone();
+                let np = next.terms[k].n_params();
+                next.theta.drain(o..o + np);
+                let gone = next.terms.remove(k);
+                chosen_trials.remove(k);
+                groups.retain(|g| g.representative != gone);
+                let (s2, l2) = prob.fit(next, MAX_ITER);
+                st = s2;
+                lin = l2;
+            }
         }
     }
 
     // The extended fit's estimates and intervals.
-    let xt = lin.term_matrix(&st.terms, n_bins);
+    let xt = lin.model_matrix(&st.terms, n_bins);
     let np = xt.ncols();
     let dof = lin.rows().saturating_sub(lin.n_nuisance + np).max(1);
     let fin = least_squares(&xt, &lin.rt);
@@ -616,7 +640,10 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         let p = &st.theta[o..o + t.n_params()];
         let cov = fin
             .as_ref()
-            .map(|f| f.cov.view((o, o), (t.n_params(), t.n_params())).clone_owned() * s2)
+            .map(|f| {
+                let k = lin.odo_cols() + o;
+                f.cov.view((k, k), (t.n_params(), t.n_params())).clone_owned() * s2
+            })
             .unwrap_or_else(|| DMatrix::zeros(t.n_params(), t.n_params()));
         o += t.n_params();
         let tr = &chosen_trials[k];
@@ -723,7 +750,7 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         baseline: FitSummary {
             terms: names(&[]),
             rmse: kmh(base_sse),
-            aicc: aicc(base_sse, lin.rows(), base_lin.n_nuisance),
+            aicc: aicc(base_sse, lin.rows(), base_lin.n_nuisance + base_lin.odo_cols()),
         },
         effects,
         undecidable,
@@ -759,7 +786,13 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
     let extended_car = extended_car(car, &st.terms, &st.theta, n_bins, track.lap_m);
     let _ = State::clone(&base_state);
     Ok(RunDiagnosis {
-        alignment: al.clone(),
+        alignment: {
+            // The odometer scale as fitted.
+            let mut a = al.clone();
+            a.x.iter_mut().for_each(|x| *x *= 1.0 + st.odo);
+            a.scale.iter_mut().for_each(|c| *c *= 1.0 + st.odo);
+            a
+        },
         arcs: prob.arcs.len(),
         samples: lin.rows(),
         trials,
@@ -822,7 +855,7 @@ pub fn replay(car: &Car, track: &Track, log: &RunLog, al: &Alignment, switch_tim
         } else {
             0.0
         };
-        let shot = shooting::shoot(car, track, &s, a, b, log.speed_mps[a], since, tau, 0);
+        let shot = shooting::shoot(car, track, &s, a, b, al.x[a], log.speed_mps[a], since, tau, 0);
         fuel += shot.fuel_l;
         let mut se = 0.0;
         for (i, vs) in (a..=b).zip(&shot.v) {

@@ -49,8 +49,10 @@ pub const C_CORNER: usize = 3;
 pub const C_DRIVE: usize = 4;
 pub const C_WX: usize = 5;
 pub const C_WY: usize = 6;
+/// The odometer scale: ∂v/∂(relative change of every arc's start position).
+pub const C_ODO: usize = 7;
 /// First grade bin's column.
-pub const C_BIN0: usize = 7;
+pub const C_BIN0: usize = 8;
 
 /// The log as the fit sees it (aligned race position).
 #[derive(Debug, Clone, Copy)]
@@ -149,6 +151,7 @@ fn forcing(car: &Car, inst: &crate::sim::race::Instant, v: f64, on: bool, lap_x:
     let k = 2.0 * 0.5 * veh.air_density * veh.drag_area_m2 * air.abs() / me;
     u[C_WX] = -k * p.heading_rad.cos();
     u[C_WY] = -k * p.heading_rad.sin();
+    u[C_ODO] = 0.0;
     for x in u[C_BIN0..].iter_mut() {
         *x = 0.0;
     }
@@ -159,7 +162,7 @@ fn forcing(car: &Car, inst: &crate::sim::race::Instant, v: f64, on: bool, lap_x:
     }
 }
 
-/// Integrate from sample `first` (speed `v0`, engine as logged there,
+/// Integrate from sample `first` (position `x0`, speed `v0`, engine as logged there,
 /// `since_on0` s after the last start) to sample `last`, switching at the
 /// times `taus[k]` (t_{k−1} < τ ≤ t_k for a change at sample k); with `n_cols` > 0 also the sensitivities.
 #[allow(clippy::too_many_arguments)]
@@ -169,13 +172,14 @@ pub fn shoot(
     s: &Samples,
     first: usize,
     last: usize,
+    x0: f64,
     v0: f64,
     since_on0: f64,
     taus: &[f64],
     n_cols: usize,
 ) -> Shot {
     let slip = car.engine.clutch_slip_time_s;
-    let (mut x, mut v) = (s.x[first], v0.max(0.0));
+    let (mut x, mut v) = (x0, v0.max(0.0));
     let mut on = s.engine[first];
     let mut since_on = since_on0;
     let mut hint = 0usize;
@@ -371,6 +375,8 @@ pub struct State {
     pub terms: Vec<Term>,
     pub theta: Vec<f64>,
     pub v0: Vec<f64>,
+    /// Relative correction of the odometer scale (every arc starts at x·(1 + odo)).
+    pub odo: f64,
     /// τ for every sample index (meaningful where the logged state changes).
     pub tau: Vec<f64>,
 }
@@ -385,6 +391,8 @@ pub struct Problem<'a> {
     /// Time the engine was last started before the log's first sample (it
     /// is on there and the race starts with it), s.
     pub t_start: Option<f64>,
+    /// Bounds of the odometer correction (from the logged lap changes).
+    pub odo_bounds: (f64, f64),
 }
 
 /// The linear problem at a state, nuisances projected out.
@@ -408,6 +416,8 @@ pub struct Linear {
     pub n_nuisance: usize,
     /// Fuel over all arcs, L.
     pub fuel_l: f64,
+    /// The odometer scale is inside its bounds, so a free parameter of the model.
+    pub odo_free: bool,
 }
 
 impl Linear {
@@ -424,6 +434,36 @@ impl Linear {
                 dst += self.xt.column(k) * w;
             }
         }
+        m
+    }
+    /// Columns of the model before its terms: the odometer scale while it is free.
+    pub fn odo_cols(&self) -> usize {
+        self.odo_free as usize
+    }
+    /// Projected columns of the model: the odometer scale (while free), then `terms`.
+    pub fn model_matrix(&self, terms: &[Term], n_bins: usize) -> DMatrix<f64> {
+        let t = self.term_matrix(terms, n_bins);
+        let k = self.odo_cols();
+        let mut m = DMatrix::zeros(self.rows(), k + t.ncols());
+        if k == 1 {
+            m.column_mut(0).copy_from(&self.xt.column(C_ODO));
+        }
+        m.columns_mut(k, t.ncols()).copy_from(&t);
+        m
+    }
+    /// Raw columns of the odometer scale (always) and `terms`, for the Gauss–Newton step.
+    fn raw_model_matrix(&self, terms: &[Term], n_bins: usize) -> DMatrix<f64> {
+        let t = self.raw_term_matrix(terms, n_bins);
+        let mut m = DMatrix::zeros(self.rows(), 1 + t.ncols());
+        m.column_mut(0).copy_from(&self.x.column(C_ODO));
+        m.columns_mut(1, t.ncols()).copy_from(&t);
+        m
+    }
+    fn projected_full(&self, terms: &[Term], n_bins: usize) -> DMatrix<f64> {
+        let t = self.term_matrix(terms, n_bins);
+        let mut m = DMatrix::zeros(self.rows(), 1 + t.ncols());
+        m.column_mut(0).copy_from(&self.xt.column(C_ODO));
+        m.columns_mut(1, t.ncols()).copy_from(&t);
         m
     }
     fn raw_term_matrix(&self, terms: &[Term], n_bins: usize) -> DMatrix<f64> {
@@ -472,6 +512,7 @@ impl<'a> Problem<'a> {
             terms: terms.to_vec(),
             theta: theta.to_vec(),
             v0: self.arcs.iter().map(|a| s.v[a.first]).collect(),
+            odo: 0.0,
             tau,
         }
     }
@@ -492,7 +533,10 @@ impl<'a> Problem<'a> {
         for (ai, a) in self.arcs.iter().enumerate() {
             let last = a.end.min(n - 1);
             let since = self.since_on_at(a.first, &st.tau);
-            let shot = shoot(&car, self.track, &self.s, a.first, last, st.v0[ai], since, &st.tau, nc);
+            let x0 = self.s.x[a.first] * (1.0 + st.odo);
+            let shot = shoot(&car, self.track, &self.s, a.first, last, x0, st.v0[ai], since, &st.tau, nc);
+            // The odometer column: the arc moved by 1 m, times its distance from the log's start.
+            let moved = shoot(&car, self.track, &self.s, a.first, last, x0 + 1.0, st.v0[ai], since, &st.tau, 0);
             fuel += shot.fuel_l;
             let na = a.end - a.first;
             let k = 1 + a.switches.len();
@@ -504,6 +548,7 @@ impl<'a> Problem<'a> {
                 for c in 0..nc {
                     x[(row + i, c)] = shot.cols[c][i];
                 }
+                x[(row + i, C_ODO)] = self.s.x[a.first] * (moved.v[i] - shot.v[i]);
                 lap.push(a.lap);
             }
             for (j, &sw) in a.switches.iter().enumerate() {
@@ -514,7 +559,7 @@ impl<'a> Problem<'a> {
                 let step = if tau2[sw] + TAU_EPS <= hi { TAU_EPS } else { -TAU_EPS };
                 tau2[sw] = (tau2[sw] + step).clamp(lo, hi);
                 let since2 = self.since_on_at(a.first, &tau2);
-                let s2 = shoot(&car, self.track, &self.s, a.first, last, st.v0[ai], since2, &tau2, 0);
+                let s2 = shoot(&car, self.track, &self.s, a.first, last, x0, st.v0[ai], since2, &tau2, 0);
                 for i in 0..na {
                     nm[(i, 1 + j)] = (s2.v[i] - shot.v[i]) / step;
                 }
@@ -545,6 +590,7 @@ impl<'a> Problem<'a> {
             blocks,
             n_nuisance: n_nuis,
             fuel_l: fuel,
+            odo_free: self.odo_bounds.0 < st.odo && st.odo < self.odo_bounds.1,
         }
     }
 
@@ -554,7 +600,7 @@ impl<'a> Problem<'a> {
     pub fn fit(&self, mut st: State, max_iter: usize) -> (State, Linear) {
         let mut lin = self.linearise(&st);
         for _ in 0..max_iter {
-            let xt = lin.term_matrix(&st.terms, self.n_bins);
+            let xt = lin.projected_full(&st.terms, self.n_bins);
             let p = xt.ncols();
             let dtheta = if p > 0 {
                 match least_squares(&xt, &lin.rt) {
@@ -564,9 +610,10 @@ impl<'a> Problem<'a> {
             } else {
                 DVector::zeros(0)
             };
-            let xraw = lin.raw_term_matrix(&st.terms, self.n_bins);
+            let xraw = lin.raw_model_matrix(&st.terms, self.n_bins);
             let mut next = st.clone();
-            for (i, d) in dtheta.iter().enumerate() {
+            next.odo = (next.odo + dtheta[0]).clamp(self.odo_bounds.0, self.odo_bounds.1);
+            for (i, d) in dtheta.iter().skip(1).enumerate() {
                 next.theta[i] += d;
             }
             let mut max_nuis: f64 = 0.0;
@@ -602,6 +649,17 @@ impl<'a> Problem<'a> {
             } else {
                 true
             };
+            if std::env::var("VERA_DEBUG_FIT").is_ok() {
+                eprintln!(
+                    "fit {:?}: sse {:.6} -> {:.6}, theta {:?}, dtheta {:?}, max nuisance step {:.2e}",
+                    st.terms.iter().map(|t| t.effect()).collect::<Vec<_>>(),
+                    lin.sse_raw,
+                    lin2.sse_raw,
+                    next.theta,
+                    dtheta.as_slice(),
+                    max_nuis
+                );
+            }
             if lin2.sse_raw > lin.sse_raw * (1.0 + 1e-6) {
                 // A step that makes things worse: keep the last state.
                 break;
@@ -724,7 +782,7 @@ mod tests {
         let s = Samples { t: &t, x: &x, v: &v, engine: &e, lap: &l };
         let mut tau = t.clone();
         tau[30] = 29.37;
-        let a = shoot(&car, &track, &s, 0, 59, 8.0, 0.0, &tau, 0);
+        let a = shoot(&car, &track, &s, 0, 59, 500.0, 8.0, 0.0, &tau, 0);
         // Reference: the same with every sample interval cut in five.
         let tf: Vec<f64> = (0..296).map(|i| i as f64 * 0.2).collect();
         let xf: Vec<f64> = tf.iter().map(|t| 500.0 + 8.0 * t).collect();
@@ -735,7 +793,7 @@ mod tests {
         let k = ef.iter().position(|&b| b).unwrap();
         let mut tauf = tf.clone();
         tauf[k] = 29.37;
-        let b = shoot(&car, &track, &sf, 0, 295, 8.0, 0.0, &tauf, 0);
+        let b = shoot(&car, &track, &sf, 0, 295, 500.0, 8.0, 0.0, &tauf, 0);
         let worst = (0..60)
             .map(|i| (a.v[i] - b.v[5 * i]).abs() * 3.6)
             .fold(0.0, f64::max);
@@ -753,7 +811,7 @@ mod tests {
         let mut tau = t.clone();
         tau[30] = 29.5;
         let nb = (track.lap_m / BIN_M).ceil() as usize;
-        let base = shoot(&car, &track, &s, 0, 59, 8.0, 0.0, &tau, C_BIN0 + nb);
+        let base = shoot(&car, &track, &s, 0, 59, 500.0, 8.0, 0.0, &tau, C_BIN0 + nb);
         for (term, col, h) in [
             (Term::Linear(Effect::ConstantDrag, C_CONST), C_CONST, 0.05),
             (Term::Linear(Effect::QuadraticDrag, C_QUAD), C_QUAD, 1e-3),
@@ -761,13 +819,13 @@ mod tests {
             (Term::Linear(Effect::SpeedLinear, C_SPEED), C_SPEED, 2e-5),
         ] {
             let c2 = extended_car(&car, &[term], &[h], nb, track.lap_m);
-            let p = shoot(&c2, &track, &s, 0, 59, 8.0, 0.0, &tau, 0);
+            let p = shoot(&c2, &track, &s, 0, 59, 500.0, 8.0, 0.0, &tau, 0);
             let fd = (p.v[59] - base.v[59]) / h;
             let an = base.cols[col][59];
             assert!((fd / an - 1.0).abs() < 0.02, "{term:?}: fd {fd} vs {an}");
         }
         // v0: the homogeneous solution.
-        let p = shoot(&car, &track, &s, 0, 59, 8.01, 0.0, &tau, 0);
+        let p = shoot(&car, &track, &s, 0, 59, 500.0, 8.01, 0.0, &tau, 0);
         let fd = (p.v[59] - base.v[59]) / 0.01;
         assert!((fd / base.d_v0[59] - 1.0).abs() < 0.02);
     }
