@@ -1069,12 +1069,18 @@ pub fn run_simulate(
     common: &Common,
     a: &crate::cli::RaceArgs,
     log: &Option<PathBuf>,
+    log_hz: Option<f64>,
     plot_dir: &Option<PathBuf>,
 ) -> Result<Outcome> {
     let strategy = strategy_of(a)?;
     let sheet = Sheet::read(&common.data)?;
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
     let track = crate::io::read_track(&a.track)?;
+    if let Some(hz) = log_hz {
+        if !(hz.is_finite() && hz > 0.0 && hz <= 1000.0) {
+            anyhow::bail!("--log-hz {hz}: expected a rate above 0 and at most 1000 Hz");
+        }
+    }
     let opts = crate::sim::race::RaceOptions {
         laps: a.laps,
         dt_s: a.dt,
@@ -1089,13 +1095,32 @@ pub fn run_simulate(
     j["strategy"] = json!(strategy);
     let mut files = Vec::new();
     if let Some(path) = log {
-        let mut s = String::from("t_s,distance_m,speed_kmh,engine,lap,fuel_ml\n");
-        for h in &r.history {
-            s.push_str(&format!(
-                "{:.3},{:.3},{:.4},{},{},{:.6}\n",
-                h.t_s, h.distance_m, h.speed_kmh, h.engine as u8, h.lap, h.fuel_ml
-            ));
-        }
+        let s = match log_hz {
+            Some(hz) => crate::synthetic::csv_with(
+                &crate::synthetic::log_of(&r, &track, &crate::synthetic::Logger::exact(hz)),
+                &format!("SYNTHETIC: vera-rig simulate, sampled at {hz} Hz"),
+                4,
+            ),
+            None => {
+                let mut s = String::from(
+                    "# SYNTHETIC: vera-rig simulate, one row per simulator step\nt_s,distance_m,speed_kmh,engine,lap,fuel_ml\n",
+                );
+                // An event shortens a step to almost nothing: keep one row per written time.
+                let mut last = f64::NEG_INFINITY;
+                for h in &r.history {
+                    let t = (h.t_s * 1e3).round() / 1e3;
+                    if t <= last {
+                        continue;
+                    }
+                    last = t;
+                    s.push_str(&format!(
+                        "{:.3},{:.3},{:.4},{},{},{:.6}\n",
+                        t, h.distance_m, h.speed_kmh, h.engine as u8, h.lap, h.fuel_ml
+                    ));
+                }
+                s
+            }
+        };
         files.push((path.display().to_string(), s));
     }
     let text = text::simulate(&r, &display(&a.track), a.laps, &strategy);
@@ -1971,7 +1996,12 @@ pub fn run(cli: Cli) -> Result<()> {
             let sheet = Sheet::read(&common.data)?;
             run_coastdown(file, &sheet, &display(&common.data), effects)
         }
-        Command::Simulate { race, log, plots } => run_simulate(&common, race, log, plots),
+        Command::Simulate {
+            race,
+            log,
+            log_hz,
+            plots,
+        } => run_simulate(&common, race, log, *log_hz, plots),
         Command::Calibrate { track } => run_calibrate(&common, track),
         Command::Uncertainty { race, draws, seed } => run_uncertainty(&common, race, *draws, *seed),
         Command::Whatif {

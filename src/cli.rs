@@ -130,9 +130,12 @@ pub enum Command {
     Simulate {
         #[command(flatten)]
         race: RaceArgs,
-        /// Write the run log (t_s,distance_m,speed_kmh,engine,lap,…) here.
+        /// Write the run log (t_s,distance_m,speed_kmh,engine,lap,fuel_ml) here, at the simulator's steps.
         #[arg(long)]
         log: Option<PathBuf>,
+        /// Sample the run log at this rate instead (1 = a 1 Hz logger), Hz.
+        #[arg(long)]
+        log_hz: Option<f64>,
         /// Write the report's five figures into this directory.
         #[arg(long)]
         plots: Option<PathBuf>,

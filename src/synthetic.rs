@@ -10,7 +10,7 @@
 //! moment, the lap, and the cumulative fuel.
 
 use crate::io::measurements::RunLog;
-use crate::sim::race::{Car, RaceOptions, Strategy};
+use crate::sim::race::{Car, RaceOptions, RaceResult, Strategy};
 use crate::sim::track::Track;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
@@ -22,6 +22,8 @@ pub struct Logger {
     pub speed_noise_kmh: f64,
     pub distance_drift: f64,
     pub distance_jitter_m: f64,
+    /// The display's resolution, km/h (0: none).
+    pub display_kmh: f64,
     pub seed: u64,
 }
 
@@ -33,7 +35,20 @@ impl Logger {
             speed_noise_kmh: 0.2,
             distance_drift,
             distance_jitter_m: 0.5,
+            display_kmh: 0.1,
             seed,
+        }
+    }
+
+    /// A perfect logger at `hz` samples per second (for `simulate --log-hz`).
+    pub fn exact(hz: f64) -> Logger {
+        Logger {
+            period_s: 1.0 / hz,
+            speed_noise_kmh: 0.0,
+            distance_drift: 0.0,
+            distance_jitter_m: 0.0,
+            display_kmh: 0.0,
+            seed: 0,
         }
     }
 }
@@ -53,6 +68,13 @@ pub fn race_log(car: &Car, track: &Track, strategy: &Strategy, laps: u32, logger
             ..RaceOptions::default()
         },
     );
+    log_of(&r, track, logger)
+}
+
+/// A race's history (`RaceOptions::history`) as the logger sees it: speed
+/// and distance interpolated linearly between the simulator's steps, the
+/// engine state of the step that holds the sample.
+pub fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
     let h = &r.history;
     let mut rng = StdRng::seed_from_u64(logger.seed);
     let noise = Normal::new(0.0, logger.speed_noise_kmh.max(1e-12)).expect("σ > 0");
@@ -98,7 +120,12 @@ pub fn race_log(car: &Car, track: &Track, strategy: &Strategy, laps: u32, logger
         };
         log.t_s.push(t);
         log.distance_m.push(d.max(0.0));
-        log.speed_mps.push((v_noisy.max(0.0) * 10.0).round() / 10.0 / 3.6);
+        let shown = if logger.display_kmh > 0.0 {
+            (v_noisy.max(0.0) / logger.display_kmh).round() * logger.display_kmh
+        } else {
+            v_noisy.max(0.0)
+        };
+        log.speed_mps.push(shown / 3.6);
         log.engine.push(a.engine);
         if let Some(l) = log.lap.as_mut() {
             l.push((s / track.lap_m).floor() as u32 + 1);
@@ -112,6 +139,11 @@ pub fn race_log(car: &Car, track: &Track, strategy: &Strategy, laps: u32, logger
 
 /// A log as CSV in the run-log format (INTERFACE.md), with a header comment.
 pub fn to_csv(log: &RunLog, comment: &str) -> String {
+    csv_with(log, comment, 1)
+}
+
+/// As [`to_csv`], speeds with `speed_decimals` decimals (km/h).
+pub fn csv_with(log: &RunLog, comment: &str, speed_decimals: usize) -> String {
     let mut s = String::new();
     for line in comment.lines() {
         s.push_str("# ");
@@ -121,9 +153,10 @@ pub fn to_csv(log: &RunLog, comment: &str) -> String {
     s.push_str("t_s,distance_m,speed_kmh,engine,lap,fuel_ml\n");
     for i in 0..log.t_s.len() {
         s.push_str(&format!(
-            "{},{:.2},{:.1},{},{},{:.6}\n",
+            "{:.3},{:.3},{:.*},{},{},{:.6}\n",
             log.t_s[i],
             log.distance_m[i],
+            speed_decimals,
             log.speed_mps[i] * 3.6,
             log.engine[i] as u8,
             log.lap.as_ref().map(|l| l[i]).unwrap_or(1),

@@ -50,6 +50,14 @@ const HILL_MIN_BINS: usize = 2;
 const HILL_MAX_BINS: usize = 12;
 /// Below this speed the standing start is left out of the fit, m/s.
 const FIT_FROM_MPS: f64 = 3.0;
+/// How far a logged distance may be off the true one at a lap change, m
+/// (3σ of a GPS logger's 0.5 m jitter; an assumed value).
+const CROSSING_SLACK_M: f64 = 1.5;
+/// The least residual noise the tests assume, m/s (0.01 km/h): the
+/// simulator's own numerical error at its default step (an engine-off
+/// event overshoots by 0.002–0.04 km/h, issue 12) and a log's 4th decimal.
+/// A noise-free log of the simulator is judged as if logged this finely.
+const NOISE_FLOOR_MPS: f64 = 0.01 / 3.6;
 /// Gauss–Newton iterations at most per fit.
 const MAX_ITER: usize = 8;
 
@@ -123,7 +131,9 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
     if log.lap.is_some() {
         for (k, &i) in starts.iter().enumerate().skip(1) {
             let laps_done = k as f64 * track.lap_m;
-            let (da, db) = (d[i - 1] - d[0], d[i] - d[0]);
+            // A logged distance may be off by GPS jitter: the crossing is
+            // allowed CROSSING_SLACK_M beyond the two samples around it.
+            let (da, db) = (d[i - 1] - d[0] - CROSSING_SLACK_M, d[i] - d[0] + CROSSING_SLACK_M);
             if db > 0.0 {
                 lo = lo.max(laps_done / db);
             }
@@ -223,7 +233,7 @@ fn join(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
 
 /// Test adding the columns `cand` to the model whose projected columns are
 /// `cur`, at the linearisation `lin` of that model's converged fit.
-fn test_add(lin: &Linear, cur: &DMatrix<f64>, cand: &DMatrix<f64>, laps: usize) -> Option<Test> {
+fn test_add(lin: &Linear, cur: &DMatrix<f64>, cand: &DMatrix<f64>, laps: usize, floor: f64) -> Option<Test> {
     let n = lin.rows();
     let small = least_squares(cur, &lin.rt)?;
     let z = join(cur, cand);
@@ -231,7 +241,10 @@ fn test_add(lin: &Linear, cur: &DMatrix<f64>, cand: &DMatrix<f64>, laps: usize) 
     let (p0, q) = (cur.ncols(), cand.ncols());
     let (k0, k1) = (lin.n_nuisance + p0, lin.n_nuisance + p0 + q);
     let dof = n.saturating_sub(k1).max(1);
-    let s2 = big.sse / dof as f64;
+    // The residual variance is at least the floor's: below it the model's own
+    // numerics, not the car, make the difference.
+    let sse_big = big.sse.max(dof as f64 * floor * floor);
+    let s2 = sse_big / dof as f64;
     let heldout_better = (laps >= 2).then(|| {
         match (
             leave_one_lap_out(cur, &lin.rt, &lin.lap),
@@ -244,7 +257,7 @@ fn test_add(lin: &Linear, cur: &DMatrix<f64>, cand: &DMatrix<f64>, laps: usize) 
     Some(Test {
         values: (p0..p0 + q).map(|i| big.beta[i]).collect(),
         cov: big.cov.view((p0, p0), (q, q)).clone_owned() * s2,
-        p: f_test_p(small.sse, big.sse, q, dof),
+        p: f_test_p(sse_big + (small.sse - big.sse).max(0.0), sse_big, q, dof),
         delta_aicc: aicc(big.sse, n, k1) - aicc(small.sse, n, k0),
         heldout_better,
         dof,
@@ -394,6 +407,14 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         ));
     }
     let laps = al.laps;
+    // The floor is per second of log: the model's numerical error is
+    // correlated over about a second, so faster samples do not average it out.
+    let rate_hz = {
+        let mut dt: Vec<f64> = log.t_s.windows(2).map(|w| w[1] - w[0]).collect();
+        dt.sort_by(f64::total_cmp);
+        1.0 / dt[dt.len() / 2].max(1e-6)
+    };
+    let floor = NOISE_FLOOR_MPS * rate_hz.max(1.0).sqrt();
     let mut warnings = Vec::new();
     if al.lap_m_logged.is_empty() {
         warnings.push(format!(
@@ -471,7 +492,7 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         for (t, thr) in candidates {
             let thr = if thr == F_ALPHA_OF { F_TEST_ALPHA } else { thr };
             let cols = lin.term_matrix(&[t], n_bins);
-            let Some(test) = test_add(&lin, &cur, &cols, laps) else {
+            let Some(test) = test_add(&lin, &cur, &cols, laps, floor) else {
                 trials.push(RunTrial {
                     effect: t.effect(),
                     value: None,
@@ -536,7 +557,7 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
             let mut notes = Vec::new();
             for (alt, atr, _) in round.iter().filter(|r| r.1.passed && in_speed_family(&r.0) && r.0 != term) {
                 let with_alt = join(&cur, &lin.term_matrix(&[*alt], n_bins));
-                if let Some(t2) = test_add(&lin, &with_alt, &lin.term_matrix(&[term], n_bins), laps) {
+                if let Some(t2) = test_add(&lin, &with_alt, &lin.term_matrix(&[term], n_bins), laps, floor) {
                     if t2.p >= F_TEST_ALPHA {
                         members.push(alt.effect());
                         notes.push(format!(
@@ -581,7 +602,7 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         let full = lin.model_matrix(&st.terms, n_bins);
         let p_all = full.ncols();
         let dof = lin.rows().saturating_sub(lin.n_nuisance + p_all).max(1);
-        let sse = lin.rt.norm_squared();
+        let sse = lin.rt.norm_squared().max(dof as f64 * floor * floor);
         let weakest = least_squares(&full, &lin.rt).and_then(|f| {
             let mut o = 0;
             let mut worst: Option<(usize, usize, f64)> = None;
@@ -621,7 +642,7 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
     let np = xt.ncols();
     let dof = lin.rows().saturating_sub(lin.n_nuisance + np).max(1);
     let fin = least_squares(&xt, &lin.rt);
-    let s2 = lin.rt.norm_squared() / dof as f64;
+    let s2 = (lin.rt.norm_squared() / dof as f64).max(floor * floor);
     let tq = t_quantile(dof as f64, LEVEL);
     let mean_speed = {
         let (a, b) = (prob.arcs[0].first, prob.arcs[prob.arcs.len() - 1].end - 1);
@@ -881,9 +902,15 @@ pub fn inferred_band(log: &RunLog, switch_times: &[f64]) -> Option<(f64, f64)> {
     let (mut on, mut off) = (Vec::new(), Vec::new());
     for k in 1..log.t_s.len() {
         if log.engine[k] != log.engine[k - 1] {
-            let (t0, t1) = (log.t_s[k - 1], log.t_s[k]);
-            let u = ((switch_times[k] - t0) / (t1 - t0)).clamp(0.0, 1.0);
-            let v = (log.speed_mps[k - 1] + u * (log.speed_mps[k] - log.speed_mps[k - 1])) * 3.6;
+            if k < 3 {
+                continue;
+            }
+            // The speed at the switch, extrapolated from the three samples
+            // before it (the trace has a kink at the switch: interpolating
+            // across it would cut the corner).
+            let (t, v) = (&log.t_s, &log.speed_mps);
+            let slope = (v[k - 1] - v[k - 3]) / (t[k - 1] - t[k - 3]);
+            let v = (v[k - 1] + slope * (switch_times[k] - t[k - 1])) * 3.6;
             if log.engine[k] {
                 on.push(v);
             } else {

@@ -631,7 +631,7 @@ impl<'a> Problem<'a> {
                 for (j, &k) in sw.iter().enumerate() {
                     let (lo, hi) = (self.s.t[k - 1], self.s.t[k]);
                     let old = next.tau[k];
-                    next.tau[k] = (old + dn[1 + j]).clamp(lo + 1e-3, hi);
+                    next.tau[k] = (old + dn[1 + j]).clamp(lo + (1e-3f64).min(0.5 * (hi - lo)), hi);
                     max_nuis = max_nuis.max((next.tau[k] - old).abs() * 0.3);
                 }
             }

@@ -744,7 +744,7 @@ pub fn diagnose_residual(pts: &[(f64, f64)], path: &Path) -> PlotResult {
     let (y0, y1) = range(pts.iter().map(|p| p.1).chain([0.0]), 0.1);
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            "Residual force the sheet's model lacks, by lap position (mean per 100 m)",
+            "Logged minus modelled speed of the sheet's model, by lap position (mean per 100 m)",
             ("sans-serif", 16),
         )
         .margin(15)
@@ -755,7 +755,7 @@ pub fn diagnose_residual(pts: &[(f64, f64)], path: &Path) -> PlotResult {
     chart
         .configure_mesh()
         .x_desc("lap position [m]")
-        .y_desc("extra resistance [N]")
+        .y_desc("speed residual [km/h]")
         .draw()
         .map_err(&e)?;
     chart

@@ -552,23 +552,37 @@ pub fn diagnose_run(j: &serde_json::Value) -> String {
         j["input"].as_str().unwrap_or(""),
         j["track"].as_str().unwrap_or("")
     );
-    let scales: Vec<String> = d["alignment"]["scale"]
+    let scale = d["alignment"]["scale"]
         .as_array()
-        .map(|a| {
-            a.iter()
-                .map(|x| format!("{:+.2} %", (1.0 / f(x) - 1.0) * 100.0))
-                .collect()
-        })
+        .and_then(|a| a.first())
+        .map(|x| format!("{:+.2} %", (1.0 / f(x) - 1.0) * 100.0))
         .unwrap_or_default();
-    let _ = writeln!(s, "  {} laps aligned to the track (odometer off by {} per lap); {} energy segments, mean speed {:.1} km/h", d["alignment"]["laps"], scales.join(", "), d["segments"], f(&d["mean_speed_kmh"]));
+    let _ = writeln!(
+        s,
+        "  {} laps aligned to the track (odometer off by {scale}, fitted); {} logged samples in {} shooting arcs, mean speed {:.1} km/h",
+        d["alignment"]["laps"],
+        d["samples"],
+        d["arcs"],
+        f(&d["mean_speed_kmh"])
+    );
     if let Some(w) = d["warnings"].as_array() {
         for x in w {
             let _ = writeln!(s, "  warning: {}", x.as_str().unwrap_or(""));
         }
     }
+    if let Some(c) = d["cannot_show"].as_array() {
+        for x in c {
+            let _ = writeln!(
+                s,
+                "  cannot show {}: {}",
+                x["effect"].as_str().unwrap_or(""),
+                x["why"].as_str().unwrap_or("")
+            );
+        }
+    }
     let _ = writeln!(
         s,
-        "  residual force of the sheet's model: RMSE {:.3} N per segment",
+        "  speed residual of the sheet's model: RMSE {:.3} km/h per sample (each arc's start speed and switch times fitted)",
         f(&g["baseline"]["rmse"])
     );
     if let Some(tr) = d["trials"].as_array() {
@@ -628,28 +642,38 @@ pub fn diagnose_run(j: &serde_json::Value) -> String {
     let r = &d["replay"];
     let _ = writeln!(
         s,
-        "  held out (leave one lap out): residual force RMSE {:.3} → {:.3} N",
+        "  held out (leave one lap out): speed RMSE {:.3} → {:.3} km/h",
         f(&g["heldout"]["baseline_rmse"]),
         f(&g["heldout"]["extended_rmse"])
     );
     let _ = writeln!(
         s,
-        "  free replay, speed RMSE: {:.3} → {:.3} km/h in sample, {:.3} → {:.3} km/h on held-out laps",
+        "  free replay of every lap from its logged start, fitted switch times: speed RMSE {:.3} → {:.3} km/h",
         f(&r["speed_rmse_kmh"]["before"]),
         f(&r["speed_rmse_kmh"]["after"]),
-        f(&r["speed_rmse_kmh"]["heldout_before"]),
-        f(&r["speed_rmse_kmh"]["heldout_after"])
     );
     let measured = r["km_per_l"]["measured"]
         .as_f64()
-        .map(|m| format!(", measured {m:.0}"))
+        .map(|m| format!(", logged {m:.0}"))
         .unwrap_or_default();
     let _ = writeln!(
         s,
-        "  km/L of the run: {:.0} predicted by the sheet's model, {:.0} with the effects{measured}",
+        "  km/L of the replay: {:.0} with the sheet's model, {:.0} with the effects{measured}",
         f(&r["km_per_l"]["before"]),
         f(&r["km_per_l"]["after"])
     );
+    if d["race"].is_object() {
+        let band = &d["race"]["band_kmh"];
+        let _ = writeln!(
+            s,
+            "  km/L of the race (simulate, band {:.1}–{:.1} km/h as inferred from the log, {} laps): {:.0} with the sheet's model, {:.0} with the effects",
+            f(&band[0]),
+            f(&band[1]),
+            d["race"]["laps"],
+            f(&d["race"]["km_per_l"]["before"]),
+            f(&d["race"]["km_per_l"]["after"])
+        );
+    }
     s
 }
 
