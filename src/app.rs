@@ -1225,6 +1225,8 @@ pub fn run_diagnose(
             (d.alignment.x[n - 1] - d.alignment.x[0]) / 1000.0 / fuel_l,
         )
     });
+    let dist_km = (d.alignment.x[n - 1] - d.alignment.x[0]) / 1000.0;
+    let km_fitted = |fuel: f64| if fuel > 0.0 { dist_km / fuel } else { 0.0 };
     let mut warnings = d.warnings.clone();
     if log.spikes_excluded > 0 {
         warnings.push(format!(
@@ -1271,8 +1273,10 @@ pub fn run_diagnose(
         "replay": {
             "speed_rmse_kmh": {"before": before.speed_rmse_kmh, "after": after.speed_rmse_kmh},
             "per_lap_rmse_kmh": {"before": before.per_lap_rmse_kmh, "after": after.per_lap_rmse_kmh},
-            "km_per_l": {"before": before.km_per_l, "after": after.km_per_l, "measured": measured.map(|m| m.1)},
-            "fuel_l": {"before": before.fuel_l, "after": after.fuel_l, "measured": measured.map(|m| m.0)},
+            "method": "the fuel the fitted arcs burn (every arc from its fitted start speed, switches at their fitted times); free_laps: every lap replayed freely from its logged start",
+            "km_per_l": {"before": km_fitted(d.fuel_fitted_l[0]), "after": km_fitted(d.fuel_fitted_l[1]), "measured": measured.map(|m| m.1)},
+            "fuel_l": {"before": d.fuel_fitted_l[0], "after": d.fuel_fitted_l[1], "measured": measured.map(|m| m.0)},
+            "free_laps": {"km_per_l": {"before": before.km_per_l, "after": after.km_per_l}, "fuel_l": {"before": before.fuel_l, "after": after.fuel_l}},
         },
         "race": race,
         "residual_speed_by_position_kmh": d.residual_by_position,

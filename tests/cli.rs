@@ -638,7 +638,9 @@ fn simulate_prints_the_contract_fields_and_writes_log_and_plots() {
         + e["potential_j"].as_f64().unwrap();
     assert!((sum / e["engine_j"].as_f64().unwrap() - 1.0).abs() < 1e-3);
     let text = std::fs::read_to_string(&log).unwrap();
-    assert!(text.starts_with("t_s,distance_m,speed_kmh,engine,lap"));
+    assert!(text.starts_with("# SYNTHETIC"));
+    let header = text.lines().find(|l| !l.starts_with('#')).unwrap();
+    assert!(header.starts_with("t_s,distance_m,speed_kmh,engine,lap"));
     assert!(text.lines().count() > 1000);
     for f in [
         "sim-speed.svg",
@@ -689,8 +691,14 @@ fn diagnose_names_the_bundled_runs_effect_and_apply_feeds_simulate() {
     assert!(e[0]["ci95"].is_array() && e[0]["from_deg"].is_number());
     let h = &out["diagnosis"]["heldout"];
     assert!(h["extended_rmse"].as_f64().unwrap() < h["baseline_rmse"].as_f64().unwrap());
-    let r = &out["details"]["replay"]["speed_rmse_kmh"];
-    assert!(r["heldout_after"].as_f64().unwrap() < r["heldout_before"].as_f64().unwrap());
+    let r = &out["details"]["replay"];
+    assert!(r["speed_rmse_kmh"]["after"].as_f64().unwrap() < r["speed_rmse_kmh"]["before"].as_f64().unwrap());
+    // The replay closes on the logged fuel (the wind barely changes the burns' fuel).
+    let (fa, fm) = (r["fuel_l"]["after"].as_f64().unwrap(), r["fuel_l"]["measured"].as_f64().unwrap());
+    assert!((fa / fm - 1.0).abs() < 0.005, "{fa} vs {fm}");
+    for k in ["before", "after", "measured"] {
+        assert!(r["km_per_l"][k].as_f64().unwrap() > 1000.0);
+    }
     assert!(sb.reports().join("diagnose-speed.svg").exists());
     // Without --apply the sheet keeps no extension; with it, simulate feels the wind.
     assert_eq!(sb.sheet_json()["extensions"].as_array().unwrap().len(), 0);
@@ -709,6 +717,30 @@ fn diagnose_names_the_bundled_runs_effect_and_apply_feeds_simulate() {
         .assert()
         .success();
     assert_eq!(sb.sheet_json()["extensions"].as_array().unwrap().len(), 1);
+}
+
+/// `simulate --log` writes what `diagnose` reads, at the simulator's own
+/// steps and at 1 Hz, and the sheet's model explains its own run.
+#[test]
+fn simulate_log_round_trips_through_diagnose() {
+    let sb = Sandbox::new();
+    for (name, hz) in [("native.csv", None), ("1hz.csv", Some("1")), ("half.csv", Some("0.5")), ("10hz.csv", Some("10"))] {
+        let f = sb.dir.path().join(name);
+        let mut args = vec!["simulate", "--track", "data/tracks/nogaro.csv", "--log", f.to_str().unwrap()];
+        if let Some(hz) = hz {
+            args.extend(["--log-hz", hz]);
+        }
+        sb.cmd(&args).assert().success();
+        let out = sb.json(&["diagnose", f.to_str().unwrap(), "--track", "data/tracks/nogaro.csv", "--dry-run"]);
+        let g = &out["diagnosis"];
+        assert!(g["effects"].as_array().unwrap().is_empty(), "{name}: {}", g["effects"]);
+        assert!(g["undecidable"].as_array().unwrap().is_empty(), "{name}: {}", g["undecidable"]);
+        let r = &out["details"]["replay"]["fuel_l"];
+        let (a, m) = (r["after"].as_f64().unwrap(), r["measured"].as_f64().unwrap());
+        assert!((a / m - 1.0).abs() < 0.003, "{name}: replay {a} L, logged {m} L");
+        let cannot: Vec<&str> = out["details"]["cannot_show"].as_array().unwrap().iter().map(|c| c["effect"].as_str().unwrap()).collect();
+        assert_eq!(cannot, ["cornering", "wind"], "{name}: Nogaro has no curve radii");
+    }
 }
 
 #[test]
@@ -759,6 +791,38 @@ fn diagnose_bad_logs() {
     let out = sb.json(&["diagnose", f.to_str().unwrap(), "--dry-run"]);
     let w = out["details"]["warnings"][0].as_str().unwrap();
     assert!(w.contains("1 rows left out"), "{w}");
+    // The logger's fuel runs backwards on one row: the line is named.
+    let mut fuel: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    let cells: Vec<&str> = lines[hdr + 200].split(',').collect();
+    fuel[hdr + 200] = format!("{},0.0", cells[..5].join(","));
+    let f = sb.write("fuel.csv", &fuel.join("\n"));
+    fails_with(
+        &sb,
+        &["diagnose", f.to_str().unwrap()],
+        &["fuel.csv", &format!("line {}", hdr + 201), "never decreases"],
+    );
+    // Shorter than one lap: a diagnosis that says it is partial.
+    let f = sb.write("short.csv", &lines[..hdr + 300].join("\n"));
+    let out = sb.json(&["diagnose", f.to_str().unwrap(), "--dry-run"]);
+    let w = out["details"]["warnings"].to_string();
+    assert!(w.contains("partial"), "{w}");
+    // An engine that never switches (always off): the drivetrain cannot be seen, and says so.
+    let off: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            if i <= hdr {
+                return l.to_string();
+            }
+            let mut c: Vec<&str> = l.split(',').collect();
+            c[3] = "0";
+            c.join(",")
+        })
+        .collect();
+    let f = sb.write("off.csv", &off.join("\n"));
+    let out = sb.json(&["diagnose", f.to_str().unwrap(), "--dry-run"]);
+    let c = out["details"]["cannot_show"].to_string();
+    assert!(c.contains("drivetrain"), "{c}");
 }
 
 #[test]

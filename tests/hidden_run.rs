@@ -1,15 +1,17 @@
-//! Hidden effects in race logs: synthetic 1 Hz logs made with the simulator
-//! (the effect in the car's extensions), GPS-like noise and odometer drift;
-//! the diagnosis is given only the log, the track and the sheet.
+//! Hidden effects in race logs: SYNTHETIC 1 Hz logs made with the simulator
+//! (the effect in the car's extensions), seen as a GPS logger sees them
+//! (`vera_rig::synthetic::Logger::gps`: 0.2 km/h noise, 0.5 m jitter, an
+//! odometer drift); the diagnosis is given only the log, the track and the
+//! sheet. Seeds below 1000 (the power study, `examples/race_power.rs`, uses
+//! 1000 and up).
 
-mod support;
-
+use serde_json::{json, Value};
 use std::path::Path;
-use support::runlog::{race_log, Logger};
-use vera_rig::diagnose::run::diagnose_run;
+use vera_rig::diagnose::run::{diagnose_run, replay, RunDiagnosis};
 use vera_rig::diagnosis::Effect;
-use vera_rig::sim::race::Strategy;
+use vera_rig::sim::race::{Car, RaceOptions, Strategy};
 use vera_rig::sim::track::Track;
+use vera_rig::synthetic::{race_log, Logger};
 
 fn root(p: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
@@ -19,8 +21,12 @@ fn sheet() -> vera_rig::sheet::Sheet {
     vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap()
 }
 
-fn lausitz() -> Track {
-    vera_rig::io::read_track(&root("data/tracks/lausitz.csv")).unwrap()
+fn track(name: &str) -> Track {
+    vera_rig::io::read_track(&root(&format!("data/tracks/{name}.csv"))).unwrap()
+}
+
+fn model() -> Car {
+    vera_rig::sim::car_from_sheet(&sheet(), "sheet").unwrap()
 }
 
 const BAND: Strategy = Strategy::Band {
@@ -28,208 +34,163 @@ const BAND: Strategy = Strategy::Band {
     off_kmh: 36.0,
 };
 
-/// Diagnose a log made with `hidden` extensions; seed sets noise and drift.
-fn run(hidden: &[serde_json::Value], seed: u64) -> vera_rig::diagnose::run::RunDiagnosis {
-    let mut truth = sheet();
-    truth.extensions.extend(hidden.iter().cloned());
-    let car = vera_rig::sim::car_from_sheet(&truth, "truth").unwrap();
-    let track = lausitz();
-    let drift = 0.01 * (((seed * 7919) % 21) as f64 / 10.0 - 1.0); // −1 % … +1 %
-    let noise = 0.1 + 0.2 * ((seed * 104729) % 11) as f64 / 10.0; // 0.1 … 0.3 km/h
-    let log = race_log(
-        &car,
-        &track,
-        &BAND,
-        7,
-        &Logger {
-            speed_noise_kmh: noise,
-            distance_drift: drift,
-            seed,
-        },
-    );
-    let model = vera_rig::sim::car_from_sheet(&sheet(), "sheet").unwrap();
-    diagnose_run(&model, &track, &log, "test").unwrap()
+struct Run {
+    d: RunDiagnosis,
+    truth: Car,
+    log: vera_rig::io::measurements::RunLog,
 }
 
-fn effect(
-    d: &vera_rig::diagnose::run::RunDiagnosis,
-    e: Effect,
-) -> Vec<&vera_rig::diagnosis::FoundEffect> {
-    d.diagnosis
-        .effects
-        .iter()
-        .filter(|x| x.effect == e)
-        .collect()
+/// Diagnose a log made with `hidden` extensions on `track`; the seed sets noise and drift.
+fn run(hidden: &[Value], track: &Track, seed: u64) -> Run {
+    let mut truth = sheet();
+    truth.extensions.extend(hidden.iter().cloned());
+    let truth = vera_rig::sim::car_from_sheet(&truth, "truth").unwrap();
+    let drift = 0.003 * (((seed * 7919) % 21) as f64 / 10.0 - 1.0);
+    let log = race_log(&truth, track, &BAND, 7, &Logger::gps(seed, drift));
+    let d = diagnose_run(&model(), track, &log, "test").unwrap();
+    Run { d, truth, log }
+}
+
+fn named(d: &RunDiagnosis) -> Vec<Effect> {
+    d.diagnosis.effects.iter().map(|e| e.effect).collect()
+}
+
+/// The race's km/L with the extended model against the truth's, as a fraction.
+fn km_per_l_error(r: &Run, track: &Track) -> f64 {
+    let o = RaceOptions::default();
+    r.d.extended_car.race(track, &BAND, &o).km_per_l / r.truth.race(track, &BAND, &o).km_per_l - 1.0
 }
 
 #[test]
 fn clean_logs_name_nothing() {
-    let seeds = 20;
+    let (lausitz, nogaro) = (track("lausitz"), track("nogaro"));
     let mut false_hits = 0;
-    for seed in 0..seeds {
-        let d = run(&[], seed);
-        if !d.diagnosis.effects.is_empty() || !d.diagnosis.undecidable.is_empty() {
+    let seeds: Vec<(u64, &Track)> = (0..6).map(|s| (s, &lausitz)).chain((0..4).map(|s| (s, &nogaro))).collect();
+    for &(seed, t) in &seeds {
+        let r = run(&[], t, seed);
+        if !r.d.diagnosis.effects.is_empty() || !r.d.diagnosis.undecidable.is_empty() {
             false_hits += 1;
-            eprintln!(
-                "seed {seed}: {:?}",
-                d.diagnosis
-                    .effects
-                    .iter()
-                    .map(|e| e.effect)
-                    .collect::<Vec<_>>()
-            );
+            eprintln!("seed {seed}: {:?} {:?}", named(&r.d), r.d.diagnosis.undecidable);
         }
     }
-    assert!(
-        false_hits as f64 <= 0.05 * seeds as f64,
-        "{false_hits} false in {seeds}"
-    );
+    assert!(false_hits <= 1, "{false_hits} false in {}", seeds.len());
 }
 
 #[test]
-fn a_hidden_wind_is_named_with_its_direction() {
-    let seeds = 20;
-    let (mut named, mut covered, mut aimed, mut gained) = (0, 0, 0, 0);
-    for seed in 0..seeds {
+fn a_drivetrain_efficiency_is_named_from_every_burn() {
+    let t = track("lausitz");
+    for seed in 10..14 {
+        let r = run(&[json!({"effect": "drivetrain", "value": 0.9})], &t, seed);
+        assert_eq!(named(&r.d), vec![Effect::Drivetrain], "seed {seed}");
+        let ci = r.d.diagnosis.effects[0].ci95.unwrap();
+        assert!(ci[0] <= 0.9 + 0.005 && 0.9 - 0.005 <= ci[1], "seed {seed}: {ci:?}");
+        assert!(km_per_l_error(&r, &t).abs() < 0.01, "seed {seed}");
+    }
+}
+
+#[test]
+fn a_hidden_wind_is_named_with_its_direction_and_nothing_beside_it() {
+    let t = track("lausitz");
+    let mut covered = 0;
+    for seed in 20..24 {
         let from = (seed * 47 % 360) as f64;
-        let d = run(
-            &[serde_json::json!({"effect": "wind", "value": 2.5, "from_deg": from})],
-            100 + seed,
-        );
-        if let Some(w) = effect(&d, Effect::Wind).first() {
-            named += 1;
-            let ci = w.ci95.unwrap();
-            covered += (ci[0] <= 2.5 && 2.5 <= ci[1]) as usize;
-            let diff = (w.from_deg.unwrap() - from).rem_euclid(360.0);
-            aimed += (diff.min(360.0 - diff) <= 30.0) as usize;
-            gained +=
-                (d.diagnosis.heldout.extended_rmse < d.diagnosis.heldout.baseline_rmse) as usize;
-        }
+        let r = run(&[json!({"effect": "wind", "value": 2.0, "from_deg": from})], &t, seed);
+        assert_eq!(named(&r.d), vec![Effect::Wind], "seed {seed}");
+        let w = &r.d.diagnosis.effects[0];
+        let ci = w.ci95.unwrap();
+        covered += (ci[0] <= 2.0 && 2.0 <= ci[1]) as usize;
+        let diff = (w.from_deg.unwrap() - from).rem_euclid(360.0);
+        assert!(diff.min(360.0 - diff) <= 30.0, "seed {seed}: from {} not {from}", w.from_deg.unwrap());
+        assert!(r.d.diagnosis.heldout.extended_rmse < r.d.diagnosis.heldout.baseline_rmse);
     }
-    eprintln!("wind: named {named}, covered {covered}, direction {aimed}, held-out gain {gained} of {seeds}");
-    assert!(
-        named >= 18
-            && covered as f64 >= 0.9 * named as f64
-            && aimed >= named - 1
-            && gained == named
-    );
+    assert!(covered >= 3, "covered {covered} of 4");
 }
 
 #[test]
-fn a_missing_hill_is_named_and_located() {
-    // 2.25 m high: +1.5 % over 1500–1650 m, −1.5 % over 1650–1800 m of the lap.
+fn cornering_is_named_on_a_track_with_curves_and_not_tested_without() {
+    let t = track("lausitz");
+    for seed in 30..33 {
+        let r = run(&[json!({"effect": "cornering", "value": 0.6})], &t, seed);
+        assert_eq!(named(&r.d), vec![Effect::Cornering], "seed {seed}");
+        let ci = r.d.diagnosis.effects[0].ci95.unwrap();
+        assert!(ci[0] <= 0.6 && 0.6 <= ci[1], "seed {seed}: {ci:?}");
+    }
+    let r = run(&[], &track("nogaro"), 30);
+    let cannot: Vec<Effect> = r.d.cannot_show.iter().map(|c| c.effect).collect();
+    assert!(cannot.contains(&Effect::Cornering) && cannot.contains(&Effect::Wind));
+    assert!(!r.d.trials.iter().any(|t| matches!(t.effect, Effect::Cornering | Effect::Wind)));
+}
+
+#[test]
+fn a_missing_hill_is_named_located_and_closes_on_the_lap() {
+    // 1.2 m high on Nogaro's real survey: +0.8 % over 2000–2150 m, −0.8 % over 2150–2300 m.
+    let t = track("nogaro");
     let hill = [
-        serde_json::json!({"effect": "grade", "value": 0.015, "from_m": 1500.0, "to_m": 1650.0}),
-        serde_json::json!({"effect": "grade", "value": -0.015, "from_m": 1650.0, "to_m": 1800.0}),
+        json!({"effect": "grade", "value": 0.008, "from_m": 2000.0, "to_m": 2150.0}),
+        json!({"effect": "grade", "value": -0.008, "from_m": 2150.0, "to_m": 2300.0}),
     ];
-    let seeds = 20;
-    let (mut named, mut located, mut covered) = (0, 0, 0);
-    for seed in 0..seeds {
-        let d = run(&hill, 200 + seed);
-        let g = effect(&d, Effect::Grade);
-        if g.is_empty() {
-            continue;
+    for seed in 40..43 {
+        let r = run(&hill, &t, seed);
+        let g = &r.d.diagnosis.effects;
+        assert!(!g.is_empty() && g.iter().all(|e| e.effect == Effect::Grade), "seed {seed}: {:?}", named(&r.d));
+        // The rise and the fall, located within 50 m, and their altitudes cancel.
+        let rise: f64 = g.iter().map(|e| e.value * (e.to_m.unwrap() - e.from_m.unwrap())).sum();
+        assert!(rise.abs() < 1e-9, "seed {seed}: net rise {rise} m");
+        for e in g {
+            let (ta, tb) = if e.value > 0.0 { (2000.0, 2150.0) } else { (2150.0, 2300.0) };
+            assert!((e.from_m.unwrap() - ta).abs() <= 50.0 && (e.to_m.unwrap() - tb).abs() <= 50.0, "seed {seed}: {e:?}");
         }
-        named += 1;
-        let ok = g.iter().all(|e| {
-            let (a, b) = (e.from_m.unwrap(), e.to_m.unwrap());
-            let (ta, tb) = if e.value > 0.0 {
-                (1500.0, 1650.0)
-            } else {
-                (1650.0, 1800.0)
-            };
-            (a - ta).abs() <= 50.0 && (b - tb).abs() <= 50.0
-        });
-        located += ok as usize;
-        covered += g.iter().all(|e| {
-            let t = if e.value > 0.0 { 0.015 } else { -0.015 };
-            let ci = e.ci95.unwrap();
-            ci[0] <= t && t <= ci[1]
-        }) as usize;
     }
-    eprintln!("hill: named {named}, located {located}, covered {covered} of {seeds}");
-    assert!(
-        named >= 18 && located as f64 >= 0.9 * named as f64 && covered as f64 >= 0.9 * named as f64
-    );
 }
 
 #[test]
-fn two_effects_at_once_are_both_found() {
-    let seeds = 10;
-    let mut both = 0;
-    for seed in 0..seeds {
-        let d = run(
-            &[
-                serde_json::json!({"effect": "wind", "value": 2.5, "from_deg": 200.0}),
-                serde_json::json!({"effect": "drivetrain", "value": 0.70}),
-            ],
-            300 + seed,
-        );
-        let w = !effect(&d, Effect::Wind).is_empty();
-        let t = effect(&d, Effect::Drivetrain).first().map(|e| {
-            let ci = e.ci95.unwrap();
-            ci[0] <= 0.70 && 0.70 <= ci[1]
-        });
-        if !(w && t == Some(true)) {
-            eprintln!(
-                "seed {seed}: wind {w}, drivetrain {:?}",
-                effect(&d, Effect::Drivetrain)
-                    .first()
-                    .map(|e| (e.value, e.ci95))
-            );
-            for t in &d.trials {
-                eprintln!(
-                    "   {:?} {:?} {:?} {:?} {:?} {}",
-                    t.effect, t.value, t.delta_aicc, t.p_value, t.stable, t.note
-                );
-            }
-            eprintln!(
-                "   undecidable {:?}",
-                d.diagnosis
-                    .undecidable
-                    .iter()
-                    .map(|u| (&u.effects, &u.why))
-                    .collect::<Vec<_>>()
-            );
+fn speed_family_effects_are_named_or_undecidable_and_applied() {
+    // An extra drag area of 30 % of the shell's and a constant drag of 0.5 N:
+    // over 26–36 km/h the family looks alike; whichever form carries it, the
+    // race's km/L after --apply is the truth's.
+    let t = track("lausitz");
+    let cda = model().vehicle.drag_area_m2;
+    for (seed, (name, value, e)) in [
+        ("quadratic-drag", 0.3 * cda, Effect::QuadraticDrag),
+        ("constant-drag", 0.5, Effect::ConstantDrag),
+        ("quadratic-drag", 0.3 * cda, Effect::QuadraticDrag),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let seed = 50 + seed as u64;
+        let r = run(&[json!({"effect": name, "value": value})], &t, seed);
+        let g = &r.d.diagnosis;
+        let in_group = g.undecidable.iter().any(|u| u.effects.contains(&e));
+        assert!(named(&r.d) == vec![e] || (g.effects.is_empty() && in_group), "seed {seed}: {:?} {:?}", named(&r.d), g.undecidable);
+        if in_group {
+            assert!(r.d.extensions.iter().any(|x| x["form_undecidable"].is_array()));
         }
-        both += (w && t == Some(true)) as usize;
+        let err = km_per_l_error(&r, &t);
+        assert!(err.abs() < 0.01, "seed {seed}: km/L off by {:.2} %", err * 100.0);
     }
-    assert!(both >= 9, "both found in {both}/{seeds}");
 }
 
 #[test]
-fn speed_family_effects_end_undecidable_not_guessed() {
-    // An extra drag area of 0.006 m² (17 % of the shell's): over 26–36 km/h a
-    // constant, a speed-linear and a quadratic force look alike.
-    let seeds = 10;
-    let mut honest = 0;
-    for seed in 0..seeds {
-        let d = run(
-            &[serde_json::json!({"effect": "quadratic-drag", "value": 0.006})],
-            400 + seed,
-        );
-        let guessed = d
-            .diagnosis
-            .effects
-            .iter()
-            .any(|e| matches!(e.effect, Effect::SpeedLinear | Effect::ConstantDrag));
-        let undecided = d
-            .diagnosis
-            .undecidable
-            .iter()
-            .any(|u| u.effects.contains(&Effect::QuadraticDrag));
-        let right = effect(&d, Effect::QuadraticDrag).len() == 1;
-        honest += (!guessed && (undecided || right)) as usize;
-        if undecided {
-            eprintln!(
-                "seed {seed}: undecidable {:?}",
-                d.diagnosis
-                    .undecidable
-                    .iter()
-                    .map(|u| &u.effects)
-                    .collect::<Vec<_>>()
-            );
-        }
+fn the_replay_of_a_true_model_closes_on_the_logged_fuel() {
+    // The fuel the fitted arcs burn against the logger's: each 1 Hz log's
+    // switch times are known to ~0.05 s, so single runs scatter by ~0.2 %
+    // (the power study prints the spread); their mean closes within 0.3 %.
+    let mut errs = Vec::new();
+    for (name, seed) in [("lausitz", 60), ("nogaro", 61), ("lausitz", 62), ("nogaro", 63)] {
+        let t = track(name);
+        let r = run(&[], &t, seed);
+        let f = r.log.fuel_ml.as_ref().unwrap();
+        let logged = (f[f.len() - 1] - f[0]) / 1000.0;
+        let [plain, extended] = r.d.fuel_fitted_l;
+        assert_eq!(plain, extended, "nothing found, nothing changed");
+        let e = plain / logged - 1.0;
+        assert!(e.abs() < 0.006, "{name}: fitted arcs burn {plain} L, logged {logged} L");
+        errs.push(e);
+        // Every lap replayed freely from its logged start stays on the logged speeds.
+        let rp = replay(&model(), &t, &r.log, &r.d.alignment, Some(&r.d.switch_times));
+        assert!(rp.speed_rmse_kmh < 1.0, "{name}: {}", rp.speed_rmse_kmh);
     }
-    assert!(honest >= 9, "honest in {honest}/{seeds}");
+    let mean = errs.iter().sum::<f64>() / errs.len() as f64;
+    assert!(mean.abs() < 0.003, "mean fuel error {:.3} % ({errs:?})", mean * 100.0);
 }

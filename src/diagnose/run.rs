@@ -212,6 +212,9 @@ pub struct RunDiagnosis {
     pub switch_times: Vec<f64>,
     /// Speed residual RMSE of the extended fit, km/h (the logger's noise if the model is right).
     pub residual_rmse_kmh: f64,
+    /// Fuel of the whole log as the fitted arcs burn it, L: the sheet's model
+    /// and the extended one (the standing start replayed from rest).
+    pub fuel_fitted_l: [f64; 2],
 }
 
 /// One candidate's test against the current model.
@@ -804,8 +807,21 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         .map(|(k, b)| ((k as f64 + 0.5) * 100.0, b.0 / b.1))
         .collect();
     trials.extend(chosen_trials.iter().skip(1).cloned());
-    let extended_car = extended_car(car, &st.terms, &st.theta, n_bins, track.lap_m);
-    let _ = State::clone(&base_state);
+    let extended = extended_car(car, &st.terms, &st.theta, n_bins, track.lap_m);
+    // Fuel as the fitted trajectories burn it: the arcs, and before the first
+    // one the standing start from the first sample.
+    let lead_in = |c: &Car, state: &State| {
+        let first = prob.arcs[0].first;
+        if first == 0 {
+            return 0.0;
+        }
+        let since = if log.engine[0] { 0.0 } else { 1e3 };
+        shooting::shoot(c, track, &prob.s, 0, first, al.x[0] * (1.0 + state.odo), log.speed_mps[0], since, &state.tau, 0).fuel_l
+    };
+    let fuel_fitted_l = [
+        lead_in(car, &base_state) + base_lin.fuel_l,
+        lead_in(&extended, &st) + lin.fuel_l,
+    ];
     Ok(RunDiagnosis {
         alignment: {
             // The odometer scale as fitted.
@@ -823,8 +839,9 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         warnings,
         residual_by_position,
         mean_speed_mps: mean_speed,
-        extended_car,
+        extended_car: extended,
         switch_times: st.tau.clone(),
+        fuel_fitted_l,
         residual_rmse_kmh: kmh(lin.rt.norm_squared()),
     })
 }

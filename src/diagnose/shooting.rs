@@ -124,8 +124,10 @@ pub struct Shot {
     /// Model speed at each sample first..=last, m/s.
     pub v: Vec<f64>,
     pub fuel_l: f64,
-    /// Sensitivity of each sample's speed to v₀, then to each candidate column.
+    /// Sensitivity of each sample's speed to v₀ and to the start position x₀
+    /// (per m), then to each candidate column.
     pub d_v0: Vec<f64>,
+    pub d_x0: Vec<f64>,
     pub cols: Vec<Vec<f64>>,
 }
 
@@ -191,21 +193,27 @@ pub fn shoot(
         v: Vec::with_capacity(last - first + 1),
         fuel_l: 0.0,
         d_v0: Vec::with_capacity(if n_cols > 0 { last - first + 1 } else { 0 }),
+        d_x0: Vec::with_capacity(if n_cols > 0 { last - first + 1 } else { 0 }),
         cols: vec![Vec::with_capacity(last - first + 1); n_cols],
     };
-    let mut d0 = 1.0;
-    let mut d = vec![0.0; n_cols];
-    let mut u = vec![0.0; n_cols];
-    let record = |shot: &mut Shot, v: f64, d0: f64, d: &[f64]| {
+    // Variational state (δx, δv) of each column; then v₀'s and x₀'s.
+    let mut dx = vec![0.0; n_cols + 2];
+    let mut dv = vec![0.0; n_cols + 2];
+    let (i_v0, i_x0) = (n_cols, n_cols + 1);
+    dv[i_v0] = 1.0;
+    dx[i_x0] = 1.0;
+    let mut u = vec![0.0; n_cols + 2];
+    let record = |shot: &mut Shot, v: f64, dv: &[f64]| {
         shot.v.push(v);
         if n_cols > 0 {
-            shot.d_v0.push(d0);
-            for (c, x) in shot.cols.iter_mut().zip(d) {
+            shot.d_v0.push(dv[i_v0]);
+            shot.d_x0.push(dv[i_x0]);
+            for (c, x) in shot.cols.iter_mut().zip(dv) {
                 c.push(*x);
             }
         }
     };
-    record(&mut shot, v, d0, &d);
+    record(&mut shot, v, &dv);
     for k in first..last {
         let (ta, tb) = (s.t[k], s.t[k + 1]);
         let pieces: [(f64, f64, bool); 2] = if s.engine[k + 1] != s.engine[k] {
@@ -229,18 +237,23 @@ pub fn shoot(
                     h = h.min(slip / 10.0).min(slip - since_on).max(1e-9);
                 }
                 if n_cols > 0 {
+                    // δx' = δv, δv' = λ_x·δx + λ_v·δv + u_c, the Jacobian frozen
+                    // over the step (central differences: ±1e-4 m/s, and over
+                    // the step's own length in x so that a curve's start is seen), Heun's step.
                     let i1 = car.instant(track, &mut hint, x, v, on, since_on, a_prev);
-                    let eps = 1e-4;
-                    let hi = car.instant(track, &mut hint, x, v + eps, on, since_on, a_prev);
-                    let lo = car.instant(track, &mut hint, x, (v - eps).max(0.0), on, since_on, a_prev);
-                    let lambda = (hi.accel_mps2 - lo.accel_mps2) / (v + eps - (v - eps).max(0.0));
-                    forcing(car, &i1, v, on, x.rem_euclid(track.lap_m), &mut u);
-                    let lh = lambda * h;
-                    let phi = lh.exp();
-                    let gain = if lh.abs() > 1e-9 { (phi - 1.0) / lambda } else { h };
-                    d0 *= phi;
-                    for (dc, uc) in d.iter_mut().zip(&u) {
-                        *dc = phi * *dc + gain * uc;
+                    let ev = 1e-4;
+                    let a = |xx: f64, vv: f64, hint: &mut usize| car.instant(track, hint, xx, vv, on, since_on, a_prev).accel_mps2;
+                    let lv = (a(x, v + ev, &mut hint) - a(x, (v - ev).max(0.0), &mut hint)) / (v + ev - (v - ev).max(0.0));
+                    let ex = (0.5 * h * v).max(0.5);
+                    let lx = (a(x + ex, v, &mut hint) - a(x - ex, v, &mut hint)) / (2.0 * ex);
+                    forcing(car, &i1, v, on, x.rem_euclid(track.lap_m), &mut u[..n_cols]);
+                    for c in 0..n_cols + 2 {
+                        let (x0, v0, uc) = (dx[c], dv[c], u[c]);
+                        let (k1x, k1v) = (v0, lx * x0 + lv * v0 + uc);
+                        let (x2, v2) = (x0 + h * k1x, v0 + h * k1v);
+                        let (k2x, k2v) = (v2, lx * x2 + lv * v2 + uc);
+                        dx[c] = x0 + 0.5 * h * (k1x + k2x);
+                        dv[c] = v0 + 0.5 * h * (k1v + k2v);
                     }
                 }
                 let (x1, v1, f) = car.advance(track, &mut hint, x, v, on, since_on, a_prev, h);
@@ -254,7 +267,7 @@ pub fn shoot(
                 rem -= h;
             }
         }
-        record(&mut shot, v, d0, &d);
+        record(&mut shot, v, &dv);
     }
     shot.fuel_l = fuel;
     shot
@@ -535,8 +548,6 @@ impl<'a> Problem<'a> {
             let since = self.since_on_at(a.first, &st.tau);
             let x0 = self.s.x[a.first] * (1.0 + st.odo);
             let shot = shoot(&car, self.track, &self.s, a.first, last, x0, st.v0[ai], since, &st.tau, nc);
-            // The odometer column: the arc moved by 1 m, times its distance from the log's start.
-            let moved = shoot(&car, self.track, &self.s, a.first, last, x0 + 1.0, st.v0[ai], since, &st.tau, 0);
             fuel += shot.fuel_l;
             let na = a.end - a.first;
             let k = 1 + a.switches.len();
@@ -548,7 +559,8 @@ impl<'a> Problem<'a> {
                 for c in 0..nc {
                     x[(row + i, c)] = shot.cols[c][i];
                 }
-                x[(row + i, C_ODO)] = self.s.x[a.first] * (moved.v[i] - shot.v[i]);
+                // The odometer column: the arc's start moved, times its distance from the log's start.
+                x[(row + i, C_ODO)] = self.s.x[a.first] * shot.d_x0[i];
                 lap.push(a.lap);
             }
             for (j, &sw) in a.switches.iter().enumerate() {
@@ -804,7 +816,9 @@ mod tests {
     #[test]
     fn sensitivities_match_finite_differences() {
         // The variational columns against re-integration with the extension
-        // switched on by a small amount (within 2 %).
+        // switched on by a small amount (central differences), within 3 %:
+        // the Jacobian freezes the previous step's acceleration that sets the
+        // axle loads, and the engine's torque curve is steep near its top.
         let (car, track) = (car(), lausitz());
         let (t, x, v, e, l) = samples();
         let s = Samples { t: &t, x: &x, v: &v, engine: &e, lap: &l };
@@ -818,16 +832,29 @@ mod tests {
             (Term::Linear(Effect::Drivetrain, C_DRIVE), C_DRIVE, 0.01),
             (Term::Linear(Effect::SpeedLinear, C_SPEED), C_SPEED, 2e-5),
         ] {
-            let c2 = extended_car(&car, &[term], &[h], nb, track.lap_m);
-            let p = shoot(&c2, &track, &s, 0, 59, 500.0, 8.0, 0.0, &tau, 0);
-            let fd = (p.v[59] - base.v[59]) / h;
+            let up = extended_car(&car, &[term], &[h], nb, track.lap_m);
+            let down = extended_car(&car, &[term], &[-h], nb, track.lap_m);
+            let p = shoot(&up, &track, &s, 0, 59, 500.0, 8.0, 0.0, &tau, 0);
+            let m = shoot(&down, &track, &s, 0, 59, 500.0, 8.0, 0.0, &tau, 0);
+            let fd = (p.v[59] - m.v[59]) / (2.0 * h);
             let an = base.cols[col][59];
-            assert!((fd / an - 1.0).abs() < 0.02, "{term:?}: fd {fd} vs {an}");
+            assert!((fd / an - 1.0).abs() < 0.03, "{term:?}: fd {fd} vs {an}");
         }
         // v0: the homogeneous solution.
         let p = shoot(&car, &track, &s, 0, 59, 500.0, 8.01, 0.0, &tau, 0);
-        let fd = (p.v[59] - base.v[59]) / 0.01;
-        assert!((fd / base.d_v0[59] - 1.0).abs() < 0.02);
+        let m = shoot(&car, &track, &s, 0, 59, 500.0, 7.99, 0.0, &tau, 0);
+        // (Within 1 % of the unit start perturbation, at every sample.)
+        for k in [10, 29, 45, 59] {
+            let fd = (p.v[k] - m.v[k]) / 0.02;
+            assert!((fd - base.d_v0[k]).abs() < 0.01, "v0 at {k}: fd {fd} vs {}", base.d_v0[k]);
+        }
+        // x₀: the start moved by ±1 m.
+        let p = shoot(&car, &track, &s, 0, 59, 501.0, 8.0, 0.0, &tau, 0);
+        let m = shoot(&car, &track, &s, 0, 59, 499.0, 8.0, 0.0, &tau, 0);
+        for k in [10, 29, 45, 59] {
+            let fd = (p.v[k] - m.v[k]) / 2.0;
+            assert!((fd - base.d_x0[k]).abs() < 2e-4, "x0 at {k}: fd {fd} vs {}", base.d_x0[k]);
+        }
     }
 
     #[test]

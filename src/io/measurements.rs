@@ -568,7 +568,17 @@ pub fn parse_run_log(t: &Table) -> Result<RunLog, InputError> {
         };
         let fuel = match c_fuel {
             Some(c) => {
-                Some(t.number_where(r, c, "a cumulative fuel of at least 0 mL", |v| v >= 0.0)?)
+                let f = t.number_where(r, c, "a cumulative fuel of at least 0 mL", |v| v >= 0.0)?;
+                if let Some(&prev) = log.fuel_ml.as_ref().and_then(|x| x.last()) {
+                    if f < prev {
+                        return Err(t.bad_value(
+                            r,
+                            c,
+                            &format!("a cumulative fuel of at least the previous row's ({prev} mL): the logger's fuel never decreases"),
+                        ));
+                    }
+                }
+                Some(f)
             }
             None => None,
         };
