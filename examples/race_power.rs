@@ -35,7 +35,10 @@ struct Case {
 }
 
 fn family(e: Effect) -> bool {
-    matches!(e, Effect::SpeedLinear | Effect::ConstantDrag | Effect::QuadraticDrag)
+    matches!(
+        e,
+        Effect::SpeedLinear | Effect::ConstantDrag | Effect::QuadraticDrag
+    )
 }
 
 /// Extra force of a speed-family effect at speed v, N.
@@ -64,18 +67,30 @@ fn cases(car: &Car, curves: bool, hill_at: f64) -> Vec<Case> {
         truth: v,
     };
     for v in [0.9, 0.7] {
-        c.push(simple(Effect::Drivetrain, "drivetrain", v, format!("drivetrain {v}")));
+        c.push(simple(
+            Effect::Drivetrain,
+            "drivetrain",
+            v,
+            format!("drivetrain {v}"),
+        ));
     }
     if curves {
         for v in [0.3, 0.6] {
-            c.push(simple(Effect::Cornering, "cornering", v, format!("cornering {v}")));
+            c.push(simple(
+                Effect::Cornering,
+                "cornering",
+                v,
+                format!("cornering {v}"),
+            ));
         }
         for w in [1.0, 2.0] {
             c.push(Case {
                 label: format!("wind {w} m/s"),
                 effect: Some(Effect::Wind),
                 hidden: Box::new(move |seed| {
-                    vec![json!({"effect": "wind", "value": w, "from_deg": (seed * 47 % 360) as f64})]
+                    vec![
+                        json!({"effect": "wind", "value": w, "from_deg": (seed * 47 % 360) as f64}),
+                    ]
                 }),
                 truth: w,
             });
@@ -95,7 +110,12 @@ fn cases(car: &Car, curves: bool, hill_at: f64) -> Vec<Case> {
         });
     }
     for f in [0.5, 1.0] {
-        c.push(simple(Effect::ConstantDrag, "constant-drag", f, format!("constant-drag +{f} N")));
+        c.push(simple(
+            Effect::ConstantDrag,
+            "constant-drag",
+            f,
+            format!("constant-drag +{f} N"),
+        ));
     }
     for k in [0.3, 0.6] {
         c.push(simple(
@@ -106,7 +126,12 @@ fn cases(car: &Car, curves: bool, hill_at: f64) -> Vec<Case> {
         ));
     }
     for f1 in [7.5e-5, 1.5e-4] {
-        c.push(simple(Effect::SpeedLinear, "speed-linear", f1, format!("speed-linear {f1:e} s/m")));
+        c.push(simple(
+            Effect::SpeedLinear,
+            "speed-linear",
+            f1,
+            format!("speed-linear {f1:e} s/m"),
+        ));
     }
     c
 }
@@ -118,6 +143,8 @@ struct Tally {
     other: usize,
     err_before: Vec<f64>,
     err_after: Vec<f64>,
+    fuel_err: Vec<f64>,
+    km_covered: usize,
     ms: Vec<f64>,
     n: usize,
 }
@@ -138,16 +165,24 @@ fn main() {
     let sheet = vera_rig::sheet::Sheet::read(Path::new("data/vera-data.json")).expect("sheet");
     let model = vera_rig::sim::car_from_sheet(&sheet, "sheet").expect("car");
     println!("Race diagnosis power study: SYNTHETIC 1 Hz logs, 0.2 km/h speed noise, 0.5 m distance jitter, ±0.3 % odometer drift,");
-    println!("7 laps, band 26–36 km/h, {seeds} seeds per row (seeds 1000 + k). km/L errors: `simulate` with the band, against the truth.");
+    println!("7 laps, band 26–36 km/h, {seeds} seeds per row (seeds 1000 + k). km/L errors: `simulate` with the band, against the truth;");
+    println!("km/L interval: `simulate` with every found value at the ends of its interval (and at the estimate), whether the truth's km/L lies inside;");
+    println!("replay fuel error: the fuel the extended model's fitted arcs burn against the logged fuel; ms: wall time per diagnosis, two run at once.");
     println!();
-    println!("| track | hidden | km/L effect | named % | coverage % | other named % | km/L error before | km/L error after (max) | ms per diagnosis |");
-    println!("|---|---|---|---|---|---|---|---|---|");
-    for (track_file, curves, hill_at) in [("data/tracks/lausitz.csv", true, 1500.0), ("data/tracks/nogaro.csv", false, 2000.0)] {
+    println!("| track | hidden | km/L effect | named % | coverage % | other named % | km/L error before | after: mean (max) | after within 1 % | km/L interval covers % | replay fuel error: mean abs (max) | ms |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for (track_file, curves, hill_at) in [
+        ("data/tracks/lausitz.csv", true, 1500.0),
+        ("data/tracks/nogaro.csv", false, 2000.0),
+    ] {
         let track = vera_rig::io::read_track(Path::new(track_file)).expect("track");
         let opts = RaceOptions::default();
         let plain = model.race(&track, &BAND, &opts).km_per_l;
         for case in cases(&model, curves, hill_at) {
-            if only.as_ref().is_some_and(|o| !case.label.contains(o.as_str())) {
+            if only
+                .as_ref()
+                .is_some_and(|o| !case.label.contains(o.as_str()))
+            {
                 continue;
             }
             let tallies: Vec<Tally> = (0..seeds)
@@ -156,13 +191,18 @@ fn main() {
                     let seed = 1000 + k;
                     let mut truth_sheet = sheet.clone();
                     truth_sheet.extensions.extend((case.hidden)(seed));
-                    let truth = vera_rig::sim::car_from_sheet(&truth_sheet, "truth").expect("truth car");
+                    let truth =
+                        vera_rig::sim::car_from_sheet(&truth_sheet, "truth").expect("truth car");
                     let drift = 0.003 * (((seed * 7919) % 21) as f64 / 10.0 - 1.0);
                     let log = race_log(&truth, &track, &BAND, 7, &Logger::gps(seed, drift));
                     let t0 = Instant::now();
                     let d = vera_rig::diagnose::run::diagnose_run(&model, &track, &log, "study");
                     let ms = t0.elapsed().as_secs_f64() * 1e3;
-                    let mut t = Tally { n: 1, ms: vec![ms], ..Default::default() };
+                    let mut t = Tally {
+                        n: 1,
+                        ms: vec![ms],
+                        ..Default::default()
+                    };
                     let Ok(d) = d else {
                         return t;
                     };
@@ -170,6 +210,33 @@ fn main() {
                     let km_after = d.extended_car.race(&track, &BAND, &opts).km_per_l;
                     t.err_before.push((plain / km_truth - 1.0) * 100.0);
                     t.err_after.push((km_after / km_truth - 1.0) * 100.0);
+                    // The km/L interval of the found extensions: every value at its
+                    // interval's lower end, then at its upper end.
+                    let at = |end: usize| {
+                        let mut sh = sheet.clone();
+                        for x in &d.extensions {
+                            let mut x = x.clone();
+                            if let Some(v) = x["ci95"][end].as_f64() {
+                                x["value"] = json!(v);
+                            }
+                            sh.extensions.push(x);
+                        }
+                        vera_rig::sim::car_from_sheet(&sh, "bound")
+                            .map(|c| c.race(&track, &BAND, &opts).km_per_l)
+                            .unwrap_or(f64::NAN)
+                    };
+                    let (k0, k1) = if d.extensions.is_empty() {
+                        (km_after, km_after)
+                    } else {
+                        (at(0), at(1))
+                    };
+                    let tol = 1e-9 * km_truth;
+                    t.km_covered = (k0.min(k1).min(km_after) - tol <= km_truth
+                        && km_truth <= k0.max(k1).max(km_after) + tol)
+                        as usize;
+                    let f = log.fuel_ml.as_ref().expect("fuel");
+                    let logged = (f[f.len() - 1] - f[0]) / 1000.0;
+                    t.fuel_err.push((d.fuel_fitted_l[1] / logged - 1.0) * 100.0);
                     let g = &d.diagnosis;
                     let v_mean = d.mean_speed_mps;
                     match case.effect {
@@ -195,16 +262,27 @@ fn main() {
                                 } as usize;
                             } else if group.is_some() && family(e) {
                                 // The representative's force interval at the mean speed covers the truth's force.
-                                if let Some(x) = d.extensions.iter().find(|x| x.get("form_undecidable").is_some()) {
+                                if let Some(x) = d
+                                    .extensions
+                                    .iter()
+                                    .find(|x| x.get("form_undecidable").is_some())
+                                {
                                     let rep = match x["effect"].as_str() {
                                         Some("speed-linear") => Effect::SpeedLinear,
                                         Some("constant-drag") => Effect::ConstantDrag,
                                         _ => Effect::QuadraticDrag,
                                     };
-                                    let ci = [x["ci95"][0].as_f64().unwrap_or(f64::NAN), x["ci95"][1].as_f64().unwrap_or(f64::NAN)];
-                                    let (lo, hi) = (force(rep, ci[0], &model, v_mean), force(rep, ci[1], &model, v_mean));
+                                    let ci = [
+                                        x["ci95"][0].as_f64().unwrap_or(f64::NAN),
+                                        x["ci95"][1].as_f64().unwrap_or(f64::NAN),
+                                    ];
+                                    let (lo, hi) = (
+                                        force(rep, ci[0], &model, v_mean),
+                                        force(rep, ci[1], &model, v_mean),
+                                    );
                                     let f_true = force(e, case.truth, &model, v_mean);
-                                    t.covered = (lo.min(hi) <= f_true && f_true <= lo.max(hi)) as usize;
+                                    t.covered =
+                                        (lo.min(hi) <= f_true && f_true <= lo.max(hi)) as usize;
                                 }
                             }
                         }
@@ -213,7 +291,10 @@ fn main() {
                         eprintln!(
                             "{} seed {seed}: effects {:?} groups {:?} after {:+.2} %",
                             case.label,
-                            g.effects.iter().map(|x| (x.effect, x.value, x.ci95)).collect::<Vec<_>>(),
+                            g.effects
+                                .iter()
+                                .map(|x| (x.effect, x.value, x.ci95))
+                                .collect::<Vec<_>>(),
                             g.undecidable.iter().map(|u| &u.effects).collect::<Vec<_>>(),
                             t.err_after[0]
                         );
@@ -228,23 +309,44 @@ fn main() {
                 s.other += t.other;
                 s.err_before.extend(t.err_before);
                 s.err_after.extend(t.err_after);
+                s.fuel_err.extend(t.fuel_err);
+                s.km_covered += t.km_covered;
                 s.ms.extend(t.ms);
                 s.n += t.n;
             }
-            let pct = |k: usize, n: usize| if n == 0 { "—".to_string() } else { format!("{:.0}", 100.0 * k as f64 / n as f64) };
+            let pct = |k: usize, n: usize| {
+                if n == 0 {
+                    "—".to_string()
+                } else {
+                    format!("{:.0}", 100.0 * k as f64 / n as f64)
+                }
+            };
             let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len().max(1) as f64;
-            let maxabs = |x: &[f64]| x.iter().fold(0.0f64, |m, v| if v.abs() > m.abs() { *v } else { m });
-            let name = track_file.rsplit('/').next().unwrap_or(track_file).trim_end_matches(".csv");
+            let maxabs = |x: &[f64]| {
+                x.iter()
+                    .fold(0.0f64, |m, v| if v.abs() > m.abs() { *v } else { m })
+            };
+            let name = track_file
+                .rsplit('/')
+                .next()
+                .unwrap_or(track_file)
+                .trim_end_matches(".csv");
+            let within = s.err_after.iter().filter(|e| e.abs() <= 1.0).count();
+            let abs_fuel: Vec<f64> = s.fuel_err.iter().map(|e| e.abs()).collect();
             println!(
-                "| {name} | {} | {:+.1} % | {} | {} | {} | {:+.2} % | {:+.2} % ({:+.2} %) | {:.0} |",
+                "| {name} | {} | {:+.1} % | {} | {} | {} | {:+.2} % | {:+.2} % ({:+.2} %) | {} % | {} | {:.2} % ({:+.2} %) | {:.0} |",
                 case.label,
-                mean(&s.err_before) * -1.0,
+                -mean(&s.err_before),
                 if case.effect.is_some() { pct(s.named, s.n) } else { "—".into() },
                 if case.effect.is_some() { pct(s.covered, s.named) } else { "—".into() },
                 pct(s.other, s.n),
                 mean(&s.err_before),
                 mean(&s.err_after),
                 maxabs(&s.err_after),
+                pct(within, s.err_after.len()),
+                if case.effect.is_some() { pct(s.km_covered, s.err_after.len()) } else { "—".into() },
+                mean(&abs_fuel),
+                maxabs(&s.fuel_err),
                 mean(&s.ms)
             );
         }

@@ -29,5 +29,8 @@ fn main() {
     );
     std::fs::create_dir_all("data/runs").unwrap();
     std::fs::write("data/runs/lausitz-synthetic.csv", s).unwrap();
-    println!("wrote data/runs/lausitz-synthetic.csv ({} rows)", log.t_s.len());
+    println!(
+        "wrote data/runs/lausitz-synthetic.csv ({} rows)",
+        log.t_s.len()
+    );
 }

@@ -1216,7 +1216,13 @@ pub fn run_diagnose(
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     // Free replays with the fitted switch times: the sheet's model and the extended one.
     let before = dr::replay(&car, &track, &log, &d.alignment, Some(&d.switch_times));
-    let after = dr::replay(&d.extended_car, &track, &log, &d.alignment, Some(&d.switch_times));
+    let after = dr::replay(
+        &d.extended_car,
+        &track,
+        &log,
+        &d.alignment,
+        Some(&d.switch_times),
+    );
     let n = log.t_s.len();
     let measured = log.fuel_ml.as_ref().map(|f| {
         let fuel_l = (f[n - 1] - f[0]) / 1000.0;

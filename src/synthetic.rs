@@ -57,7 +57,13 @@ impl Logger {
 pub const TRUTH_DT_S: f64 = 0.25;
 
 /// Race `laps` laps with `car` (any hidden effect in its extensions) and log it.
-pub fn race_log(car: &Car, track: &Track, strategy: &Strategy, laps: u32, logger: &Logger) -> RunLog {
+pub fn race_log(
+    car: &Car,
+    track: &Track,
+    strategy: &Strategy,
+    laps: u32,
+    logger: &Logger,
+) -> RunLog {
     let r = car.race(
         track,
         strategy,

@@ -692,9 +692,15 @@ fn diagnose_names_the_bundled_runs_effect_and_apply_feeds_simulate() {
     let h = &out["diagnosis"]["heldout"];
     assert!(h["extended_rmse"].as_f64().unwrap() < h["baseline_rmse"].as_f64().unwrap());
     let r = &out["details"]["replay"];
-    assert!(r["speed_rmse_kmh"]["after"].as_f64().unwrap() < r["speed_rmse_kmh"]["before"].as_f64().unwrap());
+    assert!(
+        r["speed_rmse_kmh"]["after"].as_f64().unwrap()
+            < r["speed_rmse_kmh"]["before"].as_f64().unwrap()
+    );
     // The replay closes on the logged fuel (the wind barely changes the burns' fuel).
-    let (fa, fm) = (r["fuel_l"]["after"].as_f64().unwrap(), r["fuel_l"]["measured"].as_f64().unwrap());
+    let (fa, fm) = (
+        r["fuel_l"]["after"].as_f64().unwrap(),
+        r["fuel_l"]["measured"].as_f64().unwrap(),
+    );
     assert!((fa / fm - 1.0).abs() < 0.005, "{fa} vs {fm}");
     for k in ["before", "after", "measured"] {
         assert!(r["km_per_l"][k].as_f64().unwrap() > 1000.0);
@@ -724,22 +730,62 @@ fn diagnose_names_the_bundled_runs_effect_and_apply_feeds_simulate() {
 #[test]
 fn simulate_log_round_trips_through_diagnose() {
     let sb = Sandbox::new();
-    for (name, hz) in [("native.csv", None), ("1hz.csv", Some("1")), ("half.csv", Some("0.5")), ("10hz.csv", Some("10"))] {
+    for (name, hz) in [
+        ("native.csv", None),
+        ("1hz.csv", Some("1")),
+        ("half.csv", Some("0.5")),
+        ("10hz.csv", Some("10")),
+    ] {
         let f = sb.dir.path().join(name);
-        let mut args = vec!["simulate", "--track", "data/tracks/nogaro.csv", "--log", f.to_str().unwrap()];
+        let mut args = vec![
+            "simulate",
+            "--track",
+            "data/tracks/nogaro.csv",
+            "--log",
+            f.to_str().unwrap(),
+        ];
         if let Some(hz) = hz {
             args.extend(["--log-hz", hz]);
         }
         sb.cmd(&args).assert().success();
-        let out = sb.json(&["diagnose", f.to_str().unwrap(), "--track", "data/tracks/nogaro.csv", "--dry-run"]);
+        let out = sb.json(&[
+            "diagnose",
+            f.to_str().unwrap(),
+            "--track",
+            "data/tracks/nogaro.csv",
+            "--dry-run",
+        ]);
         let g = &out["diagnosis"];
-        assert!(g["effects"].as_array().unwrap().is_empty(), "{name}: {}", g["effects"]);
-        assert!(g["undecidable"].as_array().unwrap().is_empty(), "{name}: {}", g["undecidable"]);
+        assert!(
+            g["effects"].as_array().unwrap().is_empty(),
+            "{name}: {}",
+            g["effects"]
+        );
+        assert!(
+            g["undecidable"].as_array().unwrap().is_empty(),
+            "{name}: {}",
+            g["undecidable"]
+        );
         let r = &out["details"]["replay"]["fuel_l"];
-        let (a, m) = (r["after"].as_f64().unwrap(), r["measured"].as_f64().unwrap());
-        assert!((a / m - 1.0).abs() < 0.003, "{name}: replay {a} L, logged {m} L");
-        let cannot: Vec<&str> = out["details"]["cannot_show"].as_array().unwrap().iter().map(|c| c["effect"].as_str().unwrap()).collect();
-        assert_eq!(cannot, ["cornering", "wind"], "{name}: Nogaro has no curve radii");
+        let (a, m) = (
+            r["after"].as_f64().unwrap(),
+            r["measured"].as_f64().unwrap(),
+        );
+        assert!(
+            (a / m - 1.0).abs() < 0.003,
+            "{name}: replay {a} L, logged {m} L"
+        );
+        let cannot: Vec<&str> = out["details"]["cannot_show"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c["effect"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            cannot,
+            ["cornering", "wind"],
+            "{name}: Nogaro has no curve radii"
+        );
     }
 }
 
@@ -799,7 +845,11 @@ fn diagnose_bad_logs() {
     fails_with(
         &sb,
         &["diagnose", f.to_str().unwrap()],
-        &["fuel.csv", &format!("line {}", hdr + 201), "never decreases"],
+        &[
+            "fuel.csv",
+            &format!("line {}", hdr + 201),
+            "never decreases",
+        ],
     );
     // Shorter than one lap: a diagnosis that says it is partial.
     let f = sb.write("short.csv", &lines[..hdr + 300].join("\n"));

@@ -65,12 +65,19 @@ fn km_per_l_error(r: &Run, track: &Track) -> f64 {
 fn clean_logs_name_nothing() {
     let (lausitz, nogaro) = (track("lausitz"), track("nogaro"));
     let mut false_hits = 0;
-    let seeds: Vec<(u64, &Track)> = (0..6).map(|s| (s, &lausitz)).chain((0..4).map(|s| (s, &nogaro))).collect();
+    let seeds: Vec<(u64, &Track)> = (0..6)
+        .map(|s| (s, &lausitz))
+        .chain((0..4).map(|s| (s, &nogaro)))
+        .collect();
     for &(seed, t) in &seeds {
         let r = run(&[], t, seed);
         if !r.d.diagnosis.effects.is_empty() || !r.d.diagnosis.undecidable.is_empty() {
             false_hits += 1;
-            eprintln!("seed {seed}: {:?} {:?}", named(&r.d), r.d.diagnosis.undecidable);
+            eprintln!(
+                "seed {seed}: {:?} {:?}",
+                named(&r.d),
+                r.d.diagnosis.undecidable
+            );
         }
     }
     assert!(false_hits <= 1, "{false_hits} false in {}", seeds.len());
@@ -83,7 +90,10 @@ fn a_drivetrain_efficiency_is_named_from_every_burn() {
         let r = run(&[json!({"effect": "drivetrain", "value": 0.9})], &t, seed);
         assert_eq!(named(&r.d), vec![Effect::Drivetrain], "seed {seed}");
         let ci = r.d.diagnosis.effects[0].ci95.unwrap();
-        assert!(ci[0] <= 0.9 + 0.005 && 0.9 - 0.005 <= ci[1], "seed {seed}: {ci:?}");
+        assert!(
+            ci[0] <= 0.9 + 0.005 && 0.9 - 0.005 <= ci[1],
+            "seed {seed}: {ci:?}"
+        );
         assert!(km_per_l_error(&r, &t).abs() < 0.01, "seed {seed}");
     }
 }
@@ -94,13 +104,21 @@ fn a_hidden_wind_is_named_with_its_direction_and_nothing_beside_it() {
     let mut covered = 0;
     for seed in 20..24 {
         let from = (seed * 47 % 360) as f64;
-        let r = run(&[json!({"effect": "wind", "value": 2.0, "from_deg": from})], &t, seed);
+        let r = run(
+            &[json!({"effect": "wind", "value": 2.0, "from_deg": from})],
+            &t,
+            seed,
+        );
         assert_eq!(named(&r.d), vec![Effect::Wind], "seed {seed}");
         let w = &r.d.diagnosis.effects[0];
         let ci = w.ci95.unwrap();
         covered += (ci[0] <= 2.0 && 2.0 <= ci[1]) as usize;
         let diff = (w.from_deg.unwrap() - from).rem_euclid(360.0);
-        assert!(diff.min(360.0 - diff) <= 30.0, "seed {seed}: from {} not {from}", w.from_deg.unwrap());
+        assert!(
+            diff.min(360.0 - diff) <= 30.0,
+            "seed {seed}: from {} not {from}",
+            w.from_deg.unwrap()
+        );
         assert!(r.d.diagnosis.heldout.extended_rmse < r.d.diagnosis.heldout.baseline_rmse);
     }
     assert!(covered >= 3, "covered {covered} of 4");
@@ -118,7 +136,11 @@ fn cornering_is_named_on_a_track_with_curves_and_not_tested_without() {
     let r = run(&[], &track("nogaro"), 30);
     let cannot: Vec<Effect> = r.d.cannot_show.iter().map(|c| c.effect).collect();
     assert!(cannot.contains(&Effect::Cornering) && cannot.contains(&Effect::Wind));
-    assert!(!r.d.trials.iter().any(|t| matches!(t.effect, Effect::Cornering | Effect::Wind)));
+    assert!(!r
+        .d
+        .trials
+        .iter()
+        .any(|t| matches!(t.effect, Effect::Cornering | Effect::Wind)));
 }
 
 #[test]
@@ -132,13 +154,27 @@ fn a_missing_hill_is_named_located_and_closes_on_the_lap() {
     for seed in 40..43 {
         let r = run(&hill, &t, seed);
         let g = &r.d.diagnosis.effects;
-        assert!(!g.is_empty() && g.iter().all(|e| e.effect == Effect::Grade), "seed {seed}: {:?}", named(&r.d));
+        assert!(
+            !g.is_empty() && g.iter().all(|e| e.effect == Effect::Grade),
+            "seed {seed}: {:?}",
+            named(&r.d)
+        );
         // The rise and the fall, located within 50 m, and their altitudes cancel.
-        let rise: f64 = g.iter().map(|e| e.value * (e.to_m.unwrap() - e.from_m.unwrap())).sum();
+        let rise: f64 = g
+            .iter()
+            .map(|e| e.value * (e.to_m.unwrap() - e.from_m.unwrap()))
+            .sum();
         assert!(rise.abs() < 1e-9, "seed {seed}: net rise {rise} m");
         for e in g {
-            let (ta, tb) = if e.value > 0.0 { (2000.0, 2150.0) } else { (2150.0, 2300.0) };
-            assert!((e.from_m.unwrap() - ta).abs() <= 50.0 && (e.to_m.unwrap() - tb).abs() <= 50.0, "seed {seed}: {e:?}");
+            let (ta, tb) = if e.value > 0.0 {
+                (2000.0, 2150.0)
+            } else {
+                (2150.0, 2300.0)
+            };
+            assert!(
+                (e.from_m.unwrap() - ta).abs() <= 50.0 && (e.to_m.unwrap() - tb).abs() <= 50.0,
+                "seed {seed}: {e:?}"
+            );
         }
     }
 }
@@ -162,12 +198,25 @@ fn speed_family_effects_are_named_or_undecidable_and_applied() {
         let r = run(&[json!({"effect": name, "value": value})], &t, seed);
         let g = &r.d.diagnosis;
         let in_group = g.undecidable.iter().any(|u| u.effects.contains(&e));
-        assert!(named(&r.d) == vec![e] || (g.effects.is_empty() && in_group), "seed {seed}: {:?} {:?}", named(&r.d), g.undecidable);
+        assert!(
+            named(&r.d) == vec![e] || (g.effects.is_empty() && in_group),
+            "seed {seed}: {:?} {:?}",
+            named(&r.d),
+            g.undecidable
+        );
         if in_group {
-            assert!(r.d.extensions.iter().any(|x| x["form_undecidable"].is_array()));
+            assert!(r
+                .d
+                .extensions
+                .iter()
+                .any(|x| x["form_undecidable"].is_array()));
         }
         let err = km_per_l_error(&r, &t);
-        assert!(err.abs() < 0.01, "seed {seed}: km/L off by {:.2} %", err * 100.0);
+        assert!(
+            err.abs() < 0.01,
+            "seed {seed}: km/L off by {:.2} %",
+            err * 100.0
+        );
     }
 }
 
@@ -177,7 +226,12 @@ fn the_replay_of_a_true_model_closes_on_the_logged_fuel() {
     // switch times are known to ~0.05 s, so single runs scatter by ~0.2 %
     // (the power study prints the spread); their mean closes within 0.3 %.
     let mut errs = Vec::new();
-    for (name, seed) in [("lausitz", 60), ("nogaro", 61), ("lausitz", 62), ("nogaro", 63)] {
+    for (name, seed) in [
+        ("lausitz", 60),
+        ("nogaro", 61),
+        ("lausitz", 62),
+        ("nogaro", 63),
+    ] {
         let t = track(name);
         let r = run(&[], &t, seed);
         let f = r.log.fuel_ml.as_ref().unwrap();
@@ -185,12 +239,25 @@ fn the_replay_of_a_true_model_closes_on_the_logged_fuel() {
         let [plain, extended] = r.d.fuel_fitted_l;
         assert_eq!(plain, extended, "nothing found, nothing changed");
         let e = plain / logged - 1.0;
-        assert!(e.abs() < 0.006, "{name}: fitted arcs burn {plain} L, logged {logged} L");
+        assert!(
+            e.abs() < 0.006,
+            "{name}: fitted arcs burn {plain} L, logged {logged} L"
+        );
         errs.push(e);
         // Every lap replayed freely from its logged start stays on the logged speeds.
-        let rp = replay(&model(), &t, &r.log, &r.d.alignment, Some(&r.d.switch_times));
+        let rp = replay(
+            &model(),
+            &t,
+            &r.log,
+            &r.d.alignment,
+            Some(&r.d.switch_times),
+        );
         assert!(rp.speed_rmse_kmh < 1.0, "{name}: {}", rp.speed_rmse_kmh);
     }
     let mean = errs.iter().sum::<f64>() / errs.len() as f64;
-    assert!(mean.abs() < 0.003, "mean fuel error {:.3} % ({errs:?})", mean * 100.0);
+    assert!(
+        mean.abs() < 0.003,
+        "mean fuel error {:.3} % ({errs:?})",
+        mean * 100.0
+    );
 }

@@ -33,7 +33,7 @@
 //!    times, with and without the found effects.
 
 use super::shooting::{
-    self, extended_car, leave_one_lap_out, least_squares, Linear, Problem, Samples, State, Term,
+    self, extended_car, least_squares, leave_one_lap_out, Linear, Problem, Samples, State, Term,
     BIN_M, C_BIN0, C_CONST, C_CORNER, C_DRIVE, C_QUAD, C_SPEED,
 };
 use super::F_TEST_ALPHA;
@@ -119,7 +119,9 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
     // which alone fixes c when the log has no lap column.
     let by_speed = {
         let integral: f64 = (1..n)
-            .map(|i| 0.5 * (log.speed_mps[i] + log.speed_mps[i - 1]) * (log.t_s[i] - log.t_s[i - 1]))
+            .map(|i| {
+                0.5 * (log.speed_mps[i] + log.speed_mps[i - 1]) * (log.t_s[i] - log.t_s[i - 1])
+            })
             .sum();
         if total > 0.0 {
             integral / total
@@ -133,7 +135,10 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
             let laps_done = k as f64 * track.lap_m;
             // A logged distance may be off by GPS jitter: the crossing is
             // allowed CROSSING_SLACK_M beyond the two samples around it.
-            let (da, db) = (d[i - 1] - d[0] - CROSSING_SLACK_M, d[i] - d[0] + CROSSING_SLACK_M);
+            let (da, db) = (
+                d[i - 1] - d[0] - CROSSING_SLACK_M,
+                d[i] - d[0] + CROSSING_SLACK_M,
+            );
             if db > 0.0 {
                 lo = lo.max(laps_done / db);
             }
@@ -155,7 +160,9 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
     let x: Vec<f64> = d.iter().map(|di| c * (di - d[0])).collect();
     let lap_of: Vec<usize> = x
         .iter()
-        .map(|xi| ((xi / track.lap_m).floor().max(0.0) as usize).min(starts.len().saturating_sub(1)))
+        .map(|xi| {
+            ((xi / track.lap_m).floor().max(0.0) as usize).min(starts.len().saturating_sub(1))
+        })
         .collect();
     Ok(Alignment {
         laps: starts.len(),
@@ -167,7 +174,6 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
         starts,
     })
 }
-
 
 /// How one candidate fared.
 #[derive(Debug, Clone, Serialize)]
@@ -236,11 +242,29 @@ fn join(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
 
 /// Test adding the columns `cand` to the model whose projected columns are
 /// `cur`, at the linearisation `lin` of that model's converged fit.
-fn test_add(lin: &Linear, cur: &DMatrix<f64>, cand: &DMatrix<f64>, laps: usize, floor: f64) -> Option<Test> {
+fn test_add(
+    lin: &Linear,
+    cur: &DMatrix<f64>,
+    cand: &DMatrix<f64>,
+    laps: usize,
+    floor: f64,
+) -> Option<Test> {
+    test_add_to(lin, &lin.rt, cur, cand, laps, floor)
+}
+
+/// As [`test_add`], for the residual `y` of another model at the same linearisation.
+fn test_add_to(
+    lin: &Linear,
+    y: &DVector<f64>,
+    cur: &DMatrix<f64>,
+    cand: &DMatrix<f64>,
+    laps: usize,
+    floor: f64,
+) -> Option<Test> {
     let n = lin.rows();
-    let small = least_squares(cur, &lin.rt)?;
+    let small = least_squares(cur, y)?;
     let z = join(cur, cand);
-    let big = least_squares(&z, &lin.rt)?;
+    let big = least_squares(&z, y)?;
     let (p0, q) = (cur.ncols(), cand.ncols());
     let (k0, k1) = (lin.n_nuisance + p0, lin.n_nuisance + p0 + q);
     let dof = n.saturating_sub(k1).max(1);
@@ -250,8 +274,8 @@ fn test_add(lin: &Linear, cur: &DMatrix<f64>, cand: &DMatrix<f64>, laps: usize, 
     let s2 = sse_big / dof as f64;
     let heldout_better = (laps >= 2).then(|| {
         match (
-            leave_one_lap_out(cur, &lin.rt, &lin.lap),
-            leave_one_lap_out(&z, &lin.rt, &lin.lap),
+            leave_one_lap_out(cur, y, &lin.lap),
+            leave_one_lap_out(&z, y, &lin.lap),
         ) {
             (Some(a), Some(b)) => b < a,
             _ => false,
@@ -319,7 +343,12 @@ fn family_force(car: &Car, t: &Term, p: f64, v: f64) -> f64 {
 /// projected off the current model's, G = BᵀB and h = Bᵀr, a hill's column
 /// is c = Σ_up B − k·Σ_down B (k = up/down), so cᵀr and cᵀc are block sums
 /// of h and G, read from prefix sums over the wrapped bins.
-fn scan_hill(lin: &Linear, cur: &DMatrix<f64>, n_bins: usize, taken: &[Term]) -> Option<(Term, usize)> {
+fn scan_hill(
+    lin: &Linear,
+    cur: &DMatrix<f64>,
+    n_bins: usize,
+    taken: &[Term],
+) -> Option<(Term, usize)> {
     let bins = lin.xt.columns(C_BIN0, n_bins).clone_owned();
     let bins = if cur.ncols() > 0 {
         let g = cur.transpose() * cur;
@@ -335,7 +364,8 @@ fn scan_hill(lin: &Linear, cur: &DMatrix<f64>, n_bins: usize, taken: &[Term]) ->
     let mut pg = vec![0.0; m * m];
     for i in 1..m {
         for j in 1..m {
-            pg[i * m + j] = gram[((i - 1) % n_bins, (j - 1) % n_bins)] + pg[(i - 1) * m + j]
+            pg[i * m + j] = gram[((i - 1) % n_bins, (j - 1) % n_bins)]
+                + pg[(i - 1) * m + j]
                 + pg[i * m + j - 1]
                 - pg[(i - 1) * m + j - 1];
         }
@@ -359,12 +389,15 @@ fn scan_hill(lin: &Linear, cur: &DMatrix<f64>, n_bins: usize, taken: &[Term]) ->
                     continue;
                 }
                 let term = Term::Hill { from, up, down };
-                if !taken_bins.is_empty() && term.bins(n_bins).iter().any(|b| taken_bins.contains(b)) {
+                if !taken_bins.is_empty()
+                    && term.bins(n_bins).iter().any(|b| taken_bins.contains(b))
+                {
                     continue;
                 }
                 let k = up as f64 / down as f64;
                 let cr = (hp[a1] - hp[a0]) - k * (hp[d1] - hp[a1]);
-                let cc = block(a0, a1, a0, a1) - 2.0 * k * block(a0, a1, a1, d1) + k * k * block(a1, d1, a1, d1);
+                let cc = block(a0, a1, a0, a1) - 2.0 * k * block(a0, a1, a1, d1)
+                    + k * k * block(a1, d1, a1, d1);
                 if cc <= 0.0 {
                     continue;
                 }
@@ -385,7 +418,12 @@ struct Group {
     why: String,
 }
 
-pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Result<RunDiagnosis, String> {
+pub fn diagnose_run(
+    car: &Car,
+    track: &Track,
+    log: &RunLog,
+    input: &str,
+) -> Result<RunDiagnosis, String> {
     let al = align(log, track)?;
     let n = log.t_s.len();
     let n_bins = (track.lap_m / BIN_M).ceil() as usize;
@@ -398,7 +436,12 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
     };
     let start = (0..n)
         .find(|&i| log.speed_mps[i] >= FIT_FROM_MPS)
-        .ok_or_else(|| format!("the log is never faster than {:.0} km/h: nothing to fit", FIT_FROM_MPS * 3.6))?;
+        .ok_or_else(|| {
+            format!(
+                "the log is never faster than {:.0} km/h: nothing to fit",
+                FIT_FROM_MPS * 3.6
+            )
+        })?;
     let arcs = shooting::arcs(&s, &log.gaps, start);
     let rows: usize = arcs.iter().map(|a| a.end - a.first).sum();
     if arcs.len() < 3 || rows < 60 {
@@ -434,9 +477,15 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         arcs,
         n_bins,
         t_start: log.engine[0].then_some(log.t_s[0]),
-        odo_bounds: (al.scale_bounds[0] / al.scale[0] - 1.0, al.scale_bounds[1] / al.scale[0] - 1.0),
+        odo_bounds: (
+            al.scale_bounds[0] / al.scale[0] - 1.0,
+            al.scale_bounds[1] / al.scale[0] - 1.0,
+        ),
     };
-    let fitted_on = prob.arcs.iter().any(|a| (a.first..a.end).any(|i| log.engine[i]));
+    let fitted_on = prob
+        .arcs
+        .iter()
+        .any(|a| (a.first..a.end).any(|i| log.engine[i]));
     let switches = (1..n).any(|i| log.engine[i] != log.engine[i - 1]);
     let has_curves = track.radius_m.iter().any(|&r| r != 0.0);
     let mut cannot_show = Vec::new();
@@ -485,7 +534,11 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
             .filter(|t| !st.terms.contains(t))
             .map(|t| (t, F_ALPHA_OF))
             .collect();
-        let hills = st.terms.iter().filter(|t| matches!(t, Term::Hill { .. })).count();
+        let hills = st
+            .terms
+            .iter()
+            .filter(|t| matches!(t, Term::Hill { .. }))
+            .count();
         if hills < 2 {
             if let Some((g, count)) = scan_hill(&lin, &cur, n_bins, &st.terms) {
                 candidates.push((g, F_TEST_ALPHA / count as f64));
@@ -517,7 +570,10 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
                 (test.values[0], [test.values[0] - h, test.values[0] + h])
             };
             let excludes_zero = ci[0] > 0.0 || ci[1] < 0.0;
-            let passed = test.delta_aicc < 0.0 && test.p < thr && excludes_zero && test.heldout_better != Some(false);
+            let passed = test.delta_aicc < 0.0
+                && test.p < thr
+                && excludes_zero
+                && test.heldout_better != Some(false);
             let note = if passed {
                 "passes".to_string()
             } else if test.delta_aicc >= 0.0 {
@@ -558,9 +614,18 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
         if in_speed_family(&term) && !st.terms.iter().any(in_speed_family) {
             let mut members = vec![term.effect()];
             let mut notes = Vec::new();
-            for (alt, atr, _) in round.iter().filter(|r| r.1.passed && in_speed_family(&r.0) && r.0 != term) {
+            for (alt, atr, _) in round
+                .iter()
+                .filter(|r| r.1.passed && in_speed_family(&r.0) && r.0 != term)
+            {
                 let with_alt = join(&cur, &lin.term_matrix(&[*alt], n_bins));
-                if let Some(t2) = test_add(&lin, &with_alt, &lin.term_matrix(&[term], n_bins), laps, floor) {
+                if let Some(t2) = test_add(
+                    &lin,
+                    &with_alt,
+                    &lin.term_matrix(&[term], n_bins),
+                    laps,
+                    floor,
+                ) {
                     if t2.p >= F_TEST_ALPHA {
                         members.push(alt.effect());
                         notes.push(format!(
@@ -597,6 +662,122 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
             break;
         }
     }
+    // Two or more forces of the speed family can mimic a third (speed-linear
+    // plus a negative constant drag for a quadratic drag): if one member alone
+    // explains the run with a lower AICc, it replaces them, and the members
+    // it cannot rule out form its undecidable group.
+    let fam: Vec<usize> = (0..st.terms.len())
+        .filter(|&k| in_speed_family(&st.terms[k]))
+        .collect();
+    if fam.len() >= 2 {
+        let mut offsets = Vec::new();
+        let mut o = 0;
+        for t in &st.terms {
+            offsets.push(o);
+            o += t.n_params();
+        }
+        let others: Vec<Term> = st
+            .terms
+            .iter()
+            .copied()
+            .filter(|t| !in_speed_family(t))
+            .collect();
+        let fam_terms: Vec<Term> = fam.iter().map(|&k| st.terms[k]).collect();
+        let fam_theta =
+            DVector::from_iterator(fam.len(), fam.iter().map(|&k| st.theta[offsets[k]]));
+        // The residual without the family's forces, to first order.
+        let r0 = &lin.rt + lin.term_matrix(&fam_terms, n_bins) * &fam_theta;
+        let base = lin.model_matrix(&others, n_bins);
+        let k_pair = lin.n_nuisance + base.ncols() + fam.len();
+        let aicc_pair = aicc(lin.rt.norm_squared(), lin.rows(), k_pair);
+        let singles: Vec<(Term, f64, f64)> = pool
+            .iter()
+            .copied()
+            .filter(in_speed_family)
+            .filter_map(|m| {
+                let f = least_squares(&join(&base, &lin.term_matrix(&[m], n_bins)), &r0)?;
+                Some((
+                    m,
+                    aicc(f.sse, lin.rows(), k_pair - fam.len() + 1),
+                    f.beta[base.ncols()],
+                ))
+            })
+            .collect();
+        if let Some(&(m, a, beta)) = singles.iter().min_by(|x, y| x.1.total_cmp(&y.1)) {
+            if a < aicc_pair {
+                let mut members = vec![m.effect()];
+                for alt in pool
+                    .iter()
+                    .copied()
+                    .filter(|t| in_speed_family(t) && *t != m)
+                {
+                    let with_alt = join(&base, &lin.term_matrix(&[alt], n_bins));
+                    if let Some(t2) = test_add_to(
+                        &lin,
+                        &r0,
+                        &with_alt,
+                        &lin.term_matrix(&[m], n_bins),
+                        laps,
+                        floor,
+                    ) {
+                        if t2.p >= F_TEST_ALPHA {
+                            members.push(alt.effect());
+                        }
+                    }
+                }
+                let mut next = st.clone();
+                next.terms = others.clone();
+                next.theta = others
+                    .iter()
+                    .flat_map(|t| {
+                        let k = st.terms.iter().position(|x| x == t).expect("kept term");
+                        st.theta[offsets[k]..offsets[k] + t.n_params()].to_vec()
+                    })
+                    .collect();
+                let kept: Vec<RunTrial> = st
+                    .terms
+                    .iter()
+                    .zip(&chosen_trials)
+                    .filter(|(t, _)| !in_speed_family(t))
+                    .map(|(_, tr)| tr.clone())
+                    .collect();
+                let replaced: Vec<String> = fam_terms
+                    .iter()
+                    .map(|t| super::effect_name(t.effect()))
+                    .collect();
+                next.terms.push(m);
+                next.theta.push(beta);
+                chosen_trials = kept;
+                chosen_trials.push(RunTrial {
+                    effect: m.effect(),
+                    value: Some(beta),
+                    ci95: None,
+                    delta_aicc: Some(a - aicc_pair),
+                    p_value: None,
+                    p_threshold: F_TEST_ALPHA,
+                    heldout_better: None,
+                    passed: true,
+                    note: format!(
+                        "replaces {} (AICc {:+.1})",
+                        replaced.join(" + "),
+                        a - aicc_pair
+                    ),
+                });
+                groups.clear();
+                if members.len() > 1 {
+                    groups.push(Group {
+                        members,
+                        representative: m,
+                        why: format!("one force of the family explains the run better than {} together, and the data cannot tell which", replaced.join(" + ")),
+                    });
+                }
+                let (s2, l2) = prob.fit(next, MAX_ITER);
+                st = s2;
+                lin = l2;
+            }
+        }
+    }
+
     // One backward check: a term that the others have made superfluous goes.
     // At the converged fit the residual is orthogonal to every column, so
     // leaving term k out raises the SSE by the Wald form θ_kᵀ C_kk⁻¹ θ_k
@@ -613,7 +794,10 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
             for (k, t) in st.terms.iter().enumerate() {
                 let q = t.n_params();
                 let th = DVector::from_column_slice(&st.theta[o..o + q]);
-                let c = f.cov.view((lin.odo_cols() + o, lin.odo_cols() + o), (q, q)).clone_owned();
+                let c = f
+                    .cov
+                    .view((lin.odo_cols() + o, lin.odo_cols() + o), (q, q))
+                    .clone_owned();
                 if let Some(ci) = c.try_inverse() {
                     let rise = (th.transpose() * ci * &th)[(0, 0)];
                     let p = f_test_p(sse + rise, sse, q, dof);
@@ -666,7 +850,10 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
             .as_ref()
             .map(|f| {
                 let k = lin.odo_cols() + o;
-                f.cov.view((k, k), (t.n_params(), t.n_params())).clone_owned() * s2
+                f.cov
+                    .view((k, k), (t.n_params(), t.n_params()))
+                    .clone_owned()
+                    * s2
             })
             .unwrap_or_else(|| DMatrix::zeros(t.n_params(), t.n_params()));
         o += t.n_params();
@@ -816,7 +1003,19 @@ pub fn diagnose_run(car: &Car, track: &Track, log: &RunLog, input: &str) -> Resu
             return 0.0;
         }
         let since = if log.engine[0] { 0.0 } else { 1e3 };
-        shooting::shoot(c, track, &prob.s, 0, first, al.x[0] * (1.0 + state.odo), log.speed_mps[0], since, &state.tau, 0).fuel_l
+        shooting::shoot(
+            c,
+            track,
+            &prob.s,
+            0,
+            first,
+            al.x[0] * (1.0 + state.odo),
+            log.speed_mps[0],
+            since,
+            &state.tau,
+            0,
+        )
+        .fuel_l
     };
     let fuel_fitted_l = [
         lead_in(car, &base_state) + base_lin.fuel_l,
@@ -862,10 +1061,22 @@ pub struct Replay {
 
 /// Replay every lap freely from its logged start speed, the engine switched
 /// at `switch_times` (per sample index; `None`: the middle of the logged second).
-pub fn replay(car: &Car, track: &Track, log: &RunLog, al: &Alignment, switch_times: Option<&[f64]>) -> Replay {
+pub fn replay(
+    car: &Car,
+    track: &Track,
+    log: &RunLog,
+    al: &Alignment,
+    switch_times: Option<&[f64]>,
+) -> Replay {
     let n = log.t_s.len();
     let mid: Vec<f64> = (0..n)
-        .map(|k| if k == 0 { log.t_s[0] } else { 0.5 * (log.t_s[k - 1] + log.t_s[k]) })
+        .map(|k| {
+            if k == 0 {
+                log.t_s[0]
+            } else {
+                0.5 * (log.t_s[k - 1] + log.t_s[k])
+            }
+        })
         .collect();
     let tau = switch_times.unwrap_or(&mid);
     let s = Samples {
@@ -879,7 +1090,11 @@ pub fn replay(car: &Car, track: &Track, log: &RunLog, al: &Alignment, switch_tim
     let (mut fuel, mut per_lap) = (0.0, Vec::new());
     for k in 0..al.starts.len() {
         let a = al.starts[k];
-        let b = if k + 1 < al.starts.len() { al.starts[k + 1] } else { n - 1 };
+        let b = if k + 1 < al.starts.len() {
+            al.starts[k + 1]
+        } else {
+            n - 1
+        };
         if b <= a {
             continue;
         }
@@ -893,7 +1108,18 @@ pub fn replay(car: &Car, track: &Track, log: &RunLog, al: &Alignment, switch_tim
         } else {
             0.0
         };
-        let shot = shooting::shoot(car, track, &s, a, b, al.x[a], log.speed_mps[a], since, tau, 0);
+        let shot = shooting::shoot(
+            car,
+            track,
+            &s,
+            a,
+            b,
+            al.x[a],
+            log.speed_mps[a],
+            since,
+            tau,
+            0,
+        );
         fuel += shot.fuel_l;
         let mut se = 0.0;
         for (i, vs) in (a..=b).zip(&shot.v) {
@@ -902,7 +1128,9 @@ pub fn replay(car: &Car, track: &Track, log: &RunLog, al: &Alignment, switch_tim
         }
         per_lap.push((se / (b - a + 1) as f64).sqrt());
     }
-    let se: f64 = (0..n).map(|i| (sim[i] - log.speed_mps[i] * 3.6).powi(2)).sum();
+    let se: f64 = (0..n)
+        .map(|i| (sim[i] - log.speed_mps[i] * 3.6).powi(2))
+        .sum();
     let dist_km = (al.x[n - 1] - al.x[0]) / 1000.0;
     Replay {
         speed_rmse_kmh: (se / n as f64).sqrt(),

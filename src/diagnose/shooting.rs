@@ -132,7 +132,14 @@ pub struct Shot {
 }
 
 /// The candidate accelerations per unit coefficient at one instant.
-fn forcing(car: &Car, inst: &crate::sim::race::Instant, v: f64, on: bool, lap_x: f64, u: &mut [f64]) {
+fn forcing(
+    car: &Car,
+    inst: &crate::sim::race::Instant,
+    v: f64,
+    on: bool,
+    lap_x: f64,
+    u: &mut [f64],
+) {
     let veh = &car.vehicle;
     let (m, g, me) = (veh.mass_kg, veh.g_mps2, inst.mass_eff_kg);
     let p = &inst.point;
@@ -242,8 +249,12 @@ pub fn shoot(
                     // the step's own length in x so that a curve's start is seen), Heun's step.
                     let i1 = car.instant(track, &mut hint, x, v, on, since_on, a_prev);
                     let ev = 1e-4;
-                    let a = |xx: f64, vv: f64, hint: &mut usize| car.instant(track, hint, xx, vv, on, since_on, a_prev).accel_mps2;
-                    let lv = (a(x, v + ev, &mut hint) - a(x, (v - ev).max(0.0), &mut hint)) / (v + ev - (v - ev).max(0.0));
+                    let a = |xx: f64, vv: f64, hint: &mut usize| {
+                        car.instant(track, hint, xx, vv, on, since_on, a_prev)
+                            .accel_mps2
+                    };
+                    let lv = (a(x, v + ev, &mut hint) - a(x, (v - ev).max(0.0), &mut hint))
+                        / (v + ev - (v - ev).max(0.0));
                     let ex = (0.5 * h * v).max(0.5);
                     let lx = (a(x + ex, v, &mut hint) - a(x - ex, v, &mut hint)) / (2.0 * ex);
                     forcing(car, &i1, v, on, x.rem_euclid(track.lap_m), &mut u[..n_cols]);
@@ -367,7 +378,10 @@ pub fn extended_car(car: &Car, terms: &[Term], theta: &[f64], n_bins: usize, lap
             }
             Term::Linear(..) => {}
             Term::Wind => {
-                let (bx, by) = ext.wind.map(|(w, f)| (w * f.cos(), w * f.sin())).unwrap_or((0.0, 0.0));
+                let (bx, by) = ext
+                    .wind
+                    .map(|(w, f)| (w * f.cos(), w * f.sin()))
+                    .unwrap_or((0.0, 0.0));
                 let (wx, wy) = (bx + p[0], by + p[1]);
                 ext.wind = Some((wx.hypot(wy), wy.atan2(wx)));
             }
@@ -408,6 +422,17 @@ pub struct Problem<'a> {
     pub odo_bounds: (f64, f64),
 }
 
+/// One arc's rows in the linear problem and its nuisance columns N = QR.
+#[derive(Debug, Clone)]
+pub struct Block {
+    pub row: usize,
+    pub len: usize,
+    pub q: DMatrix<f64>,
+    pub r: DMatrix<f64>,
+    /// Sample indices of its switch-time columns (after the v₀ column).
+    pub switches: Vec<usize>,
+}
+
 /// The linear problem at a state, nuisances projected out.
 #[derive(Debug, Clone)]
 pub struct Linear {
@@ -423,7 +448,7 @@ pub struct Linear {
     pub lap: Vec<usize>,
     /// Per arc: its row range, the orthonormal nuisance basis, its R factor
     /// and the sample indices of its switch columns.
-    pub blocks: Vec<(usize, usize, DMatrix<f64>, DMatrix<f64>, Vec<usize>)>,
+    pub blocks: Vec<Block>,
     /// Σ r² at the state, and the number of nuisance parameters.
     pub sse_raw: f64,
     pub n_nuisance: usize,
@@ -517,10 +542,9 @@ impl<'a> Problem<'a> {
     /// The initial state: start speeds as logged, switches at the middle of their second.
     pub fn initial_state(&self, terms: &[Term], theta: &[f64]) -> State {
         let s = &self.s;
-        let mut tau = s.t.to_vec();
-        for k in 1..s.t.len() {
-            tau[k] = 0.5 * (s.t[k - 1] + s.t[k]);
-        }
+        let tau: Vec<f64> = std::iter::once(s.t[0])
+            .chain(s.t.windows(2).map(|w| 0.5 * (w[0] + w[1])))
+            .collect();
         State {
             terms: terms.to_vec(),
             theta: theta.to_vec(),
@@ -532,7 +556,13 @@ impl<'a> Problem<'a> {
 
     /// Integrate every arc at `st` and linearise.
     pub fn linearise(&self, st: &State) -> Linear {
-        let car = extended_car(self.car, &st.terms, &st.theta, self.n_bins, self.track.lap_m);
+        let car = extended_car(
+            self.car,
+            &st.terms,
+            &st.theta,
+            self.n_bins,
+            self.track.lap_m,
+        );
         let nc = self.n_cols();
         let rows: usize = self.arcs.iter().map(|a| a.end - a.first).sum();
         let mut r = DVector::zeros(rows);
@@ -547,7 +577,9 @@ impl<'a> Problem<'a> {
             let last = a.end.min(n - 1);
             let since = self.since_on_at(a.first, &st.tau);
             let x0 = self.s.x[a.first] * (1.0 + st.odo);
-            let shot = shoot(&car, self.track, &self.s, a.first, last, x0, st.v0[ai], since, &st.tau, nc);
+            let shot = shoot(
+                &car, self.track, &self.s, a.first, last, x0, st.v0[ai], since, &st.tau, nc,
+            );
             fuel += shot.fuel_l;
             let na = a.end - a.first;
             let k = 1 + a.switches.len();
@@ -568,23 +600,41 @@ impl<'a> Problem<'a> {
                 let lo = self.s.t[sw - 1];
                 let hi = self.s.t[sw];
                 // Difference inward, so that τ stays inside its second.
-                let step = if tau2[sw] + TAU_EPS <= hi { TAU_EPS } else { -TAU_EPS };
+                let step = if tau2[sw] + TAU_EPS <= hi {
+                    TAU_EPS
+                } else {
+                    -TAU_EPS
+                };
                 tau2[sw] = (tau2[sw] + step).clamp(lo, hi);
                 let since2 = self.since_on_at(a.first, &tau2);
-                let s2 = shoot(&car, self.track, &self.s, a.first, last, x0, st.v0[ai], since2, &tau2, 0);
+                let s2 = shoot(
+                    &car, self.track, &self.s, a.first, last, x0, st.v0[ai], since2, &tau2, 0,
+                );
                 for i in 0..na {
                     nm[(i, 1 + j)] = (s2.v[i] - shot.v[i]) / step;
                 }
             }
             let qr = nm.clone().qr();
             let (q, rr) = (qr.q(), qr.r());
-            blocks.push((row, na, q, rr, a.switches.clone()));
+            blocks.push(Block {
+                row,
+                len: na,
+                q,
+                r: rr,
+                switches: a.switches.clone(),
+            });
             row += na;
         }
         // Project.
         let mut rt = r.clone();
         let mut xt = x.clone();
-        for (r0, na, q, _, _) in &blocks {
+        for Block {
+            row: r0,
+            len: na,
+            q,
+            ..
+        } in &blocks
+        {
             let mut rs = rt.rows_mut(*r0, *na);
             let c = q.transpose() * &rs;
             rs -= q * c;
@@ -629,7 +679,8 @@ impl<'a> Problem<'a> {
                 next.theta[i] += d;
             }
             let mut max_nuis: f64 = 0.0;
-            for (ai, (r0, na, q, rr, sw)) in lin.blocks.iter().enumerate() {
+            for (ai, b) in lin.blocks.iter().enumerate() {
+                let (r0, na, q, rr, sw) = (&b.row, &b.len, &b.q, &b.r, &b.switches);
                 let mut resid = lin.r.rows(*r0, *na).clone_owned();
                 if p > 0 {
                     resid -= xraw.rows(*r0, *na) * &dtheta;
@@ -777,7 +828,9 @@ mod tests {
     }
 
     /// A 60 s coast then burn, sampled at 1 Hz.
-    fn samples() -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<bool>, Vec<usize>) {
+    type Columns = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<bool>, Vec<usize>);
+
+    fn samples() -> Columns {
         let t: Vec<f64> = (0..60).map(|i| i as f64).collect();
         let x: Vec<f64> = t.iter().map(|t| 500.0 + 8.0 * t).collect();
         let v = vec![8.0; 60];
@@ -791,7 +844,13 @@ mod tests {
         // a coast and a burn with its clutch take-up agree within 1e-4 km/h.
         let (car, track) = (car(), lausitz());
         let (t, x, v, e, l) = samples();
-        let s = Samples { t: &t, x: &x, v: &v, engine: &e, lap: &l };
+        let s = Samples {
+            t: &t,
+            x: &x,
+            v: &v,
+            engine: &e,
+            lap: &l,
+        };
         let mut tau = t.clone();
         tau[30] = 29.37;
         let a = shoot(&car, &track, &s, 0, 59, 500.0, 8.0, 0.0, &tau, 0);
@@ -801,7 +860,13 @@ mod tests {
         let vf = vec![8.0; tf.len()];
         let ef: Vec<bool> = tf.iter().map(|&t| t > 29.37).collect();
         let lf = vec![0; tf.len()];
-        let sf = Samples { t: &tf, x: &xf, v: &vf, engine: &ef, lap: &lf };
+        let sf = Samples {
+            t: &tf,
+            x: &xf,
+            v: &vf,
+            engine: &ef,
+            lap: &lf,
+        };
         let k = ef.iter().position(|&b| b).unwrap();
         let mut tauf = tf.clone();
         tauf[k] = 29.37;
@@ -821,7 +886,13 @@ mod tests {
         // axle loads, and the engine's torque curve is steep near its top.
         let (car, track) = (car(), lausitz());
         let (t, x, v, e, l) = samples();
-        let s = Samples { t: &t, x: &x, v: &v, engine: &e, lap: &l };
+        let s = Samples {
+            t: &t,
+            x: &x,
+            v: &v,
+            engine: &e,
+            lap: &l,
+        };
         let mut tau = t.clone();
         tau[30] = 29.5;
         let nb = (track.lap_m / BIN_M).ceil() as usize;
@@ -846,14 +917,22 @@ mod tests {
         // (Within 1 % of the unit start perturbation, at every sample.)
         for k in [10, 29, 45, 59] {
             let fd = (p.v[k] - m.v[k]) / 0.02;
-            assert!((fd - base.d_v0[k]).abs() < 0.01, "v0 at {k}: fd {fd} vs {}", base.d_v0[k]);
+            assert!(
+                (fd - base.d_v0[k]).abs() < 0.01,
+                "v0 at {k}: fd {fd} vs {}",
+                base.d_v0[k]
+            );
         }
         // x₀: the start moved by ±1 m.
         let p = shoot(&car, &track, &s, 0, 59, 501.0, 8.0, 0.0, &tau, 0);
         let m = shoot(&car, &track, &s, 0, 59, 499.0, 8.0, 0.0, &tau, 0);
         for k in [10, 29, 45, 59] {
             let fd = (p.v[k] - m.v[k]) / 2.0;
-            assert!((fd - base.d_x0[k]).abs() < 2e-4, "x0 at {k}: fd {fd} vs {}", base.d_x0[k]);
+            assert!(
+                (fd - base.d_x0[k]).abs() < 2e-4,
+                "x0 at {k}: fd {fd} vs {}",
+                base.d_x0[k]
+            );
         }
     }
 
@@ -866,6 +945,10 @@ mod tests {
         assert!((f.beta[0] - 2.0).abs() < 1e-12 && (f.beta[1] - 3.0).abs() < 1e-12);
         // (XᵀX)⁻¹ of [[3, 3], [3, 5]] is [[5, −3], [−3, 3]]/6.
         assert!((f.cov[(0, 0)] - 5.0 / 6.0).abs() < 1e-12);
-        assert!(least_squares(&DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]), &y.rows(0, 2).into()).is_none());
+        assert!(least_squares(
+            &DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]),
+            &y.rows(0, 2).into()
+        )
+        .is_none());
     }
 }
