@@ -144,7 +144,6 @@ struct Tally {
     err_before: Vec<f64>,
     err_after: Vec<f64>,
     fuel_err: Vec<f64>,
-    km_covered: usize,
     ms: Vec<f64>,
     n: usize,
 }
@@ -166,11 +165,10 @@ fn main() {
     let model = vera_rig::sim::car_from_sheet(&sheet, "sheet").expect("car");
     println!("Race diagnosis power study: SYNTHETIC 1 Hz logs, 0.2 km/h speed noise, 0.5 m distance jitter, ±0.3 % odometer drift,");
     println!("7 laps, band 26–36 km/h, {seeds} seeds per row (seeds 1000 + k). km/L errors: `simulate` with the band, against the truth;");
-    println!("km/L interval: `simulate` with every found value at the ends of its interval (and at the estimate), whether the truth's km/L lies inside;");
     println!("replay fuel error: the fuel the extended model's fitted arcs burn against the logged fuel; ms: wall time per diagnosis, two run at once.");
     println!();
-    println!("| track | hidden | km/L effect | named % | coverage % | other named % | km/L error before | after: mean (max) | after within 1 % | km/L interval covers % | replay fuel error: mean abs (max) | ms |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| track | hidden | km/L effect | named % | coverage % | other named % | km/L error before | after: mean (max) | after within 1 % | replay fuel error: mean abs (max) | ms |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for (track_file, curves, hill_at) in [
         ("data/tracks/lausitz.csv", true, 1500.0),
         ("data/tracks/nogaro.csv", false, 2000.0),
@@ -210,30 +208,6 @@ fn main() {
                     let km_after = d.extended_car.race(&track, &BAND, &opts).km_per_l;
                     t.err_before.push((plain / km_truth - 1.0) * 100.0);
                     t.err_after.push((km_after / km_truth - 1.0) * 100.0);
-                    // The km/L interval of the found extensions: every value at its
-                    // interval's lower end, then at its upper end.
-                    let at = |end: usize| {
-                        let mut sh = sheet.clone();
-                        for x in &d.extensions {
-                            let mut x = x.clone();
-                            if let Some(v) = x["ci95"][end].as_f64() {
-                                x["value"] = json!(v);
-                            }
-                            sh.extensions.push(x);
-                        }
-                        vera_rig::sim::car_from_sheet(&sh, "bound")
-                            .map(|c| c.race(&track, &BAND, &opts).km_per_l)
-                            .unwrap_or(f64::NAN)
-                    };
-                    let (k0, k1) = if d.extensions.is_empty() {
-                        (km_after, km_after)
-                    } else {
-                        (at(0), at(1))
-                    };
-                    let tol = 1e-9 * km_truth;
-                    t.km_covered = (k0.min(k1).min(km_after) - tol <= km_truth
-                        && km_truth <= k0.max(k1).max(km_after) + tol)
-                        as usize;
                     let f = log.fuel_ml.as_ref().expect("fuel");
                     let logged = (f[f.len() - 1] - f[0]) / 1000.0;
                     t.fuel_err.push((d.fuel_fitted_l[1] / logged - 1.0) * 100.0);
@@ -310,7 +284,6 @@ fn main() {
                 s.err_before.extend(t.err_before);
                 s.err_after.extend(t.err_after);
                 s.fuel_err.extend(t.fuel_err);
-                s.km_covered += t.km_covered;
                 s.ms.extend(t.ms);
                 s.n += t.n;
             }
@@ -334,7 +307,7 @@ fn main() {
             let within = s.err_after.iter().filter(|e| e.abs() <= 1.0).count();
             let abs_fuel: Vec<f64> = s.fuel_err.iter().map(|e| e.abs()).collect();
             println!(
-                "| {name} | {} | {:+.1} % | {} | {} | {} | {:+.2} % | {:+.2} % ({:+.2} %) | {} % | {} | {:.2} % ({:+.2} %) | {:.0} |",
+                "| {name} | {} | {:+.1} % | {} | {} | {} | {:+.2} % | {:+.2} % ({:+.2} %) | {} % | {:.2} % ({:+.2} %) | {:.0} |",
                 case.label,
                 -mean(&s.err_before),
                 if case.effect.is_some() { pct(s.named, s.n) } else { "—".into() },
@@ -344,7 +317,6 @@ fn main() {
                 mean(&s.err_after),
                 maxabs(&s.err_after),
                 pct(within, s.err_after.len()),
-                if case.effect.is_some() { pct(s.km_covered, s.err_after.len()) } else { "—".into() },
                 mean(&abs_fuel),
                 maxabs(&s.fuel_err),
                 mean(&s.ms)

@@ -575,7 +575,7 @@ pub fn diagnose_run(
                 && excludes_zero
                 && test.heldout_better != Some(false);
             let note = if passed {
-                "passes".to_string()
+                "passes against the model so far".to_string()
             } else if test.delta_aicc >= 0.0 {
                 "AICc does not fall".into()
             } else if test.p >= thr {
@@ -648,7 +648,7 @@ pub fn diagnose_run(
                 });
             }
         }
-        if tr.note == "passes" {
+        if tr.note == "passes against the model so far" {
             tr.note = "kept".into();
         }
         chosen_trials.push(tr);
