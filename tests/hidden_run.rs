@@ -211,6 +211,16 @@ fn speed_family_effects_are_named_or_undecidable_and_applied() {
                 .iter()
                 .any(|x| x["form_undecidable"].is_array()));
         }
+        // What --apply writes is what the sheet's reader builds: the same race.
+        let mut applied = sheet();
+        applied.extensions.extend(r.d.extensions.iter().cloned());
+        let car = vera_rig::sim::car_from_sheet(&applied, "applied").unwrap();
+        let o = RaceOptions::default();
+        let (a, b) = (
+            car.race(&t, &BAND, &o).km_per_l,
+            r.d.extended_car.race(&t, &BAND, &o).km_per_l,
+        );
+        assert!((a / b - 1.0).abs() < 1e-9, "seed {seed}: sheet {a} vs extended car {b}");
         let err = km_per_l_error(&r, &t);
         assert!(
             err.abs() < 0.01,
