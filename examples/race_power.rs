@@ -144,6 +144,7 @@ struct Tally {
     err_before: Vec<f64>,
     err_after: Vec<f64>,
     fuel_err: Vec<f64>,
+    rho: Vec<f64>,
     ms: Vec<f64>,
     n: usize,
 }
@@ -156,6 +157,12 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse().ok())
         .unwrap_or(20);
+    let ar1: f64 = args
+        .iter()
+        .position(|a| a == "--ar1")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.0);
     let only: Option<String> = args
         .iter()
         .position(|a| a == "--case")
@@ -163,12 +170,12 @@ fn main() {
         .cloned();
     let sheet = vera_rig::sheet::Sheet::read(Path::new("data/vera-data.json")).expect("sheet");
     let model = vera_rig::sim::car_from_sheet(&sheet, "sheet").expect("car");
-    println!("Race diagnosis power study: SYNTHETIC 1 Hz logs, 0.2 km/h speed noise, 0.5 m distance jitter, ±0.3 % odometer drift,");
+    println!("Race diagnosis power study: SYNTHETIC 1 Hz logs, 0.2 km/h speed noise ({}), 0.5 m distance jitter, ±0.3 % odometer drift,", if ar1 > 0.0 { format!("AR(1), ρ = {ar1}") } else { "white".to_string() });
     println!("7 laps, band 26–36 km/h, {seeds} seeds per row (seeds 1000 + k). km/L errors: `simulate` with the band, against the truth;");
     println!("replay fuel error: the fuel the extended model's fitted arcs burn against the logged fuel; ms: wall time per diagnosis, two run at once.");
     println!();
-    println!("| track | hidden | km/L effect | named % | coverage % | other named % | km/L error before | after: mean (max) | after within 1 % | replay fuel error: mean abs (max) | ms |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| track | hidden | km/L effect | named % | coverage % | other named % | km/L error before | after: mean (max) | after within 1 % | replay fuel error: mean abs (max) | ρ fitted | ms |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (track_file, curves, hill_at) in [
         ("data/tracks/lausitz.csv", true, 1500.0),
         ("data/tracks/nogaro.csv", false, 2000.0),
@@ -192,7 +199,13 @@ fn main() {
                     let truth =
                         vera_rig::sim::car_from_sheet(&truth_sheet, "truth").expect("truth car");
                     let drift = 0.003 * (((seed * 7919) % 21) as f64 / 10.0 - 1.0);
-                    let log = race_log(&truth, &track, &BAND, 7, &Logger::gps(seed, drift));
+                    let log = race_log(
+                        &truth,
+                        &track,
+                        &BAND,
+                        7,
+                        &Logger::gps(seed, drift).with_ar1(ar1),
+                    );
                     let t0 = Instant::now();
                     let d = vera_rig::diagnose::run::diagnose_run(&model, &track, &log, "study");
                     let ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -261,10 +274,12 @@ fn main() {
                             }
                         }
                     }
+                    t.rho.push(d.rho);
                     if std::env::var("STUDY_VERBOSE").is_ok() {
                         eprintln!(
-                            "{} seed {seed}: effects {:?} groups {:?} after {:+.2} %",
+                            "{} seed {seed}: rho {:.3} effects {:?} groups {:?} after {:+.2} %",
                             case.label,
+                            d.rho,
                             g.effects
                                 .iter()
                                 .map(|x| (x.effect, x.value, x.ci95))
@@ -284,6 +299,7 @@ fn main() {
                 s.err_before.extend(t.err_before);
                 s.err_after.extend(t.err_after);
                 s.fuel_err.extend(t.fuel_err);
+                s.rho.extend(t.rho);
                 s.ms.extend(t.ms);
                 s.n += t.n;
             }
@@ -307,7 +323,7 @@ fn main() {
             let within = s.err_after.iter().filter(|e| e.abs() <= 1.0).count();
             let abs_fuel: Vec<f64> = s.fuel_err.iter().map(|e| e.abs()).collect();
             println!(
-                "| {name} | {} | {:+.1} % | {} | {} | {} | {:+.2} % | {:+.2} % ({:+.2} %) | {} % | {:.2} % ({:+.2} %) | {:.0} |",
+                "| {name} | {} | {:+.1} % | {} | {} | {} | {:+.2} % | {:+.2} % ({:+.2} %) | {} % | {:.2} % ({:+.2} %) | {:.2} | {:.0} |",
                 case.label,
                 -mean(&s.err_before),
                 if case.effect.is_some() { pct(s.named, s.n) } else { "—".into() },
@@ -319,6 +335,7 @@ fn main() {
                 pct(within, s.err_after.len()),
                 mean(&abs_fuel),
                 maxabs(&s.fuel_err),
+                mean(&s.rho),
                 mean(&s.ms)
             );
         }

@@ -483,6 +483,8 @@ pub fn run_inertia(file: &Path, rig_path: &Path) -> Result<Outcome> {
             },
             scheme: "leave one drop out, drop time in s".into(),
         },
+        detectable: vec![],
+        noise: None,
     };
     let (r1, r2) = (red.clone(), red.clone());
     let json = json!({

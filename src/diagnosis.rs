@@ -58,6 +58,24 @@ pub struct Heldout {
     pub scheme: String,
 }
 
+/// The smallest size of a candidate not named that this data would have
+/// named with 90 % power: (t_{1−α/2} + z_{0.90})·σ̂ of its estimate.
+#[derive(Debug, Clone, Serialize)]
+pub struct Detectable {
+    pub effect: Effect,
+    pub min_value: f64,
+    pub unit: String,
+}
+
+/// The residual model the tests and intervals used.
+#[derive(Debug, Clone, Serialize)]
+pub struct NoiseModel {
+    /// "white" or "ar1".
+    pub model: String,
+    /// Lag-1 correlation between consecutive samples (0 for white).
+    pub rho: f64,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct Diagnosis {
     pub baseline: FitSummary,
@@ -65,4 +83,8 @@ pub struct Diagnosis {
     pub undecidable: Vec<Undecidable>,
     pub extended: FitSummary,
     pub heldout: Heldout,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub detectable: Vec<Detectable>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise: Option<NoiseModel>,
 }

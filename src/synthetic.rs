@@ -24,6 +24,9 @@ pub struct Logger {
     pub distance_jitter_m: f64,
     /// The display's resolution, km/h (0: none).
     pub display_kmh: f64,
+    /// Lag-1 correlation of the speed noise between samples (a filtering
+    /// sensor: AR(1) with marginal σ = `speed_noise_kmh`); 0 = white.
+    pub speed_noise_rho: f64,
     pub seed: u64,
 }
 
@@ -36,8 +39,15 @@ impl Logger {
             distance_drift,
             distance_jitter_m: 0.5,
             display_kmh: 0.1,
+            speed_noise_rho: 0.0,
             seed,
         }
+    }
+
+    /// The same logger with AR(1) speed noise of lag-1 correlation `rho`.
+    pub fn with_ar1(mut self, rho: f64) -> Logger {
+        self.speed_noise_rho = rho;
+        self
     }
 
     /// A perfect logger at `hz` samples per second (for `simulate --log-hz`).
@@ -48,6 +58,7 @@ impl Logger {
             distance_drift: 0.0,
             distance_jitter_m: 0.0,
             display_kmh: 0.0,
+            speed_noise_rho: 0.0,
             seed: 0,
         }
     }
@@ -96,6 +107,8 @@ pub fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
         gaps: vec![],
     };
     let (mut k, mut i) = (0, 0u64);
+    let (rho, mut e_prev) = (logger.speed_noise_rho, 0.0);
+    let innovation = (1.0 - rho * rho).sqrt();
     loop {
         let t = i as f64 * logger.period_s;
         i += 1;
@@ -120,7 +133,15 @@ pub fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
             d = d.max(prev);
         }
         let v_noisy = if logger.speed_noise_kmh > 0.0 {
-            v + noise.sample(&mut rng)
+            // AR(1), stationary from the first sample: e_i = ρ·e_{i−1} + √(1 − ρ²)·σ·z_i.
+            let z = noise.sample(&mut rng);
+            let e = if i == 1 {
+                z
+            } else {
+                rho * e_prev + innovation * z
+            };
+            e_prev = e;
+            v + e
         } else {
             v
         };

@@ -42,11 +42,22 @@ struct Run {
 
 /// Diagnose a log made with `hidden` extensions on `track`; the seed sets noise and drift.
 fn run(hidden: &[Value], track: &Track, seed: u64) -> Run {
+    run_with(hidden, track, seed, 0.0)
+}
+
+/// As [`run`], with AR(1) speed noise of lag-1 correlation `rho` (a filtering sensor).
+fn run_with(hidden: &[Value], track: &Track, seed: u64, rho: f64) -> Run {
     let mut truth = sheet();
     truth.extensions.extend(hidden.iter().cloned());
     let truth = vera_rig::sim::car_from_sheet(&truth, "truth").unwrap();
     let drift = 0.003 * (((seed * 7919) % 21) as f64 / 10.0 - 1.0);
-    let log = race_log(&truth, track, &BAND, 7, &Logger::gps(seed, drift));
+    let log = race_log(
+        &truth,
+        track,
+        &BAND,
+        7,
+        &Logger::gps(seed, drift).with_ar1(rho),
+    );
     let d = diagnose_run(&model(), track, &log, "test").unwrap();
     Run { d, truth, log }
 }
@@ -220,7 +231,10 @@ fn speed_family_effects_are_named_or_undecidable_and_applied() {
             car.race(&t, &BAND, &o).km_per_l,
             r.d.extended_car.race(&t, &BAND, &o).km_per_l,
         );
-        assert!((a / b - 1.0).abs() < 1e-9, "seed {seed}: sheet {a} vs extended car {b}");
+        assert!(
+            (a / b - 1.0).abs() < 1e-9,
+            "seed {seed}: sheet {a} vs extended car {b}"
+        );
         let err = km_per_l_error(&r, &t);
         assert!(
             err.abs() < 0.01,
@@ -270,4 +284,73 @@ fn the_replay_of_a_true_model_closes_on_the_logged_fuel() {
         "mean fuel error {:.3} % ({errs:?})",
         mean * 100.0
     );
+}
+
+#[test]
+fn correlated_sensor_noise_is_estimated_and_names_nothing_false() {
+    // AR(1) noise of ρ = 0.8 between samples, as a filtering GPS makes it.
+    // The diagnosis estimates ρ (its lag-1 estimator, corrected for each
+    // arc's fitted start speed and switch times, reads 0.68–0.78 on these
+    // logs, whose 0.1 km/h display adds a little white noise), whitens every
+    // arc with it, names nothing in clean logs and still finds a drivetrain.
+    let t = track("lausitz");
+    for seed in 70..73 {
+        let r = run_with(&[], &t, seed, 0.8);
+        let noise = r.d.diagnosis.noise.as_ref().unwrap();
+        assert_eq!(noise.model, "ar1");
+        assert!(
+            (0.6..0.9).contains(&noise.rho),
+            "seed {seed}: ρ {}",
+            noise.rho
+        );
+        assert!(
+            r.d.diagnosis.effects.is_empty() && r.d.diagnosis.undecidable.is_empty(),
+            "seed {seed}: {:?}",
+            named(&r.d)
+        );
+    }
+    let r = run_with(
+        &[json!({"effect": "drivetrain", "value": 0.9})],
+        &t,
+        73,
+        0.8,
+    );
+    assert_eq!(named(&r.d), vec![Effect::Drivetrain]);
+    let ci = r.d.diagnosis.effects[0].ci95.unwrap();
+    assert!(ci[0] <= 0.9 && 0.9 <= ci[1], "{ci:?}");
+    // White noise is read as white.
+    let r = run(&[], &t, 74);
+    assert_eq!(r.d.diagnosis.noise.as_ref().unwrap().model, "white");
+}
+
+#[test]
+fn every_candidate_not_named_says_the_smallest_size_it_would_have_named() {
+    // On a clean 1 Hz log every candidate is reported with its 90 %-power
+    // size, and the power study's smaller sizes lie above them (that is why
+    // they are named in every seed).
+    let t = track("lausitz");
+    let r = run(&[], &t, 80);
+    let det = &r.d.diagnosis.detectable;
+    let size = |e: Effect| {
+        det.iter()
+            .find(|d| d.effect == e)
+            .map(|d| d.min_value)
+            .unwrap()
+    };
+    let cda = model().vehicle.drag_area_m2;
+    for (e, studied) in [
+        (Effect::SpeedLinear, 7.5e-5),
+        (Effect::ConstantDrag, 0.5),
+        (Effect::QuadraticDrag, 0.3 * cda),
+        (Effect::Cornering, 0.3),
+        (Effect::Drivetrain, 0.1),
+        (Effect::Wind, 1.0),
+        (Effect::Grade, 0.004),
+    ] {
+        let m = size(e);
+        assert!(
+            m > 0.0 && m < studied,
+            "{e:?}: detectable {m}, studied {studied}"
+        );
+    }
 }

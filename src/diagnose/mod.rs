@@ -603,6 +603,8 @@ pub fn diagnose(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Out
                 "not available: a single run".into()
             },
         },
+        detectable: vec![],
+        noise: None,
     };
     Ok(Outcome {
         baseline,

@@ -37,7 +37,9 @@ use super::shooting::{
     BIN_M, C_BIN0, C_CONST, C_CORNER, C_DRIVE, C_QUAD, C_SPEED,
 };
 use super::F_TEST_ALPHA;
-use crate::diagnosis::{Diagnosis, Effect, FitSummary, FoundEffect, Heldout, Undecidable};
+use crate::diagnosis::{
+    Detectable, Diagnosis, Effect, FitSummary, FoundEffect, Heldout, NoiseModel, Undecidable,
+};
 use crate::fit::{aicc, f_test_p, t_quantile, LEVEL};
 use crate::io::measurements::RunLog;
 use crate::sim::race::Car;
@@ -58,6 +60,8 @@ const CROSSING_SLACK_M: f64 = 1.5;
 /// event overshoots by 0.002–0.04 km/h, issue 12) and a log's 4th decimal.
 /// A noise-free log of the simulator is judged as if logged this finely.
 const NOISE_FLOOR_MPS: f64 = 0.01 / 3.6;
+/// Below this lag-1 correlation the speed noise is taken as white.
+const RHO_MIN: f64 = 0.05;
 /// Gauss–Newton iterations at most per fit.
 const MAX_ITER: usize = 8;
 
@@ -218,9 +222,55 @@ pub struct RunDiagnosis {
     pub switch_times: Vec<f64>,
     /// Speed residual RMSE of the extended fit, km/h (the logger's noise if the model is right).
     pub residual_rmse_kmh: f64,
+    /// Lag-1 correlation of the speed noise the fit assumed (0: white).
+    pub rho: f64,
     /// Fuel of the whole log as the fitted arcs burn it, L: the sheet's model
     /// and the extended one (the standing start replayed from rest).
     pub fuel_fitted_l: [f64; 2],
+}
+
+/// Lag-1 correlation of `e` within the arcs, with the small-sample bias of
+/// the estimator (−(1 + 3ρ)/n per arc of n samples) added back. Only
+/// positive correlation is modelled (a filtering sensor); callers clamp.
+pub fn arc_lag1(lin: &Linear, e: &nalgebra::DVector<f64>) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for b in &lin.blocks {
+        for i in 0..b.len {
+            den += e[b.row + i] * e[b.row + i];
+            if i > 0 {
+                num += e[b.row + i] * e[b.row + i - 1];
+            }
+        }
+    }
+    if den <= 0.0 || lin.blocks.is_empty() {
+        return 0.0;
+    }
+    let raw = num / den;
+    let n_mean = lin.rows() as f64 / lin.blocks.len() as f64;
+    raw + (1.0 + 3.0 * raw) / n_mean
+}
+
+/// The AR(1) coefficient ρ for which whitening with `rho0` leaves a lag-1
+/// correlation `r_w`: u_i = e_i − ρ₀e_{i−1} has lag-1
+/// (ρ − ρ₀)(1 − ρρ₀) / (1 + ρ₀² − 2ρρ₀); solved by bisection on [0, 0.95].
+pub fn rho_from_whitened(rho0: f64, r_w: f64) -> f64 {
+    let f = |rho: f64| (rho - rho0) * (1.0 - rho * rho0) / (1.0 + rho0 * rho0 - 2.0 * rho * rho0);
+    let (mut lo, mut hi) = (0.0f64, 0.95f64);
+    if f(lo) >= r_w {
+        return lo;
+    }
+    if f(hi) <= r_w {
+        return hi;
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) < r_w {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// One candidate's test against the current model.
@@ -470,7 +520,7 @@ pub fn diagnose_run(
     } else if laps < 2 {
         warnings.push("partial: one lap only, so no lap can be left out".into());
     }
-    let prob = Problem {
+    let mut prob = Problem {
         car,
         track,
         s,
@@ -481,6 +531,7 @@ pub fn diagnose_run(
             al.scale_bounds[0] / al.scale[0] - 1.0,
             al.scale_bounds[1] / al.scale[0] - 1.0,
         ),
+        rho: 0.0,
     };
     let fitted_on = prob
         .arcs
@@ -520,7 +571,44 @@ pub fn diagnose_run(
         pool.push(Term::Wind);
     }
 
-    let (base_state, base_lin) = prob.fit(prob.initial_state(&[], &[]), MAX_ITER);
+    let (mut base_state, mut base_lin) = prob.fit(prob.initial_state(&[], &[]), MAX_ITER);
+    // The noise model: the lag-1 correlation of what every single-force
+    // candidate together leaves (so that a missing force does not pass for
+    // correlated noise), within arcs, corrected for the arcs' fitted start
+    // speeds and switch times (the lag-1 estimator's bias −(1 + 3ρ)/n).
+    // Then refined: what the whitened fit leaves should be white; if its
+    // lag-1 is still r_w, the ρ that makes an AR(1) whitened with ρ₀ show r_w
+    // is taken (two rounds).
+    let leftover = |lin: &Linear| {
+        let full = lin.model_matrix(&pool, n_bins);
+        let e = match least_squares(&full, &lin.rt) {
+            Some(f) => &lin.rt - &full * f.beta,
+            None => lin.rt.clone(),
+        };
+        arc_lag1(lin, &e)
+    };
+    let mut rho = leftover(&base_lin).clamp(0.0, 0.95);
+    for _ in 0..2 {
+        if rho <= RHO_MIN {
+            break;
+        }
+        prob.rho = rho;
+        let (s2, l2) = prob.fit(base_state.clone(), MAX_ITER);
+        base_state = s2;
+        base_lin = l2;
+        let r_w = leftover(&base_lin);
+        let next = rho_from_whitened(rho, r_w);
+        if (next - rho).abs() < 0.01 {
+            break;
+        }
+        rho = next;
+    }
+    if prob.rho > 0.0 && (rho - prob.rho).abs() >= 0.01 {
+        prob.rho = rho;
+        let (s2, l2) = prob.fit(base_state.clone(), MAX_ITER);
+        base_state = s2;
+        base_lin = l2;
+    }
     let (mut st, mut lin) = (base_state.clone(), base_lin.clone());
     let mut trials: Vec<RunTrial> = Vec::new();
     let mut chosen_trials: Vec<RunTrial> = Vec::new();
@@ -944,6 +1032,58 @@ pub fn diagnose_run(
         }
         extensions.push(x);
     }
+    // The smallest effect each test not passed could have named (90 % power).
+    let z90 = 1.2815515655446004;
+    let mut detectable = Vec::new();
+    let cur = lin.model_matrix(&st.terms, n_bins);
+    let named: Vec<Effect> = st.terms.iter().map(|t| t.effect()).collect();
+    let grouped: Vec<Effect> = groups.iter().flat_map(|g| g.members.clone()).collect();
+    let min_of = |t: Term, thr: f64| -> Option<f64> {
+        let test = test_add(&lin, &cur, &lin.term_matrix(&[t], n_bins), laps, floor)?;
+        let var = if t == Term::Wind {
+            0.5 * (test.cov[(0, 0)] + test.cov[(1, 1)])
+        } else {
+            test.cov[(0, 0)]
+        };
+        Some((t_quantile(test.dof as f64, 1.0 - thr) + z90) * var.max(0.0).sqrt())
+    };
+    for &t in &pool {
+        if named.contains(&t.effect()) || grouped.contains(&t.effect()) {
+            continue;
+        }
+        if let Some(m) = min_of(t, F_TEST_ALPHA) {
+            detectable.push(Detectable {
+                effect: t.effect(),
+                min_value: m,
+                unit: unit_of(t.effect()).into(),
+            });
+        }
+    }
+    if !named.contains(&Effect::Grade) {
+        // A 150 m rise and 150 m fall, at every fourth bin: the median.
+        let count = n_bins * (HILL_MAX_BINS - HILL_MIN_BINS + 1).pow(2);
+        let mut m: Vec<f64> = (0..n_bins)
+            .step_by(4)
+            .filter_map(|from| {
+                min_of(
+                    Term::Hill {
+                        from,
+                        up: 6,
+                        down: 6,
+                    },
+                    F_TEST_ALPHA / count as f64,
+                )
+            })
+            .collect();
+        m.sort_by(f64::total_cmp);
+        if let Some(&med) = m.get(m.len() / 2) {
+            detectable.push(Detectable {
+                effect: Effect::Grade,
+                min_value: med,
+                unit: "1 (a 150 m rise and fall)".into(),
+            });
+        }
+    }
     let n_rows = lin.rows() as f64;
     let kmh = |sse: f64| (sse / n_rows).sqrt() * 3.6;
     let base_sse = base_lin.rt.norm_squared();
@@ -975,6 +1115,11 @@ pub fn diagnose_run(
             extended_rmse: if ext_cv.is_finite() { kmh(ext_cv) } else { f64::NAN },
             scheme: "leave one lap out; logged speed minus the model's after each arc's start speed and switch times are fitted, km/h".into(),
         },
+        detectable,
+        noise: Some(NoiseModel {
+            model: if prob.rho > 0.0 { "ar1" } else { "white" }.into(),
+            rho: prob.rho,
+        }),
     };
     // Baseline residual by lap position (100 m bins), for plots.
     let mut by = vec![(0.0, 0.0); (track.lap_m / 100.0).ceil() as usize];
@@ -1041,6 +1186,7 @@ pub fn diagnose_run(
         extended_car: extended,
         switch_times: st.tau.clone(),
         fuel_fitted_l,
+        rho: prob.rho,
         residual_rmse_kmh: kmh(lin.rt.norm_squared()),
     })
 }

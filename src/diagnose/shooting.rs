@@ -420,6 +420,9 @@ pub struct Problem<'a> {
     pub t_start: Option<f64>,
     /// Bounds of the odometer correction (from the logged lap changes).
     pub odo_bounds: (f64, f64),
+    /// Lag-1 correlation of the speed noise between consecutive samples
+    /// (AR(1)); 0 for white noise. Every arc is whitened with it.
+    pub rho: f64,
 }
 
 /// One arc's rows in the linear problem and its nuisance columns N = QR.
@@ -436,8 +439,11 @@ pub struct Block {
 /// The linear problem at a state, nuisances projected out.
 #[derive(Debug, Clone)]
 pub struct Linear {
-    /// Raw residuals v_log − v_model, m/s, rows in arc order.
+    /// Residuals v_log − v_model, m/s, rows in arc order, whitened for the
+    /// problem's AR(1) noise (as logged when ρ = 0).
     pub r: DVector<f64>,
+    /// The same, not whitened.
+    pub r_plain: DVector<f64>,
     /// Projected residuals.
     pub rt: DVector<f64>,
     /// Projected candidate columns (rows × (C_BIN0 + n_bins)).
@@ -566,6 +572,7 @@ impl<'a> Problem<'a> {
         let nc = self.n_cols();
         let rows: usize = self.arcs.iter().map(|a| a.end - a.first).sum();
         let mut r = DVector::zeros(rows);
+        let mut r_plain = DVector::zeros(rows);
         let mut x = DMatrix::zeros(rows, nc);
         let mut lap = Vec::with_capacity(rows);
         let mut blocks = Vec::with_capacity(self.arcs.len());
@@ -614,6 +621,29 @@ impl<'a> Problem<'a> {
                     nm[(i, 1 + j)] = (s2.v[i] - shot.v[i]) / step;
                 }
             }
+            // AR(1) noise: whiten the arc (Prais–Winsten), y_i − ρ·y_{i−1} and √(1 − ρ²)·y_0.
+            for i in 0..na {
+                r_plain[row + i] = r[row + i];
+            }
+            if self.rho > 0.0 {
+                let (rho, c0) = (self.rho, (1.0 - self.rho * self.rho).sqrt());
+                for i in (1..na).rev() {
+                    r[row + i] -= rho * r[row + i - 1];
+                    for c in 0..nc {
+                        x[(row + i, c)] -= rho * x[(row + i - 1, c)];
+                    }
+                    for j in 0..k {
+                        nm[(i, j)] -= rho * nm[(i - 1, j)];
+                    }
+                }
+                r[row] *= c0;
+                for c in 0..nc {
+                    x[(row, c)] *= c0;
+                }
+                for j in 0..k {
+                    nm[(0, j)] *= c0;
+                }
+            }
             let qr = nm.clone().qr();
             let (q, rr) = (qr.q(), qr.r());
             blocks.push(Block {
@@ -644,6 +674,7 @@ impl<'a> Problem<'a> {
         }
         Linear {
             sse_raw: r.norm_squared(),
+            r_plain,
             r,
             rt,
             xt,

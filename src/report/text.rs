@@ -608,9 +608,40 @@ pub fn diagnose_run(j: &serde_json::Value) -> String {
             );
         }
     }
+    let noise = &g["noise"];
+    if noise.is_object() {
+        let rho = f(&noise["rho"]);
+        let _ = writeln!(
+            s,
+            "  noise model: {}",
+            if rho > 0.0 {
+                format!("AR(1), ρ = {rho:.2} between consecutive samples (estimated; every arc whitened)")
+            } else {
+                "white (the residuals show no lag-1 correlation)".into()
+            }
+        );
+    }
     let effects = g["effects"].as_array().cloned().unwrap_or_default();
     if effects.is_empty() && g["undecidable"].as_array().is_none_or(|u| u.is_empty()) {
         let _ = writeln!(s, "  effects: none — the sheet's model explains the run");
+    }
+    if let Some(det) = g["detectable"].as_array().filter(|d| !d.is_empty()) {
+        let parts: Vec<String> = det
+            .iter()
+            .map(|d| {
+                format!(
+                    "{} ≥ {} {}",
+                    d["effect"].as_str().unwrap_or(""),
+                    sig(f(&d["min_value"]), 2),
+                    d["unit"].as_str().unwrap_or("")
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "  not named; this log would have named (90 % power): {}",
+            parts.join(", ")
+        );
     }
     for e in &effects {
         let ci = e["ci95"].as_array().map(|a| [f(&a[0]), f(&a[1])]);
