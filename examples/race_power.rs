@@ -240,11 +240,26 @@ fn main() {
                             if let Some(h) = hits.first() {
                                 let ci = h.ci95.unwrap_or([f64::NAN; 2]);
                                 t.covered = match e {
-                                    Effect::Grade => hits.iter().all(|h| {
-                                        let ci = h.ci95.unwrap_or([f64::NAN; 2]);
-                                        let tv = case.truth * h.value.signum();
-                                        ci[0] <= tv && tv <= ci[1]
-                                    }),
+                                    // A hill by its height (slope × length of the rise), which
+                                    // does not depend on where the 25 m bins put its ends.
+                                    Effect::Grade => {
+                                        let rise: Vec<_> =
+                                            hits.iter().filter(|h| h.value > 0.0).collect();
+                                        let len = |h: &&&vera_rig::diagnosis::FoundEffect| {
+                                            h.to_m.unwrap_or(0.0) - h.from_m.unwrap_or(0.0)
+                                        };
+                                        let height: f64 =
+                                            rise.iter().map(|h| h.value * len(h)).sum();
+                                        let (lo, hi) = rise.iter().fold((0.0, 0.0), |(a, b), h| {
+                                            let c = h.ci95.unwrap_or([f64::NAN; 2]);
+                                            (a + c[0] * len(h), b + c[1] * len(h))
+                                        });
+                                        let truth = case.truth * 150.0;
+                                        !rise.is_empty()
+                                            && height.is_finite()
+                                            && lo <= truth
+                                            && truth <= hi
+                                    }
                                     _ => ci[0] <= case.truth && case.truth <= ci[1],
                                 } as usize;
                             } else if group.is_some() && family(e) {

@@ -912,6 +912,25 @@ pub fn diagnose_run(
         }
     }
 
+    // With the effects in the model, what is left is noise: its correlation,
+    // re-read from the extended fit, sets the final intervals (a missing hill
+    // had passed, in part, for correlated noise). The selection stands.
+    if !st.terms.is_empty() {
+        let r_w = arc_lag1(&lin, &lin.rt);
+        let next = if prob.rho > 0.0 {
+            rho_from_whitened(prob.rho, r_w)
+        } else {
+            r_w.clamp(0.0, 0.95)
+        };
+        let next = if next <= RHO_MIN { 0.0 } else { next };
+        if (next - prob.rho).abs() > 0.02 {
+            prob.rho = next;
+            let (s2, l2) = prob.fit(st.clone(), MAX_ITER);
+            st = s2;
+            lin = l2;
+        }
+    }
+
     // The extended fit's estimates and intervals.
     let xt = lin.model_matrix(&st.terms, n_bins);
     let np = xt.ncols();
