@@ -19,19 +19,59 @@ fn bicycle_computer(v_kmh: f64, rng: &mut StdRng) -> f64 {
     ((v_kmh + noise.sample(rng)) * 10.0).round() / 10.0
 }
 
+/// A filtering sensor: AR(1) noise of lag-1 correlation `rho` and marginal
+/// σ `sigma_kmh` between 1 Hz samples, shown to 0.1 km/h.
+struct Ar1Sensor {
+    rho: f64,
+    sigma_kmh: f64,
+    e: Option<f64>,
+}
+
+impl Ar1Sensor {
+    fn read(&mut self, v_kmh: f64, rng: &mut StdRng) -> f64 {
+        let z = Normal::new(0.0, self.sigma_kmh).unwrap().sample(rng);
+        let e = match self.e {
+            None => z,
+            Some(prev) => self.rho * prev + (1.0 - self.rho * self.rho).sqrt() * z,
+        };
+        self.e = Some(e);
+        ((v_kmh + e) * 10.0).round() / 10.0
+    }
+}
+
 /// Spin-down runs by a fine explicit midpoint integration (not the library's RK4).
 fn spin_runs(seed: u64, b: f64, c: f64, linear: f64, n_runs: usize) -> SpinData {
+    spin_runs_with(seed, b, c, linear, n_runs, None)
+}
+
+/// As [`spin_runs`], read by `sensor` (`None`: the bicycle computer, white noise).
+fn spin_runs_with(
+    seed: u64,
+    b: f64,
+    c: f64,
+    linear: f64,
+    n_runs: usize,
+    sensor: Option<(f64, f64)>,
+) -> SpinData {
     let (inertia, radius) = (0.0404, 0.236);
     let mut rng = StdRng::seed_from_u64(seed);
     let mut runs = Vec::new();
     for k in 0..n_runs {
+        let mut ar1 = sensor.map(|(rho, sigma_kmh)| Ar1Sensor {
+            rho,
+            sigma_kmh,
+            e: None,
+        });
         let mut w = (45.0 + k as f64 * 0.3) / 3.6 / radius;
         let (mut t, h) = (0.0, 1e-3);
         let (mut t_s, mut value) = (vec![], vec![]);
         let mut next = 0.0;
         loop {
             if t >= next - 1e-9 {
-                let v = bicycle_computer(w * radius * 3.6, &mut rng);
+                let v = match ar1.as_mut() {
+                    Some(sensor) => sensor.read(w * radius * 3.6, &mut rng),
+                    None => bicycle_computer(w * radius * 3.6, &mut rng),
+                };
                 if v < 12.0 {
                     break;
                 }
@@ -78,6 +118,53 @@ fn spindown_clean_data_names_nothing() {
     assert!(
         false_hits as f64 <= 0.05 * seeds as f64,
         "{false_hits} false effects in {seeds} seeds"
+    );
+}
+
+#[test]
+fn spindown_correlated_noise_names_nothing_and_finds_a_viscous_moment() {
+    // A filtering bicycle computer: AR(1) ρ = 0.8, marginal 0.1 km/h (issue
+    // 18's case: white-noise tests named an effect in 5 of 20 clean seeds).
+    // 60 seeds each; the bounds are binomial: with a true false rate of 5 %,
+    // P(≥ 7 of 60) ≈ 5 %; with a true naming rate of 90 %, P(≤ 48 of 60) ≈ 5 %;
+    // with a true coverage of 90 %, P(under 80 % of ~55) ≈ 1 %.
+    let seeds = 60;
+    let mut false_hits = 0;
+    for seed in 0..seeds {
+        let data = spin_runs_with(5000 + seed, 0.00053, 1.54e-5, 0.0, 4, Some((0.8, 0.1)));
+        let out = diagnose(&data, None).unwrap();
+        assert_eq!(
+            out.diagnosis.noise.as_ref().unwrap().model,
+            "ar1",
+            "seed {seed}"
+        );
+        false_hits += !out.diagnosis.effects.is_empty() as usize;
+    }
+    let b_true = 1.5e-4;
+    let (mut named, mut covered) = (0, 0);
+    for seed in 0..seeds {
+        let data = spin_runs_with(
+            6000 + seed,
+            0.00053,
+            1.54e-5 - b_true / 35.0,
+            b_true,
+            4,
+            Some((0.8, 0.1)),
+        );
+        let out = diagnose(&data, None).unwrap();
+        if let Some((_, ci)) = found(&out, Effect::SpeedLinear) {
+            named += 1;
+            covered += (ci[0] <= b_true && b_true <= ci[1]) as usize;
+        }
+    }
+    eprintln!(
+        "spin-down AR(1): false {false_hits}/{seeds}; b named {named}/{seeds}, covered {covered}"
+    );
+    assert!(false_hits < 7, "{false_hits} false in {seeds}");
+    assert!(named > 48, "named {named}/{seeds}");
+    assert!(
+        covered as f64 >= 0.8 * named as f64,
+        "covered {covered}/{named}"
     );
 }
 
@@ -134,10 +221,25 @@ mod coastdown {
     /// Coast-downs with a fine midpoint integration, GPS-like 1 Hz, 0.1 km/h.
     /// `directions` gives each run's way along the straight.
     pub fn runs(seed: u64, t: &Truth, directions: &[f64]) -> CoastData {
+        runs_with(seed, t, directions, None)
+    }
+
+    /// As [`runs`], read by an AR(1) sensor `(ρ, σ km/h)` instead of the white one.
+    pub fn runs_with(
+        seed: u64,
+        t: &Truth,
+        directions: &[f64],
+        sensor: Option<(f64, f64)>,
+    ) -> CoastData {
         let veh = Vehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2);
         let mut rng = StdRng::seed_from_u64(seed);
         let mut runs = Vec::new();
         for (k, &d) in directions.iter().enumerate() {
+            let mut ar1 = sensor.map(|(rho, sigma_kmh)| super::Ar1Sensor {
+                rho,
+                sigma_kmh,
+                e: None,
+            });
             let force = |v: f64| {
                 let air = v + t.wind * d;
                 (t.f_r + t.f1 * v) * veh.mass_kg * veh.g_mps2
@@ -150,7 +252,10 @@ mod coastdown {
             let (mut t_s, mut value) = (vec![], vec![]);
             loop {
                 if time >= next - 1e-9 {
-                    let shown = bicycle_computer(v * 3.6, &mut rng);
+                    let shown = match ar1.as_mut() {
+                        Some(sensor) => sensor.read(v * 3.6, &mut rng),
+                        None => bicycle_computer(v * 3.6, &mut rng),
+                    };
                     if shown < 12.0 {
                         break;
                     }
@@ -210,6 +315,47 @@ fn coastdown_clean_data_names_nothing() {
     assert!(
         false_hits as f64 <= 0.05 * seeds as f64,
         "{false_hits} false effects in {seeds} seeds"
+    );
+}
+
+#[test]
+fn coastdown_correlated_noise_names_nothing_and_finds_a_wind() {
+    // AR(1) ρ = 0.8, marginal 0.15 km/h (issue 18: white-noise tests named an
+    // effect in 3 of 12 clean seeds and held a 1 m/s wind in 5 of 12). 40
+    // seeds each; binomial bounds: a true false rate of 5 % gives ≥ 5 of 40
+    // with P ≈ 5 %; a true naming rate of 90 %, ≤ 31 of 40 with P ≈ 4 %.
+    let seeds = 40;
+    let mut false_hits = 0;
+    for seed in 0..seeds {
+        let data = coastdown::runs_with(
+            7000 + seed,
+            &coastdown::CLEAN,
+            &BOTH_WAYS,
+            Some((0.8, 0.15)),
+        );
+        let out = diagnose(&data, None).unwrap();
+        false_hits +=
+            !(out.diagnosis.effects.is_empty() && out.diagnosis.undecidable.is_empty()) as usize;
+    }
+    let t = coastdown::Truth {
+        wind: 1.0,
+        ..coastdown::CLEAN
+    };
+    let (mut named, mut covered) = (0, 0);
+    for seed in 0..seeds {
+        let data = coastdown::runs_with(8000 + seed, &t, &BOTH_WAYS, Some((0.8, 0.15)));
+        let out = diagnose(&data, None).unwrap();
+        if let Some((_, ci)) = found(&out, Effect::Wind) {
+            named += 1;
+            covered += (ci[0] <= 1.0 && 1.0 <= ci[1]) as usize;
+        }
+    }
+    eprintln!("coast-down AR(1): false {false_hits}/{seeds}; wind named {named}/{seeds}, covered {covered}");
+    assert!(false_hits < 5, "{false_hits} false in {seeds}");
+    assert!(named > 31, "named {named}/{seeds}");
+    assert!(
+        covered as f64 >= 0.8 * named as f64,
+        "covered {covered}/{named}"
     );
 }
 

@@ -460,9 +460,141 @@ pub fn heldout_rmse(
     Some((sse / n as f64).sqrt())
 }
 
+/// A trace model whose residuals are whitened for AR(1) noise of lag-1
+/// correlation `rho` within each run (Prais–Winsten: √(1 − ρ²)·e₀, then
+/// e_i − ρ·e_{i−1}), so that least squares, the F-test and the intervals are
+/// those of generalised least squares.
+pub struct Whitened<'a> {
+    pub inner: &'a dyn TraceModel,
+    pub rho: f64,
+}
+
+/// Prais–Winsten transform of one run's residuals.
+pub fn whiten(e: &[f64], rho: f64) -> Vec<f64> {
+    let mut out = Vec::with_capacity(e.len());
+    for (i, x) in e.iter().enumerate() {
+        out.push(if i == 0 {
+            (1.0 - rho * rho).sqrt() * x
+        } else {
+            x - rho * e[i - 1]
+        });
+    }
+    out
+}
+
+impl TraceModel for Whitened<'_> {
+    fn baseline_terms(&self) -> Vec<String> {
+        self.inner.baseline_terms()
+    }
+    fn baseline_start(&self) -> Vec<f64> {
+        self.inner.baseline_start()
+    }
+    fn baseline_scales(&self) -> Vec<f64> {
+        self.inner.baseline_scales()
+    }
+    fn candidates(&self) -> Vec<Candidate> {
+        self.inner.candidates()
+    }
+    fn n_runs(&self) -> usize {
+        self.inner.n_runs()
+    }
+    fn nuisance_start(&self, run: usize) -> Vec<f64> {
+        self.inner.nuisance_start(run)
+    }
+    fn nuisance_scales(&self, run: usize) -> Vec<f64> {
+        self.inner.nuisance_scales(run)
+    }
+    fn run_residuals(
+        &self,
+        run: usize,
+        baseline: &[f64],
+        effects: &[(Effect, f64)],
+        nuisance: &[f64],
+    ) -> Vec<f64> {
+        whiten(
+            &self.inner.run_residuals(run, baseline, effects, nuisance),
+            self.rho,
+        )
+    }
+    fn run_speed(&self, run: usize) -> Vec<f64> {
+        self.inner.run_speed(run)
+    }
+}
+
+/// Below this lag-1 correlation the residuals are taken as white.
+pub const RHO_MIN: f64 = 0.05;
+
+/// The lag-1 correlation of the noise: the least that the baseline or any
+/// single candidate leaves (a missing effect must not pass for correlated
+/// noise), with the estimator's small-sample bias −(1 + 3ρ)/n per run added
+/// back; clamped to [0, 0.95]. 0 when the runs hold single observations.
+pub fn noise_rho(model: &dyn TraceModel, pool: &[usize]) -> f64 {
+    let runs: Vec<usize> = (0..model.n_runs()).collect();
+    let speeds: Vec<Vec<f64>> = runs.iter().map(|&r| model.run_speed(r)).collect();
+    let n_mean = speeds.iter().map(|s| s.len()).sum::<usize>() as f64 / runs.len().max(1) as f64;
+    let mut best = f64::INFINITY;
+    for active in std::iter::once(vec![]).chain(pool.iter().map(|&c| vec![c])) {
+        if let Ok(f) = fit(model, &active, &runs) {
+            let r1 = residual_tests(&f.residuals, &speeds, 1).lag1_autocorrelation;
+            if r1.is_finite() {
+                best = best.min(r1 + (1.0 + 3.0 * r1) / n_mean.max(2.0));
+            }
+        }
+    }
+    if best.is_finite() {
+        best.clamp(0.0, 0.95)
+    } else {
+        0.0
+    }
+}
+
 /// Run the whole diagnosis. `allowed` restricts the candidates (indices into
-/// `candidates()`); `None` tries every candidate the model offers.
+/// `candidates()`); `None` tries every candidate the model offers. The noise
+/// is first read ([`noise_rho`]); correlated noise is whitened.
 pub fn diagnose(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Outcome, FitError> {
+    let pool: Vec<usize> = allowed
+        .map(|a| a.to_vec())
+        .unwrap_or_else(|| (0..model.candidates().len()).collect());
+    let rho = noise_rho(model, &pool);
+    let mut out = if rho > RHO_MIN {
+        diagnose_with(&Whitened { inner: model, rho }, allowed)?
+    } else {
+        diagnose_with(model, allowed)?
+    };
+    let rho = if rho > RHO_MIN { rho } else { 0.0 };
+    out.diagnosis.noise = Some(crate::diagnosis::NoiseModel {
+        model: if rho > 0.0 { "ar1" } else { "white" }.into(),
+        rho,
+    });
+    // The smallest size of each candidate not named that this data would
+    // have named with 90 % power, given the extended model.
+    let whitened = Whitened { inner: model, rho };
+    let m: &dyn TraceModel = if rho > 0.0 { &whitened } else { model };
+    let cands = model.candidates();
+    let runs: Vec<usize> = (0..model.n_runs()).collect();
+    let named: Vec<Effect> = out.diagnosis.effects.iter().map(|e| e.effect).collect();
+    for &c in &pool {
+        if named.contains(&cands[c].effect) || out.extended.active.contains(&c) {
+            continue;
+        }
+        let mut active = out.extended.active.clone();
+        active.push(c);
+        if let Ok(f) = fit_inner(m, &active, &runs, Some(&out.extended.params)) {
+            if let Some(i) = f.index_of(c) {
+                let dof = f.dof().max(1) as f64;
+                let min = (t_quantile(dof, 1.0 - F_TEST_ALPHA) + 1.2815515655446004) * f.std_err(i);
+                out.diagnosis.detectable.push(crate::diagnosis::Detectable {
+                    effect: cands[c].effect,
+                    min_value: min,
+                    unit: cands[c].unit.into(),
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn diagnose_with(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Outcome, FitError> {
     let cands = model.candidates();
     let runs: Vec<usize> = (0..model.n_runs()).collect();
     let speeds: Vec<Vec<f64>> = runs.iter().map(|&r| model.run_speed(r)).collect();

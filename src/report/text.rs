@@ -252,8 +252,41 @@ pub fn diagnosis(out: &crate::diagnose::Outcome, unit: &str) -> String {
             tr.note
         );
     }
+    if let Some(n) = &d.noise {
+        let _ = writeln!(
+            s,
+            "  noise model: {}",
+            if n.rho > 0.0 {
+                format!(
+                    "AR(1), ρ = {:.2} between consecutive samples (estimated; residuals whitened)",
+                    n.rho
+                )
+            } else {
+                "white".into()
+            }
+        );
+    }
     if d.effects.is_empty() && d.undecidable.is_empty() {
         let _ = writeln!(s, "  effects: none — the baseline explains the data");
+    }
+    if !d.detectable.is_empty() {
+        let parts: Vec<String> = d
+            .detectable
+            .iter()
+            .map(|x| {
+                format!(
+                    "{} ≥ {} {}",
+                    crate::diagnose::effect_name(x.effect),
+                    sig(x.min_value, 2),
+                    x.unit
+                )
+            })
+            .collect();
+        let _ = writeln!(
+            s,
+            "  not named; these data would have named (90 % power): {}",
+            parts.join(", ")
+        );
     }
     for e in &d.effects {
         let _ = writeln!(
