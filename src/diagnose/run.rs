@@ -1058,7 +1058,8 @@ pub fn diagnose_run(
     let named: Vec<Effect> = st.terms.iter().map(|t| t.effect()).collect();
     let grouped: Vec<Effect> = groups.iter().flat_map(|g| g.members.clone()).collect();
     let min_of = |t: Term, thr: f64| -> Option<f64> {
-        let test = test_add(&lin, &cur, &lin.term_matrix(&[t], n_bins), laps, floor)?;
+        // (No held-out check: only the estimate's error is needed.)
+        let test = test_add(&lin, &cur, &lin.term_matrix(&[t], n_bins), 0, floor)?;
         let var = if t == Term::Wind {
             0.5 * (test.cov[(0, 0)] + test.cov[(1, 1)])
         } else {
