@@ -24,6 +24,7 @@ fn main() {
     let s = to_csv(
         &log,
         "SYNTHETIC race log, not measured: made by examples/synthetic_run.rs with the simulator, the bundled sheet\n\
+         provenance: synthetic\n\
          and one hidden effect (see data/README.md); 7 laps of data/tracks/lausitz.csv, band 26-36 km/h,\n\
          1 Hz, 0.2 km/h speed noise (0.1 km/h display), 0.5 m distance jitter, +0.8 % odometer drift.",
     );

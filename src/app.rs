@@ -992,6 +992,7 @@ pub fn run_coastdown(
     if let Some(d) = diagnosis {
         j["diagnosis"] = d;
     }
+    j["provenance"] = json!(crate::io::provenance_of(file));
     let text = text::coastdown(&j, diag_out.as_ref().map(|(o, _)| o));
     let mut plot_list: Vec<(String, PlotDrawer)> = Vec::new();
     if let Some((out, model)) = diag_out {
@@ -1100,12 +1101,12 @@ pub fn run_simulate(
         let s = match log_hz {
             Some(hz) => crate::synthetic::csv_with(
                 &crate::synthetic::log_of(&r, &track, &crate::synthetic::Logger::exact(hz)),
-                &format!("SYNTHETIC: vera-rig simulate, sampled at {hz} Hz"),
+                &format!("SYNTHETIC: vera-rig simulate, sampled at {hz} Hz\nprovenance: synthetic"),
                 4,
             ),
             None => {
                 let mut s = String::from(
-                    "# SYNTHETIC: vera-rig simulate, one row per simulator step\nt_s,distance_m,speed_kmh,engine,lap,fuel_ml\n",
+                    "# SYNTHETIC: vera-rig simulate, one row per simulator step\n# provenance: synthetic\nt_s,distance_m,speed_kmh,engine,lap,fuel_ml\n",
                 );
                 // An event shortens a step to almost nothing: keep one row per written time.
                 let mut last = f64::NEG_INFINITY;

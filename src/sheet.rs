@@ -47,13 +47,18 @@ pub struct Source {
     pub where_: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// What the input file declares itself: measured, reconstructed or
+    /// synthetic (`# provenance:` in the file); absent when it declares nothing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<String>,
     /// Anything else a tool put there, kept untouched.
     #[serde(flatten)]
     pub extra: Map<String, Value>,
 }
 
 impl Source {
-    /// Provenance of a rig reduction.
+    /// Provenance of a rig reduction; `provenance` is what the input file
+    /// declares (`# provenance: …`), read from it.
     pub fn measured(rig: &str, input: &str, method: &str, n: usize) -> Source {
         Source {
             kind: SourceKind::Measured,
@@ -63,8 +68,14 @@ impl Source {
             n: Some(n),
             where_: None,
             note: None,
+            provenance: crate::io::provenance_of(std::path::Path::new(input)),
             extra: Map::new(),
         }
+    }
+
+    /// True when the value rests on data that declares itself not measured.
+    pub fn not_measured(&self) -> bool {
+        self.provenance.as_deref().is_some_and(|p| p != "measured")
     }
 
     /// One line saying where the value comes from, for tables.
@@ -81,6 +92,9 @@ impl Source {
         }
         if let Some(i) = &self.input {
             parts.push(i.clone());
+        }
+        if let Some(p) = self.provenance.as_ref().filter(|_| self.not_measured()) {
+            parts.push(format!("{} data, not measured", p.to_uppercase()));
         }
         if let Some(m) = &self.method {
             parts.push(m.clone());

@@ -40,11 +40,19 @@ pub fn uncertain_parameters(sheet: &Sheet) -> Vec<Uncertain> {
                 key: k.clone(),
                 value: p.value,
                 sigma,
-                origin: p
-                    .source
-                    .rig
-                    .clone()
-                    .unwrap_or_else(|| format!("{:?}", p.source.kind).to_lowercase()),
+                origin: {
+                    let o = p
+                        .source
+                        .rig
+                        .clone()
+                        .unwrap_or_else(|| format!("{:?}", p.source.kind).to_lowercase());
+                    match &p.source.provenance {
+                        Some(pr) if p.source.not_measured() => {
+                            format!("{o}, {} data", pr.to_uppercase())
+                        }
+                        _ => o,
+                    }
+                },
             })
         })
         .collect()

@@ -453,6 +453,11 @@ fn spindown_free_then_with_owc_by_both_methods() {
     assert!(out["diagnosis"]["effects"].is_array());
     let mid = sb.sheet_json();
     assert_only_own_keys_changed(&before, &mid, &["wheel_aero_coefficient", "bearing_moment"]);
+    // The bundled logs declare themselves reconstructed, and the sheet says so.
+    assert_eq!(
+        mid["parameters"]["bearing_moment"]["source"]["provenance"],
+        "reconstructed"
+    );
     // B and C come from one fit: their correlation is stored for the uncertainty draws.
     let rho = mid["parameters"]["bearing_moment"]["correlation"]["wheel_aero_coefficient"]
         .as_f64()

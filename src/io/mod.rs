@@ -15,6 +15,12 @@ use std::path::Path;
 /// Everything that can be wrong with an input file.
 #[derive(Debug, thiserror::Error)]
 pub enum InputError {
+    #[error("{file}, line {line}: `# provenance: {found}`: expected measured, reconstructed or synthetic")]
+    Provenance {
+        file: String,
+        line: u64,
+        found: String,
+    },
     #[error("{file}: cannot read the file")]
     Unreadable {
         file: String,
@@ -92,6 +98,32 @@ pub struct Table {
     pub header: Vec<String>,
     pub header_line: u64,
     pub rows: Vec<Row>,
+    /// What the file declares in a `# provenance: measured | reconstructed |
+    /// synthetic` comment line, if it does.
+    pub provenance: Option<String>,
+}
+
+/// The provenances a data file may declare.
+pub const PROVENANCES: [&str; 3] = ["measured", "reconstructed", "synthetic"];
+
+/// The `# provenance: …` a comment line declares: `Some(Ok(value))`,
+/// `Some(Err(found))` for a value not in [`PROVENANCES`], `None` for any other line.
+fn declared_provenance(line: &str) -> Option<Result<String, String>> {
+    let rest = line.trim().strip_prefix('#')?.trim();
+    let value = rest.strip_prefix("provenance:")?.trim().to_lowercase();
+    Some(if PROVENANCES.contains(&value.as_str()) {
+        Ok(value)
+    } else {
+        Err(value)
+    })
+}
+
+/// The provenance a data file declares (None: none declared, or unreadable).
+pub fn provenance_of(path: &Path) -> Option<String> {
+    let text = read_text(path).ok()?;
+    text.lines()
+        .take_while(|l| l.trim().is_empty() || l.trim().starts_with('#') || !l.contains(','))
+        .find_map(|l| declared_provenance(l).and_then(|r| r.ok()))
 }
 
 #[derive(Debug, Clone)]
@@ -128,9 +160,18 @@ impl Table {
         // Parse line by line through the csv crate so that every record keeps its
         // physical line number even with comment lines interleaved. Quoted cells
         // spanning lines are not used by any vera-rig format.
+        let mut provenance = None;
         for (idx, raw) in text.lines().enumerate() {
             let line = idx as u64 + 1;
             let trimmed = raw.trim();
+            if let Some(p) = declared_provenance(trimmed) {
+                provenance = Some(p.map_err(|found| InputError::Provenance {
+                    file: file.into(),
+                    line,
+                    found,
+                })?);
+                continue;
+            }
             if trimmed.is_empty() || trimmed.starts_with('#') {
                 continue;
             }
@@ -178,6 +219,7 @@ impl Table {
             header,
             header_line,
             rows,
+            provenance,
         })
     }
 
@@ -313,6 +355,32 @@ pub fn read_track(path: &Path) -> Result<crate::sim::track::Track, InputError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_declared_provenance_is_read_and_a_wrong_one_names_its_line() {
+        let t = Table::parse(
+            "x.csv",
+            "# SYNTHETIC\n# provenance: Synthetic\na,b\n1,2\n",
+            "a,b",
+        )
+        .unwrap();
+        assert_eq!(t.provenance.as_deref(), Some("synthetic"));
+        assert!(Table::parse("x.csv", "a,b\n1,2\n", "a,b")
+            .unwrap()
+            .provenance
+            .is_none());
+        let e = Table::parse(
+            "x.csv",
+            "# note\n# provenance: simulated\na,b\n1,2\n",
+            "a,b",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("x.csv, line 2") && e.contains("measured, reconstructed or synthetic"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn line_numbers_count_comments() {

@@ -470,11 +470,21 @@ pub fn coastdown(j: &serde_json::Value, diag: Option<&crate::diagnose::Outcome>)
             );
         }
     }
+    let not_measured = j["provenance"]
+        .as_str()
+        .filter(|p| *p != "measured")
+        .map(|p| {
+            format!(
+                " — on {} coast-downs: this compares what a generator was given, not the car",
+                p.to_uppercase()
+            )
+        })
+        .unwrap_or_default();
     for part in ["rolling", "drag"] {
         let c = &d["components"][part];
         let _ = writeln!(
             s,
-            "  {}: measured {} vs the sheet's components {} ({:+.1} %) → {}",
+            "  {}: measured {} vs the sheet's components {} ({:+.1} %) → {}{not_measured}",
             c["part"].as_str().unwrap_or(""),
             sig(c["measured"].as_f64().unwrap_or(f64::NAN), 3),
             sig(c["components"].as_f64().unwrap_or(f64::NAN), 3),
