@@ -358,3 +358,137 @@ pub fn accel_matrix(
     b[6] = m_ch * g_sin + external_n;
     a.lu().solve(&b).expect("the Vera system is never singular")
 }
+
+#[cfg(test)]
+mod hand_computed {
+    //! The load, cornering, steering and bearing formulas of the module doc,
+    //! each against numbers worked out by hand for a round-number car:
+    //! m = 100 kg, g = 10, L = 1 m (l_f 0.4, l_r 0.6), h = 0.3 m, h_p = 0.2 m,
+    //! track 0.5 m, r = 0.25 m, m_w = 1 kg, f_r = 0.002, μ = 0.001, bore 10 mm,
+    //! C_dA = 0.05 m², ρ = 1.2, 5 bar, no slip.
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn car() -> Vehicle {
+        Vehicle {
+            mass_kg: 100.0,
+            wheelbase_m: 1.0,
+            track_width_m: 0.5,
+            cg_lf_m: 0.4,
+            cg_lr_m: 0.6,
+            cg_height_m: 0.3,
+            pressure_centre_height_m: 0.2,
+            wheel_radius_m: 0.25,
+            wheel_mass_kg: 1.0,
+            wheel_inertia_kgm2: 0.04,
+            rolling_resistance: 0.002,
+            bearing_mu: 0.001,
+            bearing_bore_m: 0.01,
+            wheel_aero_coefficient: 0.0,
+            owc_moment_nm: 0.0,
+            drag_area_m2: 0.05,
+            air_density: 1.2,
+            gear_ratio: 10.0,
+            transmission_efficiency: 0.8,
+            slip_rear: 0.0,
+            slip_front: 0.0,
+            tyre_pressure_bar: 5.0,
+            g_mps2: 10.0,
+            ext: Extensions::default(),
+        }
+    }
+
+    fn point(radius_m: f64, grade: f64) -> TrackPoint {
+        let inv = 1.0 / (1.0 + grade * grade).sqrt();
+        TrackPoint {
+            altitude_m: 0.0,
+            grade_rad: grade.atan(),
+            sin_grade: grade * inv,
+            cos_grade: inv,
+            radius_m,
+            bank_rad: 0.0,
+            heading_rad: 0.0,
+            segment: 0,
+        }
+    }
+
+    #[test]
+    fn longitudinal_load_transfer() {
+        // v = 10 m/s: aero = ½·1.2·0.05·100 = 3 N. With a = 0.5 m/s²:
+        // W_f = 1000·0.6 − 100·0.5·0.3 − 3·0.2 = 584.4 N, W_r = 400 + 15 + 0.6 = 415.6 N.
+        let f = car().forces(10.0, &point(0.0, 0.0), 0.0, 0.0, false, 0.5);
+        assert_relative_eq!(f.load_n[0], 292.2, max_relative = 1e-12);
+        assert_relative_eq!(f.load_n[1], 292.2, max_relative = 1e-12);
+        assert_relative_eq!(f.load_n[2], 415.6, max_relative = 1e-12);
+    }
+
+    #[test]
+    fn the_grade_moves_load_by_h_over_l_on_both_axles() {
+        // At rest on a 5 % grade the axle loads must add to M·g·cosθ: the
+        // grade's moment M·g·sinθ·h is taken off the front and put on the rear
+        // with the same h/L. The report's rear term h/(2L) would lose
+        // M·g·sinθ·h/(2L) = 1000·0.04994·0.15 = 7.49 N.
+        let f = car().forces(0.0, &point(0.0, 0.05), 0.0, 0.0, false, 0.0);
+        let cos = 1.0 / (1.0f64 + 0.0025).sqrt();
+        assert_relative_eq!(
+            f.load_n.iter().sum::<f64>(),
+            1000.0 * cos,
+            max_relative = 1e-12
+        );
+        let sin = 0.05 * cos;
+        assert_relative_eq!(
+            f.load_n[2],
+            1000.0 * (0.4 * cos + sin * 0.3),
+            max_relative = 1e-12
+        );
+    }
+
+    #[test]
+    fn lateral_transfer_cornering_stiffness_and_steering() {
+        // R = 50 m left at 10 m/s: a_y = 2 m/s²; ΔW = 100·2·0.6·(0.3/0.5) = 72 N
+        // off the inner (left) front wheel: W_f/2 = (600 − 0.6)/2 = 299.7 → 227.7 and 371.7 N.
+        let f = car().forces(10.0, &point(50.0, 0.0), 0.0, 0.0, false, 0.0);
+        assert_relative_eq!(f.load_n[0], 227.7, max_relative = 1e-12);
+        assert_relative_eq!(f.load_n[1], 371.7, max_relative = 1e-12);
+        assert_relative_eq!(f.load_n[2], 400.6, max_relative = 1e-12);
+        // ETH stiffness at 300 N and 5 bar: (57.806 + 15.101·5)·2·atan(0.3/(−0.082 + 0.93))
+        // = 133.311·2·atan(0.353774) = 90.660 N/deg.
+        assert_relative_eq!(
+            cornering_stiffness_n_per_deg(300.0, 5.0),
+            90.66018,
+            max_relative = 1e-6
+        );
+        // F_yf = 100·2·0.6 = 120 N, F_yr = 80 N; C (N/rad) of the wheels at 227.7,
+        // 371.7, 400.6 N: 4007.38, 6310.69, 6741.89; δ = 1/50 + 120/10318.07 − 80/6741.89
+        // = 0.0197640 rad; F_steer = 120·sin δ = 2.37152 N.
+        assert_relative_eq!(f.steer_angle_rad, 0.019763965, max_relative = 1e-6);
+        assert_relative_eq!(f.steer_n, 2.3715214, max_relative = 1e-6);
+    }
+
+    #[test]
+    fn skf_equivalent_load_radial_and_axial() {
+        // Straight, 10 m/s, no acceleration: front wheel load 299.7 N, hub
+        // radial load hypot(299.7 − 10, −0.002·299.7) = 289.7006 N (the rolling
+        // moment's contact force); P = F_r; M = ½·0.001·289.7006·0.01.
+        let f = car().forces(10.0, &point(0.0, 0.0), 0.0, 0.0, false, 0.0);
+        assert_relative_eq!(
+            f.bearing_moment_nm[0],
+            0.5 * 0.001 * 289.7006200897 * 0.01,
+            max_relative = 1e-9
+        );
+        // R = 20 m: a_y = 5; the inner front wheel carries 119.7 N with a lateral
+        // force 300·2142.19/(2142.19 + 7864.32) = 64.224 N, so
+        // P = 0.56·109.7003 + 1.5·64.224 = 157.768 N > F_r: M = ½·0.001·157.768·0.01.
+        let f = car().forces(10.0, &point(20.0, 0.0), 0.0, 0.0, false, 0.0);
+        assert_relative_eq!(
+            f.bearing_moment_nm[0],
+            0.5 * 0.001 * 157.7678137 * 0.01,
+            max_relative = 1e-6
+        );
+        assert_relative_eq!(
+            f.bearing_moment_nm[2],
+            0.5 * 0.001 * 518.7364602 * 0.01,
+            max_relative = 1e-6
+        );
+    }
+}
