@@ -436,6 +436,36 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    #[test]
+    fn inertia_from_period_by_hand() {
+        // T² = 4π²·(I + m(r − h)²)/(m·g·h): with m = 10 kg, g = 10, h = 0.1 m,
+        // r = 0.3 m and T = 2π s, I = 10·10·0.1·1 − 10·0.2² = 10 − 0.4 = 9.6 kg m².
+        let r = PendulumRig {
+            wheel_radius_m: 0.3,
+            cg_below_axle_m: 0.1,
+            mass_kg: 10.0,
+            inertia_cg_kgm2: None,
+            g_mps2: 10.0,
+            note: None,
+            ..rig()
+        };
+        let i = PendulumModel::inertia_from_period(&r, 2.0 * std::f64::consts::PI);
+        assert_relative_eq!(i, 9.6, max_relative = 1e-12);
+        // And back: the linear period of that inertia is 2π s.
+        let m = PendulumModel {
+            mass_kg: 10.0,
+            radius_m: 0.3,
+            cg_below_axle_m: 0.1,
+            inertia_cg_kgm2: i,
+            g_mps2: 10.0,
+        };
+        assert_relative_eq!(
+            m.linear_period_s(),
+            2.0 * std::f64::consts::PI,
+            max_relative = 1e-12
+        );
+    }
+
     fn rig() -> PendulumRig {
         PendulumRig {
             wheel_radius_m: 0.236,
