@@ -447,7 +447,6 @@ mod tests {
             inertia_cg_kgm2: None,
             g_mps2: 10.0,
             note: None,
-            ..rig()
         };
         let i = PendulumModel::inertia_from_period(&r, 2.0 * std::f64::consts::PI);
         assert_relative_eq!(i, 9.6, max_relative = 1e-12);
