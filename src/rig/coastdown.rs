@@ -308,6 +308,35 @@ mod tests {
     }
 
     #[test]
+    fn two_speed_summary_by_hand() {
+        // 40 → 36 km/h in 10 s and 12 → 10 km/h in 10 s: a = 0.4 and 0.2 (km/h)/s
+        // at V = 38 and 11 km/h. a = α + β·V²: β = 0.2/(1444 − 121) = 1.511716e-4,
+        // α = 0.2 − 121β = 0.1817082. With m = m_eff = 100 kg (wheels without
+        // inertia), A = 0.5 m², ρ = 1.2, g = 9.81:
+        // C_D = β·2·3.6·m_eff/(ρ·A) = 0.1814059, f_r = α·m_eff/(3.6·g·m) = 0.0051452.
+        let veh = Vehicle {
+            g_mps2: 9.81,
+            ..Vehicle::new(100.0, 0.0, 0.25, 3.0, 0.5, 1.2)
+        };
+        let rows = [
+            SummaryRow {
+                v_start_kmh: 40.0,
+                v_stop_kmh: 36.0,
+                time_s: 10.0,
+            },
+            SummaryRow {
+                v_start_kmh: 12.0,
+                v_stop_kmh: 10.0,
+                time_s: 10.0,
+            },
+        ];
+        let r = reduce_summary(&rows, &veh).unwrap();
+        assert!(!r.has_interval);
+        assert_relative_eq!(r.drag_coefficient.value, 0.18140590, max_relative = 1e-6);
+        assert_relative_eq!(r.rolling_resistance.value, 0.0051452, max_relative = 1e-4);
+    }
+
+    #[test]
     fn effective_mass_by_hand() {
         // 80.6 + 3·0.0404/0.236² = 80.6 + 2.176 = 82.776 kg.
         let v = Vehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2);

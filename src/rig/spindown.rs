@@ -287,6 +287,34 @@ mod tests {
     }
 
     #[test]
+    fn energy_method_by_hand() {
+        // ω = 4, 3, 2, 1 rad/s at t = 0…3 s with I = 2 kg m²: three windows of
+        // one second, ∫ω = 3.5, 2.5, 1.5, ∫ω³ (trapezoid) = 45.5, 17.5, 4.5 and
+        // ½I(ω_a² − ω_b²) = 7, 5, 3 J. B·∫ω + C·∫ω³ = ΔE holds exactly for
+        // B = 2 N m, C = 0 (a steady 1 rad/s² decline is a constant moment I·1).
+        // The report's C with B given as 1: (15 − 1·7.5)/67.5 = 0.1111.
+        let data = SpinData {
+            runs: vec![TraceRun {
+                run: "1".into(),
+                direction: None,
+                t_s: vec![0.0, 1.0, 2.0, 3.0],
+                value: vec![4.0, 3.0, 2.0, 1.0],
+                lines: vec![],
+            }],
+            inertia_kgm2: 2.0,
+        };
+        let m = energy_method(&data, 1.0).unwrap();
+        assert_eq!(m.windows, 3);
+        assert_relative_eq!(m.constant_nm.value, 2.0, epsilon = 1e-12);
+        assert_relative_eq!(m.wheel_aero_coefficient.value, 0.0, epsilon = 1e-12);
+        assert_relative_eq!(
+            m.c_per_run_with_b_given[0],
+            7.5 / 67.5,
+            max_relative = 1e-12
+        );
+    }
+
+    #[test]
     fn skf_by_hand() {
         // 0.5 · 0.0015 · 11.53 N · 0.015 m = 1.297e-4 N m.
         assert_relative_eq!(
