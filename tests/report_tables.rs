@@ -131,5 +131,22 @@ fn cg_bundled_data_contradict_the_reports_223_mm() {
     assert_relative_eq!(red.cg_height_m.value, 0.2549, max_relative = 3e-3);
     // With the shell on the front axle, l_f grows a little from the report's 481 mm.
     assert_relative_eq!(red.cg_lf_m.value, 0.4844, max_relative = 2e-3);
-    assert!(red.cg_height_m.ci95()[0] > 0.20 && red.cg_height_m.ci95()[1] < 0.31);
+    // README's interval [0.2240, 0.2858] m, pinned to the half millimetre it is stated to.
+    let ci = red.cg_height_m.ci95();
+    assert!(
+        (ci[0] - 0.2240).abs() < 5e-4 && (ci[1] - 0.2858).abs() < 5e-4,
+        "{ci:?}"
+    );
+    // README's "787 mm (33.9°)" for ±10 mm, by hand: θ = asin(0.3/1.41) = 12.2845°;
+    // the half-width 30.88 mm scales as 1/tanθ, so tanθ' = tanθ·30.88/10 = 0.67253,
+    // θ' = 33.920°, and the raise is 1.41·sin θ' = 0.7868 m.
+    let hw = 0.5 * (ci[1] - ci[0]);
+    let tilt = ((0.3f64 / 1.41).asin().tan() * hw / 0.010).atan();
+    assert_relative_eq!(
+        red.raise_for_10mm_m.unwrap(),
+        1.41 * tilt.sin(),
+        max_relative = 1e-9
+    );
+    assert!((red.raise_for_10mm_m.unwrap() - 0.787).abs() < 5e-4);
+    assert!((red.tilt_for_10mm_deg.unwrap() - 33.9).abs() < 0.05);
 }
