@@ -90,7 +90,8 @@ fn energy_balance_closes_for_every_strategy_and_track() {
             let e = &r.energy;
             let sum: f64 = e.losses.values().sum::<f64>() + e.kinetic_final_j + e.potential_j;
             assert!(
-                ((e.engine_j - sum) / e.engine_j).abs() < 1e-3,
+                // README: "the ledger closes to ~1e-9 of the engine work".
+                ((e.engine_j - sum) / e.engine_j).abs() < 1e-8,
                 "{}: {s:?}: {} vs {}",
                 track.name,
                 e.engine_j,
@@ -349,7 +350,8 @@ fn every_extension_acts_and_has_its_own_loss_channel() {
             base.km_per_l
         );
         assert!(
-            r.energy.closure_error.abs() < 1e-3,
+            // README: 3e-7 with a grade extension (its stretch ends fall inside steps).
+            r.energy.closure_error.abs() < 1e-6,
             "{channel}: closure {}",
             r.energy.closure_error
         );
