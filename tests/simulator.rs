@@ -38,8 +38,10 @@ fn strategy_0_table_of_the_report() {
     for r in &rows {
         let dv = r.mean_speed_kmh - r.mean_speed_kmh_report;
         let dk = r.km_per_l / r.km_per_l_report - 1.0;
+        // README states the calibrated model within 3.0 % in km/L and 0.46 km/h in
+        // mean speed of every row (the issue asked ±8 % and ±1 km/h): pinned there.
         assert!(
-            dv.abs() <= 1.0,
+            dv.abs() <= 0.465,
             "{}–{}: mean speed {:.2} vs {} km/h",
             r.on_kmh,
             r.off_kmh,
@@ -47,7 +49,7 @@ fn strategy_0_table_of_the_report() {
             r.mean_speed_kmh_report
         );
         assert!(
-            dk.abs() <= 0.08,
+            dk.abs() <= 0.0305,
             "{}–{}: {:.0} vs {} km/L",
             r.on_kmh,
             r.off_kmh,
