@@ -208,6 +208,9 @@ mod coastdown {
         pub f1: f64,
         pub wind: f64,
         pub grade: f64,
+        /// The part of `cd` that sees the wind (the shell); 0: all of it. The
+        /// rest (the wheels' rotation drag) sees the road speed.
+        pub shell_cd: f64,
     }
 
     pub const CLEAN: Truth = Truth {
@@ -216,6 +219,7 @@ mod coastdown {
         f1: 0.0,
         wind: 0.0,
         grade: 0.0,
+        shell_cd: 0.0,
     };
 
     /// Coast-downs with a fine midpoint integration, GPS-like 1 Hz, 0.1 km/h.
@@ -242,8 +246,13 @@ mod coastdown {
             });
             let force = |v: f64| {
                 let air = v + t.wind * d;
+                let drag = if t.shell_cd > 0.0 {
+                    t.shell_cd * air * air.abs() + (t.cd - t.shell_cd) * v * v
+                } else {
+                    t.cd * air * air.abs()
+                };
                 (t.f_r + t.f1 * v) * veh.mass_kg * veh.g_mps2
-                    + 0.5 * veh.air_density * t.cd * veh.frontal_area_m2 * air * air.abs()
+                    + 0.5 * veh.air_density * drag * veh.frontal_area_m2
                     + veh.mass_kg * veh.g_mps2 * t.grade * d
             };
             // From about 48 km/h down to 12 km/h: the span the report proposes (C.2).
@@ -353,6 +362,28 @@ fn coastdown_correlated_noise_names_nothing_and_finds_a_wind() {
     eprintln!("coast-down AR(1): false {false_hits}/{seeds}; wind named {named}/{seeds}, covered {covered}");
     assert!(false_hits < 5, "{false_hits} false in {seeds}");
     assert!(named > 31, "named {named}/{seeds}");
+    assert!(
+        covered as f64 >= 0.8 * named as f64,
+        "covered {covered}/{named}"
+    );
+}
+
+#[test]
+fn coastdown_wind_on_the_shell_only_is_found_as_its_effective_wind() {
+    // The bundled generator's case, which no test covered: the wind meets the
+    // shell (C_D 0.108) but not the wheels' rotation drag (0.018). The
+    // contract's `wind` acts on the whole drag, so what the data show is the
+    // effective wind w·0.108/0.126 to first order (1.5 m/s → 1.286 m/s).
+    // 40 seeds; with a true naming rate of 90 %, ≤ 31 of 40 has P ≈ 4 %.
+    let t = coastdown::Truth {
+        wind: 1.5,
+        shell_cd: 0.108,
+        ..coastdown::CLEAN
+    };
+    let w_eff = 1.5 * 0.108 / 0.126;
+    let (named, covered) = coast_study(&t, 40, 9000, Effect::Wind, w_eff);
+    eprintln!("coast-down shell-only wind: named {named}/40, effective wind covered {covered}");
+    assert!(named > 31, "named {named}/40");
     assert!(
         covered as f64 >= 0.8 * named as f64,
         "covered {covered}/{named}"
