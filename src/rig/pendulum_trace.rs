@@ -296,6 +296,32 @@ mod tests {
     }
 
     #[test]
+    fn counts_model_periods_by_hand() {
+        // r = 0.2 m, h = 0.1 m: K = 4r/h = 8. f0 = 0.002, f1 = 0.01 s/m, ω = π:
+        // λ = π·f1·r²·ω/h = π·0.01·0.04·π/0.1 = 0.0394784; from 0.3 to 0.1 rad,
+        // n = ln((0.016 + 0.3λ)/(0.016 + 0.1λ))/λ = ln(0.0278435/0.0199478)/λ = 8.44713.
+        // Without f1, n = (0.3 − 0.1)/(K·f0) = 12.5.
+        let c = PendulumCounts {
+            tests: vec![],
+            rig: PendulumRig {
+                wheel_radius_m: 0.2,
+                cg_below_axle_m: 0.1,
+                ..rig()
+            },
+        };
+        assert_relative_eq!(
+            c.periods(0.3, 0.1, 0.002, 0.01, std::f64::consts::PI),
+            8.447134387,
+            max_relative = 1e-9
+        );
+        assert_relative_eq!(
+            c.periods(0.3, 0.1, 0.002, 0.0, std::f64::consts::PI),
+            12.5,
+            max_relative = 1e-12
+        );
+    }
+
+    #[test]
     fn simulate_agrees_with_the_half_swing_decay() {
         let m = PendulumModel {
             mass_kg: 39.45,
