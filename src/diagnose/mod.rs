@@ -469,17 +469,41 @@ pub struct Whitened<'a> {
     pub rho: f64,
 }
 
+/// Prais–Winsten transform in place: √(1 − ρ²)·e₀, then e_i − ρ·e_{i−1}.
+/// The one whitening of every diagnosis (trace runs and race-log arcs).
+pub fn whiten_in_place(e: &mut [f64], rho: f64) {
+    for i in (1..e.len()).rev() {
+        e[i] -= rho * e[i - 1];
+    }
+    if let Some(first) = e.first_mut() {
+        *first *= (1.0 - rho * rho).sqrt();
+    }
+}
+
 /// Prais–Winsten transform of one run's residuals.
 pub fn whiten(e: &[f64], rho: f64) -> Vec<f64> {
-    let mut out = Vec::with_capacity(e.len());
-    for (i, x) in e.iter().enumerate() {
-        out.push(if i == 0 {
-            (1.0 - rho * rho).sqrt() * x
-        } else {
-            x - rho * e[i - 1]
-        });
-    }
+    let mut out = e.to_vec();
+    whiten_in_place(&mut out, rho);
     out
+}
+
+/// Lag-1 correlation within each group (a run, an arc), pooled, with the
+/// estimator's small-sample bias −(1 + 3ρ)/n (n the mean group length, at
+/// least 2) added back; unclamped. `None` without a pair of samples.
+pub fn lag1_bias_corrected(groups: &[&[f64]]) -> Option<f64> {
+    let (mut num, mut den, mut pairs, mut n) = (0.0, 0.0, 0usize, 0usize);
+    for g in groups {
+        den += g.iter().map(|e| e * e).sum::<f64>();
+        num += g.windows(2).map(|w| w[0] * w[1]).sum::<f64>();
+        pairs += g.len().saturating_sub(1);
+        n += g.len();
+    }
+    if pairs == 0 || den <= 0.0 {
+        return None;
+    }
+    let raw = num / den;
+    let n_mean = (n as f64 / groups.len() as f64).max(2.0);
+    Some(raw + (1.0 + 3.0 * raw) / n_mean)
 }
 
 impl TraceModel for Whitened<'_> {
@@ -530,17 +554,14 @@ pub const RHO_MIN: f64 = 0.05;
 /// back; clamped to [0, 0.95]. 0 when the runs hold single observations.
 pub fn noise_rho(model: &dyn TraceModel, pool: &[usize]) -> f64 {
     let runs: Vec<usize> = (0..model.n_runs()).collect();
-    let speeds: Vec<Vec<f64>> = runs.iter().map(|&r| model.run_speed(r)).collect();
-    let n_mean = speeds.iter().map(|s| s.len()).sum::<usize>() as f64 / runs.len().max(1) as f64;
-    let mut best = f64::INFINITY;
-    for active in std::iter::once(vec![]).chain(pool.iter().map(|&c| vec![c])) {
-        if let Ok(f) = fit(model, &active, &runs) {
-            let r1 = residual_tests(&f.residuals, &speeds, 1).lag1_autocorrelation;
-            if r1.is_finite() {
-                best = best.min(r1 + (1.0 + 3.0 * r1) / n_mean.max(2.0));
-            }
-        }
-    }
+    let best = std::iter::once(vec![])
+        .chain(pool.iter().map(|&c| vec![c]))
+        .filter_map(|active| {
+            let f = fit(model, &active, &runs).ok()?;
+            let groups: Vec<&[f64]> = f.residuals.iter().map(|r| r.as_slice()).collect();
+            lag1_bias_corrected(&groups)
+        })
+        .fold(f64::INFINITY, f64::min);
     if best.is_finite() {
         best.clamp(0.0, 0.95)
     } else {

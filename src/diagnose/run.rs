@@ -33,8 +33,8 @@
 //!    times, with and without the found effects.
 
 use super::shooting::{
-    self, extended_car, least_squares, leave_one_lap_out, Linear, Problem, Samples, State, Term,
-    BIN_M, C_BIN0, C_CONST, C_CORNER, C_DRIVE, C_QUAD, C_SPEED,
+    self, extended_car, least_squares, leave_one_lap_out, term_offsets, Linear, Problem, Samples,
+    State, Term, BIN_M, C_BIN0, C_CONST, C_CORNER, C_DRIVE, C_QUAD, C_SPEED,
 };
 use super::F_TEST_ALPHA;
 use crate::diagnosis::{
@@ -60,6 +60,8 @@ const CROSSING_SLACK_M: f64 = 1.5;
 /// event overshoots by 0.002–0.04 km/h, issue 12) and a log's 4th decimal.
 /// A noise-free log of the simulator is judged as if logged this finely.
 const NOISE_FLOOR_MPS: f64 = 0.01 / 3.6;
+/// A trial's note when it passes against the model selected so far.
+const PASSES: &str = "passes against the model so far";
 /// Below this lag-1 correlation the speed noise is taken as white.
 const RHO_MIN: f64 = 0.05;
 /// Gauss–Newton iterations at most per fit.
@@ -233,21 +235,12 @@ pub struct RunDiagnosis {
 /// the estimator (−(1 + 3ρ)/n per arc of n samples) added back. Only
 /// positive correlation is modelled (a filtering sensor); callers clamp.
 pub fn arc_lag1(lin: &Linear, e: &nalgebra::DVector<f64>) -> f64 {
-    let (mut num, mut den) = (0.0, 0.0);
-    for b in &lin.blocks {
-        for i in 0..b.len {
-            den += e[b.row + i] * e[b.row + i];
-            if i > 0 {
-                num += e[b.row + i] * e[b.row + i - 1];
-            }
-        }
-    }
-    if den <= 0.0 || lin.blocks.is_empty() {
-        return 0.0;
-    }
-    let raw = num / den;
-    let n_mean = lin.rows() as f64 / lin.blocks.len() as f64;
-    raw + (1.0 + 3.0 * raw) / n_mean
+    let groups: Vec<&[f64]> = lin
+        .blocks
+        .iter()
+        .map(|b| &e.as_slice()[b.row..b.row + b.len])
+        .collect();
+    super::lag1_bias_corrected(&groups).unwrap_or(0.0)
 }
 
 /// The AR(1) coefficient ρ for which whitening with `rho0` leaves a lag-1
@@ -620,7 +613,7 @@ pub fn diagnose_run(
             .iter()
             .copied()
             .filter(|t| !st.terms.contains(t))
-            .map(|t| (t, F_ALPHA_OF))
+            .map(|t| (t, F_TEST_ALPHA))
             .collect();
         let hills = st
             .terms
@@ -634,7 +627,6 @@ pub fn diagnose_run(
         }
         let mut round: Vec<(Term, RunTrial, Test)> = Vec::new();
         for (t, thr) in candidates {
-            let thr = if thr == F_ALPHA_OF { F_TEST_ALPHA } else { thr };
             let cols = lin.term_matrix(&[t], n_bins);
             let Some(test) = test_add(&lin, &cur, &cols, laps, floor) else {
                 trials.push(RunTrial {
@@ -663,7 +655,7 @@ pub fn diagnose_run(
                 && excludes_zero
                 && test.heldout_better != Some(false);
             let note = if passed {
-                "passes against the model so far".to_string()
+                PASSES.to_string()
             } else if test.delta_aicc >= 0.0 {
                 "AICc does not fall".into()
             } else if test.p >= thr {
@@ -736,7 +728,7 @@ pub fn diagnose_run(
                 });
             }
         }
-        if tr.note == "passes against the model so far" {
+        if tr.note == PASSES {
             tr.note = "kept".into();
         }
         chosen_trials.push(tr);
@@ -758,12 +750,7 @@ pub fn diagnose_run(
         .filter(|&k| in_speed_family(&st.terms[k]))
         .collect();
     if fam.len() >= 2 {
-        let mut offsets = Vec::new();
-        let mut o = 0;
-        for t in &st.terms {
-            offsets.push(o);
-            o += t.n_params();
-        }
+        let offsets = term_offsets(&st.terms);
         let others: Vec<Term> = st
             .terms
             .iter()
@@ -1211,9 +1198,6 @@ pub fn diagnose_run(
     })
 }
 
-/// Marks a candidate that takes the ordinary threshold.
-const F_ALPHA_OF: f64 = -1.0;
-
 /// Free replay of every lap from its logged start: speed RMSE (km/h) and km/L.
 #[derive(Debug, Clone, Serialize)]
 pub struct Replay {
@@ -1264,16 +1248,7 @@ pub fn replay(
         if b <= a {
             continue;
         }
-        // Seconds since the last start at the lap's first sample.
-        let since = if log.engine[a] {
-            let mut j = a;
-            while j > 0 && log.engine[j - 1] {
-                j -= 1;
-            }
-            log.t_s[a] - if j == 0 { log.t_s[0] } else { tau[j] }
-        } else {
-            0.0
-        };
+        let since = shooting::since_last_start(&s, a, tau, Some(log.t_s[0]));
         let shot = shooting::shoot(
             car,
             track,

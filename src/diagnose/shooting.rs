@@ -22,6 +22,7 @@
 //! X̃ = (I − QQᵀ)X with QR = N_a the arc's nuisance columns); the
 //! nuisance step follows from δn = R⁻¹Qᵀ(r − Xδθ).
 
+use super::whiten_in_place;
 use crate::diagnosis::Effect;
 use crate::sim::race::Car;
 use crate::sim::track::Track;
@@ -395,6 +396,37 @@ pub fn extended_car(car: &Car, terms: &[Term], theta: &[f64], n_bins: usize, lap
     c
 }
 
+/// Seconds since the engine last started at sample `first` (0 while off):
+/// the start at the fitted switch time `tau[k]` of the stretch's first
+/// on-sample k, or `t_start` when the log begins with the engine on (1000 s
+/// when that is unknown: long past the clutch take-up).
+pub fn since_last_start(s: &Samples, first: usize, tau: &[f64], t_start: Option<f64>) -> f64 {
+    if !s.engine[first] {
+        return 0.0;
+    }
+    let mut k = first;
+    while k > 0 && s.engine[k - 1] {
+        k -= 1;
+    }
+    if k == 0 {
+        t_start.map(|t0| s.t[first] - t0).unwrap_or(1e3)
+    } else {
+        s.t[first] - tau[k]
+    }
+}
+
+/// Where each term's parameters start in a flattened θ.
+pub fn term_offsets(terms: &[Term]) -> Vec<usize> {
+    terms
+        .iter()
+        .scan(0, |o, t| {
+            let at = *o;
+            *o += t.n_params();
+            Some(at)
+        })
+        .collect()
+}
+
 /// The fit's full state: terms and their parameters, every arc's start
 /// speed, every switch time.
 #[derive(Debug, Clone)]
@@ -530,19 +562,7 @@ impl<'a> Problem<'a> {
 
     /// Seconds since the last start at sample `first`, given the switch times.
     fn since_on_at(&self, first: usize, tau: &[f64]) -> f64 {
-        let s = &self.s;
-        if !s.engine[first] {
-            return 0.0;
-        }
-        let mut k = first;
-        while k > 0 && s.engine[k - 1] {
-            k -= 1;
-        }
-        if k == 0 {
-            self.t_start.map(|t0| s.t[first] - t0).unwrap_or(1e3)
-        } else {
-            s.t[first] - tau[k]
-        }
+        since_last_start(&self.s, first, tau, self.t_start)
     }
 
     /// The initial state: start speeds as logged, switches at the middle of their second.
@@ -621,27 +641,19 @@ impl<'a> Problem<'a> {
                     nm[(i, 1 + j)] = (s2.v[i] - shot.v[i]) / step;
                 }
             }
-            // AR(1) noise: whiten the arc (Prais–Winsten), y_i − ρ·y_{i−1} and √(1 − ρ²)·y_0.
-            for i in 0..na {
-                r_plain[row + i] = r[row + i];
-            }
+            // AR(1) noise: whiten the arc's residuals, columns and nuisance columns.
+            r_plain.rows_mut(row, na).copy_from(&r.rows(row, na));
             if self.rho > 0.0 {
-                let (rho, c0) = (self.rho, (1.0 - self.rho * self.rho).sqrt());
-                for i in (1..na).rev() {
-                    r[row + i] -= rho * r[row + i - 1];
-                    for c in 0..nc {
-                        x[(row + i, c)] -= rho * x[(row + i - 1, c)];
-                    }
-                    for j in 0..k {
-                        nm[(i, j)] -= rho * nm[(i - 1, j)];
-                    }
-                }
-                r[row] *= c0;
+                // Column-major storage: an arc's rows of a column are contiguous.
+                whiten_in_place(&mut r.as_mut_slice()[row..row + na], self.rho);
+                let nrows = x.nrows();
+                let xs = x.as_mut_slice();
                 for c in 0..nc {
-                    x[(row, c)] *= c0;
+                    whiten_in_place(&mut xs[c * nrows + row..c * nrows + row + na], self.rho);
                 }
+                let ns = nm.as_mut_slice();
                 for j in 0..k {
-                    nm[(0, j)] *= c0;
+                    whiten_in_place(&mut ns[j * na..(j + 1) * na], self.rho);
                 }
             }
             let qr = nm.clone().qr();
@@ -695,14 +707,11 @@ impl<'a> Problem<'a> {
         for _ in 0..max_iter {
             let xt = lin.projected_full(&st.terms, self.n_bins);
             let p = xt.ncols();
-            let dtheta = if p > 0 {
-                match least_squares(&xt, &lin.rt) {
-                    Some(f) => f.beta,
-                    None => DVector::zeros(p),
-                }
-            } else {
-                DVector::zeros(0)
-            };
+            let step = least_squares(&xt, &lin.rt);
+            let dtheta = step
+                .as_ref()
+                .map(|f| f.beta.clone())
+                .unwrap_or_else(|| DVector::zeros(p));
             let xraw = lin.raw_model_matrix(&st.terms, self.n_bins);
             let mut next = st.clone();
             next.odo = (next.odo + dtheta[0]).clamp(self.odo_bounds.0, self.odo_bounds.1);
@@ -731,18 +740,10 @@ impl<'a> Problem<'a> {
             }
             let lin2 = self.linearise(&next);
             // Converged when the parameter steps are small against their errors.
-            let small = if p > 0 {
-                let s2 = lin.rt.norm_squared() / (lin.rows() - lin.n_nuisance - p).max(1) as f64;
-                least_squares(&xt, &lin.rt)
-                    .map(|f| {
-                        (0..p).all(|i| {
-                            dtheta[i].abs() <= 1e-3 * (s2 * f.cov[(i, i)]).sqrt().max(1e-300)
-                        })
-                    })
-                    .unwrap_or(true)
-            } else {
-                true
-            };
+            let s2 = lin.rt.norm_squared() / (lin.rows() - lin.n_nuisance - p).max(1) as f64;
+            let small = step.as_ref().is_none_or(|f| {
+                (0..p).all(|i| dtheta[i].abs() <= 1e-3 * (s2 * f.cov[(i, i)]).sqrt().max(1e-300))
+            });
             if std::env::var("VERA_DEBUG_FIT").is_ok() {
                 eprintln!(
                     "fit {:?}: sse {:.6} -> {:.6}, theta {:?}, dtheta {:?}, max nuisance step {:.2e}",
