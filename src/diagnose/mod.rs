@@ -42,6 +42,11 @@ pub struct Candidate {
     pub unit: &'static str,
     /// Typical magnitude (sets the finite-difference step; the fit starts at 0).
     pub scale: f64,
+    /// The largest magnitude the effect can physically have on this rig
+    /// (assumed): a fit that walks past it is stopped there (its sum of
+    /// squares is undefined beyond), so a candidate cannot creep along a
+    /// valley of unphysical values (a 60 m/s wind mimicking a grade).
+    pub limit: f64,
 }
 
 /// The value of `effect` among the active effects (0 when it is not active).
@@ -200,16 +205,19 @@ fn fit_inner(
             .map(|(k, &c)| (cands[c].effect, b[nb + k]))
             .collect()
     };
+    let limits: Vec<f64> = active.iter().map(|&c| cands[c].limit).collect();
+    let mut memo: Vec<RunMemo> = runs.iter().map(|_| RunMemo::default()).collect();
     let f = nonlinear_least_squares_scaled("trace fit", &x0, &scales, n_obs, |b| {
+        if b[nb..n_phys].iter().zip(&limits).any(|(x, l)| x.abs() > *l) {
+            return DVector::from_element(n_obs, f64::NAN);
+        }
         let effects = split(b);
         let mut all = Vec::with_capacity(n_obs);
         for (i, &r) in runs.iter().enumerate() {
-            all.extend(model.run_residuals(
-                r,
-                &b[..nb],
-                &effects,
-                &b[offsets[i]..offsets[i] + lens[i]],
-            ));
+            let nu = &b[offsets[i]..offsets[i] + lens[i]];
+            all.extend_from_slice(memo[i].residuals(&b[..n_phys], nu, || {
+                model.run_residuals(r, &b[..nb], &effects, nu)
+            }));
         }
         DVector::from_vec(all)
     })?;
@@ -234,6 +242,44 @@ fn fit_inner(
         residuals,
         nuisance,
     })
+}
+
+/// The two residual vectors of one run used last, keyed by the physics and
+/// the run's own nuisance. The fit's Jacobian takes the nuisance columns
+/// first (`fit::nonlinear_least_squares_scaled` goes from the last parameter
+/// down): a column of another run's nuisance finds this run's centre here, so
+/// each run is integrated once per physics parameter and once for its own
+/// nuisance, not once per parameter of the whole fit. Exact: a hit returns
+/// the very vector a recomputation would give.
+#[derive(Default)]
+struct RunMemo {
+    entries: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+impl RunMemo {
+    fn residuals(
+        &mut self,
+        physics: &[f64],
+        nuisance: &[f64],
+        compute: impl FnOnce() -> Vec<f64>,
+    ) -> &[f64] {
+        let key: Vec<f64> = physics.iter().chain(nuisance).copied().collect();
+        let same = |k: &[f64]| k.iter().zip(&key).all(|(a, b)| a.to_bits() == b.to_bits());
+        match self.entries.iter().position(|(k, _)| same(k)) {
+            // Most recently used last.
+            Some(i) => {
+                let e = self.entries.remove(i);
+                self.entries.push(e);
+            }
+            None => {
+                if self.entries.len() == 2 {
+                    self.entries.remove(0);
+                }
+                self.entries.push((key, compute()));
+            }
+        }
+        &self.entries.last().expect("just pushed").1
+    }
 }
 
 /// Structure tests on a fit's residuals.

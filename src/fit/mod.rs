@@ -259,6 +259,13 @@ pub fn linear_least_squares(
     })
 }
 
+/// The Levenberg–Marquardt fit stops once a near-Gauss–Newton step lowers the
+/// sum of squares by less than this many residual variances s²: the estimates
+/// then move by under √1e-6 = 0.001 standard errors. Chosen by
+/// `tests::statistical_stop_matches_a_converged_reference` (≤ 0.01 σ from a
+/// fit run to machine precision).
+pub const STOP_SSE_IN_S2: f64 = 1e-6;
+
 /// Nonlinear least squares by Levenberg–Marquardt with a forward-difference
 /// Jacobian. `residual(params)` returns data minus prediction.
 pub fn nonlinear_least_squares<F>(
@@ -281,7 +288,23 @@ pub fn nonlinear_least_squares_scaled<F>(
     start: &[f64],
     scales: &[f64],
     n: usize,
+    residual: F,
+) -> Result<Fit, FitError>
+where
+    F: FnMut(&[f64]) -> DVector<f64>,
+{
+    levenberg_marquardt(what, start, scales, n, residual, STOP_SSE_IN_S2)
+}
+
+/// The Levenberg–Marquardt iteration, stopping at `stop_sse_in_s2` (0: only at
+/// machine precision, the converged reference of the stopping-rule study).
+fn levenberg_marquardt<F>(
+    what: &str,
+    start: &[f64],
+    scales: &[f64],
+    n: usize,
     mut residual: F,
+    stop_sse_in_s2: f64,
 ) -> Result<Fit, FitError>
 where
     F: FnMut(&[f64]) -> DVector<f64>,
@@ -302,7 +325,9 @@ where
     let mut outcome = FitOutcome::MaxIterations;
     let jacobian = |beta: &[f64], r0: &DVector<f64>, f: &mut F| {
         let mut j = DMatrix::zeros(n, p);
-        for k in 0..p {
+        // Last parameter first: callers that put per-run nuisances last can
+        // reuse the other runs' centre residuals (see `diagnose::fit`).
+        for k in (0..p).rev() {
             let h = 1e-7 * beta[k].abs().max(scales[k]);
             let mut b = beta.to_vec();
             b[k] += h;
@@ -331,6 +356,11 @@ where
             let sse_t = rt.norm_squared();
             if sse_t.is_finite() && sse_t <= sse {
                 let rel = (sse - sse_t) / sse.max(f64::MIN_POSITIVE);
+                // A near-Gauss–Newton step that lowers the sum of squares by
+                // less than ε·s² leaves the estimates within about √ε standard
+                // errors of the optimum: statistically converged.
+                let s2 = sse_t / (n - p) as f64;
+                let settled = lambda <= 1e-3 && sse - sse_t <= stop_sse_in_s2 * s2;
                 let small_step = step
                     .iter()
                     .zip(trial.iter().zip(scales))
@@ -340,7 +370,7 @@ where
                 sse = sse_t;
                 lambda = (lambda / 10.0).max(1e-12);
                 improved = true;
-                if rel < 1e-14 || small_step {
+                if rel < 1e-14 || small_step || settled {
                     outcome = FitOutcome::Converged;
                 }
                 break;
@@ -460,6 +490,53 @@ mod tests {
         assert_eq!(fit.outcome, FitOutcome::Converged);
         assert_relative_eq!(fit.params[0], 3.0, max_relative = 1e-7);
         assert_relative_eq!(fit.params[1], 0.7, max_relative = 1e-7);
+    }
+
+    #[test]
+    fn statistical_stop_matches_a_converged_reference() {
+        // A coast-down-like decay v' = −(a + b·v²) with 1 Hz samples and
+        // 0.05 m/s noise, fitted with its start speed; 20 seeds. Each stopping
+        // level is compared with the fit run to machine precision (stop 0):
+        // the largest difference of any estimate, in its standard errors.
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let t: Vec<f64> = (0..150).map(|i| i as f64).collect();
+        let truth = integrate_decay(&t, 13.0, 4, |v| -(0.03 + 4e-4 * v * v));
+        let worst = |stop: f64| {
+            let mut worst: f64 = 0.0;
+            for seed in 0..20 {
+                let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+                let noise = Normal::new(0.0, 0.05).unwrap();
+                let y: Vec<f64> = truth.iter().map(|v| v + noise.sample(&mut rng)).collect();
+                let run = |stop: f64| {
+                    levenberg_marquardt(
+                        "decay",
+                        &[12.0, 0.02, 1e-4],
+                        &[10.0, 0.03, 4e-4],
+                        t.len(),
+                        |b| {
+                            let m = integrate_decay(&t, b[0], 4, |v| -(b[1] + b[2] * v * v));
+                            DVector::from_iterator(t.len(), y.iter().zip(m).map(|(y, m)| y - m))
+                        },
+                        stop,
+                    )
+                    .unwrap()
+                };
+                let (reference, fit) = (run(0.0), run(stop));
+                for k in 0..3 {
+                    let se = reference.covariance[(k, k)].sqrt();
+                    worst = worst.max((fit.params[k] - reference.params[k]).abs() / se);
+                }
+            }
+            worst
+        };
+        for stop in [1e-2, 1e-4, STOP_SSE_IN_S2] {
+            eprintln!(
+                "stop at {stop:e} s²: worst {:.2e} σ from the reference",
+                worst(stop)
+            );
+        }
+        assert!(worst(STOP_SSE_IN_S2) <= 0.01);
     }
 
     #[test]

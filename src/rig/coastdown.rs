@@ -196,17 +196,23 @@ impl TraceModel for CoastData {
             effect: Effect::SpeedLinear,
             unit: "s/m",
             scale: 1e-4,
+            // f1·v at 15 m/s: fifty times a tyre's f_r
+            limit: 0.01,
         }];
         if self.has_direction() {
             c.push(Candidate {
                 effect: Effect::Wind,
                 unit: "m/s",
                 scale: 1.0,
+                // 25 m/s (90 km/h): no one coasts in a gale
+                limit: 25.0,
             });
             c.push(Candidate {
                 effect: Effect::Grade,
                 unit: "1",
                 scale: 1e-3,
+                // 10 %: no test straight is that steep
+                limit: 0.1,
             });
         }
         c

@@ -152,6 +152,8 @@ impl TraceModel for PendulumTraces {
             effect: Effect::SpeedLinear,
             unit: "s/m",
             scale: 1e-3,
+            // f1·v at 1 m/s: forty times a tyre's f_r of 0.0024
+            limit: 0.1,
         }]
     }
     fn n_runs(&self) -> usize {
@@ -240,6 +242,8 @@ impl TraceModel for PendulumCounts {
             effect: Effect::SpeedLinear,
             unit: "s/m",
             scale: 1e-3,
+            // f1·v at 1 m/s: forty times a tyre's f_r of 0.0024
+            limit: 0.1,
         }]
     }
     fn n_runs(&self) -> usize {

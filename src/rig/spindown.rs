@@ -68,6 +68,8 @@ impl TraceModel for SpinData {
             effect: Effect::SpeedLinear,
             unit: "N m s",
             scale: s[1] * 30.0,
+            // a thousand times its typical size
+            limit: s[1] * 30.0 * 1000.0,
         }]
     }
     fn n_runs(&self) -> usize {

@@ -8,6 +8,12 @@
 //! wheel-circumference drift (`distance_drift`, a fraction) and a Gaussian
 //! jitter σ = `distance_jitter_m` held monotone, the engine state of the
 //! moment, the lap, and the cumulative fuel.
+//!
+//! [`rigs`]: synthetic rig data (spin-down, coast-down, pendulum, inertia)
+//! from generators that share no code with the estimators.
+
+pub mod power;
+pub mod rigs;
 
 use crate::io::measurements::RunLog;
 use crate::sim::race::{Car, RaceOptions, RaceResult, Strategy};
