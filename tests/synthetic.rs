@@ -11,10 +11,10 @@
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-use vera_rig::io::measurements::{CgTest, Condition, Drop, PendulumCount};
+use vera_rig::io::measurements::{CgTest, Condition, Drop};
 use vera_rig::io::rigfile::{CgRig, InertiaRig, PendulumRig};
-use vera_rig::rig::pendulum::PendulumModel;
 use vera_rig::rig::{cg, inertia, pendulum};
+use vera_rig::synthetic::rigs::{drops, pendulum_counts, DropTruth, PendulumTruth};
 
 fn covers(ci: [f64; 2], truth: f64) -> bool {
     ci[0] <= truth && truth <= ci[1]
@@ -106,22 +106,6 @@ fn cg_recovers_mass_position_and_height() {
     }
 }
 
-/// Simulate one counted test with the exact model: real-valued count to reach `end_deg`.
-fn simulate_count(model: &PendulumModel, start_deg: f64, end_deg: f64, f_r: f64) -> (f64, f64) {
-    let d = model.decay(start_deg.to_radians(), f_r, 200);
-    let end = end_deg.to_radians();
-    let k = d
-        .amplitudes_rad
-        .iter()
-        .position(|&a| a <= end)
-        .expect("reaches the end amplitude");
-    let (a0, a1) = (d.amplitudes_rad[k - 1], d.amplitudes_rad[k]);
-    let frac = (a0 - end) / (a0 - a1);
-    let half = (k - 1) as f64 + frac;
-    let time = d.times_s[k - 1] + frac * (d.times_s[k] - d.times_s[k - 1]);
-    (half / 2.0, time)
-}
-
 #[test]
 fn pendulum_exact_reduction_recovers_f_r_and_linear_one_is_biased() {
     let rig = PendulumRig {
@@ -132,36 +116,20 @@ fn pendulum_exact_reduction_recovers_f_r_and_linear_one_is_biased() {
         g_mps2: 9.81,
         note: None,
     };
-    let model = PendulumModel {
-        mass_kg: rig.mass_kg,
-        radius_m: rig.wheel_radius_m,
-        cg_below_axle_m: rig.cg_below_axle_m,
-        inertia_cg_kgm2: 0.32,
-        g_mps2: rig.g_mps2,
-    };
     let f_true = 0.0024;
+    let truth = PendulumTruth {
+        f0: f_true,
+        ..PendulumTruth::VERA
+    };
     // Test-to-test scatter of the tyre's f_r (surface, temperature): 5 %.
-    let scatter = Normal::new(0.0, 0.05 * f_true).unwrap();
+    // The counts come from the independent Newton–Euler generator, not from
+    // the reduction's own Eq. 13 (`synthetic::rigs::pendulum_counts`).
     let seeds = 100;
     let (mut hits_exact, mut hits_linear) = (0usize, 0usize);
     let mut bias_sum = 0.0;
     let mut spread = Spread::default();
     for seed in 0..seeds {
-        let mut rng = StdRng::seed_from_u64(1000 + seed);
-        let tests: Vec<PendulumCount> = (0..6)
-            .map(|i| {
-                let (periods, time_s) =
-                    simulate_count(&model, 20.0, 10.0, f_true + scatter.sample(&mut rng));
-                PendulumCount {
-                    test: i.to_string(),
-                    start_deg: 20.0,
-                    end_deg: 10.0,
-                    periods,
-                    time_s,
-                    line: 0,
-                }
-            })
-            .collect();
+        let tests = pendulum_counts(1000 + seed, &truth, 6, 20.0, 10.0, 0.05);
         let red = pendulum::reduce(&tests, &rig);
         let exact = red.rolling_resistance_exact.unwrap();
         hits_exact += covers(exact.ci95(), f_true) as usize;
@@ -182,29 +150,15 @@ fn pendulum_exact_reduction_recovers_f_r_and_linear_one_is_biased() {
     );
 }
 
-fn synthetic_drops(
-    rng: &mut StdRng,
-    i_true: f64,
-    tau: f64,
-    sigma_t: f64,
-    rig: &InertiaRig,
-) -> Vec<Drop> {
-    let noise = Normal::new(0.0, sigma_t).unwrap();
-    let mut drops = Vec::new();
-    for (m, s) in [(0.045, 1.0), (0.075, 1.1), (0.100, 1.1), (0.130, 1.1)] {
-        for _ in 0..12 {
-            let mut d = Drop {
-                mass_kg: m,
-                drop_m: s,
-                time_s: 0.0,
-                position_deg: None,
-                line: 0,
-            };
-            d.time_s = inertia::predicted_time(&d, i_true, tau, rig) + noise.sample(rng);
-            drops.push(d);
-        }
-    }
-    drops
+/// 48 drops from the independent falling-mass generator (`synthetic::rigs`).
+fn synthetic_drops(seed: u64, i_true: f64, tau: f64, sigma_t: f64, rig: &InertiaRig) -> Vec<Drop> {
+    let truth = DropTruth {
+        inertia_kgm2: i_true,
+        radius_m: rig.radius_m,
+        friction_nm: tau,
+        g_mps2: rig.g_mps2,
+    };
+    drops(seed, &truth, sigma_t)
 }
 
 #[test]
@@ -218,8 +172,7 @@ fn inertia_recovers_i_and_finds_no_friction_in_clean_data() {
     let (mut hit_mean, mut hit_fit, mut false_drag) = (0usize, 0usize, 0usize);
     let (mut sp_mean, mut sp_fit) = (Spread::default(), Spread::default());
     for seed in 0..seeds {
-        let mut rng = StdRng::seed_from_u64(5000 + seed);
-        let drops = synthetic_drops(&mut rng, 0.0404, 0.0, 0.05, &rig);
+        let drops = synthetic_drops(5000 + seed, 0.0404, 0.0, 0.05, &rig);
         let red = inertia::reduce(&drops, &rig).unwrap();
         hit_mean += covers(red.overall.ci95(), 0.0404) as usize;
         hit_fit += covers(red.fit.inertia_kgm2.ci95(), 0.0404) as usize;
@@ -256,8 +209,7 @@ fn inertia_finds_hidden_friction_and_recovers_it() {
     let seeds = 100;
     let (mut found, mut hit_tau, mut hit_i) = (0usize, 0usize, 0usize);
     for seed in 0..seeds {
-        let mut rng = StdRng::seed_from_u64(9000 + seed);
-        let drops = synthetic_drops(&mut rng, 0.0404, tau, 0.02, &rig);
+        let drops = synthetic_drops(9000 + seed, 0.0404, tau, 0.02, &rig);
         let red = inertia::reduce(&drops, &rig).unwrap();
         found += red.fit.significant as usize;
         hit_tau += covers(red.fit.friction_nm.ci95(), tau) as usize;

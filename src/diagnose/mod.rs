@@ -671,69 +671,61 @@ fn diagnose_with(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Ou
         .map(|a| a.to_vec())
         .unwrap_or_else(|| (0..cands.len()).collect());
 
-    // Each candidate alone against the baseline.
-    let mut trials = Vec::new();
-    let mut passing = Vec::new();
-    for &c in &pool {
-        let (t, _) = trial(model, &baseline, c, &cands);
-        if t.passed {
-            passing.push(c);
-        }
-        trials.push(t);
-    }
-
-    // Pairs that each pass alone but cannot be separated jointly.
-    let mut undecidable: Vec<Undecidable> = Vec::new();
-    let mut blocked: Vec<usize> = Vec::new();
-    for (i, &a) in passing.iter().enumerate() {
-        for &b in &passing[i + 1..] {
-            let why = match fit_inner(model, &[a, b], &runs, Some(&baseline.params)) {
-                Err(_) => Some(
-                    "fitted together their effects are indistinguishable (singular joint fit)"
-                        .to_string(),
-                ),
-                Ok(j) => {
-                    let (ia, ib) = (j.index_of(a).unwrap(), j.index_of(b).unwrap());
-                    if !excludes_zero(j.ci95(ia)) && !excludes_zero(j.ci95(ib)) {
-                        let corr = j.covariance[(ia, ib)] / (j.std_err(ia) * j.std_err(ib));
-                        Some(format!(
-                            "each explains the data alone, but fitted together neither interval excludes zero (correlation {corr:.3})"
-                        ))
-                    } else {
-                        None
-                    }
-                }
-            };
-            if let Some(why) = why {
-                undecidable.push(Undecidable {
-                    effects: vec![cands[a].effect, cands[b].effect],
-                    why,
-                });
-                blocked.extend([a, b]);
-            }
-        }
-    }
-
-    // Forward selection among the rest.
-    let mut current = baseline.clone();
-    let mut remaining: Vec<usize> = passing
+    // Each candidate alone against the baseline (reported as `trials`).
+    let first: Vec<(Trial, Option<ModelFit>)> = pool
         .iter()
-        .copied()
-        .filter(|c| !blocked.contains(c))
+        .map(|&c| trial(model, &baseline, c, &cands))
         .collect();
+    let trials: Vec<Trial> = first.iter().map(|(t, _)| t.clone()).collect();
+    let mut first = Some(first);
+
+    // Forward selection. At each step every remaining candidate is tried
+    // against the current model; two that each pass but of which neither
+    // keeps an interval excluding zero when fitted together (or whose joint
+    // fit is singular) are undecidable at that step and neither is taken.
+    // The undecidable pairs reported are those of the last step: a pair that
+    // only mimicked a stronger effect stops passing once that one is in.
+    let mut current = baseline.clone();
+    let mut remaining = pool.clone();
     let mut found = Vec::new();
+    let mut undecidable: Vec<Undecidable>;
     loop {
-        let mut best: Option<(Trial, ModelFit, usize)> = None;
-        for &c in &remaining {
-            let (t, f) = trial(model, &current, c, &cands);
-            if let (true, Some(f)) = (t.passed, f) {
-                if best.as_ref().is_none_or(|(_, bf, _)| f.aicc() < bf.aicc()) {
-                    best = Some((t, f, c));
+        // The first step is against the baseline: its trials are already made.
+        let tried: Vec<(usize, (Trial, Option<ModelFit>))> = match first.take() {
+            Some(f) => pool.iter().copied().zip(f).collect(),
+            None => remaining
+                .iter()
+                .map(|&c| (c, trial(model, &current, c, &cands)))
+                .collect(),
+        };
+        let passing: Vec<(usize, Trial, ModelFit)> = tried
+            .into_iter()
+            .filter_map(|(c, tf)| match tf {
+                (t, Some(f)) if t.passed => Some((c, t, f)),
+                _ => None,
+            })
+            .collect();
+        undecidable = Vec::new();
+        let mut blocked: Vec<usize> = Vec::new();
+        for (i, (a, _, _)) in passing.iter().enumerate() {
+            for (b, _, _) in &passing[i + 1..] {
+                let mut active = current.active.clone();
+                active.extend([*a, *b]);
+                if let Some(why) = inseparable(model, &active, &runs, &current.params, *a, *b) {
+                    undecidable.push(Undecidable {
+                        effects: vec![cands[*a].effect, cands[*b].effect],
+                        why,
+                    });
+                    blocked.extend([*a, *b]);
                 }
             }
         }
+        let best = passing
+            .into_iter()
+            .filter(|(c, _, _)| !blocked.contains(c))
+            .min_by(|x, y| x.2.aicc().total_cmp(&y.2.aicc()));
         match best {
-            Some((t, f, c)) => {
+            Some((c, t, f)) => {
                 found.push(t);
                 remaining.retain(|&r| r != c);
                 current = f;
@@ -813,6 +805,35 @@ fn diagnose_with(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Ou
         extended_tests,
         diagnosis,
     })
+}
+
+/// Why candidates `a` and `b`, fitted together with the rest of `active`,
+/// cannot be told apart; `None` when at least one keeps an interval
+/// excluding zero.
+fn inseparable(
+    model: &dyn TraceModel,
+    active: &[usize],
+    runs: &[usize],
+    start: &[f64],
+    a: usize,
+    b: usize,
+) -> Option<String> {
+    match fit_inner(model, active, runs, Some(start)) {
+        Err(_) => {
+            Some("fitted together their effects are indistinguishable (singular joint fit)".into())
+        }
+        Ok(j) => {
+            let (ia, ib) = (j.index_of(a)?, j.index_of(b)?);
+            if !excludes_zero(j.ci95(ia)) && !excludes_zero(j.ci95(ib)) {
+                let corr = j.covariance[(ia, ib)] / (j.std_err(ia) * j.std_err(ib));
+                Some(format!(
+                    "each explains the data alone, but fitted together neither interval excludes zero (correlation {corr:.3})"
+                ))
+            } else {
+                None
+            }
+        }
+    }
 }
 
 /// The contract's name of an effect.

@@ -331,9 +331,16 @@ where
             let h = 1e-7 * beta[k].abs().max(scales[k]);
             let mut b = beta.to_vec();
             b[k] += h;
-            let rk = f(&b);
+            let mut rk = f(&b);
+            let mut step = h;
+            if rk.iter().any(|x| !x.is_finite()) {
+                // Past the model's domain (a physical limit): step back instead.
+                b[k] = beta[k] - h;
+                rk = f(&b);
+                step = -h;
+            }
             // Residual = data − model, so ∂model/∂β = −∂r/∂β.
-            j.set_column(k, &(-(rk - r0) / h));
+            j.set_column(k, &(-(rk - r0) / step));
         }
         j
     };

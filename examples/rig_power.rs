@@ -1,0 +1,201 @@
+//! The trace rigs' power study (issue 18): spin-down, coast-down and
+//! pendulum-trace diagnoses over many seeds of SYNTHETIC data from the
+//! independent generators (`vera_rig::synthetic::rigs`), with the sensor
+//! white, AR(1) ρ = 0.8 (a filtering sensor) and quantised (a 0.5 km/h
+//! display, no other noise). For clean data: how often anything is named
+//! (false %), the median estimated ρ and the median detectable size of each
+//! candidate; for a hidden effect: named %, the interval holding the truth
+//! (of the named), another effect named beside it.
+//!
+//! Run: `cargo run --release --example rig_power [-- --seeds 100 --base 0 --rig coastdown]`.
+//! The tests (`tests/hidden_effects.rs`) use the same generators and seed
+//! bases from 0; `--base` rotates them.
+
+use vera_rig::diagnosis::Effect;
+use vera_rig::synthetic::power::{study, Rates};
+use vera_rig::synthetic::rigs::{
+    coastdown_runs, pendulum_traces, spindown_runs, CoastTruth, PendulumTruth, SpeedSensor,
+    SpinTruth,
+};
+
+fn arg(name: &str) -> Option<String> {
+    let args: Vec<String> = std::env::args().collect();
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1).cloned())
+}
+
+fn pct(k: usize, n: usize) -> String {
+    if n == 0 {
+        "–".into()
+    } else {
+        format!("{:.0}", 100.0 * k as f64 / n as f64)
+    }
+}
+
+fn row(rig: &str, noise: &str, case: &str, r: &Rates, clean: &Rates, effect: Option<Effect>) {
+    let detect = effect
+        .and_then(|e| clean.detectable.iter().find(|d| d.0 == e))
+        .map_or("–".into(), |d| format!("{:.2e}", d.1));
+    match effect {
+        None => println!(
+            "| {rig} | {noise} | {case} | {} false | – | – | {:.2} |  |",
+            pct(r.named, r.seeds),
+            r.rho_median
+        ),
+        Some(_) => println!(
+            "| {rig} | {noise} | {case} | {} | {} | {} | {:.2} | {detect} |",
+            pct(r.named, r.seeds),
+            pct(r.covered, r.named),
+            pct(r.other, r.seeds),
+            r.rho_median
+        ),
+    }
+}
+
+fn main() {
+    let seeds: u64 = arg("--seeds").and_then(|s| s.parse().ok()).unwrap_or(100);
+    let base: u64 = arg("--base").and_then(|s| s.parse().ok()).unwrap_or(0);
+    let only = arg("--rig");
+    let want = |r: &str| only.as_deref().is_none_or(|o| o == r);
+    let sensors = |coast: bool| {
+        [
+            (
+                "white",
+                if coast {
+                    SpeedSensor::white(0.05)
+                } else {
+                    SpeedSensor::BICYCLE
+                },
+            ),
+            (
+                "AR(1) 0.8",
+                SpeedSensor::ar1(0.8, if coast { 0.15 } else { 0.1 }),
+            ),
+            ("quantised 0.5", SpeedSensor::quantised(0.5)),
+        ]
+    };
+    println!(
+        "{seeds} seeds from base {base}; the detectable size is the median over the clean seeds.\n"
+    );
+    println!("| rig | noise | case | named % | interval holds % | other named % | median ρ | detectable |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    if want("spindown") {
+        let b = 1.5e-4;
+        for (label, sensor) in sensors(false) {
+            let clean = study(
+                seeds,
+                base,
+                |s| spindown_runs(s, &SpinTruth::VERA, 4, sensor),
+                None,
+            );
+            row("spin-down", label, "clean", &clean, &clean, None);
+            let hidden = SpinTruth {
+                viscous_nms: b,
+                aero_nms2: SpinTruth::VERA.aero_nms2 - b / 35.0,
+                ..SpinTruth::VERA
+            };
+            let r = study(
+                seeds,
+                base + 100_000,
+                |s| spindown_runs(s, &hidden, 4, sensor),
+                Some((Effect::SpeedLinear, b)),
+            );
+            row(
+                "spin-down",
+                label,
+                "speed-linear b 1.5e-4 N m s",
+                &r,
+                &clean,
+                Some(Effect::SpeedLinear),
+            );
+        }
+    }
+    if want("coastdown") {
+        let ways = [1.0, -1.0, 1.0, -1.0];
+        for (label, sensor) in sensors(true) {
+            let clean = study(
+                seeds,
+                base + 200_000,
+                |s| coastdown_runs(s, &CoastTruth::CLEAN, &ways, sensor),
+                None,
+            );
+            row("coast-down", label, "clean", &clean, &clean, None);
+            let c = CoastTruth::CLEAN;
+            let hidden: [(&str, CoastTruth, Effect, f64); 4] = [
+                (
+                    "wind 1 m/s",
+                    CoastTruth { wind_mps: 1.0, ..c },
+                    Effect::Wind,
+                    1.0,
+                ),
+                (
+                    "wind 1.5 m/s on the shell only",
+                    CoastTruth {
+                        wind_mps: 1.5,
+                        shell_cd: 0.108,
+                        ..c
+                    },
+                    Effect::Wind,
+                    1.5 * 0.108 / 0.126,
+                ),
+                (
+                    "grade 0.2 %",
+                    CoastTruth { grade: 0.002, ..c },
+                    Effect::Grade,
+                    0.002,
+                ),
+                (
+                    "speed-linear 1e-4 s/m",
+                    CoastTruth { f1: 1e-4, ..c },
+                    Effect::SpeedLinear,
+                    1e-4,
+                ),
+            ];
+            for (k, (case, truth, effect, value)) in hidden.iter().enumerate() {
+                let r = study(
+                    seeds,
+                    base + 300_000 + 100_000 * k as u64,
+                    |s| coastdown_runs(s, truth, &ways, sensor),
+                    Some((*effect, *value)),
+                );
+                row("coast-down", label, case, &r, &clean, Some(*effect));
+            }
+        }
+    }
+    if want("pendulum") {
+        let clean = study(
+            seeds,
+            base + 800_000,
+            |s| pendulum_traces(s, &PendulumTruth::VERA),
+            None,
+        );
+        row(
+            "pendulum trace",
+            "white 0.05°",
+            "clean",
+            &clean,
+            &clean,
+            None,
+        );
+        let hidden = PendulumTruth {
+            f0: 0.0020,
+            f1: 0.002,
+            ..PendulumTruth::VERA
+        };
+        let r = study(
+            seeds,
+            base + 900_000,
+            |s| pendulum_traces(s, &hidden),
+            Some((Effect::SpeedLinear, 0.002)),
+        );
+        row(
+            "pendulum trace",
+            "white 0.05°",
+            "speed-linear 0.002 s/m",
+            &r,
+            &clean,
+            Some(Effect::SpeedLinear),
+        );
+    }
+}
