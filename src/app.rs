@@ -10,7 +10,7 @@ use crate::reference::{report_value, results};
 use crate::report::{plots, table, text};
 use crate::rig::{cg, inertia, pendulum};
 use crate::sheet::{self, Parameter, Sheet, Source};
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use indexmap::IndexMap;
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
@@ -1934,8 +1934,30 @@ pub fn run_report(data: &Path, reports: &Path) -> Result<Outcome> {
     })
 }
 
+/// An output path that is the sheet (or its lock, or a link to either) is refused.
+fn refuse_sheet_path(p: &Path, sheet_path: &Path, what: &str) -> Result<()> {
+    if sheet::is_sheet_or_lock(p, sheet_path) {
+        bail!(
+            "{what} {}: that is the parameter sheet (or its lock); the sheet is written only by the rigs, through its lock (refused, nothing written)",
+            display(p)
+        );
+    }
+    Ok(())
+}
+
 fn write_outputs(common: &Common, out: &Outcome, sheet_changes: bool) -> Result<Vec<PathBuf>> {
     let mut written = Vec::new();
+    for (name, _) in &out.plots {
+        refuse_sheet_path(&common.reports.join(name), &common.data, "an output")?;
+    }
+    for (name, _) in &out.files {
+        let p = if Path::new(name).components().count() > 1 {
+            PathBuf::from(name)
+        } else {
+            common.reports.join(name)
+        };
+        refuse_sheet_path(&p, &common.data, "an output")?;
+    }
     if !out.plots.is_empty() || !out.files.is_empty() {
         std::fs::create_dir_all(&common.reports)
             .with_context(|| format!("creating {}", display(&common.reports)))?;
@@ -1975,9 +1997,33 @@ fn write_outputs(common: &Common, out: &Outcome, sheet_changes: bool) -> Result<
 /// Run one parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     let common = cli.common.clone();
+    // Refused before any work: a reports path that is a file, and any
+    // output path that is the sheet or its lock.
+    if !common.dry_run && common.reports.exists() && !common.reports.is_dir() {
+        bail!(
+            "--reports {}: not a directory (plots and tables go into a directory)",
+            display(&common.reports)
+        );
+    }
+    if let Command::Simulate { log: Some(log), .. } = &cli.command {
+        refuse_sheet_path(log, &common.data, "--log")?;
+    }
+    if sheet::is_sheet_or_lock(&common.reports, &common.data) {
+        bail!(
+            "--reports {} is the parameter sheet (refused)",
+            display(&common.reports)
+        );
+    }
     let outcome = match &cli.command {
         Command::Cg { file, rig } => run_cg(file, rig),
-        Command::Pendulum { file, rig, key } => run_pendulum(file, rig, key),
+        Command::Pendulum { file, rig, key } => {
+            if !key.starts_with("rolling_resistance") {
+                bail!(
+                    "--key `{key}`: the pendulum measures a rolling coefficient; expected a key of the rolling-resistance family (rolling_resistance, rolling_resistance_light, rolling_resistance_wet, …)"
+                );
+            }
+            run_pendulum(file, rig, key)
+        }
         Command::Inertia { file, rig } => run_inertia(file, rig),
         Command::Spindown {
             file,

@@ -39,8 +39,8 @@ pub struct RaceArgs {
     /// Track file.
     #[arg(long, default_value = "data/tracks/lausitz.csv")]
     pub track: PathBuf,
-    /// Laps from a standing start.
-    #[arg(long, default_value_t = 7)]
+    /// Laps from a standing start (1 to 1000).
+    #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u32).range(1..=LAPS_MAX))]
     pub laps: u32,
     /// band (engine on below --on-kmh, off above --off-kmh), finish (no start within
     /// --finish-m of the finish) or corner (start only on straights).
@@ -53,7 +53,7 @@ pub struct RaceArgs {
     #[arg(long, default_value_t = 500.0)]
     pub finish_m: f64,
     /// Integration step, s (halving it from 0.5 s changes km/L by about 0.02 %).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = parse_dt)]
     pub dt: f64,
 }
 
@@ -148,22 +148,22 @@ pub enum Command {
         /// Track file.
         #[arg(long, default_value = "data/tracks/lausitz.csv")]
         track: PathBuf,
-        /// Laps from a standing start.
-        #[arg(long, default_value_t = 7)]
+        /// Laps from a standing start (1 to 1000).
+        #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u32).range(1..=LAPS_MAX))]
         laps: u32,
         /// Safety margin on the 30 km/h mean speed, km/h.
         #[arg(long, default_value_t = 0.3)]
         margin_kmh: f64,
-        /// Grid step, km/h.
-        #[arg(long, default_value_t = 0.5)]
+        /// Grid step, km/h (at least 0.05).
+        #[arg(long, default_value_t = 0.5, value_parser = parse_step_kmh)]
         step_kmh: f64,
     },
     /// Propagate the sheet's intervals through the simulator (Monte Carlo): km/L with its interval.
     Uncertainty {
         #[command(flatten)]
         race: RaceArgs,
-        /// Monte Carlo draws.
-        #[arg(long, default_value_t = 1000)]
+        /// Monte Carlo draws (1 to 100000).
+        #[arg(long, default_value_t = 1000, value_parser = parse_draws)]
         draws: usize,
         /// Seed of the draws.
         #[arg(long, default_value_t = 2010)]
@@ -179,8 +179,8 @@ pub enum Command {
         /// An extension to add, as JSON (e.g. '{"effect": "constant-drag", "value": 0.5}').
         #[arg(long)]
         extension: Vec<String>,
-        /// Paired Monte Carlo draws.
-        #[arg(long, default_value_t = 200)]
+        /// Paired Monte Carlo draws (1 to 100000).
+        #[arg(long, default_value_t = 200, value_parser = parse_draws)]
         draws: usize,
         #[arg(long, default_value_t = 2010)]
         seed: u64,
@@ -208,4 +208,49 @@ pub enum Command {
     /// The main job: every bundled rig reduced, plots, the sheet with the results, in reports/.
     /// Leaves the sheet file itself unchanged.
     Report,
+}
+
+use crate::io::ranges::caps;
+
+const LAPS_MAX: i64 = caps::LAPS as i64;
+
+/// A number inside [lo, hi], or a message that gives the range and why.
+fn bounded(s: &str, lo: f64, hi: f64, why: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if v.is_finite() && lo <= v && v <= hi {
+        Ok(v)
+    } else {
+        Err(format!("{v}: expected between {lo} and {hi} ({why})"))
+    }
+}
+
+fn parse_dt(s: &str) -> Result<f64, String> {
+    bounded(
+        s,
+        caps::DT_MIN_S,
+        5.0,
+        "s; below 1 ms a race takes hours, and 0.5 s is converged to 0.02 %",
+    )
+}
+
+fn parse_step_kmh(s: &str) -> Result<f64, String> {
+    bounded(
+        s,
+        caps::STEP_KMH_MIN,
+        10.0,
+        "km/h; a finer grid multiplies the races by the square and cannot be told from 0.05",
+    )
+}
+
+fn parse_draws(s: &str) -> Result<usize, String> {
+    let v = bounded(
+        s,
+        1.0,
+        caps::DRAWS as f64,
+        "draws; 100000 already take minutes",
+    )?;
+    if v.fract() != 0.0 {
+        return Err(format!("{v}: expected a whole number of draws"));
+    }
+    Ok(v as usize)
 }

@@ -172,6 +172,21 @@ pub enum SheetError {
     },
     #[error("{file}: {msg}")]
     Semantics { file: String, msg: String },
+    #[error("{input}: the reduction gives `{key}` = {msg}; check this input (the sheet was left as it was)")]
+    Result {
+        input: String,
+        key: String,
+        msg: String,
+    },
+    #[error("{file}: `{key}` is in {old} in the sheet; this run would write it in {new} (refused: pick a key of this quantity)")]
+    UnitChange {
+        file: String,
+        key: String,
+        old: String,
+        new: String,
+    },
+    #[error("{file}: the parameter sheet is read-only; make it writable or pass --dry-run (nothing was written)")]
+    ReadOnly { file: String },
     #[error("{file}: cannot write the parameter sheet ({what}); the sheet was left as it was")]
     Write {
         file: String,
@@ -195,9 +210,15 @@ impl Sheet {
     }
 
     pub fn read(path: &Path) -> Result<Sheet, SheetError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SheetError::Unreadable {
-            file: path.display().to_string(),
-            source,
+        let text = crate::io::read_text(path).map_err(|e| match e {
+            crate::io::InputError::Unreadable { source, .. } => SheetError::Unreadable {
+                file: path.display().to_string(),
+                source,
+            },
+            other => SheetError::Semantics {
+                file: path.display().to_string(),
+                msg: other.to_string(),
+            },
         })?;
         Sheet::parse(
             &path.display().to_string(),
@@ -220,6 +241,16 @@ impl Sheet {
         for (k, p) in &self.parameters {
             if !p.value.is_finite() {
                 return Err(bad(format!("parameter `{k}` has a non-finite value")));
+            }
+            if let Some(r) = crate::io::ranges::sheet_range(k, &p.unit) {
+                if !r.contains(p.value) {
+                    return Err(bad(format!(
+                        "parameter `{k}` = {} {}: expected {}",
+                        p.value,
+                        p.unit,
+                        r.expected()
+                    )));
+                }
             }
             if let Some([lo, hi]) = p.ci95 {
                 if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
@@ -250,6 +281,25 @@ impl Sheet {
     }
 }
 
+/// Is `p` the sheet at `sheet` or its lock (through links, or spelt another way)?
+pub fn is_sheet_or_lock(p: &Path, sheet: &Path) -> bool {
+    // Resolve what exists: the file itself, else its directory.
+    let resolve = |x: &Path| -> PathBuf {
+        std::fs::canonicalize(x).unwrap_or_else(|_| {
+            let dir = x
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            match (std::fs::canonicalize(dir), x.file_name()) {
+                (Ok(d), Some(n)) => d.join(n),
+                _ => x.to_path_buf(),
+            }
+        })
+    };
+    let (p, s) = (resolve(p), resolve(sheet));
+    p == s || p == lock_path(&s)
+}
+
 fn lock_path(path: &Path) -> PathBuf {
     let mut name = path
         .file_name()
@@ -262,7 +312,41 @@ fn lock_path(path: &Path) -> PathBuf {
 /// Merge `updates` into the sheet at `path`, under an exclusive lock, with an
 /// atomic replace. On any error the file on disk is unchanged.
 pub fn update(path: &Path, updates: &IndexMap<String, Parameter>) -> Result<Sheet, SheetError> {
-    modify(path, |sheet| sheet.merge(updates))
+    // A result that is not a number, or out of its range, is the input's
+    // fault, not the sheet's: blame the file (or rig) that produced it.
+    for (k, p) in updates {
+        let from = p
+            .source
+            .input
+            .clone()
+            .or_else(|| p.source.rig.clone())
+            .unwrap_or_else(|| "this run".into());
+        let blame = |msg: String| SheetError::Result {
+            input: from.clone(),
+            key: k.clone(),
+            msg,
+        };
+        let finite = p.value.is_finite() && p.ci95.is_none_or(|c| c.iter().all(|x| x.is_finite()));
+        if !finite {
+            return Err(blame(format!(
+                "{} {} with ci95 {:?}",
+                p.value, p.unit, p.ci95
+            )));
+        }
+        if let Some(r) = crate::io::ranges::sheet_range(k, &p.unit) {
+            if !r.contains(p.value) {
+                return Err(blame(format!(
+                    "{} {}; expected {}",
+                    p.value,
+                    p.unit,
+                    r.expected()
+                )));
+            }
+        }
+    }
+    modify(path, |sheet| {
+        sheet.merge(updates);
+    })
 }
 
 /// Replace the extensions that came from `input` (their `source.input`) by
@@ -280,7 +364,15 @@ pub fn update_extensions(path: &Path, input: &str, new: &[Value]) -> Result<Shee
 }
 
 fn modify(path: &Path, change: impl FnOnce(&mut Sheet)) -> Result<Sheet, SheetError> {
+    // Write through a link to its target (the link is kept) and lock the
+    // target's name, so writers through the link and the real path queue.
+    let resolved = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
+    let path = resolved.as_path();
     let file = path.display().to_string();
+    let perms = std::fs::metadata(path).ok().map(|m| m.permissions());
+    if perms.as_ref().is_some_and(|p| p.readonly()) {
+        return Err(SheetError::ReadOnly { file });
+    }
     let werr = |what: &'static str| {
         let file = file.clone();
         move |source: std::io::Error| SheetError::Write {
@@ -298,22 +390,46 @@ fn modify(path: &Path, change: impl FnOnce(&mut Sheet)) -> Result<Sheet, SheetEr
     lock.lock().map_err(werr("locking"))?;
     // Read under the lock: another run may have just replaced the file.
     let mut sheet = Sheet::read(path)?;
+    let before = sheet.parameters.clone();
     change(&mut sheet);
+    for (k, p) in &sheet.parameters {
+        if let Some(old) = before.get(k).filter(|o| o.unit != p.unit) {
+            return Err(SheetError::UnitChange {
+                file: file.clone(),
+                key: k.clone(),
+                old: old.unit.clone(),
+                new: p.unit.clone(),
+            });
+        }
+    }
     sheet.validate(&file)?;
     let text = sheet.to_json_text();
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    let tmp = dir.join(format!(
-        ".{}.tmp.{}",
-        path.file_name().and_then(|n| n.to_str()).unwrap_or("sheet"),
-        std::process::id()
-    ));
+    let stem = format!(
+        ".{}.tmp.",
+        path.file_name().and_then(|n| n.to_str()).unwrap_or("sheet")
+    );
+    // Under the lock no other writer is between creating and renaming its
+    // temporary file: any left is a killed writer's, and is removed.
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            if e.file_name().to_str().is_some_and(|n| n.starts_with(&stem)) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+    let tmp = dir.join(format!("{stem}{}", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp).map_err(werr("creating the temporary file"))?;
         f.write_all(text.as_bytes())
             .map_err(werr("writing the temporary file"))?;
+        if let Some(p) = &perms {
+            // The rewritten sheet keeps the old one's permissions.
+            std::fs::set_permissions(&tmp, p.clone()).map_err(werr("keeping the permissions"))?;
+        }
         f.sync_all().map_err(werr("flushing the temporary file"))?;
         std::fs::rename(&tmp, path).map_err(werr("replacing the sheet"))?;
         // Make the rename itself durable (best effort: not every platform can open a directory).
@@ -430,7 +546,8 @@ mod properties {
                 extra.insert("tool_field".into(), Value::String(tag.clone()));
                 parameters.insert(format!("k{i}"), Parameter {
                     value: *v,
-                    unit: "m".into(),
+                    // A unit the range table does not know: any finite value.
+                    unit: "furlong".into(),
                     ci95: if i % 2 == 0 { Some([v - w, v + w]) } else { None },
                     source: Source::measured("cg", "x.csv", "m", i),
                     extra,

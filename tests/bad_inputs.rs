@@ -31,9 +31,25 @@ fn kinds() -> Vec<Kind> {
     let spin: Vec<String> = (0..8)
         .map(|i| format!("1,{i},{:.1}", 40.0 - 0.9 * i as f64))
         .collect();
-    let coast: Vec<String> = (0..8)
-        .map(|i| format!("1,1,{i},{:.1}", 36.0 - 0.15 * i as f64))
-        .chain((0..8).map(|i| format!("2,-1,{i},{:.1}", 36.0 - 0.15 * i as f64)))
+    // A plausible coast-down (f_r 0.003, C_D·A 0.04 m², 81.5 kg, 1 s Euler
+    // steps), so that its reduction lands inside the sheet's ranges.
+    let coast_speeds: Vec<f64> = (0..60)
+        .scan(10.0f64, |v, _| {
+            let now = *v;
+            *v -= 0.003 * 9.81 + 0.5 * 1.2 * 0.04 * now * now / 81.5;
+            Some(now * 3.6)
+        })
+        .collect();
+    let coast: Vec<String> = coast_speeds
+        .iter()
+        .enumerate()
+        .map(|(i, v)| format!("1,1,{i},{v:.2}"))
+        .chain(
+            coast_speeds
+                .iter()
+                .enumerate()
+                .map(|(i, v)| format!("2,-1,{i},{v:.2}")),
+        )
         .collect();
     let trace: Vec<String> = (0..200)
         .map(|i| {

@@ -299,7 +299,7 @@ fn bad_inputs_fail_clearly_and_keep_the_sheet() {
     fails_with(
         &sb,
         &["cg", f.to_str().unwrap()],
-        &["neg.csv", "line 3", "column 4", "positive"],
+        &["neg.csv", "line 3", "column 4", "between 0.001 and 1000"],
     );
 
     let f = sb.write(
@@ -318,7 +318,7 @@ fn bad_inputs_fail_clearly_and_keep_the_sheet() {
     fails_with(
         &sb,
         &["inertia", f.to_str().unwrap()],
-        &["m.csv", "line 2", "column 1", "positive"],
+        &["m.csv", "line 2", "column 1", "between 0.001 and 100"],
     );
     let f = sb.write(
         "few.csv",

@@ -1,6 +1,7 @@
 //! Typed readers for the measurement files of the static rigs
 //! (formats in `../shared/INTERFACE.md`, "Measurement files").
 
+use super::ranges::*;
 use super::{InputError, Table};
 use std::path::Path;
 
@@ -48,9 +49,9 @@ pub fn parse_cg(t: &Table) -> Result<Vec<CgTest>, InputError> {
         out.push(CgTest {
             test: r.cells[c_test].clone(),
             condition,
-            front_left_kg: t.positive(r, c_fl, "mass in kg")?,
-            front_right_kg: t.positive(r, c_fr, "mass in kg")?,
-            rear_kg: t.positive(r, c_r, "mass in kg")?,
+            front_left_kg: t.within(r, c_fl, &AXLE_LOAD_KG)?,
+            front_right_kg: t.within(r, c_fr, &AXLE_LOAD_KG)?,
+            rear_kg: t.within(r, c_r, &AXLE_LOAD_KG)?,
             line: r.line,
         });
     }
@@ -112,8 +113,8 @@ pub fn parse_pendulum_counts(t: &Table) -> Result<Vec<PendulumCount>, InputError
                 .unwrap_or_else(|| (i + 1).to_string()),
             start_deg,
             end_deg,
-            periods: t.positive(r, c_n, "number of periods")?,
-            time_s: t.positive(r, c_t, "time in seconds")?,
+            periods: t.within(r, c_n, &PERIODS)?,
+            time_s: t.within(r, c_t, &RIG_TIME_S)?,
             line: r.line,
         });
     }
@@ -152,8 +153,8 @@ pub fn parse_inertia(t: &Table, g_mps2: f64) -> Result<Vec<Drop>, InputError> {
     let c_p = t.optional_column("position_deg");
     let mut out = Vec::new();
     for r in &t.rows {
-        let mass_kg = t.positive(r, c_m, "mass in kg")?;
-        let drop_m = t.positive(r, c_s, "drop height in m")?;
+        let mass_kg = t.within(r, c_m, &DROP_MASS_KG)?;
+        let drop_m = t.within(r, c_s, &RIG_LENGTH_M)?;
         let free_fall_s = (2.0 * drop_m / g_mps2).sqrt();
         let time_s = t.number_where(
             r,
@@ -207,7 +208,7 @@ mod tests {
         let t = table("test,condition,front_left_kg,front_right_kg,rear_kg\n1,flat,-24,24,25\n");
         let e = parse_cg(&t).unwrap_err().to_string();
         assert!(
-            e.contains("column 3 (`front_left_kg`)") && e.contains("positive"),
+            e.contains("column 3 (`front_left_kg`)") && e.contains("between 0.001 and 1000"),
             "{e}"
         );
     }
@@ -324,11 +325,26 @@ pub fn parse_speed_trace(
         return Err(t.column("speed_kmh", expected).unwrap_err());
     };
     let c_dir = t.optional_column("direction");
+    // The speed range in the file's own unit (a wheel of 1 cm at 300 km/h for ω).
+    let top = match unit {
+        SpeedUnit::Kmh => SPEED_KMH,
+        SpeedUnit::Mps => Range {
+            unit: "m/s",
+            hi: SPEED_KMH.hi / 3.6,
+            ..SPEED_KMH
+        },
+        SpeedUnit::RadPerS => Range {
+            what: "a wheel speed",
+            unit: "rad/s",
+            lo: 0.0,
+            hi: 10_000.0,
+        },
+    };
     let mut runs: Vec<TraceRun> = Vec::new();
     for r in &t.rows {
         let id = r.cells[c_run].clone();
-        let time = t.number(r, c_t, "a time in seconds")?;
-        let v = t.number_where(r, c_v, "a speed of at least 0", |v| v >= 0.0)? * scale;
+        let time = t.within(r, c_t, &TIMESTAMP_S)?;
+        let v = t.number_where(r, c_v, &top.expected(), |v| top.contains(v))? * scale;
         let dir = match c_dir {
             Some(c) => {
                 Some(t.number_where(r, c, "a direction of +1 or -1", |d| d == 1.0 || d == -1.0)?)
@@ -423,7 +439,12 @@ pub fn parse_coastdown_summary(t: &Table) -> Result<Vec<(f64, f64, f64)>, InputE
     let c_t = t.column("time_s", SUMMARY_COLUMNS)?;
     let mut out = Vec::new();
     for r in &t.rows {
-        let a = t.positive(r, c_a, "start speed in km/h")?;
+        let a = t.number_where(
+            r,
+            c_a,
+            &format!("a start speed above 0 and at most {} km/h", SPEED_KMH.hi),
+            |v| v > 0.0 && v <= SPEED_KMH.hi,
+        )?;
         let b = t.number_where(
             r,
             c_b,
@@ -432,7 +453,7 @@ pub fn parse_coastdown_summary(t: &Table) -> Result<Vec<(f64, f64, f64)>, InputE
             ),
             |v| (0.0..a).contains(&v),
         )?;
-        let time = t.positive(r, c_t, "time in seconds")?;
+        let time = t.within(r, c_t, &RIG_TIME_S)?;
         out.push((a, b, time));
     }
     let mut means: Vec<f64> = out.iter().map(|(a, b, _)| 0.5 * (a + b)).collect();
@@ -466,7 +487,7 @@ pub fn parse_angle_trace(t: &Table) -> Result<Vec<AngleTest>, InputError> {
         let id = c_test
             .map(|c| r.cells[c].clone())
             .unwrap_or_else(|| "1".into());
-        let time = t.number(r, c_t, "a time in seconds")?;
+        let time = t.within(r, c_t, &TIMESTAMP_S)?;
         let a = t.number_where(r, c_a, "an angle in degrees between -90 and 90", |v| {
             v.abs() < 90.0
         })?;
@@ -540,7 +561,7 @@ pub fn parse_run_log(t: &Table) -> Result<RunLog, InputError> {
         gaps: vec![],
     };
     for r in &t.rows {
-        let time = t.number(r, c_t, "a time in seconds")?;
+        let time = t.within(r, c_t, &TIMESTAMP_S)?;
         if let Some(&prev) = log.t_s.last() {
             if time <= prev {
                 return Err(t.bad_value(
@@ -550,13 +571,13 @@ pub fn parse_run_log(t: &Table) -> Result<RunLog, InputError> {
                 ));
             }
         }
-        let d = t.number(r, c_d, "a distance in m")?;
+        let d = t.within(r, c_d, &TRACK_DISTANCE_M)?;
         if let Some(&prev) = log.distance_m.last() {
             if d < prev {
                 return Err(t.bad_value(r, c_d, &format!("a distance of at least the previous row's ({prev} m): distance never decreases")));
             }
         }
-        let v = t.number_where(r, c_v, "a speed of at least 0 km/h", |v| v >= 0.0)? / 3.6;
+        let v = t.within(r, c_v, &SPEED_KMH)? / 3.6;
         let e = t.number_where(r, c_e, "0 (engine off) or 1 (engine on)", |v| {
             v == 0.0 || v == 1.0
         })?;
@@ -568,7 +589,7 @@ pub fn parse_run_log(t: &Table) -> Result<RunLog, InputError> {
         };
         let fuel = match c_fuel {
             Some(c) => {
-                let f = t.number_where(r, c, "a cumulative fuel of at least 0 mL", |v| v >= 0.0)?;
+                let f = t.within(r, c, &FUEL_ML)?;
                 if let Some(&prev) = log.fuel_ml.as_ref().and_then(|x| x.last()) {
                     if f < prev {
                         return Err(t.bad_value(

@@ -8,6 +8,7 @@
 //! what an editor shows.
 
 pub mod measurements;
+pub mod ranges;
 pub mod rigfile;
 
 use std::path::Path;
@@ -21,6 +22,10 @@ pub enum InputError {
         line: u64,
         found: String,
     },
+    #[error("{file}: not a regular file (a FIFO, a device or a directory is refused: it may block or never end)")]
+    NotRegular { file: String },
+    #[error("{file}: {bytes} bytes; an input may hold at most {cap} bytes")]
+    TooLarge { file: String, bytes: u64, cap: u64 },
     #[error("{file}: cannot read the file")]
     Unreadable {
         file: String,
@@ -134,11 +139,40 @@ pub struct Row {
 }
 
 /// Read a whole file as text, mapping the I/O error to one that names the file.
+/// Only regular files are read (a FIFO would block, a device never ends),
+/// and at most [`ranges::caps::INPUT_BYTES`] of them.
 pub fn read_text(path: &Path) -> Result<String, InputError> {
-    let text = std::fs::read_to_string(path).map_err(|source| InputError::Unreadable {
-        file: path.display().to_string(),
+    use std::io::Read;
+    let file = path.display().to_string();
+    let unreadable = |source| InputError::Unreadable {
+        file: file.clone(),
         source,
-    })?;
+    };
+    let meta = std::fs::metadata(path).map_err(unreadable)?;
+    let cap = ranges::caps::INPUT_BYTES;
+    if !meta.is_file() {
+        return Err(InputError::NotRegular { file });
+    }
+    if meta.len() > cap {
+        return Err(InputError::TooLarge {
+            file,
+            bytes: meta.len(),
+            cap,
+        });
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(cap + 1).read_to_end(&mut bytes))
+        .map_err(unreadable)?;
+    if bytes.len() as u64 > cap {
+        return Err(InputError::TooLarge {
+            file,
+            bytes: bytes.len() as u64,
+            cap,
+        });
+    }
+    let text = String::from_utf8(bytes)
+        .map_err(|e| unreadable(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
     // Spreadsheet exports often start with a UTF-8 byte-order mark: it is not data.
     Ok(match text.strip_prefix('\u{feff}') {
         Some(rest) => rest.to_string(),
@@ -297,6 +331,11 @@ impl Table {
         }
     }
 
+    /// A number inside the physical `range` of its kind ([`ranges`]).
+    pub fn within(&self, r: &Row, c: usize, range: &ranges::Range) -> Result<f64, InputError> {
+        self.number_where(r, c, &range.expected(), |v| range.contains(v))
+    }
+
     pub fn positive(&self, r: &Row, c: usize, what: &str) -> Result<f64, InputError> {
         self.number_where(r, c, &format!("a positive {what}"), |v| v > 0.0)
     }
@@ -333,9 +372,9 @@ pub fn read_track(path: &Path) -> Result<crate::sim::track::Track, InputError> {
     let mut rows = Vec::with_capacity(t.rows.len());
     for r in &t.rows {
         rows.push((
-            t.number(r, cd, "a distance in m")?,
-            t.number(r, ca, "an altitude in m")?,
-            t.number(r, cr, "a signed radius in m (0 = straight)")?,
+            t.within(r, cd, &ranges::TRACK_DISTANCE_M)?,
+            t.within(r, ca, &ranges::ALTITUDE_M)?,
+            t.within(r, cr, &ranges::CURVE_RADIUS_M)?,
             t.number_where(r, cb, "a bank angle in degrees between -45 and 45", |v| {
                 v.abs() <= 45.0
             })?,

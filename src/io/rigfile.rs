@@ -2,6 +2,7 @@
 //! Unknown keys are errors (a typo must fail loudly), every length and mass
 //! must be positive.
 
+use super::ranges::*;
 use super::{read_text, InputError};
 use serde::de::DeserializeOwned;
 use std::path::Path;
@@ -97,45 +98,15 @@ fn default_bore() -> f64 {
 
 impl SpindownRig {
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
-        require(
-            file,
-            "wheel_radius_m",
-            self.wheel_radius_m,
-            self.wheel_radius_m > 0.0,
-            "a positive radius in m",
-        )?;
+        within(file, "wheel_radius_m", self.wheel_radius_m, &WHEEL_RADIUS_M)?;
         if let Some(i) = self.wheel_inertia_kgm2 {
-            require(
-                file,
-                "wheel_inertia_kgm2",
-                i,
-                i > 0.0,
-                "a positive inertia in kg m²",
-            )?;
+            within(file, "wheel_inertia_kgm2", i, &INERTIA_KGM2)?;
         }
         if let Some(p) = self.bearing_load_n {
-            require(
-                file,
-                "bearing_load_n",
-                p,
-                p >= 0.0,
-                "a load of at least 0 N",
-            )?;
+            within(file, "bearing_load_n", p, &BEARING_LOAD_N)?;
         }
-        require(
-            file,
-            "bearing_mu",
-            self.bearing_mu,
-            self.bearing_mu >= 0.0,
-            "a coefficient of at least 0",
-        )?;
-        require(
-            file,
-            "bearing_bore_m",
-            self.bearing_bore_m,
-            self.bearing_bore_m > 0.0,
-            "a positive bore in m",
-        )
+        within(file, "bearing_mu", self.bearing_mu, &BEARING_MU)?;
+        within(file, "bearing_bore_m", self.bearing_bore_m, &BEARING_BORE_M)
     }
 }
 
@@ -171,98 +142,57 @@ fn require(file: &str, key: &str, value: f64, ok: bool, expected: &str) -> Resul
     }
 }
 
+/// `value` of `key` inside its physical `range`, or an error naming the key.
+fn within(file: &str, key: &str, value: f64, range: &Range) -> Result<(), InputError> {
+    require(file, key, value, range.contains(value), &range.expected())
+}
+
 impl CgRig {
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
-        require(
-            file,
-            "wheelbase_m",
-            self.wheelbase_m,
-            self.wheelbase_m > 0.0,
-            "a positive length in m",
-        )?;
+        within(file, "wheelbase_m", self.wheelbase_m, &WHEELBASE_M)?;
         require(
             file,
             "raise_m",
             self.raise_m,
-            self.raise_m > 0.0 && self.raise_m < self.wheelbase_m,
-            "a positive rise in m, smaller than the wheelbase",
+            self.raise_m >= 0.01 && self.raise_m < self.wheelbase_m,
+            "a rise in m of at least 0.01, smaller than the wheelbase",
         )?;
-        require(
+        within(
             file,
             "loaded_radius_m",
             self.loaded_radius_m,
-            self.loaded_radius_m > 0.0,
-            "a positive radius in m",
+            &WHEEL_RADIUS_M,
         )?;
-        require(
+        within(
             file,
             "scale_resolution_kg",
             self.scale_resolution_kg,
-            self.scale_resolution_kg >= 0.0,
-            "a resolution of at least 0 kg",
+            &RESOLUTION_KG,
         )?;
-        require(
+        within(
             file,
             "length_resolution_m",
             self.length_resolution_m,
-            self.length_resolution_m >= 0.0,
-            "a resolution of at least 0 m",
+            &RESOLUTION_M,
         )?;
-        require(
-            file,
-            "shell_front_kg",
-            self.shell_front_kg,
-            self.shell_front_kg >= 0.0,
-            "a mass of at least 0 kg",
-        )?;
-        require(
-            file,
-            "shell_rear_kg",
-            self.shell_rear_kg,
-            self.shell_rear_kg >= 0.0,
-            "a mass of at least 0 kg",
-        )
+        within(file, "shell_front_kg", self.shell_front_kg, &PART_MASS_KG)?;
+        within(file, "shell_rear_kg", self.shell_rear_kg, &PART_MASS_KG)
     }
 }
 
 impl PendulumRig {
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
-        require(
-            file,
-            "wheel_radius_m",
-            self.wheel_radius_m,
-            self.wheel_radius_m > 0.0,
-            "a positive radius in m",
-        )?;
-        require(
+        within(file, "wheel_radius_m", self.wheel_radius_m, &WHEEL_RADIUS_M)?;
+        within(
             file,
             "cg_below_axle_m",
             self.cg_below_axle_m,
-            self.cg_below_axle_m > 0.0,
-            "a positive distance in m (the CG must hang below the axle)",
+            &CG_BELOW_AXLE_M,
         )?;
-        require(
-            file,
-            "mass_kg",
-            self.mass_kg,
-            self.mass_kg > 0.0,
-            "a positive mass in kg",
-        )?;
-        require(
-            file,
-            "g_mps2",
-            self.g_mps2,
-            self.g_mps2 > 0.0,
-            "a positive gravity in m/s²",
-        )?;
+        within(file, "mass_kg", self.mass_kg, &BODY_MASS_KG)?;
+        within(file, "g_mps2", self.g_mps2, &GRAVITY_MPS2)?;
         if let Some(i) = self.inertia_cg_kgm2 {
-            require(
-                file,
-                "inertia_cg_kgm2",
-                i,
-                i > 0.0,
-                "a positive inertia in kg m²",
-            )?;
+            within(file, "inertia_cg_kgm2", i, &INERTIA_KGM2)?;
         }
         Ok(())
     }
@@ -270,20 +200,8 @@ impl PendulumRig {
 
 impl InertiaRig {
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
-        require(
-            file,
-            "radius_m",
-            self.radius_m,
-            self.radius_m > 0.0,
-            "a positive radius in m",
-        )?;
-        require(
-            file,
-            "g_mps2",
-            self.g_mps2,
-            self.g_mps2 > 0.0,
-            "a positive gravity in m/s²",
-        )
+        within(file, "radius_m", self.radius_m, &DRUM_RADIUS_M)?;
+        within(file, "g_mps2", self.g_mps2, &GRAVITY_MPS2)
     }
 }
 

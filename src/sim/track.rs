@@ -50,6 +50,8 @@ pub enum TrackError {
     TooShort(usize),
     #[error("line {line}: radius {radius} m is not allowed; expected 0 (straight) or a radius of at least 1 m")]
     BadRadius { line: u64, radius: f64 },
+    #[error("line {line}: a lap of {length} m; a track may be at most {cap} m long (a lap, not a journey)")]
+    TooLong { line: u64, length: f64, cap: f64 },
 }
 
 impl Track {
@@ -67,6 +69,15 @@ impl Track {
                     previous: w[0].0,
                 });
             }
+        }
+        let last = rows[rows.len() - 1];
+        let cap = crate::io::ranges::caps::TRACK_LENGTH_M;
+        if last.0 > cap {
+            return Err(TrackError::TooLong {
+                line: last.4,
+                length: last.0,
+                cap,
+            });
         }
         for r in rows {
             if r.2 != 0.0 && r.2.abs() < 1.0 {
