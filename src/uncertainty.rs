@@ -127,6 +127,30 @@ fn km_per_l(
     (r.km_per_l.is_finite() && r.km_per_l > 0.0).then_some((r.km_per_l, r.mean_speed_kmh))
 }
 
+/// The km/L and mean speed of the sheet's own car, or why there are none,
+/// naming what is at fault (the sheet key that breaks the car, or the race).
+fn nominal(
+    which: &str,
+    sheet: &Sheet,
+    track: &Track,
+    strategy: &Strategy,
+    opts: &RaceOptions,
+) -> Result<(f64, f64), String> {
+    let car = crate::sim::car_from_sheet(sheet, "sheet")
+        .map_err(|e| format!("the {which} car cannot be built from the sheet: {e}"))?;
+    let r = car.race(track, strategy, opts);
+    if r.km_per_l.is_finite() && r.km_per_l > 0.0 {
+        Ok((r.km_per_l, r.mean_speed_kmh))
+    } else {
+        Err(format!(
+            "the {which} car's race on {} gives {} km/L ({}); check the sheet's engine and resistance keys",
+            track.name,
+            r.km_per_l,
+            r.invalid.as_deref().unwrap_or("no fuel burnt")
+        ))
+    }
+}
+
 fn percentile(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return f64::NAN;
@@ -197,8 +221,7 @@ pub fn propagate(
     let t0 = std::time::Instant::now();
     let params = uncertain_parameters(sheet);
     let corr = correlations(sheet, &params);
-    let (k0, v0) =
-        km_per_l(sheet, track, strategy, opts).ok_or("the nominal car cannot be simulated")?;
+    let (k0, v0) = nominal("nominal", sheet, track, strategy, opts)?;
     let zs = draws(n, &params, &corr, seed);
     let results: Vec<Option<(f64, f64, bool)>> = zs
         .par_iter()
@@ -336,10 +359,8 @@ pub fn what_if(
 ) -> Result<WhatIf, String> {
     let params = uncertain_parameters(base);
     let corr = correlations(base, &params);
-    let (kb, vb) =
-        km_per_l(base, track, strategy, opts).ok_or("the current car cannot be simulated")?;
-    let (kc, vc) =
-        km_per_l(changed, track, strategy, opts).ok_or("the changed car cannot be simulated")?;
+    let (kb, vb) = nominal("current", base, track, strategy, opts)?;
+    let (kc, vc) = nominal("changed", changed, track, strategy, opts)?;
     let zs = draws(n, &params, &corr, seed);
     // The changed keys keep their new value in every draw.
     let fixed: Vec<&str> = changed

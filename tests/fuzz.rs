@@ -41,8 +41,80 @@ fn any_csv() -> impl Strategy<Value = String> {
         })
 }
 
+/// Cases per property: `FUZZ_CASES` (default `default`). A long campaign:
+/// `FUZZ_CASES=200000 cargo test --release --test fuzz` (README).
+fn cases(default: u32) -> u32 {
+    std::env::var("FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
+/// Numbers a hostile or careless user types: ordinary ones, extremes of
+/// every magnitude and sign, zeros, subnormals.
+fn hostile() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        4 => -10.0f64..100.0,
+        1 => (-308i32..308).prop_map(|e| 10f64.powi(e)),
+        1 => (-308i32..308).prop_map(|e| -(10f64.powi(e))),
+        1 => Just(0.0),
+        1 => Just(f64::MIN_POSITIVE / 4.0),
+        1 => Just(f64::MAX),
+    ]
+}
+
+fn csv_of(header: &str, rows: &[Vec<String>]) -> String {
+    std::iter::once(header.to_string())
+        .chain(rows.iter().map(|r| r.join(",")))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 1500, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(300), ..ProptestConfig::default() })]
+
+    /// Hostile numbers in well-formed files, through parsing, the range
+    /// checks and the reductions (the issue's panics were all here).
+    #[test]
+    fn reductions_on_hostile_numbers_never_panic(
+        cg in prop::collection::vec((hostile(), hostile(), hostile()), 2..8),
+        summary in prop::collection::vec((hostile(), hostile(), hostile()), 2..6),
+        drops in prop::collection::vec((hostile(), hostile(), hostile()), 3..12),
+        rig in (hostile(), hostile(), hostile()),
+    ) {
+        let cg_rows: Vec<Vec<String>> = cg.iter().enumerate().map(|(i, (a, b, c))| {
+            vec![i.to_string(), if i % 2 == 0 { "flat" } else { "raised" }.into(), a.to_string(), b.to_string(), c.to_string()]
+        }).collect();
+        if let Ok(t) = Table::parse("cg.csv", &csv_of("test,condition,front_left_kg,front_right_kg,rear_kg", &cg_rows), "") {
+            let text = format!(r#"{{"wheelbase_m": {}, "raise_m": {}, "loaded_radius_m": {}}}"#, 1.41, rig.0.abs().min(1e300), rig.1.abs().min(1e300));
+            if let (Ok(tests), Ok(r)) = (m::parse_cg(&t), rigfile::parse::<rigfile::CgRig>("cg.json", &text)) {
+                if r.validate("cg.json").is_ok() {
+                    let _ = vera_rig::rig::cg::reduce(&tests, &r);
+                }
+            }
+        }
+        let rows: Vec<Vec<String>> = summary.iter().map(|(a, b, c)| vec![a.to_string(), b.to_string(), c.to_string()]).collect();
+        if let Ok(t) = Table::parse("s.csv", &csv_of("v_start_kmh,v_stop_kmh,time_s", &rows), "") {
+            if let Ok(parsed) = m::parse_coastdown_summary(&t) {
+                let rows: Vec<_> = parsed.into_iter().map(|(a, b, t)| vera_rig::rig::coastdown::SummaryRow { v_start_kmh: a, v_stop_kmh: b, time_s: t }).collect();
+                let veh = vera_rig::rig::coastdown::Vehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2);
+                let _ = vera_rig::rig::coastdown::reduce_summary(&rows, &veh);
+            }
+        }
+        let rows: Vec<Vec<String>> = drops.iter().map(|(a, b, c)| vec![a.to_string(), b.to_string(), c.to_string()]).collect();
+        if let Ok(t) = Table::parse("d.csv", &csv_of("mass_kg,drop_m,time_s", &rows), "") {
+            let text = format!(r#"{{"radius_m": {}, "g_mps2": {}}}"#, rig.2.abs().min(1e300), 9.81);
+            if let (Ok(ds), Ok(r)) = (m::parse_inertia(&t, 9.81), rigfile::parse::<rigfile::InertiaRig>("i.json", &text)) {
+                if r.validate("i.json").is_ok() {
+                    let _ = vera_rig::rig::inertia::reduce(&ds, &r);
+                }
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(1500), ..ProptestConfig::default() })]
 
     #[test]
     fn readers_never_panic(text in any_csv()) {
@@ -67,7 +139,7 @@ proptest! {
 
 proptest! {
     // Each case solves the exact pendulum equation per test: 30 cases keep CI fast.
-    #![proptest_config(ProptestConfig { cases: 30, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(30).min(3000), ..ProptestConfig::default() })]
 
     /// Random but well-formed counts and drops: the reductions return finite numbers.
     #[test]

@@ -27,15 +27,18 @@ pub fn std_dev(x: &[f64]) -> f64 {
 
 /// Two-sided Student-t quantile t_{(1+level)/2, dof}; the normal quantile for
 /// infinite degrees of freedom.
+/// NaN for degrees of freedom that are not positive (data that overflowed):
+/// the caller's finiteness check then refuses the result instead of a panic.
 pub fn t_quantile(dof: f64, level: f64) -> f64 {
-    assert!(dof > 0.0, "Student t needs positive degrees of freedom");
+    // `!(dof > 0.0)` is also true for NaN.
+    if !(dof > 0.0) || !(0.0..1.0).contains(&level) {
+        return f64::NAN;
+    }
     let p = 0.5 + level / 2.0;
     if !dof.is_finite() || dof > 1e7 {
         return statrs::distribution::Normal::standard().inverse_cdf(p);
     }
-    StudentsT::new(0.0, 1.0, dof)
-        .expect("valid t distribution")
-        .inverse_cdf(p)
+    StudentsT::new(0.0, 1.0, dof).map_or(f64::NAN, |t| t.inverse_cdf(p))
 }
 
 /// Two-sided p-value of a t statistic with `dof` degrees of freedom.
@@ -192,6 +195,8 @@ pub enum FitError {
     },
     #[error("{what}: the data cannot separate the parameters (singular normal equations)")]
     Singular { what: String },
+    #[error("{what}: the data overflow the fit (a value that is not a finite number)")]
+    NonFinite { what: String },
 }
 
 /// (JᵀJ)⁻¹, or `None` when the columns of J are (numerically) dependent:
@@ -228,6 +233,9 @@ pub fn linear_least_squares(
     y: &DVector<f64>,
 ) -> Result<Fit, FitError> {
     let (n, p) = x.shape();
+    if x.iter().chain(y.iter()).any(|v| !v.is_finite()) {
+        return Err(FitError::NonFinite { what: what.into() });
+    }
     if n < p + 1 {
         return Err(FitError::TooFew {
             what: what.into(),

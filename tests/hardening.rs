@@ -1,0 +1,384 @@
+//! Issue 15's cases, each as a minimal input: the exit code, the culprit
+//! named in the message, and the sheet byte for byte unchanged (or, for the
+//! write-path cases, written exactly as promised). Exit 1: a refused input;
+//! exit 2: a refused flag (clap).
+
+use assert_cmd::Command;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+struct Sandbox {
+    dir: tempfile::TempDir,
+}
+
+impl Sandbox {
+    fn new() -> Sandbox {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::copy(
+            Path::new(ROOT).join("data/vera-data.json"),
+            dir.path().join("vera-data.json"),
+        )
+        .unwrap();
+        Sandbox { dir }
+    }
+    fn sheet(&self) -> PathBuf {
+        self.dir.path().join("vera-data.json")
+    }
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.path(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+    /// A copy of a bundled rig file with `key` set to `value`.
+    fn rig_with(&self, rig: &str, key: &str, value: f64) -> PathBuf {
+        let text = std::fs::read_to_string(Path::new(ROOT).join("rigs").join(rig)).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v[key] = serde_json::json!(value);
+        self.write(rig, &v.to_string())
+    }
+    fn cmd(&self, args: &[&str]) -> std::process::Output {
+        Command::cargo_bin("vera-rig")
+            .unwrap()
+            .current_dir(ROOT)
+            .args(args)
+            .arg("--data")
+            .arg(self.sheet())
+            .arg("--reports")
+            .arg(self.path("reports"))
+            .timeout(Duration::from_secs(60))
+            .output()
+            .unwrap()
+    }
+    /// Run `args`: it must exit with `code` naming every `needle`, and leave the sheet as it was.
+    fn refused(&self, args: &[&str], code: i32, needles: &[&str]) {
+        let before = std::fs::read(self.sheet()).unwrap();
+        let out = self.cmd(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: expected `{n}` in: {err}");
+        }
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(
+            std::fs::read(self.sheet()).unwrap(),
+            before,
+            "{args:?}: the sheet changed"
+        );
+    }
+    /// Set one sheet value (a hostile sheet), bypassing the tool.
+    fn set_sheet_value(&self, key: &str, value: f64) {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(self.sheet()).unwrap()).unwrap();
+        v["parameters"][key]["value"] = serde_json::json!(value);
+        std::fs::write(self.sheet(), serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    }
+}
+
+const CG_HEADER: &str = "test,condition,front_left_kg,front_right_kg,rear_kg\n";
+
+fn cg_rows(load: &str) -> String {
+    format!("{CG_HEADER}1,flat,24.3,24.8,25.4\n2,flat,{load},24.8,25.4\n3,raised,25.3,25.8,23.4\n4,raised,25.3,25.8,23.4\n")
+}
+
+#[test]
+fn absurd_numbers_are_refused_with_their_range_before_any_computation() {
+    let sb = Sandbox::new();
+    // `cg` with a load of 1e100 (was: a panic in the Student t).
+    let f = sb.write("huge.csv", &cg_rows("1e100"));
+    sb.refused(
+        &["cg", f.to_str().unwrap()],
+        1,
+        &["huge.csv", "line 3", "column 3", "between 0.001 and 1000"],
+    );
+    // The rig's raise of 1e-308 m (was: the same panic).
+    let good = sb.write("good.csv", &cg_rows("24.3"));
+    let rig = sb.rig_with("cg.json", "raise_m", 1e-308);
+    sb.refused(
+        &["cg", good.to_str().unwrap(), "--rig", rig.to_str().unwrap()],
+        1,
+        &["cg.json", "raise_m"],
+    );
+    // A coast-down summary starting at 1e200 km/h (was: nalgebra "Singular value was NaN").
+    let f = sb.write(
+        "summary.csv",
+        "v_start_kmh,v_stop_kmh,time_s\n1e200,20,30\n30,20,40\n40,30,35\n",
+    );
+    sb.refused(
+        &["coastdown", f.to_str().unwrap()],
+        1,
+        &["summary.csv", "line 2", "v_start_kmh"],
+    );
+    // A pendulum rig of 1e308 kg, or in a gravity of 1e308 (was: a hang).
+    let counts = Path::new(ROOT).join("data/asphalt.csv");
+    for key in ["mass_kg", "g_mps2"] {
+        let rig = sb.rig_with("pendulum.json", key, 1e308);
+        sb.refused(
+            &[
+                "pendulum",
+                counts.to_str().unwrap(),
+                "--rig",
+                rig.to_str().unwrap(),
+            ],
+            1,
+            &["pendulum.json", key],
+        );
+    }
+    // A gravity of 1e-12 in the inertia rig is the rig's fault, not the drops' file.
+    let rig = sb.rig_with("inertia.json", "g_mps2", 1e-12);
+    sb.refused(
+        &["inertia", "--rig", rig.to_str().unwrap()],
+        1,
+        &["inertia.json", "g_mps2"],
+    );
+    // A tiny drum radius: named as the rig's key, not as "singular normal equations".
+    let rig = sb.rig_with("inertia.json", "radius_m", 1e-9);
+    sb.refused(
+        &["inertia", "--rig", rig.to_str().unwrap()],
+        1,
+        &["inertia.json", "radius_m"],
+    );
+    // A track whose distances are 0, 1e300, 2e300 (was: a hang).
+    let t = sb.write(
+        "far.csv",
+        "distance_m,altitude_m,radius_m,bank_deg\n0,0,0,0\n1e300,0,0,0\n2e300,0,0,0\n",
+    );
+    sb.refused(
+        &["simulate", "--track", t.to_str().unwrap()],
+        1,
+        &["far.csv", "line 3", "distance_m"],
+    );
+}
+
+#[test]
+fn a_hostile_sheet_value_is_named_by_its_key() {
+    let sb = Sandbox::new();
+    // rolling_resistance 1.8e19 (was: a panic in the DP).
+    sb.set_sheet_value("rolling_resistance", 1.8e19);
+    for args in [
+        &["optimize", "--method", "dp", "--laps", "1"][..],
+        &["simulate"][..],
+        &["uncertainty", "--draws", "10"][..],
+    ] {
+        sb.refused(
+            args,
+            1,
+            &["vera-data.json", "rolling_resistance", "between"],
+        );
+    }
+}
+
+#[test]
+fn work_multiplying_flags_are_capped() {
+    let sb = Sandbox::new();
+    let start = Instant::now();
+    sb.refused(
+        &["optimize", "--step-kmh", "0.001"],
+        2,
+        &["--step-kmh", "0.05"],
+    );
+    sb.refused(
+        &["uncertainty", "--draws", "10000000"],
+        2,
+        &["--draws", "100000"],
+    );
+    sb.refused(&["simulate", "--dt", "1e-6"], 2, &["--dt", "0.001"]);
+    sb.refused(&["simulate", "--laps", "100000"], 2, &["--laps", "1000"]);
+    // `optimize --laps 0` exited 0 with 0 km/L while `simulate --laps 0` refused.
+    sb.refused(&["optimize", "--laps", "0"], 2, &["--laps"]);
+    sb.refused(&["simulate", "--laps", "0"], 2, &["--laps"]);
+    assert!(
+        start.elapsed() < Duration::from_secs(30),
+        "refusals must come before the work"
+    );
+}
+
+#[test]
+fn devices_fifos_and_huge_files_are_refused_without_reading_them() {
+    let sb = Sandbox::new();
+    for dev in ["/dev/zero", "/dev/urandom"] {
+        if Path::new(dev).exists() {
+            sb.refused(&["cg", dev], 1, &[dev, "not a regular file"]);
+            sb.refused(
+                &["simulate", "--track", dev],
+                1,
+                &[dev, "not a regular file"],
+            );
+        }
+    }
+    let fifo = sb.path("pipe.csv");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        sb.refused(
+            &["cg", fifo.to_str().unwrap()],
+            1,
+            &["pipe.csv", "not a regular file"],
+        );
+    }
+    // 65 MiB (sparse): over the 64 MiB cap, refused from its size alone.
+    let big = sb.path("big.csv");
+    std::fs::File::create(&big)
+        .unwrap()
+        .set_len(65 * 1024 * 1024)
+        .unwrap();
+    sb.refused(
+        &["cg", big.to_str().unwrap()],
+        1,
+        &["big.csv", "at most 67108864 bytes"],
+    );
+}
+
+#[test]
+fn no_output_may_be_the_sheet() {
+    let sb = Sandbox::new();
+    let sheet = sb.sheet();
+    // `simulate --log SHEET --data SHEET` overwrote the sheet with the log.
+    sb.refused(
+        &["simulate", "--log", sheet.to_str().unwrap()],
+        1,
+        &["--log", "parameter sheet"],
+    );
+    let lock = sb.path("vera-data.json.lock");
+    sb.refused(
+        &["simulate", "--log", lock.to_str().unwrap()],
+        1,
+        &["--log", "parameter sheet"],
+    );
+    // Spelt another way.
+    let other = sb.path("./reports/../vera-data.json");
+    std::fs::create_dir_all(sb.path("reports")).unwrap();
+    sb.refused(
+        &["simulate", "--log", other.to_str().unwrap()],
+        1,
+        &["--log", "parameter sheet"],
+    );
+    // `--reports` naming a file: refused at once, not after the work.
+    let file = sb.write("notes.txt", "x");
+    let out = Command::cargo_bin("vera-rig")
+        .unwrap()
+        .current_dir(ROOT)
+        .args(["cg", "--data"])
+        .arg(sb.sheet())
+        .arg("--reports")
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a directory"));
+}
+
+#[test]
+fn pendulum_key_is_only_of_the_rolling_resistance_family() {
+    let sb = Sandbox::new();
+    let counts = Path::new(ROOT).join("data/asphalt.csv");
+    let c = counts.to_str().unwrap();
+    sb.refused(
+        &["pendulum", c, "--key", "mass_total"],
+        1,
+        &["--key", "mass_total", "rolling-resistance"],
+    );
+    sb.refused(
+        &["pendulum", c, "--key", ""],
+        1,
+        &["--key", "rolling-resistance"],
+    );
+    // A key of the family is written.
+    let out = sb.cmd(&["pendulum", c, "--key", "rolling_resistance_test"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(sb.sheet()).unwrap();
+    assert!(text.contains("\"rolling_resistance_test\""));
+}
+
+#[test]
+fn a_bad_reduction_is_blamed_on_its_input() {
+    let sb = Sandbox::new();
+    // A coast-down falling linearly by 0.15 km/h per second over 8 s: its fit
+    // gives a negative rolling coefficient, refused and blamed on the CSV.
+    let rows: String = (0..8)
+        .map(|i| format!("1,1,{i},{:.1}\n", 36.0 - 0.15 * i as f64))
+        .chain((0..8).map(|i| format!("2,-1,{i},{:.1}\n", 36.0 - 0.15 * i as f64)))
+        .collect();
+    let f = sb.write(
+        "linear.csv",
+        &format!("run,direction,t_s,speed_kmh\n{rows}"),
+    );
+    sb.refused(
+        &["coastdown", f.to_str().unwrap()],
+        1,
+        &[
+            "linear.csv",
+            "coastdown_rolling_resistance",
+            "check this input",
+        ],
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn the_sheet_path_is_safe_links_permissions_and_stale_temporaries() {
+    use std::os::unix::fs::PermissionsExt;
+    let cg = Path::new(ROOT).join("data/cg.csv");
+    let cg = cg.to_str().unwrap();
+
+    // A symlinked --data: the target is updated and the link kept.
+    let sb = Sandbox::new();
+    let link = sb.path("link.json");
+    std::os::unix::fs::symlink(sb.sheet(), &link).unwrap();
+    let before = std::fs::read(sb.sheet()).unwrap();
+    let out = Command::cargo_bin("vera-rig")
+        .unwrap()
+        .current_dir(ROOT)
+        .args(["cg", cg, "--data"])
+        .arg(&link)
+        .arg("--reports")
+        .arg(sb.path("reports"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(std::fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_ne!(
+        std::fs::read(sb.sheet()).unwrap(),
+        before,
+        "the target was not updated"
+    );
+    assert!(
+        !sb.path("link.json.lock").exists(),
+        "the lock must be the target's"
+    );
+
+    // A read-only sheet is refused, and stays read-only.
+    let sb = Sandbox::new();
+    std::fs::set_permissions(sb.sheet(), std::fs::Permissions::from_mode(0o444)).unwrap();
+    sb.refused(&["cg", cg], 1, &["vera-data.json", "read-only"]);
+    let mode = std::fs::metadata(sb.sheet()).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o444);
+
+    // A rewritten sheet keeps its permissions; a killed writer's temporary is removed.
+    let sb = Sandbox::new();
+    std::fs::set_permissions(sb.sheet(), std::fs::Permissions::from_mode(0o600)).unwrap();
+    let stale = sb.write(".vera-data.json.tmp.999999", "half a sheet");
+    let out = sb.cmd(&["cg", cg]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mode = std::fs::metadata(sb.sheet()).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode, 0o600);
+    assert!(!stale.exists(), "the stale temporary is still there");
+}
