@@ -7,7 +7,8 @@
 //! candidate; for a hidden effect: named %, the interval holding the truth
 //! (of the named), another effect named beside it.
 //!
-//! Run: `cargo run --release --example rig_power [-- --seeds 100 --base 0 --rig coastdown]`.
+//! Run: `cargo run --release --example rig_power [-- --seeds 100 --base 0 --rig coastdown
+//! --noise AR --case speed-linear]` (filters: a rig, substrings of the noise and case labels).
 //! The tests (`tests/hidden_effects.rs`) use the same generators and seed
 //! bases from 0; `--base` rotates them.
 
@@ -58,6 +59,10 @@ fn main() {
     let base: u64 = arg("--base").and_then(|s| s.parse().ok()).unwrap_or(0);
     let only = arg("--rig");
     let want = |r: &str| only.as_deref().is_none_or(|o| o == r);
+    let case_filter = arg("--case");
+    let want_case = |c: &str| case_filter.as_deref().is_none_or(|f| c.contains(f));
+    let noise_filter = arg("--noise");
+    let want_noise = |n: &str| noise_filter.as_deref().is_none_or(|f| n.contains(f));
     let sensors = |coast: bool| {
         [
             (
@@ -114,6 +119,9 @@ fn main() {
     if want("coastdown") {
         let ways = [1.0, -1.0, 1.0, -1.0];
         for (label, sensor) in sensors(true) {
+            if !want_noise(label) {
+                continue;
+            }
             let clean = study(
                 seeds,
                 base + 200_000,
@@ -122,7 +130,7 @@ fn main() {
             );
             row("coast-down", label, "clean", &clean, &clean, None);
             let c = CoastTruth::CLEAN;
-            let hidden: [(&str, CoastTruth, Effect, f64); 4] = [
+            let hidden: [(&str, CoastTruth, Effect, f64); 5] = [
                 (
                     "wind 1 m/s",
                     CoastTruth { wind_mps: 1.0, ..c },
@@ -151,8 +159,18 @@ fn main() {
                     Effect::SpeedLinear,
                     1e-4,
                 ),
+                // Above the AR(1) detectable size: is the stated size honest?
+                (
+                    "speed-linear 3e-4 s/m",
+                    CoastTruth { f1: 3e-4, ..c },
+                    Effect::SpeedLinear,
+                    3e-4,
+                ),
             ];
             for (k, (case, truth, effect, value)) in hidden.iter().enumerate() {
+                if !want_case(case) {
+                    continue;
+                }
                 let r = study(
                     seeds,
                     base + 300_000 + 100_000 * k as u64,
