@@ -16,7 +16,7 @@ fn benches(c: &mut Criterion) {
     let mut g = c.benchmark_group("dp");
     g.sample_size(10);
     g.bench_function("optimize 7 laps Lausitz", |b| {
-        b.iter(|| vera_rig::optimize::dp::optimize(&car, &track, &Default::default()))
+        b.iter(|| vera_rig::optimize::dp::optimize(&car, &track, &Default::default()).unwrap())
     });
     g.finish();
 }

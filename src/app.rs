@@ -1359,17 +1359,22 @@ pub fn run_optimize(
     let tick = || bar.inc(1);
     let g = opt::grid(&car, &track, &grid, laps, margin, &tick);
     bar.finish_and_clear();
-    let dpr = dp.then(|| {
-        opt::dp::optimize(
-            &car,
-            &track,
-            &opt::dp::DpOptions {
-                laps,
-                margin_kmh: margin,
-                ..Default::default()
-            },
+    let dpr = if dp {
+        Some(
+            opt::dp::optimize(
+                &car,
+                &track,
+                &opt::dp::DpOptions {
+                    laps,
+                    margin_kmh: margin,
+                    ..Default::default()
+                },
+            )
+            .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?,
         )
-    });
+    } else {
+        None
+    };
     let hist = crate::sim::race::RaceOptions {
         laps,
         history: true,

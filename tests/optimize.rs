@@ -48,7 +48,7 @@ fn dp_schedule_is_admissible_in_the_full_simulator_and_at_least_the_grid() {
     let sheet = vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap();
     let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
     let track = vera_rig::io::read_track(&root("data/tracks/lausitz.csv")).unwrap();
-    let d = vera_rig::optimize::dp::optimize(&car, &track, &Default::default());
+    let d = vera_rig::optimize::dp::optimize(&car, &track, &Default::default()).unwrap();
     // The reported figure is the full simulator's run of the schedule.
     let again = car.race_schedule(&track, &d.schedule, &RaceOptions::default());
     assert!(
@@ -90,7 +90,7 @@ fn dp_on_a_flat_straight_track_is_a_band_oscillation() {
         ],
     )
     .unwrap();
-    let d = vera_rig::optimize::dp::optimize(&car, &flat, &Default::default());
+    let d = vera_rig::optimize::dp::optimize(&car, &flat, &Default::default()).unwrap();
     let race = car.race_schedule(
         &flat,
         &d.schedule,

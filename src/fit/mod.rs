@@ -43,8 +43,7 @@ pub fn t_quantile(dof: f64, level: f64) -> f64 {
 
 /// Two-sided p-value of a t statistic with `dof` degrees of freedom.
 pub fn t_p_value(t: f64, dof: f64) -> f64 {
-    let d = StudentsT::new(0.0, 1.0, dof).expect("valid t distribution");
-    2.0 * (1.0 - d.cdf(t.abs()))
+    StudentsT::new(0.0, 1.0, dof).map_or(f64::NAN, |d| 2.0 * (1.0 - d.cdf(t.abs())))
 }
 
 /// A value with its standard uncertainty and degrees of freedom, and the

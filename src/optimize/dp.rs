@@ -242,7 +242,9 @@ fn solve(
 
 /// Optimize. Returns the schedule whose full-simulator run meets the mean
 /// speed limit with the margin at the least fuel the bisection finds.
-pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> DpResult {
+/// Fails when no price of time makes the car meet the mean-speed limit (a
+/// sheet whose car cannot reach 30 km/h).
+pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, String> {
     let t0 = std::time::Instant::now();
     let tables = build(car, track, o);
     let total = o.laps as f64 * track.lap_m;
@@ -301,9 +303,13 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> DpResult {
             best = Some((l, sch, fuel, r));
         }
     }
-    let (lambda, schedule, fuel, race) =
-        best.expect("a high enough price of time always meets the limit");
-    DpResult {
+    let (lambda, schedule, fuel, race) = best.ok_or_else(|| {
+        format!(
+            "no engine schedule on {} meets the {target:.1} km/h mean speed: the sheet's car is too slow for the rules (check its engine and resistance keys)",
+            track.name
+        )
+    })?;
+    Ok(DpResult {
         full: Evaluated {
             strategy: crate::sim::race::Strategy::Band {
                 on_kmh: 0.0,
@@ -320,7 +326,7 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> DpResult {
         evaluated,
         seconds: t0.elapsed().as_secs_f64(),
         race: Some(race),
-    }
+    })
 }
 
 /// The burn map: per lap, where to start and stop the engine, with the speeds

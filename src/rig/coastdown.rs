@@ -82,6 +82,14 @@ pub struct SummaryReduction {
 }
 
 pub fn reduce_summary(rows: &[SummaryRow], veh: &Vehicle) -> Result<SummaryReduction, FitError> {
+    if rows.len() < 2 {
+        return Err(FitError::TooFew {
+            what: "coast-down summary".into(),
+            n: rows.len(),
+            p: 2,
+            need: 2,
+        });
+    }
     let a: Vec<f64> = rows
         .iter()
         .map(|r| (r.v_start_kmh - r.v_stop_kmh) / r.time_s)
@@ -92,10 +100,10 @@ pub fn reduce_summary(rows: &[SummaryRow], veh: &Vehicle) -> Result<SummaryReduc
         .collect();
     let hi = (0..rows.len())
         .max_by(|&i, &j| v[i].total_cmp(&v[j]))
-        .unwrap();
+        .unwrap_or(0);
     let lo = (0..rows.len())
         .min_by(|&i, &j| v[i].total_cmp(&v[j]))
-        .unwrap();
+        .unwrap_or(0);
     let (bcd, bfr) = bosch(veh.mass_kg, veh.frontal_area_m2, a[hi], v[hi], a[lo], v[lo]);
     // a [(km/h)/s] = α + β·V² with α = 3.6·f_r·g·m/m_eff, β = ρ·C_D·A/(2·3.6·m_eff).
     let to_fr = veh.mass_effective_kg / (3.6 * veh.g_mps2 * veh.mass_kg);
