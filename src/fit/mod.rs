@@ -30,8 +30,7 @@ pub fn std_dev(x: &[f64]) -> f64 {
 /// NaN for degrees of freedom that are not positive (data that overflowed):
 /// the caller's finiteness check then refuses the result instead of a panic.
 pub fn t_quantile(dof: f64, level: f64) -> f64 {
-    // `!(dof > 0.0)` is also true for NaN.
-    if !(dof > 0.0) || !(0.0..1.0).contains(&level) {
+    if dof.is_nan() || dof <= 0.0 || !(0.0..1.0).contains(&level) {
         return f64::NAN;
     }
     let p = 0.5 + level / 2.0;
