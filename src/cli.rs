@@ -46,11 +46,11 @@ pub struct RaceArgs {
     /// --finish-m of the finish) or corner (start only on straights).
     #[arg(long, value_enum, default_value_t = StrategyKind::Band)]
     pub strategy: StrategyKind,
-    #[arg(long, default_value_t = 26.0)]
+    #[arg(long, default_value_t = 26.0, value_parser = parse_band_kmh)]
     pub on_kmh: f64,
-    #[arg(long, default_value_t = 36.0)]
+    #[arg(long, default_value_t = 36.0, value_parser = parse_band_kmh)]
     pub off_kmh: f64,
-    #[arg(long, default_value_t = 500.0)]
+    #[arg(long, default_value_t = 500.0, value_parser = parse_finish_m)]
     pub finish_m: f64,
     /// Integration step, s (halving it from 0.5 s changes km/L by about 0.02 %).
     #[arg(long, default_value_t = 0.5, value_parser = parse_dt)]
@@ -152,9 +152,9 @@ pub enum Command {
         #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u32).range(1..=LAPS_MAX))]
         laps: u32,
         /// Safety margin on the 30 km/h mean speed, km/h.
-        #[arg(long, default_value_t = 0.3)]
+        #[arg(long, default_value_t = 0.3, value_parser = parse_margin_kmh)]
         margin_kmh: f64,
-        /// Grid step, km/h (at least 0.05).
+        /// Grid step, km/h (0.05 to 5).
         #[arg(long, default_value_t = 0.5, value_parser = parse_step_kmh)]
         step_kmh: f64,
     },
@@ -220,7 +220,7 @@ fn bounded(s: &str, lo: f64, hi: f64, why: &str) -> Result<f64, String> {
     if v.is_finite() && lo <= v && v <= hi {
         Ok(v)
     } else {
-        Err(format!("{v}: expected between {lo} and {hi} ({why})"))
+        Err(format!("`{s}`: expected between {lo} and {hi} ({why})"))
     }
 }
 
@@ -250,7 +250,19 @@ fn parse_draws(s: &str) -> Result<usize, String> {
         "draws; 100000 already take minutes",
     )?;
     if v.fract() != 0.0 {
-        return Err(format!("{v}: expected a whole number of draws"));
+        return Err(format!("`{s}`: expected a whole number of draws"));
     }
     Ok(v as usize)
+}
+
+fn parse_band_kmh(s: &str) -> Result<f64, String> {
+    bounded(s, 0.0, crate::io::ranges::SPEED_KMH.hi, "km/h")
+}
+
+fn parse_finish_m(s: &str) -> Result<f64, String> {
+    bounded(s, 0.0, caps::TRACK_LENGTH_M, "m, within a lap")
+}
+
+fn parse_margin_kmh(s: &str) -> Result<f64, String> {
+    bounded(s, 0.0, 30.0, "km/h above the 30 km/h rule")
 }

@@ -382,3 +382,20 @@ fn the_sheet_path_is_safe_links_permissions_and_stale_temporaries() {
     assert_eq!(mode, 0o600);
     assert!(!stale.exists(), "the stale temporary is still there");
 }
+
+#[test]
+fn strategy_and_design_flags_are_in_range() {
+    let sb = Sandbox::new();
+    sb.refused(
+        &["simulate", "--on-kmh", "1e300"],
+        2,
+        &["--on-kmh", "between 0 and 300"],
+    );
+    sb.refused(&["simulate", "--finish-m=-5"], 2, &["--finish-m"]);
+    sb.refused(&["optimize", "--margin-kmh", "1e300"], 2, &["--margin-kmh"]);
+    sb.refused(
+        &["whatif", "--set", "mass_total=1e300", "--draws", "5"],
+        1,
+        &["--set mass_total=1e300", "between 0 and 2000"],
+    );
+}
