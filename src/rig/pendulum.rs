@@ -355,8 +355,11 @@ pub struct PendulumReduction {
 
 pub fn reduce(tests: &[PendulumCount], rig: &PendulumRig) -> PendulumReduction {
     let k = attenuation_factor_deg(rig.wheel_radius_m, rig.cg_below_axle_m);
+    // Each test's exact solve is independent (the wet file's eleven take 2 s
+    // one after another): in parallel, in order, so the results are identical.
+    use rayon::prelude::*;
     let results: Vec<TestResult> = tests
-        .iter()
+        .par_iter()
         .map(|t| {
             let f_lin = linear_rolling_resistance(t.start_deg, t.end_deg, t.periods, k);
             let exact = exact_test(t, rig, f_lin);
