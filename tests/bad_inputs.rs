@@ -4,9 +4,10 @@
 //! sheet byte for byte as it was; BOM, CRLF and trailing spaces must work.
 
 use assert_cmd::Command;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+mod support;
+use support::{Sandbox, ROOT};
 
 struct Kind {
     name: &'static str,
@@ -129,23 +130,7 @@ fn kinds() -> Vec<Kind> {
     ]
 }
 
-struct Sandbox {
-    dir: tempfile::TempDir,
-}
-
 impl Sandbox {
-    fn new() -> Sandbox {
-        let dir = tempfile::tempdir().unwrap();
-        std::fs::copy(
-            Path::new(ROOT).join("data/vera-data.json"),
-            dir.path().join("vera-data.json"),
-        )
-        .unwrap();
-        Sandbox { dir }
-    }
-    fn sheet(&self) -> PathBuf {
-        self.dir.path().join("vera-data.json")
-    }
     fn run(&self, k: &Kind, file_name: &str, text: &str) -> std::process::Output {
         let f = self.dir.path().join(file_name);
         std::fs::write(&f, text).unwrap();

@@ -2,54 +2,14 @@
 //! that touch only their own keys, and every failure message — with the sheet
 //! left byte-for-byte unchanged.
 
-use assert_cmd::Command;
 use clap::CommandFactory;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-struct Sandbox {
-    dir: tempfile::TempDir,
-}
+mod support;
+use support::{Sandbox, ROOT};
 
 impl Sandbox {
-    fn new() -> Sandbox {
-        let dir = tempfile::tempdir().unwrap();
-        std::fs::copy(
-            Path::new(ROOT).join("data/vera-data.json"),
-            dir.path().join("vera-data.json"),
-        )
-        .unwrap();
-        Sandbox { dir }
-    }
-    fn sheet(&self) -> PathBuf {
-        self.dir.path().join("vera-data.json")
-    }
-    fn reports(&self) -> PathBuf {
-        self.dir.path().join("reports")
-    }
-    fn sheet_bytes(&self) -> Vec<u8> {
-        std::fs::read(self.sheet()).unwrap()
-    }
-    fn sheet_json(&self) -> Value {
-        serde_json::from_slice(&self.sheet_bytes()).unwrap()
-    }
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.dir.path().join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-    fn cmd(&self, args: &[&str]) -> Command {
-        let mut c = Command::cargo_bin("vera-rig").unwrap();
-        c.current_dir(ROOT)
-            .args(args)
-            .arg("--data")
-            .arg(self.sheet())
-            .arg("--reports")
-            .arg(self.reports());
-        c
-    }
     fn json(&self, args: &[&str]) -> Value {
         let out = self
             .cmd(args)

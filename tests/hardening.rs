@@ -7,33 +7,10 @@ use assert_cmd::Command;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-
-struct Sandbox {
-    dir: tempfile::TempDir,
-}
+mod support;
+use support::{Sandbox, ROOT};
 
 impl Sandbox {
-    fn new() -> Sandbox {
-        let dir = tempfile::tempdir().unwrap();
-        std::fs::copy(
-            Path::new(ROOT).join("data/vera-data.json"),
-            dir.path().join("vera-data.json"),
-        )
-        .unwrap();
-        Sandbox { dir }
-    }
-    fn sheet(&self) -> PathBuf {
-        self.dir.path().join("vera-data.json")
-    }
-    fn path(&self, name: &str) -> PathBuf {
-        self.dir.path().join(name)
-    }
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.path(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
     /// A copy of a bundled rig file with `key` set to `value`.
     fn rig_with(&self, rig: &str, key: &str, value: f64) -> PathBuf {
         let text = std::fs::read_to_string(Path::new(ROOT).join("rigs").join(rig)).unwrap();
@@ -41,15 +18,9 @@ impl Sandbox {
         v[key] = serde_json::json!(value);
         self.write(rig, &v.to_string())
     }
-    fn cmd(&self, args: &[&str]) -> std::process::Output {
-        Command::cargo_bin("vera-rig")
-            .unwrap()
-            .current_dir(ROOT)
-            .args(args)
-            .arg("--data")
-            .arg(self.sheet())
-            .arg("--reports")
-            .arg(self.path("reports"))
+    /// Run `args` in the sandbox, killed after a minute (a hang fails).
+    fn output(&self, args: &[&str]) -> std::process::Output {
+        self.cmd(args)
             .timeout(Duration::from_secs(60))
             .output()
             .unwrap()
@@ -57,7 +28,7 @@ impl Sandbox {
     /// Run `args`: it must exit with `code` naming every `needle`, and leave the sheet as it was.
     fn refused(&self, args: &[&str], code: i32, needles: &[&str]) {
         let before = std::fs::read(self.sheet()).unwrap();
-        let out = self.cmd(args);
+        let out = self.output(args);
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(code), "{args:?}: {err}");
         for n in needles {
@@ -287,7 +258,7 @@ fn pendulum_key_is_only_of_the_rolling_resistance_family() {
         &["--key", "rolling-resistance"],
     );
     // A key of the family is written.
-    let out = sb.cmd(&["pendulum", c, "--key", "rolling_resistance_test"]);
+    let out = sb.output(&["pendulum", c, "--key", "rolling_resistance_test"]);
     assert!(
         out.status.success(),
         "{}",
@@ -372,7 +343,7 @@ fn the_sheet_path_is_safe_links_permissions_and_stale_temporaries() {
     let sb = Sandbox::new();
     std::fs::set_permissions(sb.sheet(), std::fs::Permissions::from_mode(0o600)).unwrap();
     let stale = sb.write(".vera-data.json.tmp.999999", "half a sheet");
-    let out = sb.cmd(&["cg", cg]);
+    let out = sb.output(&["cg", cg]);
     assert!(
         out.status.success(),
         "{}",

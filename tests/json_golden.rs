@@ -4,11 +4,11 @@
 //! (issue 13). A deliberate change of a result regenerates them:
 //! `UPDATE_GOLDEN=1 cargo test --test json_golden`, and the diff is reviewed.
 
-use assert_cmd::Command;
 use serde_json::Value;
 use std::path::Path;
 
-const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+mod support;
+use support::{bundled_json, ROOT};
 
 const CASES: [(&str, &[&str]); 16] = [
     ("cg", &["cg"]),
@@ -86,19 +86,7 @@ fn json_outputs_are_unchanged() {
     let update = std::env::var("UPDATE_GOLDEN").is_ok();
     let mut moved = Vec::new();
     for (name, args) in CASES {
-        let out = Command::cargo_bin("vera-rig")
-            .unwrap()
-            .current_dir(ROOT)
-            .args(args)
-            .args(["--json", "--dry-run"])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{name}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let mut v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let mut v = bundled_json(args);
         mask(&mut v);
         let text = serde_json::to_string_pretty(&v).unwrap() + "\n";
         let path = Path::new(ROOT)

@@ -3,25 +3,10 @@
 //! (within half a unit of its last digit). A change that moves a published
 //! number fails here until the README says the new one.
 
-use assert_cmd::Command;
 use serde_json::Value;
 
-/// `vera-rig ARGS --json --dry-run` on the bundled sheet (nothing written).
-fn run(args: &[&str]) -> Value {
-    let out = Command::cargo_bin("vera-rig")
-        .unwrap()
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .args(["--json", "--dry-run"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
+mod support;
+use support::bundled_json as run;
 
 /// `got` printed the way `stated` is (same number of decimals, or of
 /// significant digits in e-notation) must read `stated`.

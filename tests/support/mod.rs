@@ -1,0 +1,75 @@
+//! Shared by the integration tests: a sandbox holding a copy of the bundled
+//! sheet, and the bundled commands' `--json` on the bundled data. Each test
+//! binary uses part of it.
+#![allow(dead_code)]
+
+use assert_cmd::Command;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+pub const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// A temporary directory with a copy of `data/vera-data.json`.
+pub struct Sandbox {
+    pub dir: tempfile::TempDir,
+}
+
+impl Sandbox {
+    pub fn new() -> Sandbox {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::copy(
+            Path::new(ROOT).join("data/vera-data.json"),
+            dir.path().join("vera-data.json"),
+        )
+        .unwrap();
+        Sandbox { dir }
+    }
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+    pub fn sheet(&self) -> PathBuf {
+        self.path("vera-data.json")
+    }
+    pub fn reports(&self) -> PathBuf {
+        self.path("reports")
+    }
+    pub fn sheet_bytes(&self) -> Vec<u8> {
+        std::fs::read(self.sheet()).unwrap()
+    }
+    pub fn sheet_json(&self) -> Value {
+        serde_json::from_slice(&self.sheet_bytes()).unwrap()
+    }
+    pub fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.path(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+    /// `vera-rig ARGS --data <sandbox sheet> --reports <sandbox>/reports`, run from the project root.
+    pub fn cmd(&self, args: &[&str]) -> Command {
+        let mut c = Command::cargo_bin("vera-rig").unwrap();
+        c.current_dir(ROOT)
+            .args(args)
+            .arg("--data")
+            .arg(self.sheet())
+            .arg("--reports")
+            .arg(self.reports());
+        c
+    }
+}
+
+/// `vera-rig ARGS --json --dry-run` on the bundled sheet (nothing written).
+pub fn bundled_json(args: &[&str]) -> Value {
+    let out = Command::cargo_bin("vera-rig")
+        .unwrap()
+        .current_dir(ROOT)
+        .args(args)
+        .args(["--json", "--dry-run"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
