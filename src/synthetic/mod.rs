@@ -3,8 +3,9 @@
 //! the hidden-effect tests and `examples/synthetic_run.rs`; every file made
 //! from it says so.
 //!
-//! The logger: samples every `period_s` (1 s for a 1 Hz GPS), speed with
-//! Gaussian noise σ = `speed_noise_kmh` shown to 0.1 km/h, distance with a
+//! The logger: samples every `period_s` (1 s for a 1 Hz GPS), speed read by
+//! a [`SpeedSensor`] (Gaussian, white or AR(1), shown to the display's step:
+//! the same sensor model as the rig generators'), distance with a
 //! wheel-circumference drift (`distance_drift`, a fraction) and a Gaussian
 //! jitter σ = `distance_jitter_m` held monotone, the engine state of the
 //! moment, the lap, and the cumulative fuel.
@@ -21,6 +22,91 @@ use crate::sim::track::Track;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
+
+/// A speed sensor: Gaussian noise of marginal σ `sigma_kmh`, lag-1
+/// correlated by `rho` between samples (AR(1), a filtering sensor; 0: white),
+/// shown to `resolution_kmh` (the display's or the pulse counter's step).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedSensor {
+    pub sigma_kmh: f64,
+    pub rho: f64,
+    pub resolution_kmh: f64,
+}
+
+impl SpeedSensor {
+    /// A bicycle computer: 0.05 km/h white noise, 0.1 km/h display.
+    pub const BICYCLE: SpeedSensor = SpeedSensor {
+        sigma_kmh: 0.05,
+        rho: 0.0,
+        resolution_kmh: 0.1,
+    };
+
+    /// White noise of σ `sigma_kmh` on a 0.1 km/h display.
+    pub fn white(sigma_kmh: f64) -> SpeedSensor {
+        SpeedSensor {
+            sigma_kmh,
+            rho: 0.0,
+            resolution_kmh: 0.1,
+        }
+    }
+
+    /// A filtering sensor: AR(1) noise of lag-1 correlation `rho`, marginal
+    /// σ `sigma_kmh`, on a 0.1 km/h display.
+    pub fn ar1(rho: f64, sigma_kmh: f64) -> SpeedSensor {
+        SpeedSensor {
+            sigma_kmh,
+            rho,
+            resolution_kmh: 0.1,
+        }
+    }
+
+    /// Quantisation only: a display (or pulse counter) of `step_kmh` and no
+    /// other noise. The error is a deterministic sawtooth of σ step/√12,
+    /// correlated wherever the speed changes by less than a step per sample.
+    pub fn quantised(step_kmh: f64) -> SpeedSensor {
+        SpeedSensor {
+            sigma_kmh: 0.0,
+            rho: 0.0,
+            resolution_kmh: step_kmh,
+        }
+    }
+
+    pub(crate) fn start(&self) -> SensorState {
+        SensorState {
+            sensor: *self,
+            error: None,
+        }
+    }
+}
+
+/// A sensor in use: it remembers the last error (the AR(1) state).
+pub(crate) struct SensorState {
+    sensor: SpeedSensor,
+    error: Option<f64>,
+}
+
+impl SensorState {
+    /// The reading of a true speed `v_kmh`: noise added, clipped at 0, shown to the resolution.
+    pub(crate) fn read(&mut self, v_kmh: f64, rng: &mut StdRng) -> f64 {
+        let s = self.sensor;
+        let z = if s.sigma_kmh > 0.0 {
+            Normal::new(0.0, s.sigma_kmh).expect("σ > 0").sample(rng)
+        } else {
+            0.0
+        };
+        let e = match self.error {
+            Some(prev) => s.rho * prev + (1.0 - s.rho * s.rho).sqrt() * z,
+            None => z,
+        };
+        self.error = Some(e);
+        let shown = (v_kmh + e).max(0.0);
+        if s.resolution_kmh > 0.0 {
+            (shown / s.resolution_kmh).round() * s.resolution_kmh
+        } else {
+            shown
+        }
+    }
+}
 
 #[derive(Debug, Clone, Copy)]
 pub struct Logger {
@@ -100,7 +186,6 @@ pub fn race_log(
 pub fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
     let h = &r.history;
     let mut rng = StdRng::seed_from_u64(logger.seed);
-    let noise = Normal::new(0.0, logger.speed_noise_kmh.max(1e-12)).expect("σ > 0");
     let jitter = Normal::new(0.0, logger.distance_jitter_m.max(1e-12)).expect("σ > 0");
     let mut log = RunLog {
         t_s: vec![],
@@ -113,8 +198,12 @@ pub fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
         gaps: vec![],
     };
     let (mut k, mut i) = (0, 0u64);
-    let (rho, mut e_prev) = (logger.speed_noise_rho, 0.0);
-    let innovation = (1.0 - rho * rho).sqrt();
+    let mut sensor = SpeedSensor {
+        sigma_kmh: logger.speed_noise_kmh,
+        rho: logger.speed_noise_rho,
+        resolution_kmh: logger.display_kmh,
+    }
+    .start();
     loop {
         let t = i as f64 * logger.period_s;
         i += 1;
@@ -138,26 +227,9 @@ pub fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
         if let Some(&prev) = log.distance_m.last() {
             d = d.max(prev);
         }
-        let v_noisy = if logger.speed_noise_kmh > 0.0 {
-            // AR(1), stationary from the first sample: e_i = ρ·e_{i−1} + √(1 − ρ²)·σ·z_i.
-            let z = noise.sample(&mut rng);
-            let e = if i == 1 {
-                z
-            } else {
-                rho * e_prev + innovation * z
-            };
-            e_prev = e;
-            v + e
-        } else {
-            v
-        };
+        let shown = sensor.read(v, &mut rng);
         log.t_s.push(t);
         log.distance_m.push(d.max(0.0));
-        let shown = if logger.display_kmh > 0.0 {
-            (v_noisy.max(0.0) / logger.display_kmh).round() * logger.display_kmh
-        } else {
-            v_noisy.max(0.0)
-        };
         log.speed_mps.push(shown / 3.6);
         log.engine.push(a.engine);
         if let Some(l) = log.lap.as_mut() {
@@ -197,4 +269,17 @@ pub fn csv_with(log: &RunLog, comment: &str, speed_decimals: usize) -> String {
         ));
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quantised_sensor_shows_steps() {
+        let mut s = SpeedSensor::quantised(0.5).start();
+        let mut rng = StdRng::seed_from_u64(1);
+        assert_eq!(s.read(30.26, &mut rng), 30.5);
+        assert_eq!(s.read(30.24, &mut rng), 30.0);
+    }
 }

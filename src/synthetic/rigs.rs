@@ -9,6 +9,7 @@
 //! where asked. A modelling error in an estimator (a wrong Eq. 13, a wrong
 //! m_eff) therefore shows up as a failed recovery instead of cancelling.
 
+pub use super::SpeedSensor;
 use crate::io::measurements::{Drop, PendulumCount, TraceRun};
 use crate::io::rigfile::PendulumRig;
 use crate::rig::coastdown::{CoastData, Vehicle};
@@ -17,89 +18,6 @@ use crate::rig::spindown::SpinData;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
-
-/// A speed sensor: Gaussian noise of marginal σ `sigma_kmh`, lag-1
-/// correlated by `rho` between samples (AR(1), a filtering sensor; 0: white),
-/// shown to `resolution_kmh` (the display's or the pulse counter's step).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SpeedSensor {
-    pub sigma_kmh: f64,
-    pub rho: f64,
-    pub resolution_kmh: f64,
-}
-
-impl SpeedSensor {
-    /// A bicycle computer: 0.05 km/h white noise, 0.1 km/h display.
-    pub const BICYCLE: SpeedSensor = SpeedSensor {
-        sigma_kmh: 0.05,
-        rho: 0.0,
-        resolution_kmh: 0.1,
-    };
-
-    /// White noise of σ `sigma_kmh` on a 0.1 km/h display.
-    pub fn white(sigma_kmh: f64) -> SpeedSensor {
-        SpeedSensor {
-            sigma_kmh,
-            rho: 0.0,
-            resolution_kmh: 0.1,
-        }
-    }
-
-    /// A filtering sensor: AR(1) noise of lag-1 correlation `rho`, marginal
-    /// σ `sigma_kmh`, on a 0.1 km/h display.
-    pub fn ar1(rho: f64, sigma_kmh: f64) -> SpeedSensor {
-        SpeedSensor {
-            sigma_kmh,
-            rho,
-            resolution_kmh: 0.1,
-        }
-    }
-
-    /// Quantisation only: a display (or pulse counter) of `step_kmh` and no
-    /// other noise. The error is a deterministic sawtooth of σ step/√12,
-    /// correlated wherever the speed changes by less than a step per sample.
-    pub fn quantised(step_kmh: f64) -> SpeedSensor {
-        SpeedSensor {
-            sigma_kmh: 0.0,
-            rho: 0.0,
-            resolution_kmh: step_kmh,
-        }
-    }
-
-    fn start(&self) -> SensorState {
-        SensorState {
-            sensor: *self,
-            error: None,
-        }
-    }
-}
-
-struct SensorState {
-    sensor: SpeedSensor,
-    error: Option<f64>,
-}
-
-impl SensorState {
-    fn read(&mut self, v_kmh: f64, rng: &mut StdRng) -> f64 {
-        let s = self.sensor;
-        let z = if s.sigma_kmh > 0.0 {
-            Normal::new(0.0, s.sigma_kmh).expect("σ > 0").sample(rng)
-        } else {
-            0.0
-        };
-        let e = match self.error {
-            Some(prev) => s.rho * prev + (1.0 - s.rho * s.rho).sqrt() * z,
-            None => z,
-        };
-        self.error = Some(e);
-        let shown = v_kmh + e;
-        if s.resolution_kmh > 0.0 {
-            (shown / s.resolution_kmh).round() * s.resolution_kmh
-        } else {
-            shown
-        }
-    }
-}
 
 /// A wheel spun up and left to run down: I·ω' = −(C₀ + b·ω + C₂·ω²).
 #[derive(Debug, Clone, Copy)]
@@ -577,13 +495,5 @@ mod tests {
         let pts = t.turning_points(1f64.to_radians(), 5, |_| false);
         let half = (pts[4].0 - pts[0].0) / 4.0;
         assert_relative_eq!(2.0 * half, 0.8344, max_relative = 2e-3);
-    }
-
-    #[test]
-    fn quantised_sensor_shows_steps() {
-        let mut s = SpeedSensor::quantised(0.5).start();
-        let mut rng = StdRng::seed_from_u64(1);
-        assert_eq!(s.read(30.26, &mut rng), 30.5);
-        assert_eq!(s.read(30.24, &mut rng), 30.0);
     }
 }
