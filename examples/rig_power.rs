@@ -95,11 +95,7 @@ fn main() {
                 None,
             );
             row("spin-down", label, "clean", &clean, &clean, None);
-            let hidden = SpinTruth {
-                viscous_nms: b,
-                aero_nms2: SpinTruth::VERA.aero_nms2 - b / 35.0,
-                ..SpinTruth::VERA
-            };
+            let hidden = SpinTruth::vera_with_viscous(b);
             let r = study(
                 seeds,
                 base + 100_000,

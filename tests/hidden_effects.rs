@@ -86,11 +86,7 @@ fn spindown_study(sensor: SpeedSensor, what: &str) {
     );
     assert_clean(&clean, &format!("spin-down {what} clean"));
     let b = 1.5e-4;
-    let hidden = SpinTruth {
-        viscous_nms: b,
-        aero_nms2: SpinTruth::VERA.aero_nms2 - b / 35.0,
-        ..SpinTruth::VERA
-    };
+    let hidden = SpinTruth::vera_with_viscous(b);
     let r = study(
         SEEDS,
         base + 100_000,

@@ -80,13 +80,12 @@ pub fn study<M: TraceModel>(
         })
         .collect();
     let mut rhos: Vec<f64> = runs.iter().map(|r| r.rho).collect();
-    let mut effects: Vec<Effect> = runs
-        .iter()
-        .flat_map(|r| r.detectable.iter().map(|d| d.0))
-        .collect();
-    effects.dedup();
-    effects.sort_by_key(|e| format!("{e:?}"));
-    effects.dedup();
+    let mut effects: Vec<Effect> = Vec::new();
+    for e in runs.iter().flat_map(|r| r.detectable.iter().map(|d| d.0)) {
+        if !effects.contains(&e) {
+            effects.push(e);
+        }
+    }
     let detectable = effects
         .into_iter()
         .map(|e| {

@@ -44,6 +44,19 @@ impl SpinTruth {
     };
 }
 
+impl SpinTruth {
+    /// Vera's wheel with a hidden viscous moment b·ω (N m s), the wheel aero
+    /// lowered by b/35 so that the total moment at 35 rad/s is unchanged: a
+    /// speed-linear term the run-down's end speeds alone cannot reveal.
+    pub fn vera_with_viscous(b: f64) -> SpinTruth {
+        SpinTruth {
+            viscous_nms: b,
+            aero_nms2: SpinTruth::VERA.aero_nms2 - b / 35.0,
+            ..SpinTruth::VERA
+        }
+    }
+}
+
 /// `n_runs` spin-downs from about 45 km/h (each 0.3 km/h above the last) to
 /// 12 km/h, sampled at 1 Hz by `sensor`; explicit midpoint at 1 ms.
 pub fn spindown_runs(seed: u64, t: &SpinTruth, n_runs: usize, sensor: SpeedSensor) -> SpinData {
