@@ -1543,10 +1543,8 @@ pub fn changed_sheet(sheet: &Sheet, sets: &[String], exts: &[String]) -> Result<
             .parameters
             .get_mut(k.trim())
             .with_context(|| format!("--set {s}: the sheet has no key `{k}`"))?;
-        if let Some(r) = crate::io::ranges::sheet_range(k.trim(), &p.unit) {
-            if !r.contains(v) {
-                bail!("--set {s}: expected {}", r.expected());
-            }
+        if let Some(r) = crate::io::ranges::outside_sheet_range(k.trim(), &p.unit, v) {
+            bail!("--set {s}: expected {}", r.expected());
         }
         p.value = v;
     }

@@ -242,15 +242,13 @@ impl Sheet {
             if !p.value.is_finite() {
                 return Err(bad(format!("parameter `{k}` has a non-finite value")));
             }
-            if let Some(r) = crate::io::ranges::sheet_range(k, &p.unit) {
-                if !r.contains(p.value) {
-                    return Err(bad(format!(
-                        "parameter `{k}` = {} {}: expected {}",
-                        p.value,
-                        p.unit,
-                        r.expected()
-                    )));
-                }
+            if let Some(r) = crate::io::ranges::outside_sheet_range(k, &p.unit, p.value) {
+                return Err(bad(format!(
+                    "parameter `{k}` = {} {}: expected {}",
+                    p.value,
+                    p.unit,
+                    r.expected()
+                )));
             }
             if let Some([lo, hi]) = p.ci95 {
                 if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
@@ -333,15 +331,13 @@ pub fn update(path: &Path, updates: &IndexMap<String, Parameter>) -> Result<Shee
                 p.value, p.unit, p.ci95
             )));
         }
-        if let Some(r) = crate::io::ranges::sheet_range(k, &p.unit) {
-            if !r.contains(p.value) {
-                return Err(blame(format!(
-                    "{} {}; expected {}",
-                    p.value,
-                    p.unit,
-                    r.expected()
-                )));
-            }
+        if let Some(r) = crate::io::ranges::outside_sheet_range(k, &p.unit, p.value) {
+            return Err(blame(format!(
+                "{} {}; expected {}",
+                p.value,
+                p.unit,
+                r.expected()
+            )));
         }
     }
     modify(path, |sheet| {

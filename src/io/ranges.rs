@@ -119,6 +119,11 @@ pub fn sheet_range(key: &str, unit: &str) -> Option<Range> {
     })
 }
 
+/// The range `value` of sheet key `key` (in `unit`) falls outside, if it does.
+pub fn outside_sheet_range(key: &str, unit: &str, value: f64) -> Option<Range> {
+    sheet_range(key, unit).filter(|r| !r.contains(value))
+}
+
 /// Caps on work a flag or an input can multiply (each refused above, with a
 /// message that says the cap).
 pub mod caps {
