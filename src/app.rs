@@ -140,6 +140,11 @@ pub fn run_cg(file: &Path, rig_path: &Path) -> Result<Outcome> {
 }
 
 pub fn run_pendulum(file: &Path, rig_path: &Path, key: &str) -> Result<Outcome> {
+    if !key.starts_with("rolling_resistance") {
+        bail!(
+            "--key `{key}`: the pendulum measures a rolling coefficient; expected a key of the rolling-resistance family (rolling_resistance, rolling_resistance_light, rolling_resistance_wet, …)"
+        );
+    }
     let rig: rigfile::PendulumRig = rigfile::read(rig_path)?;
     rig.validate(&display(rig_path))?;
     let table = crate::io::Table::read(
@@ -2024,14 +2029,7 @@ pub fn run(cli: Cli) -> Result<()> {
     }
     let outcome = match &cli.command {
         Command::Cg { file, rig } => run_cg(file, rig),
-        Command::Pendulum { file, rig, key } => {
-            if !key.starts_with("rolling_resistance") {
-                bail!(
-                    "--key `{key}`: the pendulum measures a rolling coefficient; expected a key of the rolling-resistance family (rolling_resistance, rolling_resistance_light, rolling_resistance_wet, …)"
-                );
-            }
-            run_pendulum(file, rig, key)
-        }
+        Command::Pendulum { file, rig, key } => run_pendulum(file, rig, key),
         Command::Inertia { file, rig } => run_inertia(file, rig),
         Command::Spindown {
             file,
