@@ -16,7 +16,7 @@ use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::path::Path;
 use std::time::Instant;
-use vera_rig::diagnosis::Effect;
+use vera_rig::diagnose::Effect;
 use vera_rig::sim::race::{Car, RaceOptions, Strategy};
 use vera_rig::synthetic::{race_log, Logger};
 
@@ -245,7 +245,7 @@ fn main() {
                                     Effect::Grade => {
                                         let rise: Vec<_> =
                                             hits.iter().filter(|h| h.value > 0.0).collect();
-                                        let len = |h: &&&vera_rig::diagnosis::FoundEffect| {
+                                        let len = |h: &&&vera_rig::diagnose::FoundEffect| {
                                             h.to_m.unwrap_or(0.0) - h.from_m.unwrap_or(0.0)
                                         };
                                         let height: f64 =

@@ -12,7 +12,7 @@
 //! The tests (`tests/hidden_effects.rs`) use the same generators and seed
 //! bases from 0; `--base` rotates them.
 
-use vera_rig::diagnosis::Effect;
+use vera_rig::diagnose::Effect;
 use vera_rig::synthetic::power::{study, Rates};
 use vera_rig::synthetic::rigs::{
     coastdown_runs, pendulum_traces, spindown_runs, CoastTruth, PendulumTruth, SpeedSensor,

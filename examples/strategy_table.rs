@@ -12,5 +12,5 @@ fn main() {
         c.efficiency_peak,
         t0.elapsed().as_secs_f64()
     );
-    print!("{}", vera_rig::report::text::calibration_table(&c.rows));
+    print!("{}", vera_rig::render::text::calibration_table(&c.rows));
 }

@@ -5,15 +5,14 @@
 //! Data flow: files → typed measurements ([`io`]) → pure reductions ([`rig`])
 //! → the parameter sheet ([`sheet`]) → reports ([`report`]).
 
-pub mod app;
 pub mod cli;
+pub mod commands;
 pub mod diagnose;
-pub mod diagnosis;
 pub mod fit;
 pub mod io;
 pub mod optimize;
-pub mod reference;
-pub mod report;
+pub mod paper;
+pub mod render;
 pub mod rig;
 pub mod sheet;
 pub mod sim;

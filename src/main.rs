@@ -2,7 +2,7 @@ use clap::Parser;
 
 fn main() {
     let cli = vera_rig::cli::Cli::parse();
-    if let Err(e) = vera_rig::app::run(cli) {
+    if let Err(e) = vera_rig::commands::run(cli) {
         eprintln!("Error: {e:#}");
         std::process::exit(1);
     }

@@ -370,8 +370,8 @@ fn seed_sheet_has_every_contract_key_and_the_reports_values() {
         use vera_rig::sheet::SourceKind;
         match p.source.kind {
             SourceKind::Report => {
-                let r = vera_rig::reference::report_value(k)
-                    .unwrap_or_else(|| panic!("{k}: no reference"));
+                let r =
+                    vera_rig::paper::paper_value(k).unwrap_or_else(|| panic!("{k}: no reference"));
                 assert_eq!(p.value, r.value, "{k}");
                 assert_eq!(p.source.where_.as_deref(), Some(r.where_), "{k}");
             }

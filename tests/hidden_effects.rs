@@ -12,7 +12,7 @@
 //! run for the README).
 
 use vera_rig::diagnose::diagnose;
-use vera_rig::diagnosis::Effect;
+use vera_rig::diagnose::Effect;
 use vera_rig::synthetic::power::{fewest_at_rate, most_at_rate, study, Rates};
 use vera_rig::synthetic::rigs::{
     coastdown_runs, pendulum_traces, spindown_runs, CoastTruth, PendulumTruth, SpeedSensor,

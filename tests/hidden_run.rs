@@ -7,8 +7,9 @@
 
 use serde_json::{json, Value};
 use std::path::Path;
-use vera_rig::diagnose::run::{diagnose_run, replay, RunDiagnosis};
-use vera_rig::diagnosis::Effect;
+use vera_rig::diagnose::replay::replay;
+use vera_rig::diagnose::run::{diagnose_run, RunDiagnosis};
+use vera_rig::diagnose::Effect;
 use vera_rig::sim::race::{Car, RaceOptions, Strategy};
 use vera_rig::sim::track::Track;
 use vera_rig::synthetic::{race_log, Logger};

@@ -22,10 +22,15 @@
 //! are reported as a group and neither is kept. A high correlation alone is
 //! not a verdict.
 
+pub mod replay;
 pub mod run;
 pub mod shooting;
+pub mod verdict;
 
-use crate::diagnosis::{Diagnosis, Effect, FitSummary, FoundEffect, Heldout, Undecidable};
+pub use verdict::{
+    Detectable, Diagnosis, Effect, FitSummary, FoundEffect, Heldout, NoiseModel, Undecidable,
+};
+
 use crate::fit::{aicc, nonlinear_least_squares_scaled, t_quantile, FitError, LEVEL};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -394,7 +399,7 @@ pub struct Trial {
 
 /// Everything the engine found.
 #[derive(Debug, Clone)]
-pub struct Outcome {
+pub struct TraceDiagnosis {
     pub baseline: ModelFit,
     pub baseline_tests: ResidualTests,
     pub trials: Vec<Trial>,
@@ -618,7 +623,10 @@ pub fn noise_rho(model: &dyn TraceModel, pool: &[usize]) -> f64 {
 /// Run the whole diagnosis. `allowed` restricts the candidates (indices into
 /// `candidates()`); `None` tries every candidate the model offers. The noise
 /// is first read ([`noise_rho`]); correlated noise is whitened.
-pub fn diagnose(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Outcome, FitError> {
+pub fn diagnose(
+    model: &dyn TraceModel,
+    allowed: Option<&[usize]>,
+) -> Result<TraceDiagnosis, FitError> {
     let pool: Vec<usize> = allowed
         .map(|a| a.to_vec())
         .unwrap_or_else(|| (0..model.candidates().len()).collect());
@@ -629,7 +637,7 @@ pub fn diagnose(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Out
         diagnose_with(model, allowed)?
     };
     let rho = if rho > RHO_MIN { rho } else { 0.0 };
-    out.diagnosis.noise = Some(crate::diagnosis::NoiseModel {
+    out.diagnosis.noise = Some(crate::diagnose::NoiseModel {
         model: if rho > 0.0 { "ar1" } else { "white" }.into(),
         rho,
     });
@@ -650,7 +658,7 @@ pub fn diagnose(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Out
             if let Some(i) = f.index_of(c) {
                 let dof = f.dof().max(1) as f64;
                 let min = (t_quantile(dof, 1.0 - F_TEST_ALPHA) + 1.2815515655446004) * f.std_err(i);
-                out.diagnosis.detectable.push(crate::diagnosis::Detectable {
+                out.diagnosis.detectable.push(crate::diagnose::Detectable {
                     effect: cands[c].effect,
                     min_value: min,
                     unit: cands[c].unit.into(),
@@ -661,7 +669,10 @@ pub fn diagnose(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Out
     Ok(out)
 }
 
-fn diagnose_with(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Outcome, FitError> {
+fn diagnose_with(
+    model: &dyn TraceModel,
+    allowed: Option<&[usize]>,
+) -> Result<TraceDiagnosis, FitError> {
     let cands = model.candidates();
     let runs: Vec<usize> = (0..model.n_runs()).collect();
     let speeds: Vec<Vec<f64>> = runs.iter().map(|&r| model.run_speed(r)).collect();
@@ -797,7 +808,7 @@ fn diagnose_with(model: &dyn TraceModel, allowed: Option<&[usize]>) -> Result<Ou
         detectable: vec![],
         noise: None,
     };
-    Ok(Outcome {
+    Ok(TraceDiagnosis {
         baseline,
         baseline_tests,
         trials,

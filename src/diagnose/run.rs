@@ -37,7 +37,7 @@ use super::shooting::{
     State, Term, BIN_M, C_BIN0, C_CONST, C_CORNER, C_DRIVE, C_QUAD, C_SPEED,
 };
 use super::F_TEST_ALPHA;
-use crate::diagnosis::{
+use crate::diagnose::{
     Detectable, Diagnosis, Effect, FitSummary, FoundEffect, Heldout, NoiseModel, Undecidable,
 };
 use crate::fit::{aicc, f_test_p, t_quantile, LEVEL};
@@ -1196,117 +1196,4 @@ pub fn diagnose_run(
         rho: prob.rho,
         residual_rmse_kmh: kmh(lin.rt.norm_squared()),
     })
-}
-
-/// Free replay of every lap from its logged start: speed RMSE (km/h) and km/L.
-#[derive(Debug, Clone, Serialize)]
-pub struct Replay {
-    pub speed_rmse_kmh: f64,
-    pub per_lap_rmse_kmh: Vec<f64>,
-    pub fuel_l: f64,
-    pub km_per_l: f64,
-    #[serde(skip)]
-    pub speed_kmh: Vec<f64>,
-}
-
-/// Replay every lap freely from its logged start speed, the engine switched
-/// at `switch_times` (per sample index; `None`: the middle of the logged second).
-pub fn replay(
-    car: &Car,
-    track: &Track,
-    log: &RunLog,
-    al: &Alignment,
-    switch_times: Option<&[f64]>,
-) -> Replay {
-    let n = log.t_s.len();
-    let mid: Vec<f64> = (0..n)
-        .map(|k| {
-            if k == 0 {
-                log.t_s[0]
-            } else {
-                0.5 * (log.t_s[k - 1] + log.t_s[k])
-            }
-        })
-        .collect();
-    let tau = switch_times.unwrap_or(&mid);
-    let s = Samples {
-        t: &log.t_s,
-        x: &al.x,
-        v: &log.speed_mps,
-        engine: &log.engine,
-        lap: &al.lap_of,
-    };
-    let mut sim = vec![0.0; n];
-    let (mut fuel, mut per_lap) = (0.0, Vec::new());
-    for k in 0..al.starts.len() {
-        let a = al.starts[k];
-        let b = if k + 1 < al.starts.len() {
-            al.starts[k + 1]
-        } else {
-            n - 1
-        };
-        if b <= a {
-            continue;
-        }
-        let since = shooting::since_last_start(&s, a, tau, Some(log.t_s[0]));
-        let shot = shooting::shoot(
-            car,
-            track,
-            &s,
-            a,
-            b,
-            al.x[a],
-            log.speed_mps[a],
-            since,
-            tau,
-            0,
-        );
-        fuel += shot.fuel_l;
-        let mut se = 0.0;
-        for (i, vs) in (a..=b).zip(&shot.v) {
-            sim[i] = vs * 3.6;
-            se += (vs * 3.6 - log.speed_mps[i] * 3.6).powi(2);
-        }
-        per_lap.push((se / (b - a + 1) as f64).sqrt());
-    }
-    let se: f64 = (0..n)
-        .map(|i| (sim[i] - log.speed_mps[i] * 3.6).powi(2))
-        .sum();
-    let dist_km = (al.x[n - 1] - al.x[0]) / 1000.0;
-    Replay {
-        speed_rmse_kmh: (se / n as f64).sqrt(),
-        per_lap_rmse_kmh: per_lap,
-        fuel_l: fuel,
-        km_per_l: if fuel > 0.0 { dist_km / fuel } else { 0.0 },
-        speed_kmh: sim,
-    }
-}
-
-/// The band a log was driven with, as the median logged speed at the fitted
-/// engine starts and stops, km/h (None without both).
-pub fn inferred_band(log: &RunLog, switch_times: &[f64]) -> Option<(f64, f64)> {
-    let (mut on, mut off) = (Vec::new(), Vec::new());
-    for k in 1..log.t_s.len() {
-        if log.engine[k] != log.engine[k - 1] {
-            if k < 3 {
-                continue;
-            }
-            // The speed at the switch, extrapolated from the three samples
-            // before it (the trace has a kink at the switch: interpolating
-            // across it would cut the corner).
-            let (t, v) = (&log.t_s, &log.speed_mps);
-            let slope = (v[k - 1] - v[k - 3]) / (t[k - 1] - t[k - 3]);
-            let v = (v[k - 1] + slope * (switch_times[k] - t[k - 1])) * 3.6;
-            if log.engine[k] {
-                on.push(v);
-            } else {
-                off.push(v);
-            }
-        }
-    }
-    let median = |mut x: Vec<f64>| {
-        x.sort_by(f64::total_cmp);
-        x[x.len() / 2]
-    };
-    (!on.is_empty() && !off.is_empty()).then(|| (median(on), median(off)))
 }

@@ -23,7 +23,7 @@
 //! nuisance step follows from δn = R⁻¹Qᵀ(r − Xδθ).
 
 use super::whiten_in_place;
-use crate::diagnosis::Effect;
+use crate::diagnose::Effect;
 use crate::sim::race::Car;
 use crate::sim::track::Track;
 use nalgebra::{DMatrix, DVector};

@@ -82,6 +82,28 @@ impl Estimate {
         let h = self.half_width();
         [self.value - h, self.value + h]
     }
+
+    /// The estimate with a further relative type-B uncertainty `rel` (with
+    /// `rel_dof` degrees of freedom) added in quadrature: u² = u₀² + (rel·|x|)²,
+    /// dof by Welch–Satterthwaite (GUM 5.1.2, G.4.1).
+    pub fn with_relative(self, rel: f64, rel_dof: f64) -> Estimate {
+        let extra = self.value.abs() * rel;
+        Estimate {
+            value: self.value,
+            std_err: self.std_err.hypot(extra),
+            dof: welch_satterthwaite(&[(self.std_err, self.dof), (extra, rel_dof)]),
+        }
+    }
+
+    /// The difference of two independent estimates, x − y: u² = u_x² + u_y²,
+    /// dof by Welch–Satterthwaite.
+    pub fn minus(self, other: &Estimate) -> Estimate {
+        Estimate {
+            value: self.value - other.value,
+            std_err: self.std_err.hypot(other.std_err),
+            dof: welch_satterthwaite(&[(self.std_err, self.dof), (other.std_err, other.dof)]),
+        }
+    }
 }
 
 /// Mean of a sample with its Student-t interval (dof n − 1).
@@ -440,6 +462,38 @@ pub fn integrate_decay(t: &[f64], y0: f64, substeps: usize, f: impl Fn(f64) -> f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_difference_adds_variances_and_pools_dof() {
+        let a = Estimate {
+            value: 5.0,
+            std_err: 3.0,
+            dof: 4.0,
+        };
+        let b = Estimate {
+            value: 2.0,
+            std_err: 4.0,
+            dof: 8.0,
+        };
+        let d = a.minus(&b);
+        // u = √(9 + 16) = 5; ν = 5⁴/(3⁴/4 + 4⁴/8) = 625/(20.25 + 32) = 11.96.
+        assert_eq!(d.value, 3.0);
+        assert!((d.std_err - 5.0).abs() < 1e-12);
+        assert!((d.dof - 625.0 / 52.25).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_relative_term_adds_in_quadrature() {
+        let a = Estimate {
+            value: -2.0,
+            std_err: 0.3,
+            dof: 10.0,
+        };
+        let r = a.with_relative(0.2, f64::INFINITY);
+        // extra = 0.2·2 = 0.4; u = 0.5; ν = 0.5⁴/(0.3⁴/10) = 0.0625/0.00081 = 77.2.
+        assert!((r.std_err - 0.5).abs() < 1e-12);
+        assert!((r.dof - 0.0625 / 0.00081).abs() < 1e-6);
+    }
     use approx::assert_relative_eq;
 
     #[test]

@@ -196,6 +196,36 @@ pub fn compare(
     rows
 }
 
+/// A comparison row as `optimize --json` prints it: how far it is below the best admissible.
+#[derive(Debug, Clone, Serialize)]
+pub struct CompareRow {
+    pub strategy: String,
+    pub km_per_l: f64,
+    pub mean_speed_kmh: f64,
+    pub valid: bool,
+    pub admissible: bool,
+    /// best admissible km/L over this row's, minus 1.
+    pub gain_of_best: f64,
+}
+
+pub fn compare_rows(rows: &[(String, Evaluated)]) -> Vec<CompareRow> {
+    let best = rows
+        .iter()
+        .filter(|r| r.1.admissible)
+        .map(|r| r.1.km_per_l)
+        .fold(0.0, f64::max);
+    rows.iter()
+        .map(|(label, e)| CompareRow {
+            strategy: label.clone(),
+            km_per_l: e.km_per_l,
+            mean_speed_kmh: e.mean_speed_kmh,
+            valid: e.valid,
+            admissible: e.admissible,
+            gain_of_best: best / e.km_per_l - 1.0,
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -17,8 +17,8 @@
 //!   v + w·direction) and `grade` (m·g·s·direction), the last two only with
 //!   `direction`.
 
+use crate::diagnose::Effect;
 use crate::diagnose::{Candidate, TraceModel};
-use crate::diagnosis::Effect;
 use crate::fit::{linear_least_squares, Estimate, FitError};
 use crate::io::measurements::TraceRun;
 use nalgebra::{DMatrix, DVector};
@@ -282,11 +282,9 @@ pub fn component_prediction(
     radius_m: f64,
 ) -> ComponentPrediction {
     let per_force = 1.0 / (radius_m * veh.mass_kg * veh.g_mps2);
-    let bearings = 3.0 * bearing_nm * per_force;
+    let bearings = WHEELS * bearing_nm * per_force;
     let owc = owc_nm * per_force;
-    // A moment C·ω² = C·v²/r² resists like a force C·v²/r³ = ½ρ·ΔC_D·A·v².
-    let wheels_cd =
-        3.0 * 2.0 * wheel_aero / (veh.air_density * radius_m.powi(3) * veh.frontal_area_m2);
+    let wheels_cd = wheels_aero_as_cd(veh, wheel_aero, radius_m);
     ComponentPrediction {
         rolling_resistance: tyre + bearings + owc,
         rolling_parts: vec![
@@ -299,6 +297,126 @@ pub fn component_prediction(
             ("shell".into(), shell_cd),
             ("wheel rotation".into(), wheels_cd),
         ],
+    }
+}
+
+/// Vera's wheels: two front, one rear (each with bearings and aero moment).
+pub const WHEELS: f64 = 3.0;
+
+/// ΔC_D of the wheels' aero moment coefficient C (each wheel): a moment
+/// C·ω² = C·v²/r² resists like a force C·v²/r³ = ½ρ·ΔC_D·A·v², so
+/// ΔC_D = 2·wheels·C/(ρ·A·r³).
+fn wheels_aero_as_cd(veh: &Vehicle, c: f64, radius_m: f64) -> f64 {
+    2.0 * WHEELS * c / (veh.air_density * radius_m.powi(3) * veh.frontal_area_m2)
+}
+
+/// Standard uncertainties of the components (tyre, bearing, OWC, shell C_D,
+/// wheel aero), 0 where the sheet has none.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ComponentUncertainty {
+    pub tyre: f64,
+    pub bearing_nm: f64,
+    pub owc_nm: f64,
+    pub shell_cd: f64,
+    pub wheel_aero: f64,
+}
+
+/// Standard uncertainty of the predicted rolling coefficient and drag
+/// coefficient: the components' uncertainties through the same sums as
+/// [`component_prediction`], independent, in quadrature.
+pub fn prediction_uncertainty(
+    veh: &Vehicle,
+    u: &ComponentUncertainty,
+    radius_m: f64,
+) -> (f64, f64) {
+    let per_force = 1.0 / (radius_m * veh.mass_kg * veh.g_mps2);
+    let rolling = u
+        .tyre
+        .hypot(WHEELS * u.bearing_nm * per_force)
+        .hypot(u.owc_nm * per_force);
+    let drag = u
+        .shell_cd
+        .hypot(wheels_aero_as_cd(veh, u.wheel_aero, radius_m));
+    (rolling, drag)
+}
+
+/// Coverage factor of a component prediction's uncertainty: the components
+/// carry standard uncertainties of many dof (or type B), so normal, 95 %.
+pub const COMPONENT_COVERAGE: f64 = 1.96;
+
+/// A lumped coast-down value against what the components predict.
+#[derive(Debug, Clone, Serialize)]
+pub struct Agreement {
+    pub part: String,
+    pub measured: f64,
+    pub measured_ci95: [f64; 2],
+    pub components: f64,
+    pub difference_percent: f64,
+    /// The difference lies within the combined 95 % half-width: the
+    /// measurement's t half-width and 1.96 × the prediction's uncertainty.
+    pub agrees: bool,
+}
+
+pub fn agreement(part: &str, measured: &Estimate, predicted: f64, u_predicted: f64) -> Agreement {
+    let diff = measured.value - predicted;
+    let half = measured
+        .half_width()
+        .hypot(COMPONENT_COVERAGE * u_predicted);
+    Agreement {
+        part: part.into(),
+        measured: measured.value,
+        measured_ci95: measured.ci95(),
+        components: predicted,
+        difference_percent: diff / predicted * 100.0,
+        agrees: diff.abs() <= half,
+    }
+}
+
+/// One (+1, −1) pair of runs fitted alone with the baseline (the standards' way).
+#[derive(Debug, Clone, Serialize)]
+pub struct PairFit {
+    pub runs: [String; 2],
+    pub rolling_resistance: f64,
+    pub drag_coefficient: f64,
+}
+
+/// The i-th run one way with the i-th the other way, each pair fitted alone;
+/// wind and grade cancel in the pair (SAE J1263). A pair whose fit fails is left out.
+pub fn direction_pairs(model: &CoastData) -> Vec<PairFit> {
+    let way = |d: f64| -> Vec<usize> {
+        (0..model.runs.len())
+            .filter(|&i| model.runs[i].direction == Some(d))
+            .collect()
+    };
+    let (plus, minus) = (way(1.0), way(-1.0));
+    plus.iter()
+        .zip(&minus)
+        .filter_map(|(&a, &b)| {
+            let f = crate::diagnose::fit(model, &[], &[a, b]).ok()?;
+            Some(PairFit {
+                runs: [model.runs[a].run.clone(), model.runs[b].run.clone()],
+                rolling_resistance: f.params[0],
+                drag_coefficient: f.params[1],
+            })
+        })
+        .collect()
+}
+
+/// The pairs' mean values with their t-intervals (from two pairs on).
+#[derive(Debug, Clone, Serialize)]
+pub struct PairMean {
+    pub rolling_resistance: Option<Estimate>,
+    pub drag_coefficient: Option<Estimate>,
+}
+
+pub fn pair_mean(pairs: &[PairFit]) -> PairMean {
+    let mean = |f: fn(&PairFit) -> f64| {
+        let v: Vec<f64> = pairs.iter().map(f).collect();
+        (v.len() >= 2).then(|| crate::fit::mean_estimate(&v))
+    };
+    PairMean {
+        rolling_resistance: mean(|p| p.rolling_resistance),
+        drag_coefficient: mean(|p| p.drag_coefficient),
     }
 }
 
@@ -353,13 +471,13 @@ mod tests {
     #[test]
     fn effective_mass_by_hand() {
         // 80.6 + 3·0.0404/0.236² = 80.6 + 2.176 = 82.776 kg.
-        let v = Vehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2);
+        let v = Vehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
         assert_relative_eq!(v.mass_effective_kg, 82.776, max_relative = 1e-4);
     }
 
     #[test]
     fn wheel_aero_as_drag_area_by_hand() {
-        let v = Vehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2);
+        let v = Vehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
         let p = component_prediction(&v, 0.0019, 0.00053, 0.0034, 0.108, 1.55e-5, 0.236);
         // ΔC_D = 6·1.55e-5/(1.2·0.236³·0.32) = 9.3e-5/(0.005048) = 0.01842.
         assert_relative_eq!(p.drag_coefficient - 0.108, 0.018423, max_relative = 1e-3);
@@ -369,7 +487,7 @@ mod tests {
 
     #[test]
     fn no_wind_no_grade_matches_closed_form() {
-        let veh = Vehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2);
+        let veh = Vehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
         let (fr, cd) = (0.003, 0.12);
         let t: Vec<f64> = (0..60).map(|k| k as f64).collect();
         let v = integrate(&t, 10.0, &veh, fr, cd, &[], 1.0);
@@ -381,5 +499,30 @@ mod tests {
                 (a / b).sqrt() * ((10.0 * (b / a).sqrt()).atan() - (a * b).sqrt() * tk).tan();
             assert_relative_eq!(*vk, exact, max_relative = 1e-9);
         }
+    }
+
+    #[test]
+    fn prediction_uncertainty_by_hand() {
+        let v = Vehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
+        let u = ComponentUncertainty {
+            tyre: 3e-5,
+            bearing_nm: 1e-4,
+            owc_nm: 0.0,
+            shell_cd: 0.004,
+            wheel_aero: 1e-6,
+        };
+        let (ur, ud) = prediction_uncertainty(&v, &u, 0.236);
+        // Bearings: 3·1e-4/(0.236·80.6·9.81) = 1.608e-6; ur = √(3e-5² + 1.608e-6²) = 3.0043e-5.
+        assert_relative_eq!(ur, 3.0043e-5, max_relative = 1e-4);
+        // Wheels: 3·2·1e-6/(1.2·0.236³·0.32) = 1.1887e-3; ud = √(0.004² + 1.1887e-3²) = 4.1729e-3.
+        assert_relative_eq!(ud, 4.1729e-3, max_relative = 1e-4);
+        let m = Estimate {
+            value: 0.0036,
+            std_err: 1e-4,
+            dof: f64::INFINITY,
+        };
+        // |0.0036 − 0.0033| = 3e-4 against √((1.96e-4)² + (1.96·1e-4)²) = 2.77e-4: disagrees.
+        assert!(!agreement("rolling", &m, 0.0033, 1e-4).agrees);
+        assert!(agreement("rolling", &m, 0.0034, 1e-4).agrees);
     }
 }

@@ -268,6 +268,57 @@ pub fn reduce(drops: &[Drop], rig: &InertiaRig) -> Result<InertiaReduction, FitE
     })
 }
 
+/// The friction test as the contract's diagnosis block: the baseline is the
+/// inertia alone, the extension the rig's constant friction moment
+/// (`constant-drag`), held out by leaving one drop out.
+pub fn diagnosis(red: &InertiaReduction) -> crate::diagnose::Diagnosis {
+    use crate::diagnose::{Diagnosis, Effect, FitSummary, FoundEffect, Heldout};
+    let f = &red.fit;
+    let effects = if f.significant {
+        vec![FoundEffect {
+            effect: Effect::ConstantDrag,
+            value: f.friction_nm.value,
+            unit: "N m".into(),
+            ci95: Some(f.friction_nm.ci95()),
+            delta_aicc: f.aicc - f.baseline_aicc,
+            p_value: f.friction_p_value,
+            from_deg: None,
+            from_m: None,
+            to_m: None,
+        }]
+    } else {
+        vec![]
+    };
+    let baseline = FitSummary {
+        terms: vec!["inertia".into()],
+        rmse: f.baseline_rmse_s,
+        aicc: f.baseline_aicc,
+    };
+    let (extended, heldout_extended) = if f.significant {
+        let e = FitSummary {
+            terms: vec!["inertia".into(), "constant-drag".into()],
+            rmse: f.rmse_s,
+            aicc: f.aicc,
+        };
+        (e, f.heldout_extended_rmse_s)
+    } else {
+        (baseline.clone(), f.heldout_baseline_rmse_s)
+    };
+    Diagnosis {
+        baseline,
+        effects,
+        undecidable: vec![],
+        extended,
+        heldout: Heldout {
+            baseline_rmse: f.heldout_baseline_rmse_s,
+            extended_rmse: heldout_extended,
+            scheme: "leave one drop out, drop time in s".into(),
+        },
+        detectable: vec![],
+        noise: None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

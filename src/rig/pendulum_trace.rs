@@ -15,8 +15,8 @@
 //! so n = ln((K·f0 + λ·A0)/(K·f0 + λ·A1))/λ (linearised energy balance).
 
 use super::pendulum::PendulumModel;
+use crate::diagnose::Effect;
 use crate::diagnose::{Candidate, TraceModel};
-use crate::diagnosis::Effect;
 use crate::io::measurements::PendulumCount;
 use crate::io::rigfile::PendulumRig;
 use std::f64::consts::PI;
@@ -213,6 +213,32 @@ impl PendulumCounts {
             return (a0 - a1) / (k * f0);
         }
         ((k * f0 + lambda * a0) / (k * f0 + lambda * a1)).ln() / lambda
+    }
+
+    /// The mean observed count of the tests from `start_deg` to `end_deg` and
+    /// the mean the model f0 + f1·|rθ̇| predicts for them (each test at its
+    /// own ω = 2π·periods/time).
+    pub fn mean_counts(&self, start_deg: f64, end_deg: f64, f0: f64, f1: f64) -> (f64, f64) {
+        let members: Vec<&PendulumCount> = self
+            .tests
+            .iter()
+            .filter(|t| t.start_deg == start_deg && t.end_deg == end_deg)
+            .collect();
+        let predicted: Vec<f64> = members
+            .iter()
+            .map(|t| {
+                let omega = 2.0 * PI * t.periods / t.time_s;
+                self.periods(
+                    t.start_deg.to_radians(),
+                    t.end_deg.to_radians(),
+                    f0,
+                    f1,
+                    omega,
+                )
+            })
+            .collect();
+        let observed: Vec<f64> = members.iter().map(|t| t.periods).collect();
+        (crate::fit::mean(&observed), crate::fit::mean(&predicted))
     }
 }
 

@@ -20,8 +20,8 @@
 //!   (the free result from the sheet or `--free FILE`), u(M)² = u(B')² + u(B)².
 //!   Method 1's OWC per run is Eq. 2 divided by ∫ω dt, with C and B of the free wheel.
 
+use crate::diagnose::Effect;
 use crate::diagnose::{Candidate, TraceModel};
-use crate::diagnosis::Effect;
 use crate::fit::{linear_least_squares, mean_estimate, Estimate};
 use crate::io::measurements::TraceRun;
 use nalgebra::{DMatrix, DVector};

@@ -247,6 +247,27 @@ pub fn to_csv(log: &RunLog, comment: &str) -> String {
     csv_with(log, comment, 1)
 }
 
+/// A race's own history as a run log, one row per simulator step (an event
+/// shortens a step to almost nothing: one row per written millisecond).
+pub fn step_log_csv(r: &RaceResult) -> String {
+    let mut s = String::from(
+        "# SYNTHETIC: vera-rig simulate, one row per simulator step\n# provenance: synthetic\nt_s,distance_m,speed_kmh,engine,lap,fuel_ml\n",
+    );
+    let mut last = f64::NEG_INFINITY;
+    for h in &r.history {
+        let t = (h.t_s * 1e3).round() / 1e3;
+        if t <= last {
+            continue;
+        }
+        last = t;
+        s.push_str(&format!(
+            "{:.3},{:.3},{:.4},{},{},{:.6}\n",
+            t, h.distance_m, h.speed_kmh, h.engine as u8, h.lap, h.fuel_ml
+        ));
+    }
+    s
+}
+
 /// As [`to_csv`], speeds with `speed_decimals` decimals (km/h).
 pub fn csv_with(log: &RunLog, comment: &str, speed_decimals: usize) -> String {
     let mut s = String::new();

@@ -4,8 +4,8 @@
 //! diagnosis says it could have seen. Used by the hidden-effect tests and
 //! by `examples/rig_power.rs`, which prints the README's table.
 
+use crate::diagnose::Effect;
 use crate::diagnose::{diagnose, TraceModel};
-use crate::diagnosis::Effect;
 use rayon::prelude::*;
 use statrs::distribution::{Binomial, DiscreteCDF};
 

@@ -4,7 +4,7 @@
 
 /// One value the report gives.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ReportValue {
+pub struct PaperValue {
     pub key: &'static str,
     pub value: f64,
     pub unit: &'static str,
@@ -13,7 +13,7 @@ pub struct ReportValue {
 
 macro_rules! rv {
     ($k:expr, $v:expr, $u:expr, $w:expr) => {
-        ReportValue {
+        PaperValue {
             key: $k,
             value: $v,
             unit: $u,
@@ -23,7 +23,7 @@ macro_rules! rv {
 }
 
 /// The report's values under the sheet's keys, SI units unless the key says otherwise.
-pub const REPORT_VALUES: &[ReportValue] = &[
+pub const PAPER_VALUES: &[PaperValue] = &[
     rv!("mass_total", 80.6, "kg", "appendix 7 (total laden weight) and appendix 8 (total mass)"),
     rv!("mass_unladen", 30.6, "kg", "appendix 8 (unloaded mass)"),
     rv!("pilot_mass", 50.0, "kg", "appendix 8 (pilot mass)"),
@@ -73,8 +73,8 @@ pub const REPORT_VALUES: &[ReportValue] = &[
 ];
 
 /// The report's value for a sheet key, if it gives one.
-pub fn report_value(key: &str) -> Option<&'static ReportValue> {
-    REPORT_VALUES.iter().find(|r| r.key == key)
+pub fn paper_value(key: &str) -> Option<&'static PaperValue> {
+    PAPER_VALUES.iter().find(|r| r.key == key)
 }
 
 /// The report's own reductions of the bundled rig data, for side-by-side output.
@@ -87,6 +87,47 @@ pub mod results {
     pub const WHEEL_INERTIA_FRONT: f64 = 0.04036;
     /// Appendix 5: the 45 g "95 % confidence interval", 1.96·s/√n.
     pub const INERTIA_45G_HALF_WIDTH: f64 = 0.00271;
+    /// Section C.5: the one-way clutch's moment by method 1 (energy) and 2 (Newton), N m.
+    pub const OWC_METHOD1: f64 = 0.00361;
+    pub const OWC_METHOD2: f64 = 0.00335;
     /// Section C.1: CG height.
     pub const CG_HEIGHT: f64 = 0.223;
 }
+
+/// A design change of the report's section E, as the `report` command ranks them.
+#[derive(Debug, Clone, Copy)]
+pub struct DesignChange {
+    pub label: &'static str,
+    pub key: &'static str,
+    /// The new value, or the factor on the sheet's value when `relative`.
+    pub value: f64,
+    pub relative: bool,
+}
+
+/// Section E's changes; two are ASSUMED sizes where the report gives no number.
+pub const DESIGN_CHANGES: [DesignChange; 4] = [
+    DesignChange {
+        label: "paper-covered wheel spokes (E.1: wheel aero −61.47 %)",
+        key: "wheel_aero_coefficient",
+        value: 1.0 - 0.6147,
+        relative: true,
+    },
+    DesignChange {
+        label: "toothed belt instead of the chain (E.3: 98 %)",
+        key: "transmission_efficiency",
+        value: 0.98,
+        relative: false,
+    },
+    DesignChange {
+        label: "tubeless tyres (E.4; ASSUMED −20 % rolling resistance, the report gives no number)",
+        key: "rolling_resistance",
+        value: 0.8,
+        relative: true,
+    },
+    DesignChange {
+        label: "sealed wheel-house gaps (E.5; ASSUMED −5 % shell drag, the report gives no number)",
+        key: "drag_coefficient",
+        value: 0.95,
+        relative: true,
+    },
+];

@@ -2,7 +2,7 @@
 //! interval, source, the report's value beside it and the difference in %.
 
 use super::sig;
-use crate::reference::report_value;
+use crate::paper::paper_value;
 use crate::sheet::Sheet;
 
 /// One row of the sheet table.
@@ -23,7 +23,7 @@ pub fn rows(sheet: &Sheet) -> Vec<SheetRow> {
         .parameters
         .iter()
         .map(|(k, p)| {
-            let rep = report_value(k).map(|r| r.value);
+            let rep = paper_value(k).map(|r| r.value);
             SheetRow {
                 key: k.clone(),
                 value: p.value,

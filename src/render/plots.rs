@@ -275,7 +275,7 @@ pub fn inertia_torque(red: &InertiaReduction, path: &Path) -> PlotResult {
 /// each run's fitted start) and the method-1 parameters integrated the same way.
 pub fn spindown_omega(
     data: &crate::rig::spindown::SpinData,
-    diag: &crate::diagnose::Outcome,
+    diag: &crate::diagnose::TraceDiagnosis,
     method1: (f64, f64),
     path: &Path,
 ) -> PlotResult {
@@ -368,7 +368,7 @@ pub fn spindown_omega(
 /// the fitted law, which was fitted to ω(t) itself.
 pub fn spindown_moment(
     data: &crate::rig::spindown::SpinData,
-    diag: &crate::diagnose::Outcome,
+    diag: &crate::diagnose::TraceDiagnosis,
     path: &Path,
 ) -> PlotResult {
     let e = err(path);
@@ -517,7 +517,7 @@ pub fn energy_bars(splits: &[crate::rig::spindown::EnergySplit], path: &Path) ->
 
 /// Residuals of the baseline and the extended fit, against time and against speed.
 pub fn residuals(
-    diag: &crate::diagnose::Outcome,
+    diag: &crate::diagnose::TraceDiagnosis,
     times: &[Vec<f64>],
     speeds: &[Vec<f64>],
     y_label: &str,
@@ -592,7 +592,7 @@ pub fn residuals(
 /// from the differenced log (for looking only), lines from the fitted law.
 pub fn coastdown_force(
     model: &crate::rig::coastdown::CoastData,
-    out: &crate::diagnose::Outcome,
+    out: &crate::diagnose::TraceDiagnosis,
     path: &Path,
 ) -> PlotResult {
     use crate::diagnose::TraceModel;
@@ -681,8 +681,8 @@ pub fn coastdown_force(
 pub fn diagnose_speed(
     log: &crate::io::measurements::RunLog,
     al: &crate::diagnose::run::Alignment,
-    before: &crate::diagnose::run::Replay,
-    after: &crate::diagnose::run::Replay,
+    before: &crate::diagnose::replay::Replay,
+    after: &crate::diagnose::replay::Replay,
     path: &Path,
 ) -> PlotResult {
     let e = err(path);
@@ -841,7 +841,7 @@ pub fn optimize_grid(
             .map_err(&e)?
             .label(format!(
                 "best admissible: {} ({:.0} km/L, {:.2} km/h)",
-                crate::report::text::strategy_label(&b.strategy),
+                crate::render::text::strategy_label(&b.strategy),
                 b.km_per_l,
                 b.mean_speed_kmh
             ))

@@ -2,7 +2,7 @@
 
 use super::{sig, with_interval};
 use crate::fit::Estimate;
-use crate::reference::{report_value, results};
+use crate::paper::{paper_value, results};
 use crate::rig::cg::CgReduction;
 use crate::rig::inertia::{InertiaChoice, InertiaReduction};
 use crate::rig::pendulum::PendulumReduction;
@@ -13,7 +13,7 @@ fn est(e: &Estimate, digits: usize) -> String {
 }
 
 fn report_of(key: &str) -> String {
-    report_value(key)
+    paper_value(key)
         .map(|r| format!("{} ({})", sig(r.value, 4), r.where_))
         .unwrap_or_else(|| "—".into())
 }
@@ -206,19 +206,8 @@ pub fn inertia(red: &InertiaReduction, input: &str) -> String {
     s
 }
 
-fn json_est(v: &serde_json::Value, digits: usize) -> String {
-    let value = v["value"].as_f64().unwrap_or(f64::NAN);
-    let ci = v["ci95"].as_array().map(|a| {
-        [
-            a[0].as_f64().unwrap_or(f64::NAN),
-            a[1].as_f64().unwrap_or(f64::NAN),
-        ]
-    });
-    with_interval(value, ci, digits)
-}
-
 /// The diagnosis block as text, for every trace rig.
-pub fn diagnosis(out: &crate::diagnose::Outcome, unit: &str) -> String {
+pub fn diagnosis(out: &crate::diagnose::TraceDiagnosis, unit: &str) -> String {
     let mut s = String::new();
     let d = &out.diagnosis;
     let t = &out.baseline_tests;
@@ -316,28 +305,19 @@ pub fn diagnosis(out: &crate::diagnose::Outcome, unit: &str) -> String {
 }
 
 pub fn spindown(
-    j: &serde_json::Value,
-    diag: &crate::diagnose::Outcome,
+    input: &str,
+    d: &crate::commands::spindown::SpindownDetails,
+    diag: &crate::diagnose::TraceDiagnosis,
     with_owc: bool,
-    owc: Option<&Estimate>,
 ) -> String {
     let mut s = String::new();
-    let d = &j["details"];
-    let _ = writeln!(
-        s,
-        "Spin-down{} — {}",
-        if with_owc {
-            " with the one-way clutch"
-        } else {
-            ", free wheel"
-        },
-        j["input"].as_str().unwrap_or("")
-    );
-    let _ = writeln!(
-        s,
-        "  wheel inertia I = {} kg m²",
-        json_est(&d["inertia_kgm2"], 4)
-    );
+    let mode = if with_owc {
+        " with the one-way clutch"
+    } else {
+        ", free wheel"
+    };
+    let _ = writeln!(s, "Spin-down{mode} — {input}");
+    let _ = writeln!(s, "  wheel inertia I = {} kg m²", est(&d.inertia_kgm2, 4));
     let label = if with_owc {
         "B + M_owc"
     } else {
@@ -346,132 +326,129 @@ pub fn spindown(
     let _ = writeln!(
         s,
         "  method 2 (integrated Newton fit): {label} = {} N m, C = {} N m s²",
-        json_est(&d["method2"]["constant_nm"], 3),
-        json_est(&d["method2"]["wheel_aero_coefficient"], 3)
+        est(&d.method2.constant_nm, 3),
+        est(&d.method2.wheel_aero_coefficient, 3)
     );
+    let m1 = &d.method1;
     let _ = writeln!(
         s,
         "  method 1 (energy balance, {} windows): {label} = {} N m, C = {} N m s²",
-        d["method1"]["windows"],
-        json_est(&d["method1"]["constant_nm"], 3),
-        json_est(&d["method1"]["wheel_aero_coefficient"], 3)
+        m1.windows,
+        est(&m1.constant_nm, 3),
+        est(&m1.wheel_aero_coefficient, 3)
     );
-    if let Some(cs) = d["method1"]["c_per_run_with_b_given"].as_array() {
-        let list: Vec<String> = cs
-            .iter()
-            .map(|c| sig(c.as_f64().unwrap_or(f64::NAN), 3))
-            .collect();
-        let _ = writeln!(
-            s,
-            "  C per run, the report's way (Eq. 1 with B given): {}{}",
-            list.join(", "),
-            if with_owc {
-                ""
-            } else {
-                "   (report: 1.53e-5, 1.54e-5, 1.57e-5)"
-            }
-        );
-    }
-    if let Some(o) = owc {
+    let list: Vec<String> = m1
+        .c_per_run_with_b_given
+        .iter()
+        .map(|c| sig(*c, 3))
+        .collect();
+    let _ = writeln!(
+        s,
+        "  C per run, the report's way (Eq. 1 with B given): {}{}",
+        list.join(", "),
+        if with_owc {
+            ""
+        } else {
+            "   (report: 1.53e-5, 1.54e-5, 1.57e-5)"
+        }
+    );
+    if let Some(o) = &d.owc {
         let _ = writeln!(
             s,
             "  OWC moment, method 2 (with-OWC B' minus free B from {}): {} N m",
-            d["owc"]["free_from"].as_str().unwrap_or(""),
-            with_interval(o.value, Some(o.ci95()), 3)
+            o.free_from,
+            est(&o.method2_nm, 3)
         );
-        if !d["owc"]["method1_nm"].is_null() {
+        if let Some(m) = &o.method1_nm {
             let _ = writeln!(
                 s,
-                "  OWC moment, method 1 (Eq. 2 per run / ∫ω dt, mean): {} N m   report: method 1 0.00361, method 2 0.00335",
-                json_est(&d["owc"]["method1_nm"], 3)
+                "  OWC moment, method 1 (Eq. 2 per run / ∫ω dt, mean): {} N m   report: method 1 {}, method 2 {}",
+                est(m, 3),
+                o.report.method1,
+                o.report.method2
             );
         }
         let _ = writeln!(
             s,
             "  C with the clutch differs from the free wheel's by {:+.1} %",
-            d["owc"]["aero_with_owc_vs_free"].as_f64().unwrap_or(0.0) * 100.0
+            o.aero_with_owc_vs_free * 100.0
         );
-    } else {
+    }
+    if let Some(k) = &d.skf {
         let _ = writeln!(
             s,
             "  SKF estimate 0.5·μ·P·d = 0.5·{}·{} N·{} m = {} N m; measured B is {:.1} times that",
-            d["skf"]["mu"],
-            sig(d["skf"]["radial_load_n"].as_f64().unwrap_or(0.0), 3),
-            d["skf"]["bore_m"],
-            sig(d["skf"]["moment_nm"].as_f64().unwrap_or(0.0), 3),
-            d["skf"]["measured_over_skf"].as_f64().unwrap_or(f64::NAN)
+            k.mu,
+            sig(k.radial_load_n, 3),
+            k.bore_m,
+            sig(k.moment_nm, 3),
+            k.measured_over_skf
         );
     }
     let _ = writeln!(s, "  energy split per run (J):  kinetic drop   aero   bearing   OWC   speed-linear   duration [s]");
-    if let Some(sp) = d["energy_split"].as_array() {
-        for r in sp {
-            let f = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
-            let _ = writeln!(
-                s,
-                "    run {:<4} {:>10.2} {:>9.2} {:>8.3} {:>6.2} {:>10.3} {:>12.1}",
-                r["run"].as_str().unwrap_or(""),
-                f("kinetic_drop_j"),
-                f("aero_j"),
-                f("bearing_j"),
-                f("owc_j"),
-                f("speed_linear_j"),
-                f("duration_s")
-            );
-        }
+    for r in &d.energy_split {
+        let _ = writeln!(
+            s,
+            "    run {:<4} {:>10.2} {:>9.2} {:>8.3} {:>6.2} {:>10.3} {:>12.1}",
+            r.run, r.kinetic_drop_j, r.aero_j, r.bearing_j, r.owc_j, r.speed_linear_j, r.duration_s
+        );
     }
     s.push_str(&diagnosis(diag, "rad/s"));
     s
 }
 
-pub fn coastdown(j: &serde_json::Value, diag: Option<&crate::diagnose::Outcome>) -> String {
+pub fn coastdown(
+    input: &str,
+    d: &crate::commands::coastdown::CoastDetails,
+    up: &indexmap::IndexMap<String, crate::sheet::Parameter>,
+    provenance: Option<&str>,
+    diag: Option<&crate::diagnose::TraceDiagnosis>,
+) -> String {
     let mut s = String::new();
-    let d = &j["details"];
-    let p = &j["parameters"];
-    let _ = writeln!(
-        s,
-        "Coast-down ({}) — {}",
-        d["kind"].as_str().unwrap_or(""),
-        j["input"].as_str().unwrap_or("")
-    );
+    let _ = writeln!(s, "Coast-down ({}) — {input}", d.kind);
+    let v = &d.vehicle;
     let _ = writeln!(
         s,
         "  m = {} kg, m_eff = {} kg (three wheels' J/r²), A = {} m², ρ = {} kg/m³",
-        sig(d["vehicle"]["mass_kg"].as_f64().unwrap_or(0.0), 4),
-        sig(d["vehicle"]["mass_effective_kg"].as_f64().unwrap_or(0.0), 4),
-        d["vehicle"]["frontal_area_m2"],
-        d["vehicle"]["air_density"]
+        sig(v.mass_kg, 4),
+        sig(v.mass_effective_kg, 4),
+        v.frontal_area_m2,
+        v.air_density
     );
+    let shown = |k: &str| {
+        up.get(k)
+            .map(|p| with_interval(p.value, p.ci95, 3))
+            .unwrap_or_default()
+    };
     let _ = writeln!(
         s,
         "  coastdown_rolling_resistance = {}",
-        json_est(&p["coastdown_rolling_resistance"], 3)
+        shown("coastdown_rolling_resistance")
     );
     let _ = writeln!(
         s,
         "  coastdown_drag_coefficient   = {}",
-        json_est(&p["coastdown_drag_coefficient"], 3)
+        shown("coastdown_drag_coefficient")
     );
-    if let Some(sm) = d.get("summary") {
+    if let Some(sm) = &d.summary {
         let _ = writeln!(
             s,
             "  the report's Bosch formulas on the fastest and slowest rows: C_D = {}, f_r = {} (no rotating inertia; 28.2 should be 28.3)",
-            sig(sm["bosch_drag_coefficient"].as_f64().unwrap_or(f64::NAN), 3),
-            sig(sm["bosch_rolling_resistance"].as_f64().unwrap_or(f64::NAN), 3)
+            sig(sm.bosch_drag_coefficient, 3),
+            sig(sm.bosch_rolling_resistance, 3)
         );
     }
-    if let Some(pairs) = d["pairs"].as_array() {
-        for pr in pairs {
-            let _ = writeln!(
-                s,
-                "  pair {}: f_r = {}, C_D = {}",
-                pr["runs"],
-                sig(pr["rolling_resistance"].as_f64().unwrap_or(f64::NAN), 3),
-                sig(pr["drag_coefficient"].as_f64().unwrap_or(f64::NAN), 3)
-            );
-        }
+    for pr in d.pairs.iter().flatten() {
+        let _ = writeln!(
+            s,
+            "  pair [\"{}\",\"{}\"]: f_r = {}, C_D = {}",
+            pr.runs[0],
+            pr.runs[1],
+            sig(pr.rolling_resistance, 3),
+            sig(pr.drag_coefficient, 3)
+        );
     }
-    let not_measured = j["provenance"]
-        .as_str()
+    let not_measured = provenance
         .filter(|p| *p != "measured")
         .map(|p| {
             format!(
@@ -480,20 +457,15 @@ pub fn coastdown(j: &serde_json::Value, diag: Option<&crate::diagnose::Outcome>)
             )
         })
         .unwrap_or_default();
-    for part in ["rolling", "drag"] {
-        let c = &d["components"][part];
+    for c in [&d.components.rolling, &d.components.drag] {
         let _ = writeln!(
             s,
             "  {}: measured {} vs the sheet's components {} ({:+.1} %) → {}{not_measured}",
-            c["part"].as_str().unwrap_or(""),
-            sig(c["measured"].as_f64().unwrap_or(f64::NAN), 3),
-            sig(c["components"].as_f64().unwrap_or(f64::NAN), 3),
-            c["difference_percent"].as_f64().unwrap_or(f64::NAN),
-            if c["agrees"].as_bool().unwrap_or(false) {
-                "agrees"
-            } else {
-                "DISAGREES"
-            }
+            c.part,
+            sig(c.measured, 3),
+            sig(c.components, 3),
+            c.difference_percent,
+            if c.agrees { "agrees" } else { "DISAGREES" }
         );
     }
     if let Some(o) = diag {
@@ -584,99 +556,75 @@ pub fn calibration_table(rows: &[crate::sim::calibrate::Row]) -> String {
     s
 }
 
-pub fn diagnose_run(j: &serde_json::Value) -> String {
+/// The race diagnosis: alignment, warnings, every candidate, the verdict, the gain.
+pub fn diagnose_run(
+    input: &str,
+    track: &str,
+    g: &crate::diagnose::Diagnosis,
+    d: &crate::commands::diagnose::DiagnoseDetails,
+) -> String {
+    use crate::diagnose::effect_name;
     let mut s = String::new();
-    let d = &j["details"];
-    let g = &j["diagnosis"];
-    let f = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
-    let _ = writeln!(
-        s,
-        "Run diagnosis — {} on {}",
-        j["input"].as_str().unwrap_or(""),
-        j["track"].as_str().unwrap_or("")
-    );
-    let scale = d["alignment"]["scale"]
-        .as_array()
-        .and_then(|a| a.first())
-        .map(|x| format!("{:+.2} %", (1.0 / f(x) - 1.0) * 100.0))
+    let _ = writeln!(s, "Run diagnosis — {input} on {track}");
+    let scale = d
+        .alignment
+        .scale
+        .first()
+        .map(|x| format!("{:+.2} %", (1.0 / x - 1.0) * 100.0))
         .unwrap_or_default();
     let _ = writeln!(
         s,
         "  {} laps aligned to the track (odometer off by {scale}, fitted); {} logged samples in {} shooting arcs, mean speed {:.1} km/h",
-        d["alignment"]["laps"],
-        d["samples"],
-        d["arcs"],
-        f(&d["mean_speed_kmh"])
+        d.alignment.laps, d.samples, d.arcs, d.mean_speed_kmh
     );
-    if let Some(w) = d["warnings"].as_array() {
-        for x in w {
-            let _ = writeln!(s, "  warning: {}", x.as_str().unwrap_or(""));
-        }
+    for w in &d.warnings {
+        let _ = writeln!(s, "  warning: {w}");
     }
-    if let Some(c) = d["cannot_show"].as_array() {
-        for x in c {
-            let _ = writeln!(
-                s,
-                "  cannot show {}: {}",
-                x["effect"].as_str().unwrap_or(""),
-                x["why"].as_str().unwrap_or("")
-            );
-        }
+    for c in &d.cannot_show {
+        let _ = writeln!(s, "  cannot show {}: {}", effect_name(c.effect), c.why);
     }
     let _ = writeln!(
         s,
         "  speed residual of the sheet's model: RMSE {:.3} km/h per sample (each arc's start speed and switch times fitted)",
-        f(&g["baseline"]["rmse"])
+        g.baseline.rmse
     );
-    if let Some(tr) = d["trials"].as_array() {
-        for t in tr {
-            let _ = writeln!(
-                s,
-                "    candidate {:<15} {:>12}  ΔAICc {:>8}  p {:>9} (threshold {:.1e})  → {}",
-                t["effect"].as_str().unwrap_or(""),
-                t["value"]
-                    .as_f64()
-                    .map(|v| sig(v, 3))
-                    .unwrap_or_else(|| "—".into()),
-                t["delta_aicc"]
-                    .as_f64()
-                    .map(|v| format!("{v:.1}"))
-                    .unwrap_or_else(|| "—".into()),
-                t["p_value"]
-                    .as_f64()
-                    .map(|v| format!("{v:.1e}"))
-                    .unwrap_or_else(|| "—".into()),
-                f(&t["p_threshold"]),
-                t["note"].as_str().unwrap_or("")
-            );
-        }
-    }
-    let noise = &g["noise"];
-    if noise.is_object() {
-        let rho = f(&noise["rho"]);
+    let or_dash = |x: Option<String>| x.unwrap_or_else(|| "—".into());
+    for t in &d.trials {
         let _ = writeln!(
             s,
-            "  noise model: {}",
-            if rho > 0.0 {
-                format!("AR(1), ρ = {rho:.2} between consecutive samples (estimated; every arc whitened)")
-            } else {
-                "white (the residuals show no lag-1 correlation)".into()
-            }
+            "    candidate {:<15} {:>12}  ΔAICc {:>8}  p {:>9} (threshold {:.1e})  → {}",
+            effect_name(t.effect),
+            or_dash(t.value.map(|v| sig(v, 3))),
+            or_dash(t.delta_aicc.map(|v| format!("{v:.1}"))),
+            or_dash(t.p_value.map(|v| format!("{v:.1e}"))),
+            t.p_threshold,
+            t.note
         );
     }
-    let effects = g["effects"].as_array().cloned().unwrap_or_default();
-    if effects.is_empty() && g["undecidable"].as_array().is_none_or(|u| u.is_empty()) {
+    if let Some(n) = &g.noise {
+        let model = if n.rho > 0.0 {
+            format!(
+                "AR(1), ρ = {:.2} between consecutive samples (estimated; every arc whitened)",
+                n.rho
+            )
+        } else {
+            "white (the residuals show no lag-1 correlation)".into()
+        };
+        let _ = writeln!(s, "  noise model: {model}");
+    }
+    if g.effects.is_empty() && g.undecidable.is_empty() {
         let _ = writeln!(s, "  effects: none — the sheet's model explains the run");
     }
-    if let Some(det) = g["detectable"].as_array().filter(|d| !d.is_empty()) {
-        let parts: Vec<String> = det
+    if !g.detectable.is_empty() {
+        let parts: Vec<String> = g
+            .detectable
             .iter()
-            .map(|d| {
+            .map(|x| {
                 format!(
                     "{} ≥ {} {}",
-                    d["effect"].as_str().unwrap_or(""),
-                    sig(f(&d["min_value"]), 2),
-                    d["unit"].as_str().unwrap_or("")
+                    effect_name(x.effect),
+                    sig(x.min_value, 2),
+                    x.unit
                 )
             })
             .collect();
@@ -686,66 +634,66 @@ pub fn diagnose_run(j: &serde_json::Value) -> String {
             parts.join(", ")
         );
     }
-    for e in &effects {
-        let ci = e["ci95"].as_array().map(|a| [f(&a[0]), f(&a[1])]);
+    for e in &g.effects {
         let mut extra = String::new();
-        if let Some(d) = e["from_deg"].as_f64() {
-            extra = format!(", blowing from {d:.0}°");
+        if let Some(deg) = e.from_deg {
+            extra = format!(", blowing from {deg:.0}°");
         }
-        if let (Some(a), Some(b)) = (e["from_m"].as_f64(), e["to_m"].as_f64()) {
+        if let (Some(a), Some(b)) = (e.from_m, e.to_m) {
             extra = format!(" on {a:.0}–{b:.0} m of the lap");
         }
         let _ = writeln!(
             s,
             "  effect found: {} = {} {}{extra}",
-            e["effect"].as_str().unwrap_or(""),
-            with_interval(f(&e["value"]), ci, 3),
-            e["unit"].as_str().unwrap_or("")
+            effect_name(e.effect),
+            with_interval(e.value, e.ci95, 3),
+            e.unit
         );
     }
-    if let Some(u) = g["undecidable"].as_array() {
-        for x in u {
-            let _ = writeln!(
-                s,
-                "  undecidable: {} — {}",
-                x["effects"],
-                x["why"].as_str().unwrap_or("")
-            );
-        }
+    for u in &g.undecidable {
+        let names: Vec<String> = u
+            .effects
+            .iter()
+            .map(|e| format!("\"{}\"", effect_name(*e)))
+            .collect();
+        let _ = writeln!(s, "  undecidable: [{}] — {}", names.join(","), u.why);
     }
-    let r = &d["replay"];
+    s.push_str(&diagnose_gain(g, d));
+    s
+}
+
+/// The held-out and replay lines of the race diagnosis.
+fn diagnose_gain(
+    g: &crate::diagnose::Diagnosis,
+    d: &crate::commands::diagnose::DiagnoseDetails,
+) -> String {
+    let mut s = String::new();
+    let r = &d.replay;
     let _ = writeln!(
         s,
         "  held out (leave one lap out): speed RMSE {:.3} → {:.3} km/h",
-        f(&g["heldout"]["baseline_rmse"]),
-        f(&g["heldout"]["extended_rmse"])
+        g.heldout.baseline_rmse, g.heldout.extended_rmse
     );
     let _ = writeln!(
         s,
         "  free replay of every lap from its logged start, fitted switch times: speed RMSE {:.3} → {:.3} km/h",
-        f(&r["speed_rmse_kmh"]["before"]),
-        f(&r["speed_rmse_kmh"]["after"]),
+        r.speed_rmse_kmh.before, r.speed_rmse_kmh.after,
     );
-    let measured = r["km_per_l"]["measured"]
-        .as_f64()
+    let measured = r
+        .km_per_l
+        .measured
         .map(|m| format!(", logged {m:.0}"))
         .unwrap_or_default();
     let _ = writeln!(
         s,
         "  km/L of the replay: {:.0} with the sheet's model, {:.0} with the effects{measured}",
-        f(&r["km_per_l"]["before"]),
-        f(&r["km_per_l"]["after"])
+        r.km_per_l.before, r.km_per_l.after
     );
-    if d["race"].is_object() {
-        let band = &d["race"]["band_kmh"];
+    if let Some(race) = &d.race {
         let _ = writeln!(
             s,
             "  km/L of the race (simulate, band {:.1}–{:.1} km/h as inferred from the log, {} laps): {:.0} with the sheet's model, {:.0} with the effects",
-            f(&band[0]),
-            f(&band[1]),
-            d["race"]["laps"],
-            f(&d["race"]["km_per_l"]["before"]),
-            f(&d["race"]["km_per_l"]["after"])
+            race.band_kmh[0], race.band_kmh[1], race.laps, race.km_per_l.before, race.km_per_l.after
         );
     }
     s
@@ -915,4 +863,118 @@ pub fn uncertainty(
         );
     }
     s
+}
+
+/// The pendulum counts as a model: per protocol, the mean count observed,
+/// the Coulomb-only fit's and the extended fit's.
+pub fn pendulum_counts_model(
+    protocols: &[crate::commands::pendulum::ProtocolCounts],
+    speed_linear: bool,
+) -> String {
+    let mut s =
+        String::from("  counts as a model (periods from A0 to A1, linearised energy balance):\n");
+    let extended = if speed_linear {
+        "Coulomb + speed-linear"
+    } else {
+        "extended (= baseline)"
+    };
+    for p in protocols {
+        let _ = writeln!(
+            s,
+            "    {}°→{}°: {:.2} periods observed ({:.2} per degree); Coulomb-only fit {:.2}; {extended} {:.2}",
+            p.start_deg,
+            p.end_deg,
+            p.observed,
+            p.observed / (p.start_deg - p.end_deg),
+            p.coulomb,
+            p.extended
+        );
+    }
+    s
+}
+
+/// The two keys a speed-linear pendulum result writes.
+pub fn pendulum_written(
+    key: &str,
+    up: &indexmap::IndexMap<String, crate::sheet::Parameter>,
+) -> String {
+    let shown = |k: &str| {
+        up.get(k)
+            .map(|p| with_interval(p.value, p.ci95, 3))
+            .unwrap_or_default()
+    };
+    format!(
+        "  written: {key} = f0 = {}, {key}_speed_linear = f1 = {} s/m (Coulomb alone does not fit these counts)\n",
+        shown(key),
+        shown(&format!("{key}_speed_linear"))
+    )
+}
+
+/// The head of a pendulum trace fit.
+pub fn pendulum_trace(input: &str, tests: usize, f0: &Estimate, inertia: &Estimate) -> String {
+    format!(
+        "Pendulum trace — {input}\n  exact Eq. 13 fit over {tests} test(s): f0 = {}, I_cg = {} kg m²\n",
+        with_interval(f0.value, Some(f0.ci95()), 3),
+        with_interval(inertia.value, Some(inertia.ci95()), 3)
+    )
+}
+
+/// The calibration of `engine_efficiency_peak` on the strategy-0 table.
+pub fn calibration(c: &crate::sim::calibrate::Calibration, track: &str) -> String {
+    let mut s = format!(
+        "Calibration of engine_efficiency_peak on the report's strategy-0 table ({track}):\n"
+    );
+    let _ = writeln!(s, "  engine_efficiency_peak = {:.6}", c.efficiency_peak);
+    s.push_str(&calibration_table(&c.rows));
+    let _ = writeln!(
+        s,
+        "  worst: km/L {:.1} %, mean speed {:.2} km/h",
+        c.worst_km_per_l * 100.0,
+        c.worst_mean_speed_kmh
+    );
+    s
+}
+
+/// A design change's paired gain.
+pub fn whatif(
+    w: &crate::uncertainty::WhatIf,
+    sets: &[String],
+    exts: &[String],
+    strategy: &crate::sim::race::Strategy,
+) -> String {
+    let extensions = if exts.is_empty() {
+        String::new()
+    } else {
+        format!(" + {}", exts.join(", "))
+    };
+    format!(
+        "What if {}{extensions}: {:.0} → {:.0} km/L, gain {:+.2} % [{:+.2}, {:+.2}] % over {} paired draws ({})\n",
+        sets.join(", "),
+        w.km_per_l_base,
+        w.km_per_l,
+        w.gain.value * 100.0,
+        w.gain.ci95[0] * 100.0,
+        w.gain.ci95[1] * 100.0,
+        w.draws,
+        strategy_label(strategy)
+    )
+}
+
+/// The design changes ranked by their km/L gain.
+pub fn design_changes(ranked: &[(&str, crate::uncertainty::WhatIf)]) -> String {
+    let mut t = String::from(
+        "  design change                                                        km/L    gain [95 %]\n",
+    );
+    for (label, w) in ranked {
+        let _ = writeln!(
+            t,
+            "  {:<68} {:>5.0}  {:+.1} % [{:+.1}, {:+.1}]",
+            label,
+            w.km_per_l,
+            w.gain.value * 100.0,
+            w.gain.ci95[0] * 100.0,
+            w.gain.ci95[1] * 100.0
+        );
+    }
+    t
 }

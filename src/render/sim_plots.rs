@@ -64,6 +64,15 @@ fn panel(
         .map_err(|x| err(x.to_string()))
 }
 
+/// The five figures' file names, in the order they are written.
+pub const FIGURES: [&str; 5] = [
+    "sim-speed.svg",
+    "sim-fuel.svg",
+    "sim-moments.svg",
+    "sim-aero.svg",
+    "sim-losses.svg",
+];
+
 /// Write the five figures into `dir`; returns the files written.
 pub fn figures(r: &RaceResult, dir: &Path) -> Result<Vec<std::path::PathBuf>, String> {
     std::fs::create_dir_all(dir).map_err(|x| format!("{}: {x}", dir.display()))?;

@@ -1,0 +1,205 @@
+//! What the commands share: the inputs they load (sheet, car, track, race
+//! flags validated once), sheet values as estimates, and the contract's JSON
+//! shapes for parameters, the paper's values and a rig's diagnosis.
+
+use crate::cli::{Common, RaceArgs, StrategyKind};
+use crate::diagnose::{Diagnosis, ResidualTests, TraceDiagnosis, Trial};
+use crate::fit::Estimate;
+use crate::paper::paper_value;
+use crate::sheet::{Parameter, Sheet, Source};
+use crate::sim::race::Car;
+use crate::sim::race::{RaceOptions, Strategy};
+use crate::sim::track::Track;
+use anyhow::{bail, Context, Result};
+use indexmap::IndexMap;
+use serde::Serialize;
+use serde_json::{json, Map};
+use std::path::Path;
+
+/// A path as the outputs print it.
+pub fn display(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// A reduction's estimate as a sheet parameter: value, interval, standard
+/// uncertainty and degrees of freedom (for later propagation), provenance.
+pub fn parameter(e: &Estimate, unit: &str, source: Source) -> Parameter {
+    let mut extra = Map::new();
+    extra.insert("std_uncertainty".into(), json!(e.std_err));
+    if e.dof.is_finite() {
+        extra.insert("dof".into(), json!(e.dof));
+    }
+    Parameter {
+        value: e.value,
+        unit: unit.into(),
+        ci95: Some(e.ci95()),
+        source,
+        extra,
+    }
+}
+
+/// A parameter as `--json` prints it (INTERFACE.md, "parameters").
+#[derive(Debug, Clone, Serialize)]
+pub struct ParameterJson {
+    pub value: f64,
+    pub unit: String,
+    pub ci95: Option<[f64; 2]>,
+    pub source: Source,
+}
+
+/// The keys a command writes, as `--json` prints them.
+pub type Parameters = IndexMap<String, ParameterJson>;
+
+pub fn parameters_json(updates: &IndexMap<String, Parameter>) -> Parameters {
+    updates
+        .iter()
+        .map(|(k, p)| {
+            let j = ParameterJson {
+                value: p.value,
+                unit: p.unit.clone(),
+                ci95: p.ci95,
+                source: p.source.clone(),
+            };
+            (k.clone(), j)
+        })
+        .collect()
+}
+
+/// The paper's value of a key and where the paper gives it.
+#[derive(Debug, Clone, Serialize)]
+pub struct PaperJson {
+    pub value: f64,
+    #[serde(rename = "where")]
+    pub where_: &'static str,
+}
+
+/// The paper's values of the keys that have one.
+pub fn paper_json<'a>(keys: impl Iterator<Item = &'a String>) -> IndexMap<String, PaperJson> {
+    keys.filter_map(|k| {
+        paper_value(k).map(|r| {
+            let j = PaperJson {
+                value: r.value,
+                where_: r.where_,
+            };
+            (k.clone(), j)
+        })
+    })
+    .collect()
+}
+
+/// A sheet value as an estimate: its stored standard uncertainty and dof, or
+/// the interval's half-width over 1.96, or no uncertainty when it has none.
+pub fn sheet_estimate(sheet: &Sheet, key: &str) -> Option<Estimate> {
+    sheet.get(key).map(estimate_of)
+}
+
+/// A parameter as an estimate (no uncertainty where none is known).
+pub fn estimate_of(p: &Parameter) -> Estimate {
+    Estimate {
+        value: p.value,
+        std_err: p.standard_uncertainty().unwrap_or(0.0),
+        dof: p.dof(),
+    }
+}
+
+/// A value the reduction needs from the sheet, or an error naming the key.
+pub fn sheet_value(sheet: &Sheet, key: &str, data: &str) -> Result<f64> {
+    sheet
+        .get(key)
+        .map(|p| p.value)
+        .with_context(|| format!("{data}: the sheet has no `{key}`, which this reduction needs"))
+}
+
+/// A rig's diagnosis as `--json` prints it: the contract's block, then the
+/// residual tests of both fits and every candidate tried.
+#[derive(Debug, Clone, Serialize)]
+pub struct DiagnosisJson {
+    #[serde(flatten)]
+    pub diagnosis: Diagnosis,
+    pub residual_tests: ResidualTestsJson,
+    pub trials: Vec<Trial>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResidualTestsJson {
+    pub baseline: ResidualTests,
+    pub extended: ResidualTests,
+}
+
+impl From<&TraceDiagnosis> for DiagnosisJson {
+    fn from(out: &TraceDiagnosis) -> DiagnosisJson {
+        DiagnosisJson {
+            diagnosis: out.diagnosis.clone(),
+            residual_tests: ResidualTestsJson {
+                baseline: out.baseline_tests.clone(),
+                extended: out.extended_tests.clone(),
+            },
+            trials: out.trials.clone(),
+        }
+    }
+}
+
+/// The race the flags describe, validated once.
+#[derive(Debug, Clone)]
+pub struct RaceSpec {
+    pub track: std::path::PathBuf,
+    pub laps: u32,
+    pub strategy: Strategy,
+    pub dt_s: f64,
+}
+
+impl TryFrom<&RaceArgs> for RaceSpec {
+    type Error = anyhow::Error;
+    fn try_from(a: &RaceArgs) -> Result<RaceSpec> {
+        let (on_kmh, off_kmh) = (a.on_kmh, a.off_kmh);
+        let strategy = match a.strategy {
+            StrategyKind::Band => Strategy::Band { on_kmh, off_kmh },
+            StrategyKind::Finish => Strategy::Finish {
+                on_kmh,
+                off_kmh,
+                finish_m: a.finish_m,
+            },
+            StrategyKind::Corner => Strategy::Corner { on_kmh, off_kmh },
+        };
+        strategy.validate().map_err(anyhow::Error::msg)?;
+        if a.laps == 0 {
+            bail!("--laps 0: a race needs at least one lap");
+        }
+        if !(a.dt > 0.0 && a.dt <= 2.0) {
+            bail!("--dt {}: expected a step between 0 and 2 s", a.dt);
+        }
+        Ok(RaceSpec {
+            track: a.track.clone(),
+            laps: a.laps,
+            strategy,
+            dt_s: a.dt,
+        })
+    }
+}
+
+impl RaceSpec {
+    pub fn options(&self, history: bool) -> RaceOptions {
+        RaceOptions {
+            laps: self.laps,
+            dt_s: self.dt_s,
+            history,
+            ..Default::default()
+        }
+    }
+}
+
+/// The sheet, the car built from it and a track, loaded once.
+pub struct Loaded {
+    pub sheet: Sheet,
+    pub car: Car,
+    pub track: Track,
+}
+
+impl Loaded {
+    pub fn new(common: &Common, track: &Path) -> Result<Loaded> {
+        let sheet = Sheet::read(&common.data)?;
+        let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+        let track = crate::io::read_track(track)?;
+        Ok(Loaded { sheet, car, track })
+    }
+}

@@ -1,0 +1,191 @@
+//! `vera-rig diagnose LOG`: where the sheet's model disagrees with a measured
+//! run, the effect of the vocabulary that explains it, and the gain on laps
+//! the fit did not see (issue 9).
+
+use super::context::{display, Parameters};
+use super::Output;
+use crate::cli::Common;
+use crate::diagnose::replay::{self, BeforeAfter, BeforeAfterMeasured, RaceComparison};
+use crate::diagnose::run::{self as dr, Alignment, CannotShow, RunDiagnosis, RunTrial};
+use crate::diagnose::Diagnosis;
+use crate::io::measurements::{self, RunLog};
+use crate::io::Table;
+use crate::render::figure::Figure;
+use crate::sheet::Sheet;
+use anyhow::Result;
+use serde::Serialize;
+use serde_json::Value;
+use std::path::Path;
+
+/// The free replays of every lap, plain and extended.
+#[derive(Debug, Clone, Serialize)]
+pub struct FreeLaps {
+    pub km_per_l: BeforeAfter<f64>,
+    pub fuel_l: BeforeAfter<f64>,
+}
+
+/// `details.replay` (INTERFACE.md).
+#[derive(Debug, Clone, Serialize)]
+pub struct ReplayDetails {
+    pub speed_rmse_kmh: BeforeAfter<f64>,
+    pub per_lap_rmse_kmh: BeforeAfter<Vec<f64>>,
+    pub method: &'static str,
+    pub km_per_l: BeforeAfterMeasured,
+    pub fuel_l: BeforeAfterMeasured,
+    pub free_laps: FreeLaps,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct DiagnoseDetails {
+    pub method: &'static str,
+    pub alignment: Alignment,
+    pub arcs: usize,
+    pub samples: usize,
+    pub mean_speed_kmh: f64,
+    pub residual_rmse_kmh: f64,
+    pub warnings: Vec<String>,
+    pub cannot_show: Vec<CannotShow>,
+    pub replay: ReplayDetails,
+    pub race: Option<RaceComparison>,
+    pub residual_speed_by_position_kmh: Vec<(f64, f64)>,
+    pub trials: Vec<RunTrial>,
+    pub extensions: Vec<Value>,
+}
+
+/// `diagnose --json`.
+#[derive(Debug, Serialize)]
+pub struct DiagnoseResult {
+    pub command: &'static str,
+    pub input: String,
+    pub track: String,
+    pub parameters: Parameters,
+    pub diagnosis: Diagnosis,
+    pub details: DiagnoseDetails,
+}
+
+pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Result<Output> {
+    let input = display(file);
+    let mut sheet = Sheet::read(&common.data)?;
+    // Diagnose against the model without what an earlier run of this log added:
+    // `--apply` replaces those extensions, it does not stack on them.
+    sheet.extensions.retain(|e| {
+        let source = e.get("source").and_then(|s| s.get("input"));
+        source.and_then(|i| i.as_str()) != Some(input.as_str())
+    });
+    let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    let track = crate::io::read_track(track_path)?;
+    let table = Table::read(file, "t_s,distance_m,speed_kmh,engine")?;
+    let log = measurements::parse_run_log(&table)?;
+    let d = dr::diagnose_run(&car, &track, &log, &input)
+        .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
+    // Free replays with the fitted switch times: the sheet's model and the extended one.
+    let switches = Some(d.switch_times.as_slice());
+    let before = replay::replay(&car, &track, &log, &d.alignment, switches);
+    let after = replay::replay(&d.extended_car, &track, &log, &d.alignment, switches);
+    let race = replay::race_with_inferred_band(&car, &track, &log, &d);
+    let details = DiagnoseDetails {
+        method: "multiple shooting: every logged sample, arcs of about 20 s from fitted start speeds, switch times fitted inside their logged second",
+        alignment: d.alignment.clone(),
+        arcs: d.arcs,
+        samples: d.samples,
+        mean_speed_kmh: d.mean_speed_mps * 3.6,
+        residual_rmse_kmh: d.residual_rmse_kmh,
+        warnings: warnings(&d, &log),
+        cannot_show: d.cannot_show.clone(),
+        replay: replay_details(&d, &log, &before, &after),
+        race,
+        residual_speed_by_position_kmh: d.residual_by_position.clone(),
+        trials: d.trials.clone(),
+        extensions: d.extensions.clone(),
+    };
+    let track_name = display(track_path);
+    let text = crate::render::text::diagnose_run(&input, &track_name, &d.diagnosis, &details);
+    let figures = vec![
+        (
+            "diagnose-speed.svg".into(),
+            Figure::DiagnoseSpeed {
+                log,
+                alignment: d.alignment.clone(),
+                before,
+                after,
+            },
+        ),
+        (
+            "diagnose-residual.svg".into(),
+            Figure::DiagnoseResidual(d.residual_by_position.clone()),
+        ),
+    ];
+    let result = DiagnoseResult {
+        command: "diagnose",
+        input: input.clone(),
+        track: track_name,
+        parameters: Parameters::new(),
+        diagnosis: d.diagnosis.clone(),
+        details,
+    };
+    let mut out = Output::new(&result, text)?.with_figures(figures);
+    out.extensions = apply.then_some((input, d.extensions));
+    Ok(out)
+}
+
+/// The diagnosis's warnings and what the log reader left out.
+fn warnings(d: &RunDiagnosis, log: &RunLog) -> Vec<String> {
+    let mut w = d.warnings.clone();
+    if log.spikes_excluded > 0 {
+        w.push(format!(
+            "{} rows left out as GPS speed spikes (> {} m/s² between samples)",
+            log.spikes_excluded,
+            measurements::MAX_LOG_ACCEL_MPS2
+        ));
+    }
+    if !log.gaps.is_empty() {
+        w.push(format!(
+            "{} time gaps over {} s: no arc spans them",
+            log.gaps.len(),
+            measurements::MAX_LOG_GAP_S
+        ));
+    }
+    w
+}
+
+fn replay_details(
+    d: &RunDiagnosis,
+    log: &RunLog,
+    before: &replay::Replay,
+    after: &replay::Replay,
+) -> ReplayDetails {
+    let measured = replay::logged_fuel(log, &d.alignment);
+    let [fuel_before, fuel_after] = d.fuel_fitted_l;
+    let km = |fuel| replay::km_per_l_of(&d.alignment, fuel);
+    ReplayDetails {
+        speed_rmse_kmh: BeforeAfter {
+            before: before.speed_rmse_kmh,
+            after: after.speed_rmse_kmh,
+        },
+        per_lap_rmse_kmh: BeforeAfter {
+            before: before.per_lap_rmse_kmh.clone(),
+            after: after.per_lap_rmse_kmh.clone(),
+        },
+        method: "the fuel the fitted arcs burn (every arc from its fitted start speed, switches at their fitted times); free_laps: every lap replayed freely from its logged start",
+        km_per_l: BeforeAfterMeasured {
+            before: km(fuel_before),
+            after: km(fuel_after),
+            measured: measured.map(|m| m.1),
+        },
+        fuel_l: BeforeAfterMeasured {
+            before: fuel_before,
+            after: fuel_after,
+            measured: measured.map(|m| m.0),
+        },
+        free_laps: FreeLaps {
+            km_per_l: BeforeAfter {
+                before: before.km_per_l,
+                after: after.km_per_l,
+            },
+            fuel_l: BeforeAfter {
+                before: before.fuel_l,
+                after: after.fuel_l,
+            },
+        },
+    }
+}

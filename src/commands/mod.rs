@@ -1,0 +1,119 @@
+//! One module per command: each loads its inputs (through [`context`]),
+//! calls the physics in `rig/`, `sim/`, `diagnose/`, and returns an
+//! [`Output`]: its typed result serialised for `--json`, the same result
+//! rendered as text, the figures and files to write, and the sheet keys to
+//! merge. [`run`] validates the output paths, dispatches, writes (the sheet
+//! last, nothing with `--dry-run`) and prints.
+
+pub mod calibrate;
+pub mod cg;
+pub mod coastdown;
+pub mod context;
+pub mod diagnose;
+pub mod inertia;
+pub mod optimize;
+pub mod output;
+pub mod pendulum;
+pub mod report;
+pub mod sheet;
+pub mod simulate;
+pub mod spindown;
+pub mod uncertainty;
+pub mod whatif;
+
+pub use output::Output;
+
+use crate::cli::{Cli, Command, Common};
+use anyhow::{bail, Result};
+use context::display;
+
+/// Refused before any work: a reports path that is a file, and any output
+/// path that is the sheet or its lock.
+fn refuse_output_paths(cli: &Cli) -> Result<()> {
+    let common = &cli.common;
+    if !common.dry_run && common.reports.exists() && !common.reports.is_dir() {
+        bail!(
+            "--reports {}: not a directory (plots and tables go into a directory)",
+            display(&common.reports)
+        );
+    }
+    if let Command::Simulate { log: Some(log), .. } = &cli.command {
+        output::refuse_sheet_path(log, &common.data, "--log")?;
+    }
+    if crate::sheet::is_sheet_or_lock(&common.reports, &common.data) {
+        bail!(
+            "--reports {} is the parameter sheet (refused)",
+            display(&common.reports)
+        );
+    }
+    Ok(())
+}
+
+/// The command's output, computed; nothing written yet.
+fn dispatch(command: &Command, common: &Common) -> Result<Output> {
+    match command {
+        Command::Cg { file, rig } => cg::run(file, rig),
+        Command::Pendulum { file, rig, key } => pendulum::run(file, rig, key),
+        Command::Inertia { file, rig } => inertia::run(file, rig),
+        Command::Spindown {
+            file,
+            rig,
+            with_owc,
+            free,
+        } => spindown::run_command(common, file.as_deref(), rig, *with_owc, free.as_deref()),
+        Command::Coastdown { file, effects } => coastdown::run_command(common, file, effects),
+        Command::Simulate {
+            race,
+            log,
+            log_hz,
+            plots,
+        } => simulate::run(common, race, log.as_deref(), *log_hz, plots.as_deref()),
+        Command::Calibrate { track } => calibrate::run(common, track),
+        Command::Uncertainty { race, draws, seed } => uncertainty::run(common, race, *draws, *seed),
+        Command::Whatif {
+            race,
+            set,
+            extension,
+            draws,
+            seed,
+        } => whatif::run(common, race, set, extension, *draws, *seed),
+        Command::Optimize {
+            method,
+            track,
+            laps,
+            margin_kmh,
+            step_kmh,
+        } => {
+            let spec = optimize::OptimizeSpec {
+                dp: *method == crate::cli::OptimizeMethod::Dp,
+                track: track.clone(),
+                laps: *laps,
+                margin_kmh: *margin_kmh,
+                step_kmh: *step_kmh,
+            };
+            optimize::run(common, &spec)
+        }
+        Command::Diagnose { file, track, apply } => diagnose::run(common, file, track, *apply),
+        Command::Sheet => sheet::run(&common.data),
+        Command::Report => report::run(&common.data, &common.reports),
+    }
+}
+
+/// Run one parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    refuse_output_paths(&cli)?;
+    let common = &cli.common;
+    let out = dispatch(&cli.command, common)?;
+    let written = if common.dry_run {
+        vec![]
+    } else {
+        output::write(common, &out)?
+    };
+    let text = output::printed(common, out, &written)?;
+    // A closed pipe (`| head`) is not an error of ours: stop quietly.
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
+}

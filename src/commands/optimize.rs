@@ -1,0 +1,253 @@
+//! `vera-rig optimize`: strategy search — a parallel grid over band and
+//! finish strategies, or dynamic programming of the on/off control — with
+//! the report's strategies beside it and each one's robustness to the driver.
+
+use super::context::{display, Loaded};
+use super::Output;
+use crate::cli::Common;
+use crate::optimize::dp::{self, Burn, DpOptions, DpResult};
+use crate::optimize::{self as opt, CompareRow, Evaluated, GridResult, Plan, Robustness};
+use crate::render::figure::Figure;
+use crate::render::text::{self, strategy_label};
+use crate::sim::race::{Car, RaceOptions, RaceResult};
+use crate::sim::track::Track;
+use anyhow::{bail, Result};
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// The search the flags describe.
+#[derive(Debug, Clone)]
+pub struct OptimizeSpec {
+    pub dp: bool,
+    pub track: PathBuf,
+    pub laps: u32,
+    pub margin_kmh: f64,
+    pub step_kmh: f64,
+}
+
+impl OptimizeSpec {
+    fn validate(&self) -> Result<()> {
+        let (step, margin) = (self.step_kmh, self.margin_kmh);
+        if !(step > 0.0 && step <= 5.0) {
+            bail!("--step-kmh {step}: expected a step between 0 and 5 km/h");
+        }
+        if !(0.0..=10.0).contains(&margin) {
+            bail!("--margin-kmh {margin}: expected a margin between 0 and 10 km/h");
+        }
+        Ok(())
+    }
+}
+
+/// The burn map as a strategy.
+#[derive(Debug, Clone, Serialize)]
+pub struct BurnMapStrategy {
+    pub kind: &'static str,
+    pub burns: Vec<Burn>,
+    pub lambda_l_per_s: f64,
+}
+
+/// The DP's best, raced in the full simulator.
+#[derive(Debug, Clone, Serialize)]
+pub struct DpBest {
+    pub km_per_l: f64,
+    pub mean_speed_kmh: f64,
+    pub valid: bool,
+    pub admissible: bool,
+    pub strategy: BurnMapStrategy,
+    pub reduced_km_per_l: f64,
+    pub gain_over_best_grid: Option<f64>,
+}
+
+/// The best strategy: the DP's burn map, or the grid's best.
+#[derive(Debug, Clone, Serialize)]
+#[serde(untagged)]
+pub enum Best {
+    Dp(DpBest),
+    Grid(Option<Evaluated>),
+}
+
+/// `optimize --json`.
+#[derive(Debug, Serialize)]
+pub struct OptimizeResult {
+    pub command: &'static str,
+    pub method: &'static str,
+    pub track: String,
+    pub laps: u32,
+    pub evaluated: usize,
+    pub seconds: f64,
+    pub margin_kmh: f64,
+    pub best: Best,
+    pub grid_best: Option<Evaluated>,
+    pub ranking: Vec<Evaluated>,
+    pub compare: Vec<CompareRow>,
+    pub robustness: Vec<Robustness>,
+    pub recommendation: Option<Robustness>,
+}
+
+/// The DP's schedule raced with history, and its burns.
+struct DpRun {
+    result: DpResult,
+    burns: Vec<Burn>,
+    race: RaceResult,
+}
+
+fn history(laps: u32) -> RaceOptions {
+    RaceOptions {
+        laps,
+        history: true,
+        ..Default::default()
+    }
+}
+
+pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
+    spec.validate()?;
+    let t0 = std::time::Instant::now();
+    let Loaded { car, track, .. } = Loaded::new(common, &spec.track)?;
+    let g = grid(common, &car, &track, spec);
+    let dpr = match spec.dp {
+        true => Some(dynamic_programming(common, &car, &track, spec)?),
+        false => None,
+    };
+    let mut rows = opt::compare(&car, &track, spec.laps, spec.margin_kmh, g.best.as_ref());
+    if let Some(d) = &dpr {
+        rows.push(("dp: optimal on/off schedule".into(), d.result.full.clone()));
+    }
+    let rob = robustness(&car, &track, spec.laps, &g, dpr.as_ref());
+    let rec = opt::recommend(&rob).cloned();
+    let mut text = text::optimize(&g, &rows);
+    text.push_str(&text::robustness(&rob, rec.as_ref()));
+    if let Some(d) = &dpr {
+        text.push_str(&text::burn_map(&d.result, &d.burns, g.best.as_ref()));
+    }
+    let mut figures = vec![(
+        "optimize-grid.svg".to_string(),
+        Figure::OptimizeGrid {
+            bands: g.bands.clone(),
+            best: g.best.clone(),
+        },
+    )];
+    if let (Some(d), Some(gb)) = (&dpr, &g.best) {
+        let band = car.race(&track, &gb.strategy, &history(spec.laps));
+        let dp_speed = Figure::DpSpeed {
+            dp: d.race.clone(),
+            band,
+            band_label: strategy_label(&gb.strategy),
+        };
+        figures.push(("optimize-dp-speed.svg".into(), dp_speed));
+    }
+    let best = match &dpr {
+        Some(d) => Best::Dp(dp_best(d, g.best.as_ref())),
+        None => Best::Grid(g.best.clone()),
+    };
+    let result = OptimizeResult {
+        command: "optimize",
+        method: if spec.dp { "dp" } else { "grid" },
+        track: display(&spec.track),
+        laps: spec.laps,
+        evaluated: g.evaluated + dpr.as_ref().map(|d| d.result.evaluated).unwrap_or(0),
+        seconds: t0.elapsed().as_secs_f64(),
+        margin_kmh: spec.margin_kmh,
+        best,
+        grid_best: g.best.clone(),
+        ranking: g.ranking.iter().take(20).cloned().collect(),
+        compare: opt::compare_rows(&rows),
+        robustness: rob,
+        recommendation: rec,
+    };
+    Ok(Output::new(&result, text)?.with_figures(figures))
+}
+
+/// The grid: the method itself, or (with dp) the 1 km/h comparison.
+fn grid(common: &Common, car: &Car, track: &Track, spec: &OptimizeSpec) -> GridResult {
+    let grid = opt::Grid {
+        step_kmh: if spec.dp {
+            spec.step_kmh.max(1.0)
+        } else {
+            spec.step_kmh
+        },
+        ..Default::default()
+    };
+    let bar = indicatif::ProgressBar::new(grid.strategies().len() as u64);
+    if common.json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let tick = || bar.inc(1);
+    let g = opt::grid(car, track, &grid, spec.laps, spec.margin_kmh, &tick);
+    bar.finish_and_clear();
+    g
+}
+
+fn dynamic_programming(
+    common: &Common,
+    car: &Car,
+    track: &Track,
+    spec: &OptimizeSpec,
+) -> Result<DpRun> {
+    let opts = DpOptions {
+        laps: spec.laps,
+        margin_kmh: spec.margin_kmh,
+        ..Default::default()
+    };
+    let result = dp::optimize(car, track, &opts)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?;
+    let race = car.race_schedule(track, &result.schedule, &history(spec.laps));
+    let burns = dp::burn_map(&result.schedule, track, &race);
+    Ok(DpRun {
+        result,
+        burns,
+        race,
+    })
+}
+
+/// The report's strategies, the grid's five best and the DP's schedule, each
+/// raced late and misread.
+fn robustness(
+    car: &Car,
+    track: &Track,
+    laps: u32,
+    g: &GridResult,
+    dpr: Option<&DpRun>,
+) -> Vec<Robustness> {
+    let mut rob: Vec<Robustness> = opt::REPORT_STRATEGIES
+        .iter()
+        .map(|(l, s)| opt::robustness(car, track, laps, l, &Plan::Rule(*s)))
+        .collect();
+    for e in g.ranking.iter().take(5) {
+        let label = format!("grid: {}", strategy_label(&e.strategy));
+        rob.push(opt::robustness(
+            car,
+            track,
+            laps,
+            &label,
+            &Plan::Rule(e.strategy),
+        ));
+    }
+    if let Some(d) = dpr {
+        let plan = Plan::Schedule(&d.result.schedule);
+        rob.push(opt::robustness(
+            car,
+            track,
+            laps,
+            "dp: optimal schedule",
+            &plan,
+        ));
+    }
+    rob
+}
+
+fn dp_best(d: &DpRun, grid_best: Option<&Evaluated>) -> DpBest {
+    let full = &d.result.full;
+    DpBest {
+        km_per_l: full.km_per_l,
+        mean_speed_kmh: full.mean_speed_kmh,
+        valid: full.valid,
+        admissible: full.admissible,
+        strategy: BurnMapStrategy {
+            kind: "burn-map",
+            burns: d.burns.clone(),
+            lambda_l_per_s: d.result.lambda,
+        },
+        reduced_km_per_l: d.result.reduced_km_per_l,
+        gain_over_best_grid: grid_best.map(|b| full.km_per_l / b.km_per_l - 1.0),
+    }
+}

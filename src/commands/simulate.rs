@@ -1,0 +1,67 @@
+//! `vera-rig simulate`: one race with the sheet's car (report section D):
+//! km/L, mean speed and where the energy goes; optionally its run log and
+//! the five simulator figures.
+
+use super::context::{display, Loaded, RaceSpec};
+use super::Output;
+use crate::cli::{Common, RaceArgs};
+use crate::sim::race::{RaceResult, Strategy};
+use crate::synthetic::{csv_with, log_of, step_log_csv, Logger};
+use anyhow::{bail, Result};
+use serde::Serialize;
+use std::path::Path;
+
+/// `simulate --json` (INTERFACE.md): the race, then what was raced.
+#[derive(Debug, Serialize)]
+pub struct SimulateResult<'a> {
+    #[serde(flatten)]
+    pub race: &'a RaceResult,
+    pub command: &'static str,
+    pub track: String,
+    pub laps: u32,
+    pub strategy: Strategy,
+}
+
+pub fn run(
+    common: &Common,
+    args: &RaceArgs,
+    log: Option<&Path>,
+    log_hz: Option<f64>,
+    plot_dir: Option<&Path>,
+) -> Result<Output> {
+    let spec = RaceSpec::try_from(args)?;
+    let Loaded { car, track, .. } = Loaded::new(common, &spec.track)?;
+    if let Some(hz) = log_hz {
+        if !(hz.is_finite() && hz > 0.0 && hz <= 1000.0) {
+            bail!("--log-hz {hz}: expected a rate above 0 and at most 1000 Hz");
+        }
+    }
+    let opts = spec.options(log.is_some() || plot_dir.is_some());
+    let r = car.race(&track, &spec.strategy, &opts);
+    let mut files = Vec::new();
+    if let Some(path) = log {
+        let body = match log_hz {
+            Some(hz) => {
+                let comment = format!(
+                    "SYNTHETIC: vera-rig simulate, sampled at {hz} Hz\nprovenance: synthetic"
+                );
+                csv_with(&log_of(&r, &track, &Logger::exact(hz)), &comment, 4)
+            }
+            None => step_log_csv(&r),
+        };
+        files.push((display(path), body));
+    }
+    let track_name = display(&spec.track);
+    let text = crate::render::text::simulate(&r, &track_name, spec.laps, &spec.strategy);
+    let result = SimulateResult {
+        race: &r,
+        command: "simulate",
+        track: track_name,
+        laps: spec.laps,
+        strategy: spec.strategy,
+    };
+    let mut out = Output::new(&result, text)?;
+    out.files = files;
+    out.race_figures = plot_dir.map(|dir| (r, dir.to_path_buf()));
+    Ok(out)
+}

@@ -1,0 +1,55 @@
+//! `vera-rig uncertainty`: the sheet's intervals propagated through the
+//! simulator by Monte Carlo — km/L with its interval and what contributes.
+
+use super::context::{display, RaceSpec};
+use super::Output;
+use crate::cli::{Common, RaceArgs};
+use crate::render::figure::Figure;
+use crate::sheet::Sheet;
+use crate::sim::race::Strategy;
+use crate::uncertainty::UncertaintyResult;
+use anyhow::{bail, Result};
+use serde::Serialize;
+
+/// `uncertainty --json`: the propagation, then what was raced.
+#[derive(Debug, Serialize)]
+pub struct UncertaintyOutput<'a> {
+    #[serde(flatten)]
+    pub result: &'a UncertaintyResult,
+    pub command: &'static str,
+    pub strategy: Strategy,
+}
+
+/// A progress bar on stderr, hidden under `--json`.
+pub fn progress(common: &Common, n: usize) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(n as u64);
+    if common.json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar
+}
+
+pub fn run(common: &Common, args: &RaceArgs, draws: usize, seed: u64) -> Result<Output> {
+    let spec = RaceSpec::try_from(args)?;
+    if draws < 10 {
+        bail!("--draws {draws}: at least 10 are needed for an interval");
+    }
+    let sheet = Sheet::read(&common.data)?;
+    crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    let track = crate::io::read_track(&spec.track)?;
+    let bar = progress(common, draws);
+    let tick = || bar.inc(1);
+    let opts = spec.options(false);
+    let r =
+        crate::uncertainty::propagate(&sheet, &track, &spec.strategy, &opts, draws, seed, &tick)
+            .map_err(anyhow::Error::msg)?;
+    bar.finish_and_clear();
+    let text = crate::render::text::uncertainty(&r, &spec.strategy);
+    let figure = Figure::Tornado(r.shares.clone());
+    let result = UncertaintyOutput {
+        result: &r,
+        command: "uncertainty",
+        strategy: spec.strategy,
+    };
+    Ok(Output::new(&result, text)?.with_figures(vec![("uncertainty-tornado.svg".into(), figure)]))
+}

@@ -1,0 +1,82 @@
+//! `vera-rig whatif`: the km/L change of a design change (`--set`,
+//! `--extension`) against the current sheet, from paired Monte Carlo draws.
+
+use super::context::RaceSpec;
+use super::Output;
+use crate::cli::{Common, RaceArgs};
+use crate::sheet::Sheet;
+use crate::sim::race::Strategy;
+use crate::uncertainty::WhatIf;
+use anyhow::{bail, Context, Result};
+use serde::Serialize;
+use serde_json::Value;
+
+/// `whatif --json`: the paired comparison, then what was changed and raced.
+#[derive(Debug, Serialize)]
+pub struct WhatIfOutput<'a> {
+    #[serde(flatten)]
+    pub result: &'a WhatIf,
+    pub command: &'static str,
+    pub set: &'a [String],
+    pub extension: &'a [String],
+    pub strategy: Strategy,
+}
+
+/// The sheet with `--set` and `--extension` applied.
+pub fn changed_sheet(sheet: &Sheet, sets: &[String], exts: &[String]) -> Result<Sheet> {
+    let mut c = sheet.clone();
+    for s in sets {
+        let (k, v) = s
+            .split_once('=')
+            .with_context(|| format!("--set {s}: expected KEY=VALUE"))?;
+        let v: f64 = v
+            .trim()
+            .parse()
+            .ok()
+            .filter(|x: &f64| x.is_finite())
+            .with_context(|| format!("--set {s}: `{v}` is not a finite number"))?;
+        let p = c
+            .parameters
+            .get_mut(k.trim())
+            .with_context(|| format!("--set {s}: the sheet has no key `{k}`"))?;
+        if let Some(r) = crate::io::ranges::outside_sheet_range(k.trim(), &p.unit, v) {
+            bail!("--set {s}: expected {}", r.expected());
+        }
+        p.value = v;
+    }
+    for e in exts {
+        let v: Value =
+            serde_json::from_str(e).with_context(|| format!("--extension {e}: not JSON"))?;
+        c.extensions.push(v);
+    }
+    Ok(c)
+}
+
+pub fn run(
+    common: &Common,
+    args: &RaceArgs,
+    sets: &[String],
+    exts: &[String],
+    draws: usize,
+    seed: u64,
+) -> Result<Output> {
+    let spec = RaceSpec::try_from(args)?;
+    let sheet = Sheet::read(&common.data)?;
+    let changed = changed_sheet(&sheet, sets, exts)?;
+    crate::sim::car_from_sheet(&changed, "the changed sheet")?;
+    let track = crate::io::read_track(&spec.track)?;
+    let opts = spec.options(false);
+    let draws = draws.max(10);
+    let w =
+        crate::uncertainty::what_if(&sheet, &changed, &track, &spec.strategy, &opts, draws, seed)
+            .map_err(anyhow::Error::msg)?;
+    let text = crate::render::text::whatif(&w, sets, exts, &spec.strategy);
+    let result = WhatIfOutput {
+        result: &w,
+        command: "whatif",
+        set: sets,
+        extension: exts,
+        strategy: spec.strategy,
+    };
+    Output::new(&result, text)
+}

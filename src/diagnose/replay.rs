@@ -1,0 +1,193 @@
+//! What a run diagnosis shows beside its verdict: every lap replayed freely
+//! from its logged start with and without the found effects, the fuel the
+//! log and the fits burn, and the race under the band the log was driven with.
+
+use super::run::{Alignment, RunDiagnosis};
+use super::shooting::{self, Samples};
+use crate::io::measurements::RunLog;
+use crate::sim::race::{Car, RaceOptions, Strategy};
+use crate::sim::track::Track;
+use serde::Serialize;
+
+/// Free replay of every lap from its logged start: speed RMSE (km/h) and km/L.
+#[derive(Debug, Clone, Serialize)]
+pub struct Replay {
+    pub speed_rmse_kmh: f64,
+    pub per_lap_rmse_kmh: Vec<f64>,
+    pub fuel_l: f64,
+    pub km_per_l: f64,
+    #[serde(skip)]
+    pub speed_kmh: Vec<f64>,
+}
+
+/// Replay every lap freely from its logged start speed, the engine switched
+/// at `switch_times` (per sample index; `None`: the middle of the logged second).
+pub fn replay(
+    car: &Car,
+    track: &Track,
+    log: &RunLog,
+    al: &Alignment,
+    switch_times: Option<&[f64]>,
+) -> Replay {
+    let n = log.t_s.len();
+    let mid: Vec<f64> = (0..n)
+        .map(|k| {
+            if k == 0 {
+                log.t_s[0]
+            } else {
+                0.5 * (log.t_s[k - 1] + log.t_s[k])
+            }
+        })
+        .collect();
+    let tau = switch_times.unwrap_or(&mid);
+    let s = Samples {
+        t: &log.t_s,
+        x: &al.x,
+        v: &log.speed_mps,
+        engine: &log.engine,
+        lap: &al.lap_of,
+    };
+    let mut sim = vec![0.0; n];
+    let (mut fuel, mut per_lap) = (0.0, Vec::new());
+    for k in 0..al.starts.len() {
+        let a = al.starts[k];
+        let b = if k + 1 < al.starts.len() {
+            al.starts[k + 1]
+        } else {
+            n - 1
+        };
+        if b <= a {
+            continue;
+        }
+        let since = shooting::since_last_start(&s, a, tau, Some(log.t_s[0]));
+        let shot = shooting::shoot(
+            car,
+            track,
+            &s,
+            a,
+            b,
+            al.x[a],
+            log.speed_mps[a],
+            since,
+            tau,
+            0,
+        );
+        fuel += shot.fuel_l;
+        let mut se = 0.0;
+        for (i, vs) in (a..=b).zip(&shot.v) {
+            sim[i] = vs * 3.6;
+            se += (vs * 3.6 - log.speed_mps[i] * 3.6).powi(2);
+        }
+        per_lap.push((se / (b - a + 1) as f64).sqrt());
+    }
+    let se: f64 = (0..n)
+        .map(|i| (sim[i] - log.speed_mps[i] * 3.6).powi(2))
+        .sum();
+    let dist_km = (al.x[n - 1] - al.x[0]) / 1000.0;
+    Replay {
+        speed_rmse_kmh: (se / n as f64).sqrt(),
+        per_lap_rmse_kmh: per_lap,
+        fuel_l: fuel,
+        km_per_l: if fuel > 0.0 { dist_km / fuel } else { 0.0 },
+        speed_kmh: sim,
+    }
+}
+
+/// The band a log was driven with, as the median logged speed at the fitted
+/// engine starts and stops, km/h (None without both).
+pub fn inferred_band(log: &RunLog, switch_times: &[f64]) -> Option<(f64, f64)> {
+    let (mut on, mut off) = (Vec::new(), Vec::new());
+    for k in 1..log.t_s.len() {
+        if log.engine[k] != log.engine[k - 1] {
+            if k < 3 {
+                continue;
+            }
+            // The speed at the switch, extrapolated from the three samples
+            // before it (the trace has a kink at the switch: interpolating
+            // across it would cut the corner).
+            let (t, v) = (&log.t_s, &log.speed_mps);
+            let slope = (v[k - 1] - v[k - 3]) / (t[k - 1] - t[k - 3]);
+            let v = (v[k - 1] + slope * (switch_times[k] - t[k - 1])) * 3.6;
+            if log.engine[k] {
+                on.push(v);
+            } else {
+                off.push(v);
+            }
+        }
+    }
+    let median = |mut x: Vec<f64>| {
+        x.sort_by(f64::total_cmp);
+        x[x.len() / 2]
+    };
+    (!on.is_empty() && !off.is_empty()).then(|| (median(on), median(off)))
+}
+
+/// A value with the sheet's model and with the found effects.
+#[derive(Debug, Clone, Serialize)]
+pub struct BeforeAfter<T> {
+    pub before: T,
+    pub after: T,
+}
+
+/// The same, beside the logged value (when the log has fuel).
+#[derive(Debug, Clone, Serialize)]
+pub struct BeforeAfterMeasured {
+    pub before: f64,
+    pub after: f64,
+    pub measured: Option<f64>,
+}
+
+/// The fuel the log itself records, L, and its km/L over the aligned distance.
+pub fn logged_fuel(log: &RunLog, al: &Alignment) -> Option<(f64, f64)> {
+    let n = log.t_s.len();
+    log.fuel_ml.as_ref().map(|f| {
+        let fuel_l = (f[n - 1] - f[0]) / 1000.0;
+        (fuel_l, (al.x[n - 1] - al.x[0]) / 1000.0 / fuel_l)
+    })
+}
+
+/// km/L of the aligned log's distance on `fuel_l` (0 without fuel).
+pub fn km_per_l_of(al: &Alignment, fuel_l: f64) -> f64 {
+    let n = al.x.len();
+    let dist_km = (al.x[n - 1] - al.x[0]) / 1000.0;
+    if fuel_l > 0.0 {
+        dist_km / fuel_l
+    } else {
+        0.0
+    }
+}
+
+/// The race with the band inferred from the log, plain and extended.
+#[derive(Debug, Clone, Serialize)]
+pub struct RaceComparison {
+    pub band_kmh: [f64; 2],
+    pub laps: u32,
+    pub km_per_l: BeforeAfter<f64>,
+    pub note: &'static str,
+}
+
+/// `simulate` with the band the log was driven with ([`inferred_band`]), with
+/// the sheet's car and the extended one; None without a valid band.
+pub fn race_with_inferred_band(
+    car: &Car,
+    track: &Track,
+    log: &RunLog,
+    d: &RunDiagnosis,
+) -> Option<RaceComparison> {
+    let (on_kmh, off_kmh) = inferred_band(log, &d.switch_times)?;
+    let strategy = Strategy::Band { on_kmh, off_kmh };
+    strategy.validate().ok()?;
+    let laps = d.alignment.laps.max(1) as u32;
+    let opts = RaceOptions {
+        laps,
+        ..Default::default()
+    };
+    let before = car.race(track, &strategy, &opts).km_per_l;
+    let after = d.extended_car.race(track, &strategy, &opts).km_per_l;
+    Some(RaceComparison {
+        band_kmh: [on_kmh, off_kmh],
+        laps,
+        km_per_l: BeforeAfter { before, after },
+        note: "simulate with the band inferred from the log (median logged speed at the fitted starts and stops)",
+    })
+}

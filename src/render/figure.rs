@@ -1,0 +1,121 @@
+//! Every figure a command draws, as a value: the data it shows, drawn by
+//! [`Figure::draw`] when (and only when) the outputs are written.
+
+use super::plots;
+use crate::diagnose::replay::Replay;
+use crate::diagnose::run::Alignment;
+use crate::diagnose::TraceDiagnosis;
+use crate::io::measurements::RunLog;
+use crate::optimize::Evaluated;
+use crate::rig::coastdown::CoastData;
+use crate::rig::inertia::InertiaReduction;
+use crate::rig::pendulum::PendulumReduction;
+use crate::rig::spindown::{EnergySplit, SpinData};
+use crate::sim::race::RaceResult;
+use crate::uncertainty::Share;
+use std::path::Path;
+
+/// A figure failed to draw into its file.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct PlotError(pub String);
+
+/// One figure and the data it shows.
+#[derive(Debug, Clone)]
+pub enum Figure {
+    /// Coefficient per pendulum test with the protocol means.
+    Pendulum {
+        reduction: PendulumReduction,
+        title: String,
+    },
+    InertiaDrops(InertiaReduction),
+    InertiaTorque(InertiaReduction),
+    /// ω(t) of every spin-down run with both methods' fits; `method1` is (B, C).
+    SpindownOmega {
+        data: SpinData,
+        diagnosis: TraceDiagnosis,
+        method1: (f64, f64),
+    },
+    SpindownMoment {
+        data: SpinData,
+        diagnosis: TraceDiagnosis,
+    },
+    EnergyBars(Vec<EnergySplit>),
+    /// A trace fit's residuals against time and against speed, per run.
+    Residuals {
+        diagnosis: TraceDiagnosis,
+        times: Vec<Vec<f64>>,
+        speeds: Vec<Vec<f64>>,
+        y_label: &'static str,
+        speed_label: &'static str,
+    },
+    CoastdownForce {
+        model: CoastData,
+        diagnosis: TraceDiagnosis,
+    },
+    DiagnoseSpeed {
+        log: RunLog,
+        alignment: Alignment,
+        before: Replay,
+        after: Replay,
+    },
+    /// (lap position m, residual km/h) of the race diagnosis.
+    DiagnoseResidual(Vec<(f64, f64)>),
+    OptimizeGrid {
+        bands: Vec<Evaluated>,
+        best: Option<Evaluated>,
+    },
+    DpSpeed {
+        dp: RaceResult,
+        band: RaceResult,
+        band_label: String,
+    },
+    Tornado(Vec<Share>),
+}
+
+impl Figure {
+    /// Draw the figure into `path` (SVG).
+    pub fn draw(&self, path: &Path) -> Result<(), PlotError> {
+        let drawn = match self {
+            Figure::Pendulum { reduction, title } => plots::pendulum(reduction, title, path),
+            Figure::InertiaDrops(r) => plots::inertia_drops(r, path),
+            Figure::InertiaTorque(r) => plots::inertia_torque(r, path),
+            Figure::SpindownOmega {
+                data,
+                diagnosis,
+                method1,
+            } => plots::spindown_omega(data, diagnosis, *method1, path),
+            Figure::SpindownMoment { data, diagnosis } => {
+                plots::spindown_moment(data, diagnosis, path)
+            }
+            Figure::EnergyBars(splits) => plots::energy_bars(splits, path),
+            Figure::Residuals {
+                diagnosis,
+                times,
+                speeds,
+                y_label,
+                speed_label,
+            } => plots::residuals(diagnosis, times, speeds, y_label, speed_label, path),
+            Figure::CoastdownForce { model, diagnosis } => {
+                plots::coastdown_force(model, diagnosis, path)
+            }
+            Figure::DiagnoseSpeed {
+                log,
+                alignment,
+                before,
+                after,
+            } => plots::diagnose_speed(log, alignment, before, after, path),
+            Figure::DiagnoseResidual(points) => plots::diagnose_residual(points, path),
+            Figure::OptimizeGrid { bands, best } => {
+                plots::optimize_grid(bands, best.as_ref(), path)
+            }
+            Figure::DpSpeed {
+                dp,
+                band,
+                band_label,
+            } => plots::dp_speed(dp, band, band_label, path),
+            Figure::Tornado(shares) => plots::tornado(shares, path),
+        };
+        drawn.map_err(PlotError)
+    }
+}
