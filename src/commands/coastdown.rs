@@ -9,7 +9,7 @@ use crate::cli::Common;
 use crate::diagnose::{Candidate, TraceDiagnosis, TraceModel};
 use crate::fit::Estimate;
 use crate::io::{measurements, Table};
-use crate::render::figure::Figure;
+use crate::render::plot::Figure;
 use crate::rig::coastdown::{self as cd, Agreement, CoastData, ComponentPrediction, Vehicle};
 use crate::rig::coastdown::{PairFit, PairMean, SummaryReduction};
 use crate::sheet::{Sheet, Source};

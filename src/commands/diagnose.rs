@@ -10,7 +10,7 @@ use crate::diagnose::run::{self as dr, Alignment, CannotShow, RunDiagnosis, RunT
 use crate::diagnose::Diagnosis;
 use crate::io::measurements::{self, RunLog};
 use crate::io::Table;
-use crate::render::figure::Figure;
+use crate::render::plot::Figure;
 use crate::sheet::Sheet;
 use anyhow::Result;
 use serde::Serialize;

@@ -6,7 +6,7 @@ use super::Output;
 use crate::diagnose::Diagnosis;
 use crate::io::{measurements, rigfile};
 use crate::paper::results;
-use crate::render::figure::Figure;
+use crate::render::plot::Figure;
 use crate::rig::inertia::{self, InertiaChoice, InertiaReduction};
 use crate::sheet::Source;
 use anyhow::{Context, Result};

@@ -7,7 +7,7 @@ use super::Output;
 use crate::cli::Common;
 use crate::optimize::dp::{self, Burn, DpOptions, DpResult};
 use crate::optimize::{self as opt, CompareRow, Evaluated, GridResult, Plan, Robustness};
-use crate::render::figure::Figure;
+use crate::render::plot::Figure;
 use crate::render::text::{self, strategy_label};
 use crate::sim::race::{Car, RaceOptions, RaceResult};
 use crate::sim::track::Track;

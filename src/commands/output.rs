@@ -4,7 +4,7 @@
 
 use super::context::display;
 use crate::cli::Common;
-use crate::render::figure::Figure;
+use crate::render::plot::Figure;
 use crate::sheet::{self, Parameter, Sheet};
 use crate::sim::race::RaceResult;
 use anyhow::{bail, Context, Result};
@@ -113,7 +113,7 @@ pub fn write(common: &Common, out: &Output) -> Result<Vec<PathBuf>> {
         written.push(p);
     }
     if let Some((race, dir)) = &out.race_figures {
-        written.extend(crate::render::sim_plots::figures(race, dir).map_err(anyhow::Error::msg)?);
+        written.extend(crate::render::plot::race::figures(race, dir)?);
     }
     if !out.updates.is_empty() {
         sheet::update(&common.data, &out.updates)?;

@@ -7,7 +7,7 @@ use crate::diagnose::{ModelFit, TraceModel};
 use crate::fit::Estimate;
 use crate::io::{measurements, rigfile, Table};
 use crate::paper::results;
-use crate::render::figure::Figure;
+use crate::render::plot::Figure;
 use crate::render::text;
 use crate::rig::pendulum::{self, PendulumReduction};
 use crate::rig::pendulum_trace::{AngleRun, PendulumCounts, PendulumTraces};

@@ -10,7 +10,7 @@ use super::context::{display, parameters_json, Parameters};
 use super::{coastdown, diagnose, inertia, optimize, pendulum, spindown, Output};
 use crate::cli::Common;
 use crate::paper::DESIGN_CHANGES;
-use crate::render::figure::Figure;
+use crate::render::plot::Figure;
 use crate::render::{table, text};
 use crate::sheet::{Parameter, Sheet};
 use crate::sim::race::{Car, RaceOptions, Strategy};
@@ -251,7 +251,7 @@ fn race_sections(book: &mut Book, car: &Car, track: &Track) -> crate::sim::race:
         "",
         &text::simulate(&race, TRACK, 7, &RECOMMENDED),
     );
-    let names: Vec<String> = crate::render::sim_plots::FIGURES
+    let names: Vec<String> = crate::render::plot::race::FIGURES
         .iter()
         .map(|s| s.to_string())
         .collect();

@@ -10,7 +10,7 @@ use crate::cli::Common;
 use crate::diagnose::TraceDiagnosis;
 use crate::fit::Estimate;
 use crate::io::{measurements, rigfile};
-use crate::render::figure::Figure;
+use crate::render::plot::Figure;
 use crate::rig::spindown::{self as sd, EnergyMethod, EnergySplit, SpinData};
 use crate::sheet::{Parameter, Sheet, Source, SourceKind};
 use anyhow::{Context, Result};

@@ -4,7 +4,7 @@
 use super::context::{display, RaceSpec};
 use super::Output;
 use crate::cli::{Common, RaceArgs};
-use crate::render::figure::Figure;
+use crate::render::plot::Figure;
 use crate::sheet::Sheet;
 use crate::sim::race::Strategy;
 use crate::uncertainty::UncertaintyResult;

@@ -1,9 +1,7 @@
 //! Rendering: human-readable text, the sheet as Markdown and CSV, SVG plots.
 //! Nothing here computes physics; it only shows what the reductions found.
 
-pub mod figure;
-pub mod plots;
-pub mod sim_plots;
+pub mod plot;
 pub mod table;
 pub mod text;
 

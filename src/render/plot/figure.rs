@@ -1,7 +1,7 @@
 //! Every figure a command draws, as a value: the data it shows, drawn by
 //! [`Figure::draw`] when (and only when) the outputs are written.
 
-use super::plots;
+use super::{diagnosis, rigs, strategy, PlotError};
 use crate::diagnose::replay::Replay;
 use crate::diagnose::run::Alignment;
 use crate::diagnose::TraceDiagnosis;
@@ -14,11 +14,6 @@ use crate::rig::spindown::{EnergySplit, SpinData};
 use crate::sim::race::RaceResult;
 use crate::uncertainty::Share;
 use std::path::Path;
-
-/// A figure failed to draw into its file.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct PlotError(pub String);
 
 /// One figure and the data it shows.
 #[derive(Debug, Clone)]
@@ -77,45 +72,45 @@ impl Figure {
     /// Draw the figure into `path` (SVG).
     pub fn draw(&self, path: &Path) -> Result<(), PlotError> {
         let drawn = match self {
-            Figure::Pendulum { reduction, title } => plots::pendulum(reduction, title, path),
-            Figure::InertiaDrops(r) => plots::inertia_drops(r, path),
-            Figure::InertiaTorque(r) => plots::inertia_torque(r, path),
+            Figure::Pendulum { reduction, title } => rigs::pendulum(reduction, title, path),
+            Figure::InertiaDrops(r) => rigs::inertia_drops(r, path),
+            Figure::InertiaTorque(r) => rigs::inertia_torque(r, path),
             Figure::SpindownOmega {
                 data,
                 diagnosis,
                 method1,
-            } => plots::spindown_omega(data, diagnosis, *method1, path),
+            } => rigs::spindown_omega(data, diagnosis, *method1, path),
             Figure::SpindownMoment { data, diagnosis } => {
-                plots::spindown_moment(data, diagnosis, path)
+                rigs::spindown_moment(data, diagnosis, path)
             }
-            Figure::EnergyBars(splits) => plots::energy_bars(splits, path),
+            Figure::EnergyBars(splits) => rigs::energy_bars(splits, path),
             Figure::Residuals {
                 diagnosis,
                 times,
                 speeds,
                 y_label,
                 speed_label,
-            } => plots::residuals(diagnosis, times, speeds, y_label, speed_label, path),
+            } => rigs::residuals(diagnosis, times, speeds, y_label, speed_label, path),
             Figure::CoastdownForce { model, diagnosis } => {
-                plots::coastdown_force(model, diagnosis, path)
+                rigs::coastdown_force(model, diagnosis, path)
             }
             Figure::DiagnoseSpeed {
                 log,
                 alignment,
                 before,
                 after,
-            } => plots::diagnose_speed(log, alignment, before, after, path),
-            Figure::DiagnoseResidual(points) => plots::diagnose_residual(points, path),
+            } => diagnosis::diagnose_speed(log, alignment, before, after, path),
+            Figure::DiagnoseResidual(points) => diagnosis::diagnose_residual(points, path),
             Figure::OptimizeGrid { bands, best } => {
-                plots::optimize_grid(bands, best.as_ref(), path)
+                strategy::optimize_grid(bands, best.as_ref(), path)
             }
             Figure::DpSpeed {
                 dp,
                 band,
                 band_label,
-            } => plots::dp_speed(dp, band, band_label, path),
-            Figure::Tornado(shares) => plots::tornado(shares, path),
+            } => strategy::dp_speed(dp, band, band_label, path),
+            Figure::Tornado(shares) => strategy::tornado(shares, path),
         };
-        drawn.map_err(PlotError)
+        drawn.map_err(|e| e.at(path))
     }
 }
