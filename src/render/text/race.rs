@@ -1,0 +1,311 @@
+//! Races, the strategy search, the calibration and the uncertainty as text.
+
+use std::fmt::Write;
+
+pub fn simulate(
+    r: &crate::sim::race::RaceResult,
+    track: &str,
+    laps: u32,
+    strategy: &crate::sim::race::Strategy,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Race: {laps} laps of {track}, strategy {strategy:?}, standing start"
+    );
+    let _ = writeln!(
+        s,
+        "  {:.0} km/L ({:.3} mL of fuel for {:.0} m), mean speed {:.2} km/h, {:.0} s, {} engine starts, engine on {:.0} s, finish at {:.1} km/h",
+        r.km_per_l,
+        r.fuel_l * 1000.0,
+        r.distance_m,
+        r.mean_speed_kmh,
+        r.time_s,
+        r.engine_starts,
+        r.engine_on_s,
+        r.final_speed_kmh
+    );
+    let _ = writeln!(
+        s,
+        "  {}",
+        if r.valid {
+            "valid: mean speed at least 30 km/h".to_string()
+        } else {
+            format!("INVALID: {}", r.invalid.clone().unwrap_or_default())
+        }
+    );
+    let e = &r.energy;
+    let _ = writeln!(s, "  energy: engine work {:.1} kJ", e.engine_j / 1000.0);
+    for (k, v) in &e.losses {
+        let _ = writeln!(
+            s,
+            "    {:<16} {:>9.2} kJ  {:>5.1} %",
+            k,
+            v / 1000.0,
+            v / e.engine_j * 100.0
+        );
+    }
+    let _ = writeln!(
+        s,
+        "    {:<16} {:>9.2} kJ",
+        "kinetic (finish)",
+        e.kinetic_final_j / 1000.0
+    );
+    let _ = writeln!(
+        s,
+        "    {:<16} {:>9.2} kJ",
+        "potential",
+        e.potential_j / 1000.0
+    );
+    let _ = writeln!(
+        s,
+        "  the balance closes to {:.1e} of the engine work",
+        e.closure_error
+    );
+    s
+}
+
+/// The report's strategy-0 table beside the simulator's.
+pub fn calibration_table(rows: &[crate::sim::calibrate::Row]) -> String {
+    let mut s = String::from("  band     km/L  report    diff   mean km/h  report\n");
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "  {:>2}–{:<2} {:>7.0} {:>7.0} {:+6.1} % {:>9.2} {:>7.2}",
+            r.on_kmh,
+            r.off_kmh,
+            r.km_per_l,
+            r.km_per_l_report,
+            (r.km_per_l / r.km_per_l_report - 1.0) * 100.0,
+            r.mean_speed_kmh,
+            r.mean_speed_kmh_report
+        );
+    }
+    s
+}
+
+/// The calibration of `engine_efficiency_peak` on the strategy-0 table.
+pub fn calibration(c: &crate::sim::calibrate::Calibration, track: &str) -> String {
+    let mut s = format!(
+        "Calibration of engine_efficiency_peak on the report's strategy-0 table ({track}):\n"
+    );
+    let _ = writeln!(s, "  engine_efficiency_peak = {:.6}", c.efficiency_peak);
+    s.push_str(&calibration_table(&c.rows));
+    let _ = writeln!(
+        s,
+        "  worst: km/L {:.1} %, mean speed {:.2} km/h",
+        c.worst_km_per_l * 100.0,
+        c.worst_mean_speed_kmh
+    );
+    s
+}
+
+pub fn optimize(
+    r: &crate::optimize::GridResult,
+    rows: &[(String, crate::optimize::Evaluated)],
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Grid search: {} races in {:.1} s ({:.0} races/s); admissible = valid with mean speed ≥ {:.1} km/h",
+        r.evaluated,
+        r.seconds,
+        r.evaluated as f64 / r.seconds.max(1e-9),
+        30.0 + r.margin_kmh
+    );
+    let _ = writeln!(s, "  best admissible strategies:\n    strategy                               km/L   mean km/h");
+    for e in r.ranking.iter().take(10) {
+        let _ = writeln!(
+            s,
+            "    {:<36} {:>6.0} {:>10.2}",
+            strategy_label(&e.strategy),
+            e.km_per_l,
+            e.mean_speed_kmh
+        );
+    }
+    let best = r.best.as_ref().map(|b| b.km_per_l);
+    let _ = writeln!(s, "  comparison on the same model:\n    strategy                               km/L   mean km/h  valid  grid best gains");
+    for (l, e) in rows {
+        let gain = best
+            .map(|b| format!("{:+.1} %", (b / e.km_per_l - 1.0) * 100.0))
+            .unwrap_or_else(|| "—".into());
+        let _ = writeln!(
+            s,
+            "    {:<36} {:>6.0} {:>10.2}  {:<5}  {gain}",
+            l,
+            e.km_per_l,
+            e.mean_speed_kmh,
+            if e.valid { "yes" } else { "no" }
+        );
+    }
+    s
+}
+
+pub fn strategy_label(s: &crate::sim::race::Strategy) -> String {
+    use crate::sim::race::Strategy;
+    match *s {
+        Strategy::Band { on_kmh, off_kmh } => format!("band {on_kmh}–{off_kmh}"),
+        Strategy::Finish {
+            on_kmh,
+            off_kmh,
+            finish_m,
+        } => format!("finish {on_kmh}–{off_kmh}, {finish_m:.0} m"),
+        Strategy::Corner { on_kmh, off_kmh } => format!("corner {on_kmh}–{off_kmh}"),
+    }
+}
+
+pub fn robustness(
+    rows: &[crate::optimize::Robustness],
+    rec: Option<&crate::optimize::Robustness>,
+) -> String {
+    let mut s = String::from(
+        "  robustness: the driver 0.5 s late and reading the speed 1 km/h high or low (worst case):\n    strategy                               km/L  worst km/L   loss   worst mean km/h  still valid\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "    {:<36} {:>6.0} {:>10.0} {:>6.1} % {:>12.2}      {}",
+            r.label,
+            r.km_per_l,
+            r.worst_km_per_l,
+            r.loss * 100.0,
+            r.worst_mean_speed_kmh,
+            if r.robust { "yes" } else { "no" }
+        );
+    }
+    match rec {
+        Some(r) => {
+            let _ = writeln!(s, "  recommended (best worst case that stays valid): {} — {:.0} km/L, {:.0} km/L at worst", r.label, r.km_per_l, r.worst_km_per_l);
+        }
+        None => s.push_str(
+            "  no strategy stays valid in the worst case: widen the margin (--margin-kmh)\n",
+        ),
+    }
+    s
+}
+
+pub fn burn_map(
+    d: &crate::optimize::dp::DpResult,
+    burns: &[crate::optimize::dp::Burn],
+    grid_best: Option<&crate::optimize::Evaluated>,
+) -> String {
+    let mut s = format!(
+        "  dynamic programming: {:.0} km/L at {:.2} km/h in the full simulator ({} schedules simulated, {:.2} s; the reduced model's own estimate {:.0})",
+        d.full.km_per_l, d.full.mean_speed_kmh, d.evaluated, d.seconds, d.reduced_km_per_l
+    );
+    if let Some(g) = grid_best {
+        let _ = write!(
+            s,
+            "; {:+.2} % against the best grid strategy ({:.0} km/L)",
+            (d.full.km_per_l / g.km_per_l - 1.0) * 100.0,
+            g.km_per_l
+        );
+    }
+    s.push_str("\n  burn map (start the engine at, stop at — lap position, m; speeds of the full simulation):\n");
+    let mut lap = 0;
+    for b in burns {
+        if b.lap != lap {
+            lap = b.lap;
+            let _ = write!(s, "    lap {lap}:");
+        }
+        let _ = write!(
+            s,
+            " {:.0}→{:.0} ({:.1}→{:.1} km/h)",
+            b.start_m, b.stop_m, b.start_kmh, b.stop_kmh
+        );
+        if burns
+            .iter()
+            .rfind(|x| x.lap == lap)
+            .is_some_and(|x| std::ptr::eq(x, b))
+        {
+            s.push('\n');
+        }
+    }
+    s
+}
+
+pub fn uncertainty(
+    r: &crate::uncertainty::UncertaintyResult,
+    strategy: &crate::sim::race::Strategy,
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Uncertainty ({}, {} draws in {:.1} s): km/L {:.0} [{:.0}, {:.0}], mean speed {:.2} [{:.2}, {:.2}] km/h; {:.0} % of the draws valid",
+        strategy_label(strategy),
+        r.draws,
+        r.seconds,
+        r.km_per_l.value,
+        r.km_per_l.ci95[0],
+        r.km_per_l.ci95[1],
+        r.mean_speed_kmh.value,
+        r.mean_speed_kmh.ci95[0],
+        r.mean_speed_kmh.ci95[1],
+        r.valid_fraction * 100.0
+    );
+    let _ = writeln!(s, "  shares of the km/L variance (first order; their sum is {:.2} × the Monte Carlo variance):", r.linear_over_mc);
+    for sh in r.shares.iter().filter(|x| x.share > 0.001) {
+        let _ = writeln!(
+            s,
+            "    {:<32} {:>6.1} %   ({:+.1} km/L per σ, {})",
+            sh.key,
+            sh.share * 100.0,
+            sh.sensitivity,
+            sh.origin
+        );
+    }
+    let _ = writeln!(s, "  which measurement to improve (the km/L interval narrows by, if that source's intervals were halved):");
+    for i in r.improve.iter().filter(|x| x.interval_reduction > 0.0005) {
+        let _ = writeln!(
+            s,
+            "    {:<20} {:>5.1} %",
+            i.rig,
+            i.interval_reduction * 100.0
+        );
+    }
+    s
+}
+
+/// A design change's paired gain.
+pub fn whatif(
+    w: &crate::uncertainty::WhatIf,
+    sets: &[String],
+    exts: &[String],
+    strategy: &crate::sim::race::Strategy,
+) -> String {
+    let extensions = if exts.is_empty() {
+        String::new()
+    } else {
+        format!(" + {}", exts.join(", "))
+    };
+    format!(
+        "What if {}{extensions}: {:.0} → {:.0} km/L, gain {:+.2} % [{:+.2}, {:+.2}] % over {} paired draws ({})\n",
+        sets.join(", "),
+        w.km_per_l_base,
+        w.km_per_l,
+        w.gain.value * 100.0,
+        w.gain.ci95[0] * 100.0,
+        w.gain.ci95[1] * 100.0,
+        w.draws,
+        strategy_label(strategy)
+    )
+}
+
+/// The design changes ranked by their km/L gain.
+pub fn design_changes(ranked: &[(&str, crate::uncertainty::WhatIf)]) -> String {
+    let mut t = String::from(
+        "  design change                                                        km/L    gain [95 %]\n",
+    );
+    for (label, w) in ranked {
+        let _ = writeln!(
+            t,
+            "  {:<68} {:>5.0}  {:+.1} % [{:+.1}, {:+.1}]",
+            label,
+            w.km_per_l,
+            w.gain.value * 100.0,
+            w.gain.ci95[0] * 100.0,
+            w.gain.ci95[1] * 100.0
+        );
+    }
+    t
+}
