@@ -29,6 +29,24 @@ pub fn effect_value(effects: &[(Effect, f64)], effect: Effect) -> f64 {
         .sum()
 }
 
+/// The three [`TraceModel`] methods of a model of speed traces held in
+/// `self.runs`: one run per trace, whose one nuisance is its start value
+/// (v₀ or ω₀), scaled by its size.
+macro_rules! start_value_nuisance {
+    () => {
+        fn n_runs(&self) -> usize {
+            self.runs.len()
+        }
+        fn nuisance_start(&self, run: usize) -> Vec<f64> {
+            vec![self.runs[run].value[0]]
+        }
+        fn nuisance_scales(&self, run: usize) -> Vec<f64> {
+            vec![self.runs[run].value[0].abs().max(1.0)]
+        }
+    };
+}
+pub(crate) use start_value_nuisance;
+
 /// A family of trace models: baseline plus candidate extensions.
 pub trait TraceModel: Sync {
     fn baseline_terms(&self) -> Vec<String>;

@@ -225,15 +225,7 @@ impl TraceModel for CoastData {
         }
         c
     }
-    fn n_runs(&self) -> usize {
-        self.runs.len()
-    }
-    fn nuisance_start(&self, run: usize) -> Vec<f64> {
-        vec![self.runs[run].value[0]]
-    }
-    fn nuisance_scales(&self, run: usize) -> Vec<f64> {
-        vec![self.runs[run].value[0].abs().max(1.0)]
-    }
+    crate::diagnose::start_value_nuisance!();
     fn run_residuals(
         &self,
         run: usize,

@@ -6,6 +6,7 @@
 pub mod calibrate;
 pub mod engine;
 pub mod race;
+mod stepping;
 pub mod track;
 pub mod vehicle;
 

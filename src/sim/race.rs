@@ -13,7 +13,6 @@
 use super::engine::{drive, Engine};
 use super::track::Track;
 use super::vehicle::{Forces, Vehicle};
-use crate::units::KMH_PER_MPS;
 use serde::Serialize;
 
 /// A driving strategy (report D.4).
@@ -61,7 +60,7 @@ impl Strategy {
         Ok(())
     }
 
-    fn may_start(&self, remaining_m: f64, radius_m: f64) -> bool {
+    pub(super) fn may_start(&self, remaining_m: f64, radius_m: f64) -> bool {
         match *self {
             Strategy::Band { .. } => true,
             Strategy::Finish { finish_m, .. } => remaining_m > finish_m,
@@ -95,7 +94,7 @@ impl Default for RaceOptions {
     }
 }
 
-const CH_ENGINE: usize = 0;
+pub(super) const CH_ENGINE: usize = 0;
 /// Names of the loss channels, in ledger order after the engine.
 pub const LOSS_NAMES: [&str; 17] = [
     "shell_aero",
@@ -116,10 +115,10 @@ pub const LOSS_NAMES: [&str; 17] = [
     "drivetrain",
     "potential",
 ];
-const N_CH: usize = 1 + LOSS_NAMES.len() + 1; // engine, losses…, potential is the last "loss", fuel
-const CH_SLIP: usize = 8;
-const CH_POT: usize = 17;
-const CH_FUEL: usize = 18;
+pub(super) const N_CH: usize = 1 + LOSS_NAMES.len() + 1; // engine, losses…, potential is the last "loss", fuel
+pub(super) const CH_SLIP: usize = 8;
+pub(super) const CH_POT: usize = 17;
+pub(super) const CH_FUEL: usize = 18;
 
 /// The energy ledger of a race, J.
 #[derive(Debug, Clone, Serialize)]
@@ -176,11 +175,11 @@ pub struct Car {
     pub engine: Engine,
 }
 
-struct Deriv {
-    dv: f64,
-    rates: [f64; N_CH],
-    forces: Forces,
-    fuel_rate: f64,
+pub(super) struct Deriv {
+    pub dv: f64,
+    pub rates: [f64; N_CH],
+    pub forces: Forces,
+    pub fuel_rate: f64,
 }
 
 impl Car {
@@ -248,7 +247,7 @@ impl Car {
 
     /// One RK4 step of length h from (s, v, ledger).
     #[allow(clippy::too_many_arguments)]
-    fn step(
+    pub(super) fn step(
         &self,
         track: &Track,
         hint: &mut usize,
@@ -294,7 +293,7 @@ impl Car {
 
     /// Race `opts.laps` laps of `track` from a standing start.
     pub fn race(&self, track: &Track, strategy: &Strategy, opts: &RaceOptions) -> RaceResult {
-        self.race_impl(track, strategy, None, opts)
+        super::stepping::race(self, track, strategy, None, opts)
     }
 
     /// Race with the engine on exactly over the given race-distance intervals
@@ -310,267 +309,7 @@ impl Car {
             on_kmh: 1.0,
             off_kmh: 2.0,
         };
-        self.race_impl(track, &unused, Some(on_intervals), opts)
-    }
-
-    fn race_impl(
-        &self,
-        track: &Track,
-        strategy: &Strategy,
-        schedule: Option<&[(f64, f64)]>,
-        opts: &RaceOptions,
-    ) -> RaceResult {
-        let in_schedule =
-            |x: f64| schedule.map(|sch| sch.iter().any(|&(a, b)| x >= a - 1e-6 && x < b - 1e-6));
-        let total = opts.laps as f64 * track.lap_m;
-        let (on_kmh, off_kmh) = strategy.band();
-        // A driver who reads the speed high acts at a true speed that much lower.
-        let (v_on, v_off) = (
-            (on_kmh - opts.speed_bias_kmh) / KMH_PER_MPS,
-            (off_kmh - opts.speed_bias_kmh) / KMH_PER_MPS,
-        );
-        let mut pending: Option<(bool, f64)> = None;
-        let (mut t, mut s, mut v) = (0.0f64, 0.0f64, 0.0f64);
-        let mut ledger = [0.0; N_CH];
-        let mut on = false;
-        let mut since_on = 0.0;
-        let mut starts = 0u32;
-        let mut a_prev = 0.0;
-        let mut hint = 0usize;
-        let mut on_time = 0.0;
-        let mut v_max: f64 = 0.0;
-        let mut invalid = None;
-        let mut stuck = 0.0;
-        let mut history = Vec::new();
-        let veh = &self.vehicle;
-        let slip_jump = |v: f64| veh.kinetic_energy(v, true) - veh.kinetic_energy(v, false);
-        let switch = |on_now: bool, v: f64, ledger: &mut [f64; N_CH]| {
-            // Driving adds the rear wheel's slip speed: its rotational energy jumps.
-            if on_now {
-                ledger[CH_SLIP] -= slip_jump(v);
-            } else {
-                ledger[CH_SLIP] += slip_jump(v);
-            }
-        };
-        let max_time = 20.0 * total / (30.0 / KMH_PER_MPS) + 600.0;
-        loop {
-            // Decide the engine at the start of the step.
-            let p = track.at(s, hint);
-            let want = match in_schedule(s) {
-                Some(w) => w,
-                None if on => v < v_off - 1e-6,
-                None => v < v_on + 1e-6 && strategy.may_start(total - s, p.radius_m),
-            };
-            // The driver reacts `reaction_s` after the strategy's moment.
-            let act = if want == on {
-                pending = None;
-                None
-            } else if opts.reaction_s <= 0.0 {
-                Some(want)
-            } else {
-                match pending {
-                    Some((target, at)) if target == want && t >= at - 1e-9 => {
-                        pending = None;
-                        Some(want)
-                    }
-                    Some((target, _)) if target == want => None,
-                    _ => {
-                        pending = Some((want, t + opts.reaction_s));
-                        None
-                    }
-                }
-            };
-            if act == Some(false) {
-                on = false;
-                switch(false, v, &mut ledger);
-            }
-            if act == Some(true) {
-                on = true;
-                since_on = 0.0;
-                starts += 1;
-                ledger[CH_FUEL] += self.engine.start_fuel_l;
-                switch(true, v, &mut ledger);
-            }
-            let slipping = on && since_on < self.engine.clutch_slip_time_s;
-            let mut h = if slipping {
-                self.engine.clutch_slip_time_s / 10.0
-            } else {
-                opts.dt_s
-            };
-            if let Some((_, at)) = pending {
-                h = h.min((at - t).max(1e-6));
-            }
-            if slipping {
-                h = h.min(self.engine.clutch_slip_time_s - since_on).max(1e-6);
-            }
-            let (mut s1, mut v1, mut l1, d) =
-                self.step(track, &mut hint, s, v, &ledger, on, since_on, a_prev, h);
-            // Events inside the step: the finish line, the off speed, the on speed.
-            // Take the earliest, redo the step up to it.
-            #[derive(PartialEq)]
-            enum Event {
-                None,
-                Finish,
-                Off,
-                On,
-            }
-            let mut event = Event::None;
-            let mut frac = 1.0f64;
-            if s1 >= total {
-                frac = (total - s) / (s1 - s);
-                event = Event::Finish;
-            }
-            if let Some(sch) = schedule {
-                // The next interval boundary inside the step.
-                for &x in sch.iter().flat_map(|(a, b)| [a, b]) {
-                    if x > s + 1e-6 && x <= s1 {
-                        let f = (x - s) / (s1 - s);
-                        if f < frac {
-                            frac = f;
-                            event = Event::On;
-                        }
-                    }
-                }
-            }
-            if schedule.is_none() && on && v <= v_off && v1 > v_off {
-                let f = (v_off - v) / (v1 - v);
-                if f < frac {
-                    frac = f;
-                    event = Event::Off;
-                }
-            }
-            if schedule.is_none() && !on && v >= v_on && v1 < v_on {
-                let f = (v - v_on) / (v - v1);
-                if f < frac {
-                    frac = f;
-                    event = Event::On;
-                }
-            }
-            if event != Event::None && frac < 1.0 {
-                h *= frac.max(1e-9);
-                let r = self.step(track, &mut hint, s, v, &ledger, on, since_on, a_prev, h);
-                s1 = r.0;
-                v1 = r.1;
-                l1 = r.2;
-            }
-            let finished = event == Event::Finish;
-
-            if opts.history {
-                history.push(Sample {
-                    t_s: t,
-                    distance_m: s,
-                    speed_kmh: v * KMH_PER_MPS,
-                    engine: on,
-                    lap: (s / track.lap_m).floor() as u32 + 1,
-                    fuel_ml: ledger[CH_FUEL] * 1000.0,
-                    fuel_rate_ml_s: d.fuel_rate * 1000.0,
-                    roll_moment_nm: d.forces.roll_moment_nm,
-                    bearing_moment_nm: d.forces.bearing_moment_nm,
-                    owc_moment_nm: d.forces.owc_moment_nm,
-                    wheel_aero_moment_nm: d.forces.wheel_aero_moment_nm,
-                    shell_aero_n: d.forces.shell_aero_n,
-                });
-            }
-            a_prev = (v1 - v) / h;
-            t += h;
-            if on {
-                on_time += h;
-                since_on += h;
-            }
-            s = s1;
-            v = v1;
-            ledger = l1;
-            v_max = v_max.max(v);
-            if !v.is_finite() {
-                invalid = Some(format!(
-                    "the speed became non-finite at {:.0} m ({:.1} s)",
-                    s, t
-                ));
-                break;
-            }
-            if v <= 1e-6 {
-                v = v.max(0.0);
-                stuck += h;
-                if stuck > 10.0 {
-                    invalid = Some(format!("the car stalled at {:.0} m ({:.1} s): the drive cannot overcome the resistance there", s, t));
-                    break;
-                }
-            } else {
-                stuck = 0.0;
-            }
-            if finished || s >= total - 1e-9 {
-                break;
-            }
-            if t > max_time {
-                invalid = Some(format!(
-                    "did not finish: {:.0} of {:.0} m after {:.0} s",
-                    s, total, t
-                ));
-                break;
-            }
-        }
-        let kinetic = self.vehicle.kinetic_energy(v.max(0.0), on);
-        let engine_j = ledger[CH_ENGINE];
-        let mut losses = indexmap::IndexMap::new();
-        let mut sum = 0.0;
-        for (k, name) in LOSS_NAMES.iter().enumerate() {
-            if *name == "potential" {
-                continue;
-            }
-            let val = ledger[1 + k];
-            sum += val;
-            let is_ext = matches!(
-                *name,
-                "speed-linear"
-                    | "constant-drag"
-                    | "quadratic-drag"
-                    | "wind"
-                    | "grade"
-                    | "cornering"
-                    | "drivetrain"
-            );
-            if !is_ext || val != 0.0 {
-                losses.insert(name.to_string(), val);
-            }
-        }
-        let potential = ledger[CH_POT];
-        let closure_error = if engine_j > 0.0 {
-            (engine_j - sum - kinetic - potential) / engine_j
-        } else {
-            0.0
-        };
-        let fuel_l = ledger[CH_FUEL];
-        let mean_speed_kmh = if t > 0.0 { s / t * KMH_PER_MPS } else { 0.0 };
-        if invalid.is_none() && mean_speed_kmh < 30.0 {
-            invalid = Some(format!(
-                "mean speed {mean_speed_kmh:.2} km/h is below the 30 km/h the rules require"
-            ));
-        }
-        RaceResult {
-            km_per_l: if fuel_l > 0.0 {
-                s / 1000.0 / fuel_l
-            } else {
-                0.0
-            },
-            fuel_l,
-            mean_speed_kmh,
-            time_s: t,
-            distance_m: s,
-            engine_starts: starts,
-            engine_on_s: on_time,
-            final_speed_kmh: v * KMH_PER_MPS,
-            max_speed_kmh: v_max * KMH_PER_MPS,
-            valid: invalid.is_none(),
-            invalid,
-            energy: Energy {
-                engine_j,
-                losses,
-                kinetic_final_j: kinetic,
-                potential_j: potential,
-                closure_error,
-            },
-            history,
-        }
+        super::stepping::race(self, track, &unused, Some(on_intervals), opts)
     }
 }
 

@@ -1,0 +1,394 @@
+//! The race loop, step by step: the engine decision (strategy, burn map and
+//! the driver's reaction), the step size (shorter while the clutch takes up),
+//! one RK4 step, the first event inside it (finish, off or on speed, a burn
+//! map boundary) with the step redone up to it, the bookkeeping, and the
+//! energy ledger at the finish.
+
+use super::race::{
+    Car, Deriv, Energy, RaceOptions, RaceResult, Sample, Strategy, CH_ENGINE, CH_FUEL, CH_POT,
+    CH_SLIP, LOSS_NAMES, N_CH,
+};
+use super::track::Track;
+use crate::units::KMH_PER_MPS;
+
+/// What ends a step early.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Event {
+    None,
+    Finish,
+    Off,
+    On,
+}
+
+/// The race in progress.
+struct Racing<'a> {
+    car: &'a Car,
+    track: &'a Track,
+    strategy: &'a Strategy,
+    schedule: Option<&'a [(f64, f64)]>,
+    opts: &'a RaceOptions,
+    /// Race distance, m; the true speeds the driver acts at, m/s; the time limit, s.
+    total: f64,
+    v_on: f64,
+    v_off: f64,
+    max_time: f64,
+    t: f64,
+    s: f64,
+    v: f64,
+    ledger: [f64; N_CH],
+    on: bool,
+    since_on: f64,
+    starts: u32,
+    a_prev: f64,
+    hint: usize,
+    on_time: f64,
+    v_max: f64,
+    invalid: Option<String>,
+    /// Time spent at rest, s.
+    stuck: f64,
+    /// A switch the driver will make, and when.
+    pending: Option<(bool, f64)>,
+    history: Vec<Sample>,
+}
+
+/// Race `opts.laps` laps from a standing start under `strategy`, or with the
+/// engine on exactly over the `schedule`'s race-distance intervals.
+pub(super) fn race(
+    car: &Car,
+    track: &Track,
+    strategy: &Strategy,
+    schedule: Option<&[(f64, f64)]>,
+    opts: &RaceOptions,
+) -> RaceResult {
+    let mut r = Racing::new(car, track, strategy, schedule, opts);
+    loop {
+        let want = r.wanted_engine();
+        if let Some(on) = r.driver_acts(want) {
+            r.switch_engine(on);
+        }
+        let mut h = r.step_size();
+        let (mut s1, mut v1, mut l1, d) = r.step(h);
+        let (event, frac) = r.first_event(s1, v1);
+        if event != Event::None && frac < 1.0 {
+            h *= frac.max(1e-9);
+            (s1, v1, l1, _) = r.step(h);
+        }
+        if opts.history {
+            r.record(&d);
+        }
+        r.advance(s1, v1, l1, h);
+        if r.stops(event == Event::Finish, h) {
+            break;
+        }
+    }
+    r.result()
+}
+
+impl<'a> Racing<'a> {
+    fn new(
+        car: &'a Car,
+        track: &'a Track,
+        strategy: &'a Strategy,
+        schedule: Option<&'a [(f64, f64)]>,
+        opts: &'a RaceOptions,
+    ) -> Racing<'a> {
+        let total = opts.laps as f64 * track.lap_m;
+        let (on_kmh, off_kmh) = strategy.band();
+        Racing {
+            car,
+            track,
+            strategy,
+            schedule,
+            opts,
+            total,
+            // A driver who reads the speed high acts at a true speed that much lower.
+            v_on: (on_kmh - opts.speed_bias_kmh) / KMH_PER_MPS,
+            v_off: (off_kmh - opts.speed_bias_kmh) / KMH_PER_MPS,
+            max_time: 20.0 * total / (30.0 / KMH_PER_MPS) + 600.0,
+            t: 0.0,
+            s: 0.0,
+            v: 0.0,
+            ledger: [0.0; N_CH],
+            on: false,
+            since_on: 0.0,
+            starts: 0,
+            a_prev: 0.0,
+            hint: 0,
+            on_time: 0.0,
+            v_max: 0.0,
+            invalid: None,
+            stuck: 0.0,
+            pending: None,
+            history: Vec::new(),
+        }
+    }
+
+    /// The engine the strategy (or the burn map) wants at the step's start.
+    fn wanted_engine(&self) -> bool {
+        let s = self.s;
+        let scheduled = self
+            .schedule
+            .map(|sch| sch.iter().any(|&(a, b)| s >= a - 1e-6 && s < b - 1e-6));
+        match scheduled {
+            Some(w) => w,
+            None if self.on => self.v < self.v_off - 1e-6,
+            None => {
+                let p = self.track.at(s, self.hint);
+                self.v < self.v_on + 1e-6 && self.strategy.may_start(self.total - s, p.radius_m)
+            }
+        }
+    }
+
+    /// The switch the driver makes now: `reaction_s` after the strategy's moment.
+    fn driver_acts(&mut self, want: bool) -> Option<bool> {
+        if want == self.on {
+            self.pending = None;
+            return None;
+        }
+        if self.opts.reaction_s <= 0.0 {
+            return Some(want);
+        }
+        match self.pending {
+            Some((target, at)) if target == want && self.t >= at - 1e-9 => {
+                self.pending = None;
+                Some(want)
+            }
+            Some((target, _)) if target == want => None,
+            _ => {
+                self.pending = Some((want, self.t + self.opts.reaction_s));
+                None
+            }
+        }
+    }
+
+    /// Start or stop the engine. Driving adds the rear wheel's slip speed:
+    /// its rotational energy jumps, booked to `slip`.
+    fn switch_engine(&mut self, on: bool) {
+        let veh = &self.car.vehicle;
+        let jump = veh.kinetic_energy(self.v, true) - veh.kinetic_energy(self.v, false);
+        self.on = on;
+        if on {
+            self.since_on = 0.0;
+            self.starts += 1;
+            self.ledger[CH_FUEL] += self.car.engine.start_fuel_l;
+            self.ledger[CH_SLIP] -= jump;
+        } else {
+            self.ledger[CH_SLIP] += jump;
+        }
+    }
+
+    /// The nominal step, a tenth of the clutch's take-up while it slips, and
+    /// never past the driver's pending switch or the end of the take-up.
+    fn step_size(&self) -> f64 {
+        let slip_s = self.car.engine.clutch_slip_time_s;
+        let slipping = self.on && self.since_on < slip_s;
+        let mut h = if slipping {
+            slip_s / 10.0
+        } else {
+            self.opts.dt_s
+        };
+        if let Some((_, at)) = self.pending {
+            h = h.min((at - self.t).max(1e-6));
+        }
+        if slipping {
+            h = h.min(slip_s - self.since_on).max(1e-6);
+        }
+        h
+    }
+
+    fn step(&mut self, h: f64) -> (f64, f64, [f64; N_CH], Deriv) {
+        let (s, v, on, since_on, a_prev) = (self.s, self.v, self.on, self.since_on, self.a_prev);
+        let (car, track) = (self.car, self.track);
+        car.step(
+            track,
+            &mut self.hint,
+            s,
+            v,
+            &self.ledger,
+            on,
+            since_on,
+            a_prev,
+            h,
+        )
+    }
+
+    /// The earliest event inside the step to (s1, v1), as a fraction of the
+    /// step by linear interpolation.
+    fn first_event(&self, s1: f64, v1: f64) -> (Event, f64) {
+        let (s, v) = (self.s, self.v);
+        let mut event = Event::None;
+        let mut frac = 1.0f64;
+        if s1 >= self.total {
+            frac = (self.total - s) / (s1 - s);
+            event = Event::Finish;
+        }
+        if let Some(sch) = self.schedule {
+            // The next interval boundary inside the step.
+            for &x in sch.iter().flat_map(|(a, b)| [a, b]) {
+                if x > s + 1e-6 && x <= s1 {
+                    let f = (x - s) / (s1 - s);
+                    if f < frac {
+                        frac = f;
+                        event = Event::On;
+                    }
+                }
+            }
+            return (event, frac);
+        }
+        let (v_on, v_off) = (self.v_on, self.v_off);
+        if self.on && v <= v_off && v1 > v_off {
+            let f = (v_off - v) / (v1 - v);
+            if f < frac {
+                frac = f;
+                event = Event::Off;
+            }
+        }
+        if !self.on && v >= v_on && v1 < v_on {
+            let f = (v - v_on) / (v - v1);
+            if f < frac {
+                frac = f;
+                event = Event::On;
+            }
+        }
+        (event, frac)
+    }
+
+    /// The history at the step's start.
+    fn record(&mut self, d: &Deriv) {
+        self.history.push(Sample {
+            t_s: self.t,
+            distance_m: self.s,
+            speed_kmh: self.v * KMH_PER_MPS,
+            engine: self.on,
+            lap: (self.s / self.track.lap_m).floor() as u32 + 1,
+            fuel_ml: self.ledger[CH_FUEL] * 1000.0,
+            fuel_rate_ml_s: d.fuel_rate * 1000.0,
+            roll_moment_nm: d.forces.roll_moment_nm,
+            bearing_moment_nm: d.forces.bearing_moment_nm,
+            owc_moment_nm: d.forces.owc_moment_nm,
+            wheel_aero_moment_nm: d.forces.wheel_aero_moment_nm,
+            shell_aero_n: d.forces.shell_aero_n,
+        });
+    }
+
+    fn advance(&mut self, s1: f64, v1: f64, l1: [f64; N_CH], h: f64) {
+        self.a_prev = (v1 - self.v) / h;
+        self.t += h;
+        if self.on {
+            self.on_time += h;
+            self.since_on += h;
+        }
+        self.s = s1;
+        self.v = v1;
+        self.ledger = l1;
+        self.v_max = self.v_max.max(v1);
+    }
+
+    /// Whether the race ends here: finished, or invalid (a non-finite speed,
+    /// 10 s at rest, or the time limit).
+    fn stops(&mut self, finished: bool, h: f64) -> bool {
+        let (s, t) = (self.s, self.t);
+        if !self.v.is_finite() {
+            self.invalid = Some(format!(
+                "the speed became non-finite at {s:.0} m ({t:.1} s)"
+            ));
+            return true;
+        }
+        if self.v <= 1e-6 {
+            self.v = self.v.max(0.0);
+            self.stuck += h;
+            if self.stuck > 10.0 {
+                self.invalid = Some(format!("the car stalled at {s:.0} m ({t:.1} s): the drive cannot overcome the resistance there"));
+                return true;
+            }
+        } else {
+            self.stuck = 0.0;
+        }
+        if finished || s >= self.total - 1e-9 {
+            return true;
+        }
+        if t > self.max_time {
+            let total = self.total;
+            self.invalid = Some(format!(
+                "did not finish: {s:.0} of {total:.0} m after {t:.0} s"
+            ));
+            return true;
+        }
+        false
+    }
+
+    fn result(self) -> RaceResult {
+        let (s, t, v) = (self.s, self.t, self.v);
+        let kinetic = self.car.vehicle.kinetic_energy(v.max(0.0), self.on);
+        let energy = energy(&self.ledger, kinetic);
+        let fuel_l = self.ledger[CH_FUEL];
+        let mean_speed_kmh = if t > 0.0 { s / t * KMH_PER_MPS } else { 0.0 };
+        let mut invalid = self.invalid;
+        if invalid.is_none() && mean_speed_kmh < 30.0 {
+            invalid = Some(format!(
+                "mean speed {mean_speed_kmh:.2} km/h is below the 30 km/h the rules require"
+            ));
+        }
+        RaceResult {
+            km_per_l: if fuel_l > 0.0 {
+                s / 1000.0 / fuel_l
+            } else {
+                0.0
+            },
+            fuel_l,
+            mean_speed_kmh,
+            time_s: t,
+            distance_m: s,
+            engine_starts: self.starts,
+            engine_on_s: self.on_time,
+            final_speed_kmh: v * KMH_PER_MPS,
+            max_speed_kmh: self.v_max * KMH_PER_MPS,
+            valid: invalid.is_none(),
+            invalid,
+            energy,
+            history: self.history,
+        }
+    }
+}
+
+/// The ledger at the finish: the engine's work, each loss (an extension's
+/// only when it acted), the final kinetic and potential energy, and how well
+/// they close.
+fn energy(ledger: &[f64; N_CH], kinetic: f64) -> Energy {
+    let engine_j = ledger[CH_ENGINE];
+    let mut losses = indexmap::IndexMap::new();
+    let mut sum = 0.0;
+    for (k, name) in LOSS_NAMES.iter().enumerate() {
+        if *name == "potential" {
+            continue;
+        }
+        let val = ledger[1 + k];
+        sum += val;
+        let is_ext = matches!(
+            *name,
+            "speed-linear"
+                | "constant-drag"
+                | "quadratic-drag"
+                | "wind"
+                | "grade"
+                | "cornering"
+                | "drivetrain"
+        );
+        if !is_ext || val != 0.0 {
+            losses.insert(name.to_string(), val);
+        }
+    }
+    let potential = ledger[CH_POT];
+    let closure_error = if engine_j > 0.0 {
+        (engine_j - sum - kinetic - potential) / engine_j
+    } else {
+        0.0
+    };
+    Energy {
+        engine_j,
+        losses,
+        kinetic_final_j: kinetic,
+        potential_j: potential,
+        closure_error,
+    }
+}
