@@ -9,7 +9,7 @@
 //!
 //! Run: `cargo run --release --example rig_power [-- --seeds 100 --base 0 --rig coastdown
 //! --noise AR --case speed-linear]` (filters: a rig, substrings of the noise and case labels).
-//! The tests (`tests/hidden_effects.rs`) use the same generators and seed
+//! The tests (`tests/it/hidden_effects.rs`) use the same generators and seed
 //! bases from 0; `--base` rotates them.
 
 use vera_rig::diagnose::Effect;

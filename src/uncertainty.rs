@@ -209,6 +209,111 @@ pub struct UncertaintyResult {
     pub seconds: f64,
 }
 
+/// First-order sensitivities of km/L, per +1σ of each parameter, by central
+/// differences at ±σ (the nominal km/L where a shifted sheet does not race).
+fn sensitivities(
+    sheet: &Sheet,
+    track: &Track,
+    strategy: &Strategy,
+    opts: &RaceOptions,
+    params: &[Uncertain],
+    k0: f64,
+) -> Vec<f64> {
+    params
+        .par_iter()
+        .map(|u| {
+            let at = |d: f64| {
+                let mut s = sheet.clone();
+                if let Some(p) = s.parameters.get_mut(&u.key) {
+                    p.value = u.value + d;
+                }
+                km_per_l(&s, track, strategy, opts)
+                    .map(|r| r.0)
+                    .unwrap_or(k0)
+            };
+            (at(u.sigma) - at(-u.sigma)) / 2.0
+        })
+        .collect()
+}
+
+/// The regression of km/L on the standardized draws: β in km/L per σ (the
+/// central differences where the draws are too few, 0 where a parameter has
+/// no effect at all).
+fn regression_on_draws(
+    params: &[Uncertain],
+    ks: &[f64],
+    z_ok: &[&Vec<f64>],
+    sens: &[f64],
+) -> Vec<f64> {
+    let np = params.len();
+    let beta: Vec<f64> = if np > 0 && ks.len() > np + 2 {
+        let x =
+            nalgebra::DMatrix::from_fn(
+                ks.len(),
+                np + 1,
+                |r, c| if c == 0 { 1.0 } else { z_ok[r][c - 1] },
+            );
+        let y = nalgebra::DVector::from_vec(ks.to_vec());
+        match crate::fit::linear_least_squares("uncertainty shares", &x, &y) {
+            Ok(f) => (0..np).map(|i| f.params[i + 1]).collect(),
+            Err(_) => sens.to_vec(),
+        }
+    } else {
+        sens.to_vec()
+    };
+    beta.iter()
+        .zip(sens)
+        .map(|(b, d)| if *d == 0.0 { 0.0 } else { *b })
+        .collect()
+}
+
+/// Each parameter's share of the first-order variance, largest first, and
+/// per rig or source the narrowing of the km/L interval if its intervals were halved.
+fn shares_and_improve(
+    params: &[Uncertain],
+    beta: &[f64],
+    sens: &[f64],
+    total: f64,
+) -> (Vec<Share>, Vec<Improve>) {
+    let mut shares: Vec<Share> = params
+        .iter()
+        .zip(beta)
+        .zip(sens)
+        .map(|((u, b), d)| Share {
+            key: u.key.clone(),
+            origin: u.origin.clone(),
+            share: if total > 0.0 { b * b / total } else { 0.0 },
+            sensitivity: *d,
+        })
+        .collect();
+    shares.sort_by(|a, b| b.share.total_cmp(&a.share));
+    let mut rigs: Vec<String> = params.iter().map(|u| u.origin.clone()).collect();
+    rigs.sort();
+    rigs.dedup();
+    let mut improve: Vec<Improve> = rigs
+        .into_iter()
+        .map(|rig| {
+            let own: f64 = params
+                .iter()
+                .zip(beta)
+                .filter(|(u, _)| u.origin == rig)
+                .map(|(_, d)| d * d)
+                .sum();
+            let after = (total - 0.75 * own).max(0.0);
+            Improve {
+                rig,
+                interval_reduction: if total > 0.0 {
+                    1.0 - (after / total).sqrt()
+                } else {
+                    0.0
+                },
+            }
+        })
+        .collect();
+    improve.sort_by(|a, b| b.interval_reduction.total_cmp(&a.interval_reduction));
+    (shares, improve)
+}
+
 pub fn propagate(
     sheet: &Sheet,
     track: &Track,
@@ -248,81 +353,10 @@ pub fn propagate(
     } else {
         0.0
     };
-    // First-order sensitivities by central differences at ±σ.
-    let sens: Vec<f64> = params
-        .par_iter()
-        .map(|u| {
-            let at = |d: f64| {
-                let mut s = sheet.clone();
-                if let Some(p) = s.parameters.get_mut(&u.key) {
-                    p.value = u.value + d;
-                }
-                km_per_l(&s, track, strategy, opts)
-                    .map(|r| r.0)
-                    .unwrap_or(k0)
-            };
-            (at(u.sigma) - at(-u.sigma)) / 2.0
-        })
-        .collect();
-    // Regression of km/L on the standardized draws: β in km/L per σ.
-    let np = params.len();
-    let beta: Vec<f64> = if np > 0 && ks.len() > np + 2 {
-        let x =
-            nalgebra::DMatrix::from_fn(
-                ks.len(),
-                np + 1,
-                |r, c| if c == 0 { 1.0 } else { z_ok[r][c - 1] },
-            );
-        let y = nalgebra::DVector::from_vec(ks.clone());
-        match crate::fit::linear_least_squares("uncertainty shares", &x, &y) {
-            Ok(f) => (0..np).map(|i| f.params[i + 1]).collect(),
-            Err(_) => sens.clone(),
-        }
-    } else {
-        sens.clone()
-    };
-    let beta: Vec<f64> = beta
-        .iter()
-        .zip(&sens)
-        .map(|(b, d)| if *d == 0.0 { 0.0 } else { *b })
-        .collect();
+    let sens = sensitivities(sheet, track, strategy, opts, &params, k0);
+    let beta = regression_on_draws(&params, &ks, &z_ok, &sens);
     let total: f64 = beta.iter().map(|b| b * b).sum();
-    let mut shares: Vec<Share> = params
-        .iter()
-        .zip(&beta)
-        .zip(&sens)
-        .map(|((u, b), d)| Share {
-            key: u.key.clone(),
-            origin: u.origin.clone(),
-            share: if total > 0.0 { b * b / total } else { 0.0 },
-            sensitivity: *d,
-        })
-        .collect();
-    shares.sort_by(|a, b| b.share.total_cmp(&a.share));
-    let mut rigs: Vec<String> = params.iter().map(|u| u.origin.clone()).collect();
-    rigs.sort();
-    rigs.dedup();
-    let mut improve: Vec<Improve> = rigs
-        .into_iter()
-        .map(|rig| {
-            let own: f64 = params
-                .iter()
-                .zip(&beta)
-                .filter(|(u, _)| u.origin == rig)
-                .map(|(_, d)| d * d)
-                .sum();
-            let after = (total - 0.75 * own).max(0.0);
-            Improve {
-                rig,
-                interval_reduction: if total > 0.0 {
-                    1.0 - (after / total).sqrt()
-                } else {
-                    0.0
-                },
-            }
-        })
-        .collect();
-    improve.sort_by(|a, b| b.interval_reduction.total_cmp(&a.interval_reduction));
+    let (shares, improve) = shares_and_improve(&params, &beta, &sens, total);
     Ok(UncertaintyResult {
         draws: ks.len(),
         distribution: "normal with σ = the stored standard uncertainty (or ci95 half-width / 1.96), truncated at zero; stored correlations applied",

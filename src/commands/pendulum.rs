@@ -98,49 +98,13 @@ pub fn run(file: &Path, rig_path: &Path, key: &str) -> Result<Output> {
     let tests = measurements::parse_pendulum_counts(&table)?;
     let red = pendulum::reduce(&tests, &rig);
     let input = display(file);
-    let n = red.tests.len();
     // The counts as a model: Coulomb alone, or Coulomb plus a speed-linear part.
     let counts = PendulumCounts { tests, rig };
     let diag = crate::diagnose::diagnose(&counts, None)
         .with_context(|| format!("fitting the counts of {input}"))?;
-    let src = |method: &str| Source::measured("pendulum", &input, method, n);
-    let mut up = IndexMap::new();
+    let up = counts_updates(key, &red, &diag, &input);
     let speed_linear = diag.extended.index_of(0);
-    if let Some(i) = speed_linear {
-        let ext = &diag.extended;
-        let m = "counts from several amplitudes, Coulomb + speed-linear";
-        up.insert(
-            key.to_string(),
-            parameter(&fitted(ext, 0), "1", src(&format!("{m} (f0)"))),
-        );
-        let f1 = parameter(&fitted(ext, i), "s/m", src(&format!("{m} (f1)")));
-        up.insert(format!("{key}_speed_linear"), f1);
-    } else {
-        let p = parameter(&red.rolling_resistance, "1", src("coulomb-decrement"));
-        up.insert(key.to_string(), p);
-    }
-    if let Some(e) = &red.rolling_resistance_exact {
-        let p = parameter(e, "1", src("exact equation of motion (report Eq. 13)"));
-        up.insert(format!("{key}_exact"), p);
-    }
-    let f1_of = |f: &ModelFit| f.index_of(0).map(|i| f.params[i]).unwrap_or(0.0);
-    let protocols: Vec<ProtocolCounts> = red
-        .protocols
-        .iter()
-        .map(|p| {
-            let (b, e) = (&diag.baseline, &diag.extended);
-            let (observed, coulomb) =
-                counts.mean_counts(p.start_deg, p.end_deg, b.params[0], f1_of(b));
-            let (_, extended) = counts.mean_counts(p.start_deg, p.end_deg, e.params[0], f1_of(e));
-            ProtocolCounts {
-                start_deg: p.start_deg,
-                end_deg: p.end_deg,
-                observed,
-                coulomb,
-                extended,
-            }
-        })
-        .collect();
+    let protocols = protocol_counts(&counts, &red, &diag);
     let mut text = text::pendulum(&red, &input, key);
     text.push_str(&text::pendulum_counts_model(
         &protocols,
@@ -170,6 +134,62 @@ pub fn run(file: &Path, rig_path: &Path, key: &str) -> Result<Output> {
     Ok(Output::new(&result, text)?
         .with_updates(up)
         .with_figures(vec![(name, figure)]))
+}
+
+/// The keys counted tests write: f0 and f1 when Coulomb alone does not fit
+/// the counts, else the linearised mean; and the exact-model value.
+fn counts_updates(
+    key: &str,
+    red: &PendulumReduction,
+    diag: &crate::diagnose::TraceDiagnosis,
+    input: &str,
+) -> IndexMap<String, crate::sheet::Parameter> {
+    let n = red.tests.len();
+    let src = |method: &str| Source::measured("pendulum", input, method, n);
+    let mut up = IndexMap::new();
+    if let Some(i) = diag.extended.index_of(0) {
+        let ext = &diag.extended;
+        let m = "counts from several amplitudes, Coulomb + speed-linear";
+        up.insert(
+            key.to_string(),
+            parameter(&fitted(ext, 0), "1", src(&format!("{m} (f0)"))),
+        );
+        let f1 = parameter(&fitted(ext, i), "s/m", src(&format!("{m} (f1)")));
+        up.insert(format!("{key}_speed_linear"), f1);
+    } else {
+        let p = parameter(&red.rolling_resistance, "1", src("coulomb-decrement"));
+        up.insert(key.to_string(), p);
+    }
+    if let Some(e) = &red.rolling_resistance_exact {
+        let p = parameter(e, "1", src("exact equation of motion (report Eq. 13)"));
+        up.insert(format!("{key}_exact"), p);
+    }
+    up
+}
+
+/// Per protocol: the mean count observed, the Coulomb-only fit's and the extended fit's.
+fn protocol_counts(
+    counts: &PendulumCounts,
+    red: &PendulumReduction,
+    diag: &crate::diagnose::TraceDiagnosis,
+) -> Vec<ProtocolCounts> {
+    let f1_of = |f: &ModelFit| f.index_of(0).map(|i| f.params[i]).unwrap_or(0.0);
+    red.protocols
+        .iter()
+        .map(|p| {
+            let (b, e) = (&diag.baseline, &diag.extended);
+            let (observed, coulomb) =
+                counts.mean_counts(p.start_deg, p.end_deg, b.params[0], f1_of(b));
+            let (_, extended) = counts.mean_counts(p.start_deg, p.end_deg, e.params[0], f1_of(e));
+            ProtocolCounts {
+                start_deg: p.start_deg,
+                end_deg: p.end_deg,
+                observed,
+                coulomb,
+                extended,
+            }
+        })
+        .collect()
 }
 
 /// A logged angle trace: the exact Eq. 13 fitted for f0 and the inertia.

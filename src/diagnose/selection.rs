@@ -239,21 +239,8 @@ fn diagnose_with(
                 _ => None,
             })
             .collect();
-        undecidable = Vec::new();
-        let mut blocked: Vec<usize> = Vec::new();
-        for (i, (a, _, _)) in passing.iter().enumerate() {
-            for (b, _, _) in &passing[i + 1..] {
-                let mut active = current.active.clone();
-                active.extend([*a, *b]);
-                if let Some(why) = inseparable(model, &active, &runs, &current.params, *a, *b) {
-                    undecidable.push(Undecidable {
-                        effects: vec![cands[*a].effect, cands[*b].effect],
-                        why,
-                    });
-                    blocked.extend([*a, *b]);
-                }
-            }
-        }
+        let blocked;
+        (undecidable, blocked) = undecidable_pairs(model, &current, &passing, &runs, &cands);
         let best = passing
             .into_iter()
             .filter(|(c, _, _)| !blocked.contains(c))
@@ -269,7 +256,48 @@ fn diagnose_with(
     }
     let extended = current;
     let extended_tests = residual_tests(&extended.residuals, &speeds, 5);
-    let effects: Vec<FoundEffect> = extended
+    let effects = found_effects(&extended, &found, &cands);
+    let diagnosis = verdict(model, &baseline, &extended, effects, undecidable, &cands);
+    Ok(TraceDiagnosis {
+        baseline,
+        baseline_tests,
+        trials,
+        extended,
+        extended_tests,
+        diagnosis,
+    })
+}
+
+/// The pairs of passing candidates that fitted together cannot be told
+/// apart, and the candidates they block.
+fn undecidable_pairs(
+    model: &dyn TraceModel,
+    current: &ModelFit,
+    passing: &[(usize, Trial, ModelFit)],
+    runs: &[usize],
+    cands: &[Candidate],
+) -> (Vec<Undecidable>, Vec<usize>) {
+    let mut undecidable = Vec::new();
+    let mut blocked: Vec<usize> = Vec::new();
+    for (i, (a, _, _)) in passing.iter().enumerate() {
+        for (b, _, _) in &passing[i + 1..] {
+            let mut active = current.active.clone();
+            active.extend([*a, *b]);
+            if let Some(why) = inseparable(model, &active, runs, &current.params, *a, *b) {
+                undecidable.push(Undecidable {
+                    effects: vec![cands[*a].effect, cands[*b].effect],
+                    why,
+                });
+                blocked.extend([*a, *b]);
+            }
+        }
+    }
+    (undecidable, blocked)
+}
+
+/// The extended fit's effects, each with the trial that kept it.
+fn found_effects(extended: &ModelFit, found: &[Trial], cands: &[Candidate]) -> Vec<FoundEffect> {
+    extended
         .active
         .iter()
         .map(|&c| {
@@ -290,14 +318,27 @@ fn diagnose_with(
                 to_m: None,
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The contract's diagnosis block of a trace model's baseline and extended
+/// fits, held out by leaving one run out.
+fn verdict(
+    model: &dyn TraceModel,
+    baseline: &ModelFit,
+    extended: &ModelFit,
+    effects: Vec<FoundEffect>,
+    undecidable: Vec<Undecidable>,
+    cands: &[Candidate],
+) -> Diagnosis {
+    let runs: Vec<usize> = (0..model.n_runs()).collect();
     let held_base = heldout_rmse(model, &[], &runs, &baseline.params);
     let held_ext = if extended.active.is_empty() {
         held_base
     } else {
         heldout_rmse(model, &extended.active, &runs, &extended.params)
     };
-    let diagnosis = Diagnosis {
+    Diagnosis {
         baseline: FitSummary {
             terms: model.baseline_terms(),
             rmse: baseline.rmse(),
@@ -330,15 +371,7 @@ fn diagnose_with(
         },
         detectable: vec![],
         noise: None,
-    };
-    Ok(TraceDiagnosis {
-        baseline,
-        baseline_tests,
-        trials,
-        extended,
-        extended_tests,
-        diagnosis,
-    })
+    }
 }
 
 /// Why candidates `a` and `b`, fitted together with the rest of `active`,

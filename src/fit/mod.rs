@@ -324,6 +324,42 @@ where
     levenberg_marquardt(what, start, scales, n, residual, STOP_SSE_IN_S2)
 }
 
+/// The Jacobian of the model (−∂r/∂β) by forward differences of 1e-7
+/// relative (at least 1e-7 of the parameter's scale), stepping back where the
+/// forward step leaves the model's domain.
+fn jacobian<F>(beta: &[f64], r0: &DVector<f64>, scales: &[f64], f: &mut F) -> DMatrix<f64>
+where
+    F: FnMut(&[f64]) -> DVector<f64>,
+{
+    let (n, p) = (r0.len(), beta.len());
+    let mut j = DMatrix::zeros(n, p);
+    // Last parameter first: callers that put per-run nuisances last can
+    // reuse the other runs' centre residuals (see `diagnose::fit`).
+    for k in (0..p).rev() {
+        let h = 1e-7 * beta[k].abs().max(scales[k]);
+        let mut b = beta.to_vec();
+        b[k] += h;
+        let mut rk = f(&b);
+        let mut step = h;
+        if rk.iter().any(|x| !x.is_finite()) {
+            // Past the model's domain (a physical limit): step back instead.
+            b[k] = beta[k] - h;
+            rk = f(&b);
+            step = -h;
+        }
+        // Residual = data − model, so ∂model/∂β = −∂r/∂β.
+        j.set_column(k, &(-(rk - r0) / step));
+    }
+    j
+}
+
+/// Every component of the step below 1e-10 of its parameter (or scale).
+fn negligible(step: &[f64], beta: &[f64], scales: &[f64]) -> bool {
+    step.iter()
+        .zip(beta.iter().zip(scales))
+        .all(|(s, (b, sc))| s.abs() <= 1e-10 * b.abs().max(*sc))
+}
+
 /// The Levenberg–Marquardt iteration, stopping at `stop_sse_in_s2` (0: only at
 /// machine precision, the converged reference of the stopping-rule study).
 fn levenberg_marquardt<F>(
@@ -351,29 +387,8 @@ where
     let mut sse = r.norm_squared();
     let mut lambda = 1e-3;
     let mut outcome = FitOutcome::MaxIterations;
-    let jacobian = |beta: &[f64], r0: &DVector<f64>, f: &mut F| {
-        let mut j = DMatrix::zeros(n, p);
-        // Last parameter first: callers that put per-run nuisances last can
-        // reuse the other runs' centre residuals (see `diagnose::fit`).
-        for k in (0..p).rev() {
-            let h = 1e-7 * beta[k].abs().max(scales[k]);
-            let mut b = beta.to_vec();
-            b[k] += h;
-            let mut rk = f(&b);
-            let mut step = h;
-            if rk.iter().any(|x| !x.is_finite()) {
-                // Past the model's domain (a physical limit): step back instead.
-                b[k] = beta[k] - h;
-                rk = f(&b);
-                step = -h;
-            }
-            // Residual = data − model, so ∂model/∂β = −∂r/∂β.
-            j.set_column(k, &(-(rk - r0) / step));
-        }
-        j
-    };
     for _ in 0..200 {
-        let j = jacobian(&beta, &r, &mut residual);
+        let j = jacobian(&beta, &r, scales, &mut residual);
         let jtj = j.transpose() * &j;
         let jtr = j.transpose() * &r;
         let mut improved = false;
@@ -396,10 +411,7 @@ where
                 // errors of the optimum: statistically converged.
                 let s2 = sse_t / (n - p) as f64;
                 let settled = lambda <= 1e-3 && sse - sse_t <= stop_sse_in_s2 * s2;
-                let small_step = step
-                    .iter()
-                    .zip(trial.iter().zip(scales))
-                    .all(|(s, (b, sc))| s.abs() <= 1e-10 * b.abs().max(*sc));
+                let small_step = negligible(step.as_slice(), &trial, scales);
                 beta = trial;
                 r = rt;
                 sse = sse_t;
@@ -420,7 +432,7 @@ where
             break;
         }
     }
-    let j = jacobian(&beta, &r, &mut residual);
+    let j = jacobian(&beta, &r, scales, &mut residual);
     let inv = covariance_inverse(&j).ok_or(FitError::Singular { what: what.into() })?;
     let dof = n - p;
     let s2 = sse / dof as f64;

@@ -141,13 +141,33 @@ pub fn reduce(tests: &[CgTest], rig: &CgRig) -> CgReduction {
         .collect();
     let flat = summarise(&flat_t, rig.scale_resolution_kg);
     let raised = summarise(&raised_t, rig.scale_resolution_kg);
-    let (l, p, r) = (rig.wheelbase_m, rig.raise_m, rig.loaded_radius_m);
+    let (l, p) = (rig.wheelbase_m, rig.raise_m);
     let theta = (p / l).asin();
-    let u_len = resolution_u(rig.length_resolution_m);
-    let nu_flat = (flat.n - 1) as f64;
-    let nu_raised = (raised.n - 1) as f64;
+    let cg_height_m = height(&flat, &raised, rig);
+    let (mass_total_kg, mass) = total_mass(&flat_t, rig);
+    let (share_laden, cg_lf_m, cg_lr_m) = along_the_ground(&flat, rig, mass);
+    let (raise_for_10mm_m, tilt_for_10mm_deg) = raise_for_10mm(&cg_height_m, rig);
+    CgReduction {
+        flat,
+        raised,
+        raise_m: p,
+        tilt_deg: theta.to_degrees(),
+        mass_total_kg,
+        front_share_laden: share_laden,
+        cg_lf_m,
+        cg_lr_m,
+        cg_height_m,
+        raise_for_10mm_m,
+        tilt_for_10mm_deg,
+    }
+}
 
-    // Height: h = R + L·Δφ·√(L² − p²)/p.
+/// Height: h = R + L·Δφ·√(L² − p²)/p, with the shares' scatter and
+/// resolution and the rulers' resolution on L, p and R (GUM, linear).
+fn height(flat: &ConditionSummary, raised: &ConditionSummary, rig: &CgRig) -> Estimate {
+    let (l, p, r) = (rig.wheelbase_m, rig.raise_m, rig.loaded_radius_m);
+    let u_len = resolution_u(rig.length_resolution_m);
+    let (nu_flat, nu_raised) = ((flat.n - 1) as f64, (raised.n - 1) as f64);
     let dphi = flat.front_share - raised.front_share;
     let c = (l * l - p * p).sqrt();
     let k = l * c / p; // ∂h/∂φ
@@ -162,12 +182,16 @@ pub fn reduce(tests: &[CgTest], rig: &CgRig) -> CgReduction {
         (dh_dl.abs() * u_len, f64::INFINITY),
         (dh_dp.abs() * u_len, f64::INFINITY),
     ];
-    let cg_height_m = combine(
+    combine(
         cg_height(l, p, r, flat.front_share, raised.front_share),
         &h_terms,
-    );
+    )
+}
 
-    // Mass: flat totals plus the shell; scatter of the totals and 3 (+2) rounded readings.
+/// Mass: flat totals plus the shell; scatter of the totals and 3 (+2)
+/// rounded readings. Returns the estimate and the laden mass.
+fn total_mass(flat_t: &[&CgTest], rig: &CgRig) -> (Estimate, f64) {
+    let nu_flat = (flat_t.len() - 1) as f64;
     let totals: Vec<f64> = flat_t
         .iter()
         .map(|t| t.front_left_kg + t.front_right_kg + t.rear_kg)
@@ -182,9 +206,16 @@ pub fn reduce(tests: &[CgTest], rig: &CgRig) -> CgReduction {
             f64::INFINITY,
         ),
     ];
-    let mass_total_kg = combine(mass, &mass_terms);
+    (combine(mass, &mass_terms), mass)
+}
 
-    // Along the ground, with the shell: φ_laden = (front + shell_f)/(total + shell).
+/// Along the ground, with the shell: φ_laden = (front + shell_f)/(total +
+/// shell), l_r = φ·L and l_f = (1 − φ)·L. Returns (φ_laden, l_f, l_r).
+fn along_the_ground(flat: &ConditionSummary, rig: &CgRig, mass: f64) -> (f64, Estimate, Estimate) {
+    let l = rig.wheelbase_m;
+    let u_len = resolution_u(rig.length_resolution_m);
+    let nu_flat = (flat.n - 1) as f64;
+    let shell = rig.shell_front_kg + rig.shell_rear_kg;
     let front = flat.mean_front_left_kg + flat.mean_front_right_kg + rig.shell_front_kg;
     let share_laden = front / mass;
     // u(φ_laden): the flat share's scatter scaled by the mass ratio, plus resolution.
@@ -212,29 +243,21 @@ pub fn reduce(tests: &[CgTest], rig: &CgRig) -> CgReduction {
         .collect();
     let cg_lr_m = combine(share_laden * l, &lr_terms);
     let cg_lf_m = combine((1.0 - share_laden) * l, &lf_terms);
+    (share_laden, cg_lf_m, cg_lr_m)
+}
 
-    // The height interval scales as 1/tanθ (the share uncertainty does not depend on θ).
-    let hw = cg_height_m.half_width();
-    let (raise_for_10mm_m, tilt_for_10mm_deg) = if hw <= 0.010 {
+/// The raise (and tilt) that would give the height a ±10 mm interval: the
+/// interval scales as 1/tanθ (the share uncertainty does not depend on θ).
+fn raise_for_10mm(h: &Estimate, rig: &CgRig) -> (Option<f64>, Option<f64>) {
+    let (l, p) = (rig.wheelbase_m, rig.raise_m);
+    let theta = (p / l).asin();
+    let hw = h.half_width();
+    if hw <= 0.010 {
         (Some(p), Some(theta.to_degrees()))
     } else {
         let tan_needed = theta.tan() * hw / 0.010;
         let th = tan_needed.atan();
         (Some(l * th.sin()), Some(th.to_degrees()))
-    };
-
-    CgReduction {
-        flat,
-        raised,
-        raise_m: p,
-        tilt_deg: theta.to_degrees(),
-        mass_total_kg,
-        front_share_laden: share_laden,
-        cg_lf_m,
-        cg_lr_m,
-        cg_height_m,
-        raise_for_10mm_m,
-        tilt_for_10mm_deg,
     }
 }
 

@@ -156,27 +156,8 @@ fn fit_drops(
     })
 }
 
-pub fn reduce(drops: &[Drop], rig: &InertiaRig) -> Result<InertiaReduction, FitError> {
-    let (r, g) = (rig.radius_m, rig.g_mps2);
-    let results: Vec<DropResult> = drops
-        .iter()
-        .map(|d| {
-            let a = acceleration(d.drop_m, d.time_s);
-            DropResult {
-                line: d.line,
-                mass_kg: d.mass_kg,
-                drop_m: d.drop_m,
-                time_s: d.time_s,
-                position_deg: d.position_deg,
-                accel_mps2: a,
-                alpha_radps2: a / r,
-                torque_nm: d.mass_kg * (g - a) * r,
-                inertia_kgm2: drop_inertia(d.mass_kg, a, r, g),
-            }
-        })
-        .collect();
-    let inertias: Vec<f64> = results.iter().map(|d| d.inertia_kgm2).collect();
-
+/// The drops grouped by mass and by wheel position, each group's mean with its t-interval.
+fn groups(results: &[DropResult]) -> (Vec<GroupSummary>, Vec<GroupSummary>) {
     let mut masses: Vec<f64> = results.iter().map(|d| d.mass_kg).collect();
     masses.sort_by(f64::total_cmp);
     masses.dedup();
@@ -206,10 +187,17 @@ pub fn reduce(drops: &[Drop], rig: &InertiaRig) -> Result<InertiaReduction, FitE
         })
         .collect();
 
-    let overall = mean_estimate(&inertias);
-    let start = [overall.value, 0.0];
-    let ext = fit_drops("friction-corrected inertia fit", drops, rig, true, &start)?;
-    let base = fit_drops("frictionless inertia fit", drops, rig, false, &start[..1])?;
+    (by_mass, by_position)
+}
+
+/// The friction moment's test: its t-test on the extended fit, and both
+/// fits' leave-one-drop-out prediction error of the drop time.
+fn friction_fit(
+    drops: &[Drop],
+    rig: &InertiaRig,
+    ext: &Fit,
+    base: &Fit,
+) -> Result<FrictionFit, FitError> {
     let friction = ext.estimate(1);
     let t_stat = if friction.std_err > 0.0 {
         friction.value / friction.std_err
@@ -238,7 +226,7 @@ pub fn reduce(drops: &[Drop], rig: &InertiaRig) -> Result<InertiaReduction, FitE
     }
     let n = drops.len() as f64;
 
-    let fit = FrictionFit {
+    Ok(FrictionFit {
         inertia_kgm2: ext.estimate(0),
         friction_nm: friction,
         friction_p_value: p_value,
@@ -250,8 +238,37 @@ pub fn reduce(drops: &[Drop], rig: &InertiaRig) -> Result<InertiaReduction, FitE
         baseline_aicc: aicc(base.sse(), drops.len(), 1),
         heldout_baseline_rmse_s: (press_base / n).sqrt(),
         heldout_extended_rmse_s: (press_ext / n).sqrt(),
-    };
-    let (choice, wheel_inertia) = if significant {
+    })
+}
+
+pub fn reduce(drops: &[Drop], rig: &InertiaRig) -> Result<InertiaReduction, FitError> {
+    let (r, g) = (rig.radius_m, rig.g_mps2);
+    let results: Vec<DropResult> = drops
+        .iter()
+        .map(|d| {
+            let a = acceleration(d.drop_m, d.time_s);
+            DropResult {
+                line: d.line,
+                mass_kg: d.mass_kg,
+                drop_m: d.drop_m,
+                time_s: d.time_s,
+                position_deg: d.position_deg,
+                accel_mps2: a,
+                alpha_radps2: a / r,
+                torque_nm: d.mass_kg * (g - a) * r,
+                inertia_kgm2: drop_inertia(d.mass_kg, a, r, g),
+            }
+        })
+        .collect();
+    let inertias: Vec<f64> = results.iter().map(|d| d.inertia_kgm2).collect();
+
+    let (by_mass, by_position) = groups(&results);
+    let overall = mean_estimate(&inertias);
+    let start = [overall.value, 0.0];
+    let ext = fit_drops("friction-corrected inertia fit", drops, rig, true, &start)?;
+    let base = fit_drops("frictionless inertia fit", drops, rig, false, &start[..1])?;
+    let fit = friction_fit(drops, rig, &ext, &base)?;
+    let (choice, wheel_inertia) = if fit.significant {
         (InertiaChoice::FrictionCorrected, fit.inertia_kgm2)
     } else {
         (InertiaChoice::DropMean, overall)

@@ -166,6 +166,119 @@ impl Vehicle {
                 .sum::<f64>()
     }
 
+    /// The shell's drag at the air speed (the wind extension), the same in
+    /// still air, and the extra drag area's at the road speed, N.
+    fn aero_forces(&self, v: f64, p: &TrackPoint) -> (f64, f64, f64) {
+        let air = match self.ext.wind {
+            Some((w, from)) => v + w * (p.heading_rad - from).cos(),
+            None => v,
+        };
+        let q = 0.5 * self.air_density;
+        let shell = q * self.drag_area_m2 * air * air.abs();
+        let shell_still = q * self.drag_area_m2 * v * v;
+        let quad = q * self.ext.quadratic_cda * v * v;
+        (shell, shell_still, quad)
+    }
+
+    /// Axle loads (front pair, rear), N: weight on the grade, the load
+    /// transfer of the previous step's acceleration and of the grade, and the
+    /// aerodynamic pitch moment about the contact points.
+    fn axle_loads(&self, p: &TrackPoint, a_prev: f64, aero: f64) -> (f64, f64) {
+        let (m, g) = (self.mass_kg, self.g_mps2);
+        let (l, lf, lr, h) = (
+            self.wheelbase_m,
+            self.cg_lf_m,
+            self.cg_lr_m,
+            self.cg_height_m,
+        );
+        let (sin_t, cos_t) = (p.sin_grade, p.cos_grade);
+        let wf = m * g * (lr / l) * cos_t
+            - m * a_prev * h / l
+            - m * g * sin_t * h / l
+            - aero * self.pressure_centre_height_m / l;
+        let wr = m * g * (lf / l) * cos_t
+            + m * a_prev * h / l
+            + m * g * sin_t * h / l
+            + aero * self.pressure_centre_height_m / l;
+        (wf, wr)
+    }
+
+    /// Wheel loads, lateral tyre forces and steering in a curve of radius
+    /// `p.radius_m` (straight: the axle loads halved at the front).
+    fn lateral(&self, v: f64, p: &TrackPoint, wf: f64, wr: f64) -> Lateral {
+        let mut out = Lateral {
+            load: [0.5 * wf, 0.5 * wf, wr],
+            lat: [0.0; 3],
+            steer: 0.0,
+            delta: 0.0,
+            ay: 0.0,
+        };
+        if p.radius_m == 0.0 {
+            return out;
+        }
+        let (m, g) = (self.mass_kg, self.g_mps2);
+        let (l, lf, lr, h) = (
+            self.wheelbase_m,
+            self.cg_lf_m,
+            self.cg_lr_m,
+            self.cg_height_m,
+        );
+        let ay = v * v / p.radius_m - g * p.bank_rad.sin();
+        let dw = m * ay * (lr / l) * (h / self.track_width_m);
+        // Left turn (R > 0): the inner wheel is the left one and is unloaded.
+        let mut load = [0.5 * wf - dw, 0.5 * wf + dw, wr];
+        for w in &mut load {
+            *w = w.max(0.0);
+        }
+        let c: Vec<f64> = load
+            .iter()
+            .map(|w| {
+                cornering_stiffness_n_per_deg(*w, self.tyre_pressure_bar) * 180.0
+                    / std::f64::consts::PI
+            })
+            .collect();
+        let fyf = m * ay * lr / l;
+        let fyr = m * ay * lf / l;
+        let cf = c[0] + c[1];
+        let delta = l / p.radius_m + fyf / cf - fyr / c[2].max(1e-9);
+        out.load = load;
+        out.lat = [fyf * c[0] / cf, fyf * c[1] / cf, fyr];
+        out.delta = delta;
+        out.steer = fyf * delta.sin();
+        out.ay = ay;
+        out
+    }
+
+    /// Each wheel's bearing moment by SKF's 0.5·μ·P·d, P the equivalent load
+    /// of the radial hub force (the contact force of the rolling moment and
+    /// the wheel's own inertia, approximately) and the axial (lateral) one.
+    fn bearing_moments(
+        &self,
+        sides: &Lateral,
+        roll: &[f64; 3],
+        wheel_torque_nm: f64,
+        a_prev: f64,
+        slips: &[f64; 3],
+        p: &TrackPoint,
+    ) -> [f64; 3] {
+        let (g, r, j) = (self.g_mps2, self.wheel_radius_m, self.wheel_inertia_kgm2);
+        let mut bear = [0.0; 3];
+        for i in 0..3 {
+            let ft = if i == 2 {
+                (wheel_torque_nm - roll[i] - j * a_prev / (r * (1.0 - slips[i]))) / r
+            } else {
+                -(roll[i] + j * a_prev / (r * (1.0 - slips[i]))) / r
+            };
+            let fh = ft - self.wheel_mass_kg * (g * p.sin_grade + a_prev);
+            let nh = sides.load[i] - self.wheel_mass_kg * g * p.cos_grade;
+            let radial = nh.hypot(fh);
+            let axial = sides.lat[i].abs();
+            let p_eq = radial.max(0.56 * radial + 1.5 * axial);
+            bear[i] = 0.5 * self.bearing_mu * p_eq * self.bearing_bore_m;
+        }
+        bear
+    }
+
     /// Forces and powers at speed `v` (m/s) on the track point `p`, lap position
     /// `lap_x` (m), with rear-wheel drive torque `wheel_torque_nm` (engine on ⇔
     /// `driving`) and the previous step's acceleration `a_prev` for the loads.
@@ -179,86 +292,29 @@ impl Vehicle {
         a_prev: f64,
     ) -> Forces {
         let (m, g, r) = (self.mass_kg, self.g_mps2, self.wheel_radius_m);
-        let (l, lf, lr, h) = (
-            self.wheelbase_m,
-            self.cg_lf_m,
-            self.cg_lr_m,
-            self.cg_height_m,
-        );
-        let (sin_t, cos_t) = (p.sin_grade, p.cos_grade);
+        let sin_t = p.sin_grade;
         let slips = self.slips(driving);
         let omega = [
             v / (r * (1.0 - slips[0])),
             v / (r * (1.0 - slips[1])),
             v / (r * (1.0 - slips[2])),
         ];
-        // Aerodynamics: the shell sees the air speed (wind extension), the extra drag area the road speed.
-        let air = match self.ext.wind {
-            Some((w, from)) => v + w * (p.heading_rad - from).cos(),
-            None => v,
-        };
-        let q = 0.5 * self.air_density;
-        let shell = q * self.drag_area_m2 * air * air.abs();
-        let shell_still = q * self.drag_area_m2 * v * v;
-        let quad = q * self.ext.quadratic_cda * v * v;
+        let (shell, shell_still, quad) = self.aero_forces(v, p);
         let aero = shell + quad;
-        // Axle loads.
-        let wf = m * g * (lr / l) * cos_t
-            - m * a_prev * h / l
-            - m * g * sin_t * h / l
-            - aero * self.pressure_centre_height_m / l;
-        let wr = m * g * (lf / l) * cos_t
-            + m * a_prev * h / l
-            + m * g * sin_t * h / l
-            + aero * self.pressure_centre_height_m / l;
-        let (mut load, mut lat, mut steer, mut delta, mut ay) =
-            ([0.5 * wf, 0.5 * wf, wr], [0.0; 3], 0.0, 0.0, 0.0);
-        if p.radius_m != 0.0 {
-            ay = v * v / p.radius_m - g * p.bank_rad.sin();
-            let dw = m * ay * (lr / l) * (h / self.track_width_m);
-            // Left turn (R > 0): the inner wheel is the left one and is unloaded.
-            load = [0.5 * wf - dw, 0.5 * wf + dw, wr];
-            for w in &mut load {
-                *w = w.max(0.0);
-            }
-            let c: Vec<f64> = load
-                .iter()
-                .map(|w| {
-                    cornering_stiffness_n_per_deg(*w, self.tyre_pressure_bar) * 180.0
-                        / std::f64::consts::PI
-                })
-                .collect();
-            let fyf = m * ay * lr / l;
-            let fyr = m * ay * lf / l;
-            let cf = c[0] + c[1];
-            lat = [fyf * c[0] / cf, fyf * c[1] / cf, fyr];
-            delta = l / p.radius_m + fyf / cf - fyr / c[2].max(1e-9);
-            steer = fyf * delta.sin();
-        }
+        let (wf, wr) = self.axle_loads(p, a_prev, aero);
+        let sides = self.lateral(v, p, wf, wr);
+        let (load, steer, ay) = (sides.load, sides.steer, sides.ay);
         // Resisting moments per wheel.
         let f_speed = self.ext.speed_linear * v;
         let mut roll = [0.0; 3];
         let mut roll_ext = [0.0; 3];
-        let mut bear = [0.0; 3];
         let mut waero = [0.0; 3];
-        let j = self.wheel_inertia_kgm2;
         for i in 0..3 {
             roll[i] = self.rolling_resistance * load[i] * r;
             roll_ext[i] = f_speed * load[i] * r;
             waero[i] = self.wheel_aero_coefficient * omega[i] * omega[i];
-            // Hub forces, approximately: the contact force of the rolling moment and the wheel's own inertia.
-            let ft = if i == 2 {
-                (wheel_torque_nm - roll[i] - j * a_prev / (r * (1.0 - slips[i]))) / r
-            } else {
-                -(roll[i] + j * a_prev / (r * (1.0 - slips[i]))) / r
-            };
-            let fh = ft - self.wheel_mass_kg * (g * sin_t + a_prev);
-            let nh = load[i] - self.wheel_mass_kg * g * cos_t;
-            let radial = nh.hypot(fh);
-            let axial = lat[i].abs();
-            let p_eq = radial.max(0.56 * radial + 1.5 * axial);
-            bear[i] = 0.5 * self.bearing_mu * p_eq * self.bearing_bore_m;
         }
+        let bear = self.bearing_moments(&sides, &roll, wheel_torque_nm, a_prev, &slips, p);
         let owc = if driving { 0.0 } else { self.owc_moment_nm };
         let res = [
             roll[0] + roll_ext[0] + bear[0] + waero[0],
@@ -278,6 +334,7 @@ impl Vehicle {
         let drive_sum: f64 = (0..3).map(|i| (torques[i] - res[i]) / r).sum();
         let m_eff = self.effective_mass(driving);
         let a = (drive_sum - m * g * sin_t - external) / m_eff;
+        let j = self.wheel_inertia_kgm2;
         let traction_rear = (wheel_torque_nm - res[2] - j * a / (r * (1.0 - slips[2]))) / r;
         let mut f = Forces {
             accel_mps2: a,
@@ -289,28 +346,73 @@ impl Vehicle {
             owc_moment_nm: owc,
             shell_aero_n: shell,
             steer_n: steer,
-            steer_angle_rad: delta,
+            steer_angle_rad: sides.delta,
             traction_rear_n: traction_rear,
             external_n: external,
             ..Default::default()
         };
-        f.p_shell_aero = shell_still * v;
-        f.p_wind = (shell - shell_still) * v;
-        f.p_quadratic_drag = quad * v;
+        let parts = Unbooked {
+            shell_still,
+            quad,
+            roll_ext,
+            grade_ext,
+            corner_ext,
+            m_eff,
+        };
+        self.book_powers(&mut f, v, sin_t, &parts);
+        f
+    }
+
+    /// Every loss power, W: each resisting moment times its wheel speed, each
+    /// force times the car's speed; the slip's, the potential and the kinetic rates.
+    fn book_powers(&self, f: &mut Forces, v: f64, sin_t: f64, x: &Unbooked) {
+        let (m, g, r) = (self.mass_kg, self.g_mps2, self.wheel_radius_m);
+        let (omega, waero, roll, bear) = (
+            f.omega,
+            f.wheel_aero_moment_nm,
+            f.roll_moment_nm,
+            f.bearing_moment_nm,
+        );
+        let (shell, owc, steer, a) = (f.shell_aero_n, f.owc_moment_nm, f.steer_n, f.accel_mps2);
+        f.p_shell_aero = x.shell_still * v;
+        f.p_wind = (shell - x.shell_still) * v;
+        f.p_quadratic_drag = x.quad * v;
         f.p_wheel_aero = (0..3).map(|i| waero[i] * omega[i]).sum();
         f.p_rolling = (0..3).map(|i| roll[i] * omega[i]).sum();
-        f.p_speed_linear = (0..3).map(|i| roll_ext[i] * omega[i]).sum();
+        f.p_speed_linear = (0..3).map(|i| x.roll_ext[i] * omega[i]).sum();
         f.p_bearing = (0..3).map(|i| bear[i] * omega[i]).sum();
         f.p_owc = owc * omega[2];
         f.p_steering = steer * v;
         f.p_constant_drag = self.ext.constant_drag * v;
-        f.p_grade_ext = grade_ext * v;
-        f.p_cornering = corner_ext * v;
-        f.p_slip = traction_rear * (omega[2] * r - v);
+        f.p_grade_ext = x.grade_ext * v;
+        f.p_cornering = x.corner_ext * v;
+        f.p_slip = f.traction_rear_n * (omega[2] * r - v);
         f.p_potential = m * g * sin_t * v;
-        f.p_kinetic = m_eff * a * v;
-        f
+        f.p_kinetic = x.m_eff * a * v;
     }
+}
+
+/// What [`Vehicle::forces`] computes but [`Forces`] does not keep, for the powers.
+struct Unbooked {
+    shell_still: f64,
+    quad: f64,
+    roll_ext: [f64; 3],
+    grade_ext: f64,
+    corner_ext: f64,
+    m_eff: f64,
+}
+
+/// The lateral side of a curve (all zero on a straight but the loads).
+struct Lateral {
+    /// Wheel loads fl, fr, r after the lateral load transfer, N.
+    load: [f64; 3],
+    /// Lateral tyre forces, N.
+    lat: [f64; 3],
+    /// Steering drag, N, and angle, rad.
+    steer: f64,
+    delta: f64,
+    /// Lateral acceleration less the bank's share, m/s².
+    ay: f64,
 }
 
 /// Solve the 7×7 system of the module doc for

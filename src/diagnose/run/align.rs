@@ -55,25 +55,53 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
             ));
         }
     }
-    // One odometer scale c for the whole log (a wheel circumference is one
-    // number): x_i = c·(d_i − d_0). Each logged lap change at sample i says
-    // the crossing of K laps lies between samples i − 1 and i, so
-    // c ∈ [K·L/(d_i − d_0), K·L/(d_{i−1} − d_0)); the intersection over all
-    // crossings is narrow (a sample's distance over the race's), and c is
-    // taken inside it closest to the speed integral ∫v dt / (d_n − d_0),
-    // which alone fixes c when the log has no lap column.
-    let by_speed = {
-        let integral: f64 = (1..n)
-            .map(|i| {
-                0.5 * (log.speed_mps[i] + log.speed_mps[i - 1]) * (log.t_s[i] - log.t_s[i - 1])
-            })
-            .sum();
-        if total > 0.0 {
-            integral / total
-        } else {
-            1.0
-        }
-    };
+    let (by_speed, (lo, hi)) = (
+        speed_integral_scale(log, total),
+        crossing_bounds(log, track, &starts),
+    );
+    let c = by_speed.clamp(lo, hi);
+    let scale: Vec<f64> = vec![c; starts.len()];
+    let x: Vec<f64> = d.iter().map(|di| c * (di - d[0])).collect();
+    let lap_of: Vec<usize> = x
+        .iter()
+        .map(|xi| {
+            ((xi / track.lap_m).floor().max(0.0) as usize).min(starts.len().saturating_sub(1))
+        })
+        .collect();
+    Ok(Alignment {
+        laps: starts.len(),
+        scale_bounds: [lo, hi],
+        lap_m_logged: complete,
+        scale,
+        x,
+        lap_of,
+        starts,
+    })
+}
+
+/// The odometer scale the speed integral gives: ∫v dt / (d_n − d_0).
+fn speed_integral_scale(log: &RunLog, total: f64) -> f64 {
+    let n = log.t_s.len();
+    let integral: f64 = (1..n)
+        .map(|i| 0.5 * (log.speed_mps[i] + log.speed_mps[i - 1]) * (log.t_s[i] - log.t_s[i - 1]))
+        .sum();
+    if total > 0.0 {
+        integral / total
+    } else {
+        1.0
+    }
+}
+
+/// The bounds of the one odometer scale c of the whole log (a wheel
+/// circumference is one number): x_i = c·(d_i − d_0). Each logged lap change
+/// at sample i says the crossing of K laps lies between samples i − 1 and i,
+/// so c ∈ [K·L/(d_i − d_0), K·L/(d_{i−1} − d_0)); the intersection over all
+/// crossings is narrow (a sample's distance over the race's), and c is taken
+/// inside it closest to the speed integral ∫v dt / (d_n − d_0), which alone
+/// fixes c when the log has no lap column.
+fn crossing_bounds(log: &RunLog, track: &Track, starts: &[usize]) -> (f64, f64) {
+    let d = &log.distance_m;
+    let by_speed = speed_integral_scale(log, d[d.len() - 1] - d[0]);
     let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
     if log.lap.is_some() {
         for (k, &i) in starts.iter().enumerate().skip(1) {
@@ -95,27 +123,9 @@ pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
     // Inconsistent crossings (a lap column that is not the track's): the speed integral.
     // Without lap changes the speed integral fixes c to about ±3e-4
     // (0.2 km/h noise over a race); the fit may move it within that.
-    let (lo, hi) = if lo <= hi && hi.is_finite() {
+    if lo <= hi && hi.is_finite() {
         (lo, hi)
     } else {
         (by_speed * (1.0 - 3e-4), by_speed * (1.0 + 3e-4))
-    };
-    let c = by_speed.clamp(lo, hi);
-    let scale: Vec<f64> = vec![c; starts.len()];
-    let x: Vec<f64> = d.iter().map(|di| c * (di - d[0])).collect();
-    let lap_of: Vec<usize> = x
-        .iter()
-        .map(|xi| {
-            ((xi / track.lap_m).floor().max(0.0) as usize).min(starts.len().saturating_sub(1))
-        })
-        .collect();
-    Ok(Alignment {
-        laps: starts.len(),
-        scale_bounds: [lo, hi],
-        lap_m_logged: complete,
-        scale,
-        x,
-        lap_of,
-        starts,
-    })
+    }
 }

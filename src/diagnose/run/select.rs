@@ -246,30 +246,8 @@ pub(super) fn collapse_speed_family(setup: &Setup, sel: &mut Selected) {
     if a >= aicc_pair {
         return;
     }
-    let m_cols = lin.term_matrix(&[m], n_bins);
-    let mut members = vec![m.effect()];
-    for alt in setup
-        .pool
-        .iter()
-        .copied()
-        .filter(|t| in_speed_family(t) && *t != m)
-    {
-        let with_alt = join(&base, &lin.term_matrix(&[alt], n_bins));
-        if let Some(t2) = test_add_to(lin, &r0, &with_alt, &m_cols, setup.laps, setup.floor) {
-            if t2.p >= F_TEST_ALPHA {
-                members.push(alt.effect());
-            }
-        }
-    }
-    let mut next = st.clone();
-    next.terms = others.clone();
-    next.theta = others
-        .iter()
-        .flat_map(|t| {
-            let k = st.terms.iter().position(|x| x == t).expect("kept term");
-            st.theta[offsets[k]..offsets[k] + t.n_params()].to_vec()
-        })
-        .collect();
+    let members = members_beside(setup, lin, &base, &r0, m);
+    let mut next = without_family(st, &others);
     let kept: Vec<RunTrial> = st
         .terms
         .iter()
@@ -305,6 +283,49 @@ pub(super) fn collapse_speed_family(setup: &Setup, sel: &mut Selected) {
         });
     }
     sel.refit(setup, next);
+}
+
+/// The members of the speed family that `m` added to them does not improve
+/// significantly (against the residual `r0` without the family): `m`'s group.
+fn members_beside(
+    setup: &Setup,
+    lin: &Linear,
+    base: &DMatrix<f64>,
+    r0: &DVector<f64>,
+    m: Term,
+) -> Vec<crate::diagnose::Effect> {
+    let n_bins = setup.n_bins;
+    let m_cols = lin.term_matrix(&[m], n_bins);
+    let mut members = vec![m.effect()];
+    let family = setup
+        .pool
+        .iter()
+        .copied()
+        .filter(|t| in_speed_family(t) && *t != m);
+    for alt in family {
+        let with_alt = join(base, &lin.term_matrix(&[alt], n_bins));
+        if let Some(t2) = test_add_to(lin, r0, &with_alt, &m_cols, setup.laps, setup.floor) {
+            if t2.p >= F_TEST_ALPHA {
+                members.push(alt.effect());
+            }
+        }
+    }
+    members
+}
+
+/// The state with only the terms `others` (and their parameters).
+fn without_family(st: &State, others: &[Term]) -> State {
+    let offsets = term_offsets(&st.terms);
+    let mut next = st.clone();
+    next.terms = others.to_vec();
+    next.theta = others
+        .iter()
+        .flat_map(|t| {
+            let k = st.terms.iter().position(|x| x == t).expect("kept term");
+            st.theta[offsets[k]..offsets[k] + t.n_params()].to_vec()
+        })
+        .collect();
+    next
 }
 
 /// One backward check: a term that the others have made superfluous goes.

@@ -7,8 +7,7 @@ use assert_cmd::Command;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-mod support;
-use support::{Sandbox, ROOT};
+use crate::support::{Sandbox, ROOT};
 
 impl Sandbox {
     /// A copy of a bundled rig file with `key` set to `value`.

@@ -5,8 +5,7 @@
 
 use serde_json::Value;
 
-mod support;
-use support::bundled_json as run;
+use crate::support::bundled_json as run;
 
 /// `got` printed the way `stated` is (same number of decimals, or of
 /// significant digits in e-notation) must read `stated`.

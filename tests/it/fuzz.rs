@@ -42,7 +42,7 @@ fn any_csv() -> impl Strategy<Value = String> {
 }
 
 /// Cases per property: `FUZZ_CASES` (default `default`). A long campaign:
-/// `FUZZ_CASES=200000 cargo test --release --test fuzz` (README).
+/// `FUZZ_CASES=200000 cargo test --release --test it fuzz::` (README).
 fn cases(default: u32) -> u32 {
     std::env::var("FUZZ_CASES")
         .ok()

@@ -2,13 +2,12 @@
 //! outputs in `tests/golden/` (wall-clock `seconds` masked): the contract
 //! other tools read must not move while the code behind it is reorganised
 //! (issue 13). A deliberate change of a result regenerates them:
-//! `UPDATE_GOLDEN=1 cargo test --test json_golden`, and the diff is reviewed.
+//! `UPDATE_GOLDEN=1 cargo test --test it json_golden`, and the diff is reviewed.
 
 use serde_json::Value;
 use std::path::Path;
 
-mod support;
-use support::{bundled_json, ROOT};
+use crate::support::{bundled_json, ROOT};
 
 const CASES: [(&str, &[&str]); 16] = [
     ("cg", &["cg"]),

@@ -111,7 +111,7 @@ fn paper_covers_what_if_matches_the_design_study() {
         3,
     )
     .unwrap();
-    // The simulator's design study (tests/simulator.rs) gives about +4 %.
+    // The simulator's design study (tests/it/simulator.rs) gives about +4 %.
     assert!((w.gain.value - 0.041).abs() < 0.015, "{}", w.gain.value);
     // Both runs under the same draws: the gain's interval is sharper than the
     // difference of two independent km/L intervals would be.

@@ -6,8 +6,7 @@
 use assert_cmd::Command;
 use std::path::Path;
 
-mod support;
-use support::{Sandbox, ROOT};
+use crate::support::{Sandbox, ROOT};
 
 struct Kind {
     name: &'static str,

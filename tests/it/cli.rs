@@ -6,8 +6,7 @@ use clap::CommandFactory;
 use serde_json::Value;
 use std::path::Path;
 
-mod support;
-use support::{Sandbox, ROOT};
+use crate::support::{Sandbox, ROOT};
 
 impl Sandbox {
     fn json(&self, args: &[&str]) -> Value {

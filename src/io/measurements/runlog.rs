@@ -1,0 +1,156 @@
+//! A race's run log: time, distance, speed, engine, optional lap and fuel.
+
+use super::super::ranges::*;
+use super::super::{InputError, Table};
+
+/// A run log (`t_s,distance_m,speed_kmh,engine`, optional `lap`, `fuel_ml`),
+/// with the rows that had to be excluded, counted.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunLog {
+    pub t_s: Vec<f64>,
+    pub distance_m: Vec<f64>,
+    pub speed_mps: Vec<f64>,
+    pub engine: Vec<bool>,
+    pub lap: Option<Vec<u32>>,
+    pub fuel_ml: Option<Vec<f64>>,
+    /// Rows left out as GPS speed spikes (a jump above `MAX_LOG_ACCEL_MPS2`).
+    pub spikes_excluded: usize,
+    /// Gaps in time longer than `MAX_LOG_GAP_S`; no segment spans one.
+    pub gaps: Vec<usize>,
+}
+
+/// A speed change faster than this between samples is a GPS dropout, not the car, m/s².
+pub const MAX_LOG_ACCEL_MPS2: f64 = 3.0;
+/// A time gap longer than this splits the log, s.
+pub const MAX_LOG_GAP_S: f64 = 3.0;
+
+/// One row of a run log as read: time, distance, speed (m/s), engine (0/1), lap, fuel.
+struct Logged {
+    time: f64,
+    d: f64,
+    v: f64,
+    e: f64,
+    lap: Option<u32>,
+    fuel: Option<f64>,
+}
+
+/// Read one row, each value in its range; time increasing, distance and fuel
+/// never decreasing against the rows kept so far.
+fn logged(
+    t: &Table,
+    r: &super::super::Row,
+    (c_t, c_d, c_v, c_e): (usize, usize, usize, usize),
+    (c_lap, c_fuel): (Option<usize>, Option<usize>),
+    log: &RunLog,
+) -> Result<Logged, InputError> {
+    let time = t.within(r, c_t, &TIMESTAMP_S)?;
+    if let Some(&prev) = log.t_s.last() {
+        if time <= prev {
+            return Err(t.bad_value(
+                r,
+                c_t,
+                &format!("a time later than the previous row ({prev} s): times must increase"),
+            ));
+        }
+    }
+    let d = t.within(r, c_d, &TRACK_DISTANCE_M)?;
+    if let Some(&prev) = log.distance_m.last() {
+        if d < prev {
+            return Err(t.bad_value(r, c_d, &format!("a distance of at least the previous row's ({prev} m): distance never decreases")));
+        }
+    }
+    let v = t.within(r, c_v, &SPEED_KMH)? / 3.6;
+    let e = t.number_where(r, c_e, "0 (engine off) or 1 (engine on)", |v| {
+        v == 0.0 || v == 1.0
+    })?;
+    let lap = match c_lap {
+        Some(c) => Some(t.number_where(r, c, "a lap number of at least 1", |v| {
+            v >= 1.0 && v.fract() == 0.0
+        })? as u32),
+        None => None,
+    };
+    let fuel = match c_fuel {
+        Some(c) => {
+            let f = t.within(r, c, &FUEL_ML)?;
+            if let Some(&prev) = log.fuel_ml.as_ref().and_then(|x| x.last()) {
+                if f < prev {
+                    return Err(t.bad_value(
+                        r,
+                        c,
+                        &format!("a cumulative fuel of at least the previous row's ({prev} mL): the logger's fuel never decreases"),
+                    ));
+                }
+            }
+            Some(f)
+        }
+        None => None,
+    };
+    Ok(Logged {
+        time,
+        d,
+        v,
+        e,
+        lap,
+        fuel,
+    })
+}
+
+/// Read a run log; rows that are GPS speed spikes are left out and counted,
+/// time gaps recorded.
+pub fn parse_run_log(t: &Table) -> Result<RunLog, InputError> {
+    const COLS: &str = "t_s,distance_m,speed_kmh,engine (optional lap, fuel_ml)";
+    let (c_t, c_d, c_v, c_e) = (
+        t.column("t_s", COLS)?,
+        t.column("distance_m", COLS)?,
+        t.column("speed_kmh", COLS)?,
+        t.column("engine", COLS)?,
+    );
+    let (c_lap, c_fuel) = (t.optional_column("lap"), t.optional_column("fuel_ml"));
+    let mut log = RunLog {
+        t_s: vec![],
+        distance_m: vec![],
+        speed_mps: vec![],
+        engine: vec![],
+        lap: c_lap.map(|_| vec![]),
+        fuel_ml: c_fuel.map(|_| vec![]),
+        spikes_excluded: 0,
+        gaps: vec![],
+    };
+    for r in &t.rows {
+        let Logged {
+            time,
+            d,
+            v,
+            e,
+            lap,
+            fuel,
+        } = logged(t, r, (c_t, c_d, c_v, c_e), (c_lap, c_fuel), &log)?;
+        // A GPS dropout shows as a speed spike: leave the row out and count it.
+        if let (Some(&t0), Some(&v0)) = (log.t_s.last(), log.speed_mps.last()) {
+            if (v - v0).abs() / (time - t0) > MAX_LOG_ACCEL_MPS2 && time - t0 <= MAX_LOG_GAP_S {
+                log.spikes_excluded += 1;
+                continue;
+            }
+            if time - t0 > MAX_LOG_GAP_S {
+                log.gaps.push(log.t_s.len());
+            }
+        }
+        log.t_s.push(time);
+        log.distance_m.push(d);
+        log.speed_mps.push(v);
+        log.engine.push(e == 1.0);
+        if let (Some(l), Some(x)) = (log.lap.as_mut(), lap) {
+            l.push(x);
+        }
+        if let (Some(f), Some(x)) = (log.fuel_ml.as_mut(), fuel) {
+            f.push(x);
+        }
+    }
+    if log.t_s.len() < 60 {
+        return Err(t.too_few(format!(
+            "{} usable rows; a run diagnosis needs at least 60 (a minute at 1 Hz)",
+            log.t_s.len()
+        )));
+    }
+    Ok(log)
+}

@@ -1,0 +1,19 @@
+//! The integration tests, one binary (one link instead of thirteen): each
+//! file an area, `support` the shared sandbox and bundled outputs.
+//! `cargo test --test it <area>::` runs one area, e.g. `cargo test --test it fuzz::`.
+
+mod bad_inputs;
+mod cli;
+mod commands;
+mod fuzz;
+mod hardening;
+mod hidden_effects;
+mod hidden_run;
+mod json_golden;
+mod optimize;
+mod readme_figures;
+mod report_tables;
+mod simulator;
+mod support;
+mod synthetic;
+mod uncertainty;
