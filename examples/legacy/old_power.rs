@@ -9,7 +9,7 @@ mod synth;
 use rayon::prelude::*;
 use serde_json::json;
 use std::path::Path;
-use vera_rig::diagnose::Effect;
+use vera_rig::diagnosis::Effect;
 use vera_rig::sim::race::{RaceOptions, Strategy};
 const BAND: Strategy = Strategy::Band { on_kmh: 26.0, off_kmh: 36.0 };
 fn main() {
