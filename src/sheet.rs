@@ -359,6 +359,38 @@ pub fn update_extensions(path: &Path, input: &str, new: &[Value]) -> Result<Shee
     })
 }
 
+/// A key whose unit a write would change is refused: the value would be
+/// read in the wrong unit by everything that reads the sheet.
+fn refuse_unit_change(
+    before: &IndexMap<String, Parameter>,
+    sheet: &Sheet,
+    file: &str,
+) -> Result<(), SheetError> {
+    for (k, p) in &sheet.parameters {
+        if let Some(old) = before.get(k).filter(|o| o.unit != p.unit) {
+            return Err(SheetError::UnitChange {
+                file: file.into(),
+                key: k.clone(),
+                old: old.unit.clone(),
+                new: p.unit.clone(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Under the lock no other writer is between creating and renaming its
+/// temporary file: any left (`.NAME.tmp.PID`) is a killed writer's, and is removed.
+fn remove_stale_temporaries(dir: &Path, stem: &str) {
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            if e.file_name().to_str().is_some_and(|n| n.starts_with(stem)) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
 fn modify(path: &Path, change: impl FnOnce(&mut Sheet)) -> Result<Sheet, SheetError> {
     // Write through a link to its target (the link is kept) and lock the
     // target's name, so writers through the link and the real path queue.
@@ -388,16 +420,7 @@ fn modify(path: &Path, change: impl FnOnce(&mut Sheet)) -> Result<Sheet, SheetEr
     let mut sheet = Sheet::read(path)?;
     let before = sheet.parameters.clone();
     change(&mut sheet);
-    for (k, p) in &sheet.parameters {
-        if let Some(old) = before.get(k).filter(|o| o.unit != p.unit) {
-            return Err(SheetError::UnitChange {
-                file: file.clone(),
-                key: k.clone(),
-                old: old.unit.clone(),
-                new: p.unit.clone(),
-            });
-        }
-    }
+    refuse_unit_change(&before, &sheet, &file)?;
     sheet.validate(&file)?;
     let text = sheet.to_json_text();
     let dir = path
@@ -408,15 +431,7 @@ fn modify(path: &Path, change: impl FnOnce(&mut Sheet)) -> Result<Sheet, SheetEr
         ".{}.tmp.",
         path.file_name().and_then(|n| n.to_str()).unwrap_or("sheet")
     );
-    // Under the lock no other writer is between creating and renaming its
-    // temporary file: any left is a killed writer's, and is removed.
-    if let Ok(entries) = std::fs::read_dir(dir) {
-        for e in entries.flatten() {
-            if e.file_name().to_str().is_some_and(|n| n.starts_with(&stem)) {
-                let _ = std::fs::remove_file(e.path());
-            }
-        }
-    }
+    remove_stale_temporaries(dir, &stem);
     let tmp = dir.join(format!("{stem}{}", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp).map_err(werr("creating the temporary file"))?;

@@ -240,31 +240,19 @@ fn solve(
     (schedule, fuel, time)
 }
 
-/// Optimize. Returns the schedule whose full-simulator run meets the mean
-/// speed limit with the margin at the least fuel the bisection finds.
-/// Fails when no price of time makes the car meet the mean-speed limit (a
-/// sheet whose car cannot reach 30 km/h).
-pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, String> {
-    let t0 = std::time::Instant::now();
-    let tables = build(car, track, o);
-    let total = o.laps as f64 * track.lap_m;
-    let ds = total / tables.n_st as f64;
-    let target = 30.0 + o.margin_kmh;
-    let opts = RaceOptions {
-        laps: o.laps,
-        ..RaceOptions::default()
-    };
-    let mut evaluated = 0;
-    let mut run = |lambda: f64| {
-        let (sch, fuel, _) = solve(&tables, car, track, ds, lambda);
-        let r = car.race_schedule(track, &sch, &opts);
-        evaluated += 1;
-        (sch, fuel, r)
-    };
+/// (λ, schedule, reduced fuel, full run) of the best admissible schedule.
+type Found = (f64, Vec<(f64, f64)>, f64, RaceResult);
+
+/// The price of time λ: bracketed by doubling until the full race meets the
+/// mean speed `target`, bisected, then searched just below the bracket's top
+/// (the full simulation's mean speed is a staircase in λ) for the cheapest
+/// admissible schedule.
+fn search_lambda(
+    run: &mut impl FnMut(f64) -> (Vec<(f64, f64)>, f64, RaceResult),
+    target: f64,
+) -> Option<Found> {
     // Bracket λ: more expensive time means faster driving.
     let (mut lo, mut hi) = (0.0f64, 1e-6f64);
-    // (λ, schedule, reduced fuel, full run) of the best admissible schedule.
-    type Found = (f64, Vec<(f64, f64)>, f64, RaceResult);
     let mut best: Option<Found> = None;
     for _ in 0..20 {
         let (sch, fuel, r) = run(hi);
@@ -303,6 +291,31 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, Str
             best = Some((l, sch, fuel, r));
         }
     }
+    best
+}
+
+/// Optimize. Returns the schedule whose full-simulator run meets the mean
+/// speed limit with the margin at the least fuel the bisection finds.
+/// Fails when no price of time makes the car meet the mean-speed limit (a
+/// sheet whose car cannot reach 30 km/h).
+pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, String> {
+    let t0 = std::time::Instant::now();
+    let tables = build(car, track, o);
+    let total = o.laps as f64 * track.lap_m;
+    let ds = total / tables.n_st as f64;
+    let target = 30.0 + o.margin_kmh;
+    let opts = RaceOptions {
+        laps: o.laps,
+        ..RaceOptions::default()
+    };
+    let mut evaluated = 0;
+    let mut run = |lambda: f64| {
+        let (sch, fuel, _) = solve(&tables, car, track, ds, lambda);
+        let r = car.race_schedule(track, &sch, &opts);
+        evaluated += 1;
+        (sch, fuel, r)
+    };
+    let best = search_lambda(&mut run, target);
     let (lambda, schedule, fuel, race) = best.ok_or_else(|| {
         format!(
             "no engine schedule on {} meets the {target:.1} km/h mean speed: the sheet's car is too slow for the rules (check its engine and resistance keys)",

@@ -227,6 +227,32 @@ pub struct ExactTest {
     pub end_deg_check: f64,
 }
 
+/// The inertia about the CG for which the exact model takes the measured
+/// time over the counted half-swings at f_r (bisection from 4× `guess`).
+fn inertia_for_time(
+    test: &PendulumCount,
+    theta0: f64,
+    f_r: f64,
+    n_half: usize,
+    guess: f64,
+    model_with: &dyn Fn(f64) -> PendulumModel,
+) -> Result<f64, String> {
+    let half = 2.0 * test.periods;
+    let time_short =
+        |i: f64| test.time_s - at_index(&model_with(i).decay(theta0, f_r, n_half).times_s, half);
+    let lo = 1e-9;
+    let mut hi_i = 4.0 * guess;
+    if time_short(lo) < 0.0 {
+        return Err(
+            "the measured time is shorter than the exact model allows for any inertia".into(),
+        );
+    }
+    while time_short(hi_i) > 0.0 {
+        hi_i *= 2.0;
+    }
+    Ok(root_decreasing(lo, hi_i, time_short))
+}
+
 /// Solve f_r (and I when `inertia` is None) so that Eq. 13 reproduces a test.
 pub fn exact_test(
     test: &PendulumCount,
@@ -279,21 +305,8 @@ pub fn exact_test(
         if rig.inertia_cg_kgm2.is_some() {
             break;
         }
-        let time_short = |i: f64| {
-            test.time_s - at_index(&model_with(i).decay(theta0, f_r, n_half).times_s, half)
-        };
-        let lo = 1e-9;
-        let mut hi_i = 4.0 * inertia;
-        if time_short(lo) < 0.0 {
-            return Err(
-                "the measured time is shorter than the exact model allows for any inertia".into(),
-            );
-        }
-        while time_short(hi_i) > 0.0 {
-            hi_i *= 2.0;
-        }
         let previous = inertia;
-        inertia = root_decreasing(lo, hi_i, time_short);
+        inertia = inertia_for_time(test, theta0, f_r, n_half, previous, &model_with)?;
         if (inertia - previous).abs() <= 1e-9 * previous {
             break;
         }

@@ -40,90 +40,115 @@ pub enum SimError {
 }
 
 /// Build the car from the sheet. `sheet_name` is used in messages.
-pub fn car_from_sheet(sheet: &Sheet, sheet_name: &str) -> Result<Car, SimError> {
-    let get = |key: &str, what: &'static str| {
-        sheet
+/// The sheet's values as the simulator needs them: each key present, and
+/// positive or a fraction where the physics needs it.
+struct Keys<'a> {
+    sheet: &'a Sheet,
+    name: &'a str,
+}
+
+impl Keys<'_> {
+    fn get(&self, key: &str, what: &'static str) -> Result<f64, SimError> {
+        self.sheet
             .get(key)
             .map(|p| p.value)
             .ok_or_else(|| SimError::MissingKey {
-                sheet: sheet_name.into(),
+                sheet: self.name.into(),
                 key: key.into(),
                 what,
             })
-    };
-    let positive = |key: &str, what: &'static str| {
-        let v = get(key, what)?;
+    }
+
+    fn bad(&self, key: &str, value: f64, expected: &'static str) -> SimError {
+        SimError::BadValue {
+            sheet: self.name.into(),
+            key: key.into(),
+            value,
+            expected,
+        }
+    }
+
+    fn positive(&self, key: &str, what: &'static str) -> Result<f64, SimError> {
+        let v = self.get(key, what)?;
         if v > 0.0 && v.is_finite() {
             Ok(v)
         } else {
-            Err(SimError::BadValue {
-                sheet: sheet_name.into(),
-                key: key.into(),
-                value: v,
-                expected: "a positive value",
-            })
+            Err(self.bad(key, v, "a positive value"))
         }
-    };
-    let fraction = |key: &str, what: &'static str| {
-        let v = get(key, what)?;
+    }
+
+    /// In [0, 1); an efficiency may be 1.
+    fn fraction(&self, key: &str, what: &'static str) -> Result<f64, SimError> {
+        let v = self.get(key, what)?;
         if (0.0..1.0).contains(&v) || (key.ends_with("efficiency") && v > 0.0 && v <= 1.0) {
             Ok(v)
         } else {
-            Err(SimError::BadValue {
-                sheet: sheet_name.into(),
-                key: key.into(),
-                value: v,
-                expected: "a fraction between 0 and 1",
-            })
+            Err(self.bad(key, v, "a fraction between 0 and 1"))
         }
+    }
+}
+
+/// The car the sheet describes; a missing or impossible key is an error naming it.
+pub fn car_from_sheet(sheet: &Sheet, sheet_name: &str) -> Result<Car, SimError> {
+    let k = Keys {
+        sheet,
+        name: sheet_name,
     };
+    let vehicle = vehicle_from(&k)?;
+    let engine = engine_from(&k)?;
+    Ok(Car { vehicle, engine })
+}
+
+fn vehicle_from(k: &Keys) -> Result<Vehicle, SimError> {
     let g = crate::units::G_MPS2;
-    let wheel_mass = positive("wheel_mass", "bearing load and hub forces")?;
-    let bore = positive("bearing_bore_diameter", "SKF bearing model")?;
-    let bearing = get("bearing_moment", "bearing friction")?;
-    let vehicle = Vehicle {
-        mass_kg: positive("mass_total", "laden mass")?,
-        wheelbase_m: positive("wheelbase", "axle loads")?,
-        track_width_m: positive("track_width", "lateral load transfer")?,
-        cg_lf_m: positive("cg_lf", "axle loads")?,
-        cg_lr_m: positive("cg_lr", "axle loads")?,
-        cg_height_m: positive("cg_height", "load transfer")?,
-        pressure_centre_height_m: get("pressure_centre_height", "aero pitch moment")?,
-        wheel_radius_m: positive("wheel_radius", "wheel speed")?,
+    let wheel_mass = k.positive("wheel_mass", "bearing load and hub forces")?;
+    let bore = k.positive("bearing_bore_diameter", "SKF bearing model")?;
+    let bearing = k.get("bearing_moment", "bearing friction")?;
+    Ok(Vehicle {
+        mass_kg: k.positive("mass_total", "laden mass")?,
+        wheelbase_m: k.positive("wheelbase", "axle loads")?,
+        track_width_m: k.positive("track_width", "lateral load transfer")?,
+        cg_lf_m: k.positive("cg_lf", "axle loads")?,
+        cg_lr_m: k.positive("cg_lr", "axle loads")?,
+        cg_height_m: k.positive("cg_height", "load transfer")?,
+        pressure_centre_height_m: k.get("pressure_centre_height", "aero pitch moment")?,
+        wheel_radius_m: k.positive("wheel_radius", "wheel speed")?,
         wheel_mass_kg: wheel_mass,
-        wheel_inertia_kgm2: positive("wheel_inertia", "rotating inertia")?,
-        rolling_resistance: get("rolling_resistance", "tyre rolling resistance")?,
+        wheel_inertia_kgm2: k.positive("wheel_inertia", "rotating inertia")?,
+        rolling_resistance: k.get("rolling_resistance", "tyre rolling resistance")?,
         // SKF M = 0.5·μ·P·d scaled to the measured moment at the spin-down's load (the wheel's weight).
         bearing_mu: 2.0 * bearing / (wheel_mass * g * bore),
         bearing_bore_m: bore,
-        wheel_aero_coefficient: get("wheel_aero_coefficient", "wheel aerodynamics")?,
-        owc_moment_nm: get("owc_moment", "one-way clutch drag")?,
-        drag_area_m2: positive("drag_coefficient", "shell drag")?
-            * positive("frontal_area", "shell drag")?,
-        air_density: positive("air_density", "aerodynamics")?,
-        gear_ratio: positive("gear_ratio", "transmission")?,
-        transmission_efficiency: fraction("transmission_efficiency", "transmission")?,
-        slip_rear: fraction("slip_rear", "longitudinal slip while driving")?,
-        slip_front: fraction("slip_front", "longitudinal slip while driving")?,
-        tyre_pressure_bar: positive("tyre_pressure_bar", "cornering stiffness")?,
+        wheel_aero_coefficient: k.get("wheel_aero_coefficient", "wheel aerodynamics")?,
+        owc_moment_nm: k.get("owc_moment", "one-way clutch drag")?,
+        drag_area_m2: k.positive("drag_coefficient", "shell drag")?
+            * k.positive("frontal_area", "shell drag")?,
+        air_density: k.positive("air_density", "aerodynamics")?,
+        gear_ratio: k.positive("gear_ratio", "transmission")?,
+        transmission_efficiency: k.fraction("transmission_efficiency", "transmission")?,
+        slip_rear: k.fraction("slip_rear", "longitudinal slip while driving")?,
+        slip_front: k.fraction("slip_front", "longitudinal slip while driving")?,
+        tyre_pressure_bar: k.positive("tyre_pressure_bar", "cornering stiffness")?,
         g_mps2: g,
-        ext: extensions(sheet, sheet_name)?,
-    };
-    let engine = Engine {
-        torque_peak_nm: positive("engine_torque_peak", "engine")?,
-        torque_peak_rpm: positive("engine_torque_peak_rpm", "engine")?,
-        rpm_max: positive("engine_rpm_max", "engine")?,
-        efficiency_peak: fraction("engine_efficiency_peak", "fuel")?,
-        efficiency_rpm: positive("engine_efficiency_rpm", "fuel")?,
-        efficiency_rpm_curvature: get("engine_efficiency_rpm_curvature", "fuel")?,
-        efficiency_load_curvature: get("engine_efficiency_load_curvature", "fuel")?,
-        fuel_density: positive("fuel_density", "fuel volume")?,
-        fuel_heating_value: positive("fuel_heating_value", "fuel energy")?,
-        clutch_engage_rpm: positive("clutch_engage_rpm", "centrifugal clutch")?,
-        clutch_slip_time_s: get("clutch_slip_time", "centrifugal clutch")?,
-        start_fuel_l: get("engine_start_fuel_l", "fuel per start")?,
-    };
-    Ok(Car { vehicle, engine })
+        ext: extensions(k.sheet, k.name)?,
+    })
+}
+
+fn engine_from(k: &Keys) -> Result<Engine, SimError> {
+    Ok(Engine {
+        torque_peak_nm: k.positive("engine_torque_peak", "engine")?,
+        torque_peak_rpm: k.positive("engine_torque_peak_rpm", "engine")?,
+        rpm_max: k.positive("engine_rpm_max", "engine")?,
+        efficiency_peak: k.fraction("engine_efficiency_peak", "fuel")?,
+        efficiency_rpm: k.positive("engine_efficiency_rpm", "fuel")?,
+        efficiency_rpm_curvature: k.get("engine_efficiency_rpm_curvature", "fuel")?,
+        efficiency_load_curvature: k.get("engine_efficiency_load_curvature", "fuel")?,
+        fuel_density: k.positive("fuel_density", "fuel volume")?,
+        fuel_heating_value: k.positive("fuel_heating_value", "fuel energy")?,
+        clutch_engage_rpm: k.positive("clutch_engage_rpm", "centrifugal clutch")?,
+        clutch_slip_time_s: k.get("clutch_slip_time", "centrifugal clutch")?,
+        start_fuel_l: k.get("engine_start_fuel_l", "fuel per start")?,
+    })
 }
 
 /// The sheet's `extensions` as model effects.

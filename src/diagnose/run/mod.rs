@@ -265,6 +265,40 @@ fn baseline_fit(setup: &mut Setup) -> (State, Linear) {
     (base_state, base_lin)
 }
 
+/// The shooting problem over the arcs, with the odometer's bounds from the
+/// alignment, and what every step of the selection shares.
+fn setup<'a>(
+    car: &'a Car,
+    track: &'a Track,
+    log: &RunLog,
+    al: &Alignment,
+    s: Samples<'a>,
+    arcs: Vec<shooting::Arc>,
+    pool: Vec<Term>,
+) -> Setup<'a> {
+    let n_bins = (track.lap_m / BIN_M).ceil() as usize;
+    let prob = Problem {
+        car,
+        track,
+        s,
+        arcs,
+        n_bins,
+        t_start: log.engine[0].then_some(log.t_s[0]),
+        odo_bounds: (
+            al.scale_bounds[0] / al.scale[0] - 1.0,
+            al.scale_bounds[1] / al.scale[0] - 1.0,
+        ),
+        rho: 0.0,
+    };
+    Setup {
+        prob,
+        pool,
+        n_bins,
+        laps: al.laps,
+        floor: noise_floor(log),
+    }
+}
+
 pub fn diagnose_run(
     car: &Car,
     track: &Track,
@@ -285,27 +319,8 @@ pub fn diagnose_run(
         cannot_show,
         warnings,
     } = limits(track, log, &al, &arcs);
-    let n_bins = (track.lap_m / BIN_M).ceil() as usize;
-    let prob = Problem {
-        car,
-        track,
-        s,
-        arcs,
-        n_bins,
-        t_start: log.engine[0].then_some(log.t_s[0]),
-        odo_bounds: (
-            al.scale_bounds[0] / al.scale[0] - 1.0,
-            al.scale_bounds[1] / al.scale[0] - 1.0,
-        ),
-        rho: 0.0,
-    };
-    let mut setup = Setup {
-        prob,
-        pool,
-        n_bins,
-        laps: al.laps,
-        floor: noise_floor(log),
-    };
+    let mut setup = setup(car, track, log, &al, s, arcs, pool);
+    let n_bins = setup.n_bins;
     let (base_state, base_lin) = baseline_fit(&mut setup);
     let mut sel = select::forward(&setup, base_state.clone(), base_lin.clone());
     select::collapse_speed_family(&setup, &mut sel);

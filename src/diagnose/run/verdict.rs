@@ -5,7 +5,7 @@
 use super::candidates::{direction_deg, family_force, test_add, unit_of, wind_speed, Group};
 use super::select::Selected;
 use super::{RunTrial, Setup, HILL_MAX_BINS, HILL_MIN_BINS};
-use crate::diagnose::shooting::{least_squares, leave_one_lap_out, Linear, Term};
+use crate::diagnose::shooting::{least_squares, leave_one_lap_out, Linear, LsFit, Term};
 use crate::diagnose::F_TEST_ALPHA;
 use crate::diagnose::{
     effect_name, Detectable, Diagnosis, Effect, FitSummary, FoundEffect, Heldout, NoiseModel,
@@ -50,21 +50,10 @@ pub(super) fn named(setup: &Setup, sel: &Selected, input: &str, mean_speed: f64)
     for (k, t) in st.terms.iter().enumerate() {
         let q = t.n_params();
         let p = &st.theta[o..o + q];
-        let cov = fin
-            .as_ref()
-            .map(|f| {
-                let at = lin.odo_cols() + o;
-                f.cov.view((at, at), (q, q)).clone_owned() * s2
-            })
-            .unwrap_or_else(|| DMatrix::zeros(q, q));
+        let cov = term_covariance(fin.as_ref(), lin.odo_cols() + o, q, s2);
         o += q;
         let tr = &sel.chosen[k];
-        let (mut value, mut ci) = if *t == Term::Wind {
-            wind_speed(p[0], p[1], &cov, dof)
-        } else {
-            let h = tq * cov[(0, 0)].max(0.0).sqrt();
-            (p[0], [p[0] - h, p[0] + h])
-        };
+        let (mut value, mut ci) = term_estimate(t, p, &cov, dof, tq);
         if let Term::Hill { .. } = *t {
             hill(setup, t, value, ci, tr, &source, &mut out);
             continue;
@@ -108,6 +97,23 @@ pub(super) fn named(setup: &Setup, sel: &Selected, input: &str, mean_speed: f64)
         out.extensions.push(x);
     }
     out
+}
+
+/// A term's block of the extended fit's covariance, scaled by s² (zero without a fit).
+fn term_covariance(fin: Option<&LsFit>, at: usize, q: usize, s2: f64) -> DMatrix<f64> {
+    fin.map(|f| f.cov.view((at, at), (q, q)).clone_owned() * s2)
+        .unwrap_or_else(|| DMatrix::zeros(q, q))
+}
+
+/// A term's value and 95 % interval: |w| by the delta method for the wind,
+/// the coefficient ± t·σ otherwise.
+fn term_estimate(t: &Term, p: &[f64], cov: &DMatrix<f64>, dof: usize, tq: f64) -> (f64, [f64; 2]) {
+    if *t == Term::Wind {
+        wind_speed(p[0], p[1], cov, dof)
+    } else {
+        let h = tq * cov[(0, 0)].max(0.0).sqrt();
+        (p[0], [p[0] - h, p[0] + h])
+    }
 }
 
 /// A closed hill: its rise and its fall, each a grade on a stretch of the lap.
