@@ -10,6 +10,7 @@ use std::path::PathBuf;
     version,
     about = "Reduce Vera's lab rigs into one parameter sheet with 95 % intervals"
 )]
+/// The command line: the shared flags and one subcommand.
 pub struct Cli {
     #[command(flatten)]
     pub common: Common,
@@ -18,6 +19,7 @@ pub struct Cli {
 }
 
 #[derive(Debug, Clone, Args)]
+/// Flags every command takes (global: before or after the subcommand).
 pub struct Common {
     /// The parameter sheet.
     #[arg(long, global = true, default_value = "data/vera-data.json")]
@@ -58,12 +60,14 @@ pub struct RaceArgs {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+/// How `optimize` searches.
 pub enum OptimizeMethod {
     Grid,
     Dp,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+/// The strategy families of the race flags.
 pub enum StrategyKind {
     Band,
     Finish,
@@ -71,6 +75,7 @@ pub enum StrategyKind {
 }
 
 #[derive(Debug, Subcommand)]
+/// The commands (INTERFACE.md, "Commands").
 pub enum Command {
     /// Centre of gravity by axle tilt: mass_total, cg_lf, cg_lr, cg_height.
     Cg {

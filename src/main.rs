@@ -1,3 +1,5 @@
+//! The `vera-rig` command: parse the command line, run it, print the error.
+
 use clap::Parser;
 
 fn main() {

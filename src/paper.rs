@@ -89,6 +89,7 @@ pub mod results {
     pub const INERTIA_45G_HALF_WIDTH: f64 = 0.00271;
     /// Section C.5: the one-way clutch's moment by method 1 (energy) and 2 (Newton), N m.
     pub const OWC_METHOD1: f64 = 0.00361;
+    /// Section C.5: the OWC moment by method 2 (Newton), N m.
     pub const OWC_METHOD2: f64 = 0.00335;
     /// Section C.1: CG height.
     pub const CG_HEIGHT: f64 = 0.223;

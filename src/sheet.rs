@@ -209,6 +209,7 @@ impl Sheet {
         Ok(sheet)
     }
 
+    /// Read and validate a sheet; errors name the file, line, column or key.
     pub fn read(path: &Path) -> Result<Sheet, SheetError> {
         let text = crate::io::read_text(path).map_err(|e| match e {
             crate::io::InputError::Unreadable { source, .. } => SheetError::Unreadable {
@@ -261,6 +262,7 @@ impl Sheet {
         Ok(())
     }
 
+    /// The parameter `key`, if the sheet has it.
     pub fn get(&self, key: &str) -> Option<&Parameter> {
         self.parameters.get(key)
     }
@@ -272,6 +274,7 @@ impl Sheet {
         }
     }
 
+    /// The sheet as the JSON text it is written as.
     pub fn to_json_text(&self) -> String {
         let mut s = serde_json::to_string_pretty(self).expect("a sheet always serialises");
         s.push('\n');

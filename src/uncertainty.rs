@@ -30,6 +30,7 @@ pub struct Uncertain {
     pub origin: String,
 }
 
+/// The sheet's values with an uncertainty, each with its σ and origin.
 pub fn uncertain_parameters(sheet: &Sheet) -> Vec<Uncertain> {
     sheet
         .parameters
@@ -165,6 +166,7 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// A nominal value and the 2.5/97.5 % percentiles of the draws.
 pub struct Interval {
     pub value: f64,
     pub ci95: [f64; 2],
@@ -179,6 +181,7 @@ fn summarize(mut v: Vec<f64>, nominal: f64) -> Interval {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// One parameter's share of the km/L variance.
 pub struct Share {
     pub key: String,
     pub origin: String,
@@ -189,6 +192,7 @@ pub struct Share {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// How much halving one rig's intervals would narrow the km/L interval.
 pub struct Improve {
     pub rig: String,
     /// Relative narrowing of the km/L 95 % interval if this rig's intervals were halved.
@@ -196,6 +200,7 @@ pub struct Improve {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// `uncertainty --json`.
 pub struct UncertaintyResult {
     pub draws: usize,
     pub distribution: &'static str,
@@ -314,6 +319,7 @@ fn shares_and_improve(
     (shares, improve)
 }
 
+/// Monte Carlo of `n` races with the sheet's values drawn from their intervals (stored correlations applied).
 pub fn propagate(
     sheet: &Sheet,
     track: &Track,
@@ -371,6 +377,7 @@ pub fn propagate(
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// `whatif --json`: the change's paired km/L gain.
 pub struct WhatIf {
     pub km_per_l_base: f64,
     pub km_per_l: f64,

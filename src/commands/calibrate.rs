@@ -20,6 +20,7 @@ pub struct CalibrateResult {
     pub calibration: Calibration,
 }
 
+/// Fit `engine_efficiency_peak` so that the simulator reproduces the strategy-0 table on `track_path`.
 pub fn run(common: &Common, track_path: &Path) -> Result<Output> {
     let Loaded { car, track, .. } = Loaded::new(common, track_path)?;
     let c = crate::sim::calibrate::calibrate(&car, &track, &Default::default());

@@ -22,6 +22,7 @@ pub struct CgResult {
     pub details: CgReduction,
 }
 
+/// Reduce the CG scale readings of `file` with the rig `rig_path`.
 pub fn run(file: &Path, rig_path: &Path) -> Result<Output> {
     let rig: rigfile::CgRig = rigfile::read(rig_path)?;
     rig.validate(&display(rig_path))?;

@@ -88,11 +88,13 @@ impl Reduced {
     }
 }
 
+/// The command as typed: the sheet from `--data`.
 pub fn run_command(common: &Common, file: &Path, effects: &Option<Vec<String>>) -> Result<Output> {
     let sheet = Sheet::read(&common.data)?;
     run(file, &sheet, &display(&common.data), effects)
 }
 
+/// Reduce a coast-down summary or traces against the sheet's components (`data` names the sheet in errors).
 pub fn run(
     file: &Path,
     sheet: &Sheet,

@@ -50,6 +50,7 @@ pub struct ParameterJson {
 /// The keys a command writes, as `--json` prints them.
 pub type Parameters = IndexMap<String, ParameterJson>;
 
+/// The updates as `--json` prints them (no standard uncertainty, dof or correlation).
 pub fn parameters_json(updates: &IndexMap<String, Parameter>) -> Parameters {
     updates
         .iter()
@@ -121,6 +122,7 @@ pub struct DiagnosisJson {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// The residual tests of the baseline and the extended fit.
 pub struct ResidualTestsJson {
     pub baseline: ResidualTests,
     pub extended: ResidualTests,
@@ -178,6 +180,7 @@ impl TryFrom<&RaceArgs> for RaceSpec {
 }
 
 impl RaceSpec {
+    /// The simulator's options for this race, with or without the history.
     pub fn options(&self, history: bool) -> RaceOptions {
         RaceOptions {
             laps: self.laps,
@@ -196,6 +199,7 @@ pub struct Loaded {
 }
 
 impl Loaded {
+    /// Read the sheet of `--data`, build its car, read `track`.
     pub fn new(common: &Common, track: &Path) -> Result<Loaded> {
         let sheet = Sheet::read(&common.data)?;
         let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;

@@ -36,6 +36,7 @@ pub struct ReplayDetails {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// `diagnose --json`'s `details` (INTERFACE.md).
 pub struct DiagnoseDetails {
     pub method: &'static str,
     pub alignment: Alignment,
@@ -63,6 +64,7 @@ pub struct DiagnoseResult {
     pub details: DiagnoseDetails,
 }
 
+/// Diagnose the run log `file` on `track_path`; with `apply` its effects go into the sheet's extensions.
 pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Result<Output> {
     let input = display(file);
     let mut sheet = Sheet::read(&common.data)?;

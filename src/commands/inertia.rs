@@ -33,6 +33,7 @@ pub struct InertiaResult {
     pub details: InertiaReduction,
 }
 
+/// Reduce the falling-mass drops of `file` with the rig `rig_path`.
 pub fn run(file: &Path, rig_path: &Path) -> Result<Output> {
     let rig: rigfile::InertiaRig = rigfile::read(rig_path)?;
     rig.validate(&display(rig_path))?;

@@ -99,6 +99,7 @@ fn history(laps: u32) -> RaceOptions {
     }
 }
 
+/// Search strategies as `spec` says, on the sheet's car.
 pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
     spec.validate()?;
     let t0 = std::time::Instant::now();

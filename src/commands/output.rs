@@ -45,11 +45,13 @@ impl Output {
         })
     }
 
+    /// The sheet keys this output merges.
     pub fn with_updates(mut self, updates: IndexMap<String, Parameter>) -> Output {
         self.updates = updates;
         self
     }
 
+    /// The figures this output draws.
     pub fn with_figures(mut self, figures: Vec<(String, Figure)>) -> Output {
         self.figures = figures;
         self

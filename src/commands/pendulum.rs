@@ -80,6 +80,7 @@ fn stem_of(file: &Path, fallback: &str) -> String {
         .unwrap_or_else(|| fallback.into())
 }
 
+/// Reduce counted pendulum tests (or an angle trace) of `file` under the sheet key `key` (the rolling-resistance family).
 pub fn run(file: &Path, rig_path: &Path, key: &str) -> Result<Output> {
     if !key.starts_with("rolling_resistance") {
         bail!(

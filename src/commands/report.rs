@@ -100,6 +100,7 @@ impl Book {
     }
 }
 
+/// Everything bundled into `reports`, the sheet `data` read but not changed.
 pub fn run(data: &Path, reports: &Path) -> Result<Output> {
     let original = Sheet::read(data)?;
     let mut sheet = original.clone();

@@ -17,6 +17,7 @@ pub struct SheetResult {
     pub written: [&'static str; 2],
 }
 
+/// The sheet `data` as Markdown and CSV tables.
 pub fn run(data: &Path) -> Result<Output> {
     let sheet = Sheet::read(data)?;
     let path = display(data);

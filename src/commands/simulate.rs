@@ -22,6 +22,7 @@ pub struct SimulateResult<'a> {
     pub strategy: Strategy,
 }
 
+/// Race the sheet's car; optionally write its run log (`log`, sampled at `log_hz`) and its figures (`plot_dir`).
 pub fn run(
     common: &Common,
     args: &RaceArgs,

@@ -67,6 +67,7 @@ pub struct SkfDetails {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// `spindown --json`'s `details`: method 2, method 1, the energy split, and the OWC or SKF comparison.
 pub struct SpindownDetails {
     pub inertia_kgm2: Estimate,
     pub method2: Method2,

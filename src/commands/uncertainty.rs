@@ -29,6 +29,7 @@ pub fn progress(common: &Common, n: usize) -> indicatif::ProgressBar {
     bar
 }
 
+/// Propagate the sheet's intervals through `draws` races (seeded with `seed`).
 pub fn run(common: &Common, args: &RaceArgs, draws: usize, seed: u64) -> Result<Output> {
     let spec = RaceSpec::try_from(args)?;
     if draws < 10 {

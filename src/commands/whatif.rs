@@ -52,6 +52,7 @@ pub fn changed_sheet(sheet: &Sheet, sets: &[String], exts: &[String]) -> Result<
     Ok(c)
 }
 
+/// The paired km/L change of `sets` and `exts` against the sheet.
 pub fn run(
     common: &Common,
     args: &RaceArgs,

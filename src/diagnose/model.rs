@@ -49,12 +49,19 @@ pub(crate) use start_value_nuisance;
 
 /// A family of trace models: baseline plus candidate extensions.
 pub trait TraceModel: Sync {
+    /// Names of the baseline parameters.
     fn baseline_terms(&self) -> Vec<String>;
+    /// Starting values of the baseline parameters.
     fn baseline_start(&self) -> Vec<f64>;
+    /// Typical sizes of the baseline parameters (for the fit's steps).
     fn baseline_scales(&self) -> Vec<f64>;
+    /// The candidate effects this model can add.
     fn candidates(&self) -> Vec<Candidate>;
+    /// Number of runs (each with its own nuisance parameters).
     fn n_runs(&self) -> usize;
+    /// Starting values of run `run`'s nuisance parameters.
     fn nuisance_start(&self, run: usize) -> Vec<f64>;
+    /// Typical sizes of run `run`'s nuisance parameters.
     fn nuisance_scales(&self, run: usize) -> Vec<f64>;
     /// Residuals (measured − model) of one run, in the measured unit.
     fn run_residuals(
@@ -91,25 +98,32 @@ impl ModelFit {
     pub fn n_params(&self) -> usize {
         self.params.len() + self.n_nuisance
     }
+    /// Residual degrees of freedom, n − p.
     pub fn dof(&self) -> usize {
         self.n_obs.saturating_sub(self.n_params())
     }
+    /// Root-mean-square residual.
     pub fn rmse(&self) -> f64 {
         (self.sse / self.n_obs as f64).sqrt()
     }
+    /// The small-sample Akaike criterion of the fit.
     pub fn aicc(&self) -> f64 {
         aicc(self.sse, self.n_obs, self.n_params())
     }
+    /// The baseline parameters (the first of `params`).
     pub fn baseline(&self) -> &[f64] {
         &self.params[..self.n_baseline]
     }
+    /// Standard error of parameter `i`.
     pub fn std_err(&self, i: usize) -> f64 {
         self.covariance[(i, i)].max(0.0).sqrt()
     }
+    /// 95 % Student-t interval of parameter `i`.
     pub fn ci95(&self, i: usize) -> [f64; 2] {
         let h = t_quantile(self.dof().max(1) as f64, LEVEL) * self.std_err(i);
         [self.params[i] - h, self.params[i] + h]
     }
+    /// The active effects with their fitted values.
     pub fn effects(&self, candidates: &[Candidate]) -> Vec<(Effect, f64)> {
         self.active
             .iter()

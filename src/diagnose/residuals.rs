@@ -20,6 +20,7 @@ pub struct ResidualTests {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// The mean residual in one speed bin.
 pub struct SpeedBin {
     pub speed_low: f64,
     pub speed_high: f64,
@@ -27,6 +28,7 @@ pub struct SpeedBin {
     pub mean_residual: f64,
 }
 
+/// Runs test, Durbin–Watson, lag-1 correlation and the mean residual in `n_bins` speed bins, over all runs.
 pub fn residual_tests(residuals: &[Vec<f64>], speeds: &[Vec<f64>], n_bins: usize) -> ResidualTests {
     let normal = Normal::standard();
     let (mut runs_obs, mut runs_mean, mut runs_var) = (0.0, 0.0, 0.0);

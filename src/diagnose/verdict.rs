@@ -18,6 +18,7 @@ pub enum Effect {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// A fit as the diagnosis reports it: its terms, RMSE and AICc.
 pub struct FitSummary {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub terms: Vec<String>,
@@ -26,6 +27,7 @@ pub struct FitSummary {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// An effect the data demand, with its interval and the tests it passed.
 pub struct FoundEffect {
     pub effect: Effect,
     pub value: f64,
@@ -45,12 +47,14 @@ pub struct FoundEffect {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// Effects the data cannot tell apart, and why.
 pub struct Undecidable {
     pub effects: Vec<Effect>,
     pub why: String,
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// The held-out check of the baseline against the extended model.
 pub struct Heldout {
     pub baseline_rmse: f64,
     pub extended_rmse: f64,
@@ -77,6 +81,7 @@ pub struct NoiseModel {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// The diagnosis block of a command's JSON (INTERFACE.md).
 pub struct Diagnosis {
     pub baseline: FitSummary,
     pub effects: Vec<FoundEffect>,

@@ -82,6 +82,7 @@ impl Estimate {
         t_quantile(self.dof, LEVEL) * self.std_err
     }
 
+    /// The 95 % interval, value ± t·u.
     pub fn ci95(&self) -> [f64; 2] {
         let h = self.half_width();
         [self.value - h, self.value + h]
@@ -158,6 +159,7 @@ pub enum FitOutcome {
 }
 
 impl Fit {
+    /// Parameter `i` as an estimate with the fit's dof.
     pub fn estimate(&self, i: usize) -> Estimate {
         Estimate {
             value: self.params[i],
@@ -166,10 +168,12 @@ impl Fit {
         }
     }
 
+    /// Sum of squared residuals.
     pub fn sse(&self) -> f64 {
         self.residuals.norm_squared()
     }
 
+    /// Root-mean-square residual.
     pub fn rmse(&self) -> f64 {
         (self.sse() / self.residuals.len() as f64).sqrt()
     }

@@ -132,6 +132,7 @@ pub fn provenance_of(path: &Path) -> Option<String> {
 }
 
 #[derive(Debug, Clone)]
+/// One data row of a CSV file, with its line number for errors.
 pub struct Row {
     /// Physical line number (1-based) in the file.
     pub line: u64,
@@ -295,6 +296,7 @@ impl Table {
         }
     }
 
+    /// The index of column `name`, if the file has it.
     pub fn optional_column(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name)
     }
@@ -336,10 +338,12 @@ impl Table {
         self.number_where(r, c, &range.expected(), |v| range.contains(v))
     }
 
+    /// A positive finite number in cell `c`, or an error naming it.
     pub fn positive(&self, r: &Row, c: usize, what: &str) -> Result<f64, InputError> {
         self.number_where(r, c, &format!("a positive {what}"), |v| v > 0.0)
     }
 
+    /// The error for cell `c` of row `r`: what it holds and what was `expected`.
     pub fn bad_value(&self, r: &Row, c: usize, expected: &str) -> InputError {
         InputError::BadValue {
             file: self.file.clone(),
@@ -351,6 +355,7 @@ impl Table {
         }
     }
 
+    /// The error for a file with too little data (`what` says how much).
     pub fn too_few(&self, what: impl Into<String>) -> InputError {
         InputError::TooFew {
             file: self.file.clone(),

@@ -16,6 +16,7 @@ pub struct Range {
 }
 
 impl Range {
+    /// Whether `v` is inside the range (ends included).
     pub fn contains(&self, v: f64) -> bool {
         v.is_finite() && self.lo <= v && v <= self.hi
     }

@@ -97,6 +97,7 @@ fn default_bore() -> f64 {
 }
 
 impl SpindownRig {
+    /// Every value of the rig file in its range; errors name `file` and the key.
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
         within(file, "wheel_radius_m", self.wheel_radius_m, &WHEEL_RADIUS_M)?;
         if let Some(i) = self.wheel_inertia_kgm2 {
@@ -120,6 +121,7 @@ pub fn read<T: DeserializeOwned>(path: &Path) -> Result<T, InputError> {
     parse(&path.display().to_string(), &text)
 }
 
+/// A rig description from its JSON text; errors name `file`, line and column.
 pub fn parse<T: DeserializeOwned>(file: &str, text: &str) -> Result<T, InputError> {
     serde_json::from_str(text).map_err(|e| InputError::Json {
         file: file.into(),
@@ -148,6 +150,7 @@ fn within(file: &str, key: &str, value: f64, range: &Range) -> Result<(), InputE
 }
 
 impl CgRig {
+    /// Every value of the rig file in its range; errors name `file` and the key.
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
         within(file, "wheelbase_m", self.wheelbase_m, &WHEELBASE_M)?;
         require(
@@ -181,6 +184,7 @@ impl CgRig {
 }
 
 impl PendulumRig {
+    /// Every value of the rig file in its range; errors name `file` and the key.
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
         within(file, "wheel_radius_m", self.wheel_radius_m, &WHEEL_RADIUS_M)?;
         within(
@@ -199,6 +203,7 @@ impl PendulumRig {
 }
 
 impl InertiaRig {
+    /// Every value of the rig file in its range; errors name `file` and the key.
     pub fn validate(&self, file: &str) -> Result<(), InputError> {
         within(file, "radius_m", self.radius_m, &DRUM_RADIUS_M)?;
         within(file, "g_mps2", self.g_mps2, &GRAVITY_MPS2)

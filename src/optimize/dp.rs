@@ -22,6 +22,7 @@ use crate::units::KMH_PER_MPS;
 use serde::Serialize;
 
 #[derive(Debug, Clone, Serialize)]
+/// The dynamic programme's race and grid.
 pub struct DpOptions {
     pub station_m: f64,
     pub v_max_kmh: f64,
@@ -353,6 +354,7 @@ pub struct Burn {
     pub stop_kmh: f64,
 }
 
+/// The burn map of `schedule`, with the speeds the full `race` (with history) passes at each start and stop.
 pub fn burn_map(schedule: &[(f64, f64)], track: &Track, race: &RaceResult) -> Vec<Burn> {
     let speed_at = |x: f64| {
         let h = &race.history;

@@ -37,6 +37,7 @@ impl Default for Grid {
 }
 
 impl Grid {
+    /// Every strategy of the grid: bands at least `min_band_kmh` wide, each with every finish distance.
     pub fn strategies(&self) -> Vec<Strategy> {
         let mut out = Vec::new();
         let steps = |(a, b): (f64, f64)| ((b - a) / self.step_kmh).round() as usize;
@@ -79,6 +80,7 @@ pub struct Evaluated {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// What the grid sweep found.
 pub struct GridResult {
     pub evaluated: usize,
     pub seconds: f64,
@@ -208,6 +210,7 @@ pub struct CompareRow {
     pub gain_of_best: f64,
 }
 
+/// The comparison rows with the best admissible one's gain over each.
 pub fn compare_rows(rows: &[(String, Evaluated)]) -> Vec<CompareRow> {
     let best = rows
         .iter()

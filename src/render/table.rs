@@ -18,6 +18,7 @@ pub struct SheetRow {
     pub diff_percent: Option<f64>,
 }
 
+/// One row per sheet key, with the paper's value where it has one.
 pub fn rows(sheet: &Sheet) -> Vec<SheetRow> {
     sheet
         .parameters
@@ -77,6 +78,7 @@ pub fn markdown(sheet: &Sheet, origin: &str) -> String {
     s
 }
 
+/// The sheet as CSV.
 pub fn csv(sheet: &Sheet) -> String {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record([

@@ -130,6 +130,7 @@ pub fn report_printed_height(w: f64, l_f: f64, r: f64, w_f_raised: f64, l: f64, 
     w * (l_f * cot + r) - w_f_raised * l * cot
 }
 
+/// Reduce the flat and raised readings: mass, l_f, l_r and height with their intervals.
 pub fn reduce(tests: &[CgTest], rig: &CgRig) -> CgReduction {
     let flat_t: Vec<&CgTest> = tests
         .iter()

@@ -36,6 +36,7 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
+    /// The vehicle of mass `mass_kg` with `wheels` wheels of inertia `wheel_inertia` and radius `wheel_radius`.
     pub fn new(
         mass_kg: f64,
         wheel_inertia: f64,
@@ -70,6 +71,7 @@ pub struct SummaryRow {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// A two-speed summary reduced.
 pub struct SummaryReduction {
     pub rows: usize,
     /// Report formulas on the highest- and lowest-speed rows.
@@ -81,6 +83,7 @@ pub struct SummaryReduction {
     pub has_interval: bool,
 }
 
+/// Reduce a two-speed summary: the report's Bosch formulas and least squares with m_eff.
 pub fn reduce_summary(rows: &[SummaryRow], veh: &Vehicle) -> Result<SummaryReduction, FitError> {
     if rows.len() < 2 {
         return Err(FitError::TooFew {
@@ -349,6 +352,7 @@ pub struct Agreement {
     pub agrees: bool,
 }
 
+/// Judge `measured` against the components' `predicted` value of standard uncertainty `u_predicted`.
 pub fn agreement(part: &str, measured: &Estimate, predicted: f64, u_predicted: f64) -> Agreement {
     let diff = measured.value - predicted;
     let half = measured
@@ -401,6 +405,7 @@ pub struct PairMean {
     pub drag_coefficient: Option<Estimate>,
 }
 
+/// The mean of the direction pairs' values (from two pairs on).
 pub fn pair_mean(pairs: &[PairFit]) -> PairMean {
     let mean = |f: fn(&PairFit) -> f64| {
         let v: Vec<f64> = pairs.iter().map(f).collect();

@@ -51,6 +51,7 @@ pub fn predicted_time(d: &Drop, inertia: f64, friction_nm: f64, rig: &InertiaRig
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// One drop reduced: its acceleration, torque and inertia.
 pub struct DropResult {
     pub line: u64,
     pub mass_kg: f64,
@@ -96,6 +97,7 @@ fn group(label: String, values: &[f64]) -> GroupSummary {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// The friction-corrected fit against the frictionless one.
 pub struct FrictionFit {
     pub inertia_kgm2: Estimate,
     pub friction_nm: Estimate,
@@ -125,6 +127,7 @@ pub enum InertiaChoice {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// The falling-mass reduction.
 pub struct InertiaReduction {
     pub drops: Vec<DropResult>,
     pub by_mass: Vec<GroupSummary>,
@@ -241,6 +244,7 @@ fn friction_fit(
     })
 }
 
+/// Reduce the drops: per drop, per mass and per position, the friction test, and the inertia kept.
 pub fn reduce(drops: &[Drop], rig: &InertiaRig) -> Result<InertiaReduction, FitError> {
     let (r, g) = (rig.radius_m, rig.g_mps2);
     let results: Vec<DropResult> = drops

@@ -348,6 +348,7 @@ pub struct ProtocolSummary {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// The pendulum reduction.
 pub struct PendulumReduction {
     pub attenuation_factor_deg: f64,
     pub tests: Vec<TestResult>,
@@ -366,6 +367,7 @@ pub struct PendulumReduction {
     pub until_stop_tests: usize,
 }
 
+/// Reduce counted tests: the linearised coefficient per test and its mean, and the exact model per test.
 pub fn reduce(tests: &[PendulumCount], rig: &PendulumRig) -> PendulumReduction {
     let k = attenuation_factor_deg(rig.wheel_radius_m, rig.cg_below_axle_m);
     // Each test's exact solve is independent (the wet file's eleven take 2 s

@@ -107,6 +107,7 @@ pub struct PendulumTraces {
 }
 
 impl PendulumTraces {
+    /// The pendulum of the rig with inertia `inertia` about its CG.
     pub fn model(&self, inertia: f64) -> PendulumModel {
         PendulumModel {
             mass_kg: self.rig.mass_kg,

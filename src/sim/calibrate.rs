@@ -24,6 +24,7 @@ pub const REPORT_STRATEGY_0: [(f64, f64, f64, f64); 7] = [
 ];
 
 #[derive(Debug, Clone, Serialize)]
+/// One row of the strategy-0 table: the report's and the simulator's values.
 pub struct Row {
     pub on_kmh: f64,
     pub off_kmh: f64,
@@ -34,6 +35,7 @@ pub struct Row {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// The calibrated engine efficiency and the table it reproduces.
 pub struct Calibration {
     pub efficiency_peak: f64,
     pub rows: Vec<Row>,

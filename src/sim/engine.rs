@@ -15,6 +15,7 @@
 use serde::Serialize;
 
 #[derive(Debug, Clone, Copy, Serialize)]
+/// The engine model (assumed; the report does not describe its engine model).
 pub struct Engine {
     pub torque_peak_nm: f64,
     pub torque_peak_rpm: f64,
@@ -30,10 +31,12 @@ pub struct Engine {
     pub start_fuel_l: f64,
 }
 
+/// rpm to rad/s.
 pub fn rpm_to_radps(rpm: f64) -> f64 {
     rpm * std::f64::consts::PI / 30.0
 }
 
+/// rad/s to rpm.
 pub fn radps_to_rpm(w: f64) -> f64 {
     w * 30.0 / std::f64::consts::PI
 }

@@ -16,6 +16,7 @@ use race::Car;
 use vehicle::{Extensions, Vehicle};
 
 #[derive(Debug, thiserror::Error)]
+/// Why the sheet cannot make a car.
 pub enum SimError {
     #[error("{sheet}: the sheet has no `{key}`, which the simulator needs ({what})")]
     MissingKey {

@@ -32,6 +32,7 @@ pub enum Strategy {
 }
 
 impl Strategy {
+    /// The on and off speeds, km/h.
     pub fn band(&self) -> (f64, f64) {
         match *self {
             Strategy::Band { on_kmh, off_kmh } | Strategy::Corner { on_kmh, off_kmh } => {
@@ -43,6 +44,7 @@ impl Strategy {
         }
     }
 
+    /// Both speeds positive with off above on, and the finish distance not negative.
     pub fn validate(&self) -> Result<(), String> {
         let (on, off) = self.band();
         if !(on.is_finite() && off.is_finite() && on > 0.0 && off > on) {
@@ -70,6 +72,7 @@ impl Strategy {
 }
 
 #[derive(Debug, Clone, Copy)]
+/// How a race is run.
 pub struct RaceOptions {
     pub laps: u32,
     /// Nominal step, s.
@@ -149,6 +152,7 @@ pub struct Sample {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// A race's result (INTERFACE.md, `simulate --json`).
 pub struct RaceResult {
     pub km_per_l: f64,
     pub fuel_l: f64,

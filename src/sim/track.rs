@@ -8,6 +8,7 @@
 use serde::Serialize;
 
 #[derive(Debug, Clone, Serialize)]
+/// A track: the lap's profile and curvature, sampled along the distance.
 pub struct Track {
     pub name: String,
     pub lap_m: f64,
@@ -39,6 +40,7 @@ pub struct TrackPoint {
 }
 
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
+/// Why a track file cannot be used.
 pub enum TrackError {
     #[error("line {line}: distance {distance} m does not increase (previous {previous} m); a track's distance_m must increase")]
     NotIncreasing {

@@ -61,6 +61,7 @@ pub struct Extensions {
 }
 
 #[derive(Debug, Clone, Serialize)]
+/// The car's chassis, wheels and drivetrain, from the sheet.
 pub struct Vehicle {
     pub mass_kg: f64,
     pub wheelbase_m: f64,

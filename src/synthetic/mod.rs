@@ -109,6 +109,8 @@ impl SensorState {
 }
 
 #[derive(Debug, Clone, Copy)]
+/// A logger as the synthetic race logs see it: sample period, speed sensor (noise, correlation,
+/// display), odometer drift and GPS jitter, seed.
 pub struct Logger {
     pub period_s: f64,
     pub speed_noise_kmh: f64,

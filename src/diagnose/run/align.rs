@@ -24,6 +24,7 @@ pub struct Alignment {
     pub starts: Vec<usize>,
 }
 
+/// Align the log to the track: laps, the odometer scale and its bounds, the race position of every sample.
 pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
     let n = log.t_s.len();
     let d = &log.distance_m;

@@ -299,6 +299,7 @@ fn setup<'a>(
     }
 }
 
+/// Diagnose a race log against the sheet's car on `track` (`input` names the log in the extensions' provenance).
 pub fn diagnose_run(
     car: &Car,
     track: &Track,

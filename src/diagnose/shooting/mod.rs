@@ -48,11 +48,17 @@ pub const BIN_M: f64 = 25.0;
 
 /// Column indices of the candidate forces' sensitivities.
 pub const C_SPEED: usize = 0;
+/// Column of the constant drag force.
 pub const C_CONST: usize = 1;
+/// Column of the extra drag area.
 pub const C_QUAD: usize = 2;
+/// Column of the cornering drag.
 pub const C_CORNER: usize = 3;
+/// Column of the drivetrain efficiency.
 pub const C_DRIVE: usize = 4;
+/// Column of the wind's x component.
 pub const C_WX: usize = 5;
+/// Column of the wind's y component.
 pub const C_WY: usize = 6;
 /// The odometer scale: ∂v/∂(relative change of every arc's start position).
 pub const C_ODO: usize = 7;

@@ -77,6 +77,7 @@ pub struct Linear {
 }
 
 impl Linear {
+    /// Rows: the fitted samples of every arc.
     pub fn rows(&self) -> usize {
         self.r.len()
     }
@@ -136,6 +137,7 @@ impl Linear {
 }
 
 impl<'a> Problem<'a> {
+    /// Columns of the candidate forces (the grade bins included).
     pub fn n_cols(&self) -> usize {
         C_BIN0 + self.n_bins
     }

@@ -17,6 +17,7 @@ pub enum Term {
 }
 
 impl Term {
+    /// Parameters of the term (the wind has two).
     pub fn n_params(&self) -> usize {
         if *self == Term::Wind {
             2
@@ -24,6 +25,7 @@ impl Term {
             1
         }
     }
+    /// The effect of the vocabulary the term stands for.
     pub fn effect(&self) -> Effect {
         match self {
             Term::Linear(e, _) => *e,

@@ -34,11 +34,13 @@ pub struct CgTest {
 
 const CG_COLUMNS: &str = "test,condition,front_left_kg,front_right_kg,rear_kg";
 
+/// Read CG scale readings (INTERFACE.md).
 pub fn read_cg(path: &Path) -> Result<Vec<CgTest>, InputError> {
     let t = Table::read(path, CG_COLUMNS)?;
     parse_cg(&t)
 }
 
+/// CG scale readings from a read table.
 pub fn parse_cg(t: &Table) -> Result<Vec<CgTest>, InputError> {
     let c_test = t.column("test", CG_COLUMNS)?;
     let c_cond = t.column("condition", CG_COLUMNS)?;
@@ -88,11 +90,13 @@ pub struct PendulumCount {
 
 const PENDULUM_COLUMNS: &str = "test,start_deg,end_deg,periods,time_s";
 
+/// Read counted pendulum tests.
 pub fn read_pendulum_counts(path: &Path) -> Result<Vec<PendulumCount>, InputError> {
     let t = Table::read(path, PENDULUM_COLUMNS)?;
     parse_pendulum_counts(&t)
 }
 
+/// Counted pendulum tests from a read table.
 pub fn parse_pendulum_counts(t: &Table) -> Result<Vec<PendulumCount>, InputError> {
     let c_test = t.optional_column("test");
     let c_start = t.column("start_deg", PENDULUM_COLUMNS)?;
@@ -152,6 +156,7 @@ pub fn read_inertia(path: &Path, g_mps2: f64) -> Result<Vec<Drop>, InputError> {
     parse_inertia(&t, g_mps2)
 }
 
+/// Falling-mass drops from a read table (`g_mps2` to check that each mass falls slower than free fall).
 pub fn parse_inertia(t: &Table, g_mps2: f64) -> Result<Vec<Drop>, InputError> {
     let c_m = t.column("mass_kg", INERTIA_COLUMNS)?;
     let c_s = t.column("drop_m", INERTIA_COLUMNS)?;

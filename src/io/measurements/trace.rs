@@ -155,6 +155,7 @@ pub fn read_speed_trace(path: &Path, allow_omega: bool) -> Result<SpeedTrace, In
     parse_speed_trace(&t, allow_omega, expected)
 }
 
+/// A speed trace from a read table; `expected` names the columns in errors.
 pub fn parse_speed_trace(
     t: &Table,
     allow_omega: bool,

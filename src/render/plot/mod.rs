@@ -38,6 +38,7 @@ impl<E: std::error::Error + Send + Sync> From<DrawingAreaErrorKind<E>> for PlotE
     }
 }
 
+/// What a figure function returns.
 pub type PlotResult = Result<(), PlotError>;
 
 /// A drawing area of an SVG file.
@@ -88,6 +89,7 @@ impl Frame {
         y_area: 60,
     };
 
+    /// The caption's size, px.
     pub const fn font(self, font: u32) -> Frame {
         Frame { font, ..self }
     }
@@ -95,6 +97,7 @@ impl Frame {
     pub const fn y_area(self, y_area: u32) -> Frame {
         Frame { y_area, ..self }
     }
+    /// Room for the x labels, px.
     pub const fn x_area(self, x_area: u32) -> Frame {
         Frame { x_area, ..self }
     }

@@ -2,6 +2,7 @@
 
 use std::fmt::Write;
 
+/// A race: km/L, speeds, starts, and where the energy goes.
 pub fn simulate(
     r: &crate::sim::race::RaceResult,
     track: &str,
@@ -100,6 +101,7 @@ pub fn calibration(c: &crate::sim::calibrate::Calibration, track: &str) -> Strin
     s
 }
 
+/// The grid's best strategies and the comparison with the report's.
 pub fn optimize(
     r: &crate::optimize::GridResult,
     rows: &[(String, crate::optimize::Evaluated)],
@@ -141,6 +143,7 @@ pub fn optimize(
     s
 }
 
+/// A strategy in words: `band 26–36`, `finish 26–36, 500 m`, `corner 26–36` (km/h).
 pub fn strategy_label(s: &crate::sim::race::Strategy) -> String {
     use crate::sim::race::Strategy;
     match *s {
@@ -154,6 +157,7 @@ pub fn strategy_label(s: &crate::sim::race::Strategy) -> String {
     }
 }
 
+/// Each strategy's nominal and worst-case km/L with a late driver, and the recommendation.
 pub fn robustness(
     rows: &[crate::optimize::Robustness],
     rec: Option<&crate::optimize::Robustness>,
@@ -184,6 +188,7 @@ pub fn robustness(
     s
 }
 
+/// The DP's burn map, lap by lap, against the best grid strategy.
 pub fn burn_map(
     d: &crate::optimize::dp::DpResult,
     burns: &[crate::optimize::dp::Burn],
@@ -224,6 +229,7 @@ pub fn burn_map(
     s
 }
 
+/// km/L with its interval, the parameters' shares and the rigs worth improving.
 pub fn uncertainty(
     r: &crate::uncertainty::UncertaintyResult,
     strategy: &crate::sim::race::Strategy,

@@ -10,6 +10,7 @@ use crate::rig::inertia::{InertiaChoice, InertiaReduction};
 use crate::rig::pendulum::PendulumReduction;
 use std::fmt::Write;
 
+/// The CG reduction, each value beside the paper's.
 pub fn cg(red: &CgReduction, input: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "CG by axle tilt — {input}");
@@ -58,6 +59,7 @@ pub fn cg(red: &CgReduction, input: &str) -> String {
     s
 }
 
+/// The pendulum reduction: per test, per protocol, the mean and the exact model's value.
 pub fn pendulum(red: &PendulumReduction, input: &str, key: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "Rolling resistance by pendulum — {input}");
@@ -206,6 +208,7 @@ pub fn pendulum_trace(input: &str, tests: usize, f0: &Estimate, inertia: &Estima
     )
 }
 
+/// The inertia reduction: per mass, the friction test and the value kept.
 pub fn inertia(red: &InertiaReduction, input: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "Wheel inertia by falling mass — {input}");
@@ -259,6 +262,7 @@ pub fn inertia(red: &InertiaReduction, input: &str) -> String {
     s
 }
 
+/// The spin-down: both methods, the OWC or SKF comparison, the energy split and the diagnosis.
 pub fn spindown(
     input: &str,
     d: &crate::commands::spindown::SpindownDetails,
@@ -366,6 +370,7 @@ fn energy_split_table(rows: &[crate::rig::spindown::EnergySplit]) -> String {
     s
 }
 
+/// The coast-down: the lumped values, the pairs, the components' verdicts and the diagnosis.
 pub fn coastdown(
     input: &str,
     d: &crate::commands::coastdown::CoastDetails,
