@@ -74,12 +74,12 @@ impl Source {
     }
 
     /// True when the value rests on data that declares itself not measured.
-    pub fn not_measured(&self) -> bool {
+    pub(crate) fn not_measured(&self) -> bool {
         self.provenance.as_deref().is_some_and(|p| p != "measured")
     }
 
     /// One line saying where the value comes from, for tables.
-    pub fn describe(&self) -> String {
+    pub(crate) fn describe(&self) -> String {
         let kind = match self.kind {
             SourceKind::Measured => "measured",
             SourceKind::Report => "report",
@@ -127,7 +127,7 @@ pub struct Parameter {
 impl Parameter {
     /// Standard uncertainty: the stored `std_uncertainty`, else the interval's
     /// half-width over 1.96; `None` when neither is known.
-    pub fn standard_uncertainty(&self) -> Option<f64> {
+    pub(crate) fn standard_uncertainty(&self) -> Option<f64> {
         self.extra
             .get("std_uncertainty")
             .and_then(Value::as_f64)
@@ -268,14 +268,14 @@ impl Sheet {
     }
 
     /// Replace (or add) the given keys, in place; new keys go at the end.
-    pub fn merge(&mut self, updates: &IndexMap<String, Parameter>) {
+    pub(crate) fn merge(&mut self, updates: &IndexMap<String, Parameter>) {
         for (k, p) in updates {
             self.parameters.insert(k.clone(), p.clone());
         }
     }
 
     /// The sheet as the JSON text it is written as.
-    pub fn to_json_text(&self) -> String {
+    pub(crate) fn to_json_text(&self) -> String {
         let mut s = serde_json::to_string_pretty(self).expect("a sheet always serialises");
         s.push('\n');
         s
@@ -283,7 +283,7 @@ impl Sheet {
 }
 
 /// Is `p` the sheet at `sheet` or its lock (through links, or spelt another way)?
-pub fn is_sheet_or_lock(p: &Path, sheet: &Path) -> bool {
+pub(crate) fn is_sheet_or_lock(p: &Path, sheet: &Path) -> bool {
     // Resolve what exists: the file itself, else its directory.
     let resolve = |x: &Path| -> PathBuf {
         std::fs::canonicalize(x).unwrap_or_else(|_| {
@@ -350,7 +350,11 @@ pub fn update(path: &Path, updates: &IndexMap<String, Parameter>) -> Result<Shee
 
 /// Replace the extensions that came from `input` (their `source.input`) by
 /// `new`, keeping every other extension; locked and atomic like [`update`].
-pub fn update_extensions(path: &Path, input: &str, new: &[Value]) -> Result<Sheet, SheetError> {
+pub(crate) fn update_extensions(
+    path: &Path,
+    input: &str,
+    new: &[Value],
+) -> Result<Sheet, SheetError> {
     modify(path, |sheet| {
         sheet.extensions.retain(|e| {
             e.get("source")

@@ -31,7 +31,7 @@ pub struct Uncertain {
 }
 
 /// The sheet's values with an uncertainty, each with its σ and origin.
-pub fn uncertain_parameters(sheet: &Sheet) -> Vec<Uncertain> {
+pub(crate) fn uncertain_parameters(sheet: &Sheet) -> Vec<Uncertain> {
     sheet
         .parameters
         .iter()

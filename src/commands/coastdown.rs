@@ -89,7 +89,11 @@ impl Reduced {
 }
 
 /// The command as typed: the sheet from `--data`.
-pub fn run_command(common: &Common, file: &Path, effects: &Option<Vec<String>>) -> Result<Output> {
+pub(crate) fn run_command(
+    common: &Common,
+    file: &Path,
+    effects: &Option<Vec<String>>,
+) -> Result<Output> {
     let sheet = Sheet::read(&common.data)?;
     run(file, &sheet, &display(&common.data), effects)
 }

@@ -51,7 +51,7 @@ pub struct ParameterJson {
 pub type Parameters = IndexMap<String, ParameterJson>;
 
 /// The updates as `--json` prints them (no standard uncertainty, dof or correlation).
-pub fn parameters_json(updates: &IndexMap<String, Parameter>) -> Parameters {
+pub(crate) fn parameters_json(updates: &IndexMap<String, Parameter>) -> Parameters {
     updates
         .iter()
         .map(|(k, p)| {
@@ -75,7 +75,9 @@ pub struct PaperJson {
 }
 
 /// The paper's values of the keys that have one.
-pub fn paper_json<'a>(keys: impl Iterator<Item = &'a String>) -> IndexMap<String, PaperJson> {
+pub(crate) fn paper_json<'a>(
+    keys: impl Iterator<Item = &'a String>,
+) -> IndexMap<String, PaperJson> {
     keys.filter_map(|k| {
         paper_value(k).map(|r| {
             let j = PaperJson {
@@ -90,12 +92,12 @@ pub fn paper_json<'a>(keys: impl Iterator<Item = &'a String>) -> IndexMap<String
 
 /// A sheet value as an estimate: its stored standard uncertainty and dof, or
 /// the interval's half-width over 1.96, or no uncertainty when it has none.
-pub fn sheet_estimate(sheet: &Sheet, key: &str) -> Option<Estimate> {
+pub(crate) fn sheet_estimate(sheet: &Sheet, key: &str) -> Option<Estimate> {
     sheet.get(key).map(estimate_of)
 }
 
 /// A parameter as an estimate (no uncertainty where none is known).
-pub fn estimate_of(p: &Parameter) -> Estimate {
+pub(crate) fn estimate_of(p: &Parameter) -> Estimate {
     Estimate {
         value: p.value,
         std_err: p.standard_uncertainty().unwrap_or(0.0),
@@ -104,7 +106,7 @@ pub fn estimate_of(p: &Parameter) -> Estimate {
 }
 
 /// A value the reduction needs from the sheet, or an error naming the key.
-pub fn sheet_value(sheet: &Sheet, key: &str, data: &str) -> Result<f64> {
+pub(crate) fn sheet_value(sheet: &Sheet, key: &str, data: &str) -> Result<f64> {
     sheet
         .get(key)
         .map(|p| p.value)
@@ -181,7 +183,7 @@ impl TryFrom<&RaceArgs> for RaceSpec {
 
 impl RaceSpec {
     /// The simulator's options for this race, with or without the history.
-    pub fn options(&self, history: bool) -> RaceOptions {
+    pub(crate) fn options(&self, history: bool) -> RaceOptions {
         RaceOptions {
             laps: self.laps,
             dt_s: self.dt_s,

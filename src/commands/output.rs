@@ -46,13 +46,13 @@ impl Output {
     }
 
     /// The sheet keys this output merges.
-    pub fn with_updates(mut self, updates: IndexMap<String, Parameter>) -> Output {
+    pub(crate) fn with_updates(mut self, updates: IndexMap<String, Parameter>) -> Output {
         self.updates = updates;
         self
     }
 
     /// The figures this output draws.
-    pub fn with_figures(mut self, figures: Vec<(String, Figure)>) -> Output {
+    pub(crate) fn with_figures(mut self, figures: Vec<(String, Figure)>) -> Output {
         self.figures = figures;
         self
     }
@@ -64,7 +64,7 @@ impl Output {
 }
 
 /// An output path that is the sheet (or its lock, or a link to either) is refused.
-pub fn refuse_sheet_path(p: &Path, sheet_path: &Path, what: &str) -> Result<()> {
+pub(crate) fn refuse_sheet_path(p: &Path, sheet_path: &Path, what: &str) -> Result<()> {
     if sheet::is_sheet_or_lock(p, sheet_path) {
         bail!(
             "{what} {}: that is the parameter sheet (or its lock); the sheet is written only by the rigs, through its lock (refused, nothing written)",

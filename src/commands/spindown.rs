@@ -94,7 +94,7 @@ pub struct SpindownResult {
 
 /// The command as typed: the default file for the mode, and the free wheel
 /// from `--free FILE` (reduced first) or from the sheet.
-pub fn run_command(
+pub(crate) fn run_command(
     common: &Common,
     file: Option<&Path>,
     rig: &Path,

@@ -21,7 +21,7 @@ pub struct UncertaintyOutput<'a> {
 }
 
 /// A progress bar on stderr, hidden under `--json`.
-pub fn progress(common: &Common, n: usize) -> indicatif::ProgressBar {
+pub(crate) fn progress(common: &Common, n: usize) -> indicatif::ProgressBar {
     let bar = indicatif::ProgressBar::new(n as u64);
     if common.json {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());

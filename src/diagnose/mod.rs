@@ -44,7 +44,7 @@ pub use verdict::{
 pub const F_TEST_ALPHA: f64 = 0.001;
 
 /// The contract's name of an effect.
-pub fn effect_name(e: Effect) -> String {
+pub(crate) fn effect_name(e: Effect) -> String {
     serde_json::to_value(e)
         .ok()
         .and_then(|v| v.as_str().map(str::to_string))

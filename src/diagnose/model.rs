@@ -21,7 +21,7 @@ pub struct Candidate {
 }
 
 /// The value of `effect` among the active effects (0 when it is not active).
-pub fn effect_value(effects: &[(Effect, f64)], effect: Effect) -> f64 {
+pub(crate) fn effect_value(effects: &[(Effect, f64)], effect: Effect) -> f64 {
     effects
         .iter()
         .filter(|(e, _)| *e == effect)
@@ -103,11 +103,11 @@ impl ModelFit {
         self.n_obs.saturating_sub(self.n_params())
     }
     /// Root-mean-square residual.
-    pub fn rmse(&self) -> f64 {
+    pub(crate) fn rmse(&self) -> f64 {
         (self.sse / self.n_obs as f64).sqrt()
     }
     /// The small-sample Akaike criterion of the fit.
-    pub fn aicc(&self) -> f64 {
+    pub(crate) fn aicc(&self) -> f64 {
         aicc(self.sse, self.n_obs, self.n_params())
     }
     /// The baseline parameters (the first of `params`).
@@ -132,7 +132,7 @@ impl ModelFit {
             .collect()
     }
     /// Index in `params` of candidate `c`, if active.
-    pub fn index_of(&self, c: usize) -> Option<usize> {
+    pub(crate) fn index_of(&self, c: usize) -> Option<usize> {
         self.active
             .iter()
             .position(|&a| a == c)
@@ -147,7 +147,7 @@ pub fn fit(model: &dyn TraceModel, active: &[usize], runs: &[usize]) -> Result<M
 
 /// Fit only the nuisance of one run with the physics held at `physics`
 /// (baseline + active effects): how a held-out run is predicted from its start.
-pub fn fit_nuisance(
+pub(crate) fn fit_nuisance(
     model: &dyn TraceModel,
     active: &[usize],
     run: usize,

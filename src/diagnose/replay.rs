@@ -95,7 +95,7 @@ pub fn replay(
 
 /// The band a log was driven with, as the median logged speed at the fitted
 /// engine starts and stops, km/h (None without both).
-pub fn inferred_band(log: &RunLog, switch_times: &[f64]) -> Option<(f64, f64)> {
+pub(crate) fn inferred_band(log: &RunLog, switch_times: &[f64]) -> Option<(f64, f64)> {
     let (mut on, mut off) = (Vec::new(), Vec::new());
     for k in 1..log.t_s.len() {
         if log.engine[k] != log.engine[k - 1] {
@@ -138,7 +138,7 @@ pub struct BeforeAfterMeasured {
 }
 
 /// The fuel the log itself records, L, and its km/L over the aligned distance.
-pub fn logged_fuel(log: &RunLog, al: &Alignment) -> Option<(f64, f64)> {
+pub(crate) fn logged_fuel(log: &RunLog, al: &Alignment) -> Option<(f64, f64)> {
     let n = log.t_s.len();
     log.fuel_ml.as_ref().map(|f| {
         let fuel_l = (f[n - 1] - f[0]) / 1000.0;
@@ -147,7 +147,7 @@ pub fn logged_fuel(log: &RunLog, al: &Alignment) -> Option<(f64, f64)> {
 }
 
 /// km/L of the aligned log's distance on `fuel_l` (0 without fuel).
-pub fn km_per_l_of(al: &Alignment, fuel_l: f64) -> f64 {
+pub(crate) fn km_per_l_of(al: &Alignment, fuel_l: f64) -> f64 {
     let n = al.x.len();
     let dist_km = (al.x[n - 1] - al.x[0]) / 1000.0;
     if fuel_l > 0.0 {
@@ -168,7 +168,7 @@ pub struct RaceComparison {
 
 /// `simulate` with the band the log was driven with ([`inferred_band`]), with
 /// the sheet's car and the extended one; None without a valid band.
-pub fn race_with_inferred_band(
+pub(crate) fn race_with_inferred_band(
     car: &Car,
     track: &Track,
     log: &RunLog,

@@ -29,7 +29,11 @@ pub struct SpeedBin {
 }
 
 /// Runs test, Durbin–Watson, lag-1 correlation and the mean residual in `n_bins` speed bins, over all runs.
-pub fn residual_tests(residuals: &[Vec<f64>], speeds: &[Vec<f64>], n_bins: usize) -> ResidualTests {
+pub(crate) fn residual_tests(
+    residuals: &[Vec<f64>],
+    speeds: &[Vec<f64>],
+    n_bins: usize,
+) -> ResidualTests {
     let normal = Normal::standard();
     let (mut runs_obs, mut runs_mean, mut runs_var) = (0.0, 0.0, 0.0);
     let (mut num, mut den, mut lag_num, mut n_total) = (0.0, 0.0, 0.0, 0usize);

@@ -10,7 +10,7 @@ use crate::fit::{t_quantile, FitError};
 use serde::Serialize;
 
 /// p-value of the nested F-test of `small` against `big` (one or more extra parameters).
-pub fn nested_f_p(small: &ModelFit, big: &ModelFit) -> f64 {
+pub(crate) fn nested_f_p(small: &ModelFit, big: &ModelFit) -> f64 {
     let q = big.n_params().saturating_sub(small.n_params()).max(1);
     crate::fit::f_test_p(small.sse, big.sse, q, big.dof().max(1))
 }
@@ -120,7 +120,7 @@ fn excludes_zero(ci: [f64; 2]) -> bool {
 
 /// Leave each run out, fit the rest, predict the held-out run from its own
 /// start; pooled RMSE. `None` with fewer than two runs.
-pub fn heldout_rmse(
+pub(crate) fn heldout_rmse(
     model: &dyn TraceModel,
     active: &[usize],
     runs: &[usize],

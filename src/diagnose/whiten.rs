@@ -15,7 +15,7 @@ pub struct Whitened<'a> {
 
 /// Prais–Winsten transform in place: √(1 − ρ²)·e₀, then e_i − ρ·e_{i−1}.
 /// The one whitening of every diagnosis (trace runs and race-log arcs).
-pub fn whiten_in_place(e: &mut [f64], rho: f64) {
+pub(crate) fn whiten_in_place(e: &mut [f64], rho: f64) {
     for i in (1..e.len()).rev() {
         e[i] -= rho * e[i - 1];
     }
@@ -25,7 +25,7 @@ pub fn whiten_in_place(e: &mut [f64], rho: f64) {
 }
 
 /// Prais–Winsten transform of one run's residuals.
-pub fn whiten(e: &[f64], rho: f64) -> Vec<f64> {
+pub(crate) fn whiten(e: &[f64], rho: f64) -> Vec<f64> {
     let mut out = e.to_vec();
     whiten_in_place(&mut out, rho);
     out
@@ -34,7 +34,7 @@ pub fn whiten(e: &[f64], rho: f64) -> Vec<f64> {
 /// Lag-1 correlation within each group (a run, an arc), pooled, with the
 /// estimator's small-sample bias −(1 + 3ρ)/n (n the mean group length, at
 /// least 2) added back; unclamped. `None` without a pair of samples.
-pub fn lag1_bias_corrected(groups: &[&[f64]]) -> Option<f64> {
+pub(crate) fn lag1_bias_corrected(groups: &[&[f64]]) -> Option<f64> {
     let (mut num, mut den, mut pairs, mut n) = (0.0, 0.0, 0usize, 0usize);
     for g in groups {
         den += g.iter().map(|e| e * e).sum::<f64>();
@@ -96,7 +96,7 @@ pub const RHO_MIN: f64 = 0.05;
 /// single candidate leaves (a missing effect must not pass for correlated
 /// noise), with the estimator's small-sample bias −(1 + 3ρ)/n per run added
 /// back; clamped to [0, 0.95]. 0 when the runs hold single observations.
-pub fn noise_rho(model: &dyn TraceModel, pool: &[usize]) -> f64 {
+pub(crate) fn noise_rho(model: &dyn TraceModel, pool: &[usize]) -> f64 {
     let runs: Vec<usize> = (0..model.n_runs()).collect();
     let best = std::iter::once(vec![])
         .chain(pool.iter().map(|&c| vec![c]))

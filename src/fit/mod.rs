@@ -33,7 +33,7 @@ pub fn std_dev(x: &[f64]) -> f64 {
 /// infinite degrees of freedom.
 /// NaN for degrees of freedom that are not positive (data that overflowed):
 /// the caller's finiteness check then refuses the result instead of a panic.
-pub fn t_quantile(dof: f64, level: f64) -> f64 {
+pub(crate) fn t_quantile(dof: f64, level: f64) -> f64 {
     if dof.is_nan() || dof <= 0.0 || !(0.0..1.0).contains(&level) {
         return f64::NAN;
     }
@@ -45,7 +45,7 @@ pub fn t_quantile(dof: f64, level: f64) -> f64 {
 }
 
 /// Two-sided p-value of a t statistic with `dof` degrees of freedom.
-pub fn t_p_value(t: f64, dof: f64) -> f64 {
+pub(crate) fn t_p_value(t: f64, dof: f64) -> f64 {
     StudentsT::new(0.0, 1.0, dof).map_or(f64::NAN, |d| 2.0 * (1.0 - d.cdf(t.abs())))
 }
 
@@ -75,7 +75,7 @@ impl serde::Serialize for Estimate {
 
 impl Estimate {
     /// Half-width of the 95 % interval: t_{0.975,dof}·std_err.
-    pub fn half_width(&self) -> f64 {
+    pub(crate) fn half_width(&self) -> f64 {
         if self.std_err == 0.0 {
             return 0.0;
         }
@@ -91,7 +91,7 @@ impl Estimate {
     /// The estimate with a further relative type-B uncertainty `rel` (with
     /// `rel_dof` degrees of freedom) added in quadrature: u² = u₀² + (rel·|x|)²,
     /// dof by Welch–Satterthwaite (GUM 5.1.2, G.4.1).
-    pub fn with_relative(self, rel: f64, rel_dof: f64) -> Estimate {
+    pub(crate) fn with_relative(self, rel: f64, rel_dof: f64) -> Estimate {
         let extra = self.value.abs() * rel;
         Estimate {
             value: self.value,
@@ -102,7 +102,7 @@ impl Estimate {
 
     /// The difference of two independent estimates, x − y: u² = u_x² + u_y²,
     /// dof by Welch–Satterthwaite.
-    pub fn minus(self, other: &Estimate) -> Estimate {
+    pub(crate) fn minus(self, other: &Estimate) -> Estimate {
         Estimate {
             value: self.value - other.value,
             std_err: self.std_err.hypot(other.std_err),
@@ -112,7 +112,7 @@ impl Estimate {
 }
 
 /// Mean of a sample with its Student-t interval (dof n − 1).
-pub fn mean_estimate(x: &[f64]) -> Estimate {
+pub(crate) fn mean_estimate(x: &[f64]) -> Estimate {
     let n = x.len() as f64;
     Estimate {
         value: mean(x),
@@ -124,7 +124,7 @@ pub fn mean_estimate(x: &[f64]) -> Estimate {
 /// Welch–Satterthwaite effective degrees of freedom of Σ cᵢ·xᵢ, given each
 /// term's contribution uᵢ = |cᵢ|·u(xᵢ) and its degrees of freedom νᵢ
 /// (GUM, JCGM 100:2008, G.4.1).
-pub fn welch_satterthwaite(contributions: &[(f64, f64)]) -> f64 {
+pub(crate) fn welch_satterthwaite(contributions: &[(f64, f64)]) -> f64 {
     let total: f64 = contributions.iter().map(|(u, _)| u * u).sum();
     let denom: f64 = contributions
         .iter()
@@ -169,18 +169,18 @@ impl Fit {
     }
 
     /// Sum of squared residuals.
-    pub fn sse(&self) -> f64 {
+    pub(crate) fn sse(&self) -> f64 {
         self.residuals.norm_squared()
     }
 
     /// Root-mean-square residual.
-    pub fn rmse(&self) -> f64 {
+    pub(crate) fn rmse(&self) -> f64 {
         (self.sse() / self.residuals.len() as f64).sqrt()
     }
 
     /// Small-sample Akaike criterion for Gaussian residuals:
     /// n·ln(SSE/n) + 2k + 2k(k+1)/(n−k−1), k = parameters + 1 (the variance).
-    pub fn aicc(&self) -> f64 {
+    pub(crate) fn aicc(&self) -> f64 {
         aicc(self.sse(), self.residuals.len(), self.params.len())
     }
 }
@@ -188,7 +188,7 @@ impl Fit {
 /// p-value of the nested F-test: F = ((SSE₀ − SSE₁)/q) / (SSE₁/ν₁), with q
 /// extra parameters and ν₁ residual degrees of freedom of the bigger model.
 /// The one test every diagnosis (trace rigs and race logs) selects with.
-pub fn f_test_p(sse_small: f64, sse_big: f64, q: usize, dof_big: usize) -> f64 {
+pub(crate) fn f_test_p(sse_small: f64, sse_big: f64, q: usize, dof_big: usize) -> f64 {
     if sse_big <= 0.0 {
         return 0.0;
     }
@@ -200,7 +200,7 @@ pub fn f_test_p(sse_small: f64, sse_big: f64, q: usize, dof_big: usize) -> f64 {
 }
 
 /// AICc of a Gaussian least-squares fit with `p` fitted parameters.
-pub fn aicc(sse: f64, n: usize, p: usize) -> f64 {
+pub(crate) fn aicc(sse: f64, n: usize, p: usize) -> f64 {
     let n_f = n as f64;
     let k = (p + 1) as f64;
     let corr = if n_f - k - 1.0 > 0.0 {
@@ -230,7 +230,7 @@ pub enum FitError {
 /// (JᵀJ)⁻¹, or `None` when the columns of J are (numerically) dependent:
 /// the data cannot separate the parameters. Columns are scaled to unit norm
 /// first, so the test is on the correlation structure, not on the units.
-pub fn covariance_inverse(j: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+pub(crate) fn covariance_inverse(j: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let p = j.ncols();
     let norms: Vec<f64> = (0..p).map(|k| j.column(k).norm()).collect();
     if norms.iter().any(|n| *n == 0.0 || !n.is_finite()) {
@@ -255,7 +255,7 @@ pub fn covariance_inverse(j: &DMatrix<f64>) -> Option<DMatrix<f64>> {
 }
 
 /// Ordinary least squares y ≈ X·β with covariance (XᵀX)⁻¹·s².
-pub fn linear_least_squares(
+pub(crate) fn linear_least_squares(
     what: &str,
     x: &DMatrix<f64>,
     y: &DVector<f64>,
@@ -299,7 +299,12 @@ pub fn linear_least_squares(
 /// of `t` by RK4 with `substeps` steps per interval; y stops at 0 (a wheel or
 /// a car that has stopped stays stopped). Used by the spin-down and the
 /// coast-down fits.
-pub fn integrate_decay(t: &[f64], y0: f64, substeps: usize, f: impl Fn(f64) -> f64) -> Vec<f64> {
+pub(crate) fn integrate_decay(
+    t: &[f64],
+    y0: f64,
+    substeps: usize,
+    f: impl Fn(f64) -> f64,
+) -> Vec<f64> {
     let mut out = Vec::with_capacity(t.len());
     let mut y = y0;
     out.push(y);

@@ -12,7 +12,7 @@ pub const STOP_SSE_IN_S2: f64 = 1e-6;
 
 /// Nonlinear least squares by Levenberg–Marquardt with a forward-difference
 /// Jacobian. `residual(params)` returns data minus prediction.
-pub fn nonlinear_least_squares<F>(
+pub(crate) fn nonlinear_least_squares<F>(
     what: &str,
     start: &[f64],
     n: usize,
@@ -27,7 +27,7 @@ where
 
 /// As [`nonlinear_least_squares`], with a typical magnitude per parameter
 /// (`scales`) that sets the finite-difference step, for parameters that start at 0.
-pub fn nonlinear_least_squares_scaled<F>(
+pub(crate) fn nonlinear_least_squares_scaled<F>(
     what: &str,
     start: &[f64],
     scales: &[f64],

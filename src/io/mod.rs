@@ -124,7 +124,7 @@ fn declared_provenance(line: &str) -> Option<Result<String, String>> {
 }
 
 /// The provenance a data file declares (None: none declared, or unreadable).
-pub fn provenance_of(path: &Path) -> Option<String> {
+pub(crate) fn provenance_of(path: &Path) -> Option<String> {
     let text = read_text(path).ok()?;
     text.lines()
         .take_while(|l| l.trim().is_empty() || l.trim().starts_with('#') || !l.contains(','))
@@ -142,7 +142,7 @@ pub struct Row {
 /// Read a whole file as text, mapping the I/O error to one that names the file.
 /// Only regular files are read (a FIFO would block, a device never ends),
 /// and at most [`ranges::caps::INPUT_BYTES`] of them.
-pub fn read_text(path: &Path) -> Result<String, InputError> {
+pub(crate) fn read_text(path: &Path) -> Result<String, InputError> {
     use std::io::Read;
     let file = path.display().to_string();
     let unreadable = |source| InputError::Unreadable {
@@ -297,7 +297,7 @@ impl Table {
     }
 
     /// The index of column `name`, if the file has it.
-    pub fn optional_column(&self, name: &str) -> Option<usize> {
+    pub(crate) fn optional_column(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name)
     }
 
@@ -318,7 +318,7 @@ impl Table {
     }
 
     /// A number that must satisfy `ok`; `expected` says what is allowed.
-    pub fn number_where(
+    pub(crate) fn number_where(
         &self,
         r: &Row,
         c: usize,
@@ -338,13 +338,8 @@ impl Table {
         self.number_where(r, c, &range.expected(), |v| range.contains(v))
     }
 
-    /// A positive finite number in cell `c`, or an error naming it.
-    pub fn positive(&self, r: &Row, c: usize, what: &str) -> Result<f64, InputError> {
-        self.number_where(r, c, &format!("a positive {what}"), |v| v > 0.0)
-    }
-
     /// The error for cell `c` of row `r`: what it holds and what was `expected`.
-    pub fn bad_value(&self, r: &Row, c: usize, expected: &str) -> InputError {
+    pub(crate) fn bad_value(&self, r: &Row, c: usize, expected: &str) -> InputError {
         InputError::BadValue {
             file: self.file.clone(),
             line: r.line,
@@ -356,7 +351,7 @@ impl Table {
     }
 
     /// The error for a file with too little data (`what` says how much).
-    pub fn too_few(&self, what: impl Into<String>) -> InputError {
+    pub(crate) fn too_few(&self, what: impl Into<String>) -> InputError {
         InputError::TooFew {
             file: self.file.clone(),
             what: what.into(),

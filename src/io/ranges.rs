@@ -90,7 +90,7 @@ pub const BEARING_MU: Range = range("a friction coefficient", "", 0.0, 1.0);
 /// The range of a sheet value: by key where the key says more than its unit
 /// (a rolling coefficient, an efficiency, a fuel property), else by unit.
 /// `None`: only finiteness is checked (a unit this table does not know).
-pub fn sheet_range(key: &str, unit: &str) -> Option<Range> {
+pub(crate) fn sheet_range(key: &str, unit: &str) -> Option<Range> {
     let by_key = match key {
         k if k.contains("rolling_resistance") => {
             Some(range("a rolling coefficient", "1", -0.01, 0.1))
@@ -121,7 +121,7 @@ pub fn sheet_range(key: &str, unit: &str) -> Option<Range> {
 }
 
 /// The range `value` of sheet key `key` (in `unit`) falls outside, if it does.
-pub fn outside_sheet_range(key: &str, unit: &str, value: f64) -> Option<Range> {
+pub(crate) fn outside_sheet_range(key: &str, unit: &str, value: f64) -> Option<Range> {
     sheet_range(key, unit).filter(|r| !r.contains(value))
 }
 

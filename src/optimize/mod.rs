@@ -211,7 +211,7 @@ pub struct CompareRow {
 }
 
 /// The comparison rows with the best admissible one's gain over each.
-pub fn compare_rows(rows: &[(String, Evaluated)]) -> Vec<CompareRow> {
+pub(crate) fn compare_rows(rows: &[(String, Evaluated)]) -> Vec<CompareRow> {
     let best = rows
         .iter()
         .filter(|r| r.1.admissible)
@@ -306,7 +306,7 @@ pub fn robustness(car: &Car, track: &Track, laps: u32, label: &str, plan: &Plan)
 }
 
 /// The recommendation: the best worst-case km/L among the robust plans.
-pub fn recommend(rows: &[Robustness]) -> Option<&Robustness> {
+pub(crate) fn recommend(rows: &[Robustness]) -> Option<&Robustness> {
     rows.iter()
         .filter(|r| r.robust)
         .max_by(|a, b| a.worst_km_per_l.total_cmp(&b.worst_km_per_l))

@@ -6,7 +6,7 @@ pub mod table;
 pub mod text;
 
 /// A number with `sig` significant digits, plain notation where readable.
-pub fn sig(x: f64, sig: usize) -> String {
+pub(crate) fn sig(x: f64, sig: usize) -> String {
     if x == 0.0 || !x.is_finite() {
         return format!("{x}");
     }
@@ -19,7 +19,7 @@ pub fn sig(x: f64, sig: usize) -> String {
 }
 
 /// `value [low, high]` with `sig` significant digits.
-pub fn with_interval(value: f64, ci: Option<[f64; 2]>, digits: usize) -> String {
+pub(crate) fn with_interval(value: f64, ci: Option<[f64; 2]>, digits: usize) -> String {
     match ci {
         Some([lo, hi]) => format!(
             "{} [{}, {}]",

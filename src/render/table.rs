@@ -39,7 +39,7 @@ pub fn rows(sheet: &Sheet) -> Vec<SheetRow> {
 }
 
 /// `origin` is the first sentence: what generated the table from which sheet.
-pub fn markdown(sheet: &Sheet, origin: &str) -> String {
+pub(crate) fn markdown(sheet: &Sheet, origin: &str) -> String {
     let mut s = format!(
         "# Vera parameter sheet\n\n{origin} Values in SI unless the key names another unit; \
          intervals are 95 %; \"report\" is the Vera report's value for the same quantity, \"diff\" our value against it.\n\n\

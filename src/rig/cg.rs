@@ -125,7 +125,8 @@ pub fn cg_height(l_m: f64, p_m: f64, r_m: f64, share_flat: f64, share_raised: f6
 
 /// The report's printed formula, h = W(l_f·cotθ + R) − W_f*·L·cotθ, kept only
 /// to show in a test that it is dimensionally inconsistent.
-pub fn report_printed_height(w: f64, l_f: f64, r: f64, w_f_raised: f64, l: f64, theta: f64) -> f64 {
+#[cfg(test)]
+fn report_printed_height(w: f64, l_f: f64, r: f64, w_f_raised: f64, l: f64, theta: f64) -> f64 {
     let cot = 1.0 / theta.tan();
     w * (l_f * cot + r) - w_f_raised * l * cot
 }

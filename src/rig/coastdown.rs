@@ -56,7 +56,7 @@ impl Vehicle {
 }
 
 /// The report's Bosch formulas, exactly as printed (a in (km/h)/s, V in km/h).
-pub fn bosch(mass_kg: f64, area_m2: f64, a1: f64, v1: f64, a2: f64, v2: f64) -> (f64, f64) {
+pub(crate) fn bosch(mass_kg: f64, area_m2: f64, a1: f64, v1: f64, a2: f64, v2: f64) -> (f64, f64) {
     let cd = 6.0 * mass_kg * (a1 - a2) / (area_m2 * (v1 * v1 - v2 * v2));
     let fr = 28.2 * (a2 * v1 * v1 - a1 * v2 * v2) / (1000.0 * (v1 * v1 - v2 * v2));
     (cd, fr)
@@ -148,7 +148,7 @@ pub struct CoastData {
 }
 
 /// dv/dt of the coast-down law with the candidate effects.
-pub fn decel(
+pub(crate) fn decel(
     v: f64,
     veh: &Vehicle,
     f_r: f64,
@@ -174,7 +174,7 @@ pub fn decel(
 }
 
 /// Integrate v from (t[0], v₀) to every time of `t` (RK4, 4 sub-steps per interval).
-pub fn integrate(
+pub(crate) fn integrate(
     t: &[f64],
     v0: f64,
     veh: &Vehicle,
@@ -267,7 +267,7 @@ pub struct ComponentPrediction {
 
 /// Inputs: tyre f_r, bearing moment per wheel, OWC moment (coasting), shell C_D,
 /// wheel aero coefficient C (moment C·ω²), wheel radius.
-pub fn component_prediction(
+pub(crate) fn component_prediction(
     veh: &Vehicle,
     tyre: f64,
     bearing_nm: f64,
@@ -319,7 +319,7 @@ pub struct ComponentUncertainty {
 /// Standard uncertainty of the predicted rolling coefficient and drag
 /// coefficient: the components' uncertainties through the same sums as
 /// [`component_prediction`], independent, in quadrature.
-pub fn prediction_uncertainty(
+pub(crate) fn prediction_uncertainty(
     veh: &Vehicle,
     u: &ComponentUncertainty,
     radius_m: f64,
@@ -353,7 +353,12 @@ pub struct Agreement {
 }
 
 /// Judge `measured` against the components' `predicted` value of standard uncertainty `u_predicted`.
-pub fn agreement(part: &str, measured: &Estimate, predicted: f64, u_predicted: f64) -> Agreement {
+pub(crate) fn agreement(
+    part: &str,
+    measured: &Estimate,
+    predicted: f64,
+    u_predicted: f64,
+) -> Agreement {
     let diff = measured.value - predicted;
     let half = measured
         .half_width()
@@ -378,7 +383,7 @@ pub struct PairFit {
 
 /// The i-th run one way with the i-th the other way, each pair fitted alone;
 /// wind and grade cancel in the pair (SAE J1263). A pair whose fit fails is left out.
-pub fn direction_pairs(model: &CoastData) -> Vec<PairFit> {
+pub(crate) fn direction_pairs(model: &CoastData) -> Vec<PairFit> {
     let way = |d: f64| -> Vec<usize> {
         (0..model.runs.len())
             .filter(|&i| model.runs[i].direction == Some(d))
@@ -406,7 +411,7 @@ pub struct PairMean {
 }
 
 /// The mean of the direction pairs' values (from two pairs on).
-pub fn pair_mean(pairs: &[PairFit]) -> PairMean {
+pub(crate) fn pair_mean(pairs: &[PairFit]) -> PairMean {
     let mean = |f: fn(&PairFit) -> f64| {
         let v: Vec<f64> = pairs.iter().map(f).collect();
         (v.len() >= 2).then(|| crate::fit::mean_estimate(&v))

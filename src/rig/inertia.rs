@@ -31,17 +31,17 @@ use nalgebra::DVector;
 use serde::Serialize;
 
 /// Linear acceleration of a drop from rest, a = 2S/t².
-pub fn acceleration(drop_m: f64, time_s: f64) -> f64 {
+pub(crate) fn acceleration(drop_m: f64, time_s: f64) -> f64 {
     2.0 * drop_m / (time_s * time_s)
 }
 
 /// Per-drop inertia with a frictionless rig, I = m(g/a − 1)r².
-pub fn drop_inertia(mass_kg: f64, accel_mps2: f64, radius_m: f64, g_mps2: f64) -> f64 {
+pub(crate) fn drop_inertia(mass_kg: f64, accel_mps2: f64, radius_m: f64, g_mps2: f64) -> f64 {
     mass_kg * (g_mps2 / accel_mps2 - 1.0) * radius_m * radius_m
 }
 
 /// Predicted drop time for inertia I and friction moment τ_f.
-pub fn predicted_time(d: &Drop, inertia: f64, friction_nm: f64, rig: &InertiaRig) -> f64 {
+pub(crate) fn predicted_time(d: &Drop, inertia: f64, friction_nm: f64, rig: &InertiaRig) -> f64 {
     let r = rig.radius_m;
     let a = (d.mass_kg * rig.g_mps2 * r - friction_nm) / (inertia / r + d.mass_kg * r);
     if a <= 0.0 {

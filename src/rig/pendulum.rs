@@ -31,7 +31,7 @@ use serde::Serialize;
 use std::f64::consts::PI;
 
 /// Degrees of amplitude lost per full period per unit f_r: K = 4r/h in degrees.
-pub fn attenuation_factor_deg(wheel_radius_m: f64, cg_below_axle_m: f64) -> f64 {
+pub(crate) fn attenuation_factor_deg(wheel_radius_m: f64, cg_below_axle_m: f64) -> f64 {
     (4.0 * wheel_radius_m / cg_below_axle_m).to_degrees()
 }
 
@@ -63,7 +63,7 @@ pub struct Decay {
 
 impl PendulumModel {
     /// Linear-model inertia about the CG from a measured period.
-    pub fn inertia_from_period(rig: &PendulumRig, period_s: f64) -> f64 {
+    pub(crate) fn inertia_from_period(rig: &PendulumRig, period_s: f64) -> f64 {
         let (m, r, h, g) = (
             rig.mass_kg,
             rig.wheel_radius_m,
@@ -74,7 +74,7 @@ impl PendulumModel {
     }
 
     /// Linear-model period 2π·√((I + m(r−h)²)/(m·g·h)).
-    pub fn linear_period_s(&self) -> f64 {
+    pub(crate) fn linear_period_s(&self) -> f64 {
         let (m, r, h) = (self.mass_kg, self.radius_m, self.cg_below_axle_m);
         2.0 * PI * ((self.inertia_cg_kgm2 + m * (r - h).powi(2)) / (m * self.g_mps2 * h)).sqrt()
     }
@@ -99,7 +99,7 @@ impl PendulumModel {
     }
 
     /// Integrate Eq. 13 from rest at `theta0_rad` for `half_swings` half periods.
-    pub fn decay(&self, theta0_rad: f64, f_r: f64, half_swings: usize) -> Decay {
+    pub(crate) fn decay(&self, theta0_rad: f64, f_r: f64, half_swings: usize) -> Decay {
         let dt = self.linear_period_s() / 600.0;
         let mut amplitudes = vec![theta0_rad.abs()];
         let mut times = vec![0.0];
@@ -141,7 +141,12 @@ impl PendulumModel {
 }
 
 /// One RK4 step of (θ, θ̇) under the angular acceleration `accel(θ, θ̇)`.
-pub fn rk4_step(theta: f64, omega: f64, h: f64, accel: impl Fn(f64, f64) -> f64) -> (f64, f64) {
+pub(crate) fn rk4_step(
+    theta: f64,
+    omega: f64,
+    h: f64,
+    accel: impl Fn(f64, f64) -> f64,
+) -> (f64, f64) {
     let (k1t, k1w) = (omega, accel(theta, omega));
     let (k2t, k2w) = (
         omega + 0.5 * h * k1w,
@@ -254,7 +259,7 @@ fn inertia_for_time(
 }
 
 /// Solve f_r (and I when `inertia` is None) so that Eq. 13 reproduces a test.
-pub fn exact_test(
+pub(crate) fn exact_test(
     test: &PendulumCount,
     rig: &PendulumRig,
     f_linear: f64,

@@ -119,7 +119,7 @@ impl PendulumTraces {
     }
 
     /// Start value of I from the zero crossings of the first run.
-    pub fn inertia_from_crossings(runs: &[AngleRun], rig: &PendulumRig) -> Option<f64> {
+    pub(crate) fn inertia_from_crossings(runs: &[AngleRun], rig: &PendulumRig) -> Option<f64> {
         let r = runs.first()?;
         let crossings: Vec<f64> = r
             .t_s
@@ -219,7 +219,7 @@ impl PendulumCounts {
     /// The mean observed count of the tests from `start_deg` to `end_deg` and
     /// the mean the model f0 + f1·|rθ̇| predicts for them (each test at its
     /// own ω = 2π·periods/time).
-    pub fn mean_counts(&self, start_deg: f64, end_deg: f64, f0: f64, f1: f64) -> (f64, f64) {
+    pub(crate) fn mean_counts(&self, start_deg: f64, end_deg: f64, f0: f64, f1: f64) -> (f64, f64) {
         let members: Vec<&PendulumCount> = self
             .tests
             .iter()

@@ -35,13 +35,20 @@ pub struct SpinData {
 }
 
 /// Right-hand side dω/dt of the spin-down law.
-pub fn domega_dt(omega: f64, inertia: f64, b: f64, c: f64, linear: f64) -> f64 {
+pub(crate) fn domega_dt(omega: f64, inertia: f64, b: f64, c: f64, linear: f64) -> f64 {
     -(b + c * omega * omega + linear * omega) / inertia
 }
 
 /// Integrate ω from (t[0], ω₀) to every time in `t` (RK4, 8 sub-steps per
 /// interval). ω stops at 0.
-pub fn integrate(t: &[f64], omega0: f64, inertia: f64, b: f64, c: f64, linear: f64) -> Vec<f64> {
+pub(crate) fn integrate(
+    t: &[f64],
+    omega0: f64,
+    inertia: f64,
+    b: f64,
+    c: f64,
+    linear: f64,
+) -> Vec<f64> {
     crate::fit::integrate_decay(t, omega0, 8, |w| domega_dt(w, inertia, b, c, linear))
 }
 
@@ -121,7 +128,10 @@ pub struct EnergyMethod {
 }
 
 /// Method 1: least squares in (B, C) over three energy windows per run.
-pub fn energy_method(data: &SpinData, b_given: f64) -> Result<EnergyMethod, crate::fit::FitError> {
+pub(crate) fn energy_method(
+    data: &SpinData,
+    b_given: f64,
+) -> Result<EnergyMethod, crate::fit::FitError> {
     let i = data.inertia_kgm2;
     let mut rows: Vec<(f64, f64, f64)> = Vec::new();
     for r in &data.runs {
@@ -158,7 +168,7 @@ pub fn energy_method(data: &SpinData, b_given: f64) -> Result<EnergyMethod, crat
 }
 
 /// Method 1's OWC moment per run (report Eq. 2 / ∫ω dt) with the free wheel's B and C.
-pub fn energy_owc_per_run(data: &SpinData, b_free: f64, c_free: f64) -> Vec<f64> {
+pub(crate) fn energy_owc_per_run(data: &SpinData, b_free: f64, c_free: f64) -> Vec<f64> {
     data.runs
         .iter()
         .map(|r| {
@@ -233,12 +243,12 @@ pub fn energy_split(
 
 /// SKF's simplified friction moment of the wheel's bearings, M = 0.5·μ·P·d
 /// summed over the bearings: 0.5·μ·d·P_total (report C.5).
-pub fn skf_moment(mu: f64, bore_m: f64, radial_load_n: f64) -> f64 {
+pub(crate) fn skf_moment(mu: f64, bore_m: f64, radial_load_n: f64) -> f64 {
     0.5 * mu * radial_load_n * bore_m
 }
 
 /// Mean OWC moment by method 1 with its t-interval.
-pub fn owc_energy_estimate(per_run: &[f64]) -> Option<Estimate> {
+pub(crate) fn owc_energy_estimate(per_run: &[f64]) -> Option<Estimate> {
     (per_run.len() >= 2).then(|| mean_estimate(per_run))
 }
 

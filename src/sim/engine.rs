@@ -32,18 +32,18 @@ pub struct Engine {
 }
 
 /// rpm to rad/s.
-pub fn rpm_to_radps(rpm: f64) -> f64 {
+pub(crate) fn rpm_to_radps(rpm: f64) -> f64 {
     rpm * std::f64::consts::PI / 30.0
 }
 
 /// rad/s to rpm.
-pub fn radps_to_rpm(w: f64) -> f64 {
+pub(crate) fn radps_to_rpm(w: f64) -> f64 {
     w * 30.0 / std::f64::consts::PI
 }
 
 impl Engine {
     /// Full-load torque at `rpm`, N m (0 above `rpm_max`).
-    pub fn full_load_torque(&self, rpm: f64) -> f64 {
+    pub(crate) fn full_load_torque(&self, rpm: f64) -> f64 {
         if rpm >= self.rpm_max || rpm <= 0.0 {
             return 0.0;
         }
@@ -63,7 +63,7 @@ impl Engine {
     }
 
     /// Fuel volume rate, L/s, for brake power `p_w` at `rpm` and load.
-    pub fn fuel_rate_l_per_s(&self, p_w: f64, rpm: f64, load: f64) -> f64 {
+    pub(crate) fn fuel_rate_l_per_s(&self, p_w: f64, rpm: f64, load: f64) -> f64 {
         if p_w <= 0.0 {
             return 0.0;
         }
@@ -90,7 +90,7 @@ pub struct DriveState {
 
 /// Engine and clutch with the wheel-side shaft at `shaft_radps` (rear wheel ω × gear),
 /// `since_on_s` after the start.
-pub fn drive(e: &Engine, shaft_radps: f64, since_on_s: f64) -> DriveState {
+pub(crate) fn drive(e: &Engine, shaft_radps: f64, since_on_s: f64) -> DriveState {
     let engage = rpm_to_radps(e.clutch_engage_rpm);
     let engine_radps = shaft_radps.max(engage);
     let load = if e.clutch_slip_time_s > 0.0 {

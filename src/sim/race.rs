@@ -335,7 +335,7 @@ impl Car {
     /// The model's acceleration, effective mass, drive force per unit
     /// efficiency and fuel rate at race position `s`, speed `v`.
     #[allow(clippy::too_many_arguments)]
-    pub fn instant(
+    pub(crate) fn instant(
         &self,
         track: &Track,
         hint: &mut usize,
@@ -366,7 +366,7 @@ impl Car {
     /// One RK4 step of length `h` (the race's own step): the new position,
     /// speed, and the fuel burnt over the step, L.
     #[allow(clippy::too_many_arguments)]
-    pub fn advance(
+    pub(crate) fn advance(
         &self,
         track: &Track,
         hint: &mut usize,

@@ -92,7 +92,7 @@ pub struct Vehicle {
 
 /// Cornering stiffness of one tyre (ETH formula quoted in report D.2 f), N/deg,
 /// from its load in N and pressure in bar.
-pub fn cornering_stiffness_n_per_deg(load_n: f64, pressure_bar: f64) -> f64 {
+pub(crate) fn cornering_stiffness_n_per_deg(load_n: f64, pressure_bar: f64) -> f64 {
     (57.806 + 15.101 * pressure_bar)
         * 2.0
         * ((load_n.max(0.0) / 1000.0) / (-0.082 + 0.186 * pressure_bar)).atan()
@@ -146,7 +146,7 @@ impl Vehicle {
     }
 
     /// M + Σ J/(R²(1 − s_i)): the mass the net force accelerates.
-    pub fn effective_mass(&self, driving: bool) -> f64 {
+    pub(crate) fn effective_mass(&self, driving: bool) -> f64 {
         let r = self.wheel_radius_m;
         self.mass_kg
             + self
@@ -157,7 +157,7 @@ impl Vehicle {
     }
 
     /// Kinetic energy at speed v: ½Mv² + Σ½Jω².
-    pub fn kinetic_energy(&self, v: f64, driving: bool) -> f64 {
+    pub(crate) fn kinetic_energy(&self, v: f64, driving: bool) -> f64 {
         let r = self.wheel_radius_m;
         0.5 * self.mass_kg * v * v
             + self

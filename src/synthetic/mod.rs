@@ -185,7 +185,7 @@ pub fn race_log(
 /// A race's history (`RaceOptions::history`) as the logger sees it: speed
 /// and distance interpolated linearly between the simulator's steps, the
 /// engine state of the step that holds the sample.
-pub fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
+pub(crate) fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
     let h = &r.history;
     let mut rng = StdRng::seed_from_u64(logger.seed);
     let jitter = Normal::new(0.0, logger.distance_jitter_m.max(1e-12)).expect("σ > 0");
@@ -251,7 +251,7 @@ pub fn to_csv(log: &RunLog, comment: &str) -> String {
 
 /// A race's own history as a run log, one row per simulator step (an event
 /// shortens a step to almost nothing: one row per written millisecond).
-pub fn step_log_csv(r: &RaceResult) -> String {
+pub(crate) fn step_log_csv(r: &RaceResult) -> String {
     let mut s = String::from(
         "# SYNTHETIC: vera-rig simulate, one row per simulator step\n# provenance: synthetic\nt_s,distance_m,speed_kmh,engine,lap,fuel_ml\n",
     );
@@ -271,7 +271,7 @@ pub fn step_log_csv(r: &RaceResult) -> String {
 }
 
 /// As [`to_csv`], speeds with `speed_decimals` decimals (km/h).
-pub fn csv_with(log: &RunLog, comment: &str, speed_decimals: usize) -> String {
+pub(crate) fn csv_with(log: &RunLog, comment: &str, speed_decimals: usize) -> String {
     let mut s = String::new();
     for line in comment.lines() {
         s.push_str("# ");

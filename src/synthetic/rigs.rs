@@ -384,7 +384,7 @@ pub fn pendulum_traces(seed: u64, t: &PendulumTruth) -> PendulumTraces {
 /// `start_deg`, count half-swings until the amplitude falls to `end_deg`.
 /// Returns (periods, time): the count is real-valued, interpolated between
 /// the turning points on either side of `end_deg`.
-pub fn pendulum_count(t: &PendulumTruth, start_deg: f64, end_deg: f64) -> (f64, f64) {
+pub(crate) fn pendulum_count(t: &PendulumTruth, start_deg: f64, end_deg: f64) -> (f64, f64) {
     let end = end_deg.to_radians();
     let pts = t.turning_points(start_deg.to_radians(), 10_000, |a| a <= end);
     let k = pts
@@ -439,7 +439,7 @@ pub struct DropTruth {
 /// The time to fall `drop_m` from rest: the mass m·a = m·g − T, the wheel
 /// I·α = T·r − τ, the string a = α·r; the 2 × 2 system in (a, T) solved by
 /// Cramer's rule, then s = ½·a·t². `None` when the friction holds the mass.
-pub fn drop_time(t: &DropTruth, mass_kg: f64, drop_m: f64) -> Option<f64> {
+pub(crate) fn drop_time(t: &DropTruth, mass_kg: f64, drop_m: f64) -> Option<f64> {
     // [m, 1; I/r, −r]·[a, T] = [m·g, −τ]
     let (a11, a12, b1) = (mass_kg, 1.0, mass_kg * t.g_mps2);
     let (a21, a22, b2) = (t.inertia_kgm2 / t.radius_m, -t.radius_m, -t.friction_nm);

@@ -25,7 +25,7 @@ pub struct Alignment {
 }
 
 /// Align the log to the track: laps, the odometer scale and its bounds, the race position of every sample.
-pub fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
+pub(crate) fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
     let n = log.t_s.len();
     let d = &log.distance_m;
     let total = d[n - 1] - d[0];

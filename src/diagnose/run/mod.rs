@@ -38,8 +38,9 @@ mod noise;
 mod select;
 mod verdict;
 
-pub use align::{align, Alignment};
-pub use noise::{arc_lag1, rho_from_whitened};
+pub(crate) use align::align;
+pub use align::Alignment;
+pub(crate) use noise::{arc_lag1, rho_from_whitened};
 
 use super::shooting::{
     self, extended_car, least_squares, Linear, Problem, Samples, State, Term, BIN_M, C_CONST,

@@ -6,7 +6,7 @@ use crate::diagnose::shooting::Linear;
 /// Lag-1 correlation of `e` within the arcs, with the small-sample bias of
 /// the estimator (−(1 + 3ρ)/n per arc of n samples) added back. Only
 /// positive correlation is modelled (a filtering sensor); callers clamp.
-pub fn arc_lag1(lin: &Linear, e: &nalgebra::DVector<f64>) -> f64 {
+pub(crate) fn arc_lag1(lin: &Linear, e: &nalgebra::DVector<f64>) -> f64 {
     let groups: Vec<&[f64]> = lin
         .blocks
         .iter()
@@ -18,7 +18,7 @@ pub fn arc_lag1(lin: &Linear, e: &nalgebra::DVector<f64>) -> f64 {
 /// The AR(1) coefficient ρ for which whitening with `rho0` leaves a lag-1
 /// correlation `r_w`: u_i = e_i − ρ₀e_{i−1} has lag-1
 /// (ρ − ρ₀)(1 − ρρ₀) / (1 + ρ₀² − 2ρρ₀); solved by bisection on [0, 0.95].
-pub fn rho_from_whitened(rho0: f64, r_w: f64) -> f64 {
+pub(crate) fn rho_from_whitened(rho0: f64, r_w: f64) -> f64 {
     let f = |rho: f64| (rho - rho0) * (1.0 - rho * rho0) / (1.0 + rho0 * rho0 - 2.0 * rho * rho0);
     let (mut lo, mut hi) = (0.0f64, 0.95f64);
     if f(lo) >= r_w {

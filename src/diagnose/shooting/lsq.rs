@@ -12,7 +12,7 @@ pub struct LsFit {
 
 /// Least squares of `y` on the columns of `x` (columns scaled to unit norm
 /// for the solve); `None` when the columns are (nearly) dependent.
-pub fn least_squares(x: &DMatrix<f64>, y: &DVector<f64>) -> Option<LsFit> {
+pub(crate) fn least_squares(x: &DMatrix<f64>, y: &DVector<f64>) -> Option<LsFit> {
     let p = x.ncols();
     if p == 0 {
         return Some(LsFit {
@@ -54,7 +54,7 @@ pub fn least_squares(x: &DMatrix<f64>, y: &DVector<f64>) -> Option<LsFit> {
 
 /// Leave-one-lap-out prediction error of `y` on `x`: Σ over laps of the
 /// squared error of the lap's rows predicted by the fit to the other laps.
-pub fn leave_one_lap_out(x: &DMatrix<f64>, y: &DVector<f64>, lap: &[usize]) -> Option<f64> {
+pub(crate) fn leave_one_lap_out(x: &DMatrix<f64>, y: &DVector<f64>, lap: &[usize]) -> Option<f64> {
     let laps = lap.iter().copied().max().map(|m| m + 1).unwrap_or(0);
     if x.ncols() == 0 {
         return Some(y.norm_squared());

@@ -133,7 +133,12 @@ pub fn arcs(s: &Samples, gaps: &[usize], start: usize) -> Vec<Arc> {
 /// the start at the fitted switch time `tau[k]` of the stretch's first
 /// on-sample k, or `t_start` when the log begins with the engine on (1000 s
 /// when that is unknown: long past the clutch take-up).
-pub fn since_last_start(s: &Samples, first: usize, tau: &[f64], t_start: Option<f64>) -> f64 {
+pub(crate) fn since_last_start(
+    s: &Samples,
+    first: usize,
+    tau: &[f64],
+    t_start: Option<f64>,
+) -> f64 {
     if !s.engine[first] {
         return 0.0;
     }

@@ -82,7 +82,7 @@ impl Linear {
         self.r.len()
     }
     /// Projected columns of a set of terms.
-    pub fn term_matrix(&self, terms: &[Term], n_bins: usize) -> DMatrix<f64> {
+    pub(crate) fn term_matrix(&self, terms: &[Term], n_bins: usize) -> DMatrix<f64> {
         let cols: Vec<Vec<(usize, f64)>> = terms.iter().flat_map(|t| t.columns(n_bins)).collect();
         let mut m = DMatrix::zeros(self.rows(), cols.len());
         for (j, c) in cols.iter().enumerate() {
@@ -94,11 +94,11 @@ impl Linear {
         m
     }
     /// Columns of the model before its terms: the odometer scale while it is free.
-    pub fn odo_cols(&self) -> usize {
+    pub(crate) fn odo_cols(&self) -> usize {
         self.odo_free as usize
     }
     /// Projected columns of the model: the odometer scale (while free), then `terms`.
-    pub fn model_matrix(&self, terms: &[Term], n_bins: usize) -> DMatrix<f64> {
+    pub(crate) fn model_matrix(&self, terms: &[Term], n_bins: usize) -> DMatrix<f64> {
         let t = self.term_matrix(terms, n_bins);
         let k = self.odo_cols();
         let mut m = DMatrix::zeros(self.rows(), k + t.ncols());
@@ -138,7 +138,7 @@ impl Linear {
 
 impl<'a> Problem<'a> {
     /// Columns of the candidate forces (the grade bins included).
-    pub fn n_cols(&self) -> usize {
+    pub(crate) fn n_cols(&self) -> usize {
         C_BIN0 + self.n_bins
     }
 
@@ -148,7 +148,7 @@ impl<'a> Problem<'a> {
     }
 
     /// The initial state: start speeds as logged, switches at the middle of their second.
-    pub fn initial_state(&self, terms: &[Term], theta: &[f64]) -> State {
+    pub(crate) fn initial_state(&self, terms: &[Term], theta: &[f64]) -> State {
         let s = &self.s;
         let tau: Vec<f64> = std::iter::once(s.t[0])
             .chain(s.t.windows(2).map(|w| 0.5 * (w[0] + w[1])))
@@ -163,7 +163,7 @@ impl<'a> Problem<'a> {
     }
 
     /// Integrate every arc at `st` and linearise.
-    pub fn linearise(&self, st: &State) -> Linear {
+    pub(crate) fn linearise(&self, st: &State) -> Linear {
         let car = extended_car(
             self.car,
             &st.terms,

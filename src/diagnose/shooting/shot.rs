@@ -171,7 +171,7 @@ fn pieces(s: &Samples, taus: &[f64], k: usize) -> [(f64, f64, bool); 2] {
 /// `since_on0` s after the last start) to sample `last`, switching at the
 /// times `taus[k]` (t_{k−1} < τ ≤ t_k for a change at sample k); with `n_cols` > 0 also the sensitivities.
 #[allow(clippy::too_many_arguments)]
-pub fn shoot(
+pub(crate) fn shoot(
     car: &Car,
     track: &Track,
     s: &Samples,

@@ -34,7 +34,7 @@ impl Term {
         }
     }
     /// The term's columns, as weighted sums of the candidate columns.
-    pub fn columns(&self, n_bins: usize) -> Vec<Vec<(usize, f64)>> {
+    pub(crate) fn columns(&self, n_bins: usize) -> Vec<Vec<(usize, f64)>> {
         match *self {
             Term::Linear(_, c) => vec![vec![(c, 1.0)]],
             Term::Wind => vec![vec![(C_WX, 1.0)], vec![(C_WY, 1.0)]],
@@ -56,7 +56,7 @@ impl Term {
     }
     /// A hill's rise and fall as (from_m, to_m, slope per unit s) pieces on
     /// the lap, split at the line.
-    pub fn grade_pieces(&self, n_bins: usize, lap_m: f64) -> Vec<(f64, f64, f64)> {
+    pub(crate) fn grade_pieces(&self, n_bins: usize, lap_m: f64) -> Vec<(f64, f64, f64)> {
         let Term::Hill { from, up, down } = *self else {
             return vec![];
         };
@@ -118,7 +118,7 @@ pub fn extended_car(car: &Car, terms: &[Term], theta: &[f64], n_bins: usize, lap
 }
 
 /// Where each term's parameters start in a flattened θ.
-pub fn term_offsets(terms: &[Term]) -> Vec<usize> {
+pub(crate) fn term_offsets(terms: &[Term]) -> Vec<usize> {
     terms
         .iter()
         .scan(0, |o, t| {

@@ -222,7 +222,7 @@ pub fn parse_speed_trace(
 }
 
 /// Is this CSV a two-speed coast-down summary (it has `v_start_kmh`)?
-pub fn is_coastdown_summary(t: &Table) -> bool {
+pub(crate) fn is_coastdown_summary(t: &Table) -> bool {
     t.optional_column("v_start_kmh").is_some()
 }
 
@@ -262,7 +262,7 @@ pub fn parse_coastdown_summary(t: &Table) -> Result<Vec<(f64, f64, f64)>, InputE
 }
 
 /// Is this CSV a pendulum trace (it has `angle_deg`)?
-pub fn is_pendulum_trace(t: &Table) -> bool {
+pub(crate) fn is_pendulum_trace(t: &Table) -> bool {
     t.optional_column("angle_deg").is_some()
 }
 
@@ -323,7 +323,7 @@ pub fn parse_angle_trace(t: &Table) -> Result<Vec<AngleTest>, InputError> {
 pub const MAX_FIT_SAMPLES: usize = 2000;
 
 /// Average a run down to at most `max` samples (unchanged if shorter).
-pub fn decimate(run: &TraceRun, max: usize) -> TraceRun {
+pub(crate) fn decimate(run: &TraceRun, max: usize) -> TraceRun {
     let n = run.t_s.len();
     if n <= max {
         return run.clone();

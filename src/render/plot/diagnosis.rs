@@ -7,7 +7,7 @@ use std::path::Path;
 
 /// Run diagnosis: measured speed against aligned distance, with the free
 /// replays of the sheet's model and of the extended one.
-pub fn diagnose_speed(
+pub(crate) fn diagnose_speed(
     log: &crate::io::measurements::RunLog,
     al: &crate::diagnose::run::Alignment,
     before: &crate::diagnose::replay::Replay,
@@ -55,7 +55,7 @@ pub fn diagnose_speed(
 }
 
 /// Run diagnosis: the residual force of the sheet's model against lap position.
-pub fn diagnose_residual(pts: &[(f64, f64)], path: &Path) -> PlotResult {
+pub(crate) fn diagnose_residual(pts: &[(f64, f64)], path: &Path) -> PlotResult {
     let root = canvas(path, (900, 450))?;
     let (x0, x1) = range(pts.iter().map(|p| p.0), 0.02);
     let (y0, y1) = range(pts.iter().map(|p| p.1).chain([0.0]), 0.1);

@@ -70,7 +70,7 @@ pub enum Figure {
 
 impl Figure {
     /// Draw the figure into `path` (SVG).
-    pub fn draw(&self, path: &Path) -> Result<(), PlotError> {
+    pub(crate) fn draw(&self, path: &Path) -> Result<(), PlotError> {
         let drawn = match self {
             Figure::Pendulum { reduction, title } => rigs::pendulum(reduction, title, path),
             Figure::InertiaDrops(r) => rigs::inertia_drops(r, path),

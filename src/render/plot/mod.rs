@@ -58,7 +58,7 @@ pub const PALETTE: [RGBColor; 6] = [
 ];
 
 /// An SVG file of `size` pixels on a white ground.
-pub fn canvas(path: &Path, size: (u32, u32)) -> Result<Area<'_>, PlotError> {
+pub(crate) fn canvas(path: &Path, size: (u32, u32)) -> Result<Area<'_>, PlotError> {
     let root = SVGBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE)?;
     Ok(root)
@@ -90,15 +90,15 @@ impl Frame {
     };
 
     /// The caption's size, px.
-    pub const fn font(self, font: u32) -> Frame {
+    pub(crate) const fn font(self, font: u32) -> Frame {
         Frame { font, ..self }
     }
     /// Room for the y labels, px.
-    pub const fn y_area(self, y_area: u32) -> Frame {
+    pub(crate) const fn y_area(self, y_area: u32) -> Frame {
         Frame { y_area, ..self }
     }
     /// Room for the x labels, px.
-    pub const fn x_area(self, x_area: u32) -> Frame {
+    pub(crate) const fn x_area(self, x_area: u32) -> Frame {
         Frame { x_area, ..self }
     }
 
@@ -120,7 +120,10 @@ impl Frame {
 }
 
 /// The series legend, boxed on a white ground at `position`.
-pub fn legend<'a, 'b: 'a>(chart: &mut XY<'a, 'b>, position: SeriesLabelPosition) -> PlotResult {
+pub(crate) fn legend<'a, 'b: 'a>(
+    chart: &mut XY<'a, 'b>,
+    position: SeriesLabelPosition,
+) -> PlotResult {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.9))

@@ -81,7 +81,7 @@ pub fn pendulum(red: &PendulumReduction, title: &str, path: &Path) -> PlotResult
 }
 
 /// Inertia: per drop, grouped by mass, with each group's mean and t-interval.
-pub fn inertia_drops(red: &InertiaReduction, path: &Path) -> PlotResult {
+pub(crate) fn inertia_drops(red: &InertiaReduction, path: &Path) -> PlotResult {
     let root = canvas(path, (900, 500))?;
     let n = red.drops.len();
     let (y0, y1) = range(
@@ -146,7 +146,7 @@ pub fn inertia_drops(red: &InertiaReduction, path: &Path) -> PlotResult {
 
 /// Inertia: string torque against angular acceleration with the fitted line
 /// m(g − a)r = I·α + τ_f.
-pub fn inertia_torque(red: &InertiaReduction, path: &Path) -> PlotResult {
+pub(crate) fn inertia_torque(red: &InertiaReduction, path: &Path) -> PlotResult {
     let root = canvas(path, (800, 500))?;
     let (x0, x1) = range(red.drops.iter().map(|d| d.alpha_radps2).chain([0.0]), 0.05);
     let (y0, y1) = range(
@@ -200,7 +200,7 @@ pub fn inertia_torque(red: &InertiaReduction, path: &Path) -> PlotResult {
 
 /// Spin-down: measured ω(t) per run with the method-2 fit (integrated from
 /// each run's fitted start) and the method-1 parameters integrated the same way.
-pub fn spindown_omega(
+pub(crate) fn spindown_omega(
     data: &crate::rig::spindown::SpinData,
     diag: &crate::diagnose::TraceDiagnosis,
     method1: (f64, f64),
@@ -276,7 +276,7 @@ pub fn spindown_omega(
 /// Spin-down: resisting moment I·dω/dt against ω (report figure 16). The
 /// points are finite differences of the log, for looking only; the curve is
 /// the fitted law, which was fitted to ω(t) itself.
-pub fn spindown_moment(
+pub(crate) fn spindown_moment(
     data: &crate::rig::spindown::SpinData,
     diag: &crate::diagnose::TraceDiagnosis,
     path: &Path,
@@ -334,7 +334,7 @@ pub fn spindown_moment(
 }
 
 /// Spin-down: energy split per run (report figures 14–15), stacked bars in J.
-pub fn energy_bars(splits: &[crate::rig::spindown::EnergySplit], path: &Path) -> PlotResult {
+pub(crate) fn energy_bars(splits: &[crate::rig::spindown::EnergySplit], path: &Path) -> PlotResult {
     let root = canvas(path, (800, 500))?;
     let top = splits.iter().map(|s| s.kinetic_drop_j).fold(0.0, f64::max) * 1.15;
     let n = splits.len();
@@ -454,7 +454,7 @@ pub fn residuals(
 
 /// Coast-down: resisting force against speed for each direction — points
 /// from the differenced log (for looking only), lines from the fitted law.
-pub fn coastdown_force(
+pub(crate) fn coastdown_force(
     model: &crate::rig::coastdown::CoastData,
     out: &crate::diagnose::TraceDiagnosis,
     path: &Path,

@@ -7,7 +7,7 @@ use std::path::Path;
 
 /// Grid search: km/L over the (on, off) plane for the plain bands; runs below
 /// 30 km/h mean speed are grey, the best admissible run is marked.
-pub fn optimize_grid(
+pub(crate) fn optimize_grid(
     bands: &[crate::optimize::Evaluated],
     best: Option<&crate::optimize::Evaluated>,
     path: &Path,
@@ -75,7 +75,7 @@ pub fn optimize_grid(
 }
 
 /// Dynamic programming: the optimal schedule's speed against distance beside the best band's.
-pub fn dp_speed(
+pub(crate) fn dp_speed(
     dp: &crate::sim::race::RaceResult,
     band: &crate::sim::race::RaceResult,
     band_label: &str,
@@ -132,7 +132,7 @@ pub fn dp_speed(
 }
 
 /// Tornado chart: each parameter's share of the km/L variance.
-pub fn tornado(shares: &[crate::uncertainty::Share], path: &Path) -> PlotResult {
+pub(crate) fn tornado(shares: &[crate::uncertainty::Share], path: &Path) -> PlotResult {
     let shown: Vec<&crate::uncertainty::Share> =
         shares.iter().filter(|s| s.share > 0.001).take(15).collect();
     let n = shown.len().max(1);

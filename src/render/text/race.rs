@@ -86,7 +86,7 @@ pub fn calibration_table(rows: &[crate::sim::calibrate::Row]) -> String {
 }
 
 /// The calibration of `engine_efficiency_peak` on the strategy-0 table.
-pub fn calibration(c: &crate::sim::calibrate::Calibration, track: &str) -> String {
+pub(crate) fn calibration(c: &crate::sim::calibrate::Calibration, track: &str) -> String {
     let mut s = format!(
         "Calibration of engine_efficiency_peak on the report's strategy-0 table ({track}):\n"
     );
@@ -144,7 +144,7 @@ pub fn optimize(
 }
 
 /// A strategy in words: `band 26–36`, `finish 26–36, 500 m`, `corner 26–36` (km/h).
-pub fn strategy_label(s: &crate::sim::race::Strategy) -> String {
+pub(crate) fn strategy_label(s: &crate::sim::race::Strategy) -> String {
     use crate::sim::race::Strategy;
     match *s {
         Strategy::Band { on_kmh, off_kmh } => format!("band {on_kmh}–{off_kmh}"),
@@ -298,7 +298,7 @@ pub fn whatif(
 }
 
 /// The design changes ranked by their km/L gain.
-pub fn design_changes(ranked: &[(&str, crate::uncertainty::WhatIf)]) -> String {
+pub(crate) fn design_changes(ranked: &[(&str, crate::uncertainty::WhatIf)]) -> String {
     let mut t = String::from(
         "  design change                                                        km/L    gain [95 %]\n",
     );

@@ -156,7 +156,7 @@ fn pendulum_tests(red: &PendulumReduction) -> String {
 
 /// The pendulum counts as a model: per protocol, the mean count observed,
 /// the Coulomb-only fit's and the extended fit's.
-pub fn pendulum_counts_model(
+pub(crate) fn pendulum_counts_model(
     protocols: &[crate::commands::pendulum::ProtocolCounts],
     speed_linear: bool,
 ) -> String {
@@ -183,7 +183,7 @@ pub fn pendulum_counts_model(
 }
 
 /// The two keys a speed-linear pendulum result writes.
-pub fn pendulum_written(
+pub(crate) fn pendulum_written(
     key: &str,
     up: &indexmap::IndexMap<String, crate::sheet::Parameter>,
 ) -> String {
@@ -200,7 +200,12 @@ pub fn pendulum_written(
 }
 
 /// The head of a pendulum trace fit.
-pub fn pendulum_trace(input: &str, tests: usize, f0: &Estimate, inertia: &Estimate) -> String {
+pub(crate) fn pendulum_trace(
+    input: &str,
+    tests: usize,
+    f0: &Estimate,
+    inertia: &Estimate,
+) -> String {
     format!(
         "Pendulum trace — {input}\n  exact Eq. 13 fit over {tests} test(s): f0 = {}, I_cg = {} kg m²\n",
         with_interval(f0.value, Some(f0.ci95()), 3),
