@@ -51,7 +51,7 @@ fn benches(c: &mut Criterion) {
     let coast = measurements::read_speed_trace(&root("data/coastdown.csv"), false).unwrap();
     let data = coastdown::CoastData {
         runs: coast.runs,
-        vehicle: coastdown::Vehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2),
+        vehicle: coastdown::CoastVehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2),
     };
     c.bench_function(
         "coastdown diagnosis (4 runs, 3 candidates, leave-one-out)",

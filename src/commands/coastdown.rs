@@ -10,7 +10,7 @@ use crate::diagnose::{Candidate, TraceDiagnosis, TraceModel};
 use crate::fit::Estimate;
 use crate::io::{measurements, Table};
 use crate::render::plot::Figure;
-use crate::rig::coastdown::{self as cd, Agreement, CoastData, ComponentPrediction, Vehicle};
+use crate::rig::coastdown::{self as cd, Agreement, CoastData, CoastVehicle, ComponentPrediction};
 use crate::rig::coastdown::{PairFit, PairMean, SummaryReduction};
 use crate::sheet::{Sheet, Source};
 use anyhow::{bail, Context, Result};
@@ -34,7 +34,7 @@ pub struct CoastDetails {
     pub summary: Option<SummaryReduction>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub runs: Option<usize>,
-    pub vehicle: Vehicle,
+    pub vehicle: CoastVehicle,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pairs: Option<Vec<PairFit>>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -69,7 +69,7 @@ struct Reduced {
 }
 
 impl Reduced {
-    fn details(&self, vehicle: Vehicle, components: Components) -> CoastDetails {
+    fn details(&self, vehicle: CoastVehicle, components: Components) -> CoastDetails {
         let traces = self.fit.as_ref();
         CoastDetails {
             kind: if traces.is_some() {
@@ -108,7 +108,7 @@ pub fn run(
     let input = display(file);
     let value = |k: &str| sheet_value(sheet, k, data);
     let radius = value("wheel_radius")?;
-    let veh = Vehicle::new(
+    let veh = CoastVehicle::new(
         value("mass_total")?,
         value("wheel_inertia")?,
         radius,
@@ -177,7 +177,7 @@ pub fn run(
 const ROLLING: &str = "rolling (tyres + bearings + one-way clutch)";
 const DRAG: &str = "aerodynamic (shell + wheel rotation)";
 
-fn reduce_summary(table: &Table, veh: &Vehicle, input: &str) -> Result<Reduced> {
+fn reduce_summary(table: &Table, veh: &CoastVehicle, input: &str) -> Result<Reduced> {
     let rows: Vec<cd::SummaryRow> = measurements::parse_coastdown_summary(table)?
         .into_iter()
         .map(|(a, b, t)| cd::SummaryRow {
@@ -200,7 +200,7 @@ fn reduce_summary(table: &Table, veh: &Vehicle, input: &str) -> Result<Reduced> 
 
 fn reduce_traces(
     table: &Table,
-    veh: &Vehicle,
+    veh: &CoastVehicle,
     input: &str,
     effects: &Option<Vec<String>>,
 ) -> Result<Reduced> {

@@ -24,9 +24,9 @@ use crate::io::measurements::TraceRun;
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
-/// Vehicle constants the coast-down needs.
+/// The car as the coast-down sees it: mass, effective mass, frontal area, air density, g.
 #[derive(Debug, Clone, Copy, Serialize)]
-pub struct Vehicle {
+pub struct CoastVehicle {
     pub mass_kg: f64,
     /// m + Σ J/r².
     pub mass_effective_kg: f64,
@@ -35,7 +35,7 @@ pub struct Vehicle {
     pub g_mps2: f64,
 }
 
-impl Vehicle {
+impl CoastVehicle {
     /// The vehicle of mass `mass_kg` with `wheels` wheels of inertia `wheel_inertia` and radius `wheel_radius`.
     pub fn new(
         mass_kg: f64,
@@ -44,8 +44,8 @@ impl Vehicle {
         wheels: f64,
         frontal_area_m2: f64,
         air_density: f64,
-    ) -> Vehicle {
-        Vehicle {
+    ) -> CoastVehicle {
+        CoastVehicle {
             mass_kg,
             mass_effective_kg: mass_kg + wheels * wheel_inertia / (wheel_radius * wheel_radius),
             frontal_area_m2,
@@ -84,7 +84,10 @@ pub struct SummaryReduction {
 }
 
 /// Reduce a two-speed summary: the report's Bosch formulas and least squares with m_eff.
-pub fn reduce_summary(rows: &[SummaryRow], veh: &Vehicle) -> Result<SummaryReduction, FitError> {
+pub fn reduce_summary(
+    rows: &[SummaryRow],
+    veh: &CoastVehicle,
+) -> Result<SummaryReduction, FitError> {
     if rows.len() < 2 {
         return Err(FitError::TooFew {
             what: "coast-down summary".into(),
@@ -144,13 +147,13 @@ pub fn reduce_summary(rows: &[SummaryRow], veh: &Vehicle) -> Result<SummaryReduc
 #[derive(Debug, Clone)]
 pub struct CoastData {
     pub runs: Vec<TraceRun>,
-    pub vehicle: Vehicle,
+    pub vehicle: CoastVehicle,
 }
 
 /// dv/dt of the coast-down law with the candidate effects.
 pub(crate) fn decel(
     v: f64,
-    veh: &Vehicle,
+    veh: &CoastVehicle,
     f_r: f64,
     cd: f64,
     effects: &[(Effect, f64)],
@@ -177,7 +180,7 @@ pub(crate) fn decel(
 pub(crate) fn integrate(
     t: &[f64],
     v0: f64,
-    veh: &Vehicle,
+    veh: &CoastVehicle,
     f_r: f64,
     cd: f64,
     effects: &[(Effect, f64)],
@@ -268,7 +271,7 @@ pub struct ComponentPrediction {
 /// Inputs: tyre f_r, bearing moment per wheel, OWC moment (coasting), shell C_D,
 /// wheel aero coefficient C (moment C·ω²), wheel radius.
 pub(crate) fn component_prediction(
-    veh: &Vehicle,
+    veh: &CoastVehicle,
     tyre: f64,
     bearing_nm: f64,
     owc_nm: f64,
@@ -301,7 +304,7 @@ pub const WHEELS: f64 = 3.0;
 /// ΔC_D of the wheels' aero moment coefficient C (each wheel): a moment
 /// C·ω² = C·v²/r² resists like a force C·v²/r³ = ½ρ·ΔC_D·A·v², so
 /// ΔC_D = 2·wheels·C/(ρ·A·r³).
-fn wheels_aero_as_cd(veh: &Vehicle, c: f64, radius_m: f64) -> f64 {
+fn wheels_aero_as_cd(veh: &CoastVehicle, c: f64, radius_m: f64) -> f64 {
     2.0 * WHEELS * c / (veh.air_density * radius_m.powi(3) * veh.frontal_area_m2)
 }
 
@@ -320,7 +323,7 @@ pub struct ComponentUncertainty {
 /// coefficient: the components' uncertainties through the same sums as
 /// [`component_prediction`], independent, in quadrature.
 pub(crate) fn prediction_uncertainty(
-    veh: &Vehicle,
+    veh: &CoastVehicle,
     u: &ComponentUncertainty,
     radius_m: f64,
 ) -> (f64, f64) {
@@ -448,9 +451,9 @@ mod tests {
         // α = 0.2 − 121β = 0.1817082. With m = m_eff = 100 kg (wheels without
         // inertia), A = 0.5 m², ρ = 1.2, g = 9.81:
         // C_D = β·2·3.6·m_eff/(ρ·A) = 0.1814059, f_r = α·m_eff/(3.6·g·m) = 0.0051452.
-        let veh = Vehicle {
+        let veh = CoastVehicle {
             g_mps2: 9.81,
-            ..Vehicle::new(100.0, 0.0, 0.25, 3.0, 0.5, 1.2)
+            ..CoastVehicle::new(100.0, 0.0, 0.25, 3.0, 0.5, 1.2)
         };
         let rows = [
             SummaryRow {
@@ -473,13 +476,13 @@ mod tests {
     #[test]
     fn effective_mass_by_hand() {
         // 80.6 + 3·0.0404/0.236² = 80.6 + 2.176 = 82.776 kg.
-        let v = Vehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
+        let v = CoastVehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
         assert_relative_eq!(v.mass_effective_kg, 82.776, max_relative = 1e-4);
     }
 
     #[test]
     fn wheel_aero_as_drag_area_by_hand() {
-        let v = Vehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
+        let v = CoastVehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
         let p = component_prediction(&v, 0.0019, 0.00053, 0.0034, 0.108, 1.55e-5, 0.236);
         // ΔC_D = 6·1.55e-5/(1.2·0.236³·0.32) = 9.3e-5/(0.005048) = 0.01842.
         assert_relative_eq!(p.drag_coefficient - 0.108, 0.018423, max_relative = 1e-3);
@@ -489,7 +492,7 @@ mod tests {
 
     #[test]
     fn no_wind_no_grade_matches_closed_form() {
-        let veh = Vehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
+        let veh = CoastVehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
         let (fr, cd) = (0.003, 0.12);
         let t: Vec<f64> = (0..60).map(|k| k as f64).collect();
         let v = integrate(&t, 10.0, &veh, fr, cd, &[], 1.0);
@@ -505,7 +508,7 @@ mod tests {
 
     #[test]
     fn prediction_uncertainty_by_hand() {
-        let v = Vehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
+        let v = CoastVehicle::new(80.6, 0.0404, 0.236, WHEELS, 0.32, 1.2);
         let u = ComponentUncertainty {
             tyre: 3e-5,
             bearing_nm: 1e-4,

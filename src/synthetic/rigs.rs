@@ -12,7 +12,7 @@
 pub use super::SpeedSensor;
 use crate::io::measurements::{Drop, PendulumCount, TraceRun};
 use crate::io::rigfile::PendulumRig;
-use crate::rig::coastdown::{CoastData, Vehicle};
+use crate::rig::coastdown::{CoastData, CoastVehicle};
 use crate::rig::pendulum_trace::{AngleRun, PendulumTraces};
 use crate::rig::spindown::SpinData;
 use rand::rngs::StdRng;
@@ -138,8 +138,8 @@ impl CoastTruth {
     };
 
     /// The vehicle as the coast-down reduction is told it (mass, wheels, area).
-    pub fn vehicle(&self) -> Vehicle {
-        Vehicle::new(
+    pub fn vehicle(&self) -> CoastVehicle {
+        CoastVehicle::new(
             self.mass_kg,
             self.wheel_inertia_kgm2,
             self.wheel_radius_m,

@@ -97,7 +97,7 @@ proptest! {
         if let Ok(t) = Table::parse("s.csv", &csv_of("v_start_kmh,v_stop_kmh,time_s", &rows), "") {
             if let Ok(parsed) = m::parse_coastdown_summary(&t) {
                 let rows: Vec<_> = parsed.into_iter().map(|(a, b, t)| vera_rig::rig::coastdown::SummaryRow { v_start_kmh: a, v_stop_kmh: b, time_s: t }).collect();
-                let veh = vera_rig::rig::coastdown::Vehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2);
+                let veh = vera_rig::rig::coastdown::CoastVehicle::new(80.6, 0.0404, 0.236, 3.0, 0.32, 1.2);
                 let _ = vera_rig::rig::coastdown::reduce_summary(&rows, &veh);
             }
         }
