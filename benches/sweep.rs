@@ -1,5 +1,7 @@
 //! Grid races per second on both cores: a 72-race sweep (bands 22–30 × 32–40 km/h
-//! in 1 km/h steps), each a full 7-lap Lausitz race. Run: `cargo bench --bench sweep`.
+//! in 1 km/h steps), each a full 7-lap Lausitz race; and the same bands with the
+//! default grid's six finish distances (each band raced once, its finish
+//! variants resumed from the band's state: issue 12). Run: `cargo bench --bench sweep`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::path::Path;
@@ -26,6 +28,15 @@ fn benches(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function(format!("{n} races, rayon on all cores"), |b| {
         b.iter(|| grid(&car, &track, &g, 7, 0.0, &|| {}))
+    });
+    let with_finish = Grid {
+        finish_m: Grid::default().finish_m,
+        ..g.clone()
+    };
+    let n = with_finish.strategies().len() as u64;
+    group.throughput(Throughput::Elements(n));
+    group.bench_function(format!("{n} races (bands × 6 finish distances)"), |b| {
+        b.iter(|| grid(&car, &track, &with_finish, 7, 0.0, &|| {}))
     });
     group.finish();
 }

@@ -54,7 +54,7 @@ pub struct RaceArgs {
     pub off_kmh: f64,
     #[arg(long, default_value_t = 500.0, value_parser = parse_finish_m)]
     pub finish_m: f64,
-    /// Integration step, s (halving it from 0.5 s changes km/L by about 0.02 %).
+    /// Integration step, s (events are located exactly; at 0.5 s km/L is within 2e-6 of the converged value).
     #[arg(long, default_value_t = 0.5, value_parser = parse_dt)]
     pub dt: f64,
 }
@@ -234,7 +234,7 @@ fn parse_dt(s: &str) -> Result<f64, String> {
         s,
         caps::DT_MIN_S,
         5.0,
-        "s; below 1 ms a race takes hours, and 0.5 s is converged to 0.02 %",
+        "s; below 1 ms a race takes hours, and 0.5 s is converged to 2e-6 in km/L",
     )
 }
 

@@ -94,14 +94,15 @@ pub struct GridResult {
 }
 
 fn evaluate(car: &Car, track: &Track, s: &Strategy, laps: u32, margin: f64) -> Evaluated {
-    let r: RaceResult = car.race(
-        track,
-        s,
-        &RaceOptions {
-            laps,
-            ..RaceOptions::default()
-        },
-    );
+    let opts = RaceOptions {
+        laps,
+        ..RaceOptions::default()
+    };
+    evaluated(s, &car.race(track, s, &opts), margin)
+}
+
+/// A race's result as the sweep ranks it.
+fn evaluated(s: &Strategy, r: &RaceResult, margin: f64) -> Evaluated {
     Evaluated {
         strategy: *s,
         km_per_l: r.km_per_l,
@@ -121,13 +122,25 @@ pub fn grid(
     progress: &(dyn Fn() + Sync),
 ) -> GridResult {
     let t0 = std::time::Instant::now();
-    let all: Vec<Evaluated> = grid
-        .strategies()
-        .par_iter()
-        .map(|s| {
-            let e = evaluate(car, track, s, laps, margin_kmh);
-            progress();
-            e
+    // Each band raced once; its finish-distance variants resume from the
+    // band's state where they first differ (bit-identical, issue 12).
+    let strategies = grid.strategies();
+    let per_band = grid.finish_m.len().max(1);
+    let opts = RaceOptions {
+        laps,
+        ..RaceOptions::default()
+    };
+    let all: Vec<Evaluated> = strategies
+        .par_chunks(per_band)
+        .flat_map_iter(|band| {
+            let races = car.race_finish_variants(track, band[0].band(), &grid.finish_m, &opts);
+            band.iter()
+                .zip(races)
+                .map(|(s, r)| {
+                    progress();
+                    evaluated(s, &r, margin_kmh)
+                })
+                .collect::<Vec<_>>()
         })
         .collect();
     let mut ranking: Vec<Evaluated> = all.iter().filter(|e| e.admissible).cloned().collect();

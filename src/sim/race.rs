@@ -300,6 +300,20 @@ impl Car {
         super::stepping::race(self, track, strategy, None, opts)
     }
 
+    /// The band (`on_kmh`, `off_kmh`) and its `finish` variants, one result
+    /// per distance of `finish_m` (0: the plain band), each bit-identical to
+    /// its own [`Car::race`]: the band is raced once and every variant
+    /// resumes from where its rule can first matter.
+    pub fn race_finish_variants(
+        &self,
+        track: &Track,
+        band: (f64, f64),
+        finish_m: &[f64],
+        opts: &RaceOptions,
+    ) -> Vec<RaceResult> {
+        super::stepping::race_finish_variants(self, track, band, finish_m, opts)
+    }
+
     /// Race with the engine on exactly over the given race-distance intervals
     /// [from, to) (a burn map), off elsewhere.
     pub fn race_schedule(

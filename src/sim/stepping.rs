@@ -18,9 +18,19 @@ enum Event {
     Finish,
     Off,
     On,
+    /// A burn-map boundary at this race distance, m.
+    Boundary(f64),
 }
 
+/// Secant (Illinois) refinements of an event's location inside a step at most.
+const EVENT_REFINEMENTS: usize = 12;
+/// An event is located when the speed is this close to its threshold, m/s,
+/// or the position to its mark, m.
+const EVENT_TOL_MPS: f64 = 1e-7;
+const EVENT_TOL_M: f64 = 1e-6;
+
 /// The race in progress.
+#[derive(Clone)]
 struct Racing<'a> {
     car: &'a Car,
     track: &'a Track,
@@ -61,27 +71,56 @@ pub(super) fn race(
     opts: &RaceOptions,
 ) -> RaceResult {
     let mut r = Racing::new(car, track, strategy, schedule, opts);
+    while !r.step_once() {}
+    r.result()
+}
+
+/// The band `on_kmh`–`off_kmh` raced once, and each finish distance of
+/// `finish_m` (0: the plain band) resumed from the state where its rule can
+/// first matter: the first step start within `finish_m` of the finish. Until
+/// then a `finish` strategy decides as the band does, so every result is
+/// bit-identical to racing the strategy alone; only the tails are raced again.
+pub(super) fn race_finish_variants(
+    car: &Car,
+    track: &Track,
+    (on_kmh, off_kmh): (f64, f64),
+    finish_m: &[f64],
+    opts: &RaceOptions,
+) -> Vec<RaceResult> {
+    let band = Strategy::Band { on_kmh, off_kmh };
+    let variants: Vec<Strategy> = finish_m
+        .iter()
+        .map(|&finish_m| Strategy::Finish {
+            on_kmh,
+            off_kmh,
+            finish_m,
+        })
+        .collect();
+    // The variants still riding with the band, the longest finish distance first.
+    let mut waiting: Vec<usize> = (0..finish_m.len()).filter(|&j| finish_m[j] > 0.0).collect();
+    waiting.sort_by(|&a, &b| finish_m[b].total_cmp(&finish_m[a]));
+    let mut results: Vec<Option<RaceResult>> = vec![None; finish_m.len()];
+    let mut main = Racing::new(car, track, &band, None, opts);
     loop {
-        let want = r.wanted_engine();
-        if let Some(on) = r.driver_acts(want) {
-            r.switch_engine(on);
+        while let Some(&j) = waiting.first() {
+            if main.total - main.s > finish_m[j] {
+                break;
+            }
+            let mut branch = main.clone();
+            branch.strategy = &variants[j];
+            while !branch.step_once() {}
+            results[j] = Some(branch.result());
+            waiting.remove(0);
         }
-        let mut h = r.step_size();
-        let (mut s1, mut v1, mut l1, d) = r.step(h);
-        let (event, frac) = r.first_event(s1, v1);
-        if event != Event::None && frac < 1.0 {
-            h *= frac.max(1e-9);
-            (s1, v1, l1, _) = r.step(h);
-        }
-        if opts.history {
-            r.record(&d);
-        }
-        r.advance(s1, v1, l1, h);
-        if r.stops(event == Event::Finish, h) {
+        if main.step_once() {
             break;
         }
     }
-    r.result()
+    let plain = main.result();
+    results
+        .into_iter()
+        .map(|r| r.unwrap_or_else(|| plain.clone()))
+        .collect()
 }
 
 impl<'a> Racing<'a> {
@@ -121,6 +160,26 @@ impl<'a> Racing<'a> {
             pending: None,
             history: Vec::new(),
         }
+    }
+
+    /// One step: the engine decision, the step (redone up to the first event
+    /// inside it), the bookkeeping. True when the race ends here.
+    fn step_once(&mut self) -> bool {
+        let want = self.wanted_engine();
+        if let Some(on) = self.driver_acts(want) {
+            self.switch_engine(on);
+        }
+        let mut h = self.step_size();
+        let (mut s1, mut v1, mut l1, d) = self.step(h);
+        let (event, frac) = self.first_event(s1, v1);
+        if event != Event::None && frac < 1.0 {
+            (h, s1, v1, l1) = self.locate(event, h, frac, (s1, v1));
+        }
+        if self.opts.history {
+            self.record(&d);
+        }
+        self.advance(s1, v1, l1, h);
+        self.stops(event == Event::Finish, h)
     }
 
     /// The engine the strategy (or the burn map) wants at the step's start.
@@ -229,7 +288,7 @@ impl<'a> Racing<'a> {
                     let f = (x - s) / (s1 - s);
                     if f < frac {
                         frac = f;
-                        event = Event::On;
+                        event = Event::Boundary(x);
                     }
                 }
             }
@@ -251,6 +310,60 @@ impl<'a> Racing<'a> {
             }
         }
         (event, frac)
+    }
+
+    /// The step that ends on the event: from the linear guess `frac` of the
+    /// full step `h` (which reached `full`), regula falsi (Illinois) on the
+    /// step length until the speed meets its threshold or the position its
+    /// mark, so that an event costs no accuracy whatever the step.
+    fn locate(
+        &mut self,
+        event: Event,
+        h: f64,
+        frac: f64,
+        full: (f64, f64),
+    ) -> (f64, f64, f64, [f64; N_CH]) {
+        let (speed, target, tol) = match event {
+            Event::Off => (true, self.v_off, EVENT_TOL_MPS),
+            Event::On => (true, self.v_on, EVENT_TOL_MPS),
+            Event::Finish => (false, self.total, EVENT_TOL_M),
+            Event::Boundary(x) => (false, x, EVENT_TOL_M),
+            Event::None => unreachable!("no event to locate"),
+        };
+        let miss = |s: f64, v: f64| if speed { v - target } else { s - target };
+        let (mut a, mut ga) = (0.0, miss(self.s, self.v));
+        let (mut b, mut gb) = (h, miss(full.0, full.1));
+        let mut hk = h * frac.max(1e-9);
+        let mut last = None;
+        // Which end the previous refinement replaced (Illinois: when the same
+        // end is replaced twice running, the other end's value is halved).
+        let mut replaced_a = None;
+        for _ in 0..EVENT_REFINEMENTS {
+            let (s1, v1, l1, _) = self.step(hk);
+            let g = miss(s1, v1);
+            last = Some((hk, s1, v1, l1));
+            if g.abs() <= tol || gb == ga {
+                break;
+            }
+            let side_a = (g < 0.0) == (ga < 0.0);
+            if side_a {
+                (a, ga) = (hk, g);
+                if replaced_a == Some(true) {
+                    gb *= 0.5;
+                }
+            } else {
+                (b, gb) = (hk, g);
+                if replaced_a == Some(false) {
+                    ga *= 0.5;
+                }
+            }
+            replaced_a = Some(side_a);
+            hk = a - ga * (b - a) / (gb - ga);
+            if !(hk > 0.0 && hk < h) {
+                break;
+            }
+        }
+        last.expect("at least one refinement")
     }
 
     /// The history at the step's start.

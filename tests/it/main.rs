@@ -5,6 +5,7 @@
 mod bad_inputs;
 mod cli;
 mod commands;
+mod convergence;
 mod fuzz;
 mod hardening;
 mod hidden_effects;

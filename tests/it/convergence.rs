@@ -1,0 +1,102 @@
+//! The race integrator against a converged reference (issue 12): the
+//! default step (0.5 s) with exact events is chosen by this study, and every
+//! strategy of the default grid is held to it.
+
+use std::path::Path;
+use vera_rig::optimize::Grid;
+use vera_rig::sim::race::{Car, RaceOptions, Strategy};
+use vera_rig::sim::track::Track;
+
+fn setup() -> (Car, Track) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let sheet = vera_rig::sheet::Sheet::read(&root.join("data/vera-data.json")).unwrap();
+    let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
+    let track = vera_rig::io::read_track(&root.join("data/tracks/lausitz.csv")).unwrap();
+    (car, track)
+}
+
+fn at(dt_s: f64) -> RaceOptions {
+    RaceOptions {
+        dt_s,
+        ..RaceOptions::default()
+    }
+}
+
+/// The reference step: with 0.03125 s the default race agrees to 1e-6.
+const REFERENCE_S: f64 = 0.0625;
+
+#[test]
+fn events_are_exact_and_the_default_race_is_converged() {
+    let (car, track) = setup();
+    let band = Strategy::Band {
+        on_kmh: 26.0,
+        off_kmh: 36.0,
+    };
+    let reference = car.race(&track, &band, &at(REFERENCE_S / 2.0));
+    for dt in [REFERENCE_S, 0.5, 1.0] {
+        let r = car.race(&track, &band, &at(dt));
+        // The off speed is met, not overshot (it was 36.0024 km/h with one linear redo).
+        assert!(
+            (r.max_speed_kmh - 36.0).abs() < 1e-6,
+            "dt {dt}: max {}",
+            r.max_speed_kmh
+        );
+        // The finish is met to 10 µm.
+        assert!(
+            (r.distance_m - 7.0 * track.lap_m).abs() < 1e-6,
+            "dt {dt}: {}",
+            r.distance_m
+        );
+        let e = (r.km_per_l / reference.km_per_l - 1.0).abs();
+        let tol = if dt < 0.1 { 1e-6 } else { 2e-5 };
+        assert!(
+            e < tol,
+            "dt {dt}: km/L {} vs {} ({e:.1e})",
+            r.km_per_l,
+            reference.km_per_l
+        );
+        let ev = (r.mean_speed_kmh / reference.mean_speed_kmh - 1.0).abs();
+        assert!(ev < 5e-5, "dt {dt}: mean speed off by {ev:.1e}");
+        assert!(
+            r.energy.closure_error.abs() <= 1e-6,
+            "closure {}",
+            r.energy.closure_error
+        );
+    }
+}
+
+#[test]
+fn every_grid_strategy_at_the_default_step_is_within_the_targets() {
+    use rayon::prelude::*;
+    let (car, track) = setup();
+    let grid = Grid::default();
+    let strategies = grid.strategies();
+    let race_all = |dt: f64| -> Vec<(f64, bool)> {
+        strategies
+            .par_chunks(grid.finish_m.len())
+            .flat_map_iter(|b| {
+                car.race_finish_variants(&track, b[0].band(), &grid.finish_m, &at(dt))
+            })
+            .map(|r| (r.km_per_l, r.valid && r.mean_speed_kmh >= 30.3))
+            .collect()
+    };
+    let reference = race_all(REFERENCE_S);
+    let default = race_all(RaceOptions::default().dt_s);
+    let mut err: Vec<f64> = default
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| (a.0 / b.0 - 1.0).abs())
+        .collect();
+    let flips = default
+        .iter()
+        .zip(&reference)
+        .filter(|(a, b)| a.1 != b.1)
+        .count();
+    err.sort_by(f64::total_cmp);
+    let p99 = err[err.len() * 99 / 100];
+    let max = err[err.len() - 1];
+    // Issue 12's targets: 0.01 % at the 99th percentile, 0.1 % at most, no flip.
+    assert!(p99 <= 1e-4, "p99 {:.4} %", p99 * 100.0);
+    assert!(max <= 1e-3, "max {:.4} %", max * 100.0);
+    assert_eq!(flips, 0, "admissibility flips");
+}
