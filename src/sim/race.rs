@@ -219,7 +219,7 @@ impl Car {
             rates[1 + 8] = d.clutch_loss_w;
             rates[1 + 15] = (veh.transmission_efficiency - eta) * d.clutch_out_w;
         }
-        let f = veh.forces(v, &p, s.rem_euclid(track.lap_m), wheel_torque, on, a_prev);
+        let f = veh.forces(v, &p, p.lap_x, wheel_torque, on, a_prev);
         rates[1] = f.p_shell_aero;
         rates[2] = f.p_wheel_aero;
         rates[3] = f.p_rolling;

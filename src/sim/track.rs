@@ -26,9 +26,10 @@ pub struct Track {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackPoint {
     pub altitude_m: f64,
-    /// Road inclination θ (positive uphill), rad.
-    pub grade_rad: f64,
-    /// sinθ and cosθ of the grade (computed once here, not per use).
+    /// Position on the lap, m (the race distance modulo the lap).
+    pub lap_x: f64,
+    /// sinθ and cosθ of the road inclination θ (positive uphill), computed
+    /// once here, not per use.
     pub sin_grade: f64,
     pub cos_grade: f64,
     /// Signed radius, m (positive left, 0 straight).
@@ -54,6 +55,13 @@ pub enum TrackError {
     BadRadius { line: u64, radius: f64 },
     #[error("line {line}: a lap of {length} m; a track may be at most {cap} m long (a lap, not a journey)")]
     TooLong { line: u64, length: f64, cap: f64 },
+}
+
+impl TrackPoint {
+    /// Road inclination θ (positive uphill), rad (the simulator needs only sinθ, cosθ).
+    pub fn grade_rad(&self) -> f64 {
+        self.sin_grade.atan2(self.cos_grade)
+    }
 }
 
 impl Track {
@@ -177,7 +185,7 @@ impl Track {
         let inv = 1.0 / (1.0 + dz * dz).sqrt();
         TrackPoint {
             altitude_m: z,
-            grade_rad: dz.atan(),
+            lap_x: x,
             sin_grade: dz * inv,
             cos_grade: inv,
             radius_m: r,
@@ -206,8 +214,8 @@ mod tests {
         assert_relative_eq!(t.at(100.0, 0).altitude_m, 1.0, epsilon = 1e-12);
         assert_relative_eq!(t.at(250.0, 0).altitude_m, t.at(250.0, 3).altitude_m);
         // Slope continuous across a point: left and right limits agree.
-        let l = t.at(200.0 - 1e-7, 0).grade_rad;
-        let r = t.at(200.0 + 1e-7, 0).grade_rad;
+        let l = t.at(200.0 - 1e-7, 0).grade_rad();
+        let r = t.at(200.0 + 1e-7, 0).grade_rad();
         assert_relative_eq!(l, r, epsilon = 1e-6);
         // Periodic: the next lap repeats.
         assert_relative_eq!(

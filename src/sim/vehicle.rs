@@ -505,7 +505,7 @@ mod hand_computed {
         let inv = 1.0 / (1.0 + grade * grade).sqrt();
         TrackPoint {
             altitude_m: 0.0,
-            grade_rad: grade.atan(),
+            lap_x: 0.0,
             sin_grade: grade * inv,
             cos_grade: inv,
             radius_m,

@@ -140,7 +140,7 @@ fn closed_form_agrees_with_the_matrix_solve() {
                 f.roll_moment_nm[1] + f.bearing_moment_nm[1] + f.wheel_aero_moment_nm[1],
                 f.roll_moment_nm[2] + f.bearing_moment_nm[2] + f.wheel_aero_moment_nm[2] + owc,
             ];
-            let x = accel_matrix(veh, res, torque, p.grade_rad, f.external_n, driving);
+            let x = accel_matrix(veh, res, torque, p.grade_rad(), f.external_n, driving);
             assert!(
                 (x[6] - f.accel_mps2).abs() <= 1e-9 * f.accel_mps2.abs().max(1e-3),
                 "a: {} vs {}",
