@@ -53,24 +53,22 @@ fn main() {
 
 /// Every default-grid strategy at each step against the reference step 0.0625 s.
 fn grid_study(car: &vera_rig::sim::race::Car, track: &vera_rig::sim::track::Track) {
-    use rayon::prelude::*;
     let grid = Grid::default();
-    let strategies = grid.strategies();
     let race_all = |dt: f64| -> Vec<(f64, bool)> {
         let opts = RaceOptions {
             dt_s: dt,
             ..RaceOptions::default()
         };
-        strategies
-            .par_chunks(grid.finish_m.len())
-            .flat_map_iter(|b| car.race_finish_variants(track, b[0].band(), &grid.finish_m, &opts))
-            .map(|r| (r.km_per_l, r.valid && r.mean_speed_kmh >= 30.3))
+        let races = grid.race_all(car, track, &opts, &|| {});
+        races
+            .iter()
+            .map(|(_, r)| (r.km_per_l, r.valid && r.mean_speed_kmh >= 30.3))
             .collect()
     };
     let reference = race_all(0.0625);
     println!(
         "\n{} grid strategies against dt = 0.0625 s:",
-        strategies.len()
+        reference.len()
     );
     println!("| dt [s] | p99 km/L error | max | over 0.1 % | admissibility flips | races/s |");
     println!("|---|---|---|---|---|---|");

@@ -222,19 +222,14 @@ fn reduce_traces(
     let out = crate::diagnose::diagnose(&model, allowed.as_deref())
         .with_context(|| format!("fitting {input}"))?;
     let ext = &out.extended;
-    let est = |i: usize| Estimate {
-        value: ext.params[i],
-        std_err: ext.std_err(i),
-        dof: ext.dof() as f64,
-    };
     let method = if ext.active.is_empty() {
         "coast-down traces, integrated fit of m_eff·dv/dt = −(f_r·m·g + ½ρC_D·A·v²)"
     } else {
         "coast-down traces, integrated fit with the effects the diagnosis found"
     };
     Ok(Reduced {
-        rolling: est(0),
-        drag: est(1),
+        rolling: ext.estimate(0),
+        drag: ext.estimate(1),
         n: model.runs.len(),
         method,
         summary: None,

@@ -143,6 +143,15 @@ impl From<&TraceDiagnosis> for DiagnosisJson {
     }
 }
 
+/// A progress bar on stderr, hidden under `--json`.
+pub(crate) fn progress(common: &Common, n: usize) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(n as u64);
+    if common.json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar
+}
+
 /// The race the flags describe, validated once.
 #[derive(Debug, Clone)]
 pub struct RaceSpec {

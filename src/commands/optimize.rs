@@ -2,7 +2,7 @@
 //! finish strategies, or dynamic programming of the on/off control — with
 //! the report's strategies beside it and each one's robustness to the driver.
 
-use super::context::{display, Loaded};
+use super::context::{display, progress, Loaded};
 use super::Output;
 use crate::cli::Common;
 use crate::optimize::dp::{self, Burn, DpOptions, DpResult};
@@ -168,10 +168,7 @@ fn grid(common: &Common, car: &Car, track: &Track, spec: &OptimizeSpec) -> GridR
         },
         ..Default::default()
     };
-    let bar = indicatif::ProgressBar::new(grid.strategies().len() as u64);
-    if common.json {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
+    let bar = progress(common, grid.strategies().len());
     let tick = || bar.inc(1);
     let g = opt::grid(car, track, &grid, spec.laps, spec.margin_kmh, &tick);
     bar.finish_and_clear();

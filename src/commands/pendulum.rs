@@ -65,15 +65,6 @@ pub struct ProtocolCounts {
     pub extended: f64,
 }
 
-/// Parameter `k` of a fit as an estimate with the fit's degrees of freedom.
-fn fitted(f: &ModelFit, k: usize) -> Estimate {
-    Estimate {
-        value: f.params[k],
-        std_err: f.std_err(k),
-        dof: f.dof() as f64,
-    }
-}
-
 fn stem_of(file: &Path, fallback: &str) -> String {
     file.file_stem()
         .map(|s| s.to_string_lossy().to_string())
@@ -153,9 +144,9 @@ fn counts_updates(
         let m = "counts from several amplitudes, Coulomb + speed-linear";
         up.insert(
             key.to_string(),
-            parameter(&fitted(ext, 0), "1", src(&format!("{m} (f0)"))),
+            parameter(&ext.estimate(0), "1", src(&format!("{m} (f0)"))),
         );
-        let f1 = parameter(&fitted(ext, i), "s/m", src(&format!("{m} (f1)")));
+        let f1 = parameter(&ext.estimate(i), "s/m", src(&format!("{m} (f1)")));
         up.insert(format!("{key}_speed_linear"), f1);
     } else {
         let p = parameter(&red.rolling_resistance, "1", src("coulomb-decrement"));
@@ -230,14 +221,14 @@ fn run_trace(
     };
     let src = || Source::measured("pendulum", &input, method, n);
     let mut up = IndexMap::new();
-    up.insert(key.to_string(), parameter(&fitted(ext, 0), "1", src()));
+    up.insert(key.to_string(), parameter(&ext.estimate(0), "1", src()));
     if let Some(i) = ext.index_of(0) {
         up.insert(
             format!("{key}_speed_linear"),
-            parameter(&fitted(ext, i), "s/m", src()),
+            parameter(&ext.estimate(i), "s/m", src()),
         );
     }
-    let (f0, inertia) = (fitted(ext, 0), fitted(ext, 1));
+    let (f0, inertia) = (ext.estimate(0), ext.estimate(1));
     let mut text = text::pendulum_trace(&input, n, &f0, &inertia);
     text.push_str(&text::diagnosis(&diag, "rad"));
     let figure = Figure::Residuals {

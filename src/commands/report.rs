@@ -86,8 +86,9 @@ impl Book {
             .push_str(&format!("\n## {heading}\n\n{intro}```text\n{body}```\n"));
     }
 
-    fn images<'a>(&mut self, names: impl Iterator<Item = &'a String>) {
+    fn images(&mut self, names: impl Iterator<Item = impl AsRef<str>>) {
         for name in names {
+            let name = name.as_ref();
             self.readme.push_str(&format!("\n![{name}]({name})\n"));
         }
     }
@@ -252,11 +253,7 @@ fn race_sections(book: &mut Book, car: &Car, track: &Track) -> crate::sim::race:
         "",
         &text::simulate(&race, TRACK, 7, &RECOMMENDED),
     );
-    let names: Vec<String> = crate::render::plot::race::FIGURES
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
-    book.images(names.iter());
+    book.images(crate::render::plot::race::FIGURES.iter());
     race
 }
 

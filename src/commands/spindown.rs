@@ -224,14 +224,7 @@ pub fn run(
 fn method2_of(diag: &TraceDiagnosis, inertia: &Estimate, runs: usize) -> Method2 {
     let ext = &diag.extended;
     let rel_i = inertia.std_err / inertia.value;
-    let scaled = |i: usize| {
-        let e = Estimate {
-            value: ext.params[i],
-            std_err: ext.std_err(i),
-            dof: ext.dof() as f64,
-        };
-        e.with_relative(rel_i, inertia.dof)
-    };
+    let scaled = |i: usize| ext.estimate(i).with_relative(rel_i, inertia.dof);
     Method2 {
         constant_nm: scaled(0),
         wheel_aero_coefficient: scaled(1),

@@ -1,11 +1,10 @@
 //! `vera-rig uncertainty`: the sheet's intervals propagated through the
 //! simulator by Monte Carlo — km/L with its interval and what contributes.
 
-use super::context::{display, RaceSpec};
+use super::context::{progress, Loaded, RaceSpec};
 use super::Output;
 use crate::cli::{Common, RaceArgs};
 use crate::render::plot::Figure;
-use crate::sheet::Sheet;
 use crate::sim::race::Strategy;
 use crate::uncertainty::UncertaintyResult;
 use anyhow::{bail, Result};
@@ -20,24 +19,13 @@ pub struct UncertaintyOutput<'a> {
     pub strategy: Strategy,
 }
 
-/// A progress bar on stderr, hidden under `--json`.
-pub(crate) fn progress(common: &Common, n: usize) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(n as u64);
-    if common.json {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
-    bar
-}
-
 /// Propagate the sheet's intervals through `draws` races (seeded with `seed`).
 pub fn run(common: &Common, args: &RaceArgs, draws: usize, seed: u64) -> Result<Output> {
     let spec = RaceSpec::try_from(args)?;
     if draws < 10 {
         bail!("--draws {draws}: at least 10 are needed for an interval");
     }
-    let sheet = Sheet::read(&common.data)?;
-    crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
-    let track = crate::io::read_track(&spec.track)?;
+    let Loaded { sheet, track, .. } = Loaded::new(common, &spec.track)?;
     let bar = progress(common, draws);
     let tick = || bar.inc(1);
     let opts = spec.options(false);

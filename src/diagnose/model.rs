@@ -118,6 +118,14 @@ impl ModelFit {
     pub fn std_err(&self, i: usize) -> f64 {
         self.covariance[(i, i)].max(0.0).sqrt()
     }
+    /// Parameter `i` as an estimate with the fit's degrees of freedom.
+    pub fn estimate(&self, i: usize) -> crate::fit::Estimate {
+        crate::fit::Estimate {
+            value: self.params[i],
+            std_err: self.std_err(i),
+            dof: self.dof() as f64,
+        }
+    }
     /// 95 % Student-t interval of parameter `i`.
     pub fn ci95(&self, i: usize) -> [f64; 2] {
         let h = t_quantile(self.dof().max(1) as f64, LEVEL) * self.std_err(i);

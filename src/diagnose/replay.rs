@@ -83,12 +83,11 @@ pub fn replay(
     let se: f64 = (0..n)
         .map(|i| (sim[i] - log.speed_mps[i] * 3.6).powi(2))
         .sum();
-    let dist_km = (al.x[n - 1] - al.x[0]) / 1000.0;
     Replay {
         speed_rmse_kmh: (se / n as f64).sqrt(),
         per_lap_rmse_kmh: per_lap,
         fuel_l: fuel,
-        km_per_l: if fuel > 0.0 { dist_km / fuel } else { 0.0 },
+        km_per_l: km_per_l_of(al, fuel),
         speed_kmh: sim,
     }
 }

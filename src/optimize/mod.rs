@@ -37,6 +37,29 @@ impl Default for Grid {
 }
 
 impl Grid {
+    /// Every strategy of the grid raced (in parallel), in the order of
+    /// [`Grid::strategies`]. Each band is raced once; its finish-distance
+    /// variants resume from the band's state where they first differ
+    /// (bit-identical to racing each alone, issue 12). `progress` is told
+    /// after each race.
+    pub fn race_all(
+        &self,
+        car: &Car,
+        track: &Track,
+        opts: &RaceOptions,
+        progress: &(dyn Fn() + Sync),
+    ) -> Vec<(Strategy, RaceResult)> {
+        let per_band = self.finish_m.len().max(1);
+        self.strategies()
+            .par_chunks(per_band)
+            .flat_map_iter(|band| {
+                let races = car.race_finish_variants(track, band[0].band(), &self.finish_m, opts);
+                races.iter().for_each(|_| progress());
+                band.iter().copied().zip(races).collect::<Vec<_>>()
+            })
+            .collect()
+    }
+
     /// Every strategy of the grid: bands at least `min_band_kmh` wide, each with every finish distance.
     pub fn strategies(&self) -> Vec<Strategy> {
         let mut out = Vec::new();
@@ -122,26 +145,14 @@ pub fn grid(
     progress: &(dyn Fn() + Sync),
 ) -> GridResult {
     let t0 = std::time::Instant::now();
-    // Each band raced once; its finish-distance variants resume from the
-    // band's state where they first differ (bit-identical, issue 12).
-    let strategies = grid.strategies();
-    let per_band = grid.finish_m.len().max(1);
     let opts = RaceOptions {
         laps,
         ..RaceOptions::default()
     };
-    let all: Vec<Evaluated> = strategies
-        .par_chunks(per_band)
-        .flat_map_iter(|band| {
-            let races = car.race_finish_variants(track, band[0].band(), &grid.finish_m, &opts);
-            band.iter()
-                .zip(races)
-                .map(|(s, r)| {
-                    progress();
-                    evaluated(s, &r, margin_kmh)
-                })
-                .collect::<Vec<_>>()
-        })
+    let all: Vec<Evaluated> = grid
+        .race_all(car, track, &opts, progress)
+        .iter()
+        .map(|(s, r)| evaluated(s, r, margin_kmh))
         .collect();
     let mut ranking: Vec<Evaluated> = all.iter().filter(|e| e.admissible).cloned().collect();
     ranking.sort_by(|a, b| b.km_per_l.total_cmp(&a.km_per_l));

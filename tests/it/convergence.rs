@@ -67,17 +67,13 @@ fn events_are_exact_and_the_default_race_is_converged() {
 
 #[test]
 fn every_grid_strategy_at_the_default_step_is_within_the_targets() {
-    use rayon::prelude::*;
     let (car, track) = setup();
     let grid = Grid::default();
-    let strategies = grid.strategies();
     let race_all = |dt: f64| -> Vec<(f64, bool)> {
-        strategies
-            .par_chunks(grid.finish_m.len())
-            .flat_map_iter(|b| {
-                car.race_finish_variants(&track, b[0].band(), &grid.finish_m, &at(dt))
-            })
-            .map(|r| (r.km_per_l, r.valid && r.mean_speed_kmh >= 30.3))
+        let races = grid.race_all(&car, &track, &at(dt), &|| {});
+        races
+            .iter()
+            .map(|(_, r)| (r.km_per_l, r.valid && r.mean_speed_kmh >= 30.3))
             .collect()
     };
     let reference = race_all(REFERENCE_S);

@@ -21,3 +21,10 @@ fn report_of(key: &str) -> String {
         .map(|r| format!("{} ({})", sig(r.value, 4), r.where_))
         .unwrap_or_else(|| "—".into())
 }
+
+/// A key a reduction writes, as `value [low, high]` (empty when it writes none).
+fn updated(up: &indexmap::IndexMap<String, crate::sheet::Parameter>, key: &str) -> String {
+    up.get(key)
+        .map(|p| with_interval(p.value, p.ci95, 3))
+        .unwrap_or_default()
+}

@@ -1,7 +1,7 @@
 //! The rig reductions as text: each value with its interval beside the
 //! paper's, and the trace rigs' diagnosis.
 
-use super::{diagnosis, est, report_of};
+use super::{diagnosis, est, report_of, updated};
 use crate::fit::Estimate;
 use crate::paper::results;
 use crate::render::{sig, with_interval};
@@ -187,11 +187,7 @@ pub(crate) fn pendulum_written(
     key: &str,
     up: &indexmap::IndexMap<String, crate::sheet::Parameter>,
 ) -> String {
-    let shown = |k: &str| {
-        up.get(k)
-            .map(|p| with_interval(p.value, p.ci95, 3))
-            .unwrap_or_default()
-    };
+    let shown = |k: &str| updated(up, k);
     format!(
         "  written: {key} = f0 = {}, {key}_speed_linear = f1 = {} s/m (Coulomb alone does not fit these counts)\n",
         shown(key),
@@ -394,11 +390,7 @@ pub fn coastdown(
         v.frontal_area_m2,
         v.air_density
     );
-    let shown = |k: &str| {
-        up.get(k)
-            .map(|p| with_interval(p.value, p.ci95, 3))
-            .unwrap_or_default()
-    };
+    let shown = |k: &str| updated(up, k);
     let _ = writeln!(
         s,
         "  coastdown_rolling_resistance = {}",
