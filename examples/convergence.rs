@@ -6,7 +6,7 @@
 
 use std::path::Path;
 use std::time::Instant;
-use vera_rig::optimize::Grid;
+use vera_rig::optimize::{convergence, Grid};
 use vera_rig::sim::race::{RaceOptions, Strategy};
 
 const STEPS: [f64; 7] = [2.0, 1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125];
@@ -54,41 +54,34 @@ fn main() {
 /// Every default-grid strategy at each step against the reference step 0.0625 s.
 fn grid_study(car: &vera_rig::sim::race::Car, track: &vera_rig::sim::track::Track) {
     let grid = Grid::default();
-    let race_all = |dt: f64| -> Vec<(f64, bool)> {
-        let opts = RaceOptions {
-            dt_s: dt,
-            ..RaceOptions::default()
-        };
-        let races = grid.race_all(car, track, &opts, &|| {});
-        races
-            .iter()
-            .map(|(_, r)| (r.km_per_l, r.valid && r.mean_speed_kmh >= 30.3))
-            .collect()
-    };
-    let reference = race_all(0.0625);
+    let reference_dt = 0.0625;
+    let reference = convergence::reference(car, track, &grid, reference_dt);
     println!(
-        "\n{} grid strategies against dt = 0.0625 s:",
+        "\n{} grid strategies against dt = {reference_dt} s (knife edges: the converged km/L moves by over 0.1 % when the band moves by 0.001 km/h):",
         reference.len()
     );
-    println!("| dt [s] | p99 km/L error | max | over 0.1 % | admissibility flips | races/s |");
-    println!("|---|---|---|---|---|---|");
+    println!("| dt [s] | p99 km/L error | max (knife edges apart) | over 0.1 % | knife edges | admissibility flips | races/s |");
+    println!("|---|---|---|---|---|---|---|");
+    let mut edges = Vec::new();
     for dt in [2.0, 1.0, 0.5, 0.25, 0.125] {
-        let t0 = Instant::now();
-        let r = race_all(dt);
-        let rate = r.len() as f64 / t0.elapsed().as_secs_f64();
-        let mut err: Vec<f64> = r
-            .iter()
-            .zip(&reference)
-            .map(|(a, b)| (a.0 / b.0 - 1.0).abs())
-            .collect();
-        let flips = r.iter().zip(&reference).filter(|(a, b)| a.1 != b.1).count();
-        err.sort_by(f64::total_cmp);
-        let p99 = err[(err.len() * 99) / 100];
-        let over = err.iter().filter(|&&e| e > 1e-3).count();
+        let st = convergence::study(car, track, &grid, dt, &reference, reference_dt);
         println!(
-            "| {dt} | {:.4} % | {:.4} % | {over} | {flips} | {rate:.0} |",
-            p99 * 100.0,
-            err[err.len() - 1] * 100.0
+            "| {dt} | {:.4} % | {:.4} % | {} | {} | {} | {:.0} |",
+            st.p99 * 100.0,
+            st.max * 100.0,
+            st.over,
+            st.knife_edges.len(),
+            st.flips,
+            st.races_per_s
+        );
+        edges.extend(st.knife_edges.into_iter().map(|k| (dt, k)));
+    }
+    for (dt, (s, e, sens)) in edges {
+        let (on, off) = s.band();
+        println!(
+            "knife edge at dt {dt}: {on}–{off} km/h ({s:?}): error {:.3} %, a 0.001 km/h band change moves the converged km/L {:.3} %",
+            e * 100.0,
+            sens * 100.0
         );
     }
 }

@@ -135,7 +135,7 @@ pub enum Command {
     Simulate {
         #[command(flatten)]
         race: RaceArgs,
-        /// Write the run log (t_s,distance_m,speed_kmh,engine,lap,fuel_ml) here, at the simulator's steps.
+        /// Write the run log (t_s,distance_m,speed_kmh,engine,lap,fuel_ml) here: a row every 0.5 s and at each engine switch, each integrated to its instant.
         #[arg(long)]
         log: Option<PathBuf>,
         /// Sample the run log at this rate instead (1 = a 1 Hz logger), Hz.

@@ -6,7 +6,7 @@ use super::context::{display, Loaded, RaceSpec};
 use super::Output;
 use crate::cli::{Common, RaceArgs};
 use crate::sim::race::{RaceResult, Strategy};
-use crate::synthetic::{csv_with, log_of, step_log_csv, Logger};
+use crate::synthetic::{csv_with, history_log_csv, log_of, Logger};
 use anyhow::{bail, Result};
 use serde::Serialize;
 use std::path::Path;
@@ -37,7 +37,11 @@ pub fn run(
             bail!("--log-hz {hz}: expected a rate above 0 and at most 1000 Hz");
         }
     }
-    let opts = spec.options(log.is_some() || plot_dir.is_some());
+    let mut opts = spec.options(log.is_some() || plot_dir.is_some());
+    if let Some(hz) = log_hz {
+        // The history at the logger's instants, each integrated to exactly.
+        opts.sample_s = 1.0 / hz;
+    }
     let r = car.race(&track, &spec.strategy, &opts);
     let mut files = Vec::new();
     if let Some(path) = log {
@@ -48,7 +52,7 @@ pub fn run(
                 );
                 csv_with(&log_of(&r, &track, &Logger::exact(hz)), &comment, 4)
             }
-            None => step_log_csv(&r),
+            None => history_log_csv(&r),
         };
         files.push((display(path), body));
     }

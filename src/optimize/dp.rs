@@ -356,12 +356,20 @@ pub struct Burn {
 
 /// The burn map of `schedule`, with the speeds the full `race` (with history) passes at each start and stop.
 pub fn burn_map(schedule: &[(f64, f64)], track: &Track, race: &RaceResult) -> Vec<Burn> {
+    // The history holds a sample at every switch, so a burn's ends are
+    // samples; between samples the speed is interpolated in distance.
     let speed_at = |x: f64| {
         let h = &race.history;
-        let k = h
-            .partition_point(|s| s.distance_m < x)
-            .min(h.len().saturating_sub(1));
-        h.get(k).map(|s| s.speed_kmh).unwrap_or(f64::NAN)
+        let k = h.partition_point(|s| s.distance_m < x);
+        match (k.checked_sub(1).and_then(|j| h.get(j)), h.get(k)) {
+            (Some(a), Some(b)) if b.distance_m > a.distance_m => {
+                let u = (x - a.distance_m) / (b.distance_m - a.distance_m);
+                a.speed_kmh + u * (b.speed_kmh - a.speed_kmh)
+            }
+            (_, Some(b)) => b.speed_kmh,
+            (Some(a), None) => a.speed_kmh,
+            (None, None) => f64::NAN,
+        }
     };
     schedule
         .iter()

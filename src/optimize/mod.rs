@@ -5,6 +5,7 @@
 //! parallel (rayon). A run counts only when its mean speed is at least
 //! 30 km/h plus the safety margin; the best is the one with the most km/L.
 
+pub mod convergence;
 pub mod dp;
 
 use crate::sim::race::{Car, RaceOptions, RaceResult, Strategy};
@@ -89,6 +90,36 @@ impl Grid {
         }
         out
     }
+}
+
+/// How far a strategy's converged km/L moves when its band moves by
+/// `delta_kmh` (on and off speed each up and down: four races): the largest
+/// relative change. Where it exceeds the integrator's tolerance the strategy
+/// is a *knife edge* (the engine's equilibrium speed within a hair of the
+/// off speed, a last burn that a millimetre decides): its answer is not
+/// defined to that tolerance by a band a driver could ever hold, so no step
+/// size can be judged by it.
+pub fn band_sensitivity(
+    car: &Car,
+    track: &Track,
+    strategy: &Strategy,
+    opts: &RaceOptions,
+    delta_kmh: f64,
+) -> f64 {
+    let base = car.race(track, strategy, opts).km_per_l;
+    let shifts = [
+        (delta_kmh, 0.0),
+        (-delta_kmh, 0.0),
+        (0.0, delta_kmh),
+        (0.0, -delta_kmh),
+    ];
+    shifts
+        .iter()
+        .map(|&(d_on, d_off)| {
+            let shifted = strategy.with_band_shift(d_on, d_off);
+            (car.race(track, &shifted, opts).km_per_l / base - 1.0).abs()
+        })
+        .fold(0.0, f64::max)
 }
 
 /// One evaluated strategy.

@@ -5,6 +5,7 @@
 
 pub mod calibrate;
 pub mod engine;
+pub mod ledger;
 pub mod race;
 mod stepping;
 pub mod track;

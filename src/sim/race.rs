@@ -4,15 +4,18 @@
 //! State: distance, speed and the running energies, advanced together by RK4
 //! (fixed step, shorter while the clutch takes up); strategy events (engine on
 //! at the on speed, off at the off speed, the finish line) are located inside
-//! the step by linear interpolation and the step is redone up to the event,
-//! so results converge with the step. The engine work equals the sum of the
+//! the step by Illinois regula falsi, the step redone up to the event, so
+//! results converge with the step. The history is sampled at fixed instants
+//! (each sample integrated to its instant), at every switch and at the finish. The engine work equals the sum of the
 //! losses plus the final kinetic and the potential energy: the rear wheel's
 //! 3 % slip makes its speed jump when the engine engages or lets go; that
 //! jump of rotational energy is booked to `slip`.
 
 use super::engine::{drive, Engine};
+use super::ledger::Ledger;
+pub use super::ledger::LOSS_NAMES;
 use super::track::Track;
-use super::vehicle::{Forces, Vehicle};
+use super::vehicle::{Forces, Lean, Vehicle};
 use serde::Serialize;
 
 /// A driving strategy (report D.4).
@@ -62,6 +65,29 @@ impl Strategy {
         Ok(())
     }
 
+    /// The same strategy with its on and off speeds moved by `d_on`, `d_off` km/h.
+    pub fn with_band_shift(&self, d_on: f64, d_off: f64) -> Strategy {
+        match *self {
+            Strategy::Band { on_kmh, off_kmh } => Strategy::Band {
+                on_kmh: on_kmh + d_on,
+                off_kmh: off_kmh + d_off,
+            },
+            Strategy::Corner { on_kmh, off_kmh } => Strategy::Corner {
+                on_kmh: on_kmh + d_on,
+                off_kmh: off_kmh + d_off,
+            },
+            Strategy::Finish {
+                on_kmh,
+                off_kmh,
+                finish_m,
+            } => Strategy::Finish {
+                on_kmh: on_kmh + d_on,
+                off_kmh: off_kmh + d_off,
+                finish_m,
+            },
+        }
+    }
+
     pub(super) fn may_start(&self, remaining_m: f64, radius_m: f64) -> bool {
         match *self {
             Strategy::Band { .. } => true,
@@ -77,8 +103,12 @@ pub struct RaceOptions {
     pub laps: u32,
     /// Nominal step, s.
     pub dt_s: f64,
-    /// Keep a per-step history (plots, logs).
+    /// Keep a history (plots, logs): a sample at every `sample_s` instant,
+    /// at every engine switch and at the finish.
     pub history: bool,
+    /// The history's fixed interval, s (its samples are integrated to the
+    /// instant, not read off the step that holds it).
+    pub sample_s: f64,
     /// The driver switches this long after the moment the strategy says, s.
     pub reaction_s: f64,
     /// The driver's speed reading is this much high, km/h (negative: low).
@@ -91,37 +121,12 @@ impl Default for RaceOptions {
             laps: 7,
             dt_s: 0.5,
             history: false,
+            sample_s: 0.5,
             reaction_s: 0.0,
             speed_bias_kmh: 0.0,
         }
     }
 }
-
-pub(super) const CH_ENGINE: usize = 0;
-/// Names of the loss channels, in ledger order after the engine.
-pub const LOSS_NAMES: [&str; 17] = [
-    "shell_aero",
-    "wheel_aero",
-    "rolling",
-    "bearing",
-    "owc",
-    "steering",
-    "transmission",
-    "slip",
-    "clutch",
-    "speed-linear",
-    "constant-drag",
-    "quadratic-drag",
-    "wind",
-    "grade",
-    "cornering",
-    "drivetrain",
-    "potential",
-];
-pub(super) const N_CH: usize = 1 + LOSS_NAMES.len() + 1; // engine, losses…, potential is the last "loss", fuel
-pub(super) const CH_SLIP: usize = 8;
-pub(super) const CH_POT: usize = 17;
-pub(super) const CH_FUEL: usize = 18;
 
 /// The energy ledger of a race, J.
 #[derive(Debug, Clone, Serialize)]
@@ -134,7 +139,8 @@ pub struct Energy {
     pub closure_error: f64,
 }
 
-/// One step of the history.
+/// One sample of the history: at a fixed instant, at an engine switch
+/// (`engine` the state after it) or at the finish.
 #[derive(Debug, Clone, Serialize)]
 pub struct Sample {
     pub t_s: f64,
@@ -179,17 +185,62 @@ pub struct Car {
     pub engine: Engine,
 }
 
+/// The model's rates at one instant: dv/dt and every channel of the ledger.
 pub(super) struct Deriv {
     pub dv: f64,
-    pub rates: [f64; N_CH],
-    pub forces: Forces,
-    pub fuel_rate: f64,
+    pub rates: Ledger,
+}
+
+/// What the engine delivers at one instant (all zero with it off).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Drive {
+    /// Torque at the rear wheel after the transmission, N m.
+    pub wheel_torque_nm: f64,
+    /// Fuel volume rate, L/s.
+    pub fuel_rate_l_s: f64,
+    /// The drive torque at the contact per unit transmission efficiency, N.
+    pub drive_per_eta_n: f64,
+    /// Brake power, the clutch's loss and the clutch's output, W.
+    pub engine_w: f64,
+    pub clutch_loss_w: f64,
+    pub clutch_out_w: f64,
+    /// The efficiency the drive sees (an extension's or the sheet's).
+    pub eta: f64,
 }
 
 impl Car {
+    /// The engine, clutch and transmission at speed `v` (m/s), `since_on`
+    /// seconds after the start: T_wheel = T_engine·i·η, fuel = P/(η_e·LHV·ρ).
+    pub(crate) fn drive_at(&self, v: f64, on: bool, since_on: f64) -> Drive {
+        if !on {
+            return Drive::default();
+        }
+        let veh = &self.vehicle;
+        let omega_r = v / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
+        let d = drive(&self.engine, omega_r * veh.gear_ratio, since_on);
+        let eta = veh.ext.drivetrain.unwrap_or(veh.transmission_efficiency);
+        Drive {
+            wheel_torque_nm: d.engine_torque_nm * veh.gear_ratio * eta,
+            fuel_rate_l_s: self.engine.fuel_rate_l_per_s(
+                d.engine_power_w,
+                super::engine::radps_to_rpm(d.engine_radps),
+                d.load,
+            ),
+            drive_per_eta_n: d.engine_torque_nm * veh.gear_ratio / veh.wheel_radius_m,
+            engine_w: d.engine_power_w,
+            clutch_loss_w: d.clutch_loss_w,
+            clutch_out_w: d.clutch_out_w,
+            eta,
+        }
+    }
+
+    /// The rates at race position `s`, speed `v`: the forces of the track
+    /// point there and the ledger's powers. `hint` carries the track segment.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn deriv(
         &self,
+        k: &Lean,
         track: &Track,
         hint: &mut usize,
         s: f64,
@@ -201,98 +252,105 @@ impl Car {
         let p = track.at(s, *hint);
         *hint = p.segment;
         let veh = &self.vehicle;
-        let mut rates = [0.0; N_CH];
-        let (mut wheel_torque, mut fuel_rate) = (0.0, 0.0);
         let v = v.max(0.0);
-        if on {
-            let omega_r = v / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
-            let d = drive(&self.engine, omega_r * veh.gear_ratio, since_on);
-            let eta = veh.ext.drivetrain.unwrap_or(veh.transmission_efficiency);
-            wheel_torque = d.engine_torque_nm * veh.gear_ratio * eta;
-            fuel_rate = self.engine.fuel_rate_l_per_s(
-                d.engine_power_w,
-                super::engine::radps_to_rpm(d.engine_radps),
-                d.load,
-            );
-            rates[CH_ENGINE] = d.engine_power_w;
-            rates[1 + 6] = (1.0 - veh.transmission_efficiency) * d.clutch_out_w;
-            rates[1 + 8] = d.clutch_loss_w;
-            rates[1 + 15] = (veh.transmission_efficiency - eta) * d.clutch_out_w;
-        }
-        let f = veh.forces(v, &p, p.lap_x, wheel_torque, on, a_prev);
-        rates[1] = f.p_shell_aero;
-        rates[2] = f.p_wheel_aero;
-        rates[3] = f.p_rolling;
-        rates[4] = f.p_bearing;
-        rates[5] = f.p_owc;
-        rates[6] = f.p_steering;
-        rates[CH_SLIP] = f.p_slip;
-        rates[10] = f.p_speed_linear;
-        rates[11] = f.p_constant_drag;
-        rates[12] = f.p_quadratic_drag;
-        rates[13] = f.p_wind;
-        rates[14] = f.p_grade_ext;
-        rates[15] = f.p_cornering;
-        rates[CH_POT] = f.p_potential;
-        rates[CH_FUEL] = fuel_rate;
+        let d = self.drive_at(v, on, since_on);
+        let f = veh.forces_with(k, v, &p, p.lap_x, d.wheel_torque_nm, on, a_prev);
+        let eta_sheet = veh.transmission_efficiency;
+        let rates = Ledger {
+            engine: d.engine_w,
+            shell_aero: f.p_shell_aero,
+            wheel_aero: f.p_wheel_aero,
+            rolling: f.p_rolling,
+            bearing: f.p_bearing,
+            owc: f.p_owc,
+            steering: f.p_steering,
+            transmission: (1.0 - eta_sheet) * d.clutch_out_w,
+            slip: f.p_slip,
+            clutch: d.clutch_loss_w,
+            speed_linear: f.p_speed_linear,
+            constant_drag: f.p_constant_drag,
+            quadratic_drag: f.p_quadratic_drag,
+            wind: f.p_wind,
+            grade: f.p_grade_ext,
+            cornering: f.p_cornering,
+            drivetrain: (eta_sheet - d.eta) * d.clutch_out_w,
+            potential: f.p_potential,
+            fuel: d.fuel_rate_l_s,
+        };
         // At rest the resisting moments hold the car; they do not push it backwards.
         let dv = if v <= 0.0 {
             f.accel_mps2.max(0.0)
         } else {
             f.accel_mps2
         };
-        Deriv {
-            dv,
-            rates,
-            forces: f,
-            fuel_rate,
-        }
+        Deriv { dv, rates }
     }
 
-    /// One RK4 step of length h from (s, v, ledger).
+    /// The full force breakdown at race position `s` (a history sample's).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn forces_at(
+        &self,
+        track: &Track,
+        s: f64,
+        v: f64,
+        on: bool,
+        since_on: f64,
+        a_prev: f64,
+        hint: usize,
+    ) -> (Forces, Drive) {
+        let p = track.at(s, hint);
+        let v = v.max(0.0);
+        let d = self.drive_at(v, on, since_on);
+        let f = self
+            .vehicle
+            .forces(v, &p, p.lap_x, d.wheel_torque_nm, on, a_prev);
+        (f, d)
+    }
+
+    /// One RK4 step of length h from (s, v, ledger): the new position, speed and ledger.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn step(
         &self,
+        k: &Lean,
         track: &Track,
         hint: &mut usize,
         s: f64,
         v: f64,
-        ledger: &[f64; N_CH],
+        ledger: &Ledger,
         on: bool,
         since_on: f64,
         a_prev: f64,
         h: f64,
-    ) -> (f64, f64, [f64; N_CH], Deriv) {
-        let d1 = self.deriv(track, hint, s, v, on, since_on, a_prev);
+    ) -> (f64, f64, Ledger) {
+        let d1 = self.deriv(k, track, hint, s, v, on, since_on, a_prev);
+        let v2 = v + 0.5 * h * d1.dv;
         let d2 = self.deriv(
+            k,
             track,
             hint,
             s + 0.5 * h * v,
-            v + 0.5 * h * d1.dv,
-            on,
-            since_on + 0.5 * h,
-            a_prev,
-        );
-        let v2 = v + 0.5 * h * d1.dv;
-        let d3 = self.deriv(
-            track,
-            hint,
-            s + 0.5 * h * v2,
-            v + 0.5 * h * d2.dv,
+            v2,
             on,
             since_on + 0.5 * h,
             a_prev,
         );
         let v3 = v + 0.5 * h * d2.dv;
+        let d3 = self.deriv(
+            k,
+            track,
+            hint,
+            s + 0.5 * h * v2,
+            v3,
+            on,
+            since_on + 0.5 * h,
+            a_prev,
+        );
         let v4 = v + h * d3.dv;
-        let d4 = self.deriv(track, hint, s + h * v3, v4, on, since_on + h, a_prev);
+        let d4 = self.deriv(k, track, hint, s + h * v3, v4, on, since_on + h, a_prev);
         let s1 = s + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
         let v1 = v + h / 6.0 * (d1.dv + 2.0 * d2.dv + 2.0 * d3.dv + d4.dv);
-        let mut out = *ledger;
-        for (k, o) in out.iter_mut().enumerate() {
-            *o += h / 6.0 * (d1.rates[k] + 2.0 * d2.rates[k] + 2.0 * d3.rates[k] + d4.rates[k]);
-        }
-        (s1, v1, out, d1)
+        let out = ledger.rk4(h, [&d1.rates, &d2.rates, &d3.rates, &d4.rates]);
+        (s1, v1, out)
     }
 
     /// Race `opts.laps` laps of `track` from a standing start.
@@ -359,20 +417,13 @@ impl Car {
         since_on: f64,
         a_prev: f64,
     ) -> Instant {
-        let d = self.deriv(track, hint, s, v, on, since_on, a_prev);
-        let veh = &self.vehicle;
-        let drive_per_eta_n = if on {
-            let omega = v.max(0.0) / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
-            let dr = drive(&self.engine, omega * veh.gear_ratio, since_on);
-            dr.engine_torque_nm * veh.gear_ratio / veh.wheel_radius_m
-        } else {
-            0.0
-        };
+        let k = self.vehicle.lean();
+        let d = self.deriv(&k, track, hint, s, v, on, since_on, a_prev);
         Instant {
             accel_mps2: d.dv,
-            mass_eff_kg: veh.effective_mass(on),
-            drive_per_eta_n,
-            fuel_rate_l_s: d.fuel_rate,
+            mass_eff_kg: self.vehicle.effective_mass(on),
+            drive_per_eta_n: self.drive_at(v.max(0.0), on, since_on).drive_per_eta_n,
+            fuel_rate_l_s: d.rates.fuel,
             point: track.at(s, *hint),
         }
     }
@@ -391,9 +442,10 @@ impl Car {
         a_prev: f64,
         h: f64,
     ) -> (f64, f64, f64) {
-        let zero = [0.0; N_CH];
-        let (s1, v1, l1, _) = self.step(track, hint, s, v, &zero, on, since_on, a_prev, h);
-        (s1, v1, l1[CH_FUEL])
+        let k = self.vehicle.lean();
+        let zero = Ledger::default();
+        let (s1, v1, l1) = self.step(&k, track, hint, s, v, &zero, on, since_on, a_prev, h);
+        (s1, v1, l1.fuel)
     }
 }
 
@@ -414,7 +466,8 @@ impl Car {
     ) -> (Vec<f64>, f64) {
         let mut out = Vec::with_capacity(times.len());
         let (mut s, mut v) = (x0, v0.max(0.0));
-        let mut ledger = [0.0; N_CH];
+        let lean = self.vehicle.lean();
+        let mut ledger = Ledger::default();
         let mut since_on = since_on0;
         let mut hint = 0usize;
         let mut a_prev = 0.0;
@@ -431,14 +484,15 @@ impl Car {
             for &(on, span) in halves {
                 if on && !was_on {
                     since_on = 0.0;
-                    ledger[CH_FUEL] += self.engine.start_fuel_l;
+                    ledger.fuel += self.engine.start_fuel_l;
                 }
                 was_on = on;
                 let n = (span / 0.25).ceil().max(1.0) as usize;
                 let h = span / n as f64;
                 for _ in 0..n {
-                    let (s1, v1, l1, _) =
-                        self.step(track, &mut hint, s, v, &ledger, on, since_on, a_prev, h);
+                    let (s1, v1, l1) = self.step(
+                        &lean, track, &mut hint, s, v, &ledger, on, since_on, a_prev, h,
+                    );
                     a_prev = (v1 - v) / h;
                     s = s1;
                     v = v1.max(0.0);
@@ -450,6 +504,6 @@ impl Car {
             }
             out.push(v);
         }
-        (out, ledger[CH_FUEL])
+        (out, ledger.fuel)
     }
 }

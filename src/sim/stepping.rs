@@ -4,11 +4,10 @@
 //! map boundary) with the step redone up to it, the bookkeeping, and the
 //! energy ledger at the finish.
 
-use super::race::{
-    Car, Deriv, Energy, RaceOptions, RaceResult, Sample, Strategy, CH_ENGINE, CH_FUEL, CH_POT,
-    CH_SLIP, LOSS_NAMES, N_CH,
-};
+use super::ledger::Ledger;
+use super::race::{Car, Energy, RaceOptions, RaceResult, Sample, Strategy};
 use super::track::Track;
+use super::vehicle::Lean;
 use crate::units::KMH_PER_MPS;
 
 /// What ends a step early.
@@ -18,7 +17,8 @@ enum Event {
     Finish,
     Off,
     On,
-    /// A burn-map boundary at this race distance, m.
+    /// A burn-map boundary or a track break (the radius or banking changes)
+    /// at this race distance, m.
     Boundary(f64),
 }
 
@@ -33,6 +33,8 @@ const EVENT_TOL_M: f64 = 1e-6;
 #[derive(Clone)]
 struct Racing<'a> {
     car: &'a Car,
+    /// The car's per-race force constants.
+    lean: Lean,
     track: &'a Track,
     strategy: &'a Strategy,
     schedule: Option<&'a [(f64, f64)]>,
@@ -45,7 +47,7 @@ struct Racing<'a> {
     t: f64,
     s: f64,
     v: f64,
-    ledger: [f64; N_CH],
+    ledger: Ledger,
     on: bool,
     since_on: f64,
     starts: u32,
@@ -59,6 +61,8 @@ struct Racing<'a> {
     /// A switch the driver will make, and when.
     pending: Option<(bool, f64)>,
     history: Vec<Sample>,
+    /// The index of the history's next fixed instant (at `k·sample_s`).
+    next_sample: u64,
 }
 
 /// Race `opts.laps` laps from a standing start under `strategy`, or with the
@@ -135,6 +139,7 @@ impl<'a> Racing<'a> {
         let (on_kmh, off_kmh) = strategy.band();
         Racing {
             car,
+            lean: car.vehicle.lean(),
             track,
             strategy,
             schedule,
@@ -147,7 +152,7 @@ impl<'a> Racing<'a> {
             t: 0.0,
             s: 0.0,
             v: 0.0,
-            ledger: [0.0; N_CH],
+            ledger: Ledger::default(),
             on: false,
             since_on: 0.0,
             starts: 0,
@@ -159,6 +164,7 @@ impl<'a> Racing<'a> {
             stuck: 0.0,
             pending: None,
             history: Vec::new(),
+            next_sample: 0,
         }
     }
 
@@ -168,18 +174,25 @@ impl<'a> Racing<'a> {
         let want = self.wanted_engine();
         if let Some(on) = self.driver_acts(want) {
             self.switch_engine(on);
+            if self.opts.history {
+                self.record_here();
+            }
         }
         let mut h = self.step_size();
-        let (mut s1, mut v1, mut l1, d) = self.step(h);
+        let (mut s1, mut v1, mut l1) = self.step(h);
         let (event, frac) = self.first_event(s1, v1);
         if event != Event::None && frac < 1.0 {
             (h, s1, v1, l1) = self.locate(event, h, frac, (s1, v1));
         }
         if self.opts.history {
-            self.record(&d);
+            self.record_instants(h);
         }
         self.advance(s1, v1, l1, h);
-        self.stops(event == Event::Finish, h)
+        let stop = self.stops(event == Event::Finish, h);
+        if stop && self.opts.history {
+            self.record_here();
+        }
+        stop
     }
 
     /// The engine the strategy (or the burn map) wants at the step's start.
@@ -191,9 +204,14 @@ impl<'a> Racing<'a> {
         match scheduled {
             Some(w) => w,
             None if self.on => self.v < self.v_off - 1e-6,
+            None if self.v >= self.v_on + 1e-6 => false,
             None => {
-                let p = self.track.at(s, self.hint);
-                self.v < self.v_on + 1e-6 && self.strategy.may_start(self.total - s, p.radius_m)
+                // Only the corner strategy looks at the track.
+                let radius_m = match self.strategy {
+                    Strategy::Corner { .. } => self.track.at(s, self.hint).radius_m,
+                    _ => 0.0,
+                };
+                self.strategy.may_start(self.total - s, radius_m)
             }
         }
     }
@@ -229,10 +247,10 @@ impl<'a> Racing<'a> {
         if on {
             self.since_on = 0.0;
             self.starts += 1;
-            self.ledger[CH_FUEL] += self.car.engine.start_fuel_l;
-            self.ledger[CH_SLIP] -= jump;
+            self.ledger.fuel += self.car.engine.start_fuel_l;
+            self.ledger.slip -= jump;
         } else {
-            self.ledger[CH_SLIP] += jump;
+            self.ledger.slip += jump;
         }
     }
 
@@ -255,10 +273,11 @@ impl<'a> Racing<'a> {
         h
     }
 
-    fn step(&mut self, h: f64) -> (f64, f64, [f64; N_CH], Deriv) {
+    fn step(&mut self, h: f64) -> (f64, f64, Ledger) {
         let (s, v, on, since_on, a_prev) = (self.s, self.v, self.on, self.since_on, self.a_prev);
         let (car, track) = (self.car, self.track);
         car.step(
+            &self.lean,
             track,
             &mut self.hint,
             s,
@@ -280,6 +299,15 @@ impl<'a> Racing<'a> {
         if s1 >= self.total {
             frac = (self.total - s) / (s1 - s);
             event = Event::Finish;
+        }
+        if let Some(x) = self.track.next_break(s) {
+            if x <= s1 && x < self.total {
+                let f = (x - s) / (s1 - s);
+                if f < frac {
+                    frac = f;
+                    event = Event::Boundary(x);
+                }
+            }
         }
         if let Some(sch) = self.schedule {
             // The next interval boundary inside the step.
@@ -322,7 +350,7 @@ impl<'a> Racing<'a> {
         h: f64,
         frac: f64,
         full: (f64, f64),
-    ) -> (f64, f64, f64, [f64; N_CH]) {
+    ) -> (f64, f64, f64, Ledger) {
         let (speed, target, tol) = match event {
             Event::Off => (true, self.v_off, EVENT_TOL_MPS),
             Event::On => (true, self.v_on, EVENT_TOL_MPS),
@@ -339,7 +367,7 @@ impl<'a> Racing<'a> {
         // end is replaced twice running, the other end's value is halved).
         let mut replaced_a = None;
         for _ in 0..EVENT_REFINEMENTS {
-            let (s1, v1, l1, _) = self.step(hk);
+            let (s1, v1, l1) = self.step(hk);
             let g = miss(s1, v1);
             last = Some((hk, s1, v1, l1));
             if g.abs() <= tol || gb == ga {
@@ -366,25 +394,57 @@ impl<'a> Racing<'a> {
         last.expect("at least one refinement")
     }
 
-    /// The history at the step's start.
-    fn record(&mut self, d: &Deriv) {
-        self.history.push(Sample {
-            t_s: self.t,
-            distance_m: self.s,
-            speed_kmh: self.v * KMH_PER_MPS,
-            engine: self.on,
-            lap: (self.s / self.track.lap_m).floor() as u32 + 1,
-            fuel_ml: self.ledger[CH_FUEL] * 1000.0,
-            fuel_rate_ml_s: d.fuel_rate * 1000.0,
-            roll_moment_nm: d.forces.roll_moment_nm,
-            bearing_moment_nm: d.forces.bearing_moment_nm,
-            owc_moment_nm: d.forces.owc_moment_nm,
-            wheel_aero_moment_nm: d.forces.wheel_aero_moment_nm,
-            shell_aero_n: d.forces.shell_aero_n,
-        });
+    /// The history's fixed instants inside the step [t, t + h): each one
+    /// integrated to from the step's start (one RK4 step of its own), so a
+    /// sample holds the model's state at that instant, not a step's.
+    fn record_instants(&mut self, h: f64) {
+        let every = self.opts.sample_s;
+        loop {
+            let at = self.next_sample as f64 * every;
+            if at >= self.t + h {
+                return;
+            }
+            self.next_sample += 1;
+            let dt = at - self.t;
+            if dt <= 0.0 {
+                self.record_here();
+                continue;
+            }
+            let (s, v, ledger) = self.step(dt);
+            let sample = self.sample(at, s, v, &ledger, self.since_on + dt);
+            self.history.push(sample);
+        }
     }
 
-    fn advance(&mut self, s1: f64, v1: f64, l1: [f64; N_CH], h: f64) {
+    /// A sample of the present state.
+    fn record_here(&mut self) {
+        let sample = self.sample(self.t, self.s, self.v, &self.ledger, self.since_on);
+        self.history.push(sample);
+    }
+
+    /// The history sample at time `t`, position `s`, speed `v` (the engine as
+    /// it is now): the full force breakdown is computed here, only for a history.
+    fn sample(&self, t: f64, s: f64, v: f64, ledger: &Ledger, since_on: f64) -> Sample {
+        let (f, d) =
+            self.car
+                .forces_at(self.track, s, v, self.on, since_on, self.a_prev, self.hint);
+        Sample {
+            t_s: t,
+            distance_m: s,
+            speed_kmh: v * KMH_PER_MPS,
+            engine: self.on,
+            lap: (s / self.track.lap_m).floor() as u32 + 1,
+            fuel_ml: ledger.fuel * 1000.0,
+            fuel_rate_ml_s: d.fuel_rate_l_s * 1000.0,
+            roll_moment_nm: f.roll_moment_nm,
+            bearing_moment_nm: f.bearing_moment_nm,
+            owc_moment_nm: f.owc_moment_nm,
+            wheel_aero_moment_nm: f.wheel_aero_moment_nm,
+            shell_aero_n: f.shell_aero_n,
+        }
+    }
+
+    fn advance(&mut self, s1: f64, v1: f64, l1: Ledger, h: f64) {
         self.a_prev = (v1 - self.v) / h;
         self.t += h;
         if self.on {
@@ -434,7 +494,7 @@ impl<'a> Racing<'a> {
         let (s, t, v) = (self.s, self.t, self.v);
         let kinetic = self.car.vehicle.kinetic_energy(v.max(0.0), self.on);
         let energy = energy(&self.ledger, kinetic);
-        let fuel_l = self.ledger[CH_FUEL];
+        let fuel_l = self.ledger.fuel;
         let mean_speed_kmh = if t > 0.0 { s / t * KMH_PER_MPS } else { 0.0 };
         let mut invalid = self.invalid;
         if invalid.is_none() && mean_speed_kmh < 30.0 {
@@ -467,31 +527,17 @@ impl<'a> Racing<'a> {
 /// The ledger at the finish: the engine's work, each loss (an extension's
 /// only when it acted), the final kinetic and potential energy, and how well
 /// they close.
-fn energy(ledger: &[f64; N_CH], kinetic: f64) -> Energy {
-    let engine_j = ledger[CH_ENGINE];
+fn energy(ledger: &Ledger, kinetic: f64) -> Energy {
+    let engine_j = ledger.engine;
     let mut losses = indexmap::IndexMap::new();
     let mut sum = 0.0;
-    for (k, name) in LOSS_NAMES.iter().enumerate() {
-        if *name == "potential" {
-            continue;
-        }
-        let val = ledger[1 + k];
+    for (name, val, is_extension) in ledger.losses() {
         sum += val;
-        let is_ext = matches!(
-            *name,
-            "speed-linear"
-                | "constant-drag"
-                | "quadratic-drag"
-                | "wind"
-                | "grade"
-                | "cornering"
-                | "drivetrain"
-        );
-        if !is_ext || val != 0.0 {
+        if !is_extension || val != 0.0 {
             losses.insert(name.to_string(), val);
         }
     }
-    let potential = ledger[CH_POT];
+    let potential = ledger.potential;
     let closure_error = if engine_j > 0.0 {
         (engine_j - sum - kinetic - potential) / engine_j
     } else {

@@ -20,6 +20,25 @@ pub struct Track {
     pub bank_rad: Vec<f64>,
     /// Heading at each point, rad, 0 = the track's +x axis, counter-clockwise.
     pub heading_rad: Vec<f64>,
+    /// Per segment, for [`Track::at`]: 1/length, curvature 1/R (0 straight)
+    /// and sin of the banking, computed once here instead of per lookup.
+    #[serde(skip)]
+    segments: Vec<Segment>,
+    /// 1/lap, 1/m.
+    #[serde(skip)]
+    inv_lap: f64,
+    /// Lap positions where the radius or the banking changes (the model's
+    /// forces jump there), ascending, in [0, lap).
+    #[serde(skip)]
+    breaks: Vec<f64>,
+}
+
+/// The constants of one segment (row i to row i + 1) that every lookup needs.
+#[derive(Debug, Clone, Copy)]
+struct Segment {
+    inv_length: f64,
+    curvature: f64,
+    sin_bank: f64,
 }
 
 /// What the car sees at one position.
@@ -34,7 +53,11 @@ pub struct TrackPoint {
     pub cos_grade: f64,
     /// Signed radius, m (positive left, 0 straight).
     pub radius_m: f64,
+    /// 1/R, 1/m (0 straight).
+    pub curvature: f64,
     pub bank_rad: f64,
+    /// sin of the banking.
+    pub sin_bank: f64,
     pub heading_rad: f64,
     /// Index of the segment, a hint for the next lookup.
     pub segment: usize,
@@ -132,15 +155,45 @@ impl Track {
             };
             heading[i] = heading[i - 1] + k * (s[i] - s[i - 1]);
         }
+        let bank_rad: Vec<f64> = rows.iter().map(|r| r.3.to_radians()).collect();
+        let segments = (0..n - 1)
+            .map(|i| Segment {
+                inv_length: 1.0 / (s[i + 1] - s[i]),
+                curvature: if radius[i] != 0.0 {
+                    1.0 / radius[i]
+                } else {
+                    0.0
+                },
+                sin_bank: bank_rad[i].sin(),
+            })
+            .collect();
+        let breaks = breaks(&s, &radius, &bank_rad);
         Ok(Track {
+            breaks,
             name: name.into(),
             lap_m: lap,
             distance_m: s,
             altitude_m: z,
             slope,
             radius_m: radius,
-            bank_rad: rows.iter().map(|r| r.3.to_radians()).collect(),
+            bank_rad,
             heading_rad: heading,
+            segments,
+            inv_lap: 1.0 / lap,
+        })
+    }
+
+    /// The first race distance after `d` (by more than 1 µm) where the
+    /// radius or the banking changes: the race loop ends a step there, so
+    /// that no step integrates across a jump of the forces.
+    pub fn next_break(&self, d: f64) -> Option<f64> {
+        let first = *self.breaks.first()?;
+        let x = self.lap_position(d);
+        let lap_start = d - x;
+        let next = self.breaks.partition_point(|&b| b <= x + 1e-6);
+        Some(match self.breaks.get(next) {
+            Some(&b) => lap_start + b,
+            None => lap_start + self.lap_m + first,
         })
     }
 
@@ -157,43 +210,77 @@ impl Track {
         i
     }
 
-    /// The track at race distance `d` (any number of laps).
+    /// Position on the lap of race distance `d`, m, in [0, lap): `d` less
+    /// whole laps (exact for the laps of a race: Sterbenz), fmod only for a
+    /// distance before the start.
+    fn lap_position(&self, d: f64) -> f64 {
+        let lap = self.lap_m;
+        if d < 0.0 {
+            return d.rem_euclid(lap);
+        }
+        // Truncation is floor for d ≥ 0 (and a plain conversion, where floor is a libm call).
+        let mut x = d - ((d * self.inv_lap) as u64) as f64 * lap;
+        if x >= lap {
+            x -= lap;
+        } else if x < 0.0 {
+            x += lap;
+        }
+        x.max(0.0)
+    }
+
+    /// The track at race distance `d` (any number of laps): the altitude's
+    /// cubic Hermite on the segment, u = (x − s_i)/h_i,
+    /// z = h00·z_i + h10·h·m_i + h01·z_{i+1} + h11·h·m_{i+1}, and its derivative.
     pub fn at(&self, d: f64, hint: usize) -> TrackPoint {
-        let x = d.rem_euclid(self.lap_m);
+        let x = self.lap_position(d);
         let i = self.segment(x, hint);
-        let (s0, s1) = (self.distance_m[i], self.distance_m[i + 1]);
-        let h = s1 - s0;
-        let u = (x - s0) / h;
+        let seg = self.segments[i];
+        let s0 = self.distance_m[i];
+        let h = self.distance_m[i + 1] - s0;
+        let dx = x - s0;
+        let u = dx * seg.inv_length;
         let (z0, z1, m0, m1) = (
             self.altitude_m[i],
             self.altitude_m[i + 1],
-            self.slope[i],
-            self.slope[i + 1],
+            self.slope[i] * h,
+            self.slope[i + 1] * h,
         );
         let (u2, u3) = (u * u, u * u * u);
         let z = (2.0 * u3 - 3.0 * u2 + 1.0) * z0
-            + (u3 - 2.0 * u2 + u) * h * m0
+            + (u3 - 2.0 * u2 + u) * m0
             + (-2.0 * u3 + 3.0 * u2) * z1
-            + (u3 - u2) * h * m1;
-        let dz = ((6.0 * u2 - 6.0 * u) * z0
-            + (3.0 * u2 - 4.0 * u + 1.0) * h * m0
-            + (-6.0 * u2 + 6.0 * u) * z1
-            + (3.0 * u2 - 2.0 * u) * h * m1)
-            / h;
-        let r = self.radius_m[i];
-        let heading = self.heading_rad[i] + if r != 0.0 { (x - s0) / r } else { 0.0 };
+            + (u3 - u2) * m1;
+        let dz = ((6.0 * u2 - 6.0 * u) * (z0 - z1)
+            + (3.0 * u2 - 4.0 * u + 1.0) * m0
+            + (3.0 * u2 - 2.0 * u) * m1)
+            * seg.inv_length;
         let inv = 1.0 / (1.0 + dz * dz).sqrt();
         TrackPoint {
             altitude_m: z,
             lap_x: x,
             sin_grade: dz * inv,
             cos_grade: inv,
-            radius_m: r,
+            radius_m: self.radius_m[i],
+            curvature: seg.curvature,
             bank_rad: self.bank_rad[i],
-            heading_rad: heading,
+            sin_bank: seg.sin_bank,
+            heading_rad: self.heading_rad[i] + dx * seg.curvature,
             segment: i,
         }
     }
+}
+
+/// The lap positions where row i's radius or banking differs from the row
+/// before (the lap's start too, when the last segment differs from the first).
+fn breaks(s: &[f64], radius: &[f64], bank: &[f64]) -> Vec<f64> {
+    let m = s.len() - 1; // segments
+    (0..m)
+        .filter(|&i| {
+            let before = if i == 0 { m - 1 } else { i - 1 };
+            radius[i] != radius[before] || bank[i] != bank[before]
+        })
+        .map(|i| s[i])
+        .collect()
 }
 
 #[cfg(test)]
@@ -244,6 +331,30 @@ mod tests {
             std::f64::consts::FRAC_PI_2,
             epsilon = 1e-12
         );
+    }
+
+    #[test]
+    fn breaks_are_where_the_radius_changes() {
+        // Straight 0–100, left R 200 from 100 to 150, straight to 300: breaks at 100 and 150.
+        let t = Track::new(
+            "t",
+            &[
+                (0.0, 0.0, 0.0, 0.0, 2),
+                (100.0, 0.0, 200.0, 0.0, 3),
+                (150.0, 0.0, 0.0, 0.0, 4),
+                (300.0, 0.0, 0.0, 0.0, 5),
+            ],
+        )
+        .unwrap();
+        assert_eq!(t.next_break(0.0), Some(100.0));
+        assert_eq!(t.next_break(100.0), Some(150.0));
+        assert_eq!(t.next_break(120.0), Some(150.0));
+        // After the last break of a lap: the first of the next lap.
+        assert_eq!(t.next_break(200.0), Some(400.0));
+        assert_eq!(t.next_break(700.0), Some(750.0));
+        // A track without curves has none.
+        let flat = Track::new("t", &rows(&[0.0, 1.0, 0.0])).unwrap();
+        assert_eq!(flat.next_break(10.0), None);
     }
 
     #[test]

@@ -91,7 +91,9 @@ pub struct Vehicle {
 }
 
 /// Cornering stiffness of one tyre (ETH formula quoted in report D.2 f), N/deg,
-/// from its load in N and pressure in bar.
+/// from its load in N and pressure in bar: the formula as printed, which
+/// [`Vehicle::lean`] folds into two per-car constants (the test oracle).
+#[cfg(test)]
 pub(crate) fn cornering_stiffness_n_per_deg(load_n: f64, pressure_bar: f64) -> f64 {
     (57.806 + 15.101 * pressure_bar)
         * 2.0
@@ -136,6 +138,54 @@ pub struct Forces {
     pub external_n: f64,
 }
 
+/// `[f(0), f(1), f(2)]`: one value per wheel (fl, fr, r), unrolled and
+/// inlined (an array `map` over indices is neither in the race loop).
+#[inline(always)]
+fn each(f: impl Fn(usize) -> f64) -> [f64; 3] {
+    [f(0), f(1), f(2)]
+}
+
+/// The force model's per-car constants: the ratios and reciprocals of sheet
+/// values that every evaluation of [`Vehicle::forces`] would otherwise divide
+/// out again. Built once per race by [`Vehicle::lean`] (a few dozen
+/// operations), so a car changed between races is never stale.
+#[derive(Debug, Clone, Copy)]
+pub struct Lean {
+    /// M·g, N.
+    mg: f64,
+    /// l_r/L and l_f/L: the static axle shares.
+    lr_l: f64,
+    lf_l: f64,
+    /// h/L and h_p/L: the longitudinal load transfer's and the aero pitch's lever ratios.
+    h_l: f64,
+    hp_l: f64,
+    /// ΔW per unit a_y: M·(l_r/L)·(h/b), kg.
+    transfer_per_ay: f64,
+    /// Axle lateral forces per unit a_y: M·l_r/L and M·l_f/L, kg.
+    front_lateral_per_ay: f64,
+    rear_lateral_per_ay: f64,
+    /// ETH stiffness C = scale·atan(load·per_load), N/rad (report D.2 f).
+    stiffness_scale: f64,
+    stiffness_per_load: f64,
+    /// ½ρ·C_dA and ½ρ·ΔC_dA (the quadratic-drag extension), kg/m.
+    half_rho_cda: f64,
+    half_rho_dcda: f64,
+    /// 1/R, 1/m.
+    inv_r: f64,
+    /// m_w·g, N.
+    wheel_weight: f64,
+    /// ½·μ·d of the SKF moment, m.
+    bearing_per_load: f64,
+    /// k·M/g of the cornering extension, kg·s²/m.
+    cornering_per_ay2: f64,
+    /// Per drive state (0 coasting, 1 driving): 1/(R(1 − s_i)) per wheel,
+    /// J/(R(1 − s_i)), and the reciprocal of the effective mass.
+    omega_per_v: [[f64; 3]; 2],
+    inertia_per_a: [[f64; 3]; 2],
+    inv_mass_eff: [f64; 2],
+    mass_eff: [f64; 2],
+}
+
 impl Vehicle {
     fn slips(&self, driving: bool) -> [f64; 3] {
         if driving {
@@ -167,46 +217,77 @@ impl Vehicle {
                 .sum::<f64>()
     }
 
+    /// The per-car constants of the force model.
+    pub fn lean(&self) -> Lean {
+        let (m, g, l, r) = (
+            self.mass_kg,
+            self.g_mps2,
+            self.wheelbase_m,
+            self.wheel_radius_m,
+        );
+        let (lr_l, lf_l) = (self.cg_lr_m / l, self.cg_lf_m / l);
+        let pressure = self.tyre_pressure_bar;
+        let per_state = |driving: bool| {
+            let s = self.slips(driving);
+            let per_v = [0, 1, 2].map(|i| 1.0 / (r * (1.0 - s[i])));
+            (per_v, per_v.map(|w| self.wheel_inertia_kgm2 * w))
+        };
+        let (coast, drive) = (per_state(false), per_state(true));
+        let mass_eff = [self.effective_mass(false), self.effective_mass(true)];
+        Lean {
+            mg: m * g,
+            lr_l,
+            lf_l,
+            h_l: self.cg_height_m / l,
+            hp_l: self.pressure_centre_height_m / l,
+            transfer_per_ay: m * lr_l * (self.cg_height_m / self.track_width_m),
+            front_lateral_per_ay: m * lr_l,
+            rear_lateral_per_ay: m * lf_l,
+            stiffness_scale: (57.806 + 15.101 * pressure) * 2.0 * 180.0 / std::f64::consts::PI,
+            stiffness_per_load: 1.0 / (1000.0 * (-0.082 + 0.186 * pressure)),
+            half_rho_cda: 0.5 * self.air_density * self.drag_area_m2,
+            half_rho_dcda: 0.5 * self.air_density * self.ext.quadratic_cda,
+            inv_r: 1.0 / r,
+            wheel_weight: self.wheel_mass_kg * g,
+            bearing_per_load: 0.5 * self.bearing_mu * self.bearing_bore_m,
+            cornering_per_ay2: self.ext.cornering * m / g,
+            omega_per_v: [coast.0, drive.0],
+            inertia_per_a: [coast.1, drive.1],
+            inv_mass_eff: mass_eff.map(|x| 1.0 / x),
+            mass_eff,
+        }
+    }
+
     /// The shell's drag at the air speed (the wind extension), the same in
     /// still air, and the extra drag area's at the road speed, N.
-    fn aero_forces(&self, v: f64, p: &TrackPoint) -> (f64, f64, f64) {
+    #[inline(always)]
+    fn aero_forces(&self, k: &Lean, v: f64, p: &TrackPoint) -> (f64, f64, f64) {
         let air = match self.ext.wind {
             Some((w, from)) => v + w * (p.heading_rad - from).cos(),
             None => v,
         };
-        let q = 0.5 * self.air_density;
-        let shell = q * self.drag_area_m2 * air * air.abs();
-        let shell_still = q * self.drag_area_m2 * v * v;
-        let quad = q * self.ext.quadratic_cda * v * v;
+        let shell = k.half_rho_cda * air * air.abs();
+        let shell_still = k.half_rho_cda * v * v;
+        let quad = k.half_rho_dcda * v * v;
         (shell, shell_still, quad)
     }
 
     /// Axle loads (front pair, rear), N: weight on the grade, the load
     /// transfer of the previous step's acceleration and of the grade, and the
     /// aerodynamic pitch moment about the contact points.
-    fn axle_loads(&self, p: &TrackPoint, a_prev: f64, aero: f64) -> (f64, f64) {
-        let (m, g) = (self.mass_kg, self.g_mps2);
-        let (l, lf, lr, h) = (
-            self.wheelbase_m,
-            self.cg_lf_m,
-            self.cg_lr_m,
-            self.cg_height_m,
-        );
+    #[inline(always)]
+    fn axle_loads(&self, k: &Lean, p: &TrackPoint, a_prev: f64, aero: f64) -> (f64, f64) {
         let (sin_t, cos_t) = (p.sin_grade, p.cos_grade);
-        let wf = m * g * (lr / l) * cos_t
-            - m * a_prev * h / l
-            - m * g * sin_t * h / l
-            - aero * self.pressure_centre_height_m / l;
-        let wr = m * g * (lf / l) * cos_t
-            + m * a_prev * h / l
-            + m * g * sin_t * h / l
-            + aero * self.pressure_centre_height_m / l;
+        let pitch = (self.mass_kg * a_prev + k.mg * sin_t) * k.h_l + aero * k.hp_l;
+        let wf = k.mg * k.lr_l * cos_t - pitch;
+        let wr = k.mg * k.lf_l * cos_t + pitch;
         (wf, wr)
     }
 
-    /// Wheel loads, lateral tyre forces and steering in a curve of radius
-    /// `p.radius_m` (straight: the axle loads halved at the front).
-    fn lateral(&self, v: f64, p: &TrackPoint, wf: f64, wr: f64) -> Lateral {
+    /// Wheel loads, lateral tyre forces and steering in a curve of curvature
+    /// `p.curvature` (straight: the axle loads halved at the front).
+    #[inline(always)]
+    fn lateral(&self, k: &Lean, v: f64, p: &TrackPoint, wf: f64, wr: f64) -> Lateral {
         let mut out = Lateral {
             load: [0.5 * wf, 0.5 * wf, wr],
             lat: [0.0; 3],
@@ -214,36 +295,24 @@ impl Vehicle {
             delta: 0.0,
             ay: 0.0,
         };
-        if p.radius_m == 0.0 {
+        if p.curvature == 0.0 {
             return out;
         }
-        let (m, g) = (self.mass_kg, self.g_mps2);
-        let (l, lf, lr, h) = (
-            self.wheelbase_m,
-            self.cg_lf_m,
-            self.cg_lr_m,
-            self.cg_height_m,
-        );
-        let ay = v * v / p.radius_m - g * p.bank_rad.sin();
-        let dw = m * ay * (lr / l) * (h / self.track_width_m);
+        let ay = v * v * p.curvature - self.g_mps2 * p.sin_bank;
+        let dw = k.transfer_per_ay * ay;
         // Left turn (R > 0): the inner wheel is the left one and is unloaded.
-        let mut load = [0.5 * wf - dw, 0.5 * wf + dw, wr];
-        for w in &mut load {
-            *w = w.max(0.0);
-        }
-        let c: Vec<f64> = load
-            .iter()
-            .map(|w| {
-                cornering_stiffness_n_per_deg(*w, self.tyre_pressure_bar) * 180.0
-                    / std::f64::consts::PI
-            })
-            .collect();
-        let fyf = m * ay * lr / l;
-        let fyr = m * ay * lf / l;
-        let cf = c[0] + c[1];
-        let delta = l / p.radius_m + fyf / cf - fyr / c[2].max(1e-9);
+        let load = [
+            (0.5 * wf - dw).max(0.0),
+            (0.5 * wf + dw).max(0.0),
+            wr.max(0.0),
+        ];
+        let c = each(|i| k.stiffness_scale * (load[i] * k.stiffness_per_load).atan());
+        let fyf = k.front_lateral_per_ay * ay;
+        let fyr = k.rear_lateral_per_ay * ay;
+        let inv_cf = 1.0 / (c[0] + c[1]);
+        let delta = self.wheelbase_m * p.curvature + fyf * inv_cf - fyr / c[2].max(1e-9);
         out.load = load;
-        out.lat = [fyf * c[0] / cf, fyf * c[1] / cf, fyr];
+        out.lat = [fyf * c[0] * inv_cf, fyf * c[1] * inv_cf, fyr];
         out.delta = delta;
         out.steer = fyf * delta.sin();
         out.ay = ay;
@@ -253,31 +322,30 @@ impl Vehicle {
     /// Each wheel's bearing moment by SKF's 0.5·μ·P·d, P the equivalent load
     /// of the radial hub force (the contact force of the rolling moment and
     /// the wheel's own inertia, approximately) and the axial (lateral) one.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     fn bearing_moments(
         &self,
+        k: &Lean,
         sides: &Lateral,
         roll: &[f64; 3],
         wheel_torque_nm: f64,
         a_prev: f64,
-        slips: &[f64; 3],
+        state: usize,
         p: &TrackPoint,
     ) -> [f64; 3] {
-        let (g, r, j) = (self.g_mps2, self.wheel_radius_m, self.wheel_inertia_kgm2);
-        let mut bear = [0.0; 3];
-        for i in 0..3 {
-            let ft = if i == 2 {
-                (wheel_torque_nm - roll[i] - j * a_prev / (r * (1.0 - slips[i]))) / r
-            } else {
-                -(roll[i] + j * a_prev / (r * (1.0 - slips[i]))) / r
-            };
-            let fh = ft - self.wheel_mass_kg * (g * p.sin_grade + a_prev);
-            let nh = sides.load[i] - self.wheel_mass_kg * g * p.cos_grade;
-            let radial = nh.hypot(fh);
+        let along = self.wheel_mass_kg * (self.g_mps2 * p.sin_grade + a_prev);
+        let weight = k.wheel_weight * p.cos_grade;
+        let torques = [0.0, 0.0, wheel_torque_nm];
+        each(|i| {
+            let ft = (torques[i] - roll[i] - k.inertia_per_a[state][i] * a_prev) * k.inv_r;
+            let fh = ft - along;
+            let nh = sides.load[i] - weight;
+            let radial = (nh * nh + fh * fh).sqrt();
             let axial = sides.lat[i].abs();
             let p_eq = radial.max(0.56 * radial + 1.5 * axial);
-            bear[i] = 0.5 * self.bearing_mu * p_eq * self.bearing_bore_m;
-        }
-        bear
+            k.bearing_per_load * p_eq
+        })
     }
 
     /// Forces and powers at speed `v` (m/s) on the track point `p`, lap position
@@ -292,51 +360,53 @@ impl Vehicle {
         driving: bool,
         a_prev: f64,
     ) -> Forces {
-        let (m, g, r) = (self.mass_kg, self.g_mps2, self.wheel_radius_m);
+        self.forces_with(&self.lean(), v, p, lap_x, wheel_torque_nm, driving, a_prev)
+    }
+
+    /// [`Vehicle::forces`] with the per-car constants already at hand (the
+    /// race loop's form: inlined, so what a caller does not read is never computed).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(crate) fn forces_with(
+        &self,
+        k: &Lean,
+        v: f64,
+        p: &TrackPoint,
+        lap_x: f64,
+        wheel_torque_nm: f64,
+        driving: bool,
+        a_prev: f64,
+    ) -> Forces {
+        let state = driving as usize;
         let sin_t = p.sin_grade;
-        let slips = self.slips(driving);
-        let omega = [
-            v / (r * (1.0 - slips[0])),
-            v / (r * (1.0 - slips[1])),
-            v / (r * (1.0 - slips[2])),
-        ];
-        let (shell, shell_still, quad) = self.aero_forces(v, p);
+        let omega = each(|i| v * k.omega_per_v[state][i]);
+        let (shell, shell_still, quad) = self.aero_forces(k, v, p);
         let aero = shell + quad;
-        let (wf, wr) = self.axle_loads(p, a_prev, aero);
-        let sides = self.lateral(v, p, wf, wr);
+        let (wf, wr) = self.axle_loads(k, p, a_prev, aero);
+        let sides = self.lateral(k, v, p, wf, wr);
         let (load, steer, ay) = (sides.load, sides.steer, sides.ay);
         // Resisting moments per wheel.
+        let r = self.wheel_radius_m;
         let f_speed = self.ext.speed_linear * v;
-        let mut roll = [0.0; 3];
-        let mut roll_ext = [0.0; 3];
-        let mut waero = [0.0; 3];
-        for i in 0..3 {
-            roll[i] = self.rolling_resistance * load[i] * r;
-            roll_ext[i] = f_speed * load[i] * r;
-            waero[i] = self.wheel_aero_coefficient * omega[i] * omega[i];
-        }
-        let bear = self.bearing_moments(&sides, &roll, wheel_torque_nm, a_prev, &slips, p);
+        let roll = each(|i| self.rolling_resistance * load[i] * r);
+        let roll_ext = each(|i| f_speed * load[i] * r);
+        let waero = each(|i| self.wheel_aero_coefficient * omega[i] * omega[i]);
+        let bear = self.bearing_moments(k, &sides, &roll, wheel_torque_nm, a_prev, state, p);
         let owc = if driving { 0.0 } else { self.owc_moment_nm };
-        let res = [
-            roll[0] + roll_ext[0] + bear[0] + waero[0],
-            roll[1] + roll_ext[1] + bear[1] + waero[1],
-            roll[2] + roll_ext[2] + bear[2] + waero[2] + owc,
-        ];
+        let res = each(|i| roll[i] + roll_ext[i] + bear[i] + waero[i]);
+        let res = [res[0], res[1], res[2] + owc];
         let grade_ext: f64 = self
             .ext
             .grade
             .iter()
             .filter(|(a, b, _)| lap_x >= *a && lap_x < *b)
-            .map(|(_, _, s)| m * g * s)
+            .map(|(_, _, s)| k.mg * s)
             .sum();
-        let corner_ext = self.ext.cornering * m * ay * ay / g;
+        let corner_ext = k.cornering_per_ay2 * ay * ay;
         let external = aero + steer + self.ext.constant_drag + grade_ext + corner_ext;
-        let torques = [0.0, 0.0, wheel_torque_nm];
-        let drive_sum: f64 = (0..3).map(|i| (torques[i] - res[i]) / r).sum();
-        let m_eff = self.effective_mass(driving);
-        let a = (drive_sum - m * g * sin_t - external) / m_eff;
-        let j = self.wheel_inertia_kgm2;
-        let traction_rear = (wheel_torque_nm - res[2] - j * a / (r * (1.0 - slips[2]))) / r;
+        let drive_sum = (wheel_torque_nm - res[0] - res[1] - res[2]) * k.inv_r;
+        let a = (drive_sum - k.mg * sin_t - external) * k.inv_mass_eff[state];
+        let traction_rear = (wheel_torque_nm - res[2] - k.inertia_per_a[state][2] * a) * k.inv_r;
         let mut f = Forces {
             accel_mps2: a,
             omega,
@@ -358,37 +428,38 @@ impl Vehicle {
             roll_ext,
             grade_ext,
             corner_ext,
-            m_eff,
+            m_eff: k.mass_eff[state],
         };
-        self.book_powers(&mut f, v, sin_t, &parts);
+        self.book_powers(&mut f, k, v, sin_t, &parts);
         f
     }
 
     /// Every loss power, W: each resisting moment times its wheel speed, each
     /// force times the car's speed; the slip's, the potential and the kinetic rates.
-    fn book_powers(&self, f: &mut Forces, v: f64, sin_t: f64, x: &Unbooked) {
-        let (m, g, r) = (self.mass_kg, self.g_mps2, self.wheel_radius_m);
+    #[inline(always)]
+    fn book_powers(&self, f: &mut Forces, k: &Lean, v: f64, sin_t: f64, x: &Unbooked) {
         let (omega, waero, roll, bear) = (
             f.omega,
             f.wheel_aero_moment_nm,
             f.roll_moment_nm,
             f.bearing_moment_nm,
         );
+        let dot = |m: [f64; 3]| m[0] * omega[0] + m[1] * omega[1] + m[2] * omega[2];
         let (shell, owc, steer, a) = (f.shell_aero_n, f.owc_moment_nm, f.steer_n, f.accel_mps2);
         f.p_shell_aero = x.shell_still * v;
         f.p_wind = (shell - x.shell_still) * v;
         f.p_quadratic_drag = x.quad * v;
-        f.p_wheel_aero = (0..3).map(|i| waero[i] * omega[i]).sum();
-        f.p_rolling = (0..3).map(|i| roll[i] * omega[i]).sum();
-        f.p_speed_linear = (0..3).map(|i| x.roll_ext[i] * omega[i]).sum();
-        f.p_bearing = (0..3).map(|i| bear[i] * omega[i]).sum();
+        f.p_wheel_aero = dot(waero);
+        f.p_rolling = dot(roll);
+        f.p_speed_linear = dot(x.roll_ext);
+        f.p_bearing = dot(bear);
         f.p_owc = owc * omega[2];
         f.p_steering = steer * v;
         f.p_constant_drag = self.ext.constant_drag * v;
         f.p_grade_ext = x.grade_ext * v;
         f.p_cornering = x.corner_ext * v;
-        f.p_slip = f.traction_rear_n * (omega[2] * r - v);
-        f.p_potential = m * g * sin_t * v;
+        f.p_slip = f.traction_rear_n * (omega[2] * self.wheel_radius_m - v);
+        f.p_potential = k.mg * sin_t * v;
         f.p_kinetic = x.m_eff * a * v;
     }
 }
@@ -509,7 +580,9 @@ mod hand_computed {
             sin_grade: grade * inv,
             cos_grade: inv,
             radius_m,
+            curvature: if radius_m != 0.0 { 1.0 / radius_m } else { 0.0 },
             bank_rad: 0.0,
+            sin_bank: 0.0,
             heading_rad: 0.0,
             segment: 0,
         }
@@ -566,6 +639,22 @@ mod hand_computed {
         // = 0.0197640 rad; F_steer = 120·sin δ = 2.37152 N.
         assert_relative_eq!(f.steer_angle_rad, 0.019763965, max_relative = 1e-6);
         assert_relative_eq!(f.steer_n, 2.3715214, max_relative = 1e-6);
+    }
+
+    #[test]
+    fn the_lean_constants_are_the_formulas() {
+        // The per-car stiffness constants give the ETH formula at any load.
+        let k = car().lean();
+        for load in [0.0, 120.0, 300.0, 640.0] {
+            let lean = k.stiffness_scale * (load * k.stiffness_per_load).atan();
+            let direct = cornering_stiffness_n_per_deg(load, 5.0) * 180.0 / std::f64::consts::PI;
+            assert_relative_eq!(lean, direct, max_relative = 1e-14);
+        }
+        // M + Σ J/R² = 100 + 3·0.04/0.0625 = 101.92 kg.
+        assert_relative_eq!(k.mass_eff[0], 101.92, max_relative = 1e-14);
+        assert_relative_eq!(k.inv_mass_eff[0] * 101.92, 1.0, max_relative = 1e-14);
+        // ½·μ·d = 0.5·0.001·0.01.
+        assert_relative_eq!(k.bearing_per_load, 5e-6, max_relative = 1e-14);
     }
 
     #[test]

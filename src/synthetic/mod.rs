@@ -176,15 +176,18 @@ pub fn race_log(
             laps,
             dt_s: TRUTH_DT_S,
             history: true,
+            // The history at the logger's own instants: no interpolation.
+            sample_s: logger.period_s,
             ..RaceOptions::default()
         },
     );
     log_of(&r, track, logger)
 }
 
-/// A race's history (`RaceOptions::history`) as the logger sees it: speed
-/// and distance interpolated linearly between the simulator's steps, the
-/// engine state of the step that holds the sample.
+/// A race's history (`RaceOptions::history`) as the logger sees it: the
+/// sample at each logger instant (a history sampled at the logger's period
+/// has one exactly there; otherwise speed and distance are interpolated
+/// linearly between samples), the engine state of the sample before.
 pub(crate) fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
     let h = &r.history;
     let mut rng = StdRng::seed_from_u64(logger.seed);
@@ -249,11 +252,11 @@ pub fn to_csv(log: &RunLog, comment: &str) -> String {
     csv_with(log, comment, 1)
 }
 
-/// A race's own history as a run log, one row per simulator step (an event
-/// shortens a step to almost nothing: one row per written millisecond).
-pub(crate) fn step_log_csv(r: &RaceResult) -> String {
+/// A race's own history as a run log: one row per fixed instant and engine
+/// switch (at most one row per written millisecond).
+pub(crate) fn history_log_csv(r: &RaceResult) -> String {
     let mut s = String::from(
-        "# SYNTHETIC: vera-rig simulate, one row per simulator step\n# provenance: synthetic\nt_s,distance_m,speed_kmh,engine,lap,fuel_ml\n",
+        "# SYNTHETIC: vera-rig simulate, one row per 0.5 s and per engine switch\n# provenance: synthetic\nt_s,distance_m,speed_kmh,engine,lap,fuel_ml\n",
     );
     let mut last = f64::NEG_INFINITY;
     for h in &r.history {

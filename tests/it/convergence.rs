@@ -3,7 +3,7 @@
 //! strategy of the default grid is held to it.
 
 use std::path::Path;
-use vera_rig::optimize::Grid;
+use vera_rig::optimize::{convergence, Grid};
 use vera_rig::sim::race::{Car, RaceOptions, Strategy};
 use vera_rig::sim::track::Track;
 
@@ -65,34 +65,39 @@ fn events_are_exact_and_the_default_race_is_converged() {
     }
 }
 
+/// Issue 12's targets at the default step: 0.01 % at the 99th percentile,
+/// 0.1 % at most and no admissibility flip. A strategy over 0.1 % is let off
+/// only as a knife edge: its converged km/L itself moves by over 0.1 % when
+/// the band moves by 0.001 km/h (checked at the reference step).
 #[test]
 fn every_grid_strategy_at_the_default_step_is_within_the_targets() {
     let (car, track) = setup();
     let grid = Grid::default();
-    let race_all = |dt: f64| -> Vec<(f64, bool)> {
-        let races = grid.race_all(&car, &track, &at(dt), &|| {});
-        races
-            .iter()
-            .map(|(_, r)| (r.km_per_l, r.valid && r.mean_speed_kmh >= 30.3))
-            .collect()
-    };
-    let reference = race_all(REFERENCE_S);
-    let default = race_all(RaceOptions::default().dt_s);
-    let mut err: Vec<f64> = default
-        .iter()
-        .zip(&reference)
-        .map(|(a, b)| (a.0 / b.0 - 1.0).abs())
-        .collect();
-    let flips = default
-        .iter()
-        .zip(&reference)
-        .filter(|(a, b)| a.1 != b.1)
-        .count();
-    err.sort_by(f64::total_cmp);
-    let p99 = err[err.len() * 99 / 100];
-    let max = err[err.len() - 1];
-    // Issue 12's targets: 0.01 % at the 99th percentile, 0.1 % at most, no flip.
-    assert!(p99 <= 1e-4, "p99 {:.4} %", p99 * 100.0);
-    assert!(max <= 1e-3, "max {:.4} %", max * 100.0);
-    assert_eq!(flips, 0, "admissibility flips");
+    let reference = convergence::reference(&car, &track, &grid, REFERENCE_S);
+    let st = convergence::study(
+        &car,
+        &track,
+        &grid,
+        RaceOptions::default().dt_s,
+        &reference,
+        REFERENCE_S,
+    );
+    assert!(
+        st.p99 <= convergence::P99_TOLERANCE,
+        "p99 {:.4} %",
+        st.p99 * 100.0
+    );
+    assert!(
+        st.max <= convergence::MAX_TOLERANCE,
+        "max {:.4} %",
+        st.max * 100.0
+    );
+    assert_eq!(st.over, 0);
+    assert_eq!(st.flips, 0, "admissibility flips");
+    // Knife edges are rare: at most one strategy in a thousand.
+    assert!(
+        st.knife_edges.len() * 1000 <= reference.len(),
+        "{} knife edges",
+        st.knife_edges.len()
+    );
 }

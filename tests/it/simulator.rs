@@ -374,3 +374,65 @@ fn every_extension_acts_and_has_its_own_loss_channel() {
         );
     }
 }
+
+/// The history at fixed instants (issue 12): each sample is the model's state
+/// at k·sample_s, integrated to, not a step's start. Over the first burn and
+/// coast (later a phase error of ~1e-4 s, amplified by the burn's 20× larger
+/// acceleration, dominates any same-instant comparison) the samples at the
+/// default 0.5 s step agree with a race at 1/8 of it, and every engine
+/// switch has its own sample at the band's speed.
+#[test]
+fn history_is_at_fixed_instants_and_switches_are_samples() {
+    let (car, track) = (car(), lausitz());
+    let race = |dt_s: f64| {
+        let opts = RaceOptions {
+            dt_s,
+            history: true,
+            // Not a multiple of the step: no step starts at most instants.
+            sample_s: 0.3,
+            ..RaceOptions::default()
+        };
+        car.race(&track, &BAND, &opts)
+    };
+    let (coarse, fine) = (race(0.5), race(0.0625));
+    let at_instants = |r: &vera_rig::sim::race::RaceResult| -> Vec<(f64, f64)> {
+        r.history
+            .iter()
+            .filter(|s| {
+                let k = s.t_s / 0.3;
+                (k - k.round()).abs() < 1e-9 && s.t_s <= 80.0
+            })
+            .map(|s| (s.t_s, s.speed_kmh))
+            .collect()
+    };
+    let (a, b) = (at_instants(&coarse), at_instants(&fine));
+    assert!(a.len() >= 267 && a.len() == b.len(), "a sample every 0.3 s");
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| {
+            assert_eq!(x.0, y.0);
+            (x.1 - y.1).abs()
+        })
+        .fold(0.0, f64::max);
+    assert!(worst < 5e-4, "sample speeds differ by {worst} km/h");
+    // Samples never go back in time, and each switch is a sample at its speed.
+    assert!(coarse.history.windows(2).all(|w| w[1].t_s >= w[0].t_s));
+    let switches: Vec<_> = coarse
+        .history
+        .windows(2)
+        .filter(|w| w[1].engine != w[0].engine)
+        .map(|w| &w[1])
+        .collect();
+    assert_eq!(switches.len() as u32, 2 * coarse.engine_starts - 1);
+    for s in switches {
+        let band = if s.engine { 26.0 } else { 36.0 };
+        assert!(
+            (s.speed_kmh - band).abs() < 1e-4 || s.t_s == 0.0,
+            "switch at {} km/h",
+            s.speed_kmh
+        );
+    }
+    let last = coarse.history.last().unwrap();
+    assert_eq!(last.t_s, coarse.time_s, "the finish is the last sample");
+}

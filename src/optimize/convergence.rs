@@ -1,0 +1,104 @@
+//! The step-size study of the race integrator (issue 12): every strategy of
+//! a grid at one step against a converged reference, with the knife-edge
+//! strategies (whose converged answer a 0.001 km/h change of the band moves
+//! by more than the tolerance) counted apart, since no step can be judged by them.
+
+use super::{band_sensitivity, Grid};
+use crate::sim::race::{Car, RaceOptions, RaceResult, Strategy};
+use crate::sim::track::Track;
+use rayon::prelude::*;
+
+/// The targets of issue 12: 0.01 % at the 99th percentile, 0.1 % at most.
+pub const P99_TOLERANCE: f64 = 1e-4;
+pub const MAX_TOLERANCE: f64 = 1e-3;
+/// The band change that tells a knife edge, km/h (far below a driver's reading).
+pub const KNIFE_EDGE_DELTA_KMH: f64 = 1e-3;
+/// A strategy is admissible with a margin: mean speed at least this, km/h.
+const ADMISSIBLE_KMH: f64 = 30.3;
+
+/// One step size against the reference.
+#[derive(Debug, Clone)]
+pub struct StepStudy {
+    pub dt_s: f64,
+    /// 99th percentile and largest relative km/L error, the knife edges left out of the largest.
+    pub p99: f64,
+    pub max: f64,
+    /// Strategies over [`MAX_TOLERANCE`] that are not knife edges.
+    pub over: usize,
+    /// (strategy, its error, its band sensitivity at the reference step).
+    pub knife_edges: Vec<(Strategy, f64, f64)>,
+    /// Strategies whose admissibility differs from the reference's.
+    pub flips: usize,
+    /// Races per second of the sweep at this step.
+    pub races_per_s: f64,
+}
+
+/// The grid raced at the reference step.
+pub fn reference(car: &Car, track: &Track, grid: &Grid, dt_s: f64) -> Vec<(Strategy, RaceResult)> {
+    grid.race_all(car, track, &at(dt_s), &|| {})
+}
+
+fn at(dt_s: f64) -> RaceOptions {
+    RaceOptions {
+        dt_s,
+        ..RaceOptions::default()
+    }
+}
+
+fn admissible(r: &RaceResult) -> bool {
+    r.valid && r.mean_speed_kmh >= ADMISSIBLE_KMH
+}
+
+/// The grid at `dt_s` against `reference` (raced at `reference_dt_s`).
+pub fn study(
+    car: &Car,
+    track: &Track,
+    grid: &Grid,
+    dt_s: f64,
+    reference: &[(Strategy, RaceResult)],
+    reference_dt_s: f64,
+) -> StepStudy {
+    let t0 = std::time::Instant::now();
+    let races = grid.race_all(car, track, &at(dt_s), &|| {});
+    let races_per_s = races.len() as f64 / t0.elapsed().as_secs_f64();
+    let errors: Vec<f64> = races
+        .iter()
+        .zip(reference)
+        .map(|((_, a), (_, b))| (a.km_per_l / b.km_per_l - 1.0).abs())
+        .collect();
+    let flips = races
+        .iter()
+        .zip(reference)
+        .filter(|((_, a), (_, b))| admissible(a) != admissible(b))
+        .count();
+    let mut sorted = errors.clone();
+    sorted.sort_by(f64::total_cmp);
+    let p99 = sorted[sorted.len() * 99 / 100];
+    // Only the outliers are examined for knife edges (four reference races each).
+    let outliers: Vec<(Strategy, f64, f64)> = races
+        .par_iter()
+        .zip(&errors)
+        .filter(|(_, &e)| e > MAX_TOLERANCE)
+        .map(|((s, _), &e)| {
+            let sens = band_sensitivity(car, track, s, &at(reference_dt_s), KNIFE_EDGE_DELTA_KMH);
+            (*s, e, sens)
+        })
+        .collect();
+    let (knife_edges, real): (Vec<_>, Vec<_>) =
+        outliers.into_iter().partition(|o| o.2 > MAX_TOLERANCE);
+    let max = errors
+        .iter()
+        .zip(&races)
+        .filter(|(_, (s, _))| !knife_edges.iter().any(|k| k.0 == *s))
+        .map(|(e, _)| *e)
+        .fold(0.0, f64::max);
+    StepStudy {
+        dt_s,
+        p99,
+        max,
+        over: real.len(),
+        knife_edges,
+        flips,
+        races_per_s,
+    }
+}
