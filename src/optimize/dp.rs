@@ -15,7 +15,6 @@
 //! runs every candidate schedule and whose figures are the ones reported.
 
 use super::Evaluated;
-use crate::sim::engine::{drive, radps_to_rpm};
 use crate::sim::race::{Car, RaceOptions, RaceResult};
 use crate::sim::track::Track;
 use crate::units::KMH_PER_MPS;
@@ -55,24 +54,13 @@ fn transition(car: &Car, track: &Track, s_mid: f64, ds: f64, v0: f64, on: bool) 
     let veh = &car.vehicle;
     let p = track.at(s_mid, 0);
     let lap_x = s_mid.rem_euclid(track.lap_m);
+    let lean = veh.lean();
     let accel = |v: f64| -> (f64, f64) {
         let v = v.max(0.0);
-        let (torque, fuel_rate) = if on {
-            let omega = v / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
-            let d = drive(&car.engine, omega * veh.gear_ratio, 1e6);
-            let eta = veh.ext.drivetrain.unwrap_or(veh.transmission_efficiency);
-            (
-                d.engine_torque_nm * veh.gear_ratio * eta,
-                car.engine.fuel_rate_l_per_s(
-                    d.engine_power_w,
-                    radps_to_rpm(d.engine_radps),
-                    d.load,
-                ),
-            )
-        } else {
-            (0.0, 0.0)
-        };
-        let f = veh.forces(v, &p, lap_x, torque, on, 0.0);
+        // The clutch long taken up (1e6 s after the start).
+        let d = car.drive_at(v, on, 1e6);
+        let f = veh.forces_with(&lean, v, &p, lap_x, d.wheel_torque_nm, on, 0.0);
+        let fuel_rate = d.fuel_rate_l_s;
         let a = if v <= 0.0 {
             f.accel_mps2.max(0.0)
         } else {
