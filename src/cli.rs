@@ -210,6 +210,16 @@ pub enum Command {
     },
     /// Write the parameter sheet as reports/vera-data.md and reports/vera-data.csv.
     Sheet,
+    /// Start a sheet for a new car at --data: every key the simulator needs, each assumed
+    /// with a plausible range and a note saying what to measure (refuses an existing sheet).
+    Init {
+        /// `vera` (the bundled Vera sheet as a starting point) or `template` (the default).
+        #[arg(long)]
+        from: Option<String>,
+    },
+    /// Whether the sheet describes a car the simulator can race: every key in its unit and
+    /// range, l_f + l_r = wheelbase, the engine's torque positive from the clutch up.
+    Check,
     /// The main job: every bundled rig reduced, plots, the sheet with the results, in reports/.
     /// Leaves the sheet file itself unchanged.
     Report,

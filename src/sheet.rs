@@ -73,6 +73,21 @@ impl Source {
         }
     }
 
+    /// Provenance of a value chosen without measurement; `note` says why and what to measure.
+    pub fn assumed(note: &str) -> Source {
+        Source {
+            kind: SourceKind::Assumed,
+            rig: None,
+            input: None,
+            method: None,
+            n: None,
+            where_: None,
+            note: Some(note.into()),
+            provenance: None,
+            extra: Map::new(),
+        }
+    }
+
     /// True when the value rests on data that declares itself not measured.
     pub(crate) fn not_measured(&self) -> bool {
         self.provenance.as_deref().is_some_and(|p| p != "measured")
@@ -185,6 +200,8 @@ pub enum SheetError {
         old: String,
         new: String,
     },
+    #[error("{file}: a sheet is already there (refused: nothing was overwritten; pass another --data PATH, or remove it yourself)")]
+    Exists { file: String },
     #[error("{file}: the parameter sheet is read-only; make it writable or pass --dry-run (nothing was written)")]
     ReadOnly { file: String },
     #[error("{file}: cannot write the parameter sheet ({what}); the sheet was left as it was")]
@@ -388,6 +405,42 @@ fn refuse_unit_change(
 
 /// Under the lock no other writer is between creating and renaming its
 /// temporary file: any left (`.NAME.tmp.PID`) is a killed writer's, and is removed.
+/// Write `sheet` as a new file at `path`, atomically, refusing an existing
+/// one: the text goes to a temporary file beside it, which is then linked to
+/// `path` (a link never replaces a file, so two runs cannot both create it).
+pub fn create(path: &Path, sheet: &Sheet) -> Result<(), SheetError> {
+    let file = path.display().to_string();
+    sheet.validate(&file)?;
+    let werr = |what: &'static str| {
+        let file = file.clone();
+        move |source: std::io::Error| SheetError::Write {
+            file: file.clone(),
+            what,
+            source,
+        }
+    };
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("sheet");
+    let tmp = dir.join(format!(".{name}.new.{}", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp).map_err(werr("creating the temporary file"))?;
+        f.write_all(sheet.to_json_text().as_bytes())
+            .map_err(werr("writing the temporary file"))?;
+        f.sync_all().map_err(werr("flushing the temporary file"))?;
+        match std::fs::hard_link(&tmp, path) {
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                Err(SheetError::Exists { file: file.clone() })
+            }
+            other => other.map_err(werr("creating the sheet")),
+        }
+    })();
+    let _ = std::fs::remove_file(&tmp);
+    result
+}
+
 fn remove_stale_temporaries(dir: &Path, stem: &str) {
     if let Ok(entries) = std::fs::read_dir(dir) {
         for e in entries.flatten() {

@@ -7,10 +7,12 @@
 
 pub mod calibrate;
 pub mod cg;
+pub mod check;
 pub mod coastdown;
 pub mod context;
 pub mod diagnose;
 pub mod inertia;
+pub mod init;
 pub mod optimize;
 pub mod output;
 pub mod pendulum;
@@ -95,6 +97,8 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
         }
         Command::Diagnose { file, track, apply } => diagnose::run(common, file, track, *apply),
         Command::Sheet => sheet::run(&common.data),
+        Command::Init { from } => init::run(common, from.as_deref()),
+        Command::Check => check::run(common),
         Command::Report => report::run(&common.data, &common.reports),
     }
 }

@@ -29,6 +29,8 @@ pub struct Output {
     pub race_figures: Option<(RaceResult, PathBuf)>,
     /// Extensions to put into the sheet (replacing those from the same input).
     pub extensions: Option<(String, Vec<Value>)>,
+    /// A new sheet to create at `--data` (`init`; an existing one is refused).
+    pub new_sheet: Option<Sheet>,
 }
 
 impl Output {
@@ -40,6 +42,7 @@ impl Output {
             updates: IndexMap::new(),
             figures: vec![],
             files: vec![],
+            new_sheet: None,
             race_figures: None,
             extensions: None,
         })
@@ -101,6 +104,13 @@ pub fn write(common: &Common, out: &Output) -> Result<Vec<PathBuf>> {
             .with_context(|| format!("creating {}", display(&common.reports)))?;
     }
     let mut written = Vec::new();
+    if let Some(new) = &out.new_sheet {
+        if let Some(dir) = common.data.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", display(dir)))?;
+        }
+        sheet::create(&common.data, new)?;
+        written.push(common.data.clone());
+    }
     for (name, figure) in &out.figures {
         let p = common.reports.join(name);
         figure.draw(&p)?;

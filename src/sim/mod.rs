@@ -4,7 +4,9 @@
 //! reads the parameter sheet, `io::track` the track files.
 
 pub mod calibrate;
+pub mod check;
 pub mod engine;
+pub mod keys;
 pub mod ledger;
 pub mod race;
 mod stepping;

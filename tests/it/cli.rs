@@ -906,3 +906,67 @@ fn uncertainty_and_whatif_print_their_fields() {
         &["KEY=VALUE"],
     );
 }
+
+/// A second car starts with `init` (issue 14): the template is a usable
+/// sheet, `check` passes it and `simulate` races it; `init` refuses an
+/// existing sheet and leaves it byte for byte; `check` names the key of a
+/// sheet in the wrong unit and one whose CG does not fit its wheelbase.
+#[test]
+fn init_check_and_race_a_new_car() {
+    let sb = Sandbox::new();
+    let bundled = sb.sheet_bytes();
+    let refused = sb
+        .cmd(&["init"])
+        .assert()
+        .failure()
+        .get_output()
+        .stderr
+        .clone();
+    assert!(String::from_utf8_lossy(&refused).contains("already there"));
+    assert_eq!(
+        sb.sheet_bytes(),
+        bundled,
+        "init left the existing sheet alone"
+    );
+    std::fs::remove_file(sb.sheet()).unwrap();
+    let made = sb.json(&["init"]);
+    assert_eq!(made["keys"], 35);
+    assert_eq!(made["assumed"], 35);
+    let sheet = sb.sheet_json();
+    let wheelbase = &sheet["parameters"]["wheelbase"];
+    assert_eq!(wheelbase["source"]["kind"], "assumed");
+    assert!(wheelbase["source"]["note"]
+        .as_str()
+        .unwrap()
+        .contains("measure"));
+    assert_eq!(sb.json(&["check"])["usable"], true);
+    let race = sb.json(&["simulate", "--dry-run"]);
+    assert!(race["km_per_l"].as_f64().unwrap() > 100.0, "{race}");
+    // Faults, each named by its key, the sheet unchanged.
+    let mut bad = sheet.clone();
+    bad["parameters"]["wheelbase"]["value"] = 1600.0.into();
+    bad["parameters"]["wheelbase"]["unit"] = "mm".into();
+    std::fs::write(sb.sheet(), serde_json::to_string(&bad).unwrap()).unwrap();
+    let before = sb.sheet_bytes();
+    let err = sb
+        .cmd(&["check"])
+        .assert()
+        .failure()
+        .get_output()
+        .stderr
+        .clone();
+    let err = String::from_utf8_lossy(&err);
+    assert!(err.contains("wheelbase: in `mm`; expected `m`"), "{err}");
+    assert_eq!(sb.sheet_bytes(), before);
+    let mut bad = sheet.clone();
+    bad["parameters"]["wheelbase"]["value"] = 1.41.into();
+    std::fs::write(sb.sheet(), serde_json::to_string(&bad).unwrap()).unwrap();
+    let err = sb
+        .cmd(&["check"])
+        .assert()
+        .failure()
+        .get_output()
+        .stderr
+        .clone();
+    assert!(String::from_utf8_lossy(&err).contains("cg_lf + cg_lr = 1.5000 m"));
+}

@@ -1,0 +1,204 @@
+//! Whether a sheet describes a car the simulator can race: every key of
+//! [`SIMULATOR_KEYS`] present in its unit and inside its hard range (else an
+//! error naming the key), inside its plausible range (else a warning), and
+//! the car consistent with itself — l_f + l_r = L within the intervals, the
+//! engine's torque positive from the clutch's engagement to the peak, the
+//! peak below the maximum speed.
+
+use super::keys::SIMULATOR_KEYS;
+use crate::sheet::Sheet;
+use serde::Serialize;
+
+/// One finding of [`check`]: the key at fault and what is wrong.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Finding {
+    pub key: String,
+    pub message: String,
+}
+
+/// What [`check`] found: errors make the sheet unusable, warnings do not.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct Checked {
+    pub errors: Vec<Finding>,
+    pub warnings: Vec<Finding>,
+}
+
+impl Checked {
+    fn error(&mut self, key: &str, message: String) {
+        self.errors.push(Finding {
+            key: key.into(),
+            message,
+        });
+    }
+
+    fn warn(&mut self, key: &str, message: String) {
+        self.warnings.push(Finding {
+            key: key.into(),
+            message,
+        });
+    }
+}
+
+/// Check `sheet` as the simulator will read it.
+pub fn check(sheet: &Sheet) -> Checked {
+    let mut out = Checked::default();
+    for spec in &SIMULATOR_KEYS {
+        let Some(p) = sheet.get(spec.key) else {
+            out.error(
+                spec.key,
+                format!(
+                    "missing; the simulator needs it (in {}; measure: {}; `vera-rig init` writes a template)",
+                    spec.unit, spec.measure
+                ),
+            );
+            continue;
+        };
+        if p.unit != spec.unit {
+            out.error(
+                spec.key,
+                format!(
+                    "in `{}`; expected `{}` (convert the value, do not relabel it)",
+                    p.unit, spec.unit
+                ),
+            );
+            continue;
+        }
+        if let Some(r) = crate::io::ranges::outside_sheet_range(spec.key, &p.unit, p.value) {
+            out.error(
+                spec.key,
+                format!("{} {}; expected {}", p.value, p.unit, r.expected()),
+            );
+            continue;
+        }
+        if !(spec.lo..=spec.hi).contains(&p.value) {
+            out.warn(
+                spec.key,
+                format!(
+                    "{} {} is outside the plausible {}–{} {} for a prototype (assumed range); measure: {}",
+                    p.value, p.unit, spec.lo, spec.hi, spec.unit, spec.measure
+                ),
+            );
+        }
+    }
+    if out.errors.is_empty() {
+        consistency(sheet, &mut out);
+    }
+    out
+}
+
+/// The car against itself: the CG position against the wheelbase, the engine's torque curve.
+fn consistency(sheet: &Sheet, out: &mut Checked) {
+    let value = |k: &str| sheet.get(k).map(|p| p.value).unwrap_or(f64::NAN);
+    let half = |k: &str| {
+        sheet
+            .get(k)
+            .and_then(|p| p.ci95)
+            .map(|[lo, hi]| 0.5 * (hi - lo))
+            .unwrap_or(0.0)
+    };
+    let (lf, lr, l) = (value("cg_lf"), value("cg_lr"), value("wheelbase"));
+    // Intervals added in quadrature, and at least 1 mm (the values' rounding).
+    let tol = (half("cg_lf").powi(2) + half("cg_lr").powi(2) + half("wheelbase").powi(2))
+        .sqrt()
+        .max(1e-3);
+    if (lf + lr - l).abs() > tol {
+        out.error(
+            "wheelbase",
+            format!(
+                "cg_lf + cg_lr = {:.4} m but wheelbase = {l:.4} m (they must agree within {tol:.4} m): one of the three is not this car's",
+                lf + lr
+            ),
+        );
+    }
+    let (peak, peak_rpm, max_rpm, engage) = (
+        value("engine_torque_peak"),
+        value("engine_torque_peak_rpm"),
+        value("engine_rpm_max"),
+        value("clutch_engage_rpm"),
+    );
+    if peak_rpm >= max_rpm {
+        out.error(
+            "engine_torque_peak_rpm",
+            format!(
+                "the torque peak ({peak_rpm} rpm) must be below engine_rpm_max ({max_rpm} rpm)"
+            ),
+        );
+        return;
+    }
+    // The full-load parabola T(n) = T_peak·(1 − ((n − n_peak)/(n_max − n_peak))²) at the engagement.
+    let x = (engage - peak_rpm) / (max_rpm - peak_rpm);
+    let at_engage = peak * (1.0 - x * x);
+    if at_engage.is_nan() || at_engage <= 0.0 || engage >= max_rpm {
+        out.error(
+            "clutch_engage_rpm",
+            format!(
+                "the engine's full-load torque at the clutch's engagement ({engage} rpm) is {at_engage:.3} N m: it must be positive from the engagement to the peak, or the car stalls at the start"
+            ),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sheet::{Parameter, Source};
+
+    fn template() -> Sheet {
+        let mut parameters = indexmap::IndexMap::new();
+        for k in &SIMULATOR_KEYS {
+            parameters.insert(
+                k.key.to_string(),
+                Parameter {
+                    value: k.template,
+                    unit: k.unit.into(),
+                    ci95: None,
+                    source: Source::assumed("template"),
+                    extra: Default::default(),
+                },
+            );
+        }
+        Sheet {
+            schema: 1,
+            parameters,
+            extensions: vec![],
+            extra: Default::default(),
+        }
+    }
+
+    fn set(s: &mut Sheet, key: &str, value: f64, unit: &str) {
+        let p = s.parameters.get_mut(key).unwrap();
+        p.value = value;
+        p.unit = unit.into();
+    }
+
+    #[test]
+    fn the_template_is_usable_and_every_fault_is_named() {
+        let s = template();
+        let c = check(&s);
+        assert!(c.errors.is_empty() && c.warnings.is_empty(), "{c:?}");
+        // 1600 "mm" is a unit the simulator does not read.
+        let mut bad = template();
+        set(&mut bad, "wheelbase", 1600.0, "mm");
+        assert_eq!(check(&bad).errors[0].key, "wheelbase");
+        // l_f + l_r = 1.5 m against a 1.41 m wheelbase.
+        let mut bad = template();
+        set(&mut bad, "wheelbase", 1.41, "m");
+        let c = check(&bad);
+        assert_eq!(c.errors.len(), 1);
+        assert!(
+            c.errors[0].message.contains("cg_lf + cg_lr = 1.5000"),
+            "{c:?}"
+        );
+        // T(1700) = 1.2·(1 − ((1700 − 5000)/(5200 − 5000))²) < 0.
+        let mut bad = template();
+        set(&mut bad, "engine_rpm_max", 5200.0, "rpm");
+        assert_eq!(check(&bad).errors[0].key, "clutch_engage_rpm");
+        // Missing, and merely implausible.
+        let mut bad = template();
+        bad.parameters.shift_remove("gear_ratio");
+        set(&mut bad, "mass_total", 300.0, "kg");
+        let c = check(&bad);
+        assert_eq!(c.errors[0].key, "gear_ratio");
+        assert_eq!(c.warnings[0].key, "mass_total");
+    }
+}
