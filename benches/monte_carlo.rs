@@ -3,7 +3,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::path::Path;
-use vera_rig::sim::race::{RaceOptions, Strategy};
+use vera_rig::sim::race::{Plan, RaceOptions, Strategy};
 
 fn benches(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -20,10 +20,10 @@ fn benches(c: &mut Criterion) {
         p.ci95 = Some([p.value - h, p.value + h]);
     }
     let track = vera_rig::io::read_track(&root.join("data/tracks/lausitz.csv")).unwrap();
-    let s = Strategy::Band {
+    let s = Plan::Rule(Strategy::Band {
         on_kmh: 26.0,
         off_kmh: 36.0,
-    };
+    });
     let mut g = c.benchmark_group("monte_carlo");
     g.sample_size(10);
     g.bench_function("1000 races", |b| {

@@ -57,6 +57,10 @@ pub struct RaceArgs {
     /// Integration step, s (events are located exactly; at 0.5 s km/L is within 2e-6 of the converged value).
     #[arg(long, default_value_t = 0.5, value_parser = parse_dt)]
     pub dt: f64,
+    /// Race the plan in this file (what `optimize` wrote to <reports>/strategy.json: the grid
+    /// winner or the DP's burn map, or one rule or schedule) instead of the strategy flags.
+    #[arg(long)]
+    pub strategy_file: Option<PathBuf>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -162,6 +166,10 @@ pub enum Command {
         /// Grid step, km/h (0.05 to 5).
         #[arg(long, default_value_t = 0.5, value_parser = parse_step_kmh)]
         step_kmh: f64,
+        /// A plan to race beside what the search finds (compare and robustness), e.g. the
+        /// strategy.json of an earlier run.
+        #[arg(long)]
+        strategy_file: Option<PathBuf>,
     },
     /// Propagate the sheet's intervals through the simulator (Monte Carlo): km/L with its interval.
     Uncertainty {

@@ -12,7 +12,7 @@
 //! model) has share exactly zero.
 
 use crate::sheet::Sheet;
-use crate::sim::race::{RaceOptions, Strategy};
+use crate::sim::race::{Plan, RaceOptions};
 use crate::sim::track::Track;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
@@ -120,11 +120,11 @@ fn drawn_sheet(base: &Sheet, params: &[Uncertain], z: &[f64]) -> Sheet {
 fn km_per_l(
     sheet: &Sheet,
     track: &Track,
-    strategy: &Strategy,
+    strategy: &Plan,
     opts: &RaceOptions,
 ) -> Option<(f64, f64)> {
     let car = crate::sim::car_from_sheet(sheet, "draw").ok()?;
-    let r = car.race(track, strategy, opts);
+    let r = car.race_plan(track, strategy, opts);
     (r.km_per_l.is_finite() && r.km_per_l > 0.0).then_some((r.km_per_l, r.mean_speed_kmh))
 }
 
@@ -134,12 +134,12 @@ fn nominal(
     which: &str,
     sheet: &Sheet,
     track: &Track,
-    strategy: &Strategy,
+    strategy: &Plan,
     opts: &RaceOptions,
 ) -> Result<(f64, f64), String> {
     let car = crate::sim::car_from_sheet(sheet, "sheet")
         .map_err(|e| format!("the {which} car cannot be built from the sheet: {e}"))?;
-    let r = car.race(track, strategy, opts);
+    let r = car.race_plan(track, strategy, opts);
     if r.km_per_l.is_finite() && r.km_per_l > 0.0 {
         Ok((r.km_per_l, r.mean_speed_kmh))
     } else {
@@ -219,7 +219,7 @@ pub struct UncertaintyResult {
 fn sensitivities(
     sheet: &Sheet,
     track: &Track,
-    strategy: &Strategy,
+    strategy: &Plan,
     opts: &RaceOptions,
     params: &[Uncertain],
     k0: f64,
@@ -323,7 +323,7 @@ fn shares_and_improve(
 pub fn propagate(
     sheet: &Sheet,
     track: &Track,
-    strategy: &Strategy,
+    strategy: &Plan,
     opts: &RaceOptions,
     n: usize,
     seed: u64,
@@ -339,7 +339,7 @@ pub fn propagate(
         .map(|z| {
             let s = drawn_sheet(sheet, &params, z);
             let car = crate::sim::car_from_sheet(&s, "draw").ok();
-            let r = car.map(|c| c.race(track, strategy, opts));
+            let r = car.map(|c| c.race_plan(track, strategy, opts));
             progress();
             r.map(|r| (r.km_per_l, r.mean_speed_kmh, r.valid))
         })
@@ -393,7 +393,7 @@ pub fn what_if(
     base: &Sheet,
     changed: &Sheet,
     track: &Track,
-    strategy: &Strategy,
+    strategy: &Plan,
     opts: &RaceOptions,
     n: usize,
     seed: u64,

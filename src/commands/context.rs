@@ -8,7 +8,7 @@ use crate::fit::Estimate;
 use crate::paper::paper_value;
 use crate::sheet::{Parameter, Sheet, Source};
 use crate::sim::race::Car;
-use crate::sim::race::{RaceOptions, Strategy};
+use crate::sim::race::{Plan, RaceOptions, Strategy};
 use crate::sim::track::Track;
 use anyhow::{bail, Context, Result};
 use indexmap::IndexMap;
@@ -157,7 +157,8 @@ pub(crate) fn progress(common: &Common, n: usize) -> indicatif::ProgressBar {
 pub struct RaceSpec {
     pub track: std::path::PathBuf,
     pub laps: u32,
-    pub strategy: Strategy,
+    /// The strategy flags' rule, or the plan of `--strategy-file`.
+    pub strategy: Plan,
     pub dt_s: f64,
 }
 
@@ -175,6 +176,10 @@ impl TryFrom<&RaceArgs> for RaceSpec {
             StrategyKind::Corner => Strategy::Corner { on_kmh, off_kmh },
         };
         strategy.validate().map_err(anyhow::Error::msg)?;
+        let strategy = match &a.strategy_file {
+            Some(path) => crate::io::strategy_file::read(path).map_err(anyhow::Error::msg)?,
+            None => Plan::Rule(strategy),
+        };
         if a.laps == 0 {
             bail!("--laps 0: a race needs at least one lap");
         }

@@ -85,6 +85,7 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             laps,
             margin_kmh,
             step_kmh,
+            strategy_file,
         } => {
             let spec = optimize::OptimizeSpec {
                 dp: *method == crate::cli::OptimizeMethod::Dp,
@@ -92,6 +93,7 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
                 laps: *laps,
                 margin_kmh: *margin_kmh,
                 step_kmh: *step_kmh,
+                strategy_file: strategy_file.clone(),
             };
             optimize::run(common, &spec)
         }

@@ -5,11 +5,12 @@
 use super::context::{display, progress, Loaded};
 use super::Output;
 use crate::cli::Common;
+use crate::io::strategy_file::StrategyFile;
 use crate::optimize::dp::{self, Burn, DpOptions, DpResult};
-use crate::optimize::{self as opt, CompareRow, Evaluated, GridResult, Plan, Robustness};
+use crate::optimize::{self as opt, CompareRow, Evaluated, GridResult, Robustness};
 use crate::render::plot::Figure;
 use crate::render::text::{self, strategy_label};
-use crate::sim::race::{Car, RaceOptions, RaceResult};
+use crate::sim::race::{Car, Plan, RaceOptions, RaceResult};
 use crate::sim::track::Track;
 use anyhow::{bail, Result};
 use serde::Serialize;
@@ -23,6 +24,8 @@ pub struct OptimizeSpec {
     pub laps: u32,
     pub margin_kmh: f64,
     pub step_kmh: f64,
+    /// A plan to race beside the search's (robustness).
+    pub strategy_file: Option<PathBuf>,
 }
 
 impl OptimizeSpec {
@@ -113,7 +116,15 @@ pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
     if let Some(d) = &dpr {
         rows.push(("dp: optimal on/off schedule".into(), d.result.full.clone()));
     }
-    let rob = robustness(&car, &track, spec.laps, &g, dpr.as_ref());
+    let given = match &spec.strategy_file {
+        Some(path) => Some(crate::io::strategy_file::read(path).map_err(anyhow::Error::msg)?),
+        None => None,
+    };
+    let mut rob = robustness(&car, &track, spec.laps, &g, dpr.as_ref());
+    if let Some(plan) = &given {
+        let label = format!("file: {}", text::plan_label(plan));
+        rob.push(opt::robustness(&car, &track, spec.laps, &label, plan));
+    }
     let rec = opt::recommend(&rob).cloned();
     let mut text = text::optimize(&g, &rows);
     text.push_str(&text::robustness(&rob, rec.as_ref()));
@@ -155,7 +166,31 @@ pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
         robustness: rob,
         recommendation: rec,
     };
-    Ok(Output::new(&result, text)?.with_figures(figures))
+    let file = strategy_file(spec, g.best.as_ref(), dpr.as_ref());
+    let mut out = Output::new(&result, text)?.with_figures(figures);
+    out.files.push((
+        "strategy.json".into(),
+        serde_json::to_string_pretty(&file)? + "\n",
+    ));
+    Ok(out)
+}
+
+/// What `--strategy-file` reads back: the grid's best, the DP's burn map,
+/// and which one to follow (the DP's when it ran).
+fn strategy_file(
+    spec: &OptimizeSpec,
+    grid_best: Option<&Evaluated>,
+    dpr: Option<&DpRun>,
+) -> StrategyFile {
+    StrategyFile {
+        schema: 1,
+        command: "optimize".into(),
+        track: display(&spec.track),
+        laps: spec.laps,
+        use_: if dpr.is_some() { "dp" } else { "grid" }.into(),
+        grid: grid_best.map(|e| e.strategy),
+        dp: dpr.map(|d| Plan::schedule(d.result.schedule.clone())),
+    }
 }
 
 /// The grid: the method itself, or (with dp) the 1 km/h comparison.
@@ -221,7 +256,7 @@ fn robustness(
         ));
     }
     if let Some(d) = dpr {
-        let plan = Plan::Schedule(&d.result.schedule);
+        let plan = Plan::schedule(d.result.schedule.clone());
         rob.push(opt::robustness(
             car,
             track,

@@ -13,6 +13,7 @@ use crate::paper::DESIGN_CHANGES;
 use crate::render::plot::Figure;
 use crate::render::{table, text};
 use crate::sheet::{Parameter, Sheet};
+use crate::sim::race::Plan;
 use crate::sim::race::{Car, RaceOptions, Strategy};
 use crate::sim::track::Track;
 use crate::uncertainty::WhatIf;
@@ -124,6 +125,7 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
         laps: 7,
         margin_kmh: 0.3,
         step_kmh: 1.0,
+        strategy_file: None,
     };
     let opt = optimize::run(&quick, &spec)?;
     eprintln!("report [..] strategy grid search");
@@ -251,7 +253,7 @@ fn race_sections(book: &mut Book, car: &Car, track: &Track) -> crate::sim::race:
     book.text(
         "Race simulation: band 26–36 km/h (the report's recommendation)",
         "",
-        &text::simulate(&race, TRACK, 7, &RECOMMENDED),
+        &text::simulate(&race, TRACK, 7, &Plan::Rule(RECOMMENDED)),
     );
     book.images(crate::render::plot::race::FIGURES.iter());
     race
@@ -261,13 +263,21 @@ fn race_sections(book: &mut Book, car: &Car, track: &Track) -> crate::sim::race:
 /// the report's section-E design changes ranked by their gain.
 fn uncertainty_sections(book: &mut Book, sheet: &Sheet, track: &Track) -> Result<()> {
     let opts = RaceOptions::default();
-    let u = crate::uncertainty::propagate(sheet, track, &RECOMMENDED, &opts, 300, 2010, &|| {})
-        .map_err(anyhow::Error::msg)?;
+    let u = crate::uncertainty::propagate(
+        sheet,
+        track,
+        &Plan::Rule(RECOMMENDED),
+        &opts,
+        300,
+        2010,
+        &|| {},
+    )
+    .map_err(anyhow::Error::msg)?;
     eprintln!("report [..] uncertainty");
     book.text(
         "Uncertainty of km/L (the sheet with the measured intervals, 300 draws)",
         "",
-        &text::uncertainty(&u, &RECOMMENDED),
+        &text::uncertainty(&u, &Plan::Rule(RECOMMENDED)),
     );
     book.readme
         .push_str("\n![uncertainty-tornado.svg](uncertainty-tornado.svg)\n");
@@ -285,8 +295,16 @@ fn uncertainty_sections(book: &mut Book, sheet: &Sheet, track: &Track) -> Result
                 change.value
             };
         }
-        let w = crate::uncertainty::what_if(sheet, &c, track, &RECOMMENDED, &opts, 100, 2010)
-            .map_err(anyhow::Error::msg)?;
+        let w = crate::uncertainty::what_if(
+            sheet,
+            &c,
+            track,
+            &Plan::Rule(RECOMMENDED),
+            &opts,
+            100,
+            2010,
+        )
+        .map_err(anyhow::Error::msg)?;
         ranked.push((change.label, w));
     }
     ranked.sort_by(|a, b| b.1.gain.value.total_cmp(&a.1.gain.value));

@@ -5,7 +5,7 @@
 use super::context::{display, Loaded, RaceSpec};
 use super::Output;
 use crate::cli::{Common, RaceArgs};
-use crate::sim::race::{RaceResult, Strategy};
+use crate::sim::race::{Plan, RaceResult};
 use crate::synthetic::{csv_with, history_log_csv, log_of, Logger};
 use anyhow::{bail, Result};
 use serde::Serialize;
@@ -19,7 +19,7 @@ pub struct SimulateResult<'a> {
     pub command: &'static str,
     pub track: String,
     pub laps: u32,
-    pub strategy: Strategy,
+    pub strategy: Plan,
 }
 
 /// Race the sheet's car; optionally write its run log (`log`, sampled at `log_hz`) and its figures (`plot_dir`).
@@ -42,7 +42,7 @@ pub fn run(
         // The history at the logger's instants, each integrated to exactly.
         opts.sample_s = 1.0 / hz;
     }
-    let r = car.race(&track, &spec.strategy, &opts);
+    let r = car.race_plan(&track, &spec.strategy, &opts);
     let mut files = Vec::new();
     if let Some(path) = log {
         let body = match log_hz {

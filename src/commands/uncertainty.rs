@@ -5,7 +5,7 @@ use super::context::{progress, Loaded, RaceSpec};
 use super::Output;
 use crate::cli::{Common, RaceArgs};
 use crate::render::plot::Figure;
-use crate::sim::race::Strategy;
+use crate::sim::race::Plan;
 use crate::uncertainty::UncertaintyResult;
 use anyhow::{bail, Result};
 use serde::Serialize;
@@ -16,7 +16,7 @@ pub struct UncertaintyOutput<'a> {
     #[serde(flatten)]
     pub result: &'a UncertaintyResult,
     pub command: &'static str,
-    pub strategy: Strategy,
+    pub strategy: Plan,
 }
 
 /// Propagate the sheet's intervals through `draws` races (seeded with `seed`).

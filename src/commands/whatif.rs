@@ -5,7 +5,7 @@ use super::context::RaceSpec;
 use super::Output;
 use crate::cli::{Common, RaceArgs};
 use crate::sheet::Sheet;
-use crate::sim::race::Strategy;
+use crate::sim::race::Plan;
 use crate::uncertainty::WhatIf;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
@@ -19,7 +19,7 @@ pub struct WhatIfOutput<'a> {
     pub command: &'static str,
     pub set: &'a [String],
     pub extension: &'a [String],
-    pub strategy: Strategy,
+    pub strategy: Plan,
 }
 
 /// The sheet with `--set` and `--extension` applied.

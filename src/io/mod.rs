@@ -10,6 +10,7 @@
 pub mod measurements;
 pub mod ranges;
 pub mod rigfile;
+pub mod strategy_file;
 
 use std::path::Path;
 

@@ -8,7 +8,7 @@
 pub mod convergence;
 pub mod dp;
 
-use crate::sim::race::{Car, RaceOptions, RaceResult, Strategy};
+use crate::sim::race::{Car, Plan, RaceOptions, RaceResult, Strategy};
 use crate::sim::track::Track;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -319,12 +319,6 @@ pub struct Robustness {
     pub robust: bool,
 }
 
-/// A strategy to test: a band-type strategy or a burn map.
-pub enum Plan<'a> {
-    Rule(Strategy),
-    Schedule(&'a [(f64, f64)]),
-}
-
 /// Race `plan` nominally and with a driver 0.5 s late reading ±1 km/h off.
 pub fn robustness(car: &Car, track: &Track, laps: u32, label: &str, plan: &Plan) -> Robustness {
     let run = |reaction_s: f64, bias: f64| {
@@ -334,10 +328,7 @@ pub fn robustness(car: &Car, track: &Track, laps: u32, label: &str, plan: &Plan)
             speed_bias_kmh: bias,
             ..RaceOptions::default()
         };
-        match plan {
-            Plan::Rule(s) => car.race(track, s, &o),
-            Plan::Schedule(sch) => car.race_schedule(track, sch, &o),
-        }
+        car.race_plan(track, plan, &o)
     };
     let nominal = run(0.0, 0.0);
     let cases = [run(0.5, 1.0), run(0.5, -1.0)];

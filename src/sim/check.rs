@@ -80,6 +80,9 @@ pub fn check(sheet: &Sheet) -> Checked {
             );
         }
     }
+    if let Err(e) = super::extensions(sheet, "the sheet") {
+        out.error("extensions", e.to_string());
+    }
     if out.errors.is_empty() {
         consistency(sheet, &mut out);
     }
@@ -193,6 +196,11 @@ mod tests {
         let mut bad = template();
         set(&mut bad, "engine_rpm_max", 5200.0, "rpm");
         assert_eq!(check(&bad).errors[0].key, "clutch_engage_rpm");
+        // An effect outside the vocabulary (a typo) is refused, not ignored.
+        let mut bad = template();
+        bad.extensions
+            .push(serde_json::json!({"effect": "constant_drag", "value": 5.0}));
+        assert_eq!(check(&bad).errors[0].key, "extensions");
         // Missing, and merely implausible.
         let mut bad = template();
         bad.parameters.shift_remove("gear_ratio");

@@ -34,6 +34,12 @@ pub enum SimError {
         value: f64,
         expected: &'static str,
     },
+    #[error("{sheet}: extension {index} has the effect `{effect}`; expected one of {}", EFFECTS.join(", "))]
+    UnknownEffect {
+        sheet: String,
+        index: usize,
+        effect: String,
+    },
     #[error("{sheet}: extension {index} ({effect}) has no numeric `{field}`")]
     BadExtension {
         sheet: String,
@@ -155,7 +161,18 @@ fn engine_from(k: &Keys) -> Result<Engine, SimError> {
     })
 }
 
-/// The sheet's `extensions` as model effects.
+/// The effect vocabulary (INTERFACE.md, "Effects"); the simulator models every one.
+pub const EFFECTS: [&str; 7] = [
+    "speed-linear",
+    "constant-drag",
+    "quadratic-drag",
+    "wind",
+    "grade",
+    "cornering",
+    "drivetrain",
+];
+
+/// The sheet's `extensions` as model effects; an effect outside the vocabulary is refused.
 pub fn extensions(sheet: &Sheet, sheet_name: &str) -> Result<Extensions, SimError> {
     let mut ext = Extensions::default();
     for (index, e) in sheet.extensions.iter().enumerate() {
@@ -184,7 +201,13 @@ pub fn extensions(sheet: &Sheet, sheet_name: &str) -> Result<Extensions, SimErro
                 .push((num("from_m")?, num("to_m")?, num("value")?)),
             "cornering" => ext.cornering += num("value")?,
             "drivetrain" => ext.drivetrain = Some(num("value")?),
-            _ => {}
+            _ => {
+                return Err(SimError::UnknownEffect {
+                    sheet: sheet_name.into(),
+                    index,
+                    effect,
+                })
+            }
         }
     }
     Ok(ext)

@@ -19,8 +19,8 @@ use super::vehicle::{Forces, Lean, Vehicle};
 use serde::Serialize;
 
 /// A driving strategy (report D.4).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
 pub enum Strategy {
     /// Strategy 0: engine on below `on_kmh`, off above `off_kmh`.
     Band { on_kmh: f64, off_kmh: f64 },
@@ -93,6 +93,66 @@ impl Strategy {
             Strategy::Band { .. } => true,
             Strategy::Finish { finish_m, .. } => remaining_m > finish_m,
             Strategy::Corner { .. } => radius_m == 0.0,
+        }
+    }
+}
+
+/// What the driver follows: a rule (band, finish, corner) or a burn map (the
+/// engine on exactly over race-distance intervals [from, to), the DP's answer).
+/// Serialised as the rule itself, or `{"kind": "schedule", "on_intervals": …}`.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+#[serde(untagged)]
+pub enum Plan {
+    Rule(Strategy),
+    Schedule(Schedule),
+}
+
+/// A burn map: engine-on intervals of race distance, m.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct Schedule {
+    /// Always "schedule".
+    pub kind: String,
+    pub on_intervals: Vec<(f64, f64)>,
+}
+
+impl Plan {
+    /// The burn map `on_intervals` as a plan.
+    pub fn schedule(on_intervals: Vec<(f64, f64)>) -> Plan {
+        Plan::Schedule(Schedule {
+            kind: "schedule".into(),
+            on_intervals,
+        })
+    }
+
+    /// A rule's speeds valid; a schedule's intervals finite, ordered and not overlapping.
+    pub fn validate(&self) -> Result<(), String> {
+        match self {
+            Plan::Rule(s) => s.validate(),
+            Plan::Schedule(sch) => {
+                if sch.kind != "schedule" {
+                    return Err(format!("kind `{}`: expected `schedule`", sch.kind));
+                }
+                let mut last = f64::NEG_INFINITY;
+                for &(a, b) in &sch.on_intervals {
+                    if !(a.is_finite() && b.is_finite() && a >= last && b > a) {
+                        return Err(format!(
+                            "on interval [{a}, {b}) m: expected increasing, non-overlapping intervals of race distance"
+                        ));
+                    }
+                    last = b;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+impl Car {
+    /// Race `plan`: its rule, or its burn map.
+    pub fn race_plan(&self, track: &Track, plan: &Plan, opts: &RaceOptions) -> RaceResult {
+        match plan {
+            Plan::Rule(s) => self.race(track, s, opts),
+            Plan::Schedule(sch) => self.race_schedule(track, &sch.on_intervals, opts),
         }
     }
 }

@@ -970,3 +970,50 @@ fn init_check_and_race_a_new_car() {
         .clone();
     assert!(String::from_utf8_lossy(&err).contains("cg_lf + cg_lr = 1.5000 m"));
 }
+
+/// `optimize` hands its answer on (issue 14): `<reports>/strategy.json`
+/// holds the grid's winner, and `simulate --strategy-file` races exactly
+/// it; a broken strategy file is refused with its line and column, and a
+/// typo in an effect name is an error, not "+0.00 %".
+#[test]
+fn the_strategy_file_carries_the_optimum_to_the_next_command() {
+    let sb = Sandbox::new();
+    let found = sb.json(&["optimize", "--step-kmh", "2"]);
+    let file = sb.reports().join("strategy.json");
+    let text = std::fs::read_to_string(&file).expect("optimize wrote strategy.json");
+    let saved: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(saved["use"], "grid");
+    assert_eq!(saved["grid"], found["best"]["strategy"]);
+    let race = sb.json(&[
+        "simulate",
+        "--dry-run",
+        "--strategy-file",
+        file.to_str().unwrap(),
+    ]);
+    assert_eq!(race["strategy"], found["best"]["strategy"]);
+    assert_eq!(race["km_per_l"], found["best"]["km_per_l"]);
+    let broken = sb.write("broken.json", "{\n  \"kind\": \"band\",\n  \"on_kmh\": \n}");
+    let err = sb
+        .cmd(&["simulate", "--strategy-file", broken.to_str().unwrap()])
+        .assert()
+        .failure()
+        .get_output()
+        .stderr
+        .clone();
+    let err = String::from_utf8_lossy(&err);
+    assert!(err.contains("broken.json, line 4"), "{err}");
+    let typo = sb
+        .cmd(&[
+            "whatif",
+            "--draws",
+            "10",
+            "--extension",
+            r#"{"effect":"constant_drag","value":5}"#,
+        ])
+        .assert()
+        .failure()
+        .get_output()
+        .stderr
+        .clone();
+    assert!(String::from_utf8_lossy(&typo).contains("expected one of speed-linear"));
+}

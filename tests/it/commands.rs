@@ -30,6 +30,7 @@ fn race_args() -> RaceArgs {
         off_kmh: 36.0,
         finish_m: 500.0,
         dt: 0.5,
+        strategy_file: None,
     }
 }
 

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 use vera_rig::sheet::Sheet;
-use vera_rig::sim::race::{RaceOptions, Strategy};
+use vera_rig::sim::race::{Plan, RaceOptions, Strategy};
 use vera_rig::uncertainty::{propagate, what_if};
 
 fn root(p: &str) -> std::path::PathBuf {
@@ -44,7 +44,7 @@ fn without_intervals_the_interval_collapses_to_the_point() {
     let r = propagate(
         &seed_sheet(),
         &track(),
-        &BAND,
+        &Plan::Rule(BAND),
         &RaceOptions::default(),
         20,
         1,
@@ -61,7 +61,7 @@ fn shares_zero_for_unused_keys_and_the_variance_is_accounted_for() {
     let r = propagate(
         &sheet_with_intervals(),
         &track(),
-        &BAND,
+        &Plan::Rule(BAND),
         &RaceOptions::default(),
         400,
         7,
@@ -97,10 +97,10 @@ fn paper_covers_what_if_matches_the_design_study() {
         .get_mut("wheel_aero_coefficient")
         .unwrap()
         .value *= 1.0 - 0.6147;
-    let s = Strategy::Band {
+    let s = Plan::Rule(Strategy::Band {
         on_kmh: 25.0,
         off_kmh: 38.0,
-    };
+    });
     let w = what_if(
         &base,
         &covered,

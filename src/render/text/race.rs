@@ -7,12 +7,13 @@ pub fn simulate(
     r: &crate::sim::race::RaceResult,
     track: &str,
     laps: u32,
-    strategy: &crate::sim::race::Strategy,
+    strategy: &crate::sim::race::Plan,
 ) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "Race: {laps} laps of {track}, strategy {strategy:?}, standing start"
+        "Race: {laps} laps of {track}, strategy {}, standing start",
+        plan_label(strategy)
     );
     let _ = writeln!(
         s,
@@ -157,6 +158,16 @@ pub(crate) fn strategy_label(s: &crate::sim::race::Strategy) -> String {
     }
 }
 
+/// A plan in words: its rule's label, or `burn map, N burns`.
+pub(crate) fn plan_label(p: &crate::sim::race::Plan) -> String {
+    match p {
+        crate::sim::race::Plan::Rule(s) => strategy_label(s),
+        crate::sim::race::Plan::Schedule(sch) => {
+            format!("burn map, {} burns", sch.on_intervals.len())
+        }
+    }
+}
+
 /// Each strategy's nominal and worst-case km/L with a late driver, and the recommendation.
 pub fn robustness(
     rows: &[crate::optimize::Robustness],
@@ -232,13 +243,13 @@ pub fn burn_map(
 /// km/L with its interval, the parameters' shares and the rigs worth improving.
 pub fn uncertainty(
     r: &crate::uncertainty::UncertaintyResult,
-    strategy: &crate::sim::race::Strategy,
+    strategy: &crate::sim::race::Plan,
 ) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
         "Uncertainty ({}, {} draws in {:.1} s): km/L {:.0} [{:.0}, {:.0}], mean speed {:.2} [{:.2}, {:.2}] km/h; {:.0} % of the draws valid",
-        strategy_label(strategy),
+        plan_label(strategy),
         r.draws,
         r.seconds,
         r.km_per_l.value,
@@ -277,7 +288,7 @@ pub fn whatif(
     w: &crate::uncertainty::WhatIf,
     sets: &[String],
     exts: &[String],
-    strategy: &crate::sim::race::Strategy,
+    strategy: &crate::sim::race::Plan,
 ) -> String {
     let extensions = if exts.is_empty() {
         String::new()
@@ -293,7 +304,7 @@ pub fn whatif(
         w.gain.ci95[0] * 100.0,
         w.gain.ci95[1] * 100.0,
         w.draws,
-        strategy_label(strategy)
+        plan_label(strategy)
     )
 }
 

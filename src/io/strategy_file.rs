@@ -1,0 +1,110 @@
+//! Strategy files: what `optimize` found, for the next command to race
+//! (`--strategy-file`). `optimize` writes `<reports>/strategy.json`:
+//!
+//! ```json
+//! {"schema": 1, "command": "optimize", "track": "…", "laps": 7, "use": "grid",
+//!  "grid": {"kind": "band", "on_kmh": 26.0, "off_kmh": 36.0},
+//!  "dp": {"kind": "schedule", "on_intervals": [[12.5, 140.0], …]}}
+//! ```
+//!
+//! `use` says which of the two a race command follows (`dp` when the DP ran).
+//! A file may also hold one plan alone: a rule (`{"kind": "band", …}`) or a
+//! schedule (`{"kind": "schedule", "on_intervals": …}`).
+
+use crate::sim::race::{Plan, Strategy};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// `strategy.json` as `optimize` writes it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StrategyFile {
+    pub schema: u32,
+    pub command: String,
+    pub track: String,
+    pub laps: u32,
+    /// `grid` or `dp`: the plan a race command follows.
+    #[serde(rename = "use")]
+    pub use_: String,
+    pub grid: Option<Strategy>,
+    pub dp: Option<Plan>,
+}
+
+impl StrategyFile {
+    /// The plan this file tells a race command to follow.
+    fn plan(&self) -> Result<Plan, String> {
+        match self.use_.as_str() {
+            "grid" => self
+                .grid
+                .map(Plan::Rule)
+                .ok_or_else(|| "`use` is `grid` but `grid` is null".to_string()),
+            "dp" => self
+                .dp
+                .clone()
+                .ok_or_else(|| "`use` is `dp` but `dp` is null".to_string()),
+            other => Err(format!("`use` is `{other}`; expected `grid` or `dp`")),
+        }
+    }
+}
+
+/// The plan in the strategy file at `path`, validated; errors name the file
+/// (and, for bad JSON, the line and column).
+pub fn read(path: &Path) -> Result<Plan, String> {
+    let name = path.display();
+    let text = crate::io::read_text(path).map_err(|e| format!("{e}"))?;
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+        format!(
+            "{name}, line {}, column {}: not JSON: {e}",
+            e.line(),
+            e.column()
+        )
+    })?;
+    let plan = if value.get("schema").is_some() {
+        let file: StrategyFile = serde_json::from_value(value)
+            .map_err(|e| format!("{name}: not a strategy file as `optimize` writes it: {e}"))?;
+        file.plan().map_err(|e| format!("{name}: {e}"))?
+    } else {
+        serde_json::from_value::<Plan>(value).map_err(|_| {
+            format!("{name}: expected a strategy file (`optimize` writes one), a rule {{\"kind\": \"band\"|\"finish\"|\"corner\", \"on_kmh\", \"off_kmh\"[, \"finish_m\"]}} or a schedule {{\"kind\": \"schedule\", \"on_intervals\": [[from_m, to_m], …]}}")
+        })?
+    };
+    plan.validate().map_err(|e| format!("{name}: {e}"))?;
+    Ok(plan)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read_text(text: &str) -> Result<Plan, String> {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.json");
+        std::fs::write(&p, text).unwrap();
+        read(&p)
+    }
+
+    #[test]
+    fn reads_what_optimize_writes_and_single_plans() {
+        let file = r#"{"schema": 1, "command": "optimize", "track": "t", "laps": 7, "use": "dp",
+            "grid": {"kind": "band", "on_kmh": 26.0, "off_kmh": 36.0},
+            "dp": {"kind": "schedule", "on_intervals": [[0.0, 100.0], [300.0, 350.0]]}}"#;
+        assert_eq!(
+            read_text(file).unwrap(),
+            Plan::schedule(vec![(0.0, 100.0), (300.0, 350.0)])
+        );
+        let rule = r#"{"kind": "finish", "on_kmh": 25, "off_kmh": 35, "finish_m": 300}"#;
+        assert_eq!(
+            read_text(rule).unwrap(),
+            Plan::Rule(Strategy::Finish {
+                on_kmh: 25.0,
+                off_kmh: 35.0,
+                finish_m: 300.0
+            })
+        );
+        // Refused: bad JSON (line and column), a band upside down, overlapping burns.
+        assert!(read_text("{\n  \"kind\": ").unwrap_err().contains("line 2"));
+        let upside = r#"{"kind": "band", "on_kmh": 36, "off_kmh": 26}"#;
+        assert!(read_text(upside).unwrap_err().contains("off speed"));
+        let overlap = r#"{"kind": "schedule", "on_intervals": [[0, 100], [50, 150]]}"#;
+        assert!(read_text(overlap).unwrap_err().contains("non-overlapping"));
+    }
+}
