@@ -23,6 +23,8 @@ pub enum InputError {
         line: u64,
         found: String,
     },
+    #[error("{file}: no such file, and no bundled track of that name (bundled: {bundled})")]
+    NoTrack { file: String, bundled: String },
     #[error("{file}: not a regular file (a FIFO, a device or a directory is refused: it may block or never end)")]
     NotRegular { file: String },
     #[error("{file}: {bytes} bytes; an input may hold at most {cap} bytes")]
@@ -361,8 +363,52 @@ impl Table {
 }
 
 /// Read a track file (`distance_m,altitude_m,radius_m,bank_deg`).
+/// A bare track name (`nogaro`, `lausitz`, no directory, no extension) that
+/// is not a file here names a bundled track: `data/tracks/<name>.csv` of the
+/// project this binary was built from, so it works from any directory.
+pub fn resolve_track(path: &Path) -> std::path::PathBuf {
+    let bare = path.components().count() == 1 && path.extension().is_none();
+    if bare && !path.exists() {
+        let bundled = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("data/tracks")
+            .join(path)
+            .with_extension("csv");
+        if bundled.exists() {
+            return bundled;
+        }
+    }
+    path.to_path_buf()
+}
+
+/// The names of the bundled tracks (`data/tracks/*.csv`).
+pub fn bundled_tracks() -> Vec<String> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/tracks");
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let p = e.path();
+            let stem = p.file_stem()?.to_string_lossy().to_string();
+            (p.extension()? == "csv").then_some(stem)
+        })
+        .collect();
+    names.sort();
+    names
+}
+
+/// Read a track file (or a bundled track by name: [`resolve_track`]).
 pub fn read_track(path: &Path) -> Result<crate::sim::track::Track, InputError> {
     const COLS: &str = "distance_m,altitude_m,radius_m,bank_deg";
+    let resolved = resolve_track(path);
+    let bare = path.components().count() == 1 && path.extension().is_none();
+    if bare && !resolved.exists() {
+        return Err(InputError::NoTrack {
+            file: path.display().to_string(),
+            bundled: bundled_tracks().join(", "),
+        });
+    }
+    let path = resolved.as_path();
     let t = Table::read(path, COLS)?;
     let (cd, ca, cr, cb) = (
         t.column("distance_m", COLS)?,

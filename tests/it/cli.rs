@@ -1017,3 +1017,23 @@ fn the_strategy_file_carries_the_optimum_to_the_next_command() {
         .clone();
     assert!(String::from_utf8_lossy(&typo).contains("expected one of speed-linear"));
 }
+
+/// A bundled track is named from any directory (issue 14): `--track nogaro`
+/// from a temporary directory races Nogaro; a name that is neither a file
+/// nor a bundled track lists the bundled ones.
+#[test]
+fn bundled_tracks_by_name_from_anywhere() {
+    let sb = Sandbox::new();
+    let run = |track: &str| {
+        let mut c = assert_cmd::Command::cargo_bin("vera-rig").unwrap();
+        c.current_dir(sb.dir.path())
+            .args(["simulate", "--json", "--dry-run", "--track", track, "--data"])
+            .arg(sb.sheet());
+        c.assert()
+    };
+    let out = run("nogaro").success().get_output().stdout.clone();
+    let race: Value = serde_json::from_slice(&out).unwrap();
+    assert!((race["distance_m"].as_f64().unwrap() / 7.0 - 3636.0).abs() < 50.0, "{race}");
+    let err = run("nogar").failure().get_output().stderr.clone();
+    assert!(String::from_utf8_lossy(&err).contains("bundled: lausitz, nogaro"));
+}
