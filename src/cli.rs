@@ -203,6 +203,12 @@ pub enum Command {
         /// Track.
         #[arg(long, default_value = "data/tracks/lausitz.csv")]
         track: PathBuf,
+        /// Fit to this run log's own fuel (`fuel_ml`) instead of the report's strategy table.
+        #[arg(long)]
+        log: Option<PathBuf>,
+        /// The run's weighed fuel in total, mL (instead of the log's `fuel_ml`).
+        #[arg(long, requires = "log")]
+        fuel_ml: Option<f64>,
     },
     /// Diagnose a measured run: where the simulation disagrees, the effect that explains it, the gain.
     Diagnose {

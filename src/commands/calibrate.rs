@@ -5,7 +5,7 @@ use super::context::{display, parameters_json, Loaded, Parameters};
 use super::Output;
 use crate::cli::Common;
 use crate::sheet::{Parameter, Source, SourceKind};
-use crate::sim::calibrate::Calibration;
+use crate::sim::calibrate::{Calibration, LogCalibration};
 use anyhow::Result;
 use indexmap::IndexMap;
 use serde::Serialize;
@@ -44,6 +44,66 @@ pub fn run(common: &Common, track_path: &Path) -> Result<Output> {
     let text = crate::render::text::calibration(&c, &display(track_path));
     let result = CalibrateResult {
         command: "calibrate",
+        parameters: parameters_json(&up),
+        calibration: c,
+    };
+    Ok(Output::new(&result, text)?.with_updates(up))
+}
+
+/// `calibrate --log --json`.
+#[derive(Debug, Serialize)]
+pub struct LogCalibrateResult {
+    pub command: &'static str,
+    pub input: String,
+    pub parameters: Parameters,
+    pub calibration: LogCalibration,
+}
+
+/// Fit `engine_efficiency_peak` to the fuel of the run log `log` (or the
+/// weighed total `fuel_ml`), at the logged speeds and engine states.
+pub fn run_log(common: &Common, log: &Path, fuel_ml: Option<f64>) -> Result<Output> {
+    if let Some(f) = fuel_ml {
+        if !(f.is_finite() && f > 0.0 && f <= 1e5) {
+            anyhow::bail!("--fuel-ml {f}: expected a fuel total above 0 and at most 100000 mL");
+        }
+    }
+    let sheet = crate::sheet::Sheet::read(&common.data)?;
+    let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    let table = crate::io::Table::read(log, "t_s,distance_m,speed_kmh,engine")?;
+    let run = crate::io::measurements::parse_run_log(&table)?;
+    let input = display(log);
+    let c = crate::sim::calibrate::from_log(&car, &run, fuel_ml)
+        .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
+    let mut source = Source::measured("calibrate", &input, "", c.burns);
+    source.kind = SourceKind::Fitted;
+    source.rig = None;
+    source.method = Some(match fuel_ml {
+        Some(f) => format!("vera-rig calibrate --log: the burns' model fuel at the logged speeds against a weighed {f} mL"),
+        None => "vera-rig calibrate --log: ratio estimator of the logged fuel per burn against the model's at the logged speeds, Student-t interval over the burns".into(),
+    });
+    let efficiency = Parameter {
+        value: (c.efficiency_peak * 1e6).round() / 1e6,
+        unit: "1".into(),
+        ci95: Some(c.ci95),
+        source,
+        extra: Map::new(),
+    };
+    let mut up = IndexMap::new();
+    up.insert("engine_efficiency_peak".to_string(), efficiency);
+    let text = format!(
+        "Calibration of engine_efficiency_peak on the fuel of {input}: {:.5} [{:.5}, {:.5}] (was {:.5}); \
+         {} burns, {:.3} mL logged against {:.3} mL the sheet's engine burns at the logged speeds\n",
+        c.efficiency_peak,
+        c.ci95[0],
+        c.ci95[1],
+        c.efficiency_before,
+        c.burns,
+        c.fuel_logged_l * 1000.0,
+        c.fuel_model_l * 1000.0
+    );
+    let result = LogCalibrateResult {
+        command: "calibrate",
+        input,
         parameters: parameters_json(&up),
         calibration: c,
     };

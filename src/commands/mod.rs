@@ -70,7 +70,14 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             log_hz,
             plots,
         } => simulate::run(common, race, log.as_deref(), *log_hz, plots.as_deref()),
-        Command::Calibrate { track } => calibrate::run(common, track),
+        Command::Calibrate {
+            track: _,
+            log: Some(log),
+            fuel_ml,
+        } => calibrate::run_log(common, log, *fuel_ml),
+        Command::Calibrate {
+            track, log: None, ..
+        } => calibrate::run(common, track),
         Command::Uncertainty { race, draws, seed } => uncertainty::run(common, race, *draws, *seed),
         Command::Whatif {
             race,

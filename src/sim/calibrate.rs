@@ -10,6 +10,7 @@
 
 use super::race::{Car, RaceOptions, Strategy};
 use super::track::Track;
+use crate::io::measurements::RunLog;
 use serde::Serialize;
 
 /// Report section D.4, strategy 0: (on km/h, off km/h, km/L, mean speed km/h).
@@ -116,4 +117,170 @@ pub fn calibrate(car: &Car, track: &Track, opts: &RaceOptions) -> Calibration {
             .fold(0.0, f64::max),
         rows,
     }
+}
+
+/// `engine_efficiency_peak` fitted to a run log's own fuel (`calibrate --log`).
+#[derive(Debug, Clone, Serialize)]
+pub struct LogCalibration {
+    pub efficiency_peak: f64,
+    /// 95 % interval: a Student-t interval of the ratio estimator over the
+    /// burns (per-burn fuel from the log's `fuel_ml`); with a single weighed
+    /// total, the weighing's assumed ±`WEIGHED_ML` alone.
+    pub ci95: [f64; 2],
+    pub burns: usize,
+    pub starts: usize,
+    /// Fuel the log says was burnt, and what the sheet's engine burns at the logged speeds, L.
+    pub fuel_logged_l: f64,
+    pub fuel_model_l: f64,
+    /// The sheet's efficiency the model fuel is for.
+    pub efficiency_before: f64,
+}
+
+/// The assumed 95 % half-width of a weighed fuel total (`--fuel-ml`), mL:
+/// a 0.1 g scale on a ~20 mL tank reading twice.
+pub const WEIGHED_ML: f64 = 0.3;
+
+/// Fit the engine's peak efficiency to the fuel of a logged run.
+///
+/// At the logged speeds the engine's power is fixed by its torque curve, so
+/// the burn fuel scales as 1/η_peak (fuel rate = P/(η_peak·f(n, load)·LHV·ρ)).
+///
+/// With the log's cumulative `fuel_ml`: only the sample intervals inside a
+/// burn are used (both ends on, the burn's first interval left out, so no
+/// switch, no start's fuel and no clutch take-up falls inside), where the
+/// logged fuel F_k of burn k is exact and its model fuel B_k at the sheet's
+/// η₀ is the trapezoid of the rate at the logged speeds. Then
+/// η̂ = η₀·ΣB_k/ΣF_k (a ratio estimator), with the Student-t interval of the
+/// ratio from the burns' scatter (n − 1 degrees of freedom). A 1 Hz log of
+/// 4–5 s burns cannot tell each burn's length to better than ±0.5 s (±11 %),
+/// and the lap repeats the sampling phase, so whole burns would bias the fit.
+///
+/// With a weighed total (`fuel_total_ml`) there are no per-burn readings:
+/// each burn lasts from the midpoint of its switch-on samples to that of its
+/// switch-off samples and each start adds `start_fuel_l`; the interval adds
+/// the weighing's assumed ±[`WEIGHED_ML`] to the burns' length uncertainty
+/// (each switch uniform within its sample interval, independent).
+pub fn from_log(
+    car: &Car,
+    log: &RunLog,
+    fuel_total_ml: Option<f64>,
+) -> Result<LogCalibration, String> {
+    let n = log.t_s.len();
+    let burns = burns_of(&log.engine);
+    if burns.is_empty() {
+        return Err("the log has no sample with the engine on: nothing burns fuel".into());
+    }
+    let eta0 = car.engine.efficiency_peak;
+    let starts = burns.len();
+    let start_fuel = car.engine.start_fuel_l;
+    // The model's fuel rate at logged sample j, `since_on` after the start.
+    let rate = |j: usize, since_on: f64| {
+        car.drive_at(log.speed_mps[j].max(0.0), true, since_on)
+            .fuel_rate_l_s
+    };
+    let (ratio, half, model_total) = match (fuel_total_ml, log.fuel_ml.as_ref()) {
+        (Some(total_ml), _) => {
+            let mid = |j: usize| 0.5 * (log.t_s[j - 1] + log.t_s[j]);
+            let mut b_sum = 0.0;
+            let mut var_len = 0.0;
+            for &(a, b) in &burns {
+                let t_on = if a > 0 { mid(a) } else { log.t_s[0] };
+                let t_off = if b < n { mid(b) } else { log.t_s[n - 1] };
+                // Trapezoid on the burn's samples, the rate held to the two ends.
+                let mut fuel = 0.0;
+                let mut prev = (t_on, rate(a, 0.0));
+                for j in a..b {
+                    let here = (log.t_s[j].clamp(t_on, t_off), rate(j, log.t_s[j] - t_on));
+                    fuel += 0.5 * (here.0 - prev.0) * (here.1 + prev.1);
+                    prev = here;
+                }
+                fuel += (t_off - prev.0) * prev.1;
+                b_sum += fuel;
+                // Two switches, each uniform over a sample interval: var = 2·Δt²/12.
+                let dt = (t_off - t_on) / (b - a) as f64;
+                var_len += 2.0 * dt * dt / 12.0 * (fuel / (t_off - t_on)).powi(2);
+            }
+            let f = total_ml / 1000.0 - starts as f64 * start_fuel;
+            let half = WEIGHED_ML / 1000.0 + 1.96 * var_len.sqrt();
+            (f / b_sum, half / b_sum, b_sum)
+        }
+        (None, Some(fuel)) => {
+            let (mut f_k, mut b_k) = (Vec::new(), Vec::new());
+            for &(a, b) in &burns {
+                // Intervals [j, j + 1] with both ends on, the first one left out.
+                let (mut f, mut m) = (0.0, 0.0);
+                for j in (a + 1)..b.saturating_sub(1) {
+                    f += (fuel[j + 1] - fuel[j]) / 1000.0;
+                    let dt = log.t_s[j + 1] - log.t_s[j];
+                    m += 0.5 * dt * (rate(j, 1e6) + rate(j + 1, 1e6));
+                }
+                if m > 0.0 {
+                    f_k.push(f);
+                    b_k.push(m);
+                }
+            }
+            let count = f_k.len();
+            if count < 3 {
+                return Err(format!("{count} burns with two or more whole sample intervals: a fuel fit from the log's readings needs at least 3 (or give --fuel-ml)"));
+            }
+            let (f_sum, b_sum): (f64, f64) = (f_k.iter().sum(), b_k.iter().sum());
+            let r = f_sum / b_sum;
+            // Ratio estimator: var(R) ≈ Σ(F_k − R·B_k)² / ((m − 1)·m·B̄²).
+            let m = count as f64;
+            let ss: f64 = f_k.iter().zip(&b_k).map(|(f, b)| (f - r * b).powi(2)).sum();
+            let se = (ss / ((m - 1.0) * m)).sqrt() / (b_sum / m);
+            (r, crate::fit::t_quantile(m - 1.0, 0.95) * se, f64::NAN)
+        }
+        (None, None) => {
+            return Err(
+                "the log has no `fuel_ml` column; give the weighed total with --fuel-ml".into(),
+            )
+        }
+    };
+    if !(ratio.is_finite() && ratio > 0.0 && half < ratio) {
+        return Err(format!(
+            "the logged fuel gives a ratio {ratio:.3} ± {half:.3} to the model's: check fuel_ml, --fuel-ml and engine_start_fuel_l ({starts} starts)"
+        ));
+    }
+    // η = η₀/R: the interval maps through the reciprocal.
+    let (fuel_logged_l, fuel_model_l) = match log.fuel_ml.as_ref() {
+        _ if fuel_total_ml.is_some() => (
+            fuel_total_ml.unwrap_or(0.0) / 1000.0,
+            model_total + starts as f64 * start_fuel,
+        ),
+        Some(f) => {
+            let logged = (f[n - 1] - f[0]) / 1000.0;
+            (
+                logged,
+                (logged - starts as f64 * start_fuel) / ratio + starts as f64 * start_fuel,
+            )
+        }
+        None => (f64::NAN, f64::NAN),
+    };
+    Ok(LogCalibration {
+        efficiency_peak: eta0 / ratio,
+        ci95: [eta0 / (ratio + half), eta0 / (ratio - half)],
+        burns: burns.len(),
+        starts,
+        fuel_logged_l,
+        fuel_model_l,
+        efficiency_before: eta0,
+    })
+}
+
+/// The burns of a log: (first sample on, first sample off after it).
+fn burns_of(engine: &[bool]) -> Vec<(usize, usize)> {
+    let mut burns = Vec::new();
+    let mut k = 0;
+    while k < engine.len() {
+        if engine[k] {
+            let start = k;
+            while k < engine.len() && engine[k] {
+                k += 1;
+            }
+            burns.push((start, k));
+        }
+        k += 1;
+    }
+    burns
 }

@@ -1027,13 +1027,105 @@ fn bundled_tracks_by_name_from_anywhere() {
     let run = |track: &str| {
         let mut c = assert_cmd::Command::cargo_bin("vera-rig").unwrap();
         c.current_dir(sb.dir.path())
-            .args(["simulate", "--json", "--dry-run", "--track", track, "--data"])
+            .args([
+                "simulate",
+                "--json",
+                "--dry-run",
+                "--track",
+                track,
+                "--data",
+            ])
             .arg(sb.sheet());
         c.assert()
     };
     let out = run("nogaro").success().get_output().stdout.clone();
     let race: Value = serde_json::from_slice(&out).unwrap();
-    assert!((race["distance_m"].as_f64().unwrap() / 7.0 - 3636.0).abs() < 50.0, "{race}");
+    assert!(
+        (race["distance_m"].as_f64().unwrap() / 7.0 - 3636.0).abs() < 50.0,
+        "{race}"
+    );
     let err = run("nogar").failure().get_output().stderr.clone();
     assert!(String::from_utf8_lossy(&err).contains("bundled: lausitz, nogaro"));
+}
+
+/// A second car end to end with no hand edit of its sheet (issue 14, in
+/// part: the rigs are left out). `init` a template car; its "truth" is the
+/// same car with a 15 % efficient engine, raced and logged at 1 Hz by
+/// `simulate --log`. `check` passes; `calibrate --log` writes the
+/// efficiency with an interval that holds 0.15; `optimize` writes a
+/// strategy file that `simulate`, `uncertainty` and `whatif` race; and
+/// `diagnose` on the log of a car with no hidden effect names nothing.
+#[test]
+fn a_second_car_through_the_commands() {
+    let sb = Sandbox::new();
+    std::fs::remove_file(sb.sheet()).unwrap();
+    sb.json(&["init"]);
+    let mut truth = sb.sheet_json();
+    truth["parameters"]["engine_efficiency_peak"]["value"] = 0.15.into();
+    let truth_path = sb.write("truth.json", &serde_json::to_string(&truth).unwrap());
+    let log = sb.path("run.csv");
+    let mut c = assert_cmd::Command::cargo_bin("vera-rig").unwrap();
+    c.current_dir(ROOT)
+        .args(["simulate", "--laps", "3", "--log-hz", "1", "--log"])
+        .arg(&log)
+        .arg("--data")
+        .arg(&truth_path)
+        .arg("--reports")
+        .arg(sb.reports());
+    c.assert().success();
+    assert_eq!(sb.json(&["check"])["usable"], true);
+    let log_s = log.to_str().unwrap();
+    let cal = sb.json(&["calibrate", "--log", log_s]);
+    let p = &cal["parameters"]["engine_efficiency_peak"];
+    let ci: Vec<f64> = p["ci95"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert!(ci[0] <= 0.15 && 0.15 <= ci[1], "{p}");
+    let written = &sb.sheet_json()["parameters"]["engine_efficiency_peak"];
+    assert_eq!(written["source"]["kind"], "fitted");
+    sb.json(&["optimize", "--step-kmh", "2", "--laps", "3"]);
+    let file = sb.reports().join("strategy.json");
+    let file = file.to_str().unwrap();
+    let race = sb.json(&[
+        "simulate",
+        "--dry-run",
+        "--laps",
+        "3",
+        "--strategy-file",
+        file,
+    ]);
+    assert!(race["valid"].as_bool().unwrap(), "{race}");
+    let u = sb.json(&[
+        "uncertainty",
+        "--dry-run",
+        "--laps",
+        "3",
+        "--draws",
+        "20",
+        "--strategy-file",
+        file,
+    ]);
+    assert!(u["km_per_l"]["value"].as_f64().unwrap() > 0.0);
+    let w = sb.json(&[
+        "whatif",
+        "--dry-run",
+        "--laps",
+        "3",
+        "--draws",
+        "10",
+        "--strategy-file",
+        file,
+        "--set",
+        "mass_total=80",
+    ]);
+    assert!(
+        w["gain"]["value"].as_f64().unwrap() > 0.0,
+        "a lighter car goes further: {w}"
+    );
+    let d = sb.json(&["diagnose", log_s, "--dry-run"]);
+    let named = &d["diagnosis"]["effects"];
+    assert_eq!(named.as_array().map(|e| e.len()), Some(0), "{named}");
 }

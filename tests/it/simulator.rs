@@ -436,3 +436,39 @@ fn history_is_at_fixed_instants_and_switches_are_samples() {
     let last = coarse.history.last().unwrap();
     assert_eq!(last.t_s, coarse.time_s, "the finish is the last sample");
 }
+
+/// `calibrate --log` (issue 14): a car whose engine is 10 % less efficient
+/// than the sheet says, raced and logged by a 1 Hz GPS logger (speed noise,
+/// odometer drift), gives its efficiency back within 1 % for every one of
+/// 10 seeds. The printed interval is the burns' scatter only; its coverage
+/// on such logs is measured here and stated in README (not asserted: the
+/// 1 Hz trapezoid and the noise's convexity add a bias of ~0.1–0.2 % the
+/// scatter does not see).
+#[test]
+fn calibrate_on_a_logged_run_recovers_the_engine() {
+    use vera_rig::synthetic::{race_log, Logger};
+    let sheet_car = car();
+    let mut truth = sheet_car.clone();
+    truth.engine.efficiency_peak *= 0.9;
+    let track = lausitz();
+    let eta = truth.engine.efficiency_peak;
+    let mut covered = 0;
+    for seed in 0..10 {
+        let log = race_log(&truth, &track, &BAND, 3, &Logger::gps(seed, 0.003));
+        let c = vera_rig::sim::calibrate::from_log(&sheet_car, &log, None).unwrap();
+        assert!(
+            (c.efficiency_peak / eta - 1.0).abs() < 0.01,
+            "seed {seed}: {} for {eta}",
+            c.efficiency_peak
+        );
+        covered += (c.ci95[0] <= eta && eta <= c.ci95[1]) as usize;
+        // A weighed total instead: the burns' lengths from the sample midpoints.
+        let total_ml = log.fuel_ml.as_ref().map(|f| f[f.len() - 1] - f[0]).unwrap();
+        let w = vera_rig::sim::calibrate::from_log(&sheet_car, &log, Some(total_ml)).unwrap();
+        assert!(
+            w.ci95[0] <= eta && eta <= w.ci95[1],
+            "seed {seed} weighed: {w:?}"
+        );
+    }
+    eprintln!("calibrate --log: {covered} of 10 intervals cover the truth");
+}
