@@ -8,7 +8,7 @@ use std::path::PathBuf;
 #[command(
     name = "vera-rig",
     version,
-    about = "Reduce Vera's lab rigs into one parameter sheet with 95 % intervals"
+    about = "Reduce a Shell Eco-marathon car's lab rigs into one parameter sheet with 95 % intervals, race it, and find what the model gets wrong"
 )]
 /// The command line: the shared flags and one subcommand.
 pub struct Cli {
@@ -33,6 +33,10 @@ pub struct Common {
     /// Where rigs write their plots and `sheet` its tables.
     #[arg(long, global = true, default_value = "reports")]
     pub reports: PathBuf,
+    /// Leave wall-clock timings out of texts (`report`: the tracked reports
+    /// stay unchanged when nothing else changed). Not a flag.
+    #[arg(skip)]
+    pub no_timings: bool,
 }
 
 /// Race settings shared by `simulate` and later commands.

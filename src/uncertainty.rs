@@ -9,7 +9,9 @@
 //! standardized draws (km/L ≈ β₀ + Σβᵢ·zᵢ), share_i = βᵢ²/Σβ², and Σβ² is
 //! compared with the Monte Carlo variance (their ratio is the linear part);
 //! a parameter whose ±σ leaves the race unchanged (it does not enter the
-//! model) has share exactly zero.
+//! model) has share exactly zero. An `assumed` value with an assumed
+//! `range: [lo, hi]` (what `init` writes) is drawn too, the range read as a
+//! 95 % interval, and its share is listed under the origin `assumed`.
 
 use crate::sheet::Sheet;
 use crate::sim::race::{Plan, RaceOptions};
@@ -30,13 +32,26 @@ pub struct Uncertain {
     pub origin: String,
 }
 
-/// The sheet's values with an uncertainty, each with its σ and origin.
+/// σ of an assumed value from its assumed `range: [lo, hi]` (what `init`
+/// writes), read as a 95 % interval: (hi − lo)/(2·1.96).
+fn assumed_sigma(p: &crate::sheet::Parameter) -> Option<f64> {
+    if p.source.kind != crate::sheet::SourceKind::Assumed {
+        return None;
+    }
+    let r = p.extra.get("range")?.as_array()?;
+    let (lo, hi) = (r.first()?.as_f64()?, r.get(1)?.as_f64()?);
+    (hi > lo).then(|| (hi - lo) / (2.0 * 1.96))
+}
+
+/// The sheet's values with an uncertainty, each with its σ and origin: a
+/// measured or fitted interval, or an assumed value's assumed range (origin
+/// `assumed`, so that its share of the variance is listed apart).
 pub(crate) fn uncertain_parameters(sheet: &Sheet) -> Vec<Uncertain> {
     sheet
         .parameters
         .iter()
         .filter_map(|(k, p)| {
-            let sigma = p.standard_uncertainty()?;
+            let sigma = p.standard_uncertainty().or_else(|| assumed_sigma(p))?;
             (sigma > 0.0 && sigma.is_finite()).then(|| Uncertain {
                 key: k.clone(),
                 value: p.value,

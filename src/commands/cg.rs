@@ -65,7 +65,7 @@ pub fn run(file: &Path, rig_path: &Path) -> Result<Output> {
     for (key, est, unit, method, n) in rows {
         up.insert(key.to_string(), parameter(est, unit, src(method, n)));
     }
-    let text = crate::render::text::cg(&red, &input);
+    let text = crate::render::text::cg(&red, &input, crate::io::from_the_report(file));
     let result = CgResult {
         command: "cg",
         input,

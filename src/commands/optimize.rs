@@ -107,11 +107,17 @@ pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
     spec.validate()?;
     let t0 = std::time::Instant::now();
     let Loaded { car, track, .. } = Loaded::new(common, &spec.track)?;
-    let g = grid(common, &car, &track, spec);
-    let dpr = match spec.dp {
+    let mut g = grid(common, &car, &track, spec);
+    let mut dpr = match spec.dp {
         true => Some(dynamic_programming(common, &car, &track, spec)?),
         false => None,
     };
+    if common.no_timings {
+        g.seconds = f64::NAN;
+        if let Some(d) = dpr.as_mut() {
+            d.result.seconds = f64::NAN;
+        }
+    }
     let mut rows = opt::compare(&car, &track, spec.laps, spec.margin_kmh, g.best.as_ref());
     if let Some(d) = &dpr {
         rows.push(("dp: optimal on/off schedule".into(), d.result.full.clone()));

@@ -97,7 +97,7 @@ pub fn run(file: &Path, rig_path: &Path, key: &str) -> Result<Output> {
     let up = counts_updates(key, &red, &diag, &input);
     let speed_linear = diag.extended.index_of(0);
     let protocols = protocol_counts(&counts, &red, &diag);
-    let mut text = text::pendulum(&red, &input, key);
+    let mut text = text::pendulum(&red, &input, key, crate::io::from_the_report(file));
     text.push_str(&text::pendulum_counts_model(
         &protocols,
         speed_linear.is_some(),

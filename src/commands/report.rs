@@ -118,6 +118,7 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
         json: true,
         dry_run: true,
         reports: reports.to_path_buf(),
+        no_timings: true,
     };
     let spec = optimize::OptimizeSpec {
         dp: true,
@@ -149,8 +150,10 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
     let md = table::markdown(&sheet, &origin);
     book.readme
         .push_str("\n## The parameter sheet, with these results\n");
-    book.readme
-        .push_str(md.trim_start_matches("# Vera parameter sheet\n"));
+    book.readme.push_str(
+        md.split_once('\n')
+            .map_or(md.as_str(), |(_title, rest)| rest),
+    );
     let result = ReportResult {
         command: "report",
         input: display(data),
@@ -273,6 +276,11 @@ fn uncertainty_sections(book: &mut Book, sheet: &Sheet, track: &Track) -> Result
         &|| {},
     )
     .map_err(anyhow::Error::msg)?;
+    // No wall-clock time in the tracked reports.
+    let u = crate::uncertainty::UncertaintyResult {
+        seconds: f64::NAN,
+        ..u
+    };
     eprintln!("report [..] uncertainty");
     book.text(
         "Uncertainty of km/L (the sheet with the measured intervals, 300 draws)",

@@ -68,6 +68,12 @@ pub enum InputError {
         cell: String,
         expected: String,
     },
+    #[error("{file}, line {line}: the file is separated by semicolons (decimal commas?): vera-rig reads comma-separated CSV with decimal points; expected the columns {expected} (in a spreadsheet: save as CSV with the comma as separator and the point as decimal mark)")]
+    Semicolons {
+        file: String,
+        line: u64,
+        expected: String,
+    },
     #[error("{file}, line {line}: the row has {got} cells but the header has {want}")]
     Ragged {
         file: String,
@@ -83,6 +89,12 @@ pub enum InputError {
     },
     #[error("{file}: {what}")]
     TooFew { file: String, what: String },
+    #[error("{file}, line {line}: {msg}")]
+    Rule {
+        file: String,
+        line: usize,
+        msg: String,
+    },
     #[error("{file}, line {line}, column {column}: {msg}")]
     Json {
         file: String,
@@ -132,6 +144,17 @@ pub(crate) fn provenance_of(path: &Path) -> Option<String> {
     text.lines()
         .take_while(|l| l.trim().is_empty() || l.trim().starts_with('#') || !l.contains(','))
         .find_map(|l| declared_provenance(l).and_then(|r| r.ok()))
+}
+
+/// Whether a measurement file is the Vera report's own data: its header
+/// comment says "Transcribed from the Vera report" (every bundled file from
+/// the report does). Only then do texts compare with the report's numbers.
+pub fn from_the_report(path: &Path) -> bool {
+    read_text(path).is_ok_and(|text| {
+        text.lines()
+            .take_while(|l| l.trim_start().starts_with('#'))
+            .any(|l| l.contains("Transcribed from the Vera report"))
+    })
 }
 
 #[derive(Debug, Clone)]
@@ -235,6 +258,14 @@ impl Table {
             match &header {
                 None => header = Some((line, cells)),
                 Some((_, h)) => {
+                    if h.len() == 1 && h[0].contains(';') {
+                        // A European spreadsheet's export: semicolons, decimal commas.
+                        return Err(InputError::Semicolons {
+                            file: file.into(),
+                            line,
+                            expected: expected.into(),
+                        });
+                    }
                     if cells.len() != h.len() {
                         return Err(InputError::Ragged {
                             file: file.into(),
@@ -432,10 +463,52 @@ pub fn read_track(path: &Path) -> Result<crate::sim::track::Track, InputError> {
         .file_stem()
         .map(|s| s.to_string_lossy().to_string())
         .unwrap_or_default();
-    crate::sim::track::Track::new(&name, &rows).map_err(|e| InputError::TooFew {
-        file: t.file.clone(),
-        what: format!("{e}"),
-    })
+    let mut track =
+        crate::sim::track::Track::new(&name, &rows).map_err(|e| InputError::TooFew {
+            file: t.file.clone(),
+            what: format!("{e}"),
+        })?;
+    if let Some(rule) = track_rules(path, &read_text(path)?)? {
+        track.min_mean_kmh = rule;
+    }
+    Ok(track)
+}
+
+/// The event's rule in a track file: a comment line `# rules: min_mean_kmh=X`
+/// (X between 1 and 100 km/h). `None` without such a line.
+fn track_rules(path: &Path, text: &str) -> Result<Option<f64>, InputError> {
+    let mut found = None;
+    for (i, line) in text.lines().enumerate() {
+        let Some(rest) = line.trim_start().strip_prefix('#').map(str::trim) else {
+            continue;
+        };
+        let Some(rules) = rest.strip_prefix("rules:") else {
+            continue;
+        };
+        let bad = |msg: String| InputError::Rule {
+            file: path.display().to_string(),
+            line: i + 1,
+            msg,
+        };
+        for rule in rules.split(',').map(str::trim).filter(|r| !r.is_empty()) {
+            let Some(("min_mean_kmh", v)) = rule.split_once('=') else {
+                return Err(bad(format!(
+                    "`{rule}`: the rules a track file may set are min_mean_kmh=<km/h>"
+                )));
+            };
+            let x: f64 = v
+                .trim()
+                .parse()
+                .map_err(|_| bad(format!("`{rule}`: expected min_mean_kmh=<km/h>")))?;
+            if !(1.0..=100.0).contains(&x) {
+                return Err(bad(format!(
+                    "`{rule}`: expected a least mean speed between 1 and 100 km/h"
+                )));
+            }
+            found = Some(x);
+        }
+    }
+    Ok(found)
 }
 
 #[cfg(test)]

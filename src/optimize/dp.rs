@@ -292,7 +292,7 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, Str
     let tables = build(car, track, o);
     let total = o.laps as f64 * track.lap_m;
     let ds = total / tables.n_st as f64;
-    let target = 30.0 + o.margin_kmh;
+    let target = track.min_mean_kmh + o.margin_kmh;
     let opts = RaceOptions {
         laps: o.laps,
         ..RaceOptions::default()

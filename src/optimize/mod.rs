@@ -139,6 +139,8 @@ pub struct GridResult {
     pub evaluated: usize,
     pub seconds: f64,
     pub margin_kmh: f64,
+    /// The event's least mean speed, km/h (the track's rule).
+    pub min_mean_kmh: f64,
     pub best: Option<Evaluated>,
     /// Admissible runs, best first.
     pub ranking: Vec<Evaluated>,
@@ -162,7 +164,7 @@ fn evaluated(s: &Strategy, r: &RaceResult, margin: f64) -> Evaluated {
         km_per_l: r.km_per_l,
         mean_speed_kmh: r.mean_speed_kmh,
         valid: r.valid,
-        admissible: r.valid && r.mean_speed_kmh >= 30.0 + margin,
+        admissible: r.valid && r.mean_speed_kmh >= r.min_mean_kmh + margin,
     }
 }
 
@@ -188,6 +190,7 @@ pub fn grid(
     let mut ranking: Vec<Evaluated> = all.iter().filter(|e| e.admissible).cloned().collect();
     ranking.sort_by(|a, b| b.km_per_l.total_cmp(&a.km_per_l));
     GridResult {
+        min_mean_kmh: track.min_mean_kmh,
         evaluated: all.len(),
         seconds: t0.elapsed().as_secs_f64(),
         margin_kmh,

@@ -40,11 +40,23 @@ pub fn rows(sheet: &Sheet) -> Vec<SheetRow> {
 
 /// `origin` is the first sentence: what generated the table from which sheet.
 pub(crate) fn markdown(sheet: &Sheet, origin: &str) -> String {
-    let mut s = format!(
-        "# Vera parameter sheet\n\n{origin} Values in SI unless the key names another unit; \
-         intervals are 95 %; \"report\" is the Vera report's value for the same quantity, \"diff\" our value against it.\n\n\
-         | key | value | unit | 95 % interval | source | report | diff % |\n|---|---|---|---|---|---|---|\n"
-    );
+    // The report's column only for a sheet that holds the report's values (Vera's).
+    let paper = sheet
+        .parameters
+        .values()
+        .any(|p| p.source.kind == crate::sheet::SourceKind::Report);
+    let mut s = if paper {
+        format!(
+            "# Vera parameter sheet\n\n{origin} Values in SI unless the key names another unit; \
+             intervals are 95 %; \"report\" is the Vera report's value for the same quantity, \"diff\" our value against it.\n\n\
+             | key | value | unit | 95 % interval | source | report | diff % |\n|---|---|---|---|---|---|---|\n"
+        )
+    } else {
+        format!(
+            "# Parameter sheet\n\n{origin} Values in SI unless the key names another unit; intervals are 95 %.\n\n\
+             | key | value | unit | 95 % interval | source |\n|---|---|---|---|---|\n"
+        )
+    };
     for r in rows(sheet) {
         let ci = r
             .ci95
@@ -58,15 +70,18 @@ pub(crate) fn markdown(sheet: &Sheet, origin: &str) -> String {
             .diff_percent
             .map(|d| format!("{d:+.1}"))
             .unwrap_or_else(|| "—".into());
+        let paper_cells = if paper {
+            format!(" {rep} | {diff} |")
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
-            "| `{}` | {} | {} | {} | {} | {} | {} |\n",
+            "| `{}` | {} | {} | {} | {} |{paper_cells}\n",
             r.key,
             sig(r.value, 4),
             r.unit,
             ci,
             r.source.replace('|', "/"),
-            rep,
-            diff
         ));
     }
     if !sheet.extensions.is_empty() {

@@ -80,7 +80,13 @@ pub fn check(sheet: &Sheet) -> Checked {
             );
         }
     }
-    if let Err(e) = super::extensions(sheet, "the sheet") {
+    // Whatever else the simulator needs to build the car (the switches, the
+    // coast-down's keys when it is the resistance source, the extensions).
+    if out.errors.is_empty() {
+        if let Err(e) = super::car_from_sheet(sheet, "the sheet") {
+            out.error(e.key(), e.to_string());
+        }
+    } else if let Err(e) = super::extensions(sheet, "the sheet") {
         out.error("extensions", e.to_string());
     }
     if out.errors.is_empty() {

@@ -40,6 +40,13 @@ pub enum SimError {
         index: usize,
         effect: String,
     },
+    #[error("{sheet}: `{key}` is {value}; expected {expected}")]
+    BadSwitch {
+        sheet: String,
+        key: String,
+        value: String,
+        expected: &'static str,
+    },
     #[error("{sheet}: extension {index} ({effect}) has no numeric `{field}`")]
     BadExtension {
         sheet: String,
@@ -47,6 +54,18 @@ pub enum SimError {
         effect: String,
         field: &'static str,
     },
+}
+
+impl SimError {
+    /// The sheet key at fault (`extensions` for an extension).
+    pub fn key(&self) -> &str {
+        match self {
+            SimError::MissingKey { key, .. }
+            | SimError::BadValue { key, .. }
+            | SimError::BadSwitch { key, .. } => key,
+            SimError::UnknownEffect { .. } | SimError::BadExtension { .. } => "extensions",
+        }
+    }
 }
 
 /// Build the car from the sheet. `sheet_name` is used in messages.
@@ -109,7 +128,53 @@ pub fn car_from_sheet(sheet: &Sheet, sheet_name: &str) -> Result<Car, SimError> 
     Ok(Car { vehicle, engine })
 }
 
+/// Where the car's resistance comes from: the sheet's `resistance_source`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum ResistanceSource {
+    /// Each part measured on its rig: tyres (pendulum), bearings, wheel aero
+    /// and one-way clutch (spin-down), the shell's C_D (assumed or tunnel).
+    Components,
+    /// The whole car's coast-down: `coastdown_rolling_resistance` and
+    /// `coastdown_drag_coefficient` lump every loss (bearings, wheel aero and
+    /// the clutch's drag included, so those are zero). The clutch's drag is
+    /// then also counted while the engine drives (a coast-down cannot tell).
+    Coastdown,
+}
+
+fn resistance_source(k: &Keys) -> Result<ResistanceSource, SimError> {
+    match k.sheet.extra.get("resistance_source") {
+        None => Ok(ResistanceSource::Components),
+        Some(v) => match v.as_str() {
+            Some("components") => Ok(ResistanceSource::Components),
+            Some("coastdown") => Ok(ResistanceSource::Coastdown),
+            _ => Err(SimError::BadSwitch {
+                sheet: k.name.into(),
+                key: "resistance_source".into(),
+                value: v.to_string(),
+                expected: "\"components\" (each part from its rig) or \"coastdown\" (the whole car's coast-down)",
+            }),
+        },
+    }
+}
+
 fn vehicle_from(k: &Keys) -> Result<Vehicle, SimError> {
+    let mut v = components_vehicle(k)?;
+    if resistance_source(k)? == ResistanceSource::Coastdown {
+        v.rolling_resistance = k.get(
+            "coastdown_rolling_resistance",
+            "the coast-down's lumped rolling resistance",
+        )?;
+        v.drag_area_m2 = k
+            .positive("coastdown_drag_coefficient", "the coast-down's lumped drag")?
+            * k.positive("frontal_area", "shell drag")?;
+        v.bearing_mu = 0.0;
+        v.wheel_aero_coefficient = 0.0;
+        v.owc_moment_nm = 0.0;
+    }
+    Ok(v)
+}
+
+fn components_vehicle(k: &Keys) -> Result<Vehicle, SimError> {
     let g = crate::units::G_MPS2;
     let wheel_mass = k.positive("wheel_mass", "bearing load and hub forces")?;
     let bore = k.positive("bearing_bore_diameter", "SKF bearing model")?;

@@ -229,10 +229,12 @@ pub struct RaceResult {
     pub engine_on_s: f64,
     pub final_speed_kmh: f64,
     pub max_speed_kmh: f64,
-    /// Mean speed at least 30 km/h and the race finished.
+    /// Mean speed at least `min_mean_kmh` and the race finished.
     pub valid: bool,
     /// Why not, when not.
     pub invalid: Option<String>,
+    /// The rule the race was judged by: the least mean speed, km/h (the track's).
+    pub min_mean_kmh: f64,
     pub energy: Energy,
     #[serde(skip)]
     pub history: Vec<Sample>,

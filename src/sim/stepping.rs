@@ -148,7 +148,7 @@ impl<'a> Racing<'a> {
             // A driver who reads the speed high acts at a true speed that much lower.
             v_on: (on_kmh - opts.speed_bias_kmh) / KMH_PER_MPS,
             v_off: (off_kmh - opts.speed_bias_kmh) / KMH_PER_MPS,
-            max_time: 20.0 * total / (30.0 / KMH_PER_MPS) + 600.0,
+            max_time: 20.0 * total / (track.min_mean_kmh / KMH_PER_MPS) + 600.0,
             t: 0.0,
             s: 0.0,
             v: 0.0,
@@ -497,9 +497,10 @@ impl<'a> Racing<'a> {
         let fuel_l = self.ledger.fuel;
         let mean_speed_kmh = if t > 0.0 { s / t * KMH_PER_MPS } else { 0.0 };
         let mut invalid = self.invalid;
-        if invalid.is_none() && mean_speed_kmh < 30.0 {
+        let rule = self.track.min_mean_kmh;
+        if invalid.is_none() && mean_speed_kmh < rule {
             invalid = Some(format!(
-                "mean speed {mean_speed_kmh:.2} km/h is below the 30 km/h the rules require"
+                "mean speed {mean_speed_kmh:.2} km/h is below the {rule} km/h the rules require"
             ));
         }
         RaceResult {
@@ -518,6 +519,7 @@ impl<'a> Racing<'a> {
             max_speed_kmh: self.v_max * KMH_PER_MPS,
             valid: invalid.is_none(),
             invalid,
+            min_mean_kmh: rule,
             energy,
             history: self.history,
         }

@@ -20,6 +20,9 @@ pub struct Track {
     pub bank_rad: Vec<f64>,
     /// Heading at each point, rad, 0 = the track's +x axis, counter-clockwise.
     pub heading_rad: Vec<f64>,
+    /// The event's rule: the least mean speed a valid race keeps, km/h (the
+    /// Shell Eco-marathon's 30 km/h unless the track file's `# rules:` line says otherwise).
+    pub min_mean_kmh: f64,
     /// Per segment, for [`Track::at`]: 1/length, curvature 1/R (0 straight)
     /// and sin of the banking, computed once here instead of per lookup.
     #[serde(skip)]
@@ -40,6 +43,10 @@ struct Segment {
     curvature: f64,
     sin_bank: f64,
 }
+
+/// The Shell Eco-marathon's least mean speed, km/h (a track file's
+/// `# rules: min_mean_kmh=X` line replaces it for its event).
+pub const DEFAULT_MIN_MEAN_KMH: f64 = 30.0;
 
 /// What the car sees at one position.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -169,6 +176,7 @@ impl Track {
             .collect();
         let breaks = breaks(&s, &radius, &bank_rad);
         Ok(Track {
+            min_mean_kmh: DEFAULT_MIN_MEAN_KMH,
             breaks,
             name: name.into(),
             lap_m: lap,

@@ -198,6 +198,12 @@ fn bad_cases(good: &str, required: &str) -> Vec<(&'static str, String, Vec<&'sta
         ("single row", format!("{header}\n{}\n", data[0]), vec![]),
         ("semicolons", good.replace(',', ";"), vec!["semicolons"]),
         (
+            // A European export: semicolons between cells, commas as decimal marks.
+            "semicolons and decimal commas",
+            good.replace(',', ";").replace('.', ","),
+            vec!["semicolons", "decimal"],
+        ),
+        (
             "ragged row",
             {
                 let mut v: Vec<String> = lines.iter().map(|s| s.to_string()).collect();

@@ -1109,6 +1109,16 @@ fn a_second_car_through_the_commands() {
         file,
     ]);
     assert!(u["km_per_l"]["value"].as_f64().unwrap() > 0.0);
+    // The template's assumed values are drawn from their assumed ranges, listed apart.
+    let ci = &u["km_per_l"]["ci95"];
+    assert!(
+        ci[1].as_f64().unwrap() > ci[0].as_f64().unwrap() * 1.05,
+        "{ci}"
+    );
+    let shares = u["shares"].as_array().unwrap();
+    assert!(shares
+        .iter()
+        .any(|s| s["origin"] == "assumed" && s["share"].as_f64().unwrap() > 0.01));
     let w = sb.json(&[
         "whatif",
         "--dry-run",

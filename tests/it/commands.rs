@@ -18,6 +18,7 @@ fn common() -> Common {
         json: true,
         dry_run: true,
         reports: at("reports"),
+        no_timings: false,
     }
 }
 

@@ -472,3 +472,79 @@ fn calibrate_on_a_logged_run_recovers_the_engine() {
     }
     eprintln!("calibrate --log: {covered} of 10 intervals cover the truth");
 }
+
+/// Event rules as data (issue 14): a track file's `# rules: min_mean_kmh=X`
+/// line sets the least mean speed a race is judged by; a slow band invalid
+/// under the default 30 km/h is valid under a lower rule, and a rule that is
+/// not a speed is refused with its line.
+#[test]
+fn the_mean_speed_rule_comes_from_the_track() {
+    let car = car();
+    let slow = Strategy::Band {
+        on_kmh: 21.0,
+        off_kmh: 29.0,
+    };
+    let r = car.race(&lausitz(), &slow, &RaceOptions::default());
+    assert!(!r.valid && r.mean_speed_kmh < 30.0, "{}", r.mean_speed_kmh);
+    assert_eq!(r.min_mean_kmh, 30.0);
+    let text = std::fs::read_to_string(root("data/tracks/lausitz.csv")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let rule = (r.mean_speed_kmh - 1.0).floor();
+    let own = dir.path().join("event.csv");
+    std::fs::write(&own, format!("# rules: min_mean_kmh={rule}\n{text}")).unwrap();
+    let event = vera_rig::io::read_track(&own).unwrap();
+    assert_eq!(event.min_mean_kmh, rule);
+    let r = car.race(&event, &slow, &RaceOptions::default());
+    assert!(r.valid, "{:?}", r.invalid);
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, format!("{text}# rules: min_mean_kmh=fast\n")).unwrap();
+    let err = vera_rig::io::read_track(&bad).unwrap_err().to_string();
+    assert!(
+        err.contains("bad.csv, line") && err.contains("min_mean_kmh"),
+        "{err}"
+    );
+}
+
+/// The coast-down can feed the model (issue 14): `resistance_source:
+/// "coastdown"` races on the coast-down's lumped rolling resistance and drag
+/// coefficient, with no separate bearing, wheel-aero or clutch loss; an
+/// unknown source is refused naming the key.
+#[test]
+fn the_coastdown_can_be_the_resistance_source() {
+    let mut sheet = vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap();
+    let (rr, cd) = (0.0030, 0.12);
+    sheet
+        .parameters
+        .get_mut("coastdown_rolling_resistance")
+        .unwrap()
+        .value = rr;
+    sheet
+        .parameters
+        .get_mut("coastdown_drag_coefficient")
+        .unwrap()
+        .value = cd;
+    sheet
+        .extra
+        .insert("resistance_source".into(), "coastdown".into());
+    let lumped = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
+    assert_eq!(lumped.vehicle.rolling_resistance, rr);
+    let area = sheet.get("frontal_area").unwrap().value;
+    assert!((lumped.vehicle.drag_area_m2 - cd * area).abs() < 1e-15);
+    let r = lumped.race(&lausitz(), &BAND, &RaceOptions::default());
+    for part in ["bearing", "wheel_aero", "owc"] {
+        assert_eq!(r.energy.losses[part], 0.0, "{part}");
+    }
+    assert!(r.energy.closure_error.abs() < 1e-6);
+    let components = car().race(&lausitz(), &BAND, &RaceOptions::default());
+    assert!(components.energy.losses["bearing"] > 0.0);
+    sheet
+        .extra
+        .insert("resistance_source".into(), "tunnel".into());
+    let err = vera_rig::sim::car_from_sheet(&sheet, "sheet")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("resistance_source") && err.contains("coastdown"),
+        "{err}"
+    );
+}

@@ -91,7 +91,10 @@ fn speed(r: &RaceResult, path: &Path) -> PlotResult {
     let lines = vec![
         ("speed", line(r, |s| s.speed_kmh)),
         ("mean speed", mean),
-        ("30 km/h rule", vec![(0.0, 30.0), (x_max, 30.0)]),
+        (
+            "mean-speed rule",
+            vec![(0.0, r.min_mean_kmh), (x_max, r.min_mean_kmh)],
+        ),
     ];
     panel(&root, &title, "km/h", x_max, &lines)?;
     Ok(root.present()?)

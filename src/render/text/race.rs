@@ -110,11 +110,10 @@ pub fn optimize(
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "Grid search: {} races in {:.1} s ({:.0} races/s); admissible = valid with mean speed ≥ {:.1} km/h",
+        "Grid search: {} races{}; admissible = valid with mean speed ≥ {:.1} km/h",
         r.evaluated,
-        r.seconds,
-        r.evaluated as f64 / r.seconds.max(1e-9),
-        30.0 + r.margin_kmh
+        took(r.seconds, Some(r.evaluated)),
+        r.min_mean_kmh + r.margin_kmh
     );
     let _ = writeln!(s, "  best admissible strategies:\n    strategy                               km/L   mean km/h");
     for e in r.ranking.iter().take(10) {
@@ -155,6 +154,19 @@ pub(crate) fn strategy_label(s: &crate::sim::race::Strategy) -> String {
             finish_m,
         } => format!("finish {on_kmh}–{off_kmh}, {finish_m:.0} m"),
         Strategy::Corner { on_kmh, off_kmh } => format!("corner {on_kmh}–{off_kmh}"),
+    }
+}
+
+/// " in 0.4 s (2424 races/s)": the wall-clock time of `count` races, or
+/// nothing when it is not known (NaN: `report` leaves timings out).
+fn took(seconds: f64, count: Option<usize>) -> String {
+    match (seconds.is_finite(), count) {
+        (false, _) => String::new(),
+        (true, Some(n)) => format!(
+            " in {seconds:.1} s ({:.0} races/s)",
+            n as f64 / seconds.max(1e-9)
+        ),
+        (true, None) => format!(" in {seconds:.2} s"),
     }
 }
 
@@ -206,8 +218,8 @@ pub fn burn_map(
     grid_best: Option<&crate::optimize::Evaluated>,
 ) -> String {
     let mut s = format!(
-        "  dynamic programming: {:.0} km/L at {:.2} km/h in the full simulator ({} schedules simulated, {:.2} s; the reduced model's own estimate {:.0})",
-        d.full.km_per_l, d.full.mean_speed_kmh, d.evaluated, d.seconds, d.reduced_km_per_l
+        "  dynamic programming: {:.0} km/L at {:.2} km/h in the full simulator ({} schedules simulated{}; the reduced model's own estimate {:.0})",
+        d.full.km_per_l, d.full.mean_speed_kmh, d.evaluated, took(d.seconds, None), d.reduced_km_per_l
     );
     if let Some(g) = grid_best {
         let _ = write!(
@@ -248,10 +260,10 @@ pub fn uncertainty(
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "Uncertainty ({}, {} draws in {:.1} s): km/L {:.0} [{:.0}, {:.0}], mean speed {:.2} [{:.2}, {:.2}] km/h; {:.0} % of the draws valid",
+        "Uncertainty ({}, {} draws{}): km/L {:.0} [{:.0}, {:.0}], mean speed {:.2} [{:.2}, {:.2}] km/h; {:.0} % of the draws valid",
         plan_label(strategy),
         r.draws,
-        r.seconds,
+        took(r.seconds, None),
         r.km_per_l.value,
         r.km_per_l.ci95[0],
         r.km_per_l.ci95[1],

@@ -10,8 +10,9 @@ use crate::rig::inertia::{InertiaChoice, InertiaReduction};
 use crate::rig::pendulum::PendulumReduction;
 use std::fmt::Write;
 
-/// The CG reduction, each value beside the paper's.
-pub fn cg(red: &CgReduction, input: &str) -> String {
+/// The CG reduction, each value beside the paper's when the data is the
+/// report's own (`paper`).
+pub fn cg(red: &CgReduction, input: &str, paper: bool) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "CG by axle tilt — {input}");
     let _ = writeln!(
@@ -39,14 +40,30 @@ pub fn cg(red: &CgReduction, input: &str) -> String {
         ("cg_height", "m", &red.cg_height_m),
     ];
     for (k, u, e) in rows {
-        let _ = writeln!(s, "  {k:<11} {} {u}   report: {}", est(e, 4), report_of(k));
+        let paper = if paper {
+            format!("   report: {}", report_of(k))
+        } else {
+            String::new()
+        };
+        let _ = writeln!(s, "  {k:<11} {} {u}{paper}", est(e, 4));
     }
-    let _ = writeln!(
-        s,
-        "  The report's 223 mm comes from a dimensionally inconsistent formula; h = R + L(φ − φ*)/tanθ gives {} mm.",
-        sig(red.cg_height_m.value * 1000.0, 3)
-    );
-    if let (Some(p), Some(th)) = (red.raise_for_10mm_m, red.tilt_for_10mm_deg) {
+    if paper {
+        let _ = writeln!(
+            s,
+            "  The report's 223 mm comes from a dimensionally inconsistent formula; h = R + L(φ − φ*)/tanθ gives {} mm.",
+            sig(red.cg_height_m.value * 1000.0, 3)
+        );
+    }
+    let enough = red
+        .raise_for_10mm_m
+        .is_some_and(|p| p <= red.raise_m * 1.005);
+    if enough {
+        let _ = writeln!(
+            s,
+            "  The {} mm raise already gives h to ±10 mm with these scales.",
+            sig(red.raise_m * 1000.0, 3)
+        );
+    } else if let (Some(p), Some(th)) = (red.raise_for_10mm_m, red.tilt_for_10mm_deg) {
         let _ = writeln!(
             s,
             "  To know h to ±10 mm with these scales: raise the front {} mm (tilt {:.1}°) instead of {} mm ({:.1}°).",
@@ -60,12 +77,17 @@ pub fn cg(red: &CgReduction, input: &str) -> String {
 }
 
 /// The pendulum reduction: per test, per protocol, the mean and the exact model's value.
-pub fn pendulum(red: &PendulumReduction, input: &str, key: &str) -> String {
+pub fn pendulum(red: &PendulumReduction, input: &str, key: &str, paper: bool) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "Rolling resistance by pendulum — {input}");
+    let note = if paper {
+        " (report: 443.34 for r = 236, h = 122 mm)"
+    } else {
+        ""
+    };
     let _ = writeln!(
         s,
-        "  K = 4r/h = {:.2}° per unit f_r per period (report: 443.34 for r = 236, h = 122 mm)",
+        "  K = 4r/h = {:.2}° per unit f_r per period{note}",
         red.attenuation_factor_deg
     );
     s.push_str(&pendulum_tests(red));
@@ -343,7 +365,12 @@ fn owc_or_skf(d: &crate::commands::spindown::SpindownDetails) -> String {
             o.aero_with_owc_vs_free * 100.0
         );
     }
-    if let Some(k) = &d.skf {
+    // Without the wheel's mass there is no load, and no SKF estimate to compare with.
+    if let Some(k) = d
+        .skf
+        .as_ref()
+        .filter(|k| k.radial_load_n > 0.0 && k.measured_over_skf.is_finite())
+    {
         let _ = writeln!(
             s,
             "  SKF estimate 0.5·μ·P·d = 0.5·{}·{} N·{} m = {} N m; measured B is {:.1} times that",
