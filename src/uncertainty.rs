@@ -450,3 +450,50 @@ pub fn what_if(
         draws: n_ok,
     })
 }
+
+/// One sheet value that differs between two sheets, and what it alone does to km/L.
+#[derive(Debug, Clone, Serialize)]
+pub struct Move {
+    pub key: String,
+    pub unit: String,
+    pub from: f64,
+    pub to: f64,
+    /// km/L of `base` with this one key set to `to`, less `base`'s km/L.
+    pub km_per_l_change: f64,
+}
+
+/// Which values of `to_sheet` move km/L away from `base`'s, one at a time:
+/// each key the simulator reads whose value differs, set alone in `base`,
+/// largest change first. With the total (every key at once), the sum of the
+/// single changes says how far the effects add.
+pub fn sheet_moves(
+    base: &Sheet,
+    to_sheet: &Sheet,
+    track: &Track,
+    plan: &Plan,
+    opts: &RaceOptions,
+) -> Result<(f64, f64, Vec<Move>), String> {
+    let (k_base, _) = nominal("report's", base, track, plan, opts)?;
+    let (k_to, _) = nominal("measured", to_sheet, track, plan, opts)?;
+    let mut moves: Vec<Move> = crate::sim::keys::SIMULATOR_KEYS
+        .par_iter()
+        .filter_map(|spec| {
+            let (a, b) = (base.get(spec.key)?, to_sheet.get(spec.key)?);
+            if a.value == b.value || a.unit != b.unit {
+                return None;
+            }
+            let mut one = base.clone();
+            one.parameters.get_mut(spec.key)?.value = b.value;
+            let k = km_per_l(&one, track, plan, opts)?.0;
+            Some(Move {
+                key: spec.key.into(),
+                unit: a.unit.clone(),
+                from: a.value,
+                to: b.value,
+                km_per_l_change: k - k_base,
+            })
+        })
+        .collect();
+    moves.sort_by(|x, y| y.km_per_l_change.abs().total_cmp(&x.km_per_l_change.abs()));
+    Ok((k_base, k_to, moves))
+}

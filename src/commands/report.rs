@@ -131,6 +131,7 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
     let opt = optimize::run(&quick, &spec)?;
     eprintln!("report [..] strategy grid search");
     book.step("Strategy optimization (grid at 1 km/h and dynamic programming; admissible = mean speed ≥ 30.3 km/h)", "", opt);
+    two_sheets_section(&mut book, &original, &sheet, &track)?;
     uncertainty_sections(&mut book, &sheet, &track)?;
     let common = Common {
         json: false,
@@ -260,6 +261,49 @@ fn race_sections(book: &mut Book, car: &Car, track: &Track) -> crate::sim::race:
     );
     book.images(crate::render::plot::race::FIGURES.iter());
     race
+}
+
+/// The one question on two sheets: the race above runs on the sheet as it is
+/// (the report's values, with the engine calibrated on the report's table),
+/// the uncertainty and the design ranking below on the measured one (the rigs
+/// merged). This section races the recommendation on both and says which
+/// measured values part the answers, one key at a time.
+fn two_sheets_section(
+    book: &mut Book,
+    report: &Sheet,
+    measured: &Sheet,
+    track: &Track,
+) -> Result<()> {
+    let plan = Plan::Rule(RECOMMENDED);
+    let (k_report, k_measured, moves) =
+        crate::uncertainty::sheet_moves(report, measured, track, &plan, &RaceOptions::default())
+            .map_err(anyhow::Error::msg)?;
+    let mut body = format!(
+        "band 26–36, 7 laps: {k_report:.0} km/L on the report's sheet, {k_measured:.0} km/L on the measured one ({:+.1} %)\n  each measured value alone, in the report's sheet:\n",
+        (k_measured / k_report - 1.0) * 100.0
+    );
+    for m in &moves {
+        body.push_str(&format!(
+            "    {:<26} {:>10} → {:<10} {:<6} {:+7.0} km/L ({:+.1} %)\n",
+            m.key,
+            crate::render::sig(m.from, 4),
+            crate::render::sig(m.to, 4),
+            m.unit,
+            m.km_per_l_change,
+            m.km_per_l_change / k_report * 100.0
+        ));
+    }
+    let sum: f64 = moves.iter().map(|m| m.km_per_l_change).sum();
+    body.push_str(&format!(
+        "  the single changes add to {sum:+.0} km/L against {:+.0} km/L all at once\n",
+        k_measured - k_report
+    ));
+    book.text(
+        "One question, two sheets: the report's values against the measured ones",
+        "The race, the strategy table and the optimizer above use the sheet as it is: the report's values, with the engine calibrated on the report's strategy table. The uncertainty and the design ranking below use the measured sheet (the rigs above merged in). This is where the two answers part.\n\n",
+        &body,
+    );
+    Ok(())
 }
 
 /// Uncertainty of km/L with the measured intervals (the merged sheet), and

@@ -124,3 +124,33 @@ fn paper_covers_what_if_matches_the_design_study() {
     );
     assert!(w.gain.ci95[0] <= w.gain.value && w.gain.value <= w.gain.ci95[1]);
 }
+
+/// Which measured values move km/L (issue 14's "one story"): with only the
+/// rolling resistance changed, that key alone carries the whole change, and
+/// a higher rolling resistance costs km/L.
+#[test]
+fn sheet_moves_attribute_the_change_to_the_key() {
+    let base = vera_rig::sheet::Sheet::read(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/vera-data.json"),
+    )
+    .unwrap();
+    let mut measured = base.clone();
+    measured
+        .parameters
+        .get_mut("rolling_resistance")
+        .unwrap()
+        .value = 0.00242;
+    let plan = Plan::Rule(BAND);
+    let (k0, k1, moves) = vera_rig::uncertainty::sheet_moves(
+        &base,
+        &measured,
+        &track(),
+        &plan,
+        &RaceOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(moves.len(), 1);
+    assert_eq!(moves[0].key, "rolling_resistance");
+    assert!(moves[0].km_per_l_change < 0.0);
+    assert!((moves[0].km_per_l_change - (k1 - k0)).abs() < 1e-9);
+}
