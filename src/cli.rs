@@ -174,6 +174,10 @@ pub enum Command {
         /// strategy.json of an earlier run.
         #[arg(long)]
         strategy_file: Option<PathBuf>,
+        /// With dp: every burn lasts at least this far, m (0: one 25 m station; a driver
+        /// needs longer burns).
+        #[arg(long, default_value_t = 0.0, value_parser = parse_min_burn_m)]
+        min_burn_m: f64,
     },
     /// Propagate the sheet's intervals through the simulator (Monte Carlo): km/L with its interval.
     Uncertainty {
@@ -246,6 +250,10 @@ pub enum Command {
 use crate::io::ranges::caps;
 
 const LAPS_MAX: i64 = caps::LAPS as i64;
+
+fn parse_min_burn_m(s: &str) -> Result<f64, String> {
+    bounded(s, 0.0, 2000.0, "m: the shortest burn the DP may schedule")
+}
 
 /// A number inside [lo, hi], or a message that gives the range and why.
 fn bounded(s: &str, lo: f64, hi: f64, why: &str) -> Result<f64, String> {

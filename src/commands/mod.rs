@@ -93,6 +93,7 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             margin_kmh,
             step_kmh,
             strategy_file,
+            min_burn_m,
         } => {
             let spec = optimize::OptimizeSpec {
                 dp: *method == crate::cli::OptimizeMethod::Dp,
@@ -101,6 +102,7 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
                 margin_kmh: *margin_kmh,
                 step_kmh: *step_kmh,
                 strategy_file: strategy_file.clone(),
+                min_burn_m: *min_burn_m,
             };
             optimize::run(common, &spec)
         }

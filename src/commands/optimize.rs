@@ -26,6 +26,8 @@ pub struct OptimizeSpec {
     pub step_kmh: f64,
     /// A plan to race beside the search's (robustness).
     pub strategy_file: Option<PathBuf>,
+    /// The DP's shortest burn, m.
+    pub min_burn_m: f64,
 }
 
 impl OptimizeSpec {
@@ -133,6 +135,9 @@ pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
     }
     let rec = opt::recommend(&rob).cloned();
     let mut text = text::optimize(&g, &rows);
+    if let Some(b) = &g.best {
+        text.push_str(&text::driver_card(&b.strategy));
+    }
     text.push_str(&text::robustness(&rob, rec.as_ref()));
     if let Some(d) = &dpr {
         text.push_str(&text::burn_map(&d.result, &d.burns, g.best.as_ref()));
@@ -225,6 +230,7 @@ fn dynamic_programming(
     let opts = DpOptions {
         laps: spec.laps,
         margin_kmh: spec.margin_kmh,
+        min_burn_m: spec.min_burn_m,
         ..Default::default()
     };
     let result = dp::optimize(car, track, &opts)

@@ -127,6 +127,7 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
         margin_kmh: 0.3,
         step_kmh: 1.0,
         strategy_file: None,
+        min_burn_m: 0.0,
     };
     let opt = optimize::run(&quick, &spec)?;
     eprintln!("report [..] strategy grid search");

@@ -28,6 +28,10 @@ pub struct DpOptions {
     pub dv_kmh: f64,
     pub laps: u32,
     pub margin_kmh: f64,
+    /// A burn lasts at least this far, m (0: one station). A driver cannot
+    /// start and stop an engine every 25 m; the DP then keeps the engine on
+    /// for at least ⌈min_burn_m/station⌉ stations after every start.
+    pub min_burn_m: f64,
 }
 
 impl Default for DpOptions {
@@ -38,6 +42,7 @@ impl Default for DpOptions {
             dv_kmh: 0.25,
             laps: 7,
             margin_kmh: 0.3,
+            min_burn_m: 0.0,
         }
     }
 }
@@ -158,6 +163,19 @@ fn interp(j: &[f64], dv: f64, v: f64) -> f64 {
     j[k] * (1.0 - u) + j[k + 1] * u
 }
 
+/// The engine's state in the DP: 0 off; 1..=m on, the count of stations
+/// since the start (m: free to stop). With `m` = 1 it is plain on/off.
+/// The decision u (0 off, 1 on) allowed in state `e`, and the state it leads to.
+fn next_state(e: usize, u: usize, m: usize) -> Option<usize> {
+    match (e, u) {
+        (0, 0) => Some(0),
+        (0, 1) => Some(1),
+        (e, 0) if e >= m => Some(0),
+        (_, 0) => None, // still inside the minimum burn
+        (e, _) => Some((e + 1).min(m)),
+    }
+}
+
 /// Backward pass for one λ; then the forward pass from a standing start,
 /// deciding at the actual (off-grid) speed with live transitions.
 // The loops index several tables with the same station, speed and state indices.
@@ -168,22 +186,27 @@ fn solve(
     track: &Track,
     ds: f64,
     lambda: f64,
+    m: usize,
 ) -> (Vec<(f64, f64)>, f64, f64) {
     const STUCK: f64 = 1e9;
     let start_fuel = car.engine.start_fuel_l;
+    let states = m + 1;
     // J[i][e][k]: cost to go from station i at speed level k, engine state e.
-    let mut j_all = vec![[vec![0.0; t.n_v], vec![0.0; t.n_v]]; t.n_st + 1];
+    let mut j_all = vec![vec![vec![0.0; t.n_v]; states]; t.n_st + 1];
     for i in (0..t.n_st).rev() {
-        let mut cur = [vec![STUCK; t.n_v], vec![STUCK; t.n_v]];
+        let mut cur = vec![vec![STUCK; t.n_v]; states];
         for k in 0..t.n_v {
-            for e in 0..2 {
+            for e in 0..states {
                 for u in 0..2 {
+                    let Some(next) = next_state(e, u, m) else {
+                        continue;
+                    };
                     if let Some(st) = t.steps[t.idx(i, k)][u] {
                         let start = if u == 1 && e == 0 { start_fuel } else { 0.0 };
                         let c = st.fuel
                             + lambda * st.dt
                             + start
-                            + interp(&j_all[i + 1][u], t.dv, st.v_next);
+                            + interp(&j_all[i + 1][next], t.dv, st.v_next);
                         if c < cur[e][k] {
                             cur[e][k] = c;
                         }
@@ -198,18 +221,21 @@ fn solve(
     let mut schedule = Vec::new();
     for i in 0..t.n_st {
         let s0 = i as f64 * ds;
-        let mut best: Option<(f64, usize, Step)> = None;
+        let mut best: Option<(f64, usize, usize, Step)> = None;
         for u in 0..2 {
+            let Some(next) = next_state(e, u, m) else {
+                continue;
+            };
             if let Some(st) = transition(car, track, s0 + 0.5 * ds, ds, v, u == 1) {
                 let start = if u == 1 && e == 0 { start_fuel } else { 0.0 };
                 let c =
-                    st.fuel + lambda * st.dt + start + interp(&j_all[i + 1][u], t.dv, st.v_next);
+                    st.fuel + lambda * st.dt + start + interp(&j_all[i + 1][next], t.dv, st.v_next);
                 if best.as_ref().is_none_or(|b| c < b.0) {
-                    best = Some((c, u, st));
+                    best = Some((c, u, next, st));
                 }
             }
         }
-        let Some((_, u, st)) = best else { break };
+        let Some((_, u, next, st)) = best else { break };
         match (u, on_from) {
             (1, None) => on_from = Some(s0),
             (0, Some(a)) => {
@@ -221,7 +247,7 @@ fn solve(
         fuel += st.fuel + if u == 1 && e == 0 { start_fuel } else { 0.0 };
         time += st.dt;
         v = st.v_next;
-        e = u;
+        e = next;
     }
     if let Some(a) = on_from {
         schedule.push((a, t.n_st as f64 * ds));
@@ -298,18 +324,26 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, Str
         ..RaceOptions::default()
     };
     let mut evaluated = 0;
+    let min_stations = ((o.min_burn_m / ds).ceil() as usize).max(1);
     let mut run = |lambda: f64| {
-        let (sch, fuel, _) = solve(&tables, car, track, ds, lambda);
+        let (sch, fuel, _) = solve(&tables, car, track, ds, lambda, min_stations);
         let r = car.race_schedule(track, &sch, &opts);
         evaluated += 1;
         (sch, fuel, r)
     };
     let best = search_lambda(&mut run, target);
     let (lambda, schedule, fuel, race) = best.ok_or_else(|| {
-        format!(
-            "no engine schedule on {} meets the {target:.1} km/h mean speed: the sheet's car is too slow for the rules (check its engine and resistance keys)",
-            track.name
-        )
+        if min_stations > 1 {
+            format!(
+                "no engine schedule on {} with burns of at least {} m meets the {target:.1} km/h mean speed: burns that long take the car past the DP's {} km/h speed grid; shorten --min-burn-m",
+                track.name, o.min_burn_m, o.v_max_kmh
+            )
+        } else {
+            format!(
+                "no engine schedule on {} meets the {target:.1} km/h mean speed: the sheet's car is too slow for the rules (check its engine and resistance keys)",
+                track.name
+            )
+        }
     })?;
     Ok(DpResult {
         full: Evaluated {

@@ -171,3 +171,27 @@ fn finish_variants_resumed_from_the_band_equal_their_own_races_bit_for_bit() {
         assert!(variants[2].engine_starts < variants[0].engine_starts);
     }
 }
+
+/// A minimum burn length (issue 14): with `min_burn_m` = 50 m every burn of
+/// the DP's schedule lasts at least 50 m (the last may be cut by the finish),
+/// the schedule stays admissible in the full simulator, and it costs km/L
+/// against the free schedule (the car's natural burns are 25–50 m).
+#[test]
+fn the_dp_keeps_a_minimum_burn_length() {
+    let sheet = vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap();
+    let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
+    let track = vera_rig::io::read_track(&root("data/tracks/lausitz.csv")).unwrap();
+    let free = vera_rig::optimize::dp::optimize(&car, &track, &Default::default()).unwrap();
+    let opts = vera_rig::optimize::dp::DpOptions {
+        min_burn_m: 50.0,
+        ..Default::default()
+    };
+    let long = vera_rig::optimize::dp::optimize(&car, &track, &opts).unwrap();
+    let total = 7.0 * track.lap_m;
+    for &(a, b) in &long.schedule {
+        assert!(b - a >= 50.0 - 1e-6 || b >= total - 1e-6, "burn {a}–{b} m");
+    }
+    assert!(free.schedule.iter().any(|&(a, b)| b - a < 50.0 - 1e-6));
+    assert!(long.full.admissible);
+    assert!(long.full.km_per_l < free.full.km_per_l);
+}

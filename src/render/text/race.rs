@@ -170,6 +170,22 @@ fn took(seconds: f64, count: Option<usize>) -> String {
     }
 }
 
+/// What a driver is told for a rule, in the order it matters on the track.
+pub fn driver_card(s: &crate::sim::race::Strategy) -> String {
+    use crate::sim::race::Strategy;
+    let (on, off) = s.band();
+    let rule = format!("start the engine when the speed falls to {on} km/h, stop it at {off} km/h");
+    match *s {
+        Strategy::Band { .. } => format!("  driver card: {rule}\n"),
+        Strategy::Finish { finish_m, .. } => format!(
+            "  driver card: {rule}; no new start in the last {finish_m:.0} m (from {finish_m:.0} m before the finish line of the last lap)\n"
+        ),
+        Strategy::Corner { .. } => {
+            format!("  driver card: {rule}, but start only on a straight (wait for the corner's exit)\n")
+        }
+    }
+}
+
 /// A plan in words: its rule's label, or `burn map, N burns`.
 pub(crate) fn plan_label(p: &crate::sim::race::Plan) -> String {
     match p {
@@ -229,7 +245,7 @@ pub fn burn_map(
             g.km_per_l
         );
     }
-    s.push_str("\n  burn map (start the engine at, stop at — lap position, m; speeds of the full simulation):\n");
+    s.push_str("\n  driver card of the burn map, lap by lap in the order the driver meets them (start the engine at → stop at, lap position in m; the speeds the full simulation passes there):\n");
     let mut lap = 0;
     for b in burns {
         if b.lap != lap {
