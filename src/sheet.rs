@@ -411,14 +411,7 @@ fn refuse_unit_change(
 pub fn create(path: &Path, sheet: &Sheet) -> Result<(), SheetError> {
     let file = path.display().to_string();
     sheet.validate(&file)?;
-    let werr = |what: &'static str| {
-        let file = file.clone();
-        move |source: std::io::Error| SheetError::Write {
-            file: file.clone(),
-            what,
-            source,
-        }
-    };
+    let werr = write_error(&file);
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -441,6 +434,16 @@ pub fn create(path: &Path, sheet: &Sheet) -> Result<(), SheetError> {
     result
 }
 
+/// The error of a failed write step `what` on the sheet `file`, from its I/O error.
+fn write_error(
+    file: &str,
+) -> impl Fn(&'static str) -> Box<dyn FnOnce(std::io::Error) -> SheetError> + '_ {
+    move |what| {
+        let file = file.to_string();
+        Box::new(move |source| SheetError::Write { file, what, source })
+    }
+}
+
 fn remove_stale_temporaries(dir: &Path, stem: &str) {
     if let Ok(entries) = std::fs::read_dir(dir) {
         for e in entries.flatten() {
@@ -461,14 +464,7 @@ fn modify(path: &Path, change: impl FnOnce(&mut Sheet)) -> Result<Sheet, SheetEr
     if perms.as_ref().is_some_and(|p| p.readonly()) {
         return Err(SheetError::ReadOnly { file });
     }
-    let werr = |what: &'static str| {
-        let file = file.clone();
-        move |source: std::io::Error| SheetError::Write {
-            file: file.clone(),
-            what,
-            source,
-        }
-    };
+    let werr = write_error(&file);
     let lock = std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)

@@ -65,6 +65,15 @@ pub fn run(file: &Path, rig_path: &Path) -> Result<Output> {
     for (key, est, unit, method, n) in rows {
         up.insert(key.to_string(), parameter(est, unit, src(method, n)));
     }
+    // The wheelbase the reduction stands on, measured on the rig with its
+    // ruler (uniform within ±resolution/2): l_f + l_r = L holds in the sheet.
+    let wheelbase = crate::fit::Estimate {
+        value: rig.wheelbase_m,
+        std_err: rig.length_resolution_m / 12f64.sqrt(),
+        dof: f64::INFINITY,
+    };
+    let ruler = Source::measured("cg", &display(rig_path), "the rig's wheelbase, ruler", 1);
+    up.insert("wheelbase".into(), parameter(&wheelbase, "m", ruler));
     let text = crate::render::text::cg(&red, &input, crate::io::from_the_report(file));
     let result = CgResult {
         command: "cg",

@@ -9,6 +9,18 @@ use std::path::Path;
 use crate::support::{Sandbox, ROOT};
 
 impl Sandbox {
+    /// The stderr of a run that must fail.
+    fn fails(&self, args: &[&str]) -> String {
+        let out = self
+            .cmd(args)
+            .assert()
+            .failure()
+            .get_output()
+            .stderr
+            .clone();
+        String::from_utf8_lossy(&out).into_owned()
+    }
+
     fn json(&self, args: &[&str]) -> Value {
         let out = self
             .cmd(args)
@@ -112,7 +124,11 @@ fn inertia_and_cg_print_their_keys_and_touch_only_them() {
     }
     assert_eq!(out["report"]["cg_height"]["value"], 0.223);
     let after = sb.sheet_json();
-    assert_only_own_keys_changed(&mid, &after, &["mass_total", "cg_lf", "cg_lr", "cg_height"]);
+    assert_only_own_keys_changed(
+        &mid,
+        &after,
+        &["mass_total", "cg_lf", "cg_lr", "cg_height", "wheelbase"],
+    );
 }
 
 #[test]
@@ -915,14 +931,8 @@ fn uncertainty_and_whatif_print_their_fields() {
 fn init_check_and_race_a_new_car() {
     let sb = Sandbox::new();
     let bundled = sb.sheet_bytes();
-    let refused = sb
-        .cmd(&["init"])
-        .assert()
-        .failure()
-        .get_output()
-        .stderr
-        .clone();
-    assert!(String::from_utf8_lossy(&refused).contains("already there"));
+    let refused = sb.fails(&["init"]);
+    assert!(refused.contains("already there"));
     assert_eq!(
         sb.sheet_bytes(),
         bundled,
@@ -948,27 +958,15 @@ fn init_check_and_race_a_new_car() {
     bad["parameters"]["wheelbase"]["unit"] = "mm".into();
     std::fs::write(sb.sheet(), serde_json::to_string(&bad).unwrap()).unwrap();
     let before = sb.sheet_bytes();
-    let err = sb
-        .cmd(&["check"])
-        .assert()
-        .failure()
-        .get_output()
-        .stderr
-        .clone();
-    let err = String::from_utf8_lossy(&err);
+    let err = sb.fails(&["check"]);
+
     assert!(err.contains("wheelbase: in `mm`; expected `m`"), "{err}");
     assert_eq!(sb.sheet_bytes(), before);
     let mut bad = sheet.clone();
     bad["parameters"]["wheelbase"]["value"] = 1.41.into();
     std::fs::write(sb.sheet(), serde_json::to_string(&bad).unwrap()).unwrap();
-    let err = sb
-        .cmd(&["check"])
-        .assert()
-        .failure()
-        .get_output()
-        .stderr
-        .clone();
-    assert!(String::from_utf8_lossy(&err).contains("cg_lf + cg_lr = 1.5000 m"));
+    let err = sb.fails(&["check"]);
+    assert!(err.contains("cg_lf + cg_lr = 1.5000 m"));
 }
 
 /// `optimize` hands its answer on (issue 14): `<reports>/strategy.json`
@@ -993,29 +991,17 @@ fn the_strategy_file_carries_the_optimum_to_the_next_command() {
     assert_eq!(race["strategy"], found["best"]["strategy"]);
     assert_eq!(race["km_per_l"], found["best"]["km_per_l"]);
     let broken = sb.write("broken.json", "{\n  \"kind\": \"band\",\n  \"on_kmh\": \n}");
-    let err = sb
-        .cmd(&["simulate", "--strategy-file", broken.to_str().unwrap()])
-        .assert()
-        .failure()
-        .get_output()
-        .stderr
-        .clone();
-    let err = String::from_utf8_lossy(&err);
+    let err = sb.fails(&["simulate", "--strategy-file", broken.to_str().unwrap()]);
+
     assert!(err.contains("broken.json, line 4"), "{err}");
-    let typo = sb
-        .cmd(&[
-            "whatif",
-            "--draws",
-            "10",
-            "--extension",
-            r#"{"effect":"constant_drag","value":5}"#,
-        ])
-        .assert()
-        .failure()
-        .get_output()
-        .stderr
-        .clone();
-    assert!(String::from_utf8_lossy(&typo).contains("expected one of speed-linear"));
+    let typo = sb.fails(&[
+        "whatif",
+        "--draws",
+        "10",
+        "--extension",
+        r#"{"effect":"constant_drag","value":5}"#,
+    ]);
+    assert!(typo.contains("expected one of speed-linear"));
 }
 
 /// A bundled track is named from any directory (issue 14): `--track nogaro`
@@ -1049,9 +1035,10 @@ fn bundled_tracks_by_name_from_anywhere() {
 }
 
 /// A second car end to end with no hand edit of its sheet (issue 14, in
-/// part: the rigs are left out). `init` a template car; its "truth" is the
-/// same car with a 15 % efficient engine, raced and logged at 1 Hz by
-/// `simulate --log`. `check` passes; `calibrate --log` writes the
+/// part: of the rigs only the CG). `init` a template car; its "truth" is the
+/// car as built (95 kg, its CG) with a 15 % efficient engine, raced and logged at 1 Hz by
+/// `simulate --log`. The `cg` rig on generated weighings recovers its mass,
+/// CG and height and writes the rig's wheelbase; `check` passes; `calibrate --log` writes the
 /// efficiency with an interval that holds 0.15; `optimize` writes a
 /// strategy file that `simulate`, `uncertainty` and `whatif` race; and
 /// `diagnose` on the log of a car with no hidden effect names nothing.
@@ -1060,8 +1047,19 @@ fn a_second_car_through_the_commands() {
     let sb = Sandbox::new();
     std::fs::remove_file(sb.sheet()).unwrap();
     sb.json(&["init"]);
+    // The car as it is: what the CG rig below will weigh, and a 15 % engine.
+    let (m, l, lf, h, r, p): (f64, f64, f64, f64, f64, f64) = (95.0, 1.6, 0.7, 0.32, 0.24, 0.25);
     let mut truth = sb.sheet_json();
-    truth["parameters"]["engine_efficiency_peak"]["value"] = 0.15.into();
+    for (key, value) in [
+        ("engine_efficiency_peak", 0.15),
+        ("mass_total", m),
+        ("wheelbase", l),
+        ("cg_lf", lf),
+        ("cg_lr", l - lf),
+        ("cg_height", h),
+    ] {
+        truth["parameters"][key]["value"] = value.into();
+    }
     let truth_path = sb.write("truth.json", &serde_json::to_string(&truth).unwrap());
     let log = sb.path("run.csv");
     let mut c = assert_cmd::Command::cargo_bin("vera-rig").unwrap();
@@ -1073,6 +1071,59 @@ fn a_second_car_through_the_commands() {
         .arg("--reports")
         .arg(sb.reports());
     c.assert().success();
+    // The CG rig on the car: 95 kg, L = 1.6 m, l_f = 0.7 m, h = 0.32 m, R = 0.24 m,
+    // four flat and four raised weighings (front raised 250 mm) read to 0.1 kg
+    // with 0.05 kg of scatter.
+    let phi = (l - lf) / l;
+    let tan = p / (l * l - p * p).sqrt();
+    let phi_raised = phi - (h - r) * tan / l;
+    let mut rng = 20261214u64;
+    let mut noise = || {
+        // A small linear congruential generator: deterministic, roughly uniform ±0.087 kg (σ 0.05).
+        rng = rng
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 0.1732
+    };
+    let mut csv = String::from("# SYNTHETIC CG weighings of a second car\n# provenance: synthetic\ntest,condition,front_left_kg,front_right_kg,rear_kg\n");
+    for (condition, share) in [("flat", phi), ("raised", phi_raised)] {
+        for t in 1..=4 {
+            let read = |x: f64| (x * 10.0).round() / 10.0;
+            let (fl, fr, rear) = (
+                read(0.5 * m * share + noise()),
+                read(0.5 * m * share + noise()),
+                read(m * (1.0 - share) + noise()),
+            );
+            csv.push_str(&format!("{t},{condition},{fl},{fr},{rear}\n"));
+        }
+    }
+    let cg_csv = sb.write("cg.csv", &csv);
+    let rig = sb.write(
+        "cg.json",
+        &format!(r#"{{"wheelbase_m": {l}, "raise_m": {p}, "loaded_radius_m": {r}, "scale_resolution_kg": 0.1, "length_resolution_m": 0.001}}"#),
+    );
+    let cg = sb.json(&[
+        "cg",
+        cg_csv.to_str().unwrap(),
+        "--rig",
+        rig.to_str().unwrap(),
+    ]);
+    for (key, truth) in [
+        ("mass_total", m),
+        ("cg_lf", lf),
+        ("cg_lr", l - lf),
+        ("cg_height", h),
+    ] {
+        let q = &cg["parameters"][key];
+        let (v, ci) = (q["value"].as_f64().unwrap(), &q["ci95"]);
+        let half = 0.5 * (ci[1].as_f64().unwrap() - ci[0].as_f64().unwrap());
+        // Within 1.5 half-widths (about 3 standard uncertainties): one fixed draw, no tuning.
+        assert!(
+            (v - truth).abs() <= 1.5 * half,
+            "{key}: {v} ± {half} for {truth}"
+        );
+    }
+    assert_eq!(sb.sheet_json()["parameters"]["wheelbase"]["value"], l);
     assert_eq!(sb.json(&["check"])["usable"], true);
     let log_s = log.to_str().unwrap();
     let cal = sb.json(&["calibrate", "--log", log_s]);
