@@ -55,15 +55,16 @@ fn updates_match_json(out: &Output) {
 }
 
 #[test]
-fn cg_writes_four_keys_and_prints_them() {
+fn cg_writes_its_keys_and_the_rigs_wheelbase_and_prints_them() {
     let out = commands::cg::run(&at("data/cg.csv"), &at("rigs/cg.json")).unwrap();
     assert_eq!(out.json["command"], "cg");
     let keys: Vec<&str> = out.updates.keys().map(String::as_str).collect();
-    assert_eq!(keys, ["mass_total", "cg_lf", "cg_lr", "cg_height"]);
+    assert_eq!(keys, ["mass_total", "cg_lf", "cg_lr", "cg_height", "wheelbase"]);
     updates_match_json(&out);
-    // l_f + l_r is the wheelbase of the rig file.
+    // l_f + l_r is the wheelbase of the rig file, which it writes too.
     let (lf, lr) = (out.updates["cg_lf"].value, out.updates["cg_lr"].value);
     assert!((lf + lr - 1.41).abs() < 0.02, "{lf} + {lr}");
+    assert_eq!(out.updates["wheelbase"].value, 1.41);
     assert!(out.figures.is_empty());
     assert!(out.text.contains("CG"), "{}", out.text);
 }
