@@ -59,7 +59,10 @@ fn cg_writes_its_keys_and_the_rigs_wheelbase_and_prints_them() {
     let out = commands::cg::run(&at("data/cg.csv"), &at("rigs/cg.json")).unwrap();
     assert_eq!(out.json["command"], "cg");
     let keys: Vec<&str> = out.updates.keys().map(String::as_str).collect();
-    assert_eq!(keys, ["mass_total", "cg_lf", "cg_lr", "cg_height", "wheelbase"]);
+    assert_eq!(
+        keys,
+        ["mass_total", "cg_lf", "cg_lr", "cg_height", "wheelbase"]
+    );
     updates_match_json(&out);
     // l_f + l_r is the wheelbase of the rig file, which it writes too.
     let (lf, lr) = (out.updates["cg_lf"].value, out.updates["cg_lr"].value);
