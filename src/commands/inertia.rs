@@ -61,7 +61,7 @@ pub fn run(file: &Path, rig_path: &Path) -> Result<Output> {
         "inertia_rig_friction".into(),
         parameter(&red.fit.friction_nm, "N m", src(fitted)),
     );
-    let text = crate::render::text::inertia(&red, &input);
+    let text = crate::render::text::inertia(&red, &input, crate::io::from_the_report(file));
     let figures = vec![
         (
             "inertia-drops.svg".into(),

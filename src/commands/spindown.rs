@@ -202,7 +202,8 @@ pub fn run(
         owc,
         skf,
     };
-    let text = crate::render::text::spindown(&input, &details, &diag, with_owc);
+    let paper = crate::io::from_the_report(file);
+    let text = crate::render::text::spindown(&input, &details, &diag, with_owc, paper);
     let figures = figures(&data, &diag, &details, with_owc);
     let result = SpindownResult {
         command: "spindown",

@@ -147,13 +147,17 @@ pub(crate) fn provenance_of(path: &Path) -> Option<String> {
 }
 
 /// Whether a measurement file is the Vera report's own data: its header
-/// comment says "Transcribed from the Vera report" (every bundled file from
-/// the report does). Only then do texts compare with the report's numbers.
+/// comment says "Transcribed from the Vera report" or that it was made "from
+/// the report's published figures" (every bundled file from the report
+/// does). Only then do texts compare with the report's numbers.
 pub fn from_the_report(path: &Path) -> bool {
     read_text(path).is_ok_and(|text| {
         text.lines()
             .take_while(|l| l.trim_start().starts_with('#'))
-            .any(|l| l.contains("Transcribed from the Vera report"))
+            .any(|l| {
+                l.contains("Transcribed from the Vera report")
+                    || l.contains("from the report's published figures")
+            })
     })
 }
 

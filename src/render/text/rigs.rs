@@ -125,12 +125,14 @@ pub fn pendulum(red: &PendulumReduction, input: &str, key: &str, paper: bool) ->
             }
         );
     }
-    let _ = writeln!(
-        s,
-        "  report (C.3, appendix 3): dry asphalt {}, lower bar removed {}, wet until stop ≈ 0.0006 (discarded)",
-        results::PENDULUM_ASPHALT,
-        results::PENDULUM_ASPHALT_LIGHT
-    );
+    if paper {
+        let _ = writeln!(
+            s,
+            "  report (C.3, appendix 3): dry asphalt {}, lower bar removed {}, wet until stop ≈ 0.0006 (discarded)",
+            results::PENDULUM_ASPHALT,
+            results::PENDULUM_ASPHALT_LIGHT
+        );
+    }
     if red.until_stop_tests > 0 {
         let _ = writeln!(
             s,
@@ -232,7 +234,7 @@ pub(crate) fn pendulum_trace(
 }
 
 /// The inertia reduction: per mass, the friction test and the value kept.
-pub fn inertia(red: &InertiaReduction, input: &str) -> String {
+pub fn inertia(red: &InertiaReduction, input: &str, paper: bool) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "Wheel inertia by falling mass — {input}");
     let _ = writeln!(
@@ -252,14 +254,22 @@ pub fn inertia(red: &InertiaReduction, input: &str) -> String {
         est(&red.overall, 4),
         red.overall.dof
     );
-    let _ = writeln!(
-        s,
-        "  mean of the per-mass means: {:.5} (report: {}); report's 45 g interval ±{} is 1.96·s/√n, the t half-width is ±{:.5}",
-        red.mean_of_mass_means_kgm2,
-        results::WHEEL_INERTIA_FRONT,
-        results::INERTIA_45G_HALF_WIDTH,
-        red.by_mass.first().map(|g| g.t_half_width).unwrap_or(f64::NAN)
-    );
+    if paper {
+        let _ = writeln!(
+            s,
+            "  mean of the per-mass means: {:.5} (report: {}); report's 45 g interval ±{} is 1.96·s/√n, the t half-width is ±{:.5}",
+            red.mean_of_mass_means_kgm2,
+            results::WHEEL_INERTIA_FRONT,
+            results::INERTIA_45G_HALF_WIDTH,
+            red.by_mass.first().map(|g| g.t_half_width).unwrap_or(f64::NAN)
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "  mean of the per-mass means: {:.5}",
+            red.mean_of_mass_means_kgm2
+        );
+    }
     let f = &red.fit;
     let _ = writeln!(
         s,
@@ -291,6 +301,7 @@ pub fn spindown(
     d: &crate::commands::spindown::SpindownDetails,
     diag: &crate::diagnose::TraceDiagnosis,
     with_owc: bool,
+    paper: bool,
 ) -> String {
     let mut s = String::new();
     let mode = if with_owc {
@@ -328,20 +339,20 @@ pub fn spindown(
         s,
         "  C per run, the report's way (Eq. 1 with B given): {}{}",
         list.join(", "),
-        if with_owc {
+        if with_owc || !paper {
             ""
         } else {
             "   (report: 1.53e-5, 1.54e-5, 1.57e-5)"
         }
     );
-    s.push_str(&owc_or_skf(d));
+    s.push_str(&owc_or_skf(d, paper));
     s.push_str(&energy_split_table(&d.energy_split));
     s.push_str(&diagnosis(diag, "rad/s"));
     s
 }
 
 /// The OWC moment by both methods, or (free wheel) the SKF comparison.
-fn owc_or_skf(d: &crate::commands::spindown::SpindownDetails) -> String {
+fn owc_or_skf(d: &crate::commands::spindown::SpindownDetails, paper: bool) -> String {
     let mut s = String::new();
     if let Some(o) = &d.owc {
         let _ = writeln!(
@@ -351,12 +362,18 @@ fn owc_or_skf(d: &crate::commands::spindown::SpindownDetails) -> String {
             est(&o.method2_nm, 3)
         );
         if let Some(m) = &o.method1_nm {
+            let report = if paper {
+                format!(
+                    "   report: method 1 {}, method 2 {}",
+                    o.report.method1, o.report.method2
+                )
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 s,
-                "  OWC moment, method 1 (Eq. 2 per run / ∫ω dt, mean): {} N m   report: method 1 {}, method 2 {}",
-                est(m, 3),
-                o.report.method1,
-                o.report.method2
+                "  OWC moment, method 1 (Eq. 2 per run / ∫ω dt, mean): {} N m{report}",
+                est(m, 3)
             );
         }
         let _ = writeln!(
