@@ -69,8 +69,7 @@ pub fn run_log(common: &Common, log: &Path, fuel_ml: Option<f64>) -> Result<Outp
     }
     let sheet = crate::sheet::Sheet::read(&common.data)?;
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
-    let table = crate::io::Table::read(log, "t_s,distance_m,speed_kmh,engine")?;
-    let run = crate::io::measurements::parse_run_log(&table)?;
+    let run = crate::io::measurements::read_run_log(log)?;
     let input = display(log);
     let c = crate::sim::calibrate::from_log(&car, &run, fuel_ml)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;

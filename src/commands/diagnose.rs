@@ -9,7 +9,6 @@ use crate::diagnose::replay::{self, BeforeAfter, BeforeAfterMeasured, RaceCompar
 use crate::diagnose::run::{self as dr, Alignment, CannotShow, RunDiagnosis, RunTrial};
 use crate::diagnose::Diagnosis;
 use crate::io::measurements::{self, RunLog};
-use crate::io::Table;
 use crate::render::plot::Figure;
 use crate::sheet::Sheet;
 use anyhow::Result;
@@ -76,8 +75,7 @@ pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Resu
     });
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
     let track = crate::io::read_track(track_path)?;
-    let table = Table::read(file, "t_s,distance_m,speed_kmh,engine")?;
-    let log = measurements::parse_run_log(&table)?;
+    let log = measurements::read_run_log(file)?;
     let d = dr::diagnose_run(&car, &track, &log, &input)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     // Free replays with the fitted switch times: the sheet's model and the extended one.

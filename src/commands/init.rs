@@ -1,17 +1,15 @@
 //! `vera-rig init [--from vera]`: a new sheet with every key the simulator
-//! needs. The template: each key `assumed`, with its plausible range and a
-//! note saying what to measure (`sim::keys`). `--from vera`: the bundled
+//! needs. The template (`sim::keys::template_sheet`): each key `assumed`,
+//! with its plausible range and a note saying what to measure. `--from vera`: the bundled
 //! Vera sheet, each value's note saying it is Vera's. An existing sheet is
 //! refused, never overwritten.
 
 use super::context::display;
 use super::Output;
 use crate::cli::Common;
-use crate::sheet::{Parameter, Sheet, Source};
-use crate::sim::keys::SIMULATOR_KEYS;
+use crate::sheet::Sheet;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
-use serde_json::Value;
 
 /// Vera's sheet as bundled (data/vera-data.json at build time).
 const VERA_SHEET: &str = include_str!("../../data/vera-data.json");
@@ -25,35 +23,6 @@ pub struct InitResult {
     /// Keys written, and how many of them are assumed (to be measured).
     pub keys: usize,
     pub assumed: usize,
-}
-
-/// The template sheet: every simulator key at its assumed template value.
-pub fn template() -> Sheet {
-    let parameters = SIMULATOR_KEYS
-        .iter()
-        .map(|k| {
-            let mut extra = serde_json::Map::new();
-            extra.insert("range".into(), Value::from(vec![k.lo, k.hi]));
-            let note = format!(
-                "template value (a generic prototype, not your car); plausible {}–{} {}; measure: {}",
-                k.lo, k.hi, k.unit, k.measure
-            );
-            let p = Parameter {
-                value: k.template,
-                unit: k.unit.into(),
-                ci95: None,
-                source: Source::assumed(&note),
-                extra,
-            };
-            (k.key.to_string(), p)
-        })
-        .collect();
-    Sheet {
-        schema: 1,
-        parameters,
-        extensions: vec![],
-        extra: Default::default(),
-    }
 }
 
 /// Vera's bundled sheet, each note saying whose values these are.
@@ -71,14 +40,15 @@ fn vera() -> Result<Sheet> {
 
 /// A new sheet at `--data`: the template, or Vera's with `from = "vera"`.
 pub fn run(common: &Common, from: Option<&str>) -> Result<Output> {
+    // Refused before any work, also under --dry-run (`sheet::create` refuses it again at the write).
     if common.data.exists() {
-        bail!(
-            "{}: a sheet is already there (refused: nothing was overwritten; pass another --data PATH)",
-            display(&common.data)
-        );
+        return Err(crate::sheet::SheetError::Exists {
+            file: display(&common.data),
+        }
+        .into());
     }
     let (sheet, from) = match from {
-        None | Some("template") => (template(), "template"),
+        None | Some("template") => (crate::sim::keys::template_sheet(), "template"),
         Some("vera") => (vera()?, "vera"),
         Some(other) => bail!("--from {other}: expected `vera` or `template`"),
     };

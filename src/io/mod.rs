@@ -151,14 +151,27 @@ pub(crate) fn provenance_of(path: &Path) -> Option<String> {
 /// the report's published figures" (every bundled file from the report
 /// does). Only then do texts compare with the report's numbers.
 pub fn from_the_report(path: &Path) -> bool {
-    read_text(path).is_ok_and(|text| {
-        text.lines()
-            .take_while(|l| l.trim_start().starts_with('#'))
-            .any(|l| {
-                l.contains("Transcribed from the Vera report")
-                    || l.contains("from the report's published figures")
-            })
-    })
+    use std::io::BufRead;
+    // Only the header comments are read (a trace may be millions of rows), and
+    // only from a regular file (a FIFO would block).
+    let Ok(file) = std::fs::File::open(path) else {
+        return false;
+    };
+    if !file.metadata().is_ok_and(|m| m.is_file()) {
+        return false;
+    }
+    std::io::BufReader::new(file)
+        .lines()
+        .map_while(Result::ok)
+        .take_while(|l| {
+            l.trim_start_matches('\u{feff}')
+                .trim_start()
+                .starts_with('#')
+        })
+        .any(|l| {
+            l.contains("Transcribed from the Vera report")
+                || l.contains("from the report's published figures")
+        })
 }
 
 #[derive(Debug, Clone)]
@@ -397,28 +410,33 @@ impl Table {
     }
 }
 
-/// Read a track file (`distance_m,altitude_m,radius_m,bank_deg`).
-/// A bare track name (`nogaro`, `lausitz`, no directory, no extension) that
-/// is not a file here names a bundled track: `data/tracks/<name>.csv` of the
-/// project this binary was built from, so it works from any directory.
-pub fn resolve_track(path: &Path) -> std::path::PathBuf {
+/// The bundled tracks' directory: `data/tracks` of the project this binary was built from.
+fn bundled_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/tracks")
+}
+
+/// The file a track argument names: the path itself, or, for a bare name
+/// (`nogaro`, `lausitz`: no directory, no extension) that is not a file
+/// here, the bundled `data/tracks/<name>.csv`, so it works from any
+/// directory; a bare name that is neither is refused, listing the bundled ones.
+pub fn resolve_track(path: &Path) -> Result<std::path::PathBuf, InputError> {
     let bare = path.components().count() == 1 && path.extension().is_none();
-    if bare && !path.exists() {
-        let bundled = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("data/tracks")
-            .join(path)
-            .with_extension("csv");
-        if bundled.exists() {
-            return bundled;
-        }
+    if !bare || path.exists() {
+        return Ok(path.to_path_buf());
     }
-    path.to_path_buf()
+    let bundled = bundled_dir().join(path).with_extension("csv");
+    if bundled.exists() {
+        return Ok(bundled);
+    }
+    Err(InputError::NoTrack {
+        file: path.display().to_string(),
+        bundled: bundled_tracks().join(", "),
+    })
 }
 
 /// The names of the bundled tracks (`data/tracks/*.csv`).
 pub fn bundled_tracks() -> Vec<String> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/tracks");
-    let mut names: Vec<String> = std::fs::read_dir(dir)
+    let mut names: Vec<String> = std::fs::read_dir(bundled_dir())
         .into_iter()
         .flatten()
         .flatten()
@@ -432,19 +450,15 @@ pub fn bundled_tracks() -> Vec<String> {
     names
 }
 
-/// Read a track file (or a bundled track by name: [`resolve_track`]).
+/// Read a track file (`distance_m,altitude_m,radius_m,bank_deg`), or a
+/// bundled track by name ([`resolve_track`]).
 pub fn read_track(path: &Path) -> Result<crate::sim::track::Track, InputError> {
     const COLS: &str = "distance_m,altitude_m,radius_m,bank_deg";
-    let resolved = resolve_track(path);
-    let bare = path.components().count() == 1 && path.extension().is_none();
-    if bare && !resolved.exists() {
-        return Err(InputError::NoTrack {
-            file: path.display().to_string(),
-            bundled: bundled_tracks().join(", "),
-        });
-    }
+    let resolved = resolve_track(path)?;
     let path = resolved.as_path();
-    let t = Table::read(path, COLS)?;
+    // Read once: the table and its `# rules:` line come from the same text.
+    let text = read_text(path)?;
+    let t = Table::parse(&path.display().to_string(), &text, COLS)?;
     let (cd, ca, cr, cb) = (
         t.column("distance_m", COLS)?,
         t.column("altitude_m", COLS)?,
@@ -472,7 +486,7 @@ pub fn read_track(path: &Path) -> Result<crate::sim::track::Track, InputError> {
             file: t.file.clone(),
             what: format!("{e}"),
         })?;
-    if let Some(rule) = track_rules(path, &read_text(path)?)? {
+    if let Some(rule) = track_rules(path, &text)? {
         track.min_mean_kmh = rule;
     }
     Ok(track)

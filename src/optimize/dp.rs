@@ -17,6 +17,7 @@
 use super::Evaluated;
 use crate::sim::race::{Car, RaceOptions, RaceResult};
 use crate::sim::track::Track;
+use crate::sim::vehicle::Lean;
 use crate::units::KMH_PER_MPS;
 use serde::Serialize;
 
@@ -55,16 +56,25 @@ struct Step {
     fuel: f64,
 }
 
-fn transition(car: &Car, track: &Track, s_mid: f64, ds: f64, v0: f64, on: bool) -> Option<Step> {
+/// `lean`: the car's per-car force constants, built once per DP, not per transition.
+#[allow(clippy::too_many_arguments)]
+fn transition(
+    car: &Car,
+    lean: &Lean,
+    track: &Track,
+    s_mid: f64,
+    ds: f64,
+    v0: f64,
+    on: bool,
+) -> Option<Step> {
     let veh = &car.vehicle;
     let p = track.at(s_mid, 0);
     let lap_x = s_mid.rem_euclid(track.lap_m);
-    let lean = veh.lean();
     let accel = |v: f64| -> (f64, f64) {
         let v = v.max(0.0);
         // The clutch long taken up (1e6 s after the start).
         let d = car.drive_at(v, on, 1e6);
-        let f = veh.forces_with(&lean, v, &p, lap_x, d.wheel_torque_nm, on, 0.0);
+        let f = veh.forces_with(lean, v, &p, lap_x, d.wheel_torque_nm, on, 0.0);
         let fuel_rate = d.fuel_rate_l_s;
         let a = if v <= 0.0 {
             f.accel_mps2.max(0.0)
@@ -117,6 +127,8 @@ struct Tables {
     dv: f64,
     /// [station][v][u] transitions.
     steps: Vec<[Option<Step>; 2]>,
+    /// The car's per-car force constants (the forward pass's live transitions use them too).
+    lean: Lean,
 }
 
 impl Tables {
@@ -132,6 +144,7 @@ fn build(car: &Car, track: &Track, o: &DpOptions) -> Tables {
     let ds = total / n_st as f64;
     let dv = o.dv_kmh / KMH_PER_MPS;
     let n_v = (o.v_max_kmh / o.dv_kmh).round() as usize + 1;
+    let lean = car.vehicle.lean();
     let steps: Vec<[Option<Step>; 2]> = (0..n_st * n_v)
         .into_par_iter()
         .map(|j| {
@@ -139,8 +152,8 @@ fn build(car: &Car, track: &Track, o: &DpOptions) -> Tables {
             let s_mid = (i as f64 + 0.5) * ds;
             let v = k as f64 * dv;
             [
-                transition(car, track, s_mid, ds, v, false),
-                transition(car, track, s_mid, ds, v, true),
+                transition(car, &lean, track, s_mid, ds, v, false),
+                transition(car, &lean, track, s_mid, ds, v, true),
             ]
         })
         .collect();
@@ -149,6 +162,7 @@ fn build(car: &Car, track: &Track, o: &DpOptions) -> Tables {
         n_v,
         dv,
         steps,
+        lean,
     }
 }
 
@@ -226,7 +240,7 @@ fn solve(
             let Some(next) = next_state(e, u, m) else {
                 continue;
             };
-            if let Some(st) = transition(car, track, s0 + 0.5 * ds, ds, v, u == 1) {
+            if let Some(st) = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, v, u == 1) {
                 let start = if u == 1 && e == 0 { start_fuel } else { 0.0 };
                 let c =
                     st.fuel + lambda * st.dt + start + interp(&j_all[i + 1][next], t.dv, st.v_next);

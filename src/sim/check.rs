@@ -5,6 +5,7 @@
 //! engine's torque positive from the clutch's engagement to the peak, the
 //! peak below the maximum speed.
 
+use super::engine::Engine;
 use super::keys::SIMULATOR_KEYS;
 use crate::sheet::Sheet;
 use serde::Serialize;
@@ -83,20 +84,19 @@ pub fn check(sheet: &Sheet) -> Checked {
     // Whatever else the simulator needs to build the car (the switches, the
     // coast-down's keys when it is the resistance source, the extensions).
     if out.errors.is_empty() {
-        if let Err(e) = super::car_from_sheet(sheet, "the sheet") {
-            out.error(e.key(), e.to_string());
+        match super::car_from_sheet(sheet, "the sheet") {
+            Ok(car) => consistency(sheet, &car.engine, &mut out),
+            Err(e) => out.error(e.key(), e.to_string()),
         }
     } else if let Err(e) = super::extensions(sheet, "the sheet") {
         out.error("extensions", e.to_string());
     }
-    if out.errors.is_empty() {
-        consistency(sheet, &mut out);
-    }
     out
 }
 
-/// The car against itself: the CG position against the wheelbase, the engine's torque curve.
-fn consistency(sheet: &Sheet, out: &mut Checked) {
+/// The car against itself: the CG position against the wheelbase, and the
+/// engine's full-load torque (the simulator's own curve) at the clutch's engagement.
+fn consistency(sheet: &Sheet, engine: &Engine, out: &mut Checked) {
     let value = |k: &str| sheet.get(k).map(|p| p.value).unwrap_or(f64::NAN);
     let half = |k: &str| {
         sheet
@@ -119,12 +119,7 @@ fn consistency(sheet: &Sheet, out: &mut Checked) {
             ),
         );
     }
-    let (peak, peak_rpm, max_rpm, engage) = (
-        value("engine_torque_peak"),
-        value("engine_torque_peak_rpm"),
-        value("engine_rpm_max"),
-        value("clutch_engage_rpm"),
-    );
+    let (peak_rpm, max_rpm) = (engine.torque_peak_rpm, engine.rpm_max);
     if peak_rpm >= max_rpm {
         out.error(
             "engine_torque_peak_rpm",
@@ -134,10 +129,9 @@ fn consistency(sheet: &Sheet, out: &mut Checked) {
         );
         return;
     }
-    // The full-load parabola T(n) = T_peak·(1 − ((n − n_peak)/(n_max − n_peak))²) at the engagement.
-    let x = (engage - peak_rpm) / (max_rpm - peak_rpm);
-    let at_engage = peak * (1.0 - x * x);
-    if at_engage.is_nan() || at_engage <= 0.0 || engage >= max_rpm {
+    let engage = engine.clutch_engage_rpm;
+    let at_engage = engine.full_load_torque(engage);
+    if at_engage <= 0.0 {
         out.error(
             "clutch_engage_rpm",
             format!(
@@ -150,29 +144,8 @@ fn consistency(sheet: &Sheet, out: &mut Checked) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sheet::{Parameter, Source};
 
-    fn template() -> Sheet {
-        let mut parameters = indexmap::IndexMap::new();
-        for k in &SIMULATOR_KEYS {
-            parameters.insert(
-                k.key.to_string(),
-                Parameter {
-                    value: k.template,
-                    unit: k.unit.into(),
-                    ci95: None,
-                    source: Source::assumed("template"),
-                    extra: Default::default(),
-                },
-            );
-        }
-        Sheet {
-            schema: 1,
-            parameters,
-            extensions: vec![],
-            extra: Default::default(),
-        }
-    }
+    use crate::sim::keys::template_sheet as template;
 
     fn set(s: &mut Sheet, key: &str, value: f64, unit: &str) {
         let p = s.parameters.get_mut(key).unwrap();

@@ -261,6 +261,37 @@ pub const SIMULATOR_KEYS: [KeySpec; 35] = [
     ),
 ];
 
+/// The template sheet `init` writes: every key at its assumed template
+/// value, `assumed`, with its plausible `range` and a note saying what to measure.
+pub fn template_sheet() -> crate::sheet::Sheet {
+    use crate::sheet::{Parameter, Source};
+    let parameters = SIMULATOR_KEYS
+        .iter()
+        .map(|k| {
+            let mut extra = serde_json::Map::new();
+            extra.insert("range".into(), serde_json::Value::from(vec![k.lo, k.hi]));
+            let note = format!(
+                "template value (a generic prototype, not your car); plausible {}–{} {}; measure: {}",
+                k.lo, k.hi, k.unit, k.measure
+            );
+            let p = Parameter {
+                value: k.template,
+                unit: k.unit.into(),
+                ci95: None,
+                source: Source::assumed(&note),
+                extra,
+            };
+            (k.key.to_string(), p)
+        })
+        .collect();
+    crate::sheet::Sheet {
+        schema: 1,
+        parameters,
+        extensions: vec![],
+        extra: Default::default(),
+    }
+}
+
 /// The spec of `key`, if the simulator needs it.
 pub fn spec(key: &str) -> Option<&'static KeySpec> {
     SIMULATOR_KEYS.iter().find(|k| k.key == key)

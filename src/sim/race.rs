@@ -14,7 +14,7 @@
 use super::engine::{drive, Engine};
 use super::ledger::Ledger;
 pub use super::ledger::LOSS_NAMES;
-use super::track::Track;
+use super::track::{Track, TrackPoint};
 use super::vehicle::{Forces, Lean, Vehicle};
 use serde::Serialize;
 
@@ -251,6 +251,10 @@ pub struct Car {
 pub(super) struct Deriv {
     pub dv: f64,
     pub rates: Ledger,
+    /// The engine's drive and the track point the rates were taken at (the
+    /// diagnosis's `instant` reads them; the race loop's inlined RK4 drops them).
+    pub drive: Drive,
+    pub point: TrackPoint,
 }
 
 /// What the engine delivers at one instant (all zero with it off).
@@ -345,7 +349,12 @@ impl Car {
         } else {
             f.accel_mps2
         };
-        Deriv { dv, rates }
+        Deriv {
+            dv,
+            rates,
+            drive: d,
+            point: p,
+        }
     }
 
     /// The full force breakdown at race position `s` (a history sample's).
@@ -484,9 +493,9 @@ impl Car {
         Instant {
             accel_mps2: d.dv,
             mass_eff_kg: self.vehicle.effective_mass(on),
-            drive_per_eta_n: self.drive_at(v.max(0.0), on, since_on).drive_per_eta_n,
+            drive_per_eta_n: d.drive.drive_per_eta_n,
             fuel_rate_l_s: d.rates.fuel,
-            point: track.at(s, *hint),
+            point: d.point,
         }
     }
 

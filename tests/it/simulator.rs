@@ -359,15 +359,7 @@ fn every_extension_acts_and_has_its_own_loss_channel() {
         );
     }
     // No extensions: none of their channels appears.
-    for ch in [
-        "speed-linear",
-        "constant-drag",
-        "quadratic-drag",
-        "wind",
-        "grade",
-        "cornering",
-        "drivetrain",
-    ] {
+    for ch in vera_rig::sim::EFFECTS {
         assert!(
             !base.energy.losses.contains_key(ch),
             "{ch} without an extension"

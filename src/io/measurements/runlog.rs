@@ -95,6 +95,11 @@ fn logged(
     })
 }
 
+/// Read the run log at `path` (INTERFACE.md, "run log").
+pub fn read_run_log(path: &std::path::Path) -> Result<RunLog, InputError> {
+    parse_run_log(&Table::read(path, "t_s,distance_m,speed_kmh,engine")?)
+}
+
 /// Read a run log; rows that are GPS speed spikes are left out and counted,
 /// time gaps recorded.
 pub fn parse_run_log(t: &Table) -> Result<RunLog, InputError> {
