@@ -11,8 +11,10 @@
 //! moment, the lap, and the cumulative fuel.
 //!
 //! [`rigs`]: synthetic rig data (spin-down, coast-down, pendulum, inertia)
-//! from generators that share no code with the estimators.
+//! from generators that share no code with the estimators; [`files`]: those
+//! data as the files the rig commands read.
 
+pub mod files;
 pub mod power;
 pub mod rigs;
 

@@ -1044,11 +1044,17 @@ fn bundled_tracks_by_name_from_anywhere() {
 /// `diagnose` on the log of a car with no hidden effect names nothing.
 #[test]
 fn a_second_car_through_the_commands() {
+    use vera_rig::synthetic::files::{coastdown_csv, drops_csv, pendulum_counts_csv, spindown_csv};
+    use vera_rig::synthetic::rigs::{
+        coastdown_runs, drops, pendulum_counts, spindown_runs, CoastTruth, DropTruth,
+        PendulumTruth, SpeedSensor, SpinTruth,
+    };
     let sb = Sandbox::new();
     std::fs::remove_file(sb.sheet()).unwrap();
     sb.json(&["init"]);
-    // The car as it is: what the CG rig below will weigh, and a 15 % engine.
+    // The car as it is: what the rigs below will measure, and a 15 % engine.
     let (m, l, lf, h, r, p): (f64, f64, f64, f64, f64, f64) = (95.0, 1.6, 0.7, 0.32, 0.24, 0.25);
+    let (f_r, inertia, bearing, wheel_aero, owc) = (0.0030, 0.055, 0.0007, 2.0e-5, 0.004);
     let mut truth = sb.sheet_json();
     for (key, value) in [
         ("engine_efficiency_peak", 0.15),
@@ -1057,6 +1063,12 @@ fn a_second_car_through_the_commands() {
         ("cg_lf", lf),
         ("cg_lr", l - lf),
         ("cg_height", h),
+        ("wheel_radius", r),
+        ("rolling_resistance", f_r),
+        ("wheel_inertia", inertia),
+        ("bearing_moment", bearing),
+        ("wheel_aero_coefficient", wheel_aero),
+        ("owc_moment", owc),
     ] {
         truth["parameters"][key]["value"] = value.into();
     }
@@ -1071,6 +1083,18 @@ fn a_second_car_through_the_commands() {
         .arg("--reports")
         .arg(sb.reports());
     c.assert().success();
+    // Within 1.5 half-widths of its 95 % interval (about 3 standard
+    // uncertainties): one fixed draw per rig, no tuning; the rigs' coverage
+    // over many seeds is the rig power study's (`examples/rig_power.rs`).
+    let recovers = |out: &Value, key: &str, truth: f64| {
+        let q = &out["parameters"][key];
+        let (v, ci) = (q["value"].as_f64().unwrap(), &q["ci95"]);
+        let half = 0.5 * (ci[1].as_f64().unwrap() - ci[0].as_f64().unwrap());
+        assert!(
+            (v - truth).abs() <= 1.5 * half,
+            "{key}: {v} ± {half} for {truth}"
+        );
+    };
     // The CG rig on the car: 95 kg, L = 1.6 m, l_f = 0.7 m, h = 0.32 m, R = 0.24 m,
     // four flat and four raised weighings (front raised 250 mm) read to 0.1 kg
     // with 0.05 kg of scatter.
@@ -1114,13 +1138,150 @@ fn a_second_car_through_the_commands() {
         ("cg_lr", l - lf),
         ("cg_height", h),
     ] {
-        let q = &cg["parameters"][key];
-        let (v, ci) = (q["value"].as_f64().unwrap(), &q["ci95"]);
-        let half = 0.5 * (ci[1].as_f64().unwrap() - ci[0].as_f64().unwrap());
-        // Within 1.5 half-widths (about 3 standard uncertainties): one fixed draw, no tuning.
-        assert!(
-            (v - truth).abs() <= 1.5 * half,
-            "{key}: {v} ± {half} for {truth}"
+        recovers(&cg, key, truth);
+    }
+    // The team's own pendulum: 30 kg, CG 0.10 m below the axle, the car's
+    // 0.24 m wheel; six releases 20° → 10° with 5 % test-to-test scatter.
+    let pendulum = PendulumTruth {
+        mass_kg: 30.0,
+        radius_m: r,
+        cg_below_axle_m: 0.10,
+        inertia_cg_kgm2: 0.25,
+        g_mps2: 9.81,
+        f0: f_r,
+        f1: 0.0,
+    };
+    let counts = pendulum_counts(11, &pendulum, 6, 20.0, 10.0, 0.05);
+    let file = sb.write(
+        "pendulum.csv",
+        &pendulum_counts_csv(&counts, "SYNTHETIC pendulum tests of a second car"),
+    );
+    let rig = sb.write(
+        "pendulum.json",
+        r#"{"wheel_radius_m": 0.24, "cg_below_axle_m": 0.10, "mass_kg": 30.0, "g_mps2": 9.81}"#,
+    );
+    let out = sb.json(&[
+        "pendulum",
+        file.to_str().unwrap(),
+        "--rig",
+        rig.to_str().unwrap(),
+    ]);
+    recovers(&out, "rolling_resistance", f_r);
+    // The falling mass on the car's wheel (string on a 0.245 m radius), a
+    // small axle friction, stopwatch scatter 0.03 s.
+    let truth_drops = DropTruth {
+        inertia_kgm2: inertia,
+        radius_m: 0.245,
+        friction_nm: 0.002,
+        g_mps2: 9.81,
+    };
+    let file = sb.write(
+        "inertia.csv",
+        &drops_csv(
+            &drops(12, &truth_drops, 0.03),
+            "SYNTHETIC drops of a second car",
+        ),
+    );
+    let rig = sb.write("inertia.json", r#"{"radius_m": 0.245, "g_mps2": 9.81}"#);
+    let out = sb.json(&[
+        "inertia",
+        file.to_str().unwrap(),
+        "--rig",
+        rig.to_str().unwrap(),
+    ]);
+    recovers(&out, "wheel_inertia", inertia);
+    // Spin-downs of the wheel, free and with the one-way clutch in; the
+    // reduction takes the inertia just measured from the sheet.
+    let spin = SpinTruth {
+        inertia_kgm2: inertia,
+        radius_m: r,
+        constant_nm: bearing,
+        viscous_nms: 0.0,
+        aero_nms2: wheel_aero,
+    };
+    let rig = sb.write(
+        "spindown.json",
+        r#"{"wheel_radius_m": 0.24, "bearing_mu": 0.0015, "bearing_bore_m": 0.015}"#,
+    );
+    let rig = rig.to_str().unwrap();
+    let free = sb.write(
+        "spin-free.csv",
+        &spindown_csv(
+            &spindown_runs(13, &spin, 4, SpeedSensor::BICYCLE),
+            r,
+            "SYNTHETIC free-wheel spin-downs of a second car",
+        ),
+    );
+    let out = sb.json(&["spindown", free.to_str().unwrap(), "--rig", rig]);
+    recovers(&out, "bearing_moment", bearing);
+    recovers(&out, "wheel_aero_coefficient", wheel_aero);
+    let with_owc = SpinTruth {
+        constant_nm: bearing + owc,
+        ..spin
+    };
+    let file = sb.write(
+        "spin-owc.csv",
+        &spindown_csv(
+            &spindown_runs(14, &with_owc, 4, SpeedSensor::BICYCLE),
+            r,
+            "SYNTHETIC spin-downs with the one-way clutch of a second car",
+        ),
+    );
+    let out = sb.json(&[
+        "spindown",
+        file.to_str().unwrap(),
+        "--rig",
+        rig,
+        "--with-owc",
+    ]);
+    recovers(&out, "owc_moment", owc);
+    // Coast-downs both ways along a straight in a 1 m/s wind: the whole
+    // car's lumped rolling and drag, and the wind found, not assumed.
+    let coast = CoastTruth {
+        mass_kg: m,
+        wheels: 3,
+        wheel_inertia_kgm2: inertia,
+        wheel_radius_m: r,
+        frontal_area_m2: 0.35,
+        air_density: 1.2,
+        f_r: 0.0040,
+        f1: 0.0,
+        cd: 0.16,
+        shell_cd: 0.16,
+        wind_mps: 1.0,
+        grade: 0.0,
+    };
+    let file = sb.write(
+        "coastdown.csv",
+        &coastdown_csv(
+            &coastdown_runs(15, &coast, &[1.0, -1.0, 1.0, -1.0], SpeedSensor::BICYCLE),
+            "SYNTHETIC coast-downs of a second car in a 1 m/s wind",
+        ),
+    );
+    let out = sb.json(&["coastdown", file.to_str().unwrap()]);
+    recovers(&out, "coastdown_rolling_resistance", coast.f_r);
+    recovers(&out, "coastdown_drag_coefficient", coast.cd);
+    let found = &out["diagnosis"]["effects"];
+    assert_eq!(found.as_array().map(|e| e.len()), Some(1), "{found}");
+    assert_eq!(found[0]["effect"], "wind");
+    let ci = &found[0]["ci95"];
+    assert!(
+        ci[0].as_f64().unwrap() <= 1.0 && 1.0 <= ci[1].as_f64().unwrap(),
+        "{ci}"
+    );
+    // Every key a rig measures is now measured, not the template's guess.
+    let sheet = sb.sheet_json();
+    for key in [
+        "mass_total",
+        "cg_height",
+        "rolling_resistance",
+        "wheel_inertia",
+        "bearing_moment",
+        "owc_moment",
+    ] {
+        assert_eq!(
+            sheet["parameters"][key]["source"]["kind"], "measured",
+            "{key}"
         );
     }
     assert_eq!(sb.sheet_json()["parameters"]["wheelbase"]["value"], l);
