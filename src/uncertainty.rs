@@ -11,7 +11,10 @@
 //! a parameter whose ±σ leaves the race unchanged (it does not enter the
 //! model) has share exactly zero. An `assumed` value with an assumed
 //! `range: [lo, hi]` (what `init` writes) is drawn too, the range read as a
-//! 95 % interval, and its share is listed under the origin `assumed`.
+//! 95 % interval, and its share is listed under the origin `assumed`. An
+//! extension in the sheet (what `diagnose --apply` found) with a `ci95` is
+//! drawn the same way, unclipped (an effect's value may have either sign),
+//! and its share is listed as `extension EFFECT`.
 
 use crate::sheet::Sheet;
 use crate::sim::race::{Plan, RaceOptions};
@@ -25,11 +28,38 @@ use serde::Serialize;
 /// A parameter with an uncertainty.
 #[derive(Debug, Clone, Serialize)]
 pub struct Uncertain {
+    /// The sheet key, or `extension EFFECT` for an extension.
     pub key: String,
     pub value: f64,
     pub sigma: f64,
     /// The rig that measured it, or the source kind.
     pub origin: String,
+    /// The extension's index in the sheet's `extensions` (None: a parameter).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub extension: Option<usize>,
+}
+
+impl Uncertain {
+    /// `sheet` with this value set to `v` (a positive parameter kept above
+    /// 1e-3 of its nominal value; an extension's value as drawn).
+    fn set(&self, sheet: &mut Sheet, v: f64) {
+        match self.extension {
+            Some(i) => {
+                if let Some(e) = sheet.extensions.get_mut(i).and_then(|e| e.as_object_mut()) {
+                    e.insert("value".into(), v.into());
+                }
+            }
+            None => {
+                if let Some(p) = sheet.parameters.get_mut(&self.key) {
+                    p.value = if self.value > 0.0 {
+                        v.max(self.value * 1e-3)
+                    } else {
+                        v
+                    };
+                }
+            }
+        }
+    }
 }
 
 /// σ of an assumed value from its assumed `range: [lo, hi]` (what `init`
@@ -47,31 +77,52 @@ fn assumed_sigma(p: &crate::sheet::Parameter) -> Option<f64> {
 /// measured or fitted interval, or an assumed value's assumed range (origin
 /// `assumed`, so that its share of the variance is listed apart).
 pub(crate) fn uncertain_parameters(sheet: &Sheet) -> Vec<Uncertain> {
-    sheet
-        .parameters
-        .iter()
-        .filter_map(|(k, p)| {
-            let sigma = p.standard_uncertainty().or_else(|| assumed_sigma(p))?;
-            (sigma > 0.0 && sigma.is_finite()).then(|| Uncertain {
-                key: k.clone(),
-                value: p.value,
-                sigma,
-                origin: {
-                    let o = p
-                        .source
-                        .rig
-                        .clone()
-                        .unwrap_or_else(|| format!("{:?}", p.source.kind).to_lowercase());
-                    match &p.source.provenance {
-                        Some(pr) if p.source.not_measured() => {
-                            format!("{o}, {} data", pr.to_uppercase())
-                        }
-                        _ => o,
+    let parameters = sheet.parameters.iter().filter_map(|(k, p)| {
+        let sigma = p.standard_uncertainty().or_else(|| assumed_sigma(p))?;
+        (sigma > 0.0 && sigma.is_finite()).then(|| Uncertain {
+            key: k.clone(),
+            value: p.value,
+            sigma,
+            origin: {
+                let o = p
+                    .source
+                    .rig
+                    .clone()
+                    .unwrap_or_else(|| format!("{:?}", p.source.kind).to_lowercase());
+                match &p.source.provenance {
+                    Some(pr) if p.source.not_measured() => {
+                        format!("{o}, {} data", pr.to_uppercase())
                     }
-                },
-            })
+                    _ => o,
+                }
+            },
+            extension: None,
         })
-        .collect()
+    });
+    parameters.chain(uncertain_extensions(sheet)).collect()
+}
+
+/// The sheet's extensions with a `ci95`, σ its half-width over 1.96; the
+/// origin is the extension's `source.kind` (`fitted` for a diagnosis).
+fn uncertain_extensions(sheet: &Sheet) -> impl Iterator<Item = Uncertain> + '_ {
+    sheet.extensions.iter().enumerate().filter_map(|(i, e)| {
+        let effect = e.get("effect")?.as_str()?;
+        let value = e.get("value")?.as_f64()?;
+        let ci = e.get("ci95")?.as_array()?;
+        let (lo, hi) = (ci.first()?.as_f64()?, ci.get(1)?.as_f64()?);
+        let sigma = (hi - lo) / (2.0 * 1.96);
+        (sigma > 0.0 && sigma.is_finite()).then(|| Uncertain {
+            key: format!("extension {effect}"),
+            value,
+            sigma,
+            origin: e
+                .pointer("/source/kind")
+                .and_then(|k| k.as_str())
+                .unwrap_or("fitted")
+                .to_string(),
+            extension: Some(i),
+        })
+    })
 }
 
 /// Correlations stored in the sheet between uncertain parameters: (i, j, ρ).
@@ -115,19 +166,11 @@ fn draws(n: usize, params: &[Uncertain], corr: &[(usize, usize, f64)], seed: u64
         .collect()
 }
 
-/// A sheet with the draw applied (values truncated at zero where the
-/// nominal value is positive).
+/// A sheet with the draw applied (see [`Uncertain::set`]).
 fn drawn_sheet(base: &Sheet, params: &[Uncertain], z: &[f64]) -> Sheet {
     let mut s = base.clone();
     for (u, zi) in params.iter().zip(z) {
-        if let Some(p) = s.parameters.get_mut(&u.key) {
-            let v = u.value + u.sigma * zi;
-            p.value = if u.value > 0.0 {
-                v.max(u.value * 1e-3)
-            } else {
-                v
-            };
-        }
+        u.set(&mut s, u.value + u.sigma * zi);
     }
     s
 }
@@ -244,9 +287,7 @@ fn sensitivities(
         .map(|u| {
             let at = |d: f64| {
                 let mut s = sheet.clone();
-                if let Some(p) = s.parameters.get_mut(&u.key) {
-                    p.value = u.value + d;
-                }
+                u.set(&mut s, u.value + d);
                 km_per_l(&s, track, strategy, opts)
                     .map(|r| r.0)
                     .unwrap_or(k0)

@@ -154,3 +154,49 @@ fn sheet_moves_attribute_the_change_to_the_key() {
     assert!(moves[0].km_per_l_change < 0.0);
     assert!((moves[0].km_per_l_change - (k1 - k0)).abs() < 1e-9);
 }
+
+#[test]
+fn a_found_extension_is_drawn_from_its_interval() {
+    // The seed sheet has no intervals: the extension's is the only one, so
+    // it carries the whole variance. km/L falls with the drag (a staircase,
+    // one burn more or less, monotone to 0.1 %: 1185.7 at 0.30 N, 1186.5 at
+    // 0.34 N), so the km/L percentiles are the races at the drag's: the
+    // 2.5 % km/L is the race at the drag's 97.5 % (0.7 N). With 200 draws a
+    // 2.5 % percentile is known to ±0.4 σ (2 SE), so it lies between the
+    // races at 0.7 ∓ 0.04 N.
+    let with_drag = |value: f64| {
+        let mut s = seed_sheet();
+        s.extensions.push(serde_json::json!({
+            "effect": "constant-drag", "value": value, "unit": "N", "ci95": [value - 0.2, value + 0.2],
+            "source": {"kind": "fitted", "input": "a run", "method": "diagnose"}
+        }));
+        s
+    };
+    let race = |value: f64| {
+        vera_rig::sim::car_from_sheet(&with_drag(value), "test")
+            .unwrap()
+            .race_plan(&track(), &Plan::Rule(BAND), &RaceOptions::default())
+            .km_per_l
+    };
+    let r = propagate(
+        &with_drag(0.5),
+        &track(),
+        &Plan::Rule(BAND),
+        &RaceOptions::default(),
+        200,
+        3,
+        &|| {},
+    )
+    .unwrap();
+    assert_eq!(r.shares.len(), 1);
+    let share = &r.shares[0];
+    assert_eq!(
+        (share.key.as_str(), share.origin.as_str()),
+        ("extension constant-drag", "fitted")
+    );
+    assert!(share.sensitivity < 0.0, "more drag, fewer km/L: {share:?}");
+    let [lo, hi] = r.km_per_l.ci95;
+    let within = |x: f64, low: f64, high: f64| 0.999 * low <= x && x <= 1.001 * high;
+    assert!(within(lo, race(0.74), race(0.66)), "2.5 %: {lo}");
+    assert!(within(hi, race(0.34), race(0.26)), "97.5 %: {hi}");
+}
