@@ -178,6 +178,10 @@ pub enum Command {
         /// needs longer burns).
         #[arg(long, default_value_t = 0.0, value_parser = parse_min_burn_m)]
         min_burn_m: f64,
+        /// With dp: the same burn positions on every lap after the first (a schedule a driver
+        /// can learn); the first lap is the launch from rest.
+        #[arg(long)]
+        lap_invariant: bool,
     },
     /// Propagate the sheet's intervals through the simulator (Monte Carlo): km/L with its interval.
     Uncertainty {

@@ -94,6 +94,7 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             step_kmh,
             strategy_file,
             min_burn_m,
+            lap_invariant,
         } => {
             let spec = optimize::OptimizeSpec {
                 dp: *method == crate::cli::OptimizeMethod::Dp,
@@ -103,6 +104,7 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
                 step_kmh: *step_kmh,
                 strategy_file: strategy_file.clone(),
                 min_burn_m: *min_burn_m,
+                lap_invariant: *lap_invariant,
             };
             optimize::run(common, &spec)
         }

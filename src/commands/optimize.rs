@@ -28,6 +28,8 @@ pub struct OptimizeSpec {
     pub strategy_file: Option<PathBuf>,
     /// The DP's shortest burn, m.
     pub min_burn_m: f64,
+    /// The DP drives the same burn positions every lap after the first.
+    pub lap_invariant: bool,
 }
 
 impl OptimizeSpec {
@@ -38,6 +40,9 @@ impl OptimizeSpec {
         }
         if !(0.0..=10.0).contains(&margin) {
             bail!("--margin-kmh {margin}: expected a margin between 0 and 10 km/h");
+        }
+        if !self.dp && (self.lap_invariant || self.min_burn_m > 0.0) {
+            bail!("--lap-invariant and --min-burn-m shape the DP's schedule: add --method dp");
         }
         Ok(())
     }
@@ -61,6 +66,9 @@ pub struct DpBest {
     pub strategy: BurnMapStrategy,
     pub reduced_km_per_l: f64,
     pub gain_over_best_grid: Option<f64>,
+    /// With `--lap-invariant`: the lap driven on every lap after the first.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lap_pattern: Option<dp::LapPattern>,
 }
 
 /// The best strategy: the DP's burn map, or the grid's best.
@@ -107,11 +115,18 @@ fn history(laps: u32) -> RaceOptions {
 /// Search strategies as `spec` says, on the sheet's car.
 pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
     spec.validate()?;
-    let t0 = std::time::Instant::now();
     let Loaded { car, track, .. } = Loaded::new(common, &spec.track)?;
-    let mut g = grid(common, &car, &track, spec);
+    run_with(common, spec, &car, &track)
+}
+
+/// The search for a car already built (`report` builds it from the merged
+/// sheet); `common.data` only names the sheet in messages.
+pub fn run_with(common: &Common, spec: &OptimizeSpec, car: &Car, track: &Track) -> Result<Output> {
+    spec.validate()?;
+    let t0 = std::time::Instant::now();
+    let mut g = grid(common, car, track, spec);
     let mut dpr = match spec.dp {
-        true => Some(dynamic_programming(common, &car, &track, spec)?),
+        true => Some(dynamic_programming(common, car, track, spec)?),
         false => None,
     };
     if common.no_timings {
@@ -120,7 +135,7 @@ pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
             d.result.seconds = f64::NAN;
         }
     }
-    let mut rows = opt::compare(&car, &track, spec.laps, spec.margin_kmh, g.best.as_ref());
+    let mut rows = opt::compare(car, track, spec.laps, spec.margin_kmh, g.best.as_ref());
     if let Some(d) = &dpr {
         rows.push(("dp: optimal on/off schedule".into(), d.result.full.clone()));
     }
@@ -128,10 +143,10 @@ pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
         Some(path) => Some(crate::io::strategy_file::read(path).map_err(anyhow::Error::msg)?),
         None => None,
     };
-    let mut rob = robustness(&car, &track, spec.laps, &g, dpr.as_ref());
+    let mut rob = robustness(car, track, spec.laps, &g, dpr.as_ref());
     if let Some(plan) = &given {
         let label = format!("file: {}", text::plan_label(plan));
-        rob.push(opt::robustness(&car, &track, spec.laps, &label, plan));
+        rob.push(opt::robustness(car, track, spec.laps, &label, plan));
     }
     let rec = opt::recommend(&rob).cloned();
     let mut text = text::optimize(&g, &rows);
@@ -150,7 +165,7 @@ pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
         },
     )];
     if let (Some(d), Some(gb)) = (&dpr, &g.best) {
-        let band = car.race(&track, &gb.strategy, &history(spec.laps));
+        let band = car.race(track, &gb.strategy, &history(spec.laps));
         let dp_speed = Figure::DpSpeed {
             dp: d.race.clone(),
             band,
@@ -231,6 +246,7 @@ fn dynamic_programming(
         laps: spec.laps,
         margin_kmh: spec.margin_kmh,
         min_burn_m: spec.min_burn_m,
+        lap_invariant: spec.lap_invariant,
         ..Default::default()
     };
     let result = dp::optimize(car, track, &opts)
@@ -294,5 +310,6 @@ fn dp_best(d: &DpRun, grid_best: Option<&Evaluated>) -> DpBest {
         },
         reduced_km_per_l: d.result.reduced_km_per_l,
         gain_over_best_grid: grid_best.map(|b| full.km_per_l / b.km_per_l - 1.0),
+        lap_pattern: d.result.lap_pattern.clone(),
     }
 }

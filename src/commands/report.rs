@@ -2,9 +2,11 @@
 //! in-memory copy of the sheet (later reductions use earlier results: the
 //! spin-down the measured inertia, the OWC the free wheel, the coast-down all
 //! components), then the race, the strategy search, the uncertainty and the
-//! report's design changes, the bundled run's diagnosis, and the sheet's
-//! tables — all into `reports/`, with `reports/README.md` holding each
-//! step's text. The sheet file itself is not changed.
+//! report's design changes — all on that one measured sheet — the report's
+//! own strategy table and values beside it once, the bundled run's
+//! diagnosis, and the sheet's tables — all into `reports/`, with
+//! `reports/README.md` holding each step's text. The sheet file itself is
+//! not changed.
 
 use super::context::{display, parameters_json, Parameters};
 use super::{coastdown, diagnose, inertia, optimize, pendulum, spindown, Output};
@@ -108,11 +110,15 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
     let mut sheet = original.clone();
     let mut book = Book::new();
     reduce_rigs(&mut book, &mut sheet, &display(data))?;
-    // The race, with the sheet as it is on disk (the calibration's sheet), not the merged one.
-    let car = crate::sim::car_from_sheet(&original, &display(data))?;
     let track = crate::io::read_track(Path::new(TRACK))?;
-    let race = race_sections(&mut book, &car, &track);
-    eprintln!("report [..] race simulation and the strategy-0 table");
+    // The report's table on the report's values (the engine's calibration),
+    // then the one question on both sheets; every later step on the measured one.
+    let report_car = crate::sim::car_from_sheet(&original, &display(data))?;
+    strategy_table_section(&mut book, &report_car, &track);
+    two_sheets_section(&mut book, &original, &sheet, &track)?;
+    let car = crate::sim::car_from_sheet(&sheet, "the measured sheet")?;
+    let race = race_section(&mut book, &car, &track);
+    eprintln!("report [..] the strategy-0 table, both sheets, the race");
     let quick = Common {
         data: data.to_path_buf(),
         json: true,
@@ -128,11 +134,11 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
         step_kmh: 1.0,
         strategy_file: None,
         min_burn_m: 0.0,
+        lap_invariant: false,
     };
-    let opt = optimize::run(&quick, &spec)?;
+    let opt = optimize::run_with(&quick, &spec, &car, &track)?;
     eprintln!("report [..] strategy grid search");
-    book.step("Strategy optimization (grid at 1 km/h and dynamic programming; admissible = mean speed ≥ 30.3 km/h)", "", opt);
-    two_sheets_section(&mut book, &original, &sheet, &track)?;
+    book.step("Strategy optimization on the measured sheet (grid at 1 km/h and dynamic programming; admissible = mean speed ≥ 30.3 km/h)", "", opt);
     uncertainty_sections(&mut book, &sheet, &track)?;
     let common = Common {
         json: false,
@@ -142,7 +148,7 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
     eprintln!("report [..] diagnosis of the bundled run");
     book.step(
         &format!("Diagnosis of a run log (synthetic, `{RUN_LOG}`)"),
-        "What the sheet's model gets wrong on this run, the effect that explains it, and the gain on laps the fit did not see.\n\n",
+        "What the sheet's model gets wrong on this run, the effect that explains it, and the gain on laps the fit did not see. The run was generated from the sheet as it is (the report's values) with one hidden effect, so it is diagnosed against that sheet, as a team diagnoses its own run against its own sheet.\n\n",
         diag,
     );
     let origin = format!(
@@ -242,21 +248,26 @@ fn reduce_rigs(book: &mut Book, sheet: &mut Sheet, data: &str) -> Result<()> {
     Ok(())
 }
 
-/// The strategy-0 table and the recommended race; returns the race (with history) for its figures.
-fn race_sections(book: &mut Book, car: &Car, track: &Track) -> crate::sim::race::RaceResult {
+/// The report's strategy-0 table, simulated on the sheet as it is (the
+/// report's values, with the engine calibrated on this very table).
+fn strategy_table_section(book: &mut Book, car: &Car, track: &Track) {
     let calib = crate::sim::calibrate::table(car, track, &Default::default());
     book.text(
-        "The report's strategy-0 table, simulated (Lausitz approximation, 7 laps, the sheet as it is)",
-        "",
+        "The report's strategy-0 table, simulated on the report's values (Lausitz approximation, 7 laps)",
+        "The one step on the sheet as it is: the report's values, with the engine calibrated on this table. Every later race uses the measured sheet (the rigs above merged in).\n\n",
         &text::calibration_table(&calib),
     );
+}
+
+/// The recommended race on the measured sheet; returns it (with history) for its figures.
+fn race_section(book: &mut Book, car: &Car, track: &Track) -> crate::sim::race::RaceResult {
     let opts = RaceOptions {
         history: true,
         ..Default::default()
     };
     let race = car.race(track, &RECOMMENDED, &opts);
     book.text(
-        "Race simulation: band 26–36 km/h (the report's recommendation)",
+        "Race simulation on the measured sheet: band 26–36 km/h (the report's recommendation)",
         "",
         &text::simulate(&race, TRACK, 7, &Plan::Rule(RECOMMENDED)),
     );
@@ -264,11 +275,10 @@ fn race_sections(book: &mut Book, car: &Car, track: &Track) -> crate::sim::race:
     race
 }
 
-/// The one question on two sheets: the race above runs on the sheet as it is
-/// (the report's values, with the engine calibrated on the report's table),
-/// the uncertainty and the design ranking below on the measured one (the rigs
-/// merged). This section races the recommendation on both and says which
-/// measured values part the answers, one key at a time.
+/// The one question on two sheets: the report's values (the strategy table
+/// above) against the measured ones (every step below). This section races
+/// the recommendation on both and says which measured values part the
+/// answers, one key at a time.
 fn two_sheets_section(
     book: &mut Book,
     report: &Sheet,
@@ -301,7 +311,7 @@ fn two_sheets_section(
     ));
     book.text(
         "One question, two sheets: the report's values against the measured ones",
-        "The race, the strategy table and the optimizer above use the sheet as it is: the report's values, with the engine calibrated on the report's strategy table. The uncertainty and the design ranking below use the measured sheet (the rigs above merged in). This is where the two answers part.\n\n",
+        "The strategy table above uses the report's values, with the engine calibrated on it. The race, the optimizer, the uncertainty and the design ranking below use the measured sheet (the rigs above merged in; the engine keeps its calibration). This is where the two answers part, once.\n\n",
         &body,
     );
     Ok(())

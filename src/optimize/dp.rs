@@ -33,6 +33,15 @@ pub struct DpOptions {
     /// start and stop an engine every 25 m; the DP then keeps the engine on
     /// for at least ⌈min_burn_m/station⌉ stations after every start.
     pub min_burn_m: f64,
+    /// The same burn positions every lap after the first: the schedule a
+    /// driver can learn (see [`solve_lap_invariant`]).
+    pub lap_invariant: bool,
+    /// The station length of the lap-invariant DP, m. A repeated lap
+    /// changes every lap at once, so its mean speed moves in steps of one
+    /// station's burn × laps; 5 m, from the study in `tests/it/optimize.rs`
+    /// (25 / 12.5 / 10 / 5 / 2.5 m: 1215 / 1271 / 1295 / 1286 / 1304 km/L
+    /// at 32.3 / 31.0 / 30.7 / 30.8 / 30.4 km/h on Lausitz).
+    pub lap_station_m: f64,
 }
 
 impl Default for DpOptions {
@@ -44,6 +53,8 @@ impl Default for DpOptions {
             laps: 7,
             margin_kmh: 0.3,
             min_burn_m: 0.0,
+            lap_invariant: false,
+            lap_station_m: 5.0,
         }
     }
 }
@@ -110,6 +121,9 @@ fn transition(
 pub struct DpResult {
     /// Engine-on intervals of race distance, m.
     pub schedule: Vec<(f64, f64)>,
+    /// With `lap_invariant`: the lap driven after the first.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lap_pattern: Option<LapPattern>,
     /// The price of time, L/s.
     pub lambda: f64,
     /// The reduced model's own estimate (not reported as the result).
@@ -137,11 +151,9 @@ impl Tables {
     }
 }
 
-fn build(car: &Car, track: &Track, o: &DpOptions) -> Tables {
+/// The transition tables of `n_st` stations of `ds` from the start line.
+fn build(car: &Car, track: &Track, o: &DpOptions, n_st: usize, ds: f64) -> Tables {
     use rayon::prelude::*;
-    let total = o.laps as f64 * track.lap_m;
-    let n_st = (total / o.station_m).round() as usize;
-    let ds = total / n_st as f64;
     let dv = o.dv_kmh / KMH_PER_MPS;
     let n_v = (o.v_max_kmh / o.dv_kmh).round() as usize + 1;
     let lean = car.vehicle.lean();
@@ -190,23 +202,21 @@ fn next_state(e: usize, u: usize, m: usize) -> Option<usize> {
     }
 }
 
-/// Backward pass for one λ; then the forward pass from a standing start,
-/// deciding at the actual (off-grid) speed with live transitions.
+/// Cost to go from each station, state and speed level, given the cost
+/// `terminal[e][k]` at the last station: J[i][e][k] = min over u of
+/// fuel + λ·dt + (start fuel on an off→on switch) + J[i+1][e'][v_next].
 // The loops index several tables with the same station, speed and state indices.
 #[allow(clippy::needless_range_loop)]
-fn solve(
+fn backward(
     t: &Tables,
-    car: &Car,
-    track: &Track,
-    ds: f64,
+    start_fuel: f64,
     lambda: f64,
     m: usize,
-) -> (Vec<(f64, f64)>, f64, f64) {
-    const STUCK: f64 = 1e9;
-    let start_fuel = car.engine.start_fuel_l;
+    terminal: Vec<Vec<f64>>,
+) -> Vec<Vec<Vec<f64>>> {
     let states = m + 1;
-    // J[i][e][k]: cost to go from station i at speed level k, engine state e.
-    let mut j_all = vec![vec![vec![0.0; t.n_v]; states]; t.n_st + 1];
+    let mut j_all = vec![vec![]; t.n_st + 1];
+    j_all[t.n_st] = terminal;
     for i in (0..t.n_st).rev() {
         let mut cur = vec![vec![STUCK; t.n_v]; states];
         for k in 0..t.n_v {
@@ -230,26 +240,89 @@ fn solve(
         }
         j_all[i] = cur;
     }
-    let (mut v, mut e, mut fuel, mut time) = (0.0f64, 0usize, 0.0, 0.0);
-    let mut on_from: Option<f64> = None;
-    let mut schedule = Vec::new();
-    for i in 0..t.n_st {
-        let s0 = i as f64 * ds;
-        let mut best: Option<(f64, usize, usize, Step)> = None;
+    j_all
+}
+
+/// Cost of a state that cannot go on (the car stalls).
+const STUCK: f64 = 1e9;
+
+/// The car between stations in the forward passes: speed, engine state,
+/// reduced-model fuel and time so far.
+#[derive(Debug, Clone, Copy, Default)]
+struct Rolling {
+    v: f64,
+    e: usize,
+    fuel: f64,
+    time: f64,
+}
+
+impl Rolling {
+    /// One station from `s0` (race distance) with decision `u`; None when
+    /// the car stalls or `u` is not allowed in its state.
+    fn advance(
+        &mut self,
+        t: &Tables,
+        car: &Car,
+        track: &Track,
+        (s0, ds): (f64, f64),
+        u: usize,
+        m: usize,
+    ) -> Option<()> {
+        let next = next_state(self.e, u, m)?;
+        let st = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, self.v, u == 1)?;
+        let start = if u == 1 && self.e == 0 {
+            car.engine.start_fuel_l
+        } else {
+            0.0
+        };
+        self.fuel += st.fuel + start;
+        self.time += st.dt;
+        self.v = st.v_next;
+        self.e = next;
+        Some(())
+    }
+
+    /// The decision at station `i` (start `s0`) that minimises the cost to
+    /// go `j_next` (the table of station i + 1), decided at the actual
+    /// off-grid speed with live transitions.
+    #[allow(clippy::too_many_arguments)]
+    fn decide(
+        &self,
+        t: &Tables,
+        car: &Car,
+        track: &Track,
+        (s0, ds): (f64, f64),
+        lambda: f64,
+        m: usize,
+        j_next: &[Vec<f64>],
+    ) -> Option<usize> {
+        let mut best: Option<(f64, usize)> = None;
         for u in 0..2 {
-            let Some(next) = next_state(e, u, m) else {
+            let Some(next) = next_state(self.e, u, m) else {
                 continue;
             };
-            if let Some(st) = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, v, u == 1) {
-                let start = if u == 1 && e == 0 { start_fuel } else { 0.0 };
-                let c =
-                    st.fuel + lambda * st.dt + start + interp(&j_all[i + 1][next], t.dv, st.v_next);
-                if best.as_ref().is_none_or(|b| c < b.0) {
-                    best = Some((c, u, next, st));
+            if let Some(st) = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, self.v, u == 1) {
+                let start = if u == 1 && self.e == 0 {
+                    car.engine.start_fuel_l
+                } else {
+                    0.0
+                };
+                let c = st.fuel + lambda * st.dt + start + interp(&j_next[next], t.dv, st.v_next);
+                if best.is_none_or(|b| c < b.0) {
+                    best = Some((c, u));
                 }
             }
         }
-        let Some((_, u, next, st)) = best else { break };
+        best.map(|b| b.1)
+    }
+}
+
+/// Engine-on intervals of race distance from per-station decisions.
+fn intervals(decisions: &[usize], ds: f64) -> Vec<(f64, f64)> {
+    let mut schedule = Vec::new();
+    let mut on_from: Option<f64> = None;
+    for (i, &u) in decisions.iter().enumerate() {
+        let s0 = i as f64 * ds;
         match (u, on_from) {
             (1, None) => on_from = Some(s0),
             (0, Some(a)) => {
@@ -258,31 +331,195 @@ fn solve(
             }
             _ => {}
         }
-        fuel += st.fuel + if u == 1 && e == 0 { start_fuel } else { 0.0 };
-        time += st.dt;
-        v = st.v_next;
-        e = next;
     }
     if let Some(a) = on_from {
-        schedule.push((a, t.n_st as f64 * ds));
+        schedule.push((a, decisions.len() as f64 * ds));
     }
-    (schedule, fuel, time)
+    schedule
+}
+
+/// Backward pass for one λ; then the forward pass from a standing start,
+/// deciding at the actual (off-grid) speed with live transitions.
+fn solve(
+    t: &Tables,
+    car: &Car,
+    track: &Track,
+    ds: f64,
+    lambda: f64,
+    m: usize,
+) -> (Vec<(f64, f64)>, f64, f64) {
+    let terminal = vec![vec![0.0; t.n_v]; m + 1];
+    let j_all = backward(t, car.engine.start_fuel_l, lambda, m, terminal);
+    let mut car_state = Rolling::default();
+    let mut decisions = Vec::with_capacity(t.n_st);
+    for i in 0..t.n_st {
+        let at = (i as f64 * ds, ds);
+        let Some(u) = car_state.decide(t, car, track, at, lambda, m, &j_all[i + 1]) else {
+            break;
+        };
+        car_state.advance(t, car, track, at, u, m);
+        decisions.push(u);
+    }
+    (intervals(&decisions, ds), car_state.fuel, car_state.time)
+}
+
+/// What the lap-invariant DP found besides its schedule.
+#[derive(Debug, Clone, Serialize)]
+pub struct LapPattern {
+    /// Engine-on intervals of one lap after the first, lap position in m
+    /// (a burn across the line ends past the lap length).
+    pub lap_burns: Vec<(f64, f64)>,
+    /// The distinct laps the stationary policy drove in `ORBIT_LAPS` laps
+    /// after its launch (1: it settled on one), of which this was the best
+    /// to repeat.
+    pub distinct_laps: usize,
+    /// Backward laps of relative value iteration until convergence.
+    pub value_iterations: usize,
+}
+
+/// Backward laps of value iteration at most.
+const VALUE_LAPS: usize = 200;
+/// Laps the stationary policy is driven from rest to collect the laps it drives.
+const ORBIT_LAPS: usize = 20;
+
+/// The lap-invariant schedule for one λ. The tables hold one lap. Relative
+/// value iteration (Puterman 1994, § 8.5.5): the lap's backward pass is
+/// repeated, its cost at the lap's start (less its value at rest, engine
+/// off) becoming the next pass's cost at the lap's end, until the
+/// difference between passes is the same in every reachable state to
+/// 1e-9 of a lap's cost: the stationary policy of the least average cost
+/// per lap. It is driven from a standing start for `ORBIT_LAPS` laps; the
+/// first is the launch, and of the laps after it the one whose repetition
+/// costs the race least (fuel + λ·time in the reduced model) is driven on
+/// every lap after the first. A burn shorter than the minimum where the
+/// launch meets the repeated lap is lengthened to it.
+#[allow(clippy::type_complexity)]
+fn solve_lap_invariant(
+    t: &Tables,
+    car: &Car,
+    track: &Track,
+    ds: f64,
+    lambda: f64,
+    m: usize,
+    laps: u32,
+) -> (Vec<(f64, f64)>, f64, f64, LapPattern) {
+    let start_fuel = car.engine.start_fuel_l;
+    let mut end = vec![vec![0.0; t.n_v]; m + 1];
+    let mut j_all = backward(t, start_fuel, lambda, m, end.clone());
+    let mut value_iterations = 1;
+    while value_iterations < VALUE_LAPS {
+        let reference = j_all[0][0][0];
+        let next_end: Vec<Vec<f64>> = j_all[0]
+            .iter()
+            .map(|row| row.iter().map(|c| c - reference).collect())
+            .collect();
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for (a, b) in next_end.iter().flatten().zip(end.iter().flatten()) {
+            if *a < STUCK / 2.0 && *b < STUCK / 2.0 {
+                lo = lo.min(a - b);
+                hi = hi.max(a - b);
+            }
+        }
+        end = next_end;
+        j_all = backward(t, start_fuel, lambda, m, end.clone());
+        value_iterations += 1;
+        let lap_cost = (j_all[0][0][0] - end[0][0]).abs();
+        if hi - lo <= 1e-9 * lap_cost {
+            break;
+        }
+    }
+    // Drive the stationary policy from rest for ORBIT_LAPS laps.
+    let n = t.n_st;
+    let mut state = Rolling::default();
+    let mut lap_decisions: Vec<Vec<usize>> = Vec::new();
+    'laps: for _ in 0..ORBIT_LAPS {
+        let mut d = Vec::with_capacity(n);
+        for i in 0..n {
+            let at = (i as f64 * ds, ds);
+            let Some(u) = state.decide(t, car, track, at, lambda, m, &j_all[i + 1]) else {
+                break 'laps;
+            };
+            state.advance(t, car, track, at, u, m);
+            d.push(u);
+        }
+        lap_decisions.push(d);
+    }
+    let launch = lap_decisions.first().cloned().unwrap_or_default();
+    let compose = |repeated: &[usize]| {
+        let mut decisions = launch.clone();
+        for _ in 1..laps {
+            decisions.extend_from_slice(repeated);
+        }
+        lengthen_short_burns(&mut decisions, m);
+        decisions
+    };
+    // The reduced model along a composed schedule: (fuel, time), None if it stalls.
+    let drive = |decisions: &[usize]| {
+        let mut state = Rolling::default();
+        for (i, &u) in decisions.iter().enumerate() {
+            state.advance(t, car, track, ((i % n) as f64 * ds, ds), u, 1)?;
+        }
+        Some((state.fuel, state.time))
+    };
+    // The policy need not settle on one lap (it may alternate between
+    // patterns): of the distinct laps it drove after the launch, the one
+    // whose repetition costs the race least.
+    let mut candidates: Vec<&Vec<usize>> = lap_decisions.iter().skip(1).collect();
+    candidates.sort();
+    candidates.dedup();
+    let best = candidates
+        .iter()
+        .filter_map(|c| {
+            let decisions = compose(c);
+            let (fuel, time) = drive(&decisions)?;
+            Some((fuel + lambda * time, (*c).clone(), decisions, fuel, time))
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let (repeated, decisions, fuel, time) = match best {
+        Some((_, r, d, f, t)) => (r, d, f, t),
+        None => {
+            // One lap only, or nothing after the launch drives: the launch alone.
+            let d = compose(&[]);
+            let (f, t) = drive(&d).unwrap_or((0.0, 0.0));
+            (vec![], d, f, t)
+        }
+    };
+    let pattern = LapPattern {
+        lap_burns: intervals(&repeated, ds),
+        distinct_laps: candidates.len(),
+        value_iterations,
+    };
+    (intervals(&decisions, ds), fuel, time, pattern)
+}
+
+/// Every burn lasts at least `m` stations (or runs to the end).
+fn lengthen_short_burns(decisions: &mut [usize], m: usize) {
+    let mut i = 0;
+    while i < decisions.len() {
+        if decisions[i] == 1 && (i == 0 || decisions[i - 1] == 0) {
+            let end = (i + m).min(decisions.len());
+            decisions[i..end].iter_mut().for_each(|u| *u = 1);
+            i = end;
+        } else {
+            i += 1;
+        }
+    }
 }
 
 /// (λ, schedule, reduced fuel, full run) of the best admissible schedule.
-type Found = (f64, Vec<(f64, f64)>, f64, RaceResult);
+type Found<S> = (f64, S, f64, RaceResult);
 
 /// The price of time λ: bracketed by doubling until the full race meets the
 /// mean speed `target`, bisected, then searched just below the bracket's top
 /// (the full simulation's mean speed is a staircase in λ) for the cheapest
 /// admissible schedule.
-fn search_lambda(
-    run: &mut impl FnMut(f64) -> (Vec<(f64, f64)>, f64, RaceResult),
+fn search_lambda<S>(
+    run: &mut impl FnMut(f64) -> (S, f64, RaceResult),
     target: f64,
-) -> Option<Found> {
+) -> Option<Found<S>> {
     // Bracket λ: more expensive time means faster driving.
     let (mut lo, mut hi) = (0.0f64, 1e-6f64);
-    let mut best: Option<Found> = None;
+    let mut best: Option<Found<S>> = None;
     for _ in 0..20 {
         let (sch, fuel, r) = run(hi);
         if r.valid && r.mean_speed_kmh >= target {
@@ -329,9 +566,16 @@ fn search_lambda(
 /// sheet whose car cannot reach 30 km/h).
 pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, String> {
     let t0 = std::time::Instant::now();
-    let tables = build(car, track, o);
     let total = o.laps as f64 * track.lap_m;
-    let ds = total / tables.n_st as f64;
+    // Lap-invariant: a whole number of stations per lap, tables for one lap.
+    let (n_st, ds) = if o.lap_invariant {
+        let n = (track.lap_m / o.lap_station_m).round().max(1.0) as usize;
+        (n, track.lap_m / n as f64)
+    } else {
+        let n = (total / o.station_m).round().max(1.0) as usize;
+        (n, total / n as f64)
+    };
+    let tables = build(car, track, o, n_st, ds);
     let target = track.min_mean_kmh + o.margin_kmh;
     let opts = RaceOptions {
         laps: o.laps,
@@ -340,13 +584,20 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, Str
     let mut evaluated = 0;
     let min_stations = ((o.min_burn_m / ds).ceil() as usize).max(1);
     let mut run = |lambda: f64| {
-        let (sch, fuel, _) = solve(&tables, car, track, ds, lambda, min_stations);
+        let (sch, fuel, p) = if o.lap_invariant {
+            let (sch, fuel, _, p) =
+                solve_lap_invariant(&tables, car, track, ds, lambda, min_stations, o.laps);
+            (sch, fuel, Some(p))
+        } else {
+            let (sch, fuel, _) = solve(&tables, car, track, ds, lambda, min_stations);
+            (sch, fuel, None)
+        };
         let r = car.race_schedule(track, &sch, &opts);
         evaluated += 1;
-        (sch, fuel, r)
+        ((sch, p), fuel, r)
     };
     let best = search_lambda(&mut run, target);
-    let (lambda, schedule, fuel, race) = best.ok_or_else(|| {
+    let (lambda, (schedule, lap_pattern), fuel, race) = best.ok_or_else(|| {
         if min_stations > 1 {
             format!(
                 "no engine schedule on {} with burns of at least {} m meets the {target:.1} km/h mean speed: burns that long take the car past the DP's {} km/h speed grid; shorten --min-burn-m",
@@ -372,6 +623,7 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, Str
         },
         reduced_km_per_l: total / 1000.0 / fuel,
         schedule,
+        lap_pattern,
         lambda,
         evaluated,
         seconds: t0.elapsed().as_secs_f64(),

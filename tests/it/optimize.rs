@@ -195,3 +195,62 @@ fn the_dp_keeps_a_minimum_burn_length() {
     assert!(long.full.admissible);
     assert!(long.full.km_per_l < free.full.km_per_l);
 }
+
+#[test]
+fn the_lap_invariant_dp_drives_the_same_burns_every_lap() {
+    use vera_rig::optimize::dp::{burn_map, optimize, DpOptions};
+    let sheet = vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap();
+    let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
+    let track = vera_rig::io::read_track(&root("data/tracks/lausitz.csv")).unwrap();
+    let free = optimize(&car, &track, &Default::default()).unwrap();
+    let at = |lap_station_m: f64| {
+        let opts = DpOptions {
+            lap_invariant: true,
+            lap_station_m,
+            ..Default::default()
+        };
+        optimize(&car, &track, &opts).unwrap()
+    };
+    let d = at(5.0);
+    assert!(d.full.admissible, "{:?}", d.full);
+    let race = car.race_schedule(
+        &track,
+        &d.schedule,
+        &RaceOptions {
+            history: true,
+            ..RaceOptions::default()
+        },
+    );
+    let burns = burn_map(&d.schedule, &track, &race);
+    let positions = |lap: u32| -> Vec<(f64, f64)> {
+        burns
+            .iter()
+            .filter(|b| b.lap == lap)
+            .map(|b| (b.start_m, b.stop_m))
+            .collect()
+    };
+    let repeated = positions(2);
+    assert!(!repeated.is_empty());
+    for lap in 3..=7 {
+        let p = positions(lap);
+        assert_eq!(p.len(), repeated.len(), "lap {lap}");
+        for (a, b) in p.iter().zip(&repeated) {
+            assert!(
+                (a.0 - b.0).abs() < 1e-6 && (a.1 - b.1).abs() < 1e-6,
+                "lap {lap}: {a:?} against {b:?}"
+            );
+        }
+    }
+    let pattern = d.lap_pattern.as_ref().unwrap();
+    assert_eq!(pattern.lap_burns.len(), repeated.len());
+    // Fixing the laps costs fuel, but not much: the free DP is the bound.
+    let cost = 1.0 - d.full.km_per_l / free.full.km_per_l;
+    assert!((0.0..0.06).contains(&cost), "{cost}");
+    // The station study: halving the 5 m station moves km/L by under 2 %
+    // (the mean speed's staircase, one station's burn on every lap, is what
+    // is left: 1286 km/L at 30.80 km/h against 1304 at 30.42).
+    let fine = at(2.5);
+    assert!(fine.full.admissible);
+    let moved = (fine.full.km_per_l / d.full.km_per_l - 1.0).abs();
+    assert!(moved < 0.02, "{moved}");
+}

@@ -245,25 +245,54 @@ pub fn burn_map(
             g.km_per_l
         );
     }
-    s.push_str("\n  driver card of the burn map, lap by lap in the order the driver meets them (start the engine at → stop at, lap position in m; the speeds the full simulation passes there):\n");
-    let mut lap = 0;
-    for b in burns {
-        if b.lap != lap {
-            lap = b.lap;
-            let _ = write!(s, "    lap {lap}:");
-        }
+    if let Some(p) = &d.lap_pattern {
         let _ = write!(
             s,
-            " {:.0}→{:.0} ({:.1}→{:.1} km/h)",
-            b.start_m, b.stop_m, b.start_kmh, b.stop_kmh
+            "\n  lap-invariant: the same burns on every lap after the first (of the {} distinct laps the DP's stationary policy drove, the best to repeat; {} laps of value iteration)",
+            p.distinct_laps, p.value_iterations
         );
-        if burns
-            .iter()
-            .rfind(|x| x.lap == lap)
-            .is_some_and(|x| std::ptr::eq(x, b))
-        {
-            s.push('\n');
+    }
+    s.push_str("\n  driver card of the burn map, lap by lap in the order the driver meets them (start the engine at → stop at, lap position in m; the speeds the full simulation passes there; laps with the same burns are shown once):\n");
+    // Consecutive laps whose burns start and stop at the same metre are one group.
+    let mut laps: Vec<(u32, Vec<&crate::optimize::dp::Burn>)> = Vec::new();
+    for b in burns {
+        match laps.last_mut() {
+            Some((lap, list)) if *lap == b.lap => list.push(b),
+            _ => laps.push((b.lap, vec![b])),
         }
+    }
+    let positions = |list: &[&crate::optimize::dp::Burn]| -> Vec<(i64, i64)> {
+        list.iter()
+            .map(|b| (b.start_m.round() as i64, b.stop_m.round() as i64))
+            .collect()
+    };
+    let mut k = 0;
+    while k < laps.len() {
+        let mut last = k;
+        while last + 1 < laps.len()
+            && laps[last + 1].0 == laps[last].0 + 1
+            && positions(&laps[last + 1].1) == positions(&laps[k].1)
+        {
+            last += 1;
+        }
+        if last > k {
+            let _ = write!(
+                s,
+                "    laps {}–{} (speeds of lap {}):",
+                laps[k].0, laps[last].0, laps[k].0
+            );
+        } else {
+            let _ = write!(s, "    lap {}:", laps[k].0);
+        }
+        for b in &laps[k].1 {
+            let _ = write!(
+                s,
+                " {:.0}→{:.0} ({:.1}→{:.1} km/h)",
+                b.start_m, b.stop_m, b.start_kmh, b.stop_kmh
+            );
+        }
+        s.push('\n');
+        k = last + 1;
     }
     s
 }
