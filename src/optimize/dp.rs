@@ -68,7 +68,9 @@ struct Step {
 }
 
 /// `lean`: the car's per-car force constants, built once per DP, not per transition.
+/// Inlined: the table build calls it ~330k times.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn transition(
     car: &Car,
     lean: &Lean,
@@ -268,8 +270,14 @@ impl Rolling {
         u: usize,
         m: usize,
     ) -> Option<()> {
-        let next = next_state(self.e, u, m)?;
+        next_state(self.e, u, m)?;
         let st = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, self.v, u == 1)?;
+        self.apply(car, &st, u, m);
+        Some(())
+    }
+
+    /// Take the step `st` of decision `u` (allowed in this state).
+    fn apply(&mut self, car: &Car, st: &Step, u: usize, m: usize) {
         let start = if u == 1 && self.e == 0 {
             car.engine.start_fuel_l
         } else {
@@ -278,8 +286,7 @@ impl Rolling {
         self.fuel += st.fuel + start;
         self.time += st.dt;
         self.v = st.v_next;
-        self.e = next;
-        Some(())
+        self.e = next_state(self.e, u, m).unwrap_or(self.e);
     }
 
     /// The decision at station `i` (start `s0`) that minimises the cost to
@@ -295,8 +302,8 @@ impl Rolling {
         lambda: f64,
         m: usize,
         j_next: &[Vec<f64>],
-    ) -> Option<usize> {
-        let mut best: Option<(f64, usize)> = None;
+    ) -> Option<(usize, Step)> {
+        let mut best: Option<(f64, usize, Step)> = None;
         for u in 0..2 {
             let Some(next) = next_state(self.e, u, m) else {
                 continue;
@@ -309,11 +316,11 @@ impl Rolling {
                 };
                 let c = st.fuel + lambda * st.dt + start + interp(&j_next[next], t.dv, st.v_next);
                 if best.is_none_or(|b| c < b.0) {
-                    best = Some((c, u));
+                    best = Some((c, u, st));
                 }
             }
         }
-        best.map(|b| b.1)
+        best.map(|b| (b.1, b.2))
     }
 }
 
@@ -354,10 +361,10 @@ fn solve(
     let mut decisions = Vec::with_capacity(t.n_st);
     for i in 0..t.n_st {
         let at = (i as f64 * ds, ds);
-        let Some(u) = car_state.decide(t, car, track, at, lambda, m, &j_all[i + 1]) else {
+        let Some((u, st)) = car_state.decide(t, car, track, at, lambda, m, &j_all[i + 1]) else {
             break;
         };
-        car_state.advance(t, car, track, at, u, m);
+        car_state.apply(car, &st, u, m);
         decisions.push(u);
     }
     (intervals(&decisions, ds), car_state.fuel, car_state.time)
@@ -436,10 +443,10 @@ fn solve_lap_invariant(
         let mut d = Vec::with_capacity(n);
         for i in 0..n {
             let at = (i as f64 * ds, ds);
-            let Some(u) = state.decide(t, car, track, at, lambda, m, &j_all[i + 1]) else {
+            let Some((u, st)) = state.decide(t, car, track, at, lambda, m, &j_all[i + 1]) else {
                 break 'laps;
             };
-            state.advance(t, car, track, at, u, m);
+            state.apply(car, &st, u, m);
             d.push(u);
         }
         lap_decisions.push(d);
