@@ -243,6 +243,30 @@ pub enum Command {
         #[arg(long)]
         from: Option<String>,
     },
+    /// A track file from a centre line (x_m,y_m[,altitude_m]) or a GPS lap (CSV lat_deg,lon_deg
+    /// or GPX): the lap closed, resampled, smoothed, the signed curve radius from the heading.
+    Track {
+        /// The centre line or GPS trace.
+        file: PathBuf,
+        /// Where to write the track file [default: data/tracks/<FILE's name>.csv].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Smoothing length, m: a wave this long is halved (GPS noise needs 30–60 m).
+        #[arg(long, default_value_t = 40.0)]
+        smooth: f64,
+        /// Row spacing of the track file, m.
+        #[arg(long, default_value_t = 5.0)]
+        step: f64,
+        /// A radius above this is written as straight (0), m.
+        #[arg(long, default_value_t = 1000.0)]
+        straight_m: f64,
+        /// A surveyed altitude profile (distance_m,altitude_m) to use instead of the trace's.
+        #[arg(long)]
+        altitude: Option<PathBuf>,
+        /// A line for the file's header: where the trace came from, what it lacks.
+        #[arg(long)]
+        note: Option<String>,
+    },
     /// Whether the sheet describes a car the simulator can race: every key in its unit and
     /// range, l_f + l_r = wheelbase, the engine's torque positive from the clutch up.
     Check,

@@ -17,5 +17,6 @@ pub mod rig;
 pub mod sheet;
 pub mod sim;
 pub mod synthetic;
+pub mod trackmaker;
 pub mod uncertainty;
 pub mod units;

@@ -20,6 +20,7 @@ pub mod report;
 pub mod sheet;
 pub mod simulate;
 pub mod spindown;
+pub mod track;
 pub mod uncertainty;
 pub mod whatif;
 
@@ -112,6 +113,23 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
         Command::Sheet => sheet::run(&common.data),
         Command::Init { from } => init::run(common, from.as_deref()),
         Command::Check => check::run(common),
+        Command::Track {
+            file,
+            out,
+            smooth,
+            step,
+            straight_m,
+            altitude,
+            note,
+        } => track::run(&track::TrackSpec {
+            file: file.clone(),
+            out: out.clone(),
+            smooth_m: *smooth,
+            step_m: *step,
+            straight_m: *straight_m,
+            altitude: altitude.clone(),
+            note: note.clone(),
+        }),
         Command::Report => report::run(&common.data, &common.reports),
     }
 }

@@ -17,4 +17,5 @@ mod report_tables;
 mod simulator;
 mod support;
 mod synthetic;
+mod track_build;
 mod uncertainty;

@@ -1,0 +1,202 @@
+//! `vera-rig track FILE [--out PATH] [--smooth M] [--step M] [--altitude FILE]`:
+//! the contract's track file from a centre line or a GPS lap
+//! (`crate::trackmaker`), with the lap's figures: length, total heading
+//! change, tightest radius, climb.
+
+use super::context::display;
+use super::Output;
+use crate::io::{InputError, Table};
+use crate::trackmaker::{self, read::read_trace, BuildOptions, Built};
+use anyhow::{bail, Result};
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+/// What the command was asked.
+#[derive(Debug, Clone)]
+pub struct TrackSpec {
+    pub file: PathBuf,
+    pub out: Option<PathBuf>,
+    pub smooth_m: f64,
+    pub step_m: f64,
+    pub straight_m: f64,
+    /// A surveyed profile (`distance_m,altitude_m`) to use instead of the trace's altitude.
+    pub altitude: Option<PathBuf>,
+    /// A line for the header (the trace's origin, what it lacks).
+    pub note: Option<String>,
+}
+
+/// `track --json`.
+#[derive(Debug, Serialize)]
+pub struct TrackResult {
+    pub command: &'static str,
+    pub input: String,
+    pub kind: &'static str,
+    pub out: String,
+    pub lap_m: f64,
+    pub step_m: f64,
+    pub smooth_m: f64,
+    pub points: usize,
+    pub turn_deg: f64,
+    pub tightest_radius_m: f64,
+    /// Metres climbed over the lap (the sum of the rises).
+    pub climb_m: f64,
+    /// Where the altitude came from: `survey FILE`, `trace (smoothed)` or `none (flat)`.
+    pub altitude: String,
+}
+
+/// A survey's altitude at each station, its distance scaled to the built lap.
+fn survey_altitude(path: &Path, b: &Built) -> Result<(Vec<f64>, f64), InputError> {
+    const COLS: &str = "distance_m,altitude_m";
+    let t = Table::read(path, COLS)?;
+    let (cd, ca) = (t.column("distance_m", COLS)?, t.column("altitude_m", COLS)?);
+    let mut rows = Vec::new();
+    for r in &t.rows {
+        rows.push((
+            t.within(r, cd, &crate::io::ranges::TRACK_DISTANCE_M)?,
+            t.within(r, ca, &crate::io::ranges::ALTITUDE_M)?,
+        ));
+    }
+    if rows.len() < 2 || rows.windows(2).any(|w| w[1].0 <= w[0].0) {
+        return Err(t.too_few("at least two rows with increasing distance_m"));
+    }
+    let survey_lap = rows.last().map_or(1.0, |r| r.0);
+    let scale = survey_lap / b.lap_m;
+    let at = |s: f64| {
+        let x = (s * scale).clamp(rows[0].0, survey_lap);
+        let k = rows.partition_point(|r| r.0 <= x).clamp(1, rows.len() - 1);
+        let (a, c) = (rows[k - 1], rows[k]);
+        a.1 + (x - a.0) / (c.0 - a.0) * (c.1 - a.1)
+    };
+    Ok((
+        (0..b.xy.len()).map(|i| at(i as f64 * b.step_m)).collect(),
+        scale,
+    ))
+}
+
+/// The track file: a row every station, the last closing the lap.
+fn track_csv(b: &Built, altitude: &[f64], header: &str, straight_m: f64) -> String {
+    let mut s = String::new();
+    for line in header.lines() {
+        let _ = writeln!(s, "# {line}");
+    }
+    s.push_str("distance_m,altitude_m,radius_m,bank_deg\n");
+    for (i, alt) in altitude.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{:.2},{:.3},{:.1},0",
+            i as f64 * b.step_m,
+            alt,
+            b.radius_m(i, straight_m)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "{:.2},{:.3},{:.1},0",
+        b.lap_m,
+        altitude[0],
+        b.radius_m(0, straight_m)
+    );
+    s
+}
+
+/// Build the track file.
+pub fn run(spec: &TrackSpec) -> Result<Output> {
+    if !(0.5..=50.0).contains(&spec.step_m) {
+        bail!(
+            "--step {}: expected a row spacing between 0.5 and 50 m",
+            spec.step_m
+        );
+    }
+    if !(0.0..=500.0).contains(&spec.smooth_m) {
+        bail!(
+            "--smooth {}: expected a smoothing length between 0 and 500 m",
+            spec.smooth_m
+        );
+    }
+    let trace = read_trace(&spec.file)?;
+    let input = display(&spec.file);
+    let o = BuildOptions {
+        step_m: spec.step_m,
+        smooth_m: spec.smooth_m,
+        straight_m: spec.straight_m,
+    };
+    let b = trackmaker::build(&trace.points, trace.altitude.as_deref(), &o, &input)?;
+    let (altitude, altitude_note) = match (&spec.altitude, &b.altitude) {
+        (Some(p), _) => {
+            let (a, scale) = survey_altitude(p, &b)?;
+            let note = format!(
+                "survey {} (its distance scaled by {:.4} to this lap)",
+                display(p),
+                scale
+            );
+            (a, note)
+        }
+        (None, Some(a)) => (
+            a.clone(),
+            format!(
+                "the trace's, smoothed over {:.0} m (GPS altitude is noisy: prefer a survey, --altitude FILE)",
+                spec.smooth_m
+            ),
+        ),
+        (None, None) => (vec![0.0; b.xy.len()], "none in the trace: flat (altitude 0)".into()),
+    };
+    let climb_m: f64 = (0..altitude.len())
+        .map(|i| (altitude[(i + 1) % altitude.len()] - altitude[i]).max(0.0))
+        .sum();
+    let out = spec.out.clone().unwrap_or_else(|| {
+        let stem = spec
+            .file
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_else(|| "track".into());
+        PathBuf::from(format!("data/tracks/{stem}.csv"))
+    });
+    let header = format!(
+        "BUILT by `vera-rig track {input}` from a {kind}: lap {lap:.1} m, rows every {step:.3} m, smoothed over {smooth:.0} m\n\
+         (periodic Whittaker smoother), signed radius from the smoothed heading (+ left; 0 where above {straight:.0} m).\n\
+         Altitude: {altitude_note}. Banking 0 everywhere: the trace has none.\n\
+         radius_m of a row holds from that row to the next. The last row closes the lap.{note}",
+        note = spec.note.as_ref().map(|n| format!("\n{n}")).unwrap_or_default(),
+        kind = trace.kind,
+        lap = b.lap_m,
+        step = b.step_m,
+        smooth = spec.smooth_m,
+        straight = spec.straight_m,
+    );
+    let csv = track_csv(&b, &altitude, &header, spec.straight_m);
+    let result = TrackResult {
+        command: "track",
+        input: input.clone(),
+        kind: trace.kind,
+        out: display(&out),
+        lap_m: b.lap_m,
+        step_m: b.step_m,
+        smooth_m: spec.smooth_m,
+        points: b.points_in,
+        turn_deg: b.turn_deg,
+        tightest_radius_m: b.tightest_radius_m(),
+        climb_m,
+        altitude: altitude_note.clone(),
+    };
+    let text = format!(
+        "Track from {input} ({kind}, {points} points on the lap): {lap:.1} m per lap, heading {turn:+.1}° over the lap,\n  tightest radius {tight:.1} m, climb {climb:.2} m per lap; rows every {step:.2} m, smoothed over {smooth:.0} m\n  altitude: {altitude_note}; banking 0\n  written to {out} (check it with `vera-rig simulate --track {out}`)\n",
+        kind = trace.kind,
+        points = b.points_in,
+        lap = b.lap_m,
+        turn = b.turn_deg,
+        tight = result.tightest_radius_m,
+        climb = climb_m,
+        step = b.step_m,
+        smooth = spec.smooth_m,
+        out = display(&out),
+    );
+    let mut output = Output::new(&result, text)?;
+    // A bare name is a file here, not in the reports directory.
+    let written = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => out.clone(),
+        _ => Path::new(".").join(&out),
+    };
+    output.files.push((written.display().to_string(), csv));
+    Ok(output)
+}

@@ -1,0 +1,149 @@
+//! The traces `vera-rig track` reads: a centre line (CSV `x_m,y_m[,altitude_m]`,
+//! the header possibly a `#` comment line, as the TUM racetrack-database
+//! writes it), a GPS trace as CSV (`lat_deg,lon_deg[,altitude_m][,t_s]`) or
+//! GPX (its track points, with `gpx`, the georust crate).
+
+use crate::io::{InputError, Table};
+use std::path::Path;
+
+/// A trace in the local plane.
+#[derive(Debug, Clone)]
+pub struct Trace {
+    pub file: String,
+    /// `centre line` or `GPS trace`.
+    pub kind: &'static str,
+    /// Points, m (x east, y north for GPS).
+    pub points: Vec<[f64; 2]>,
+    /// Altitude per point, m, where the file has one.
+    pub altitude: Option<Vec<f64>>,
+}
+
+const CENTRE_COLUMNS: &str =
+    "x_m,y_m[,altitude_m] (a centre line) or lat_deg,lon_deg[,altitude_m][,t_s] (a GPS trace)";
+
+/// Read a trace: GPX by its extension or its `<gpx` root, else CSV.
+pub fn read_trace(path: &Path) -> Result<Trace, InputError> {
+    let file = path.display().to_string();
+    let text = crate::io::read_text(path)?;
+    let is_gpx = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("gpx"))
+        || text.trim_start().starts_with("<?xml")
+        || text.trim_start().starts_with("<gpx");
+    if is_gpx {
+        read_gpx(&file, &text)
+    } else {
+        read_csv(&file, &uncomment_header(&text))
+    }
+}
+
+/// The TUM racetrack-database writes its header as a comment
+/// (`# x_m,y_m,w_tr_right_m,w_tr_left_m`): when no uncommented line names a
+/// column, the last comment line before the data that holds `x_m` or
+/// `lat_deg` is the header.
+fn uncomment_header(text: &str) -> String {
+    let first_data = text
+        .lines()
+        .find(|l| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+    let has_header = first_data.is_some_and(|l| l.chars().any(|c| c.is_ascii_alphabetic()));
+    if has_header {
+        return text.to_string();
+    }
+    let mut out = String::with_capacity(text.len());
+    let mut done = false;
+    for line in text.lines() {
+        let t = line.trim_start();
+        if !done && t.starts_with('#') && (t.contains("x_m") || t.contains("lat_deg")) {
+            out.push_str(t.trim_start_matches('#').trim());
+            done = true;
+        } else {
+            out.push_str(line);
+        }
+        out.push('\n');
+    }
+    out
+}
+
+fn read_csv(file: &str, text: &str) -> Result<Trace, InputError> {
+    let t = Table::parse(file, text, CENTRE_COLUMNS)?;
+    let altitude_col = t.optional_column("altitude_m");
+    let (kind, a, b) = match (t.optional_column("x_m"), t.optional_column("lat_deg")) {
+        (Some(x), _) => ("centre line", x, t.column("y_m", CENTRE_COLUMNS)?),
+        (None, Some(lat)) => ("GPS trace", lat, t.column("lon_deg", CENTRE_COLUMNS)?),
+        (None, None) => return Err(t.column("x_m", CENTRE_COLUMNS).unwrap_err()),
+    };
+    let mut raw = Vec::with_capacity(t.rows.len());
+    let mut alt = Vec::new();
+    for r in &t.rows {
+        let (u, v) = if kind == "GPS trace" {
+            (
+                t.number_where(
+                    r,
+                    a,
+                    "a latitude in degrees, −90 to 90 (metres? use x_m,y_m)",
+                    |v| v.abs() <= 90.0,
+                )?,
+                t.number_where(
+                    r,
+                    b,
+                    "a longitude in degrees, −180 to 180 (metres? use x_m,y_m)",
+                    |v| v.abs() <= 180.0,
+                )?,
+            )
+        } else {
+            (t.number(r, a, "metres")?, t.number(r, b, "metres")?)
+        };
+        raw.push([u, v]);
+        if let Some(c) = altitude_col {
+            alt.push(t.within(r, c, &crate::io::ranges::ALTITUDE_M)?);
+        }
+    }
+    let points = if kind == "GPS trace" {
+        super::project(&raw)
+    } else {
+        raw
+    };
+    Ok(Trace {
+        file: file.into(),
+        kind,
+        points,
+        altitude: altitude_col.map(|_| alt),
+    })
+}
+
+fn read_gpx(file: &str, text: &str) -> Result<Trace, InputError> {
+    let bad = |what: String| InputError::TooFew {
+        file: file.into(),
+        what,
+    };
+    let g =
+        gpx::read(text.as_bytes()).map_err(|e| bad(format!("not a readable GPX file ({e})")))?;
+    let points: Vec<&gpx::Waypoint> = g
+        .tracks
+        .iter()
+        .flat_map(|t| &t.segments)
+        .flat_map(|s| &s.points)
+        .collect();
+    if points.is_empty() {
+        return Err(bad(
+            "the GPX file has no track points (<trkpt> inside <trk><trkseg>); export the lap as a track, not as waypoints or a route".into(),
+        ));
+    }
+    let lat_lon: Vec<[f64; 2]> = points
+        .iter()
+        .map(|w| {
+            let p = w.point();
+            [p.y(), p.x()]
+        })
+        .collect();
+    let altitude = points
+        .iter()
+        .all(|w| w.elevation.is_some())
+        .then(|| points.iter().map(|w| w.elevation.unwrap_or(0.0)).collect());
+    Ok(Trace {
+        file: file.into(),
+        kind: "GPS trace",
+        points: super::project(&lat_lon),
+        altitude,
+    })
+}
