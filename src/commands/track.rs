@@ -6,6 +6,7 @@
 use super::context::display;
 use super::Output;
 use crate::io::{InputError, Table};
+use crate::render::plot::Figure;
 use crate::trackmaker::{self, read::read_trace, BuildOptions, Built};
 use anyhow::{bail, Result};
 use serde::Serialize;
@@ -80,23 +81,20 @@ fn track_csv(b: &Built, altitude: &[f64], header: &str, straight_m: f64) -> Stri
     for line in header.lines() {
         let _ = writeln!(s, "# {line}");
     }
-    s.push_str("distance_m,altitude_m,radius_m,bank_deg\n");
-    for (i, alt) in altitude.iter().enumerate() {
+    s.push_str("distance_m,altitude_m,radius_m,bank_deg,x_m,y_m\n");
+    let n = altitude.len();
+    for i in 0..=n {
+        let k = i % n;
         let _ = writeln!(
             s,
-            "{:.2},{:.3},{:.1},0",
-            i as f64 * b.step_m,
-            alt,
-            b.radius_m(i, straight_m)
+            "{:.2},{:.3},{:.1},0,{:.2},{:.2}",
+            if i == n { b.lap_m } else { i as f64 * b.step_m },
+            altitude[k],
+            b.radius_m(k, straight_m),
+            b.xy[k][0],
+            b.xy[k][1]
         );
     }
-    let _ = writeln!(
-        s,
-        "{:.2},{:.3},{:.1},0",
-        b.lap_m,
-        altitude[0],
-        b.radius_m(0, straight_m)
-    );
     s
 }
 
@@ -156,7 +154,12 @@ pub fn run(spec: &TrackSpec) -> Result<Output> {
         "BUILT by `vera-rig track {input}` from a {kind}: lap {lap:.1} m, rows every {step:.3} m, smoothed over {smooth:.0} m\n\
          (periodic Whittaker smoother), signed radius from the smoothed heading (+ left; 0 where above {straight:.0} m).\n\
          Altitude: {altitude_note}. Banking 0 everywhere: the trace has none.\n\
-         radius_m of a row holds from that row to the next. The last row closes the lap.{note}",
+         radius_m of a row holds from that row to the next. The last row closes the lap.\n\
+         x_m, y_m: the station in the trace's plane{origin}, for matching a GPS log onto the lap.{note}",
+        origin = trace
+            .origin
+            .map(|o| format!(" (east and north of lat_deg={:.7}, lon_deg={:.7}, equirectangular)", o[0], o[1]))
+            .unwrap_or_default(),
         note = spec.note.as_ref().map(|n| format!("\n{n}")).unwrap_or_default(),
         kind = trace.kind,
         lap = b.lap_m,
@@ -191,7 +194,23 @@ pub fn run(spec: &TrackSpec) -> Result<Output> {
         smooth = spec.smooth_m,
         out = display(&out),
     );
-    let mut output = Output::new(&result, text)?;
+    let figures = vec![
+        (
+            "track-map.svg".to_string(),
+            Figure::TrackMap {
+                xy: b.xy.clone(),
+                curvature: b.curvature.clone(),
+            },
+        ),
+        (
+            "track-altitude.svg".to_string(),
+            Figure::TrackAltitude {
+                step_m: b.step_m,
+                altitude: altitude.clone(),
+            },
+        ),
+    ];
+    let mut output = Output::new(&result, text)?.with_figures(figures);
     // A bare name is a file here, not in the reports directory.
     let written = match out.parent() {
         Some(p) if !p.as_os_str().is_empty() => out.clone(),

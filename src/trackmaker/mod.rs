@@ -36,9 +36,22 @@ const EARTH_RADIUS_M: f64 = 6_371_008.8;
 /// φ₀, x = R·cos φ₀·(λ − λ₀), y = R·(φ − φ₀). Over a few kilometres its
 /// scale error is below 1e-6 per metre of north–south extent (a lap's).
 pub fn project(lat_lon_deg: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    project_about(lat_lon_deg, projection_origin(lat_lon_deg))
+}
+
+/// The origin [`project`] uses: the mean latitude and longitude, degrees.
+pub fn projection_origin(lat_lon_deg: &[[f64; 2]]) -> [f64; 2] {
     let n = lat_lon_deg.len().max(1) as f64;
-    let lat0 = lat_lon_deg.iter().map(|p| p[0]).sum::<f64>() / n;
-    let lon0 = lat_lon_deg.iter().map(|p| p[1]).sum::<f64>() / n;
+    [
+        lat_lon_deg.iter().map(|p| p[0]).sum::<f64>() / n,
+        lat_lon_deg.iter().map(|p| p[1]).sum::<f64>() / n,
+    ]
+}
+
+/// [`project`] about a given origin (latitude, longitude in degrees): a GPS
+/// log is projected about its track's origin to be matched onto it.
+pub fn project_about(lat_lon_deg: &[[f64; 2]], origin: [f64; 2]) -> Vec<[f64; 2]> {
+    let [lat0, lon0] = origin;
     let k = lat0.to_radians().cos();
     lat_lon_deg
         .iter()

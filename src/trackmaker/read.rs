@@ -16,6 +16,8 @@ pub struct Trace {
     pub points: Vec<[f64; 2]>,
     /// Altitude per point, m, where the file has one.
     pub altitude: Option<Vec<f64>>,
+    /// A GPS trace's projection origin (latitude, longitude in degrees).
+    pub origin: Option<[f64; 2]>,
 }
 
 const CENTRE_COLUMNS: &str =
@@ -98,16 +100,17 @@ fn read_csv(file: &str, text: &str) -> Result<Trace, InputError> {
             alt.push(t.within(r, c, &crate::io::ranges::ALTITUDE_M)?);
         }
     }
-    let points = if kind == "GPS trace" {
-        super::project(&raw)
-    } else {
-        raw
+    let origin = (kind == "GPS trace").then(|| super::projection_origin(&raw));
+    let points = match origin {
+        Some(o) => super::project_about(&raw, o),
+        None => raw,
     };
     Ok(Trace {
         file: file.into(),
         kind,
         points,
         altitude: altitude_col.map(|_| alt),
+        origin,
     })
 }
 
@@ -140,10 +143,12 @@ fn read_gpx(file: &str, text: &str) -> Result<Trace, InputError> {
         .iter()
         .all(|w| w.elevation.is_some())
         .then(|| points.iter().map(|w| w.elevation.unwrap_or(0.0)).collect());
+    let origin = super::projection_origin(&lat_lon);
     Ok(Trace {
         file: file.into(),
         kind: "GPS trace",
-        points: super::project(&lat_lon),
+        points: super::project_about(&lat_lon, origin),
         altitude,
+        origin: Some(origin),
     })
 }

@@ -1031,14 +1031,15 @@ fn bundled_tracks_by_name_from_anywhere() {
         "{race}"
     );
     let err = run("nogar").failure().get_output().stderr.clone();
-    assert!(String::from_utf8_lossy(&err).contains("bundled: lausitz, nogaro"));
+    assert!(String::from_utf8_lossy(&err).contains("bundled: ims, lausitz, nogaro"));
 }
 
-/// A second car end to end with no hand edit of its sheet (issue 14, in
-/// part: of the rigs only the CG). `init` a template car; its "truth" is the
-/// car as built (95 kg, its CG) with a 15 % efficient engine, raced and logged at 1 Hz by
-/// `simulate --log`. The `cg` rig on generated weighings recovers its mass,
-/// CG and height and writes the rig's wheelbase; `check` passes; `calibrate --log` writes the
+/// A second car end to end with no hand edit of its sheet (issue 14).
+/// `init` a template car; its "truth" is the car as built (95 kg, its CG,
+/// its tyre, wheel, bearings and clutch) with a 15 % efficient engine, raced
+/// and logged at 1 Hz by `simulate --log`. Every rig on generated data (CG,
+/// pendulum, falling mass, spin-downs free and with the OWC, coast-downs in a
+/// wind) recovers its truth; `check` passes; `calibrate --log` writes the
 /// efficiency with an interval that holds 0.15; `optimize` writes a
 /// strategy file that `simulate`, `uncertainty` and `whatif` race; and
 /// `diagnose` on the log of a car with no hidden effect names nothing.

@@ -287,6 +287,14 @@ fn a_gpx_walk_becomes_a_track() {
         (j["climb_m"].as_f64().unwrap()).abs() < 1e-9,
         "a flat walk climbs nothing"
     );
+    // The map and the profile, with their axes labelled in units.
+    for (figure, label) in [
+        ("track-map.svg", "x [m]"),
+        ("track-altitude.svg", "altitude [m]"),
+    ] {
+        let svg = std::fs::read_to_string(sb.reports().join(figure)).unwrap();
+        assert!(svg.contains("<svg") && svg.contains(label), "{figure}");
+    }
     let run = vera_rig(
         &sb,
         &[

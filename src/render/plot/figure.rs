@@ -1,7 +1,7 @@
 //! Every figure a command draws, as a value: the data it shows, drawn by
 //! [`Figure::draw`] when (and only when) the outputs are written.
 
-use super::{diagnosis, rigs, strategy, PlotError};
+use super::{diagnosis, rigs, strategy, track, PlotError};
 use crate::diagnose::replay::Replay;
 use crate::diagnose::run::Alignment;
 use crate::diagnose::TraceDiagnosis;
@@ -66,6 +66,16 @@ pub enum Figure {
         band_label: String,
     },
     Tornado(Vec<Share>),
+    /// A built lap: stations in the plane and their curvature, 1/m.
+    TrackMap {
+        xy: Vec<[f64; 2]>,
+        curvature: Vec<f64>,
+    },
+    /// A built lap's altitude at stations `step_m` apart.
+    TrackAltitude {
+        step_m: f64,
+        altitude: Vec<f64>,
+    },
 }
 
 impl Figure {
@@ -110,6 +120,10 @@ impl Figure {
                 band_label,
             } => strategy::dp_speed(dp, band, band_label, path),
             Figure::Tornado(shares) => strategy::tornado(shares, path),
+            Figure::TrackMap { xy, curvature } => track::track_map(xy, curvature, path),
+            Figure::TrackAltitude { step_m, altitude } => {
+                track::track_altitude(*step_m, altitude, path)
+            }
         };
         drawn.map_err(|e| e.at(path))
     }

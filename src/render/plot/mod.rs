@@ -7,6 +7,7 @@ pub mod figure;
 pub mod race;
 pub mod rigs;
 pub mod strategy;
+pub mod track;
 
 pub use figure::Figure;
 
