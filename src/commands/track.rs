@@ -112,6 +112,12 @@ pub fn run(spec: &TrackSpec) -> Result<Output> {
             spec.smooth_m
         );
     }
+    if !(10.0..=1e6).contains(&spec.straight_m) {
+        bail!(
+            "--straight-m {}: expected a radius between 10 m and 1000 km",
+            spec.straight_m
+        );
+    }
     let trace = read_trace(&spec.file)?;
     let input = display(&spec.file);
     let o = BuildOptions {

@@ -24,9 +24,19 @@ pub enum BuildError {
     TooFewPoints { file: String, points: usize },
     #[error("{file}: the heading turns by {turn_deg:.0}° over the lap after smoothing; a closed lap turns by ±360° (a figure-of-eight, a trace that doubles back, or a --smooth too long for the curves)")]
     Heading { file: String, turn_deg: f64 },
+    #[error("{file}: {rows} rows of {step_m} m on a {length_m:.0} m lap; at most {MAX_STATIONS} (the smoother's cost grows with their square): use a longer --step")]
+    TooManyRows {
+        file: String,
+        rows: usize,
+        step_m: f64,
+        length_m: f64,
+    },
     #[error("{file}: the lap is {length_m:.1} m long; a track is at least 100 m (x_m, y_m given in degrees? GPS traces use lat_deg, lon_deg)")]
     TooShort { file: String, length_m: f64 },
 }
+
+/// Stations on a lap at most (20 km at 1 m).
+pub const MAX_STATIONS: usize = 20_000;
 
 /// Mean Earth radius, m (IUGG).
 const EARTH_RADIUS_M: f64 = 6_371_008.8;
@@ -351,6 +361,14 @@ pub fn build(
         });
     }
     let n = (raw_length / o.step_m).round().max(3.0) as usize;
+    if n > MAX_STATIONS {
+        return Err(BuildError::TooManyRows {
+            file: file.into(),
+            rows: n,
+            step_m: o.step_m,
+            length_m: raw_length,
+        });
+    }
     let mut xy = vec![[0.0; 2]; n];
     let mut alt = altitude.map(|_| vec![0.0; n]);
     for range in &laps {

@@ -27,15 +27,19 @@ const CENTRE_COLUMNS: &str =
 pub fn read_trace(path: &Path) -> Result<Trace, InputError> {
     let file = path.display().to_string();
     let text = crate::io::read_text(path)?;
-    let is_gpx = path
+    let gpx_name = path
         .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("gpx"))
-        || text.trim_start().starts_with("<?xml")
-        || text.trim_start().starts_with("<gpx");
-    if is_gpx {
-        read_gpx(&file, &text)
+        .is_some_and(|e| e.eq_ignore_ascii_case("gpx"));
+    parse_trace(&file, &text, gpx_name)
+}
+
+/// A trace from its text: GPX when `gpx_name` or when the text opens as XML, else CSV.
+pub fn parse_trace(file: &str, text: &str, gpx_name: bool) -> Result<Trace, InputError> {
+    let head = text.trim_start();
+    if gpx_name || head.starts_with("<?xml") || head.starts_with("<gpx") {
+        read_gpx(file, text)
     } else {
-        read_csv(&file, &uncomment_header(&text))
+        read_csv(file, &uncomment_header(text))
     }
 }
 

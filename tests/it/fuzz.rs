@@ -127,6 +127,10 @@ proptest! {
             let _ = m::parse_angle_trace(&t);
             let _ = m::parse_run_log(&t);
         }
+        if let Ok(trace) = vera_rig::trackmaker::read::parse_trace("fuzz.csv", &text, false) {
+            let _ = vera_rig::trackmaker::build(&trace.points, trace.altitude.as_deref(), &Default::default(), "fuzz.csv");
+        }
+        let _ = vera_rig::trackmaker::read::parse_trace("fuzz.gpx", &text, true);
     }
 
     #[test]
@@ -182,6 +186,33 @@ fn degenerate_traces_give_an_error_not_nan() {
         Ok(out) => {
             // If it fits at all, it must say so with finite numbers.
             assert!(out.baseline.params.iter().all(|p| p.is_finite()));
+        }
+    }
+}
+
+proptest! {
+    // A cloud's path is long (up to 150 jumps of up to 280 m: 2 × 10⁴ m,
+    // 8000 stations), and the smoother's cost grows with their square.
+    #![proptest_config(ProptestConfig { cases: cases(100), ..ProptestConfig::default() })]
+
+    /// Any cloud of points either builds a lap with finite radii, length and
+    /// heading, or is refused: never a panic, never NaN in a track file.
+    #[test]
+    fn track_builds_are_finite_or_refused(
+        pts in proptest::collection::vec((-100.0f64..100.0, -100.0f64..100.0), 0..150),
+        closed in any::<bool>(),
+    ) {
+        let mut points: Vec<[f64; 2]> = pts.iter().map(|p| [p.0, p.1]).collect();
+        if closed {
+            if let Some(first) = points.first().copied() {
+                points.push(first);
+            }
+        }
+        if let Ok(b) = vera_rig::trackmaker::build(&points, None, &Default::default(), "cloud") {
+            prop_assert!(b.lap_m.is_finite() && b.turn_deg.is_finite());
+            for i in 0..b.xy.len() {
+                prop_assert!(b.radius_m(i, 1000.0).is_finite());
+            }
         }
     }
 }
