@@ -382,3 +382,47 @@ fn bad_traces_are_refused_with_the_file_and_what_was_expected() {
         "no track points",
     );
 }
+
+#[test]
+fn a_survey_replaces_the_traces_altitude() {
+    // The generated lap walked with GPX altitude (a constant 120 m), given
+    // Nogaro's surveyed profile: the built track climbs what the survey
+    // climbs (its 3636 m scaled onto this 1206 m lap; the rows' linear
+    // interpolation sampled every 5 m keeps every rise).
+    let sb = Sandbox::new();
+    let lap = Lap::new(300.0, 150.0, [30.0, 80.0, 50.0, 60.0]);
+    let walk = sb.write("walk.gpx", &gpx_of(&gps_walk(&lap, 4, 1.5, 60.0, 1.0)));
+    let out = sb.path("walk.csv");
+    let run = vera_rig(
+        &sb,
+        &[
+            "track",
+            walk.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--altitude",
+            "data/tracks/nogaro.csv",
+            "--json",
+        ],
+    )
+    .success();
+    let j: serde_json::Value = serde_json::from_slice(&run.get_output().stdout).unwrap();
+    assert!(
+        j["altitude"]
+            .as_str()
+            .unwrap()
+            .starts_with("survey data/tracks/nogaro.csv"),
+        "{j}"
+    );
+    let survey = std::fs::read_to_string(Path::new(ROOT).join("data/tracks/nogaro.csv")).unwrap();
+    let alts: Vec<f64> = data_rows(&survey)[1..]
+        .iter()
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    let climb: f64 = alts.windows(2).map(|w| (w[1] - w[0]).max(0.0)).sum();
+    let built = j["climb_m"].as_f64().unwrap();
+    assert!(
+        (built / climb - 1.0).abs() < 0.02,
+        "{built} m against the survey's {climb}"
+    );
+}
