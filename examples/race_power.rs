@@ -10,7 +10,7 @@
 //! distance jitter and a ±0.3 % odometer drift (`vera_rig::synthetic`).
 //! Seeds 1000 and up; the tests use seeds below 1000.
 //!
-//! Run: `cargo run --release --example race_power [-- --seeds 20]`.
+//! Run: `cargo run --release --example race_power [-- --seeds 20] [--case LABEL] [--track FILE]`.
 
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -176,10 +176,21 @@ fn main() {
     println!();
     println!("| track | hidden | km/L effect | named % | coverage % | other named % | km/L error before | after: mean (max) | after within 1 % | replay fuel error: mean abs (max) | ρ fitted | ms |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for (track_file, curves, hill_at) in [
-        ("data/tracks/lausitz.csv", true, 1500.0),
-        ("data/tracks/nogaro.csv", false, 2000.0),
-    ] {
+    // `--track FILE`: one track instead (one with curves, e.g. a built one:
+    // data/tracks/ims.csv), the hidden hill's rise at 1500 m.
+    let tracks: Vec<(String, bool, f64)> = match args.iter().position(|a| a == "--track") {
+        Some(i) => vec![(
+            args.get(i + 1).cloned().expect("--track FILE"),
+            true,
+            1500.0,
+        )],
+        None => vec![
+            ("data/tracks/lausitz.csv".into(), true, 1500.0),
+            ("data/tracks/nogaro.csv".into(), false, 2000.0),
+        ],
+    };
+    for (track_file, curves, hill_at) in tracks {
+        let track_file = track_file.as_str();
         let track = vera_rig::io::read_track(Path::new(track_file)).expect("track");
         let opts = RaceOptions::default();
         let plain = model.race(&track, &BAND, &opts).km_per_l;
