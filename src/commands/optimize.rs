@@ -114,7 +114,6 @@ fn history(laps: u32) -> RaceOptions {
 
 /// Search strategies as `spec` says, on the sheet's car.
 pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
-    spec.validate()?;
     let Loaded { car, track, .. } = Loaded::new(common, &spec.track)?;
     run_with(common, spec, &car, &track)
 }

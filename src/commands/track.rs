@@ -77,10 +77,7 @@ fn survey_altitude(path: &Path, b: &Built) -> Result<(Vec<f64>, f64), InputError
 
 /// The track file: a row every station, the last closing the lap.
 fn track_csv(b: &Built, altitude: &[f64], header: &str, straight_m: f64) -> String {
-    let mut s = String::new();
-    for line in header.lines() {
-        let _ = writeln!(s, "# {line}");
-    }
+    let mut s = crate::io::comment_lines(header);
     s.push_str("distance_m,altitude_m,radius_m,bank_deg,x_m,y_m\n");
     let n = altitude.len();
     for i in 0..=n {

@@ -123,6 +123,11 @@ pub struct Table {
     pub provenance: Option<String>,
 }
 
+/// `text` as CSV comment lines: each of its lines prefixed by `# `.
+pub(crate) fn comment_lines(text: &str) -> String {
+    text.lines().map(|line| format!("# {line}\n")).collect()
+}
+
 /// The provenances a data file may declare.
 pub const PROVENANCES: [&str; 3] = ["measured", "reconstructed", "synthetic"];
 

@@ -270,23 +270,18 @@ impl Rolling {
         u: usize,
         m: usize,
     ) -> Option<()> {
-        next_state(self.e, u, m)?;
-        let st = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, self.v, u == 1)?;
-        self.apply(car, &st, u, m);
+        let next = next_state(self.e, u, m)?;
+        let step = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, self.v, u == 1)?;
+        self.apply(car, &Decision { u, next, step });
         Some(())
     }
 
-    /// Take the step `st` of decision `u` (allowed in this state).
-    fn apply(&mut self, car: &Car, st: &Step, u: usize, m: usize) {
-        let start = if u == 1 && self.e == 0 {
-            car.engine.start_fuel_l
-        } else {
-            0.0
-        };
-        self.fuel += st.fuel + start;
-        self.time += st.dt;
-        self.v = st.v_next;
-        self.e = next_state(self.e, u, m).unwrap_or(self.e);
+    /// Take decision `d`: its step, the start fuel of an off→on switch, its next state.
+    fn apply(&mut self, car: &Car, d: &Decision) {
+        self.fuel += d.step.fuel + start_fuel(car, self.e, d.u);
+        self.time += d.step.dt;
+        self.v = d.step.v_next;
+        self.e = d.next;
     }
 
     /// The decision at station `i` (start `s0`) that minimises the cost to
@@ -302,25 +297,40 @@ impl Rolling {
         lambda: f64,
         m: usize,
         j_next: &[Vec<f64>],
-    ) -> Option<(usize, Step)> {
-        let mut best: Option<(f64, usize, Step)> = None;
+    ) -> Option<Decision> {
+        let mut best: Option<(f64, Decision)> = None;
         for u in 0..2 {
             let Some(next) = next_state(self.e, u, m) else {
                 continue;
             };
-            if let Some(st) = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, self.v, u == 1) {
-                let start = if u == 1 && self.e == 0 {
-                    car.engine.start_fuel_l
-                } else {
-                    0.0
-                };
-                let c = st.fuel + lambda * st.dt + start + interp(&j_next[next], t.dv, st.v_next);
-                if best.is_none_or(|b| c < b.0) {
-                    best = Some((c, u, st));
+            if let Some(step) = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, self.v, u == 1) {
+                let c = step.fuel
+                    + lambda * step.dt
+                    + start_fuel(car, self.e, u)
+                    + interp(&j_next[next], t.dv, step.v_next);
+                if best.as_ref().is_none_or(|b| c < b.0) {
+                    best = Some((c, Decision { u, next, step }));
                 }
             }
         }
-        best.map(|b| (b.1, b.2))
+        best.map(|b| b.1)
+    }
+}
+
+/// A decision in the forward pass: `u` (0 off, 1 on), the engine state it
+/// leads to, and its step.
+struct Decision {
+    u: usize,
+    next: usize,
+    step: Step,
+}
+
+/// The fuel charged for decision `u` in engine state `e`: the start fuel on an off→on switch.
+fn start_fuel(car: &Car, e: usize, u: usize) -> f64 {
+    if u == 1 && e == 0 {
+        car.engine.start_fuel_l
+    } else {
+        0.0
     }
 }
 
@@ -361,11 +371,11 @@ fn solve(
     let mut decisions = Vec::with_capacity(t.n_st);
     for i in 0..t.n_st {
         let at = (i as f64 * ds, ds);
-        let Some((u, st)) = car_state.decide(t, car, track, at, lambda, m, &j_all[i + 1]) else {
+        let Some(d) = car_state.decide(t, car, track, at, lambda, m, &j_all[i + 1]) else {
             break;
         };
-        car_state.apply(car, &st, u, m);
-        decisions.push(u);
+        car_state.apply(car, &d);
+        decisions.push(d.u);
     }
     (intervals(&decisions, ds), car_state.fuel, car_state.time)
 }
@@ -443,11 +453,11 @@ fn solve_lap_invariant(
         let mut d = Vec::with_capacity(n);
         for i in 0..n {
             let at = (i as f64 * ds, ds);
-            let Some((u, st)) = state.decide(t, car, track, at, lambda, m, &j_all[i + 1]) else {
+            let Some(decision) = state.decide(t, car, track, at, lambda, m, &j_all[i + 1]) else {
                 break 'laps;
             };
-            state.apply(car, &st, u, m);
-            d.push(u);
+            state.apply(car, &decision);
+            d.push(decision.u);
         }
         lap_decisions.push(d);
     }

@@ -9,10 +9,7 @@ use std::fmt::Write;
 
 /// The header: every line of `comment` as `# …`, then the provenance line.
 fn header(comment: &str) -> String {
-    let mut s = String::new();
-    for line in comment.lines() {
-        let _ = writeln!(s, "# {line}");
-    }
+    let mut s = crate::io::comment_lines(comment);
     s.push_str("# provenance: synthetic\n");
     s
 }

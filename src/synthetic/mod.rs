@@ -277,12 +277,7 @@ pub(crate) fn history_log_csv(r: &RaceResult) -> String {
 
 /// As [`to_csv`], speeds with `speed_decimals` decimals (km/h).
 pub(crate) fn csv_with(log: &RunLog, comment: &str, speed_decimals: usize) -> String {
-    let mut s = String::new();
-    for line in comment.lines() {
-        s.push_str("# ");
-        s.push_str(line);
-        s.push('\n');
-    }
+    let mut s = crate::io::comment_lines(comment);
     s.push_str("t_s,distance_m,speed_kmh,engine,lap,fuel_ml\n");
     for i in 0..log.t_s.len() {
         s.push_str(&format!(

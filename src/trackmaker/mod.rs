@@ -78,6 +78,11 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
 }
 
+/// The length of the open path through `points`, m.
+fn path_length(points: &[[f64; 2]]) -> f64 {
+    points.windows(2).map(|w| dist(w[0], w[1])).sum()
+}
+
 /// The index one past the lap's last point. Once the trace has gone more
 /// than 2·`max_gap_m` from its start, its first return within `max_gap_m`
 /// ends the lap at the point nearest the start (a GPS lap that ran past its
@@ -316,7 +321,6 @@ pub fn split_laps(
     max_gap_m: f64,
     file: &str,
 ) -> Result<Vec<std::ops::Range<usize>>, BuildError> {
-    let path_length = |p: &[[f64; 2]]| p.windows(2).map(|w| dist(w[0], w[1])).sum::<f64>();
     let first_end = close_lap(points, max_gap_m, file)?;
     let first_length = path_length(&points[..first_end]);
     let mut laps = Vec::new();
@@ -353,7 +357,8 @@ pub fn build(
             points: lap.len(),
         });
     }
-    let (_, _, raw_length) = resample_closed(lap, None, lap.len());
+    // The closed polygon's length: the path and the segment back to its start.
+    let raw_length = path_length(lap) + dist(lap[lap.len() - 1], lap[0]);
     if raw_length < 100.0 {
         return Err(BuildError::TooShort {
             file: file.into(),

@@ -17,6 +17,11 @@ struct Lap {
     legs: [(f64, f64); 4],
 }
 
+/// The lap of the study: 300 m and 150 m straights, arcs of 30, 80, 50 and 60 m (1206 m).
+fn generated_lap() -> Lap {
+    Lap::new(300.0, 150.0, [30.0, 80.0, 50.0, 60.0])
+}
+
 impl Lap {
     fn new(l1: f64, l2: f64, r: [f64; 4]) -> Lap {
         let l3 = l1 + r[0] - r[1] - r[2] + r[3];
@@ -118,7 +123,7 @@ fn errors(lap: &Lap, fixes: &[[f64; 2]], o: &BuildOptions) -> (f64, f64, Vec<f64
 /// Over 20 walks: (walks with the length within 0.5 %, worst length error,
 /// arcs within 5 %, arcs, worst arc error); the heading is ±360° to 1° on every walk.
 fn study(sigma_slow: f64, tau: f64, laps: f64) -> (usize, f64, usize, usize, f64) {
-    let lap = Lap::new(300.0, 150.0, [30.0, 80.0, 50.0, 60.0]);
+    let lap = generated_lap();
     let o = BuildOptions::default();
     let (mut len_ok, mut worst_len, mut arcs_ok, mut arcs, mut worst_arc) =
         (0, 0.0f64, 0, 0, 0.0f64);
@@ -168,7 +173,7 @@ fn a_noisy_gps_lap_comes_back_with_its_length_radii_and_heading() {
 #[test]
 fn a_gps_lap_in_degrees_projects_to_the_same_lap() {
     // The same lap (no noise) written as latitude/longitude at 45° N.
-    let lap = Lap::new(300.0, 150.0, [30.0, 80.0, 50.0, 60.0]);
+    let lap = generated_lap();
     let r_earth = 6_371_008.8f64;
     let deg: Vec<[f64; 2]> = (0..(lap.length() / 2.0) as usize)
         .map(|i| {
@@ -188,6 +193,11 @@ const IMS_NOTE: &str = "DERIVED, not surveyed: the Indianapolis Motor Speedway o
 
 fn vera_rig(sb: &Sandbox, args: &[&str]) -> assert_cmd::assert::Assert {
     sb.cmd(args).assert()
+}
+
+/// The JSON a successful `vera-rig ARGS --json` printed.
+fn json_of(run: assert_cmd::assert::Assert) -> serde_json::Value {
+    serde_json::from_slice(&run.get_output().stdout).expect("stdout is one JSON object")
 }
 
 fn data_rows(text: &str) -> Vec<&str> {
@@ -212,7 +222,7 @@ fn the_bundled_ims_oval_is_built_by_the_command_and_races() {
         ],
     )
     .success();
-    let j: serde_json::Value = serde_json::from_slice(&run.get_output().stdout).unwrap();
+    let j = json_of(run);
     // The TUM file's own figure: a 4022 m lap; the oval runs counter-clockwise.
     assert!(
         (j["lap_m"].as_f64().unwrap() / 4022.0 - 1.0).abs() < 0.005,
@@ -241,7 +251,7 @@ fn the_bundled_ims_oval_is_built_by_the_command_and_races() {
     let median = sorted[sorted.len() / 2];
     assert!((240.0..320.0).contains(&median), "{median}");
     let race = vera_rig(&sb, &["simulate", "--track", "ims", "--dry-run", "--json"]).success();
-    let r: serde_json::Value = serde_json::from_slice(&race.get_output().stdout).unwrap();
+    let r = json_of(race);
     assert_eq!(r["valid"], true, "{r}");
 }
 
@@ -263,7 +273,7 @@ fn gpx_of(fixes: &[[f64; 2]]) -> String {
 #[test]
 fn a_gpx_walk_becomes_a_track() {
     let sb = Sandbox::new();
-    let lap = Lap::new(300.0, 150.0, [30.0, 80.0, 50.0, 60.0]);
+    let lap = generated_lap();
     let walk = sb.write("walk.gpx", &gpx_of(&gps_walk(&lap, 3, 1.5, 60.0, 3.0)));
     let out = sb.path("walk.csv");
     let run = vera_rig(
@@ -277,7 +287,7 @@ fn a_gpx_walk_becomes_a_track() {
         ],
     )
     .success();
-    let j: serde_json::Value = serde_json::from_slice(&run.get_output().stdout).unwrap();
+    let j = json_of(run);
     assert_eq!(j["kind"], "GPS trace");
     assert!(
         (j["lap_m"].as_f64().unwrap() / lap.length() - 1.0).abs() < 0.005,
@@ -312,7 +322,7 @@ fn a_gpx_walk_becomes_a_track() {
 #[test]
 fn bad_traces_are_refused_with_the_file_and_what_was_expected() {
     let sb = Sandbox::new();
-    let lap = Lap::new(300.0, 150.0, [30.0, 80.0, 50.0, 60.0]);
+    let lap = generated_lap();
     let clean = gps_walk(&lap, 1, 0.0, 60.0, 1.0);
     let csv = |rows: &[[f64; 2]], header: &str| {
         let mut s = format!("{header}\n");
@@ -390,7 +400,7 @@ fn a_survey_replaces_the_traces_altitude() {
     // climbs (its 3636 m scaled onto this 1206 m lap; the rows' linear
     // interpolation sampled every 5 m keeps every rise).
     let sb = Sandbox::new();
-    let lap = Lap::new(300.0, 150.0, [30.0, 80.0, 50.0, 60.0]);
+    let lap = generated_lap();
     let walk = sb.write("walk.gpx", &gpx_of(&gps_walk(&lap, 4, 1.5, 60.0, 1.0)));
     let out = sb.path("walk.csv");
     let run = vera_rig(
@@ -406,7 +416,7 @@ fn a_survey_replaces_the_traces_altitude() {
         ],
     )
     .success();
-    let j: serde_json::Value = serde_json::from_slice(&run.get_output().stdout).unwrap();
+    let j = json_of(run);
     assert!(
         j["altitude"]
             .as_str()
