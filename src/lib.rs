@@ -9,6 +9,7 @@ pub mod cli;
 pub mod commands;
 pub mod diagnose;
 pub mod fit;
+pub mod gpslog;
 pub mod io;
 pub mod optimize;
 pub mod paper;

@@ -57,11 +57,14 @@ pub struct LogCalibrateResult {
     pub input: String,
     pub parameters: Parameters,
     pub calibration: LogCalibration,
+    /// How a GPS export became the run log (absent for an odometer log).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gps: Option<crate::gpslog::GpsSummary>,
 }
 
 /// Fit `engine_efficiency_peak` to the fuel of the run log `log` (or the
 /// weighed total `fuel_ml`), at the logged speeds and engine states.
-pub fn run_log(common: &Common, log: &Path, fuel_ml: Option<f64>) -> Result<Output> {
+pub fn run_log(common: &Common, log: &Path, track: &Path, fuel_ml: Option<f64>) -> Result<Output> {
     if let Some(f) = fuel_ml {
         if !(f.is_finite() && f > 0.0 && f <= 1e5) {
             anyhow::bail!("--fuel-ml {f}: expected a fuel total above 0 and at most 100000 mL");
@@ -69,9 +72,12 @@ pub fn run_log(common: &Common, log: &Path, fuel_ml: Option<f64>) -> Result<Outp
     }
     let sheet = crate::sheet::Sheet::read(&common.data)?;
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
-    let run = crate::io::measurements::read_run_log(log)?;
+    // A GPS export is matched onto the track (read only for one).
+    let read = crate::gpslog::read_race_log(log, &car, || crate::io::read_track(track))?;
+    let run = &read.log;
+    let gps_notes = read.gps.as_ref().map(|g| g.notes()).unwrap_or_default();
     let input = display(log);
-    let c = crate::sim::calibrate::from_log(&car, &run, fuel_ml)
+    let c = crate::sim::calibrate::from_log(&car, run, fuel_ml)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     let mut source = Source::measured("calibrate", &input, "", c.burns);
     source.kind = SourceKind::Fitted;
@@ -99,12 +105,13 @@ pub fn run_log(common: &Common, log: &Path, fuel_ml: Option<f64>) -> Result<Outp
         c.burns,
         c.fuel_logged_l * 1000.0,
         c.fuel_model_l * 1000.0
-    );
+    ) + &gps_notes.iter().map(|n| format!("  {n}\n")).collect::<String>();
     let result = LogCalibrateResult {
         command: "calibrate",
         input,
         parameters: parameters_json(&up),
         calibration: c,
+        gps: read.gps,
     };
     Ok(Output::new(&result, text)?.with_updates(up))
 }

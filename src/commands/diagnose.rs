@@ -50,6 +50,9 @@ pub struct DiagnoseDetails {
     pub residual_speed_by_position_kmh: Vec<(f64, f64)>,
     pub trials: Vec<RunTrial>,
     pub extensions: Vec<Value>,
+    /// How a GPS export became the run log (absent for an odometer log).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gps: Option<crate::gpslog::GpsSummary>,
 }
 
 /// `diagnose --json`.
@@ -75,7 +78,8 @@ pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Resu
     });
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
     let track = crate::io::read_track(track_path)?;
-    let log = measurements::read_run_log(file)?;
+    let crate::gpslog::RaceLog { log, gps } =
+        crate::gpslog::read_race_log(file, &car, || Ok(track.clone()))?;
     let d = dr::diagnose_run(&car, &track, &log, &input)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     // Free replays with the fitted switch times: the sheet's model and the extended one.
@@ -90,7 +94,8 @@ pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Resu
         samples: d.samples,
         mean_speed_kmh: d.mean_speed_mps * 3.6,
         residual_rmse_kmh: d.residual_rmse_kmh,
-        warnings: warnings(&d, &log),
+        warnings: warnings(&d, &log, gps.as_ref(), track.plane.is_some()),
+        gps,
         cannot_show: d.cannot_show.clone(),
         replay: replay_details(&d, &log, &before, &after),
         race,
@@ -129,8 +134,22 @@ pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Resu
 }
 
 /// The diagnosis's warnings and what the log reader left out.
-fn warnings(d: &RunDiagnosis, log: &RunLog) -> Vec<String> {
-    let mut w = d.warnings.clone();
+fn warnings(
+    d: &RunDiagnosis,
+    log: &RunLog,
+    gps: Option<&crate::gpslog::GpsSummary>,
+    built_track: bool,
+) -> Vec<String> {
+    let mut w = gps.map(|g| g.notes()).unwrap_or_default();
+    w.extend(d.warnings.iter().cloned());
+    let cornering = d
+        .diagnosis
+        .effects
+        .iter()
+        .any(|e| e.effect == crate::diagnose::Effect::Cornering);
+    if built_track && cornering {
+        w.push("cornering on a track built from a trace: its interval holds the log's noise only, not the built radii's own error (k scales as R²; on the GPS study lap the value was 4 % off at the median and the interval covered the truth on 42 % of logs: README, \"Race logs from GPS\")".into());
+    }
     if log.spikes_excluded > 0 {
         w.push(format!(
             "{} rows left out as GPS speed spikes (> {} m/s² between samples)",

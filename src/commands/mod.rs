@@ -72,10 +72,10 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             plots,
         } => simulate::run(common, race, log.as_deref(), *log_hz, plots.as_deref()),
         Command::Calibrate {
-            track: _,
+            track,
             log: Some(log),
             fuel_ml,
-        } => calibrate::run_log(common, log, *fuel_ml),
+        } => calibrate::run_log(common, log, track, *fuel_ml),
         Command::Calibrate {
             track, log: None, ..
         } => calibrate::run(common, track),

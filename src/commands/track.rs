@@ -158,10 +158,10 @@ pub fn run(spec: &TrackSpec) -> Result<Output> {
          (periodic Whittaker smoother), signed radius from the smoothed heading (+ left; 0 where above {straight:.0} m).\n\
          Altitude: {altitude_note}. Banking 0 everywhere: the trace has none.\n\
          radius_m of a row holds from that row to the next. The last row closes the lap.\n\
-         x_m, y_m: the station in the trace's plane{origin}, for matching a GPS log onto the lap.{note}",
+         x_m, y_m: the station in the trace's plane, for matching a GPS log onto the lap.{origin}{note}",
         origin = trace
             .origin
-            .map(|o| format!(" (east and north of lat_deg={:.7}, lon_deg={:.7}, equirectangular)", o[0], o[1]))
+            .map(|o| format!("\nThey are metres east and north of this origin (equirectangular projection):\norigin: lat_deg={:.7}, lon_deg={:.7}", o[0], o[1]))
             .unwrap_or_default(),
         note = spec.note.as_ref().map(|n| format!("\n{n}")).unwrap_or_default(),
         kind = trace.kind,

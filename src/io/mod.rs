@@ -494,7 +494,83 @@ pub fn read_track(path: &Path) -> Result<crate::sim::track::Track, InputError> {
     if let Some(rule) = track_rules(path, &text)? {
         track.min_mean_kmh = rule;
     }
+    if let Some(plane) = track_plane(&t, path, &text)? {
+        track = track.with_plane(plane);
+    }
     Ok(track)
+}
+
+/// A track file's optional plane: `x_m,y_m` per row (with optional
+/// `width_m`) and its `# origin: lat_deg=…, lon_deg=…` line.
+fn track_plane(
+    t: &Table,
+    path: &Path,
+    text: &str,
+) -> Result<Option<crate::sim::track::Plane>, InputError> {
+    let (Some(cx), Some(cy)) = (t.optional_column("x_m"), t.optional_column("y_m")) else {
+        return Ok(None);
+    };
+    let cw = t.optional_column("width_m");
+    let mut xy = Vec::with_capacity(t.rows.len());
+    let mut width = f64::INFINITY;
+    for r in &t.rows {
+        xy.push([t.number(r, cx, "metres")?, t.number(r, cy, "metres")?]);
+        if let Some(c) = cw {
+            width = width.min(t.number_where(r, c, "a track width of 1 to 100 m", |w| {
+                (1.0..=100.0).contains(&w)
+            })?);
+        }
+    }
+    Ok(Some(crate::sim::track::Plane {
+        xy,
+        origin: track_origin(path, text)?,
+        width_m: if cw.is_some() {
+            width
+        } else {
+            crate::sim::track::ASSUMED_WIDTH_M
+        },
+        width_given: cw.is_some(),
+    }))
+}
+
+/// The comment line `# origin: lat_deg=X, lon_deg=Y` of a track built from
+/// GPS: the latitude and longitude its `x_m = y_m = 0` stands for.
+fn track_origin(path: &Path, text: &str) -> Result<Option<[f64; 2]>, InputError> {
+    for (i, line) in text.lines().enumerate() {
+        let Some(rest) = line.trim_start().strip_prefix('#').map(str::trim) else {
+            continue;
+        };
+        let Some(origin) = rest.strip_prefix("origin:") else {
+            continue;
+        };
+        let bad = || InputError::Rule {
+            file: path.display().to_string(),
+            line: i + 1,
+            msg: format!(
+                "`{}`: expected origin: lat_deg=<degrees>, lon_deg=<degrees>",
+                origin.trim()
+            ),
+        };
+        let mut lat_lon = [f64::NAN; 2];
+        for part in origin.split(',').map(str::trim) {
+            let (key, v) = part.split_once('=').ok_or_else(bad)?;
+            let v: f64 = v
+                .split_whitespace()
+                .next()
+                .and_then(|v| v.parse().ok())
+                .ok_or_else(bad)?;
+            match key.trim() {
+                "lat_deg" if v.abs() <= 90.0 => lat_lon[0] = v,
+                "lon_deg" if v.abs() <= 180.0 => lat_lon[1] = v,
+                _ => return Err(bad()),
+            }
+        }
+        if lat_lon.iter().any(|v| v.is_nan()) {
+            return Err(bad());
+        }
+        return Ok(Some(lat_lon));
+    }
+    Ok(None)
 }
 
 /// The event's rule in a track file: a comment line `# rules: min_mean_kmh=X`
@@ -537,6 +613,51 @@ fn track_rules(path: &Path, text: &str) -> Result<Option<f64>, InputError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A square lap of 400 m heading north from (0, 0), its rows in a plane.
+    fn square(origin: &str) -> String {
+        let mut s =
+            format!("# a square\n{origin}distance_m,altitude_m,radius_m,bank_deg,x_m,y_m\n");
+        let corners = [
+            [0.0, 0.0],
+            [0.0, 100.0],
+            [-100.0, 100.0],
+            [-100.0, 0.0],
+            [0.0, 0.0],
+        ];
+        for (i, c) in corners.iter().enumerate() {
+            s.push_str(&format!("{},0,0,0,{},{}\n", 100 * i, c[0], c[1]));
+        }
+        s
+    }
+
+    #[test]
+    fn a_track_in_a_plane_reads_its_origin_and_heads_from_plus_x() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("sq.csv");
+        std::fs::write(&p, square("# origin: lat_deg=45.5, lon_deg=-7.25\n")).unwrap();
+        let t = read_track(&p).unwrap();
+        let plane = t.plane.as_ref().unwrap();
+        assert_eq!(plane.origin, Some([45.5, -7.25]));
+        assert_eq!(plane.xy[1], [0.0, 100.0]);
+        assert!(!plane.width_given);
+        // The first leg runs along +y: heading 90° from the plane's +x axis.
+        assert!((t.at(50.0, 0).heading_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        // Without x_m, y_m the heading counts from the start direction.
+        std::fs::write(
+            &p,
+            "distance_m,altitude_m,radius_m,bank_deg\n0,0,0,0\n100,0,0,0\n200,0,0,0\n",
+        )
+        .unwrap();
+        assert_eq!(read_track(&p).unwrap().at(50.0, 0).heading_rad, 0.0);
+        // A malformed origin names its line.
+        std::fs::write(&p, square("# origin: lat_deg=95, lon_deg=7\n")).unwrap();
+        let e = read_track(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("line 2") && e.contains("lat_deg=<degrees>"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn a_declared_provenance_is_read_and_a_wrong_one_names_its_line() {

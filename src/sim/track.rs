@@ -23,6 +23,10 @@ pub struct Track {
     /// The event's rule: the least mean speed a valid race keeps, km/h (the
     /// Shell Eco-marathon's 30 km/h unless the track file's `# rules:` line says otherwise).
     pub min_mean_kmh: f64,
+    /// Where the lap lies in a plane (a track built by `vera-rig track`):
+    /// what a GPS log is matched onto. `None` for a typed track.
+    #[serde(skip)]
+    pub plane: Option<Plane>,
     /// Per segment, for [`Track::at`]: 1/length, curvature 1/R (0 straight)
     /// and sin of the banking, computed once here instead of per lookup.
     #[serde(skip)]
@@ -35,6 +39,25 @@ pub struct Track {
     #[serde(skip)]
     breaks: Vec<f64>,
 }
+
+/// A track's rows in a plane, m: x east and y north of a GPS origin when
+/// the track was built from GPS (its `# origin:` line), else the centre
+/// line's own axes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plane {
+    /// One point per track row (the last closes the lap).
+    pub xy: Vec<[f64; 2]>,
+    /// The latitude and longitude (degrees) x = y = 0 stands for, equirectangular.
+    pub origin: Option<[f64; 2]>,
+    /// The track's width, m, and whether it was given (the `width_m` column) or assumed.
+    pub width_m: f64,
+    pub width_given: bool,
+}
+
+/// The width assumed where a track file gives none, m: a GPS fix further
+/// than this from the centre line is off the track (ASSUMED: Shell
+/// Eco-marathon tracks are 6 to 15 m wide; GPS adds a few metres).
+pub const ASSUMED_WIDTH_M: f64 = 10.0;
 
 /// The constants of one segment (row i to row i + 1) that every lookup needs.
 #[derive(Debug, Clone, Copy)]
@@ -177,6 +200,7 @@ impl Track {
         let breaks = breaks(&s, &radius, &bank_rad);
         Ok(Track {
             min_mean_kmh: DEFAULT_MIN_MEAN_KMH,
+            plane: None,
             breaks,
             name: name.into(),
             lap_m: lap,
@@ -189,6 +213,24 @@ impl Track {
             segments,
             inv_lap: 1.0 / lap,
         })
+    }
+
+    /// The track laid in `plane` (one point per row). The heading then
+    /// counts from the plane's +x axis (east for a GPS track), as a wind's
+    /// direction does (INTERFACE.md, `wind`): the first segment's direction
+    /// is added to the integrated curvature.
+    pub fn with_plane(mut self, plane: Plane) -> Track {
+        let p = &plane.xy;
+        if p.len() == self.distance_m.len() && p.len() >= 2 {
+            let start = (p[1][1] - p[0][1]).atan2(p[1][0] - p[0][0]);
+            let half_step = 0.5 * self.segments[0].curvature / self.segments[0].inv_length;
+            let offset = start - half_step;
+            for h in self.heading_rad.iter_mut() {
+                *h += offset;
+            }
+        }
+        self.plane = Some(plane);
+        self
     }
 
     /// The first race distance after `d` (by more than 1 µm) where the

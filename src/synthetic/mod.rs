@@ -15,6 +15,7 @@
 //! data as the files the rig commands read.
 
 pub mod files;
+pub mod gps;
 pub mod power;
 pub mod rigs;
 
@@ -203,6 +204,7 @@ pub(crate) fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
         fuel_ml: Some(vec![]),
         spikes_excluded: 0,
         gaps: vec![],
+        start_m: 0.0,
     };
     let (mut k, mut i) = (0, 0u64);
     let mut sensor = SpeedSensor {

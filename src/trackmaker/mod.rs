@@ -39,7 +39,7 @@ pub enum BuildError {
 pub const MAX_STATIONS: usize = 20_000;
 
 /// Mean Earth radius, m (IUGG).
-const EARTH_RADIUS_M: f64 = 6_371_008.8;
+pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
 
 /// Local plane coordinates (x east, y north, m) of latitude/longitude in
 /// degrees: the equirectangular projection about the trace's mean latitude

@@ -131,6 +131,12 @@ proptest! {
             let _ = vera_rig::trackmaker::build(&trace.points, trace.altitude.as_deref(), &Default::default(), "fuzz.csv");
         }
         let _ = vera_rig::trackmaker::read::parse_trace("fuzz.gpx", &text, true);
+        // A GPS race log: read, and matched onto a track with a plane (IMS's).
+        for name in ["fuzz.csv", "fuzz.gpx"] {
+            if let Ok(g) = vera_rig::gpslog::read::parse_gps_export(name, &text) {
+                let _ = vera_rig::gpslog::matching::map_match(&g, ims_with_origin());
+            }
+        }
     }
 
     #[test]
@@ -215,4 +221,19 @@ proptest! {
             }
         }
     }
+}
+
+/// The bundled IMS oval with an origin put on it, for fuzzing the map-matcher.
+fn ims_with_origin() -> &'static vera_rig::sim::track::Track {
+    static T: std::sync::OnceLock<vera_rig::sim::track::Track> = std::sync::OnceLock::new();
+    T.get_or_init(|| {
+        let mut t = vera_rig::io::read_track(
+            &std::path::Path::new(crate::support::ROOT).join("data/tracks/ims.csv"),
+        )
+        .unwrap();
+        if let Some(p) = t.plane.as_mut() {
+            p.origin = Some([0.0, 0.0]);
+        }
+        t
+    })
 }

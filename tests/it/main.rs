@@ -7,6 +7,7 @@ mod cli;
 mod commands;
 mod convergence;
 mod fuzz;
+mod gps_log;
 mod hardening;
 mod hidden_effects;
 mod hidden_run;

@@ -4,92 +4,25 @@
 //! command from the shared centre line.
 
 use crate::support::{Sandbox, ROOT};
-use rand::rngs::StdRng;
-use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
 use std::path::Path;
+use vera_rig::synthetic::gps::{ArcLap as Lap, GpsError};
 use vera_rig::trackmaker::{build, project, BuildOptions};
 
-/// A lap of straights and 90° left arcs, from the origin heading east:
-/// (straight before the arc, arc radius), four times. Closing needs
-/// L3 = L1 + R1 − R2 − R3 + R4 and L4 = R1 + L2 + R2 − R3 − R4.
-struct Lap {
-    legs: [(f64, f64); 4],
-}
-
-/// The lap of the study: 300 m and 150 m straights, arcs of 30, 80, 50 and 60 m (1206 m).
+/// The lap of the study (`vera_rig::synthetic::gps::ArcLap::study`): 300 m
+/// and 150 m straights, arcs of 30, 80, 50 and 60 m (1206 m).
 fn generated_lap() -> Lap {
-    Lap::new(300.0, 150.0, [30.0, 80.0, 50.0, 60.0])
+    Lap::study()
 }
 
-impl Lap {
-    fn new(l1: f64, l2: f64, r: [f64; 4]) -> Lap {
-        let l3 = l1 + r[0] - r[1] - r[2] + r[3];
-        let l4 = r[0] + l2 + r[1] - r[2] - r[3];
-        Lap {
-            legs: [(l1, r[0]), (l2, r[1]), (l3, r[2]), (l4, r[3])],
-        }
-    }
-
-    fn length(&self) -> f64 {
-        self.legs
-            .iter()
-            .map(|(l, r)| l + std::f64::consts::FRAC_PI_2 * r)
-            .sum()
-    }
-
-    /// The point at path distance s (mod the lap), and the radius there (0: straight).
-    fn at(&self, s: f64) -> ([f64; 2], f64) {
-        let mut s = s.rem_euclid(self.length());
-        let (mut p, mut heading) = ([0.0f64, 0.0f64], 0.0f64);
-        for &(l, r) in &self.legs {
-            if s <= l {
-                return ([p[0] + s * heading.cos(), p[1] + s * heading.sin()], 0.0);
-            }
-            p = [p[0] + l * heading.cos(), p[1] + l * heading.sin()];
-            s -= l;
-            let arc = std::f64::consts::FRAC_PI_2 * r;
-            // The arc's centre lies r to the left.
-            let c = [p[0] - r * heading.sin(), p[1] + r * heading.cos()];
-            let a = s.min(arc) / r;
-            let h = heading + a;
-            let q = [c[0] + r * h.sin(), c[1] - r * h.cos()];
-            if s <= arc {
-                return (q, r);
-            }
-            p = q;
-            heading += std::f64::consts::FRAC_PI_2;
-            s -= arc;
-        }
-        (p, 0.0)
-    }
-}
-
-/// A GPS walk of `lap`: a fix every 2.5 m of path (5 Hz at 45 km/h), the
-/// lap once and 40 m on past the start. GPS-like noise: a receiver's error
-/// wanders slowly (multipath, atmosphere: σ `sigma_slow` per axis, AR(1)
-/// with correlation time `tau` s) plus a small jitter from fix to fix
-/// (σ 0.3 m, white).
+/// A GPS walk of `lap` (a fix every 2.5 m, `laps` laps and 40 m on): the
+/// receiver's error wanders (σ `sigma_slow`, correlation time `tau` s) with 0.3 m jitter.
 fn gps_walk(lap: &Lap, seed: u64, sigma_slow: f64, tau: f64, laps: f64) -> Vec<[f64; 2]> {
-    let mut rng = StdRng::seed_from_u64(seed);
-    let z = Normal::new(0.0, 1.0).unwrap();
-    let rho = f64::exp(-0.2 / tau);
-    let mut slow = [
-        sigma_slow * z.sample(&mut rng),
-        sigma_slow * z.sample(&mut rng),
-    ];
-    (0..((laps * lap.length() + 40.0) / 2.5) as usize)
-        .map(|i| {
-            let (p, _) = lap.at(i as f64 * 2.5);
-            for e in slow.iter_mut() {
-                *e = rho * *e + (1.0 - rho * rho).sqrt() * sigma_slow * z.sample(&mut rng);
-            }
-            [
-                p[0] + slow[0] + 0.3 * z.sample(&mut rng),
-                p[1] + slow[1] + 0.3 * z.sample(&mut rng),
-            ]
-        })
-        .collect()
+    let e = GpsError {
+        wander_m: sigma_slow,
+        tau_s: tau,
+        jitter_m: 0.3,
+    };
+    vera_rig::synthetic::gps::gps_walk(lap, seed, &e, laps)
 }
 
 /// Built from one walk: (lap length error, heading turn in degrees, each

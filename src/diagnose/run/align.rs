@@ -29,21 +29,27 @@ pub(crate) fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
     let n = log.t_s.len();
     let d = &log.distance_m;
     let total = d[n - 1] - d[0];
-    let starts: Vec<usize> =
-        match &log.lap {
-            Some(laps) => std::iter::once(0)
-                .chain((1..n).filter(|&i| laps[i] != laps[i - 1]))
-                .collect(),
-            None => {
-                let lm = total / (total / track.lap_m).round().max(1.0);
-                std::iter::once(0)
-                    .chain((1..n).filter(|&i| {
-                        ((d[i] - d[0]) / lm).floor() > ((d[i - 1] - d[0]) / lm).floor()
-                    }))
-                    .collect()
-            }
-        };
-    let complete: Vec<f64> = starts.windows(2).map(|w| d[w[1]] - d[w[0]]).collect();
+    let starts: Vec<usize> = match &log.lap {
+        Some(laps) => std::iter::once(0)
+            .chain((1..n).filter(|&i| laps[i] != laps[i - 1]))
+            .collect(),
+        None => {
+            let lm = total / (total / track.lap_m).round().max(1.0);
+            std::iter::once(0)
+                .chain((1..n).filter(|&i| {
+                    ((log.start_m + d[i] - d[0]) / lm).floor()
+                        > ((log.start_m + d[i - 1] - d[0]) / lm).floor()
+                }))
+                .collect()
+        }
+    };
+    // A log that starts off the line (a GPS log's first fix) has a partial first lap.
+    let partial_first = log.start_m.abs() > CROSSING_SLACK_M;
+    let complete: Vec<f64> = starts
+        .windows(2)
+        .skip(partial_first as usize)
+        .map(|w| d[w[1]] - d[w[0]])
+        .collect();
     for (k, l) in complete.iter().enumerate() {
         let off = l / track.lap_m - 1.0;
         if off.abs() > 0.02 {
@@ -62,7 +68,7 @@ pub(crate) fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
     );
     let c = by_speed.clamp(lo, hi);
     let scale: Vec<f64> = vec![c; starts.len()];
-    let x: Vec<f64> = d.iter().map(|di| c * (di - d[0])).collect();
+    let x: Vec<f64> = d.iter().map(|di| log.start_m + c * (di - d[0])).collect();
     let lap_of: Vec<usize> = x
         .iter()
         .map(|xi| {
@@ -106,7 +112,8 @@ fn crossing_bounds(log: &RunLog, track: &Track, starts: &[usize]) -> (f64, f64) 
     let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
     if log.lap.is_some() {
         for (k, &i) in starts.iter().enumerate().skip(1) {
-            let laps_done = k as f64 * track.lap_m;
+            // The k-th crossing is k laps less the start's lap position from the first sample.
+            let laps_done = k as f64 * track.lap_m - log.start_m;
             // A logged distance may be off by GPS jitter: the crossing is
             // allowed CROSSING_SLACK_M beyond the two samples around it.
             let (da, db) = (

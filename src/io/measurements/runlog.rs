@@ -17,6 +17,9 @@ pub struct RunLog {
     pub spikes_excluded: usize,
     /// Gaps in time longer than `MAX_LOG_GAP_S`; no segment spans one.
     pub gaps: Vec<usize>,
+    /// The lap position of the first sample, m (0 for an odometer log, which
+    /// starts on the line; a GPS log's first fix, map-matched).
+    pub start_m: f64,
 }
 
 /// A speed change faster than this between samples is a GPS dropout, not the car, m/s².
@@ -95,6 +98,41 @@ fn logged(
     })
 }
 
+impl RunLog {
+    /// Add one sample, unless it is a GPS speed spike (a speed change above
+    /// [`MAX_LOG_ACCEL_MPS2`] from the last sample kept, which is left out and
+    /// counted); a time gap above [`MAX_LOG_GAP_S`] is recorded.
+    pub fn push_sample(
+        &mut self,
+        time: f64,
+        d: f64,
+        v: f64,
+        engine: bool,
+        lap: Option<u32>,
+        fuel: Option<f64>,
+    ) {
+        if let (Some(&t0), Some(&v0)) = (self.t_s.last(), self.speed_mps.last()) {
+            if (v - v0).abs() / (time - t0) > MAX_LOG_ACCEL_MPS2 && time - t0 <= MAX_LOG_GAP_S {
+                self.spikes_excluded += 1;
+                return;
+            }
+            if time - t0 > MAX_LOG_GAP_S {
+                self.gaps.push(self.t_s.len());
+            }
+        }
+        self.t_s.push(time);
+        self.distance_m.push(d);
+        self.speed_mps.push(v);
+        self.engine.push(engine);
+        if let (Some(l), Some(x)) = (self.lap.as_mut(), lap) {
+            l.push(x);
+        }
+        if let (Some(f), Some(x)) = (self.fuel_ml.as_mut(), fuel) {
+            f.push(x);
+        }
+    }
+}
+
 /// Read the run log at `path` (INTERFACE.md, "run log").
 pub fn read_run_log(path: &std::path::Path) -> Result<RunLog, InputError> {
     parse_run_log(&Table::read(path, "t_s,distance_m,speed_kmh,engine")?)
@@ -120,6 +158,7 @@ pub fn parse_run_log(t: &Table) -> Result<RunLog, InputError> {
         fuel_ml: c_fuel.map(|_| vec![]),
         spikes_excluded: 0,
         gaps: vec![],
+        start_m: 0.0,
     };
     for r in &t.rows {
         let Logged {
@@ -130,26 +169,7 @@ pub fn parse_run_log(t: &Table) -> Result<RunLog, InputError> {
             lap,
             fuel,
         } = logged(t, r, (c_t, c_d, c_v, c_e), (c_lap, c_fuel), &log)?;
-        // A GPS dropout shows as a speed spike: leave the row out and count it.
-        if let (Some(&t0), Some(&v0)) = (log.t_s.last(), log.speed_mps.last()) {
-            if (v - v0).abs() / (time - t0) > MAX_LOG_ACCEL_MPS2 && time - t0 <= MAX_LOG_GAP_S {
-                log.spikes_excluded += 1;
-                continue;
-            }
-            if time - t0 > MAX_LOG_GAP_S {
-                log.gaps.push(log.t_s.len());
-            }
-        }
-        log.t_s.push(time);
-        log.distance_m.push(d);
-        log.speed_mps.push(v);
-        log.engine.push(e == 1.0);
-        if let (Some(l), Some(x)) = (log.lap.as_mut(), lap) {
-            l.push(x);
-        }
-        if let (Some(f), Some(x)) = (log.fuel_ml.as_mut(), fuel) {
-            f.push(x);
-        }
+        log.push_sample(time, d, v, e == 1.0, lap, fuel);
     }
     if log.t_s.len() < 60 {
         return Err(t.too_few(format!(
