@@ -105,7 +105,38 @@ pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Resu
     };
     let track_name = display(track_path);
     let text = crate::render::text::diagnose_run(&input, &track_name, &d.diagnosis, &details);
+    let forces = replay::where_on_the_lap(&car, &d.extended_car, &track, &log, &d.alignment, 50.0);
+    let named: Vec<String> = d
+        .diagnosis
+        .effects
+        .iter()
+        .map(|e| {
+            serde_json::to_value(e.effect)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default()
+        })
+        .collect();
+    let effects = if named.is_empty() {
+        "no effect found (the line: zero)".to_string()
+    } else {
+        named.join(" + ")
+    };
     let figures = vec![
+        (
+            "diagnose-laps.svg".into(),
+            Figure::DiagnoseLaps {
+                log: log.clone(),
+                alignment: d.alignment.clone(),
+                before: before.clone(),
+                after: after.clone(),
+                lap_m: track.lap_m,
+            },
+        ),
+        (
+            "diagnose-where.svg".into(),
+            Figure::DiagnoseWhere { forces, effects },
+        ),
         (
             "diagnose-speed.svg".into(),
             Figure::DiagnoseSpeed {

@@ -171,6 +171,14 @@ pub fn run_with(common: &Common, spec: &OptimizeSpec, car: &Car, track: &Track) 
             band_label: strategy_label(&gb.strategy),
         };
         figures.push(("optimize-dp-speed.svg".into(), dp_speed));
+        figures.push((
+            "optimize-dp-map.svg".into(),
+            Figure::RaceMap {
+                track: track.clone(),
+                race: d.race.clone(),
+                title: format!("The DP's burn map on {}", track.name),
+            },
+        ));
     }
     let best = match &dpr {
         Some(d) => Best::Dp(dp_best(d, g.best.as_ref())),

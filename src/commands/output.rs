@@ -6,7 +6,6 @@ use super::context::display;
 use crate::cli::Common;
 use crate::render::plot::Figure;
 use crate::sheet::{self, Parameter, Sheet};
-use crate::sim::race::RaceResult;
 use anyhow::{bail, Context, Result};
 use indexmap::IndexMap;
 use serde::Serialize;
@@ -25,8 +24,8 @@ pub struct Output {
     pub figures: Vec<(String, Figure)>,
     /// Text files: a bare name goes into the reports directory, a path where it says.
     pub files: Vec<(String, String)>,
-    /// A race whose five simulator figures go into the directory named.
-    pub race_figures: Option<(RaceResult, PathBuf)>,
+    /// A race whose simulator figures go into the directory named.
+    pub race_figures: Option<crate::render::plot::race::RaceFigures>,
     /// Extensions to put into the sheet (replacing those from the same input).
     pub extensions: Option<(String, Vec<Value>)>,
     /// A new sheet to create at `--data` (`init`; an existing one is refused).
@@ -124,8 +123,8 @@ pub fn write(common: &Common, out: &Output) -> Result<Vec<PathBuf>> {
         std::fs::write(&p, body).with_context(|| format!("writing {}", display(&p)))?;
         written.push(p);
     }
-    if let Some((race, dir)) = &out.race_figures {
-        written.extend(crate::render::plot::race::figures(race, dir)?);
+    if let Some(f) = &out.race_figures {
+        written.extend(crate::render::plot::race::figures(f)?);
     }
     if !out.updates.is_empty() {
         sheet::update(&common.data, &out.updates)?;

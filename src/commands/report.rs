@@ -174,7 +174,9 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
         ("vera-data.md".into(), md),
         ("vera-data.csv".into(), table::csv(&sheet)),
     ];
-    out.race_figures = Some((race, reports.to_path_buf()));
+    out.race_figures = Some(crate::render::plot::race::RaceFigures::new(
+        race, &car, &track, reports,
+    ));
     Ok(out)
 }
 

@@ -67,6 +67,7 @@ pub fn run(
     };
     let mut out = Output::new(&result, text)?;
     out.files = files;
-    out.race_figures = plot_dir.map(|dir| (r, dir.to_path_buf()));
+    out.race_figures =
+        plot_dir.map(|dir| crate::render::plot::race::RaceFigures::new(r, &car, &track, dir));
     Ok(out)
 }

@@ -72,6 +72,28 @@ pub fn run(
         crate::uncertainty::what_if(&sheet, &changed, &track, &spec.strategy, &opts, draws, seed)
             .map_err(anyhow::Error::msg)?;
     let text = crate::render::text::whatif(&w, sets, exts, &spec.strategy);
+    // The nominal races of both sheets, for the energy flow side by side.
+    let base_car = crate::sim::car_from_sheet(&sheet, "the sheet")?;
+    let changed_car = crate::sim::car_from_sheet(&changed, "the changed sheet")?;
+    let change = sets
+        .iter()
+        .chain(exts)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(", ");
+    let flow = crate::render::plot::Figure::EnergyFlow {
+        races: vec![
+            (
+                "The sheet".to_string(),
+                base_car.race_plan(&track, &spec.strategy, &opts),
+            ),
+            (
+                format!("With {change}"),
+                changed_car.race_plan(&track, &spec.strategy, &opts),
+            ),
+        ],
+        fuel_j_per_l: crate::render::plot::race::fuel_j_per_l(&base_car),
+    };
     let result = WhatIfOutput {
         result: &w,
         command: "whatif",
@@ -79,5 +101,5 @@ pub fn run(
         extension: exts,
         strategy: spec.strategy,
     };
-    Output::new(&result, text)
+    Ok(Output::new(&result, text)?.with_figures(vec![("whatif-energy-flow.svg".into(), flow)]))
 }

@@ -190,3 +190,77 @@ pub(crate) fn race_with_inferred_band(
         note: "simulate with the band inferred from the log (median logged speed at the fitted starts and stops)",
     })
 }
+
+/// Where on the lap the model is wrong, as forces (`diagnose-where.svg`).
+#[derive(Debug, Clone)]
+pub struct WhereOnTheLap {
+    /// Bin width, m.
+    pub bin_m: f64,
+    /// Per bin with data: (lap position of its centre, m; mean residual
+    /// force of the sheet's model, N; its 95 % half-width, N).
+    pub residual_n: Vec<(f64, f64, f64)>,
+    /// Per bin: (lap position, m; the found effects' extra resisting force
+    /// at the logged states there, N): their signature.
+    pub signature_n: Vec<(f64, f64)>,
+}
+
+/// The sheet's model's residual force along the lap: at each logged sample
+/// i (not next to an engine switch, the car moving),
+/// F_i = m_eff·(a_model(v_i, x_i) − Δv/Δt), the resisting force the model
+/// lacks (a_logged by the centred difference of the logged speeds), and the
+/// found effects' own: m_eff·(a_model − a_extended) at the same state.
+/// Both are averaged per `bin_m` of lap position over every lap.
+pub fn where_on_the_lap(
+    car: &Car,
+    extended: &Car,
+    track: &Track,
+    log: &RunLog,
+    al: &Alignment,
+    bin_m: f64,
+) -> WhereOnTheLap {
+    let n = log.t_s.len();
+    let bins = (track.lap_m / bin_m).ceil().max(1.0) as usize;
+    let mut res: Vec<Vec<f64>> = vec![vec![]; bins];
+    let mut sig: Vec<(f64, usize)> = vec![(0.0, 0); bins];
+    let (mut hint_a, mut hint_b) = (0, 0);
+    for i in 1..n.saturating_sub(1) {
+        let (e, v) = (log.engine[i], log.speed_mps[i]);
+        if log.engine[i - 1] != e || log.engine[i + 1] != e || v < 1.0 {
+            continue;
+        }
+        let x = al.x[i];
+        let a_log =
+            (log.speed_mps[i + 1] - log.speed_mps[i - 1]) / (log.t_s[i + 1] - log.t_s[i - 1]);
+        let plain = car.instant(track, &mut hint_a, x, v, e, 10.0, a_log);
+        let ext = extended.instant(track, &mut hint_b, x, v, e, 10.0, a_log);
+        let k = ((x.rem_euclid(track.lap_m) / bin_m) as usize).min(bins - 1);
+        res[k].push(plain.mass_eff_kg * (plain.accel_mps2 - a_log));
+        sig[k].0 += plain.mass_eff_kg * (plain.accel_mps2 - ext.accel_mps2);
+        sig[k].1 += 1;
+    }
+    let centre = |k: usize| (k as f64 + 0.5) * bin_m;
+    WhereOnTheLap {
+        bin_m,
+        residual_n: res
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.len() >= 3)
+            .map(|(k, r)| {
+                let m = r.len() as f64;
+                let mean = r.iter().sum::<f64>() / m;
+                let var = r.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (m - 1.0);
+                (
+                    centre(k),
+                    mean,
+                    crate::fit::t_quantile(m - 1.0, 0.95) * (var / m).sqrt(),
+                )
+            })
+            .collect(),
+        signature_n: sig
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.1 > 0)
+            .map(|(k, s)| (centre(k), s.0 / s.1 as f64))
+            .collect(),
+    }
+}

@@ -144,7 +144,7 @@ pub struct GridResult {
     pub best: Option<Evaluated>,
     /// Admissible runs, best first.
     pub ranking: Vec<Evaluated>,
-    /// Every band-only run, for the (on, off) plot.
+    /// Every run of the grid (bands and each finish distance), for the (on, off) plot.
     #[serde(skip)]
     pub bands: Vec<Evaluated>,
 }
@@ -195,11 +195,7 @@ pub fn grid(
         seconds: t0.elapsed().as_secs_f64(),
         margin_kmh,
         best: ranking.first().cloned(),
-        bands: all
-            .iter()
-            .filter(|e| matches!(e.strategy, Strategy::Band { .. }))
-            .cloned()
-            .collect(),
+        bands: all,
         ranking,
     }
 }

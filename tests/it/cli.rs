@@ -347,6 +347,93 @@ fn report_writes_everything_and_leaves_the_sheet() {
     }
     let md = std::fs::read_to_string(sb.reports().join("vera-data.md")).unwrap();
     assert!(md.contains("| `cg_height` | 0.2549 |"), "{md}");
+    figures_are_titled_with_unit_axes(&sb.reports(), 31);
+    // Each figure the report draws is shown in its README.
+    let readme = std::fs::read_to_string(sb.reports().join("README.md")).unwrap();
+    for f in [
+        "sim-energy-flow.svg",
+        "sim-track-map.svg",
+        "optimize-dp-map.svg",
+        "diagnose-laps.svg",
+        "diagnose-where.svg",
+    ] {
+        assert!(
+            readme.contains(&format!("({f})")),
+            "{f} not in reports/README.md"
+        );
+    }
+}
+
+/// Every SVG in `dir` (at least `at_least` of them) parses as XML with an
+/// `svg` root, has a title (a text of at least 12 characters in its top
+/// 60 px), a y-axis title (a rotated text) and an axis titled with its unit
+/// (a text holding `[unit]`).
+fn figures_are_titled_with_unit_axes(dir: &Path, at_least: usize) {
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "svg") {
+            continue;
+        }
+        n += 1;
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let file = std::fs::File::open(&path).unwrap();
+        let mut root = None;
+        // (text, rotated, y) of every <text>.
+        let mut texts: Vec<(String, bool, f64)> = vec![];
+        let mut open: Option<(bool, f64)> = None;
+        for ev in xml::reader::EventReader::new(std::io::BufReader::new(file)) {
+            match ev.unwrap_or_else(|e| panic!("{name}: not XML: {e}")) {
+                xml::reader::XmlEvent::StartElement {
+                    name: el,
+                    attributes,
+                    ..
+                } => {
+                    root.get_or_insert(el.local_name.clone());
+                    if el.local_name == "text" {
+                        let attr = |k: &str| {
+                            attributes
+                                .iter()
+                                .find(|a| a.name.local_name == k)
+                                .map(|a| a.value.clone())
+                        };
+                        let rotated = attr("transform").is_some_and(|t| t.contains("rotate"));
+                        let y = attr("y")
+                            .and_then(|y| y.parse().ok())
+                            .unwrap_or(f64::INFINITY);
+                        open = Some((rotated, y));
+                    }
+                }
+                xml::reader::XmlEvent::Characters(c) => {
+                    if let Some((rotated, y)) = open.take() {
+                        texts.push((c.trim().to_string(), rotated, y));
+                    }
+                }
+                xml::reader::XmlEvent::EndElement { .. } => open = None,
+                _ => {}
+            }
+        }
+        assert_eq!(root.as_deref(), Some("svg"), "{name}");
+        assert!(
+            texts
+                .iter()
+                .any(|t| t.2 < 60.0 && t.0.chars().count() >= 12),
+            "{name}: no title: {texts:?}"
+        );
+        assert!(
+            texts.iter().any(|t| t.1 && !t.0.is_empty()),
+            "{name}: no y-axis title"
+        );
+        let unit = |t: &str| {
+            t.find('[')
+                .is_some_and(|a| t[a..].find(']').is_some_and(|b| b > 1))
+        };
+        assert!(
+            texts.iter().any(|t| unit(&t.0)),
+            "{name}: no axis titled with a unit"
+        );
+    }
+    assert!(n >= at_least, "{n} figures, expected at least {at_least}");
 }
 
 #[test]
@@ -911,6 +998,21 @@ fn uncertainty_and_whatif_print_their_fields() {
     assert!(w["km_per_l"].as_f64().unwrap() > w["km_per_l_base"].as_f64().unwrap());
     assert!(w["gain"]["value"].as_f64().unwrap() > 0.1);
     assert!(w["gain"]["ci95"].is_array());
+    // Run for real, whatif draws the sheet's energy flow beside the change's.
+    let w = sb.json(&[
+        "whatif",
+        "--set",
+        "transmission_efficiency=0.98",
+        "--draws",
+        "10",
+    ]);
+    assert!(
+        w["written"].to_string().contains("whatif-energy-flow.svg"),
+        "{w}"
+    );
+    figures_are_titled_with_unit_axes(&sb.reports(), 1);
+    let svg = std::fs::read_to_string(sb.reports().join("whatif-energy-flow.svg")).unwrap();
+    assert!(svg.contains("The sheet") && svg.contains("With transmission_efficiency=0.98"));
     fails_with(
         &sb,
         &["whatif", "--set", "no_such_key=1"],

@@ -167,9 +167,16 @@ fn simulate_reports_the_race_the_simulator_runs() {
 fn simulate_with_plots_hands_the_race_to_its_figures() {
     let dir = at("target/never-written");
     let out = commands::simulate::run(&common(), &race_args(), None, None, Some(&dir)).unwrap();
-    let (race, to) = out.race_figures.expect("figures asked for");
-    assert_eq!(to, dir);
-    assert!(!race.history.is_empty(), "the figures need the history");
+    let f = out.race_figures.expect("figures asked for");
+    assert_eq!(f.dir, dir);
+    assert!(!f.race.history.is_empty(), "the figures need the history");
+    assert_eq!(f.track.name, "lausitz");
+    // The fuel's energy: 43 MJ/kg × 745 kg/m³ = 32.0 MJ/L.
+    assert!(
+        (f.fuel_j_per_l - 43.0e6 * 0.745).abs() < 1.0,
+        "{}",
+        f.fuel_j_per_l
+    );
 }
 
 #[test]

@@ -56,6 +56,19 @@ pub enum Figure {
     },
     /// (lap position m, residual km/h) of the race diagnosis.
     DiagnoseResidual(Vec<(f64, f64)>),
+    /// The race diagnosis lap by lap.
+    DiagnoseLaps {
+        log: RunLog,
+        alignment: Alignment,
+        before: Replay,
+        after: Replay,
+        lap_m: f64,
+    },
+    /// Where on the lap the model misses force, with the found effects' signature.
+    DiagnoseWhere {
+        forces: crate::diagnose::replay::WhereOnTheLap,
+        effects: String,
+    },
     OptimizeGrid {
         bands: Vec<Evaluated>,
         best: Option<Evaluated>,
@@ -75,6 +88,17 @@ pub enum Figure {
     TrackAltitude {
         step_m: f64,
         altitude: Vec<f64>,
+    },
+    /// The energy flow of races side by side (label, race), fuel J/L.
+    EnergyFlow {
+        races: Vec<(String, RaceResult)>,
+        fuel_j_per_l: f64,
+    },
+    /// A race's mean speed and burns on the lap's map.
+    RaceMap {
+        track: crate::sim::track::Track,
+        race: RaceResult,
+        title: String,
     },
 }
 
@@ -111,6 +135,16 @@ impl Figure {
                 after,
             } => diagnosis::diagnose_speed(log, alignment, before, after, path),
             Figure::DiagnoseResidual(points) => diagnosis::diagnose_residual(points, path),
+            Figure::DiagnoseLaps {
+                log,
+                alignment,
+                before,
+                after,
+                lap_m,
+            } => diagnosis::diagnose_laps(log, alignment, before, after, *lap_m, path),
+            Figure::DiagnoseWhere { forces, effects } => {
+                diagnosis::diagnose_where(forces, effects, path)
+            }
             Figure::OptimizeGrid { bands, best } => {
                 strategy::optimize_grid(bands, best.as_ref(), path)
             }
@@ -123,6 +157,13 @@ impl Figure {
             Figure::TrackMap { xy, curvature } => track::track_map(xy, curvature, path),
             Figure::TrackAltitude { step_m, altitude } => {
                 track::track_altitude(*step_m, altitude, path)
+            }
+            Figure::EnergyFlow {
+                races,
+                fuel_j_per_l,
+            } => super::race::energy_flow(races, *fuel_j_per_l, path),
+            Figure::RaceMap { track, race, title } => {
+                track::race_map(track, &race.history, title, path)
             }
         };
         drawn.map_err(|e| e.at(path))

@@ -142,3 +142,62 @@ pub fn range(values: impl Iterator<Item = f64>, pad: f64) -> (f64, f64) {
     let span = (hi - lo).max(hi.abs() * 1e-3).max(1e-12);
     (lo - pad * span, hi + pad * span)
 }
+
+/// The viridis colour scale at u in [0, 1] (five anchors, linear between):
+/// perceptually ordered, readable in grey and by the colour-blind.
+pub fn viridis(u: f64) -> RGBColor {
+    const STOPS: [(u8, u8, u8); 5] = [
+        (68, 1, 84),
+        (59, 82, 139),
+        (33, 145, 140),
+        (94, 201, 98),
+        (253, 231, 37),
+    ];
+    let u = if u.is_finite() {
+        u.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = u * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let mix = |a: u8, b: u8| (a as f64 + f * (b as f64 - a as f64)).round() as u8;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// A vertical colour bar on `area`: the scale from `lo` (bottom) to `hi`,
+/// its axis titled `label` (with the unit), coloured by `colour(u)`.
+pub(crate) fn colour_bar(
+    area: &Area,
+    lo: f64,
+    hi: f64,
+    label: &str,
+    colour: impl Fn(f64) -> RGBColor,
+) -> PlotResult {
+    let hi = if hi > lo { hi } else { lo + 1.0 };
+    let mut chart = ChartBuilder::on(area)
+        .margin_top(40)
+        .margin_bottom(50)
+        .margin_right(10)
+        .y_label_area_size(75)
+        .build_cartesian_2d(0f64..1.0, lo..hi)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .disable_y_mesh()
+        .disable_x_axis()
+        .y_label_style(("sans-serif", 14))
+        .axis_desc_style(("sans-serif", 14))
+        .y_desc(label)
+        .draw()?;
+    let n = 64;
+    chart.draw_series((0..n).map(|k| {
+        let (a, b) = (k as f64 / n as f64, (k + 1) as f64 / n as f64);
+        Rectangle::new(
+            [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
+            colour(0.5 * (a + b)).filled(),
+        )
+    }))?;
+    Ok(())
+}

@@ -3,6 +3,7 @@
 use super::{canvas, legend, Area, Frame, PlotError, PlotResult, PALETTE};
 use crate::sim::race::{RaceResult, Sample};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 
 fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -36,14 +37,49 @@ fn panel(area: &Area, title: &str, y_label: &str, x_max: f64, series: &Lines) ->
     legend(&mut chart, SeriesLabelPosition::UpperRight)
 }
 
-/// The five figures' file names, in the order they are written.
-pub const FIGURES: [&str; 5] = [
+/// The race figures' file names, in the order they are written: the
+/// report's five, the energy flow and the lap map.
+pub const FIGURES: [&str; 7] = [
     "sim-speed.svg",
     "sim-fuel.svg",
     "sim-moments.svg",
     "sim-aero.svg",
     "sim-losses.svg",
+    "sim-energy-flow.svg",
+    "sim-track-map.svg",
 ];
+
+/// A race with what its figures need besides: the track it ran on, the
+/// fuel's energy per litre (J/L: heating value × density), the directory.
+#[derive(Debug, Clone)]
+pub struct RaceFigures {
+    pub race: RaceResult,
+    pub track: crate::sim::track::Track,
+    pub fuel_j_per_l: f64,
+    pub dir: PathBuf,
+}
+
+impl RaceFigures {
+    /// The figures of `race` by `car` on `track`, into `dir`.
+    pub fn new(
+        race: RaceResult,
+        car: &crate::sim::race::Car,
+        track: &crate::sim::track::Track,
+        dir: &Path,
+    ) -> RaceFigures {
+        RaceFigures {
+            race,
+            track: track.clone(),
+            fuel_j_per_l: fuel_j_per_l(car),
+            dir: dir.to_path_buf(),
+        }
+    }
+}
+
+/// The energy of a litre of the car's fuel, J: heating value (J/kg) × density (kg/m³) / 1000.
+pub fn fuel_j_per_l(car: &crate::sim::race::Car) -> f64 {
+    car.engine.fuel_heating_value * car.engine.fuel_density / 1000.0
+}
 
 const WHEELS: [&str; 3] = ["front left", "front right", "rear"];
 
@@ -61,8 +97,9 @@ fn per_wheel(r: &RaceResult, y: impl Fn(&Sample) -> [f64; 3]) -> Lines<'static> 
     (0..3).map(|i| (WHEELS[i], line(r, |s| y(s)[i]))).collect()
 }
 
-/// Write the five figures into `dir`; returns the files written.
-pub fn figures(r: &RaceResult, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+/// Write the race figures into their directory; returns the files written.
+pub fn figures(f: &RaceFigures) -> Result<Vec<PathBuf>, PlotError> {
+    let (r, dir) = (&f.race, f.dir.as_path());
     std::fs::create_dir_all(dir).map_err(|x| PlotError(format!("{}: {x}", dir.display())))?;
     let draws: [fn(&RaceResult, &Path) -> PlotResult; 5] = [speed, fuel, moments, aero, losses];
     let mut written = Vec::new();
@@ -71,6 +108,13 @@ pub fn figures(r: &RaceResult, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
         draw(r, &p).map_err(|e| e.at(&p))?;
         written.push(p);
     }
+    let p = dir.join(FIGURES[5]);
+    energy_flow(&[("The race".into(), r.clone())], f.fuel_j_per_l, &p).map_err(|e| e.at(&p))?;
+    written.push(p);
+    let p = dir.join(FIGURES[6]);
+    let title = format!("The lap of {}", f.track.name);
+    super::track::race_map(&f.track, &r.history, &title, &p).map_err(|e| e.at(&p))?;
+    written.push(p);
     Ok(written)
 }
 
@@ -198,11 +242,222 @@ fn losses(r: &RaceResult, path: &Path) -> PlotResult {
                 String::new()
             }
         })
-        .y_desc("kJ")
+        .y_desc("energy [kJ]")
         .draw()?;
     chart.draw_series(bars.iter().enumerate().map(|(k, b)| {
         let c = if k == 0 { PALETTE[0] } else { PALETTE[3] };
         Rectangle::new([(k as f64 - 0.35, 0.0), (k as f64 + 0.35, b.1)], c.filled())
     }))?;
     Ok(root.present()?)
+}
+
+/// One stage of the energy flow: its name and its parts (name, J).
+struct Stage {
+    name: &'static str,
+    parts: Vec<(String, f64)>,
+}
+
+/// The race's energy from fuel to road in three stages: the fuel's energy
+/// (engine loss + engine work), the engine work (transmission, slip,
+/// clutch + at the wheels), and the energy at the wheels (every road loss,
+/// the kinetic energy at the finish, the potential energy gained).
+fn stages(r: &RaceResult, fuel_j_per_l: f64) -> [Stage; 3] {
+    let e = &r.energy;
+    let fuel_j = r.fuel_l * fuel_j_per_l;
+    let loss = |k: &str| e.losses.get(k).copied().unwrap_or(0.0);
+    let driveline = ["transmission", "slip", "clutch"];
+    let wheels = e.engine_j - driveline.iter().map(|k| loss(k)).sum::<f64>();
+    let mut road: Vec<(String, f64)> = e
+        .losses
+        .iter()
+        .filter(|(k, _)| !driveline.contains(&k.as_str()))
+        .map(|(k, v)| (k.replace('_', " "), *v))
+        .collect();
+    road.push(("kinetic at the finish".into(), e.kinetic_final_j));
+    road.push(("potential gained".into(), e.potential_j));
+    let mut drive: Vec<(String, f64)> =
+        driveline.iter().map(|k| (k.to_string(), loss(k))).collect();
+    drive.push(("at the wheels".into(), wheels));
+    [
+        Stage {
+            name: "fuel",
+            parts: vec![
+                (
+                    "engine loss (heat, exhaust, starts)".into(),
+                    fuel_j - e.engine_j,
+                ),
+                ("engine work".into(), e.engine_j),
+            ],
+        },
+        Stage {
+            name: "engine work",
+            parts: drive,
+        },
+        Stage {
+            name: "at the wheels",
+            parts: road,
+        },
+    ]
+}
+
+/// The energy flow of each race (label, race) side by side: per race, three
+/// stacked bars, each stage spread to the full width with a band from the
+/// part of the stage above that feeds it, every part labelled with kJ and %
+/// of the fuel; parts too narrow to label are listed under the bar.
+pub(crate) fn energy_flow(
+    races: &[(String, RaceResult)],
+    fuel_j_per_l: f64,
+    path: &Path,
+) -> PlotResult {
+    let root = canvas(path, (1200, 560 * races.len().max(1) as u32))?;
+    let panels = root.split_evenly((races.len().max(1), 1));
+    for ((label, r), area) in races.iter().zip(panels.iter()) {
+        flow_panel(area, label, r, fuel_j_per_l)?;
+    }
+    Ok(root.present()?)
+}
+
+fn flow_panel(area: &Area, label: &str, r: &RaceResult, fuel_j_per_l: f64) -> PlotResult {
+    let fuel_j = r.fuel_l * fuel_j_per_l;
+    let st = stages(r, fuel_j_per_l);
+    let caption = format!(
+        "{label}: where the fuel's {:.0} kJ go ({:.1} mL, {:.0} km/L); each bar spreads the part above it",
+        fuel_j / 1000.0,
+        r.fuel_l * 1000.0,
+        r.km_per_l
+    );
+    // Stage k's bar spans y in [top(k) − 0.5, top(k)], the first at the top.
+    let top = |k: usize| 3.0 - 1.1 * k as f64;
+    let mut chart =
+        Frame::FIGURE
+            .font(17)
+            .y_area(110)
+            .on(area, caption, 0f64..100.0, -0.45f64..3.15)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .y_labels(0)
+        .x_desc("share of the stage's energy [%]")
+        .y_desc("stage")
+        .draw()?;
+    // Which part of each stage feeds the next: engine work, then at the wheels.
+    let feeds = [1usize, 3usize];
+    for (k, stage) in st.iter().enumerate() {
+        let total: f64 = stage
+            .parts
+            .iter()
+            .map(|p| p.1.max(0.0))
+            .sum::<f64>()
+            .max(1e-9);
+        let (y0, y1) = (top(k) - 0.5, top(k));
+        let mut x = 0.0;
+        let mut small = vec![];
+        for (i, (name, j)) in stage.parts.iter().enumerate() {
+            let w = 100.0 * j.max(0.0) / total;
+            let colour = if k < 2 && i == feeds[k] {
+                PALETTE[0]
+            } else {
+                PALETTE[(i + 1 + k) % PALETTE.len()]
+            };
+            chart.draw_series([Rectangle::new(
+                [(x, y0), (x + w, y1)],
+                colour.mix(0.85).filled(),
+            )])?;
+            chart.draw_series([Rectangle::new(
+                [(x, y0), (x + w, y1)],
+                WHITE.stroke_width(1),
+            )])?;
+            // −0.0 would read as a loss of nothing with a sign.
+            let (kj, pct) = (
+                (j / 1000.0 * 10.0).round() / 10.0 + 0.0,
+                (100.0 * j / fuel_j.max(1e-9) * 10.0).round() / 10.0 + 0.0,
+            );
+            let text = format!("■ {name}: {kj:.1} kJ, {pct:.1} % of fuel");
+            if w >= 16.0 {
+                let short = format!("{kj:.1} kJ ({pct:.1} %)");
+                chart.draw_series([
+                    Text::new(
+                        name.clone(),
+                        (x + 0.8, y1 - 0.14),
+                        ("sans-serif", 14).into_font().color(&WHITE),
+                    ),
+                    Text::new(
+                        short,
+                        (x + 0.8, y1 - 0.32),
+                        ("sans-serif", 13).into_font().color(&WHITE),
+                    ),
+                ])?;
+            } else if j.abs() > 0.0 {
+                small.push((text, colour));
+            }
+            if k < 2 && i == feeds[k] {
+                // The band from this part to the full width of the next stage.
+                chart.draw_series([Polygon::new(
+                    vec![(x, y0), (x + w, y0), (100.0, top(k + 1)), (0.0, top(k + 1))],
+                    PALETTE[0].mix(0.15).filled(),
+                )])?;
+            }
+            x += w;
+        }
+        // The stage's name left of its bar, in the label area.
+        let (px, py) = chart.backend_coord(&(0.0, y1 - 0.25));
+        let (bx, by) = area.get_base_pixel();
+        area.draw(&Text::new(
+            stage.name.to_string(),
+            (px - bx - 8, py - by),
+            TextStyle::from(("sans-serif", 15).into_font())
+                .pos(Pos::new(HPos::Right, VPos::Center)),
+        ))?;
+        // The parts too narrow to label, three to a row, each in its colour.
+        for (i, (text, colour)) in small.iter().enumerate() {
+            let (row, col) = (i / 3, i % 3);
+            chart.draw_series([Text::new(
+                text.clone(),
+                (33.0 * col as f64, y0 - 0.08 - 0.13 * row as f64),
+                ("sans-serif", 13).into_font().color(colour),
+            )])?;
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_energy_flow_stages_add_up_from_fuel_to_road() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let sheet = crate::sheet::Sheet::read(&root.join("data/vera-data.json")).unwrap();
+        let car = crate::sim::car_from_sheet(&sheet, "sheet").unwrap();
+        let track = crate::io::read_track(&root.join("data/tracks/lausitz.csv")).unwrap();
+        let opts = crate::sim::race::RaceOptions {
+            laps: 1,
+            ..Default::default()
+        };
+        let r = car.race(
+            &track,
+            &crate::sim::race::Strategy::Band {
+                on_kmh: 26.0,
+                off_kmh: 36.0,
+            },
+            &opts,
+        );
+        let per_l = fuel_j_per_l(&car);
+        let [fuel, engine, road] = stages(&r, per_l);
+        let sum = |s: &Stage| s.parts.iter().map(|p| p.1).sum::<f64>();
+        // Stage 1 is the fuel's energy, 32.0 MJ/L × the litres burnt.
+        assert!((sum(&fuel) / (r.fuel_l * 43.0e6 * 0.745) - 1.0).abs() < 1e-12);
+        // Stage 2 is the engine work; stage 3 what reached the wheels, which
+        // the road losses, the kinetic and the potential energy account for
+        // to the ledger's closure.
+        assert!((sum(&engine) / r.energy.engine_j - 1.0).abs() < 1e-12);
+        let wheels = engine.parts.last().unwrap().1;
+        assert!(
+            ((sum(&road) - wheels) / r.energy.engine_j).abs() < 1e-6,
+            "{} vs {wheels}",
+            sum(&road)
+        );
+        assert!(fuel.parts[0].1 > 0.0 && wheels > 0.0 && wheels < r.energy.engine_j);
+    }
 }

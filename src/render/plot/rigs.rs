@@ -6,6 +6,117 @@ use crate::rig::pendulum::PendulumReduction;
 use plotters::prelude::*;
 use std::path::Path;
 
+/// One bin of points: mean x, mean y, the 95 % half-width of the mean y.
+type Bin = (f64, f64, f64);
+
+/// Points (x, y) in bins of `width` along x: each bin with at least three
+/// points as (mean x, mean y, the 95 % half-width of the mean y: Student's
+/// t on the bin's own scatter).
+fn binned(points: &[(f64, f64)], width: f64) -> Vec<(f64, f64, f64)> {
+    let mut bins: std::collections::BTreeMap<i64, Vec<(f64, f64)>> = Default::default();
+    for &(x, y) in points {
+        if x.is_finite() && y.is_finite() {
+            bins.entry((x / width).floor() as i64)
+                .or_default()
+                .push((x, y));
+        }
+    }
+    bins.values()
+        .filter(|b| b.len() >= 3)
+        .map(|b| {
+            let n = b.len() as f64;
+            let (mx, my) = (
+                b.iter().map(|p| p.0).sum::<f64>() / n,
+                b.iter().map(|p| p.1).sum::<f64>() / n,
+            );
+            let var = b.iter().map(|p| (p.1 - my).powi(2)).sum::<f64>() / (n - 1.0);
+            let half = crate::fit::t_quantile(n - 1.0, 0.95) * (var / n).sqrt();
+            (mx, my, half)
+        })
+        .collect()
+}
+
+/// The fitted law `law(params, x)` and its 95 % band at x: the parameters'
+/// covariance through the law's gradient (central differences),
+/// half-width 1.96·√(gᵀCg).
+fn law_band(
+    fit: &crate::diagnose::ModelFit,
+    law: &dyn Fn(&[f64], f64) -> f64,
+    x: f64,
+) -> (f64, f64) {
+    let p = &fit.params;
+    let mid = law(p, x);
+    let n = p.len().min(fit.covariance.nrows());
+    let g: Vec<f64> = (0..n)
+        .map(|i| {
+            let h = 1e-6 * p[i].abs().max(1e-9);
+            let (mut up, mut dn) = (p.clone(), p.clone());
+            up[i] += h;
+            dn[i] -= h;
+            (law(&up, x) - law(&dn, x)) / (2.0 * h)
+        })
+        .collect();
+    let mut var = 0.0;
+    for i in 0..n {
+        for j in 0..n {
+            var += g[i] * fit.covariance[(i, j)] * g[j];
+        }
+    }
+    (mid, 1.96 * var.max(0.0).sqrt())
+}
+
+/// Binned means with their error bars, then the law with its band, in `colour`.
+#[allow(clippy::too_many_arguments)]
+fn binned_over_law(
+    chart: &mut super::XY<'_, '_>,
+    bins: &[(f64, f64, f64)],
+    fit: &crate::diagnose::ModelFit,
+    law: &dyn Fn(&[f64], f64) -> f64,
+    (x0, x1): (f64, f64),
+    colour: RGBColor,
+    bin_label: &str,
+    law_label: &str,
+) -> PlotResult {
+    let xs: Vec<f64> = (0..=100)
+        .map(|k| x0 + (x1 - x0) * k as f64 / 100.0)
+        .collect();
+    let band: Vec<(f64, f64, f64)> = xs
+        .iter()
+        .map(|&x| {
+            let (m, h) = law_band(fit, law, x);
+            (x, m - h, m + h)
+        })
+        .collect();
+    let mut outline: Vec<(f64, f64)> = band.iter().map(|b| (b.0, b.2)).collect();
+    outline.extend(band.iter().rev().map(|b| (b.0, b.1)));
+    chart.draw_series([Polygon::new(outline, colour.mix(0.2).filled())])?;
+    chart
+        .draw_series(LineSeries::new(
+            band.iter().map(|b| (b.0, 0.5 * (b.1 + b.2))),
+            colour.stroke_width(2),
+        ))?
+        .label(law_label.to_string())
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], colour.stroke_width(2)));
+    // Each bin's 95 % interval of its mean: a vertical bar with caps 1 % of the x span wide.
+    let cap = 0.01 * (x1 - x0);
+    for &(x, y, h) in bins {
+        chart.draw_series([
+            PathElement::new([(x, y - h), (x, y + h)], colour.stroke_width(1)),
+            PathElement::new([(x - cap, y - h), (x + cap, y - h)], colour.stroke_width(1)),
+            PathElement::new([(x - cap, y + h), (x + cap, y + h)], colour.stroke_width(1)),
+        ])?;
+    }
+    chart
+        .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+        .label(bin_label.to_string())
+        .legend(move |(x, y)| Circle::new((x + 7, y), 3, colour.filled()));
+    chart.draw_series(
+        bins.iter()
+            .map(|&(x, y, _)| Circle::new((x, y), 3, colour.filled())),
+    )?;
+    Ok(())
+}
+
 /// Pendulum: f_r per test (linear and exact) with the mean and its 95 % interval.
 pub fn pendulum(red: &PendulumReduction, title: &str, path: &Path) -> PlotResult {
     let root = canvas(path, (800, 500))?;
@@ -294,13 +405,21 @@ pub(crate) fn spindown_moment(
         }
     }
     let ext = &diag.extended;
-    let linear = ext.index_of(0).map(|j| ext.params[j]).unwrap_or(0.0);
+    let lin = ext.index_of(0);
     let (b, c) = (ext.params[0], ext.params[1]);
+    let linear = lin.map(|j| ext.params[j]).unwrap_or(0.0);
     let (x0, x1) = range(pts.iter().map(|p| p.0), 0.05);
-    let (y0, y1) = range(pts.iter().map(|p| p.1).chain([0.0]), 0.05);
-    let mut chart = Frame::FIGURE.font(18).y_area(70).on(
+    // Twenty bins over the speeds run.
+    let bins = binned(&pts, (x1 - x0) / 20.0);
+    let (y0, y1) = range(
+        bins.iter()
+            .flat_map(|b| [b.1 - b.2, b.1 + b.2])
+            .chain([0.0]),
+        0.08,
+    );
+    let mut chart = Frame::FIGURE.font(17).y_area(70).on(
         &root,
-        "Resisting moment I·dω/dt against ω (points: differenced log; line: fitted law)",
+        "Spin-down: resisting moment I·dω/dt against ω (binned means ± 95 %; fitted law ± 95 % band)",
         x0..x1,
         y0..y1,
     )?;
@@ -309,26 +428,20 @@ pub(crate) fn spindown_moment(
         .x_desc("ω [rad/s]")
         .y_desc("moment [N m]")
         .draw()?;
-    chart
-        .draw_series(
-            pts.iter()
-                .map(|p| Circle::new(*p, 2, BLACK.mix(0.5).filled())),
-        )?
-        .label("−I·Δω/Δt per sample pair")
-        .legend(|(x, y)| Circle::new((x + 7, y), 3, BLACK.filled()));
-    chart
-        .draw_series(LineSeries::new(
-            (0..=100).map(|k| {
-                let w = x0 + (x1 - x0) * k as f64 / 100.0;
-                (w, b + c * w * w + linear * w)
-            }),
-            RED.stroke_width(2),
-        ))?
-        .label(format!(
+    let law = move |p: &[f64], w: f64| p[0] + p[1] * w * w + lin.map(|j| p[j]).unwrap_or(0.0) * w;
+    binned_over_law(
+        &mut chart,
+        &bins,
+        ext,
+        &law,
+        (x0, x1),
+        PALETTE[3],
+        "−I·Δω/Δt, mean per bin of ω",
+        &format!(
             "B + C·ω²{}: B = {b:.3e} N m, C = {c:.3e} N m s²",
             if linear != 0.0 { " + b·ω" } else { "" }
-        ))
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], RED.stroke_width(2)));
+        ),
+    )?;
     legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     Ok(root.present()?)
 }
@@ -476,10 +589,32 @@ pub(crate) fn coastdown_force(
         }
     }
     let (x0, x1) = range(pts.iter().map(|p| p.0), 0.05);
-    let (y0, y1) = range(pts.iter().map(|p| p.1).chain([0.0]), 0.05);
-    let mut chart = Frame::FIGURE.on(
+    let ext = &out.extended;
+    let cands = model.candidates();
+    let active: Vec<crate::diagnose::Effect> =
+        ext.active.iter().map(|&c| cands[c].effect).collect();
+    let nb = ext.n_baseline;
+    // 1 km/h bins of speed, per direction.
+    let by_dir = |dir: f64| -> Vec<(f64, f64)> {
+        pts.iter()
+            .filter(|p| p.2 == dir)
+            .map(|p| (p.0, p.1))
+            .collect()
+    };
+    let bins: Vec<(f64, Vec<Bin>)> = [1.0, -1.0]
+        .iter()
+        .map(|&d| (d, binned(&by_dir(d), 1.0 / 3.6)))
+        .filter(|(_, b)| !b.is_empty())
+        .collect();
+    let (y0, y1) = range(
+        bins.iter()
+            .flat_map(|(_, b)| b.iter().flat_map(|b| [b.1 - b.2, b.1 + b.2]))
+            .chain([0.0]),
+        0.08,
+    );
+    let mut chart = Frame::FIGURE.font(17).on(
         &root,
-        "Coast-down: resisting force against speed, by direction",
+        "Coast-down: resisting force against speed (1 km/h bins ± 95 %; fitted law ± 95 % band)",
         x0..x1,
         y0..y1,
     )?;
@@ -488,38 +623,32 @@ pub(crate) fn coastdown_force(
         .x_desc("v [m/s]")
         .y_desc("force [N]")
         .draw()?;
-    let cands = model.candidates();
-    let ext = &out.extended;
-    let effects = ext.effects(&cands);
-    for (dir, color, name) in [
-        (1.0, PALETTE[0], "direction +1"),
-        (-1.0, PALETTE[3], "direction −1"),
-    ] {
-        if !pts.iter().any(|p| p.2 == dir) && dir < 0.0 {
-            continue;
-        }
-        chart
-            .draw_series(
-                pts.iter()
-                    .filter(|p| p.2 == dir)
-                    .map(|p| Circle::new((p.0, p.1), 2, color.mix(0.5).filled())),
-            )?
-            .label(format!("{name}: −m_eff·Δv/Δt"))
-            .legend(move |(x, y)| Circle::new((x + 7, y), 3, color.filled()));
-        chart
-            .draw_series(LineSeries::new(
-                (0..=100).map(|k| {
-                    let v = x0 + (x1 - x0) * k as f64 / 100.0;
-                    (
-                        v,
-                        -veh.mass_effective_kg
-                            * decel(v, veh, ext.params[0], ext.params[1], &effects, dir),
-                    )
-                }),
-                color.stroke_width(2),
-            ))?
-            .label(format!("{name}: fitted law"))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 15, y)], color.stroke_width(2)));
+    for (dir, b) in &bins {
+        let (colour, name) = if *dir > 0.0 {
+            (PALETTE[0], "direction +1")
+        } else {
+            (PALETTE[3], "direction −1")
+        };
+        let d = *dir;
+        let active = active.clone();
+        let law = move |p: &[f64], v: f64| {
+            let effects: Vec<(crate::diagnose::Effect, f64)> = active
+                .iter()
+                .enumerate()
+                .map(|(k, &e)| (e, p[nb + k]))
+                .collect();
+            -veh.mass_effective_kg * decel(v, veh, p[0], p[1], &effects, d)
+        };
+        binned_over_law(
+            &mut chart,
+            b,
+            ext,
+            &law,
+            (x0, x1),
+            colour,
+            &format!("{name}: −m_eff·Δv/Δt, mean per bin"),
+            &format!("{name}: fitted law"),
+        )?;
     }
     legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     Ok(root.present()?)

@@ -5,72 +5,139 @@ use super::{canvas, legend, range, Frame, PlotResult, PALETTE};
 use plotters::prelude::*;
 use std::path::Path;
 
-/// Grid search: km/L over the (on, off) plane for the plain bands; runs below
-/// 30 km/h mean speed are grey, the best admissible run is marked.
+/// The finish distance of a strategy, m (0 for a plain band).
+fn finish_of(s: &crate::sim::race::Strategy) -> f64 {
+    match *s {
+        crate::sim::race::Strategy::Finish { finish_m, .. } => finish_m,
+        _ => 0.0,
+    }
+}
+
+/// Grid search: km/L over the (on, off) plane, one panel per finish
+/// distance (0: the plain band), on one viridis scale with its colour bar.
+/// Cells below the admissible mean speed are grey (dark: below the rule,
+/// light: within the margin); the admissible region's edge is drawn as a
+/// black line; the best admissible cell is ringed, and named above the panels.
 pub(crate) fn optimize_grid(
     bands: &[crate::optimize::Evaluated],
     best: Option<&crate::optimize::Evaluated>,
     path: &Path,
 ) -> PlotResult {
-    let root = canvas(path, (900, 650))?;
+    let mut finishes: Vec<f64> = bands.iter().map(|b| finish_of(&b.strategy)).collect();
+    finishes.sort_by(f64::total_cmp);
+    finishes.dedup();
+    let cols = finishes.len().clamp(1, 3);
+    let rows = finishes.len().div_ceil(cols).max(1);
+    let root = canvas(path, (1250, 120 + 420 * rows as u32))?;
+    let title = match best {
+        Some(b) => format!(
+            "km/L of each strategy on the grid; best admissible (ringed): {}, {:.0} km/L at {:.2} km/h",
+            crate::render::text::strategy_label(&b.strategy),
+            b.km_per_l,
+            b.mean_speed_kmh
+        ),
+        None => "km/L of each strategy on the grid (none admissible)".to_string(),
+    };
+    let root = root.titled(&title, ("sans-serif", 19))?;
+    let (body, bar) = root.split_horizontally(1110);
+    let panels = body.split_evenly((rows, cols));
     let on: Vec<f64> = bands.iter().map(|b| b.strategy.band().0).collect();
     let off: Vec<f64> = bands.iter().map(|b| b.strategy.band().1).collect();
-    let (x0, x1) = range(on.iter().copied(), 0.03);
-    let (y0, y1) = range(off.iter().copied(), 0.03);
-    let valid: Vec<f64> = bands
+    // The grid's step: the least spacing of distinct on speeds.
+    let mut distinct = on.clone();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let step = distinct
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    let step = if step.is_finite() { step } else { 1.0 };
+    let half = 0.5 * step;
+    let (x0, x1) = range(on.iter().copied(), 0.0);
+    let (y0, y1) = range(off.iter().copied(), 0.0);
+    let (x0, x1, y0, y1) = (x0 - half, x1 + half, y0 - half, y1 + half);
+    let (k0, k1) = bands
         .iter()
-        .filter(|b| b.valid)
-        .map(|b| b.km_per_l)
-        .collect();
-    let (k0, k1) = valid
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(*v), b.max(*v))
+        .filter(|b| b.admissible)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), b| {
+            (a.min(b.km_per_l), c.max(b.km_per_l))
         });
-    let mut chart = Frame::FIGURE.font(16).on(
-        &root,
-        "km/L over the (on, off) plane, band strategy (grey: mean speed below 30 km/h)",
-        x0..x1,
-        y0..y1,
-    )?;
-    chart
-        .configure_mesh()
-        .x_desc("engine on below [km/h]")
-        .y_desc("engine off above [km/h]")
-        .draw()?;
-    let half = 0.25;
-    chart.draw_series(bands.iter().map(|b| {
-        let (x, y) = b.strategy.band();
-        let color = if !b.valid {
-            RGBColor(210, 210, 210)
+    let (k0, k1) = if k0.is_finite() {
+        (k0, k1.max(k0 + 1.0))
+    } else {
+        (0.0, 1.0)
+    };
+    for (f, area) in finishes.iter().zip(panels.iter()) {
+        let cells: Vec<&crate::optimize::Evaluated> = bands
+            .iter()
+            .filter(|b| finish_of(&b.strategy) == *f)
+            .collect();
+        let caption = if *f == 0.0 {
+            "band: no finish rule".to_string()
         } else {
-            let t = if k1 > k0 {
-                (b.km_per_l - k0) / (k1 - k0)
-            } else {
-                1.0
-            };
-            RGBColor(
-                (255.0 * (1.0 - t)) as u8,
-                (180.0 * t + 40.0) as u8,
-                (120.0 * t) as u8,
-            )
+            format!("finish: no start in the last {f:.0} m")
         };
-        Rectangle::new([(x - half, y - half), (x + half, y + half)], color.filled())
-    }))?;
-    if let Some(b) = best {
-        let (x, y) = b.strategy.band();
+        let mut chart = Frame::PANEL.font(15).on(area, caption, x0..x1, y0..y1)?;
         chart
-            .draw_series([Circle::new((x, y), 8, BLACK.stroke_width(2))])?
-            .label(format!(
-                "best admissible: {} ({:.0} km/L, {:.2} km/h)",
-                crate::render::text::strategy_label(&b.strategy),
-                b.km_per_l,
-                b.mean_speed_kmh
-            ))
-            .legend(|(x, y)| Circle::new((x + 7, y), 6, BLACK.stroke_width(2)));
-        legend(&mut chart, SeriesLabelPosition::MiddleRight)?;
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("engine on below [km/h]")
+            .y_desc("engine off above [km/h]")
+            .draw()?;
+        chart.draw_series(cells.iter().map(|b| {
+            let (x, y) = b.strategy.band();
+            let colour = if b.admissible {
+                super::viridis((b.km_per_l - k0) / (k1 - k0))
+            } else if b.valid {
+                RGBColor(215, 215, 215)
+            } else {
+                RGBColor(165, 165, 165)
+            };
+            Rectangle::new(
+                [(x - half, y - half), (x + half, y + half)],
+                colour.filled(),
+            )
+        }))?;
+        // The admissible region's edge: every cell side between an admissible
+        // cell and one that is not (or no cell).
+        let admissible = |x: f64, y: f64| {
+            cells.iter().any(|b| {
+                let (u, v) = b.strategy.band();
+                b.admissible && (u - x).abs() < 1e-6 && (v - y).abs() < 1e-6
+            })
+        };
+        for b in cells.iter().filter(|b| b.admissible) {
+            let (x, y) = b.strategy.band();
+            for (dx, dy) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)] {
+                if admissible(x + dx * step, y + dy * step) {
+                    continue;
+                }
+                let side = if dx != 0.0 {
+                    [(x + dx * half, y - half), (x + dx * half, y + half)]
+                } else {
+                    [(x - half, y + dy * half), (x + half, y + dy * half)]
+                };
+                chart.draw_series([PathElement::new(side, BLACK.stroke_width(2))])?;
+            }
+        }
+        if let Some(b) = best.filter(|b| finish_of(&b.strategy) == *f) {
+            let (x, y) = b.strategy.band();
+            chart.draw_series([Circle::new((x, y), 9, RED.stroke_width(3))])?;
+        }
     }
-    let _ = (k0, k1);
+    let (bar, key) = bar.split_vertically(bar.dim_in_pixel().1 - 70);
+    super::colour_bar(&bar, k0, k1, "km/L (admissible cells)", super::viridis)?;
+    for (i, (grey, text)) in [(215u8, "within the margin"), (165u8, "below the rule")]
+        .iter()
+        .enumerate()
+    {
+        let y = 10 + 28 * i as i32;
+        key.draw(&Rectangle::new(
+            [(8, y), (26, y + 18)],
+            RGBColor(*grey, *grey, *grey).filled(),
+        ))?;
+        key.draw(&Text::new(*text, (30, y + 3), ("sans-serif", 12)))?;
+    }
     Ok(root.present()?)
 }
 
@@ -159,7 +226,8 @@ pub(crate) fn tornado(shares: &[crate::uncertainty::Share], path: &Path) -> Plot
                 String::new()
             }
         })
-        .x_desc("% of the variance")
+        .x_desc("share of the km/L variance [%]")
+        .y_desc("sheet key (its uncertainty drawn)")
         .draw()?;
     chart.draw_series(shown.iter().enumerate().map(|(i, s)| {
         let y = (n - 1 - i) as f64;

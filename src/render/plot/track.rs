@@ -75,3 +75,193 @@ pub(crate) fn track_altitude(step_m: f64, altitude: &[f64], path: &Path) -> Plot
     chart.draw_series(LineSeries::new(pts, super::PALETTE[0].stroke_width(2)))?;
     Ok(root.present()?)
 }
+
+/// The lap as points every `step` m: the track's plane where it has one,
+/// else its heading integrated (midpoint rule) from (0, 0) heading +x, the
+/// gap between its end and its start (a typed track whose radii do not
+/// quite close) spread linearly along the lap so that the drawing closes.
+pub fn lap_points(track: &crate::sim::track::Track, step: f64) -> Vec<(f64, [f64; 2])> {
+    let n = (track.lap_m / step).ceil().max(2.0) as usize;
+    let h = track.lap_m / n as f64;
+    if let Some(plane) = &track.plane {
+        let s = &track.distance_m;
+        return (0..=n)
+            .map(|k| {
+                let d = (k as f64 * h).min(track.lap_m);
+                let i = s.partition_point(|&v| v <= d).clamp(1, s.len() - 1) - 1;
+                let u = (d - s[i]) / (s[i + 1] - s[i]);
+                let (a, b) = (plane.xy[i], plane.xy[i + 1]);
+                (d, [a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1])])
+            })
+            .collect();
+    }
+    let mut p = [0.0, 0.0];
+    let mut out = vec![(0.0, p)];
+    let mut hint = 0;
+    for k in 0..n {
+        let mid = track.at((k as f64 + 0.5) * h, hint);
+        hint = mid.segment;
+        p = [
+            p[0] + h * mid.heading_rad.cos(),
+            p[1] + h * mid.heading_rad.sin(),
+        ];
+        out.push(((k + 1) as f64 * h, p));
+    }
+    let gap = out[n].1;
+    for (k, (_, q)) in out.iter_mut().enumerate() {
+        let u = k as f64 / n as f64;
+        *q = [q[0] - u * gap[0], q[1] - u * gap[1]];
+    }
+    out
+}
+
+/// How far the lap drawn from a typed track's heading ends from its start, m
+/// (0 for a track in a plane).
+pub fn closure_gap_m(track: &crate::sim::track::Track) -> f64 {
+    if track.plane.is_some() {
+        return 0.0;
+    }
+    let n = (track.lap_m / 5.0).ceil().max(2.0) as usize;
+    let h = track.lap_m / n as f64;
+    let (mut p, mut hint) = ([0.0f64, 0.0f64], 0);
+    for k in 0..n {
+        let mid = track.at((k as f64 + 0.5) * h, hint);
+        hint = mid.segment;
+        p = [
+            p[0] + h * mid.heading_rad.cos(),
+            p[1] + h * mid.heading_rad.sin(),
+        ];
+    }
+    p[0].hypot(p[1])
+}
+
+/// Per station of `points`: the race's mean speed there (km/h) and the
+/// fraction of its distance there with the engine on. Each sample interval
+/// of the history counts at its midpoint's station, weighted by its length;
+/// a station no midpoint fell in takes the one before.
+fn speed_and_burn(
+    points: &[(f64, [f64; 2])],
+    lap_m: f64,
+    history: &[crate::sim::race::Sample],
+) -> Vec<(f64, f64)> {
+    let n = points.len().saturating_sub(1).max(1);
+    // (Σ length·speed, Σ length with the engine on, Σ length) per station.
+    let mut sum = vec![(0.0, 0.0, 0.0); n];
+    for w in history.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        let mid = 0.5 * (a.distance_m + b.distance_m);
+        let k = ((mid.rem_euclid(lap_m) / lap_m * n as f64) as usize).min(n - 1);
+        let len = (b.distance_m - a.distance_m).max(0.0);
+        sum[k].0 += len * 0.5 * (a.speed_kmh + b.speed_kmh);
+        sum[k].1 += if a.engine { len } else { 0.0 };
+        sum[k].2 += len;
+    }
+    let mut out: Vec<(f64, f64)> = sum
+        .iter()
+        .map(|s| {
+            if s.2 > 0.0 {
+                (s.0 / s.2, s.1 / s.2)
+            } else {
+                (f64::NAN, 0.0)
+            }
+        })
+        .collect();
+    for k in 0..2 * n {
+        let (here, before) = (k % n, (k + n - 1) % n);
+        if !out[here].0.is_finite() {
+            out[here] = out[before];
+        }
+    }
+    out
+}
+
+/// The lap on a map, coloured by the race's mean speed at each place (a
+/// colour bar in km/h), the stretches where the engine runs on most passes
+/// drawn under a wide dark band; the start marked.
+pub(crate) fn race_map(
+    track: &crate::sim::track::Track,
+    history: &[crate::sim::race::Sample],
+    title: &str,
+    path: &Path,
+) -> PlotResult {
+    let root = canvas(path, (900, 760))?;
+    let (map_area, bar_area) = root.split_horizontally(770);
+    let points = lap_points(track, 5.0);
+    let stats = speed_and_burn(&points, track.lap_m, history);
+    let (x0, x1) = range(points.iter().map(|p| p.1[0]), 0.06);
+    let (y0, y1) = range(points.iter().map(|p| p.1[1]), 0.06);
+    let half = 0.5 * (x1 - x0).max(y1 - y0);
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let (v_lo, v_hi) = stats
+        .iter()
+        .map(|s| s.0)
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    let (v_lo, v_hi) = if v_lo.is_finite() {
+        (v_lo.floor(), v_hi.ceil())
+    } else {
+        (0.0, 1.0)
+    };
+    let drawn_from = if track.plane.is_some() {
+        "drawn from the track's plane".to_string()
+    } else {
+        format!(
+            "drawn from the track's heading; its {:.0} m gap at the start spread over the lap",
+            closure_gap_m(track)
+        )
+    };
+    let caption = format!("{title}: mean speed; grey under it: engine on (darker: more passes)");
+    let mut chart = Frame::FIGURE.font(17).on(
+        &map_area,
+        caption,
+        cx - half..cx + half,
+        cy - half..cy + half,
+    )?;
+    chart
+        .configure_mesh()
+        .max_light_lines(0)
+        .x_desc("x [m]")
+        .y_desc("y [m]")
+        .draw()?;
+    let seg = |k: usize| {
+        let (a, b) = (points[k].1, points[k + 1].1);
+        [(a[0], a[1]), (b[0], b[1])]
+    };
+    let n = stats.len();
+    // The engine's share, in steps of a fifth, each run of stations of one
+    // step drawn as one line (no seams between segments).
+    let level = |k: usize| (stats[k].1 * 5.0).round() as u8;
+    let mut k = 0;
+    while k < n {
+        let l = level(k);
+        let start = k;
+        while k < n && level(k) == l {
+            k += 1;
+        }
+        if l > 0 {
+            let grey = 200 - 35 * l.min(5);
+            let line: Vec<(f64, f64)> = (start..=k.min(n))
+                .map(|i| (points[i].1[0], points[i].1[1]))
+                .collect();
+            chart.draw_series(LineSeries::new(
+                line,
+                RGBColor(grey, grey, grey).stroke_width(16),
+            ))?;
+        }
+    }
+    for (k, st) in stats.iter().enumerate() {
+        let u = (st.0 - v_lo) / (v_hi - v_lo).max(1e-9);
+        chart.draw_series(LineSeries::new(seg(k), super::viridis(u).stroke_width(6)))?;
+    }
+    let s = points[0].1;
+    chart.draw_series([Circle::new((s[0], s[1]), 7, RED.filled())])?;
+    chart.draw_series([Text::new(
+        format!("● start · {drawn_from}"),
+        (cx - 0.97 * half, cy - 0.95 * half),
+        ("sans-serif", 13),
+    )])?;
+    super::colour_bar(&bar_area, v_lo, v_hi, "mean speed [km/h]", super::viridis)?;
+    Ok(root.present()?)
+}
