@@ -120,17 +120,7 @@ pub fn from_export_with(
         .iter()
         .map(|d| ((d / track.lap_m).floor() + 1.0).max(1.0) as u32)
         .collect();
-    let mut log = RunLog {
-        t_s: vec![],
-        distance_m: vec![],
-        speed_mps: vec![],
-        engine: vec![],
-        lap: Some(vec![]),
-        fuel_ml: g.fuel_ml.as_ref().map(|_| vec![]),
-        spikes_excluded: 0,
-        gaps: vec![],
-        start_m: start,
-    };
+    let mut log = RunLog::empty(true, g.fuel_ml.is_some(), start);
     for i in 0..n {
         let fuel = g.fuel_ml.as_ref().map(|f| f[m.kept[i]]);
         log.push_sample(

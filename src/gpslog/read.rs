@@ -135,19 +135,7 @@ fn read_gpx(file: &str, text: &str) -> Result<GpsExport, InputError> {
         file: file.into(),
         what,
     };
-    let g =
-        gpx::read(text.as_bytes()).map_err(|e| bad(format!("not a readable GPX file ({e})")))?;
-    let points: Vec<&gpx::Waypoint> = g
-        .tracks
-        .iter()
-        .flat_map(|t| &t.segments)
-        .flat_map(|s| &s.points)
-        .collect();
-    if points.is_empty() {
-        return Err(bad(
-            "the GPX file has no track points (<trkpt> inside <trk><trkseg>); export the run as a track".into(),
-        ));
-    }
+    let points = crate::trackmaker::read::gpx_track_points(file, text, "the run")?;
     let mut out = GpsExport {
         file: file.into(),
         format: "GPX",

@@ -195,17 +195,7 @@ pub(crate) fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
     let h = &r.history;
     let mut rng = StdRng::seed_from_u64(logger.seed);
     let jitter = Normal::new(0.0, logger.distance_jitter_m.max(1e-12)).expect("σ > 0");
-    let mut log = RunLog {
-        t_s: vec![],
-        distance_m: vec![],
-        speed_mps: vec![],
-        engine: vec![],
-        lap: Some(vec![]),
-        fuel_ml: Some(vec![]),
-        spikes_excluded: 0,
-        gaps: vec![],
-        start_m: 0.0,
-    };
+    let mut log = RunLog::empty(true, true, 0.0);
     let (mut k, mut i) = (0, 0u64);
     let mut sensor = SpeedSensor {
         sigma_kmh: logger.speed_noise_kmh,

@@ -118,24 +118,35 @@ fn read_csv(file: &str, text: &str) -> Result<Trace, InputError> {
     })
 }
 
-fn read_gpx(file: &str, text: &str) -> Result<Trace, InputError> {
+/// The track points of a GPX file (every `<trkpt>` of every `<trk><trkseg>`,
+/// in order), or why there are none; `what` names what the file should hold.
+pub(crate) fn gpx_track_points(
+    file: &str,
+    text: &str,
+    what: &str,
+) -> Result<Vec<gpx::Waypoint>, InputError> {
     let bad = |what: String| InputError::TooFew {
         file: file.into(),
         what,
     };
     let g =
         gpx::read(text.as_bytes()).map_err(|e| bad(format!("not a readable GPX file ({e})")))?;
-    let points: Vec<&gpx::Waypoint> = g
+    let points: Vec<gpx::Waypoint> = g
         .tracks
-        .iter()
-        .flat_map(|t| &t.segments)
-        .flat_map(|s| &s.points)
+        .into_iter()
+        .flat_map(|t| t.segments)
+        .flat_map(|s| s.points)
         .collect();
     if points.is_empty() {
-        return Err(bad(
-            "the GPX file has no track points (<trkpt> inside <trk><trkseg>); export the lap as a track, not as waypoints or a route".into(),
-        ));
+        return Err(bad(format!(
+            "the GPX file has no track points (<trkpt> inside <trk><trkseg>); export {what} as a track, not as waypoints or a route"
+        )));
     }
+    Ok(points)
+}
+
+fn read_gpx(file: &str, text: &str) -> Result<Trace, InputError> {
+    let points = gpx_track_points(file, text, "the lap")?;
     let lat_lon: Vec<[f64; 2]> = points
         .iter()
         .map(|w| {

@@ -99,6 +99,22 @@ fn logged(
 }
 
 impl RunLog {
+    /// A log with no samples yet; `lap` and `fuel` say which optional
+    /// columns it holds, `start_m` is its first sample's lap position.
+    pub fn empty(lap: bool, fuel: bool, start_m: f64) -> RunLog {
+        RunLog {
+            t_s: vec![],
+            distance_m: vec![],
+            speed_mps: vec![],
+            engine: vec![],
+            lap: lap.then(Vec::new),
+            fuel_ml: fuel.then(Vec::new),
+            spikes_excluded: 0,
+            gaps: vec![],
+            start_m,
+        }
+    }
+
     /// Add one sample, unless it is a GPS speed spike (a speed change above
     /// [`MAX_LOG_ACCEL_MPS2`] from the last sample kept, which is left out and
     /// counted); a time gap above [`MAX_LOG_GAP_S`] is recorded.
@@ -149,17 +165,7 @@ pub fn parse_run_log(t: &Table) -> Result<RunLog, InputError> {
         t.column("engine", COLS)?,
     );
     let (c_lap, c_fuel) = (t.optional_column("lap"), t.optional_column("fuel_ml"));
-    let mut log = RunLog {
-        t_s: vec![],
-        distance_m: vec![],
-        speed_mps: vec![],
-        engine: vec![],
-        lap: c_lap.map(|_| vec![]),
-        fuel_ml: c_fuel.map(|_| vec![]),
-        spikes_excluded: 0,
-        gaps: vec![],
-        start_m: 0.0,
-    };
+    let mut log = RunLog::empty(c_lap.is_some(), c_fuel.is_some(), 0.0);
     for r in &t.rows {
         let Logged {
             time,

@@ -95,6 +95,19 @@ pub fn lap_points(track: &crate::sim::track::Track, step: f64) -> Vec<(f64, [f64
             })
             .collect();
     }
+    let mut out = integrated_heading(track, n);
+    let gap = out[n].1;
+    for (k, (_, q)) in out.iter_mut().enumerate() {
+        let u = k as f64 / n as f64;
+        *q = [q[0] - u * gap[0], q[1] - u * gap[1]];
+    }
+    out
+}
+
+/// The lap from its heading in `n` equal steps (midpoint rule), from (0, 0),
+/// not closed: n + 1 points (distance, point).
+fn integrated_heading(track: &crate::sim::track::Track, n: usize) -> Vec<(f64, [f64; 2])> {
+    let h = track.lap_m / n as f64;
     let mut p = [0.0, 0.0];
     let mut out = vec![(0.0, p)];
     let mut hint = 0;
@@ -107,32 +120,18 @@ pub fn lap_points(track: &crate::sim::track::Track, step: f64) -> Vec<(f64, [f64
         ];
         out.push(((k + 1) as f64 * h, p));
     }
-    let gap = out[n].1;
-    for (k, (_, q)) in out.iter_mut().enumerate() {
-        let u = k as f64 / n as f64;
-        *q = [q[0] - u * gap[0], q[1] - u * gap[1]];
-    }
     out
 }
 
-/// How far the lap drawn from a typed track's heading ends from its start, m
-/// (0 for a track in a plane).
+/// How far the lap drawn from a typed track's heading (5 m steps) ends from
+/// its start, m (0 for a track in a plane).
 pub fn closure_gap_m(track: &crate::sim::track::Track) -> f64 {
     if track.plane.is_some() {
         return 0.0;
     }
     let n = (track.lap_m / 5.0).ceil().max(2.0) as usize;
-    let h = track.lap_m / n as f64;
-    let (mut p, mut hint) = ([0.0f64, 0.0f64], 0);
-    for k in 0..n {
-        let mid = track.at((k as f64 + 0.5) * h, hint);
-        hint = mid.segment;
-        p = [
-            p[0] + h * mid.heading_rad.cos(),
-            p[1] + h * mid.heading_rad.sin(),
-        ];
-    }
-    p[0].hypot(p[1])
+    let end = integrated_heading(track, n)[n].1;
+    end[0].hypot(end[1])
 }
 
 /// Per station of `points`: the race's mean speed there (km/h) and the
