@@ -509,7 +509,8 @@ pub(crate) fn energy_bars(splits: &[crate::rig::spindown::EnergySplit], path: &P
     Ok(root.present()?)
 }
 
-/// Residuals of the baseline and the extended fit, against time and against speed.
+/// Residuals of the baseline and the extended fit, against time from each
+/// run's start and against speed, one colour per run, under one title.
 pub fn residuals(
     diag: &crate::diagnose::TraceDiagnosis,
     times: &[Vec<f64>],
@@ -518,7 +519,28 @@ pub fn residuals(
     speed_label: &str,
     path: &Path,
 ) -> PlotResult {
-    let root = canvas(path, (1000, 700))?;
+    let root = canvas(path, (1000, 730))?;
+    let named: Vec<String> = diag
+        .diagnosis
+        .effects
+        .iter()
+        .map(|e| {
+            serde_json::to_value(e.effect)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default()
+        })
+        .collect();
+    let title = format!(
+        "Residuals per run (one colour each, {} runs): the baseline fit, then with {}",
+        times.len(),
+        if named.is_empty() {
+            "nothing found (extended = baseline)".to_string()
+        } else {
+            named.join(" + ")
+        }
+    );
+    let root = root.titled(&title, ("sans-serif", 17))?;
     let panels = root.split_evenly((2, 2));
     let sets = [
         ("baseline", &diag.baseline.residuals),
@@ -565,8 +587,9 @@ pub fn residuals(
     Ok(root.present()?)
 }
 
-/// Coast-down: resisting force against speed for each direction — points
-/// from the differenced log (for looking only), lines from the fitted law.
+/// Coast-down: resisting force against speed for each direction — the
+/// differenced log's means per 1 km/h with their 95 % intervals, over the
+/// fitted law with its 95 % band.
 pub(crate) fn coastdown_force(
     model: &crate::rig::coastdown::CoastData,
     out: &crate::diagnose::TraceDiagnosis,
