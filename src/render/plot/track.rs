@@ -183,14 +183,46 @@ pub(crate) fn race_map(
     title: &str,
     path: &Path,
 ) -> PlotResult {
-    let root = canvas(path, (900, 760))?;
-    let (map_area, bar_area) = root.split_horizontally(770);
-    let points = lap_points(track, 5.0);
+    // A typed track that turns less than half a circle (Nogaro's survey has
+    // no radii) has no shape to draw: its lap is unrolled, altitude against
+    // lap position, on axes of their own scales.
+    let d = &track.distance_m;
+    let turn: f64 = (0..d.len() - 1)
+        .filter(|&i| track.radius_m[i] != 0.0)
+        .map(|i| (d[i + 1] - d[i]) / track.radius_m[i])
+        .sum();
+    let unrolled = track.plane.is_none() && turn.abs() < std::f64::consts::PI;
+    let (size, split) = if unrolled {
+        ((1100, 500), 970)
+    } else {
+        ((900, 760), 770)
+    };
+    let root = canvas(path, size)?;
+    let (map_area, bar_area) = root.split_horizontally(split);
+    let points: Vec<(f64, [f64; 2])> = if unrolled {
+        let mut hint = 0;
+        (0..=(track.lap_m / 5.0).ceil() as usize)
+            .map(|k| {
+                let d = (k as f64 * 5.0).min(track.lap_m);
+                let p = track.at(d.min(track.lap_m - 1e-9), hint);
+                hint = p.segment;
+                (d, [d, p.altitude_m])
+            })
+            .collect()
+    } else {
+        lap_points(track, 5.0)
+    };
     let stats = speed_and_burn(&points, track.lap_m, history);
-    let (x0, x1) = range(points.iter().map(|p| p.1[0]), 0.06);
-    let (y0, y1) = range(points.iter().map(|p| p.1[1]), 0.06);
-    let half = 0.5 * (x1 - x0).max(y1 - y0);
+    let (x0, x1) = range(points.iter().map(|p| p.1[0]), 0.02);
+    let (y0, y1) = range(points.iter().map(|p| p.1[1]), 0.1);
+    // A map at equal scale: both axes span the larger extent.
+    let half = 0.5 * (x1 - x0).max(y1 - y0) * 1.04;
     let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let (xr, yr) = if unrolled {
+        (x0..x1, y0..y1)
+    } else {
+        (cx - half..cx + half, cy - half..cy + half)
+    };
     let (v_lo, v_hi) = stats
         .iter()
         .map(|s| s.0)
@@ -203,7 +235,9 @@ pub(crate) fn race_map(
     } else {
         (0.0, 1.0)
     };
-    let drawn_from = if track.plane.is_some() {
+    let drawn_from = if unrolled {
+        "the track file has no curve radii: the lap unrolled".to_string()
+    } else if track.plane.is_some() {
         "drawn from the track's plane".to_string()
     } else {
         format!(
@@ -212,17 +246,19 @@ pub(crate) fn race_map(
         )
     };
     let caption = format!("{title}: mean speed; grey under it: engine on (darker: more passes)");
-    let mut chart = Frame::FIGURE.font(17).on(
-        &map_area,
-        caption,
-        cx - half..cx + half,
-        cy - half..cy + half,
-    )?;
+    let mut chart = Frame::FIGURE
+        .font(17)
+        .on(&map_area, caption, xr.clone(), yr.clone())?;
+    let (x_desc, y_desc) = if unrolled {
+        ("lap position [m]", "altitude [m]")
+    } else {
+        ("x [m]", "y [m]")
+    };
     chart
         .configure_mesh()
         .max_light_lines(0)
-        .x_desc("x [m]")
-        .y_desc("y [m]")
+        .x_desc(x_desc)
+        .y_desc(y_desc)
         .draw()?;
     let seg = |k: usize| {
         let (a, b) = (points[k].1, points[k + 1].1);
@@ -256,9 +292,13 @@ pub(crate) fn race_map(
     }
     let s = points[0].1;
     chart.draw_series([Circle::new((s[0], s[1]), 7, RED.filled())])?;
+    let corner = (
+        xr.start + 0.02 * (xr.end - xr.start),
+        yr.start + 0.04 * (yr.end - yr.start),
+    );
     chart.draw_series([Text::new(
         format!("● start · {drawn_from}"),
-        (cx - 0.97 * half, cy - 0.95 * half),
+        corner,
         ("sans-serif", 13),
     )])?;
     super::colour_bar(&bar_area, v_lo, v_hi, "mean speed [km/h]", super::viridis)?;
