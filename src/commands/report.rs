@@ -351,6 +351,7 @@ fn uncertainty_sections(book: &mut Book, sheet: &Sheet, track: &Track) -> Result
         Figure::Tornado(u.shares.clone()),
     ));
     let mut ranked: Vec<(&str, WhatIf)> = Vec::new();
+    let mut changed_sheets: Vec<(&str, Sheet)> = Vec::new();
     for change in DESIGN_CHANGES {
         let mut c = sheet.clone();
         if let Some(p) = c.parameters.get_mut(change.key) {
@@ -371,6 +372,7 @@ fn uncertainty_sections(book: &mut Book, sheet: &Sheet, track: &Track) -> Result
         )
         .map_err(anyhow::Error::msg)?;
         ranked.push((change.label, w));
+        changed_sheets.push((change.label, c));
     }
     ranked.sort_by(|a, b| b.1.gain.value.total_cmp(&a.1.gain.value));
     eprintln!("report [..] design what-ifs");
@@ -379,5 +381,22 @@ fn uncertainty_sections(book: &mut Book, sheet: &Sheet, track: &Track) -> Result
         "",
         &text::design_changes(&ranked),
     );
+    // Where the best change's gain comes from: its energy flow beside the sheet's.
+    if let Some((label, changed)) = ranked
+        .first()
+        .and_then(|(best, _)| changed_sheets.iter().find(|(l, _)| l == best))
+    {
+        let flow = super::whatif::energy_flow(
+            sheet,
+            changed,
+            label,
+            track,
+            &Plan::Rule(RECOMMENDED),
+            &opts,
+        )?;
+        book.readme
+            .push_str("\n![whatif-energy-flow.svg](whatif-energy-flow.svg)\n");
+        book.figures.push(("whatif-energy-flow.svg".into(), flow));
+    }
     Ok(())
 }

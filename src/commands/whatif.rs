@@ -52,6 +52,33 @@ pub fn changed_sheet(sheet: &Sheet, sets: &[String], exts: &[String]) -> Result<
     Ok(c)
 }
 
+/// The energy flow of the sheet's nominal race beside the changed sheet's
+/// (`whatif-energy-flow.svg`), `change` naming what was changed.
+pub fn energy_flow(
+    sheet: &Sheet,
+    changed: &Sheet,
+    change: &str,
+    track: &crate::sim::track::Track,
+    plan: &Plan,
+    opts: &crate::sim::race::RaceOptions,
+) -> Result<crate::render::plot::Figure> {
+    let base_car = crate::sim::car_from_sheet(sheet, "the sheet")?;
+    let changed_car = crate::sim::car_from_sheet(changed, "the changed sheet")?;
+    Ok(crate::render::plot::Figure::EnergyFlow {
+        races: vec![
+            (
+                "The sheet".to_string(),
+                base_car.race_plan(track, plan, opts),
+            ),
+            (
+                format!("With {change}"),
+                changed_car.race_plan(track, plan, opts),
+            ),
+        ],
+        fuel_j_per_l: crate::render::plot::race::fuel_j_per_l(&base_car),
+    })
+}
+
 /// The paired km/L change of `sets` and `exts` against the sheet.
 pub fn run(
     common: &Common,
@@ -72,28 +99,13 @@ pub fn run(
         crate::uncertainty::what_if(&sheet, &changed, &track, &spec.strategy, &opts, draws, seed)
             .map_err(anyhow::Error::msg)?;
     let text = crate::render::text::whatif(&w, sets, exts, &spec.strategy);
-    // The nominal races of both sheets, for the energy flow side by side.
-    let base_car = crate::sim::car_from_sheet(&sheet, "the sheet")?;
-    let changed_car = crate::sim::car_from_sheet(&changed, "the changed sheet")?;
     let change = sets
         .iter()
         .chain(exts)
         .cloned()
         .collect::<Vec<_>>()
         .join(", ");
-    let flow = crate::render::plot::Figure::EnergyFlow {
-        races: vec![
-            (
-                "The sheet".to_string(),
-                base_car.race_plan(&track, &spec.strategy, &opts),
-            ),
-            (
-                format!("With {change}"),
-                changed_car.race_plan(&track, &spec.strategy, &opts),
-            ),
-        ],
-        fuel_j_per_l: crate::render::plot::race::fuel_j_per_l(&base_car),
-    };
+    let flow = energy_flow(&sheet, &changed, &change, &track, &spec.strategy, &opts)?;
     let result = WhatIfOutput {
         result: &w,
         command: "whatif",

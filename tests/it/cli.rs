@@ -347,7 +347,7 @@ fn report_writes_everything_and_leaves_the_sheet() {
     }
     let md = std::fs::read_to_string(sb.reports().join("vera-data.md")).unwrap();
     assert!(md.contains("| `cg_height` | 0.2549 |"), "{md}");
-    figures_are_titled_with_unit_axes(&sb.reports(), 31);
+    figures_are_titled_with_unit_axes(&sb.reports(), 32);
     // Each figure the report draws is shown in its README.
     let readme = std::fs::read_to_string(sb.reports().join("README.md")).unwrap();
     for f in [
@@ -356,6 +356,7 @@ fn report_writes_everything_and_leaves_the_sheet() {
         "optimize-dp-map.svg",
         "diagnose-laps.svg",
         "diagnose-where.svg",
+        "whatif-energy-flow.svg",
     ] {
         assert!(
             readme.contains(&format!("({f})")),
