@@ -10,8 +10,9 @@
 //! Everything here is SYNTHETIC: the study lap (`ArcLap::study`, 1206 m,
 //! arcs of 30–80 m), the truth race on the track built from a noise-free
 //! walk, the diagnosis on the track built from a walk of three laps with a
-//! consumer receiver's error (1.5 m wandering over a minute, 0.3 m jitter).
-//! Seeds 1000 and up.
+//! consumer receiver's error (1.5 m wandering over a minute, 0.3 m jitter),
+//! a new walk for each seed, so that the coverage includes the track's own
+//! error. Seeds 1000 and up.
 //!
 //! Run: `cargo run --release --example gps_power [-- --seeds 20] [--case LABEL] [--export LABEL]`.
 
@@ -91,7 +92,7 @@ fn main() -> anyhow::Result<()> {
     println!("GPS race-log diagnosis power study: SYNTHETIC. Track built by `vera-rig track` from a 3-lap GPS walk of the study lap");
     println!("({:.1} m, built {:.1} m; 1.5 m receiver error wandering over 60 s, 0.3 m jitter); races of 7 laps, band 26–36 km/h, on the", lap.length(), built.lap_m);
     println!("track built from a noise-free walk; logged at 1 Hz by a GPS logger with the same receiver error (Doppler speed 0.2 km/h).");
-    println!("{seeds} seeds per row (1000 + k).");
+    println!("{seeds} seeds per row (1000 + k); each seed's log is diagnosed on a track built from its own walk (walk seed = log seed).");
     println!();
     println!("| export | hidden | named % | coverage % | median value error % | other named % | burns found = true % | switch σ s |");
     println!("|---|---|---|---|---|---|---|---|");
@@ -158,6 +159,11 @@ fn main() -> anyhow::Result<()> {
                             seed,
                         },
                     );
+                    // Each seed's team walks its own track (walk seed = the log's seed).
+                    let own = built_dir.join(format!("seed-{seed}"));
+                    std::fs::create_dir_all(&own).expect("a directory for the seed's track");
+                    let built = walked_track(&lap, seed, &GpsError::CONSUMER, 3.0, &own)
+                        .expect("the walked track builds");
                     let Ok(read) = vera_rig::gpslog::from_export(&g, &model, &built) else {
                         return (false, false, true, false, f64::NAN, f64::NAN);
                     };

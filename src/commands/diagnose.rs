@@ -94,7 +94,12 @@ pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Resu
         samples: d.samples,
         mean_speed_kmh: d.mean_speed_mps * 3.6,
         residual_rmse_kmh: d.residual_rmse_kmh,
-        warnings: warnings(&d, &log, gps.as_ref(), track.plane.is_some()),
+        warnings: warnings(
+            &d,
+            &log,
+            gps.as_ref(),
+            track.plane.is_some() && track.curvature_se.is_none(),
+        ),
         gps,
         cannot_show: d.cannot_show.clone(),
         replay: replay_details(&d, &log, &before, &after),
@@ -169,7 +174,7 @@ fn warnings(
     d: &RunDiagnosis,
     log: &RunLog,
     gps: Option<&crate::gpslog::GpsSummary>,
-    built_track: bool,
+    built_without_se: bool,
 ) -> Vec<String> {
     let mut w = gps.map(|g| g.notes()).unwrap_or_default();
     w.extend(d.warnings.iter().cloned());
@@ -178,8 +183,8 @@ fn warnings(
         .effects
         .iter()
         .any(|e| e.effect == crate::diagnose::Effect::Cornering);
-    if built_track && cornering {
-        w.push("cornering on a track built from a trace: its interval holds the log's noise only, not the built radii's own error (k scales as R²; on the GPS study lap the value was 4 % off at the median and the interval covered the truth on 42 % of logs: README, \"Race logs from GPS\")".into());
+    if built_without_se && cornering {
+        w.push("cornering on a track built from a trace of one lap (no curvature_se): its interval holds the log's noise only, not the built radii's own error (k scales as R²; README, \"Race logs from GPS\"); build the track from two laps or more".into());
     }
     if log.spikes_excluded > 0 {
         w.push(format!(

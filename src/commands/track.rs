@@ -78,11 +78,15 @@ fn survey_altitude(path: &Path, b: &Built) -> Result<(Vec<f64>, f64), InputError
 /// The track file: a row every station, the last closing the lap.
 fn track_csv(b: &Built, altitude: &[f64], header: &str, straight_m: f64) -> String {
     let mut s = crate::io::comment_lines(header);
-    s.push_str("distance_m,altitude_m,radius_m,bank_deg,x_m,y_m\n");
+    s.push_str("distance_m,altitude_m,radius_m,bank_deg,x_m,y_m");
+    if b.curvature_se.is_some() {
+        s.push_str(",curvature_se");
+    }
+    s.push('\n');
     let n = altitude.len();
     for i in 0..=n {
         let k = i % n;
-        let _ = writeln!(
+        let _ = write!(
             s,
             "{:.2},{:.3},{:.1},0,{:.2},{:.2}",
             if i == n { b.lap_m } else { i as f64 * b.step_m },
@@ -91,6 +95,10 @@ fn track_csv(b: &Built, altitude: &[f64], header: &str, straight_m: f64) -> Stri
             b.xy[k][0],
             b.xy[k][1]
         );
+        if let Some(se) = &b.curvature_se {
+            let _ = write!(s, ",{:.3e}", se[k]);
+        }
+        s.push('\n');
     }
     s
 }
@@ -158,7 +166,12 @@ pub fn run(spec: &TrackSpec) -> Result<Output> {
          (periodic Whittaker smoother), signed radius from the smoothed heading (+ left; 0 where above {straight:.0} m).\n\
          Altitude: {altitude_note}. Banking 0 everywhere: the trace has none.\n\
          radius_m of a row holds from that row to the next. The last row closes the lap.\n\
-         x_m, y_m: the station in the trace's plane, for matching a GPS log onto the lap.{origin}{note}",
+         x_m, y_m: the station in the trace's plane, for matching a GPS log onto the lap.{origin}{se}{note}",
+        se = if b.curvature_se.is_some() {
+            format!("\ncurvature_se: the standard error of the station's curvature (1/m) from the scatter of the trace's {} laps", b.laps)
+        } else {
+            String::new()
+        },
         origin = trace
             .origin
             .map(|o| format!("\nThey are metres east and north of this origin (equirectangular projection):\norigin: lat_deg={:.7}, lon_deg={:.7}", o[0], o[1]))

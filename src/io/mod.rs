@@ -497,6 +497,18 @@ pub fn read_track(path: &Path) -> Result<crate::sim::track::Track, InputError> {
     if let Some(plane) = track_plane(&t, path, &text)? {
         track = track.with_plane(plane);
     }
+    if let Some(c) = t.optional_column("curvature_se") {
+        let mut se = Vec::with_capacity(t.rows.len());
+        for r in &t.rows {
+            se.push(t.number_where(
+                r,
+                c,
+                "a curvature standard error of 0 to 1 per metre",
+                |v| (0.0..=1.0).contains(&v),
+            )?);
+        }
+        track.curvature_se = Some(se);
+    }
     Ok(track)
 }
 

@@ -27,6 +27,10 @@ pub struct Track {
     /// what a GPS log is matched onto. `None` for a typed track.
     #[serde(skip)]
     pub plane: Option<Plane>,
+    /// The standard error of each row's curvature, 1/m, where the track file
+    /// gives it (`curvature_se`: a track built from several GPS laps).
+    #[serde(skip)]
+    pub curvature_se: Option<Vec<f64>>,
     /// Per segment, for [`Track::at`]: 1/length, curvature 1/R (0 straight)
     /// and sin of the banking, computed once here instead of per lookup.
     #[serde(skip)]
@@ -201,6 +205,7 @@ impl Track {
         Ok(Track {
             min_mean_kmh: DEFAULT_MIN_MEAN_KMH,
             plane: None,
+            curvature_se: None,
             breaks,
             name: name.into(),
             lap_m: lap,

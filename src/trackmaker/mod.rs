@@ -293,6 +293,10 @@ pub struct Built {
     pub points_in: usize,
     /// Laps in the trace, averaged.
     pub laps: usize,
+    /// With two laps or more: the standard error of each station's
+    /// curvature, 1/m, from the laps' scatter: sd over the laps of each
+    /// lap's own smoothed curvature, over √laps.
+    pub curvature_se: Option<Vec<f64>>,
 }
 
 impl Built {
@@ -311,6 +315,42 @@ impl Built {
             1.0 / k
         }
     }
+}
+
+/// The cyclic shift δ (in stations, fractional) that lays the closed curve
+/// `q` onto `reference` (same number of stations): the least squared
+/// distance over integer shifts within ±10 stations, refined by a parabola
+/// through the best and its neighbours.
+fn best_shift(q: &[[f64; 2]], reference: &[[f64; 2]]) -> f64 {
+    let n = q.len() as i64;
+    let sse = |d: i64| -> f64 {
+        (0..n)
+            .map(|i| dist(q[(i + d).rem_euclid(n) as usize], reference[i as usize]).powi(2))
+            .sum()
+    };
+    let best = (-10..=10)
+        .min_by(|&a, &b| sse(a).total_cmp(&sse(b)))
+        .unwrap_or(0);
+    let (a, b, c) = (sse(best - 1), sse(best), sse(best + 1));
+    let curv = a - 2.0 * b + c;
+    let frac = if curv > 0.0 {
+        0.5 * (a - c) / curv
+    } else {
+        0.0
+    };
+    best as f64 + frac.clamp(-0.5, 0.5)
+}
+
+/// `v` (cyclic) read at i + δ for each station i, linear between stations.
+fn shifted(v: &[f64], delta: f64) -> Vec<f64> {
+    let n = v.len();
+    (0..n)
+        .map(|i| {
+            let x = (i as f64 + delta).rem_euclid(n as f64);
+            let (k, u) = (x.floor() as usize % n, x.fract());
+            v[k] * (1.0 - u) + v[(k + 1) % n] * u
+        })
+        .collect()
 }
 
 /// The laps of a trace, as index ranges: the first closed by
@@ -376,12 +416,14 @@ pub fn build(
     }
     let mut xy = vec![[0.0; 2]; n];
     let mut alt = altitude.map(|_| vec![0.0; n]);
+    let mut per_lap: Vec<Vec<[f64; 2]>> = Vec::with_capacity(laps.len());
     for range in &laps {
         let (p, a, _) = resample_closed(
             &points[range.clone()],
             altitude.map(|a| &a[range.clone()]),
             n,
         );
+        per_lap.push(p.clone());
         for (sum, q) in xy.iter_mut().zip(&p) {
             sum[0] += q[0] / laps.len() as f64;
             sum[1] += q[1] / laps.len() as f64;
@@ -395,11 +437,35 @@ pub fn build(
     let (_, _, length) = resample_closed(&xy, None, n);
     let ds = length / n as f64;
     let smooth = o.smooth_m / ds;
-    let xs = smooth_periodic(&xy.iter().map(|p| p[0]).collect::<Vec<_>>(), smooth);
-    let ys = smooth_periodic(&xy.iter().map(|p| p[1]).collect::<Vec<_>>(), smooth);
-    let smoothed: Vec<[f64; 2]> = xs.into_iter().zip(ys).map(|(x, y)| [x, y]).collect();
-    // The smoothed curve's own length and even spacing.
-    let (xy, _, lap_m) = resample_closed(&smoothed, None, n);
+    // Smoothed, then resampled to the smoothed curve's own length and even spacing.
+    let smoothed_lap = |xy: &[[f64; 2]]| {
+        let xs = smooth_periodic(&xy.iter().map(|p| p[0]).collect::<Vec<_>>(), smooth);
+        let ys = smooth_periodic(&xy.iter().map(|p| p[1]).collect::<Vec<_>>(), smooth);
+        let smoothed: Vec<[f64; 2]> = xs.into_iter().zip(ys).map(|(x, y)| [x, y]).collect();
+        resample_closed(&smoothed, None, n)
+    };
+    let (xy, _, lap_m) = smoothed_lap(&xy);
+    let curvature_se = (per_lap.len() >= 2).then(|| {
+        // Each lap's curvature at the built lap's stations: each lap starts
+        // where its own trace closed, a few metres from the others, so it is
+        // first shifted onto the built lap (where the curvature changes
+        // quickly, a shift of metres alone would read as scatter).
+        let kappas: Vec<Vec<f64>> = per_lap
+            .iter()
+            .map(|p| {
+                let (q, _, _) = smoothed_lap(p);
+                shifted(&curvature(&q), best_shift(&q, &xy))
+            })
+            .collect();
+        let l = kappas.len() as f64;
+        (0..n)
+            .map(|i| {
+                let mean = kappas.iter().map(|k| k[i]).sum::<f64>() / l;
+                let var = kappas.iter().map(|k| (k[i] - mean).powi(2)).sum::<f64>() / (l - 1.0);
+                (var / l).sqrt()
+            })
+            .collect()
+    });
     let turn_deg = total_turn(&xy).to_degrees();
     if (turn_deg.abs() - 360.0).abs() > 10.0 {
         return Err(BuildError::Heading {
@@ -417,6 +483,7 @@ pub fn build(
         turn_deg,
         points_in: lap.len(),
         laps: laps.len(),
+        curvature_se,
     })
 }
 

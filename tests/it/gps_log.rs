@@ -144,10 +144,24 @@ fn a_gps_export_is_matched_onto_the_built_track_and_its_cornering_found() {
     assert_eq!(named(&j), ["cornering"], "{}", j["diagnosis"]);
     // The built track's arcs are within 5 % of the truth's
     // (track_build.rs), and k·a_y² with a_y = v²/R makes k scale as R²:
-    // the value is within 10 % of the truth. Its interval holds only the
-    // log's noise, not the track's error (the power study's coverage shows it).
-    let k = j["diagnosis"]["effects"][0]["value"].as_f64().unwrap();
+    // the value is within 10 % of the truth. The track was built from three
+    // laps, so its file gives curvature_se, and the interval holds the
+    // track's error beside the log's noise (coverage over seeds: gps_power).
+    let e = &j["diagnosis"]["effects"][0];
+    let k = e["value"].as_f64().unwrap();
     assert!((k / 0.3 - 1.0).abs() < 0.10, "{k}");
+    let ci = [
+        e["ci95"][0].as_f64().unwrap(),
+        e["ci95"][1].as_f64().unwrap(),
+    ];
+    assert!(ci[0] <= 0.3 && 0.3 <= ci[1], "{ci:?}");
+    assert!(
+        j["details"]["warnings"]
+            .to_string()
+            .contains("includes the track's curvature error"),
+        "{}",
+        j["details"]["warnings"]
+    );
     // The extended replay's fuel is the logged fuel within 2 %.
     let km = &j["details"]["replay"]["km_per_l"];
     let (after, measured) = (

@@ -36,6 +36,7 @@ mod align;
 mod candidates;
 mod noise;
 mod select;
+mod track_error;
 mod verdict;
 
 pub(crate) use align::align;
@@ -335,7 +336,18 @@ pub fn diagnose_run(
     };
     let named = verdict::named(&setup, &sel, input, mean_speed);
     let detectable = verdict::detectable(&setup, &sel);
-    let (diagnosis, extensions) = verdict::summary(&setup, &base_lin, &sel, named, detectable);
+    let (mut diagnosis, mut extensions) =
+        verdict::summary(&setup, &base_lin, &sel, named, detectable);
+    let mut warnings = warnings;
+    // A built track's radii carry their own error: in the cornering interval.
+    if let Some(h) = track_error::cornering_k_rel_se(track, log, &al)
+        .and_then(|se| track_error::widen_cornering(&mut diagnosis, &mut extensions, se))
+    {
+        warnings.push(format!(
+            "cornering's interval includes the track's curvature error (±{:.1} % of k at 95 %, from the track file's curvature_se: the scatter of the laps it was built from)",
+            h * 100.0
+        ));
+    }
     let residual_by_position = residual_by_position(&setup, &base_lin, &al);
     let extended = extended_car(car, &sel.st.terms, &sel.st.theta, n_bins, track.lap_m);
     let fuel_fitted_l = [
