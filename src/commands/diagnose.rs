@@ -111,17 +111,7 @@ pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Resu
     let track_name = display(track_path);
     let text = crate::render::text::diagnose_run(&input, &track_name, &d.diagnosis, &details);
     let forces = replay::where_on_the_lap(&car, &d.extended_car, &track, &log, &d.alignment, 50.0);
-    let named: Vec<String> = d
-        .diagnosis
-        .effects
-        .iter()
-        .map(|e| {
-            serde_json::to_value(e.effect)
-                .ok()
-                .and_then(|v| v.as_str().map(String::from))
-                .unwrap_or_default()
-        })
-        .collect();
+    let named = d.diagnosis.effect_names();
     let effects = if named.is_empty() {
         "no effect found (the line: zero)".to_string()
     } else {

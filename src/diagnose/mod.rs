@@ -51,6 +51,13 @@ pub(crate) fn effect_name(e: Effect) -> String {
         .unwrap_or_default()
 }
 
+impl Diagnosis {
+    /// The names of the effects found, in the contract's vocabulary.
+    pub fn effect_names(&self) -> Vec<String> {
+        self.effects.iter().map(|e| effect_name(e.effect)).collect()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

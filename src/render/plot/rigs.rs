@@ -520,17 +520,7 @@ pub fn residuals(
     path: &Path,
 ) -> PlotResult {
     let root = canvas(path, (1000, 730))?;
-    let named: Vec<String> = diag
-        .diagnosis
-        .effects
-        .iter()
-        .map(|e| {
-            serde_json::to_value(e.effect)
-                .ok()
-                .and_then(|v| v.as_str().map(String::from))
-                .unwrap_or_default()
-        })
-        .collect();
+    let named = diag.diagnosis.effect_names();
     let title = format!(
         "Residuals per run (one colour each, {} runs): the baseline fit, then with {}",
         times.len(),
