@@ -212,10 +212,11 @@ pub enum Command {
     },
     /// Fit the engine's one calibrated constant to the report's strategy-0 table.
     Calibrate {
-        /// Track.
+        /// Track (with --log, the one a GPS log is matched onto: built by `vera-rig track` from GPS).
         #[arg(long, default_value = "data/tracks/lausitz.csv")]
         track: PathBuf,
-        /// Fit to this run log's own fuel (`fuel_ml`) instead of the report's strategy table.
+        /// Fit to this run log's own fuel (`fuel_ml`) instead of the report's strategy table;
+        /// an odometer log or a GPS export (GPX, or CSV t_s,lat_deg,lon_deg,…).
         #[arg(long)]
         log: Option<PathBuf>,
         /// The run's weighed fuel in total, mL (instead of the log's `fuel_ml`).
@@ -224,10 +225,11 @@ pub enum Command {
     },
     /// Diagnose a measured run: where the simulation disagrees, the effect that explains it, the gain.
     Diagnose {
-        /// Run log (t_s,distance_m,speed_kmh,engine, optional lap, fuel_ml).
+        /// Run log (t_s,distance_m,speed_kmh,engine, optional lap, fuel_ml), or a GPS export
+        /// (GPX, or CSV t_s,lat_deg,lon_deg, optional speed_kmh, engine, fuel_ml).
         #[arg(default_value = "data/runs/lausitz-synthetic.csv")]
         file: PathBuf,
-        /// The track the run was driven on.
+        /// The track the run was driven on (for a GPS export, one built from GPS by `vera-rig track`).
         #[arg(long, default_value = "data/tracks/lausitz.csv")]
         track: PathBuf,
         /// Write the named effects into the sheet's `extensions`.
