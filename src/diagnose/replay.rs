@@ -246,14 +246,8 @@ pub fn where_on_the_lap(
             .enumerate()
             .filter(|(_, r)| r.len() >= 3)
             .map(|(k, r)| {
-                let m = r.len() as f64;
-                let mean = r.iter().sum::<f64>() / m;
-                let var = r.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / (m - 1.0);
-                (
-                    centre(k),
-                    mean,
-                    crate::fit::t_quantile(m - 1.0, 0.95) * (var / m).sqrt(),
-                )
+                let e = crate::fit::mean_estimate(r);
+                (centre(k), e.value, e.half_width())
             })
             .collect(),
         signature_n: sig

@@ -92,9 +92,7 @@ pub fn infer_engine(car: &Car, track: &Track, t: &[f64], x: &[f64], v: &[f64]) -
         }
         engine.push(state);
     }
-    let burns = (0..n)
-        .filter(|&i| engine[i] && (i == 0 || !engine[i - 1]))
-        .count();
+    let burns = crate::sim::calibrate::burns_of(&engine).len();
     // The speeds' noise from their second differences (a smooth speed has
     // none): var(v_{i+1} − 2v_i + v_{i−1}) = 6σ² for white noise.
     let mut d2: Vec<f64> = (1..n - 1)

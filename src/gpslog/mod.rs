@@ -69,7 +69,7 @@ pub fn read_race_log(
     let text = crate::io::read_text(path)?;
     let file = path.display().to_string();
     if !read::is_gps_export(&file, &text) {
-        let t = crate::io::Table::parse(&file, &text, "t_s,distance_m,speed_kmh,engine")?;
+        let t = crate::io::Table::parse(&file, &text, measurements::RUN_LOG_COLUMNS)?;
         return Ok(RaceLog {
             log: measurements::parse_run_log(&t)?,
             gps: None,

@@ -4,6 +4,7 @@
 
 use crate::io::ranges::{FUEL_ML, SPEED_KMH, TIMESTAMP_S};
 use crate::io::{InputError, Table};
+use crate::trackmaker::read::{gpx_track_points, is_gpx, named_gpx};
 
 /// One GPS export as read: a fix per row, times increasing.
 #[derive(Debug, Clone)]
@@ -29,11 +30,7 @@ pub const GPS_COLUMNS: &str =
 /// Whether a run log file is a GPS export: GPX by name or content, or a
 /// CSV whose header names `lat_deg` and no `distance_m`.
 pub fn is_gps_export(file_name: &str, text: &str) -> bool {
-    let head = text.trim_start();
-    if file_name.to_ascii_lowercase().ends_with(".gpx")
-        || head.starts_with("<?xml")
-        || head.starts_with("<gpx")
-    {
+    if is_gpx(named_gpx(file_name), text) {
         return true;
     }
     let header = text
@@ -47,11 +44,7 @@ pub fn is_gps_export(file_name: &str, text: &str) -> bool {
 
 /// Parse a GPS export (GPX when it opens as XML or is named `.gpx`).
 pub fn parse_gps_export(file: &str, text: &str) -> Result<GpsExport, InputError> {
-    let head = text.trim_start();
-    if file.to_ascii_lowercase().ends_with(".gpx")
-        || head.starts_with("<?xml")
-        || head.starts_with("<gpx")
-    {
+    if is_gpx(named_gpx(file), text) {
         read_gpx(file, text)
     } else {
         read_csv(file, text)
@@ -135,7 +128,7 @@ fn read_gpx(file: &str, text: &str) -> Result<GpsExport, InputError> {
         file: file.into(),
         what,
     };
-    let points = crate::trackmaker::read::gpx_track_points(file, text, "the run")?;
+    let points = gpx_track_points(file, text, "the run")?;
     let mut out = GpsExport {
         file: file.into(),
         format: "GPX",

@@ -548,16 +548,10 @@ fn track_plane(
 /// The comment line `# origin: lat_deg=X, lon_deg=Y` of a track built from
 /// GPS: the latitude and longitude its `x_m = y_m = 0` stands for.
 fn track_origin(path: &Path, text: &str) -> Result<Option<[f64; 2]>, InputError> {
-    for (i, line) in text.lines().enumerate() {
-        let Some(rest) = line.trim_start().strip_prefix('#').map(str::trim) else {
-            continue;
-        };
-        let Some(origin) = rest.strip_prefix("origin:") else {
-            continue;
-        };
+    if let Some((line, origin)) = comment_directives(text, "origin:").next() {
         let bad = || InputError::Rule {
             file: path.display().to_string(),
-            line: i + 1,
+            line,
             msg: format!(
                 "`{}`: expected origin: lat_deg=<degrees>, lon_deg=<degrees>",
                 origin.trim()
@@ -585,20 +579,26 @@ fn track_origin(path: &Path, text: &str) -> Result<Option<[f64; 2]>, InputError>
     Ok(None)
 }
 
+/// The comment lines `# KEY…` of a file's text: (line number, 1-based; what
+/// follows `key`), in order.
+fn comment_directives<'a>(
+    text: &'a str,
+    key: &'a str,
+) -> impl Iterator<Item = (usize, &'a str)> + 'a {
+    text.lines().enumerate().filter_map(move |(i, line)| {
+        let rest = line.trim_start().strip_prefix('#')?.trim();
+        Some((i + 1, rest.strip_prefix(key)?))
+    })
+}
+
 /// The event's rule in a track file: a comment line `# rules: min_mean_kmh=X`
 /// (X between 1 and 100 km/h). `None` without such a line.
 fn track_rules(path: &Path, text: &str) -> Result<Option<f64>, InputError> {
     let mut found = None;
-    for (i, line) in text.lines().enumerate() {
-        let Some(rest) = line.trim_start().strip_prefix('#').map(str::trim) else {
-            continue;
-        };
-        let Some(rules) = rest.strip_prefix("rules:") else {
-            continue;
-        };
+    for (line, rules) in comment_directives(text, "rules:") {
         let bad = |msg: String| InputError::Rule {
             file: path.display().to_string(),
-            line: i + 1,
+            line,
             msg,
         };
         for rule in rules.split(',').map(str::trim).filter(|r| !r.is_empty()) {

@@ -269,7 +269,7 @@ pub fn from_log(
 }
 
 /// The burns of a log: (first sample on, first sample off after it).
-fn burns_of(engine: &[bool]) -> Vec<(usize, usize)> {
+pub(crate) fn burns_of(engine: &[bool]) -> Vec<(usize, usize)> {
     let mut burns = Vec::new();
     let mut k = 0;
     while k < engine.len() {

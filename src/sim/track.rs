@@ -238,6 +238,26 @@ impl Track {
         self
     }
 
+    /// The curvature 1/R of segment `i` (row i to row i + 1), 1/m, signed
+    /// (+ left, 0 straight).
+    pub fn curvature(&self, i: usize) -> f64 {
+        self.segments[i].curvature
+    }
+
+    /// The point of race distance `d` (any number of laps) in the track's
+    /// plane, linear between rows; `None` for a track without one.
+    pub fn plane_point(&self, d: f64) -> Option<[f64; 2]> {
+        let p = &self.plane.as_ref()?.xy;
+        let x = d.rem_euclid(self.lap_m);
+        let s = &self.distance_m;
+        let i = s.partition_point(|&v| v <= x).clamp(1, s.len() - 1) - 1;
+        let u = (x - s[i]) / (s[i + 1] - s[i]);
+        Some([
+            p[i][0] + u * (p[i + 1][0] - p[i][0]),
+            p[i][1] + u * (p[i + 1][1] - p[i][1]),
+        ])
+    }
+
     /// The first race distance after `d` (by more than 1 µm) where the
     /// radius or the banking changes: the race loop ends a step there, so
     /// that no step integrates across a jump of the forces.

@@ -151,19 +151,6 @@ pub struct GpsLogger {
     pub seed: u64,
 }
 
-/// The plane point of race distance `d` on `track` (linear between rows).
-fn plane_point(track: &Track, d: f64) -> [f64; 2] {
-    let p = &track.plane.as_ref().expect("a track with a plane").xy;
-    let x = d.rem_euclid(track.lap_m);
-    let s = &track.distance_m;
-    let i = s.partition_point(|&v| v <= x).clamp(1, s.len() - 1) - 1;
-    let u = (x - s[i]) / (s[i + 1] - s[i]);
-    [
-        p[i][0] + u * (p[i + 1][0] - p[i][0]),
-        p[i][1] + u * (p[i + 1][1] - p[i][1]),
-    ]
-}
-
 /// A race's exact log (`Logger::exact`) as a GPS logger on `track` (which
 /// has a plane and an origin) exports it.
 pub fn gps_export(truth: &RunLog, track: &Track, logger: &GpsLogger) -> GpsExport {
@@ -178,7 +165,7 @@ pub fn gps_export(truth: &RunLog, track: &Track, logger: &GpsLogger) -> GpsExpor
         .iter()
         .zip(&err)
         .map(|(&d, e)| {
-            let p = plane_point(track, d);
+            let p = track.plane_point(d).expect("a track with a plane");
             [p[0] + e[0], p[1] + e[1]]
         })
         .collect();

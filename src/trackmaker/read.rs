@@ -27,16 +27,26 @@ const CENTRE_COLUMNS: &str =
 pub fn read_trace(path: &Path) -> Result<Trace, InputError> {
     let file = path.display().to_string();
     let text = crate::io::read_text(path)?;
-    let gpx_name = path
+    parse_trace(&file, &text, named_gpx(&file))
+}
+
+/// Whether a file name ends in `.gpx` (any case).
+pub(crate) fn named_gpx(file: &str) -> bool {
+    Path::new(file)
         .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("gpx"));
-    parse_trace(&file, &text, gpx_name)
+        .is_some_and(|e| e.eq_ignore_ascii_case("gpx"))
+}
+
+/// Whether a file is GPX: named so (`gpx_name`), or its text opens as XML
+/// or with the `<gpx` root.
+pub(crate) fn is_gpx(gpx_name: bool, text: &str) -> bool {
+    let head = text.trim_start();
+    gpx_name || head.starts_with("<?xml") || head.starts_with("<gpx")
 }
 
 /// A trace from its text: GPX when `gpx_name` or when the text opens as XML, else CSV.
 pub fn parse_trace(file: &str, text: &str, gpx_name: bool) -> Result<Trace, InputError> {
-    let head = text.trim_start();
-    if gpx_name || head.starts_with("<?xml") || head.starts_with("<gpx") {
+    if is_gpx(gpx_name, text) {
         read_gpx(file, text)
     } else {
         read_csv(file, &uncomment_header(text))

@@ -20,18 +20,6 @@ impl Sandbox {
             .clone();
         String::from_utf8_lossy(&out).into_owned()
     }
-
-    fn json(&self, args: &[&str]) -> Value {
-        let out = self
-            .cmd(args)
-            .arg("--json")
-            .assert()
-            .success()
-            .get_output()
-            .stdout
-            .clone();
-        serde_json::from_slice(&out).expect("stdout is one JSON object")
-    }
 }
 
 #[test]

@@ -86,22 +86,12 @@ fn burns(engine: &[bool]) -> usize {
 }
 
 fn diagnose_json(sb: &Sandbox, log: &Path, track: &Path) -> Value {
-    let out = sb
-        .cmd(&[
-            "diagnose",
-            log.to_str().unwrap(),
-            "--track",
-            track.to_str().unwrap(),
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
+    sb.json(&[
+        "diagnose",
+        log.to_str().unwrap(),
+        "--track",
+        track.to_str().unwrap(),
+    ])
 }
 
 fn named(j: &Value) -> Vec<String> {
@@ -371,24 +361,14 @@ fn a_gpx_export_and_calibrate_on_a_gps_log() {
             "SYNTHETIC",
         ),
     );
-    let out = sb
-        .cmd(&[
-            "calibrate",
-            "--log",
-            csv.to_str().unwrap(),
-            "--track",
-            tracks().built_file.to_str().unwrap(),
-            "--json",
-            "--dry-run",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let j: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let j = sb.json(&[
+        "calibrate",
+        "--log",
+        csv.to_str().unwrap(),
+        "--track",
+        tracks().built_file.to_str().unwrap(),
+        "--dry-run",
+    ]);
     let p = &j["parameters"]["engine_efficiency_peak"];
     let ci = [
         p["ci95"][0].as_f64().unwrap(),

@@ -44,6 +44,18 @@ impl Sandbox {
         std::fs::write(&p, text).unwrap();
         p
     }
+    /// The JSON of a run that must succeed: `vera-rig ARGS --json` in the sandbox.
+    pub fn json(&self, args: &[&str]) -> Value {
+        let out = self
+            .cmd(args)
+            .arg("--json")
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        serde_json::from_slice(&out).expect("stdout is one JSON object")
+    }
     /// `vera-rig ARGS --data <sandbox sheet> --reports <sandbox>/reports`, run from the project root.
     pub fn cmd(&self, args: &[&str]) -> Command {
         let mut c = Command::cargo_bin("vera-rig").unwrap();

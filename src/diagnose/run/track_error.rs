@@ -30,14 +30,7 @@ pub(crate) fn cornering_k_rel_se(track: &Track, log: &RunLog, al: &Alignment) ->
         return None;
     }
     // Arcs: runs of rows with the same sign of curvature (straights apart).
-    let kappa = |s: usize| {
-        let r = track.radius_m[s];
-        if r != 0.0 {
-            1.0 / r
-        } else {
-            0.0
-        }
-    };
+    let kappa = |s: usize| track.curvature(s);
     let mut var = 0.0;
     let mut arc = 0.0;
     for s in 0..rows {

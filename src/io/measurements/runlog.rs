@@ -149,10 +149,9 @@ impl RunLog {
     }
 }
 
-/// Read the run log at `path` (INTERFACE.md, "run log").
-pub fn read_run_log(path: &std::path::Path) -> Result<RunLog, InputError> {
-    parse_run_log(&Table::read(path, "t_s,distance_m,speed_kmh,engine")?)
-}
+/// The columns an odometer run log has (INTERFACE.md, "run log"); a GPS
+/// export is read by `crate::gpslog::read_race_log`, which reads both.
+pub const RUN_LOG_COLUMNS: &str = "t_s,distance_m,speed_kmh,engine";
 
 /// Read a run log; rows that are GPS speed spikes are left out and counted,
 /// time gaps recorded.

@@ -24,14 +24,10 @@ fn binned(points: &[(f64, f64)], width: f64) -> Vec<(f64, f64, f64)> {
     bins.values()
         .filter(|b| b.len() >= 3)
         .map(|b| {
-            let n = b.len() as f64;
-            let (mx, my) = (
-                b.iter().map(|p| p.0).sum::<f64>() / n,
-                b.iter().map(|p| p.1).sum::<f64>() / n,
-            );
-            let var = b.iter().map(|p| (p.1 - my).powi(2)).sum::<f64>() / (n - 1.0);
-            let half = crate::fit::t_quantile(n - 1.0, 0.95) * (var / n).sqrt();
-            (mx, my, half)
+            let xs: Vec<f64> = b.iter().map(|p| p.0).collect();
+            let ys: Vec<f64> = b.iter().map(|p| p.1).collect();
+            let e = crate::fit::mean_estimate(&ys);
+            (crate::fit::mean(&xs), e.value, e.half_width())
         })
         .collect()
 }

@@ -83,15 +83,11 @@ pub(crate) fn track_altitude(step_m: f64, altitude: &[f64], path: &Path) -> Plot
 pub fn lap_points(track: &crate::sim::track::Track, step: f64) -> Vec<(f64, [f64; 2])> {
     let n = (track.lap_m / step).ceil().max(2.0) as usize;
     let h = track.lap_m / n as f64;
-    if let Some(plane) = &track.plane {
-        let s = &track.distance_m;
+    if track.plane.is_some() {
         return (0..=n)
-            .map(|k| {
+            .filter_map(|k| {
                 let d = (k as f64 * h).min(track.lap_m);
-                let i = s.partition_point(|&v| v <= d).clamp(1, s.len() - 1) - 1;
-                let u = (d - s[i]) / (s[i + 1] - s[i]);
-                let (a, b) = (plane.xy[i], plane.xy[i + 1]);
-                (d, [a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1])])
+                Some((d, track.plane_point(d)?))
             })
             .collect();
     }
@@ -188,8 +184,7 @@ pub(crate) fn race_map(
     // lap position, on axes of their own scales.
     let d = &track.distance_m;
     let turn: f64 = (0..d.len() - 1)
-        .filter(|&i| track.radius_m[i] != 0.0)
-        .map(|i| (d[i + 1] - d[i]) / track.radius_m[i])
+        .map(|i| (d[i + 1] - d[i]) * track.curvature(i))
         .sum();
     let unrolled = track.plane.is_none() && turn.abs() < std::f64::consts::PI;
     let (size, split) = if unrolled {
