@@ -269,12 +269,98 @@ pub enum Command {
         #[arg(long)]
         note: Option<String>,
     },
+    /// The field road-load test on logs with measured drive power (a power meter's ride, an
+    /// electric car's battery power): rolling resistance and drag area, the drive efficiency
+    /// where the logs coast, configurations compared.
+    Roadload(RoadloadArgs),
     /// Whether the sheet describes a car the simulator can race: every key in its unit and
     /// range, l_f + l_r = wheelbase, the engine's torque positive from the clutch up.
     Check,
     /// The main job: every bundled rig reduced, plots, the sheet with the results, in reports/.
     /// Leaves the sheet file itself unchanged.
     Report,
+}
+
+/// `roadload`'s arguments.
+#[derive(Debug, Clone, Args)]
+pub struct RoadloadArgs {
+    /// Logs with measured drive power: CSV (a header of contract names, or --columns), Garmin
+    /// TCX, GoldenCheetah JSON, GPX with a power extension.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// One drag area per file, per lap (lap-button segment, interval) or, as a placebo, the
+    /// odd laps against the even ones; differences against the first.
+    #[arg(long, value_enum)]
+    pub by: Option<Grouping>,
+    /// Names of the configurations, in order (with --by).
+    #[arg(long, value_delimiter = ',', requires = "by")]
+    pub labels: Option<Vec<String>>,
+    /// The columns of a CSV without a header, in order (`-` skips one), e.g.
+    /// time_iso,lat_deg,lon_deg,speed_kmh,-,throttle_pct,current_ma,voltage_v,power_w,energy_wh,distance_km,clock_ms
+    #[arg(long)]
+    pub columns: Option<String>,
+    /// The vehicle's laden mass, kg (assumed ±2 %; default: the sheet's mass_total).
+    #[arg(long, value_parser = parse_mass_kg)]
+    pub mass_kg: Option<f64>,
+    /// Rotating parts as mass (Σ J/r²), kg; default: the sheet's wheels, or 0 with --mass-kg.
+    #[arg(long, value_parser = parse_rotating_kg)]
+    pub rotating_kg: Option<f64>,
+    /// Air density, kg/m³ (assumed ±2 %; default: the sheet's air_density).
+    #[arg(long, value_parser = parse_air_density)]
+    pub air_density: Option<f64>,
+    /// Power-to-wheel efficiency when the logs cannot fit it (assumed ±2 %; default: the
+    /// sheet's transmission_efficiency).
+    #[arg(long, value_parser = parse_efficiency)]
+    pub drive_efficiency: Option<f64>,
+    /// Rolling resistance held when the runs cannot separate it from drag (assumed ±25 %;
+    /// default: the sheet's rolling_resistance).
+    #[arg(long, value_parser = parse_rolling)]
+    pub rolling_resistance: Option<f64>,
+    /// logged: the log's altitude enters the balance; flat: the road is level (a velodrome).
+    #[arg(long, value_enum, default_value_t = AltitudeUse::Logged)]
+    pub altitude: AltitudeUse,
+    /// The longest arc integrated from one start speed, s.
+    #[arg(long, default_value_t = 60.0, value_parser = parse_arc_s)]
+    pub arc_s: f64,
+}
+
+/// How `roadload --by` groups the arcs into configurations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Grouping {
+    File,
+    Lap,
+    Parity,
+}
+
+/// Whether a log's altitude enters the road-load balance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum AltitudeUse {
+    Logged,
+    Flat,
+}
+
+fn parse_mass_kg(s: &str) -> Result<f64, String> {
+    bounded(s, 1.0, 5000.0, "kg")
+}
+
+fn parse_rotating_kg(s: &str) -> Result<f64, String> {
+    bounded(s, 0.0, 500.0, "kg")
+}
+
+fn parse_air_density(s: &str) -> Result<f64, String> {
+    bounded(s, 0.5, 1.5, "kg/m³")
+}
+
+fn parse_efficiency(s: &str) -> Result<f64, String> {
+    bounded(s, 0.3, 1.0, "an efficiency")
+}
+
+fn parse_rolling(s: &str) -> Result<f64, String> {
+    bounded(s, 0.0, 0.05, "a rolling resistance coefficient")
+}
+
+fn parse_arc_s(s: &str) -> Result<f64, String> {
+    bounded(s, 10.0, 3600.0, "s")
 }
 
 use crate::io::ranges::caps;

@@ -13,6 +13,7 @@ pub mod gpslog;
 pub mod io;
 pub mod optimize;
 pub mod paper;
+pub mod powerlog;
 pub mod render;
 pub mod rig;
 pub mod sheet;

@@ -17,6 +17,7 @@ pub mod optimize;
 pub mod output;
 pub mod pendulum;
 pub mod report;
+pub mod roadload;
 pub mod sheet;
 pub mod simulate;
 pub mod spindown;
@@ -112,6 +113,7 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
         Command::Diagnose { file, track, apply } => diagnose::run(common, file, track, *apply),
         Command::Sheet => sheet::run(&common.data),
         Command::Init { from } => init::run(common, from.as_deref()),
+        Command::Roadload(args) => roadload::run(common, args),
         Command::Check => check::run(common),
         Command::Track {
             file,

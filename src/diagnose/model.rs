@@ -153,6 +153,16 @@ pub fn fit(model: &dyn TraceModel, active: &[usize], runs: &[usize]) -> Result<M
     fit_inner(model, active, runs, None)
 }
 
+/// [`fit`] started from `start` (the physics of a fit nearby).
+pub(crate) fn fit_from(
+    model: &dyn TraceModel,
+    active: &[usize],
+    runs: &[usize],
+    start: &[f64],
+) -> Result<ModelFit, FitError> {
+    fit_inner(model, active, runs, Some(start))
+}
+
 /// Fit only the nuisance of one run with the physics held at `physics`
 /// (baseline + active effects): how a held-out run is predicted from its start.
 pub(crate) fn fit_nuisance(

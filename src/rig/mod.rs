@@ -6,4 +6,5 @@ pub mod coastdown;
 pub mod inertia;
 pub mod pendulum;
 pub mod pendulum_trace;
+pub mod roadload;
 pub mod spindown;

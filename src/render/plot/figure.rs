@@ -44,6 +44,12 @@ pub enum Figure {
         y_label: &'static str,
         speed_label: &'static str,
     },
+    /// Road load: the logged altitude beside the one the fitted balance implies (Chung), per arc.
+    VirtualElevation {
+        times: Vec<Vec<f64>>,
+        logged: Vec<Option<Vec<f64>>>,
+        virtual_m: Vec<Vec<f64>>,
+    },
     CoastdownForce {
         model: CoastData,
         diagnosis: TraceDiagnosis,
@@ -125,6 +131,11 @@ impl Figure {
                 y_label,
                 speed_label,
             } => rigs::residuals(diagnosis, times, speeds, y_label, speed_label, path),
+            Figure::VirtualElevation {
+                times,
+                logged,
+                virtual_m,
+            } => rigs::virtual_elevation(times, logged, virtual_m, path),
             Figure::CoastdownForce { model, diagnosis } => {
                 rigs::coastdown_force(model, diagnosis, path)
             }

@@ -662,3 +662,73 @@ pub(crate) fn coastdown_force(
     legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
     Ok(root.present()?)
 }
+
+/// Road load: each arc's virtual elevation (the altitude the fitted balance
+/// implies, started at the logged altitude, or at 0 without one) beside the
+/// logged altitude, against time from the first arc's start. A right model on
+/// a flat track draws flat lines; a drag area too small, lines that climb.
+pub(crate) fn virtual_elevation(
+    times: &[Vec<f64>],
+    logged: &[Option<Vec<f64>>],
+    virtual_m: &[Vec<f64>],
+    path: &Path,
+) -> PlotResult {
+    let root = canvas(path, (1000, 520))?;
+    let t0 = times
+        .iter()
+        .filter_map(|t| t.first())
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let start = |k: usize| logged[k].as_ref().map_or(0.0, |h| h[0]);
+    let lines: Vec<Vec<(f64, f64)>> = (0..times.len())
+        .map(|k| {
+            times[k]
+                .iter()
+                .zip(&virtual_m[k])
+                .map(|(t, h)| (t - t0, h + start(k)))
+                .collect()
+        })
+        .collect();
+    let logs: Vec<Vec<(f64, f64)>> = (0..times.len())
+        .filter_map(|k| {
+            logged[k]
+                .as_ref()
+                .map(|h| times[k].iter().zip(h).map(|(t, h)| (t - t0, *h)).collect())
+        })
+        .collect();
+    let (x0, x1) = range(lines.iter().flatten().map(|p| p.0), 0.01);
+    let (y0, y1) = range(lines.iter().chain(&logs).flatten().map(|p| p.1), 0.05);
+    let mut chart = Frame::FIGURE.on(
+        &root,
+        "Virtual elevation (Chung): the altitude the fitted road load implies, per arc, beside the logged one",
+        x0..x1.max(x0 + 1e-9),
+        y0..y1.max(y0 + 1e-9),
+    )?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s] from the first arc's start")
+        .y_desc("altitude [m]")
+        .draw()?;
+    for (k, l) in logs.iter().enumerate() {
+        let s = chart.draw_series(LineSeries::new(
+            l.iter().copied(),
+            BLACK.mix(0.5).stroke_width(1),
+        ))?;
+        if k == 0 {
+            s.label("logged altitude")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 15, y)], BLACK.mix(0.5)));
+        }
+    }
+    for (k, l) in lines.iter().enumerate() {
+        let color = PALETTE[k % PALETTE.len()];
+        let s = chart.draw_series(LineSeries::new(l.iter().copied(), color.stroke_width(2)))?;
+        if k == 0 {
+            s.label("virtual elevation (one colour per arc)")
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 15, y)], color.stroke_width(2))
+                });
+        }
+    }
+    legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+    Ok(root.present()?)
+}

@@ -3,10 +3,12 @@
 mod diagnosis;
 mod race;
 mod rigs;
+mod roadload;
 
 pub use diagnosis::*;
 pub use race::*;
 pub use rigs::*;
+pub use roadload::*;
 
 use crate::fit::Estimate;
 use crate::paper::paper_value;

@@ -1,0 +1,595 @@
+//! The field road-load test: rolling resistance and drag area (and the
+//! drive efficiency where the logs coast) from logs whose drive power is
+//! measured, by an output-error fit of the speed trace.
+//!
+//! Energy balance of the vehicle on each arc (no source; Newton's second law
+//! times v, with the rotating parts in m_eff and the logged altitude h):
+//!
+//!   d/dt(½·m_eff·v²) = η·P(t) − (C_rr·m·g + ½·ρ·CdA·v²)·v − m·g·dh/dt
+//!
+//! integrated from each arc's own start speed (a nuisance, as in the race
+//! diagnosis) by RK4 in e = ½·m_eff·v² (no 1/v singularity), P linear
+//! between samples, dh/dt constant within one. Chung's "virtual elevation"
+//! is the same balance solved for h.
+//!
+//! Only η/m, C_rr and ρ·CdA/m are seen by the speeds; at steady speed
+//! η·P/v = C_rr·m·g + ½ρ·CdA·v², so C_rr and CdA separate only through the
+//! spread of v² across the arcs, and η only through accelerations and
+//! coasting (P = 0 pins the road load absolutely).
+
+use crate::diagnose::fit;
+use crate::diagnose::{Candidate, Effect, TraceModel, Whitened};
+use crate::fit::{Estimate, FitError};
+use serde::Serialize;
+
+pub mod reduce;
+
+/// Standard gravity, m/s².
+pub const G: f64 = 9.80665;
+/// RK4 steps per sample interval (from the convergence test below).
+pub const SUBSTEPS: usize = 2;
+/// Gauss–Newton steps of each arc's start speed (the speeds are nearly
+/// linear in it; `tests::the_profiled_start_is_converged` checks 3 against 20).
+pub const PROFILE_STEPS: usize = 3;
+/// Below this power a sample coasts (W; a power meter reads 0, a motor
+/// controller's idle draw is a few W).
+pub const COAST_W: f64 = 12.0;
+/// Coasting samples needed before η is fitted.
+pub const MIN_COAST_SAMPLES: usize = 30;
+/// Physical limits of a lumped C_rr and of a drag area (assumed bounds:
+/// no road vehicle of this class is outside them).
+pub const CRR_MAX: f64 = 0.05;
+pub const CDA_MAX_M2: f64 = 3.0;
+/// A free parameter counts as identified when its 95 % half-width is at most
+/// this fraction of its value (and the interval lies within its limits).
+pub const SEPARABLE_REL: f64 = 0.25;
+
+/// What the road sees of the vehicle (all assumed by the user or the sheet).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct RoadVehicle {
+    pub mass_kg: f64,
+    /// m_eff − m: the rotating parts as mass, kg.
+    pub rotating_kg: f64,
+    pub air_density: f64,
+}
+
+/// One arc: measured speeds and powers at the sample times.
+#[derive(Debug, Clone, Serialize)]
+pub struct RoadArc {
+    pub t_s: Vec<f64>,
+    pub v_mps: Vec<f64>,
+    pub power_w: Vec<f64>,
+    /// Logged altitude (None: the road is taken as flat).
+    pub altitude_m: Option<Vec<f64>>,
+    /// Which configuration's drag area drives it.
+    pub config: usize,
+    pub file: usize,
+    pub lap: usize,
+    /// File line of its first sample.
+    pub line: usize,
+}
+
+/// How C_rr and η enter the fit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum Held {
+    Free,
+    At(f64),
+}
+
+/// Road-load arcs as a [`TraceModel`]. Baseline parameters, in order: C_rr
+/// (when free), one CdA per configuration, η (when free).
+#[derive(Debug, Clone)]
+pub struct RoadLoadData {
+    pub arcs: Vec<RoadArc>,
+    pub vehicle: RoadVehicle,
+    pub configs: usize,
+    pub rolling: Held,
+    pub efficiency: Held,
+    /// The AR(1) correlation the start speeds are profiled under (0: white).
+    pub profile_rho: f64,
+}
+
+/// The physics of one evaluation.
+#[derive(Debug, Clone, Copy)]
+struct Physics {
+    crr: f64,
+    cda: f64,
+    eta: f64,
+    f1: f64,
+}
+
+/// Integrate one arc's speeds from v₀ (see the module's balance).
+fn integrate(arc: &RoadArc, v0: f64, veh: &RoadVehicle, p: Physics, substeps: usize) -> Vec<f64> {
+    let m = veh.mass_kg;
+    let m_eff = m + veh.rotating_kg;
+    let k = 0.5 * veh.air_density * p.cda;
+    let mut out = Vec::with_capacity(arc.t_s.len());
+    let mut e = 0.5 * m_eff * v0 * v0;
+    out.push(v0);
+    for i in 1..arc.t_s.len() {
+        let dt = arc.t_s[i] - arc.t_s[i - 1];
+        let (p0, p1) = (arc.power_w[i - 1], arc.power_w[i]);
+        let climb = match &arc.altitude_m {
+            Some(h) => m * G * (h[i] - h[i - 1]) / dt,
+            None => 0.0,
+        };
+        let rate = |e: f64, s: f64| {
+            let v = (2.0 * e.max(0.0) / m_eff).sqrt();
+            let power = p0 + (p1 - p0) * s;
+            p.eta * power - (p.crr * m * G + p.f1 * v * m * G + k * v * v) * v - climb
+        };
+        let h = 1.0 / substeps as f64;
+        for s in 0..substeps {
+            let s0 = s as f64 * h;
+            let k1 = rate(e, s0);
+            let k2 = rate(e + 0.5 * h * dt * k1, s0 + 0.5 * h);
+            let k3 = rate(e + 0.5 * h * dt * k2, s0 + 0.5 * h);
+            let k4 = rate(e + h * dt * k3, s0 + h);
+            e = (e + h * dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)).max(0.0);
+        }
+        out.push((2.0 * e / m_eff).sqrt());
+    }
+    out
+}
+
+/// The start speed v₀ of one arc that minimises its (AR(1)-whitened at
+/// `rho`) squared speed residuals, by Gauss–Newton from the measured first
+/// speed (the speeds are nearly linear in v₀: 2–3 steps), and the residuals
+/// measured − model there.
+fn profile_start(arc: &RoadArc, veh: &RoadVehicle, p: Physics, rho: f64) -> (f64, Vec<f64>) {
+    let resid = |v0: f64| -> Vec<f64> {
+        let m = integrate(arc, v0, veh, p, SUBSTEPS);
+        arc.v_mps.iter().zip(m).map(|(x, y)| x - y).collect()
+    };
+    let white = |r: &[f64]| crate::diagnose::whiten(r, rho);
+    let mut v0 = arc.v_mps[0];
+    let mut r = resid(v0);
+    // A fixed number of steps (no tolerance test): the profiled residuals
+    // stay a smooth function of the physics, as the outer fit's
+    // finite-difference Jacobian needs.
+    for _ in 0..PROFILE_STEPS {
+        let h = 1e-4;
+        let rh = resid(v0 + h);
+        let (w, wh) = (white(&r), white(&rh));
+        let (mut jtj, mut jtr) = (0.0, 0.0);
+        for (a, b) in w.iter().zip(&wh) {
+            let j = (b - a) / h; // ∂r/∂v₀
+            jtj += j * j;
+            jtr += j * a;
+        }
+        if jtj <= 0.0 || !jtj.is_finite() {
+            break;
+        }
+        v0 = (v0 - jtr / jtj).max(0.0);
+        r = resid(v0);
+    }
+    (v0, r)
+}
+
+impl RoadLoadData {
+    /// Index of the first CdA among the baseline parameters.
+    fn cda_offset(&self) -> usize {
+        usize::from(self.rolling == Held::Free)
+    }
+    /// Index of each baseline parameter by meaning.
+    pub fn crr_index(&self) -> Option<usize> {
+        (self.rolling == Held::Free).then_some(0)
+    }
+    pub fn cda_index(&self, config: usize) -> usize {
+        self.cda_offset() + config
+    }
+    pub fn eta_index(&self) -> Option<usize> {
+        (self.efficiency == Held::Free).then_some(self.cda_offset() + self.configs)
+    }
+    fn physics(&self, baseline: &[f64], config: usize, effects: &[(Effect, f64)]) -> Physics {
+        Physics {
+            crr: match self.rolling {
+                Held::Free => baseline[0],
+                Held::At(c) => c,
+            },
+            cda: baseline[self.cda_index(config)],
+            eta: match self.efficiency {
+                Held::Free => baseline[self.eta_index().expect("free")],
+                Held::At(e) => e,
+            },
+            f1: crate::diagnose::effect_value(effects, Effect::SpeedLinear),
+        }
+    }
+    /// The arc replayed from its own measured start with these parameters.
+    pub fn replay(&self, arc: usize, baseline: &[f64], effects: &[(Effect, f64)]) -> Vec<f64> {
+        let a = &self.arcs[arc];
+        integrate(
+            a,
+            a.v_mps[0],
+            &self.vehicle,
+            self.physics(baseline, a.config, effects),
+            SUBSTEPS,
+        )
+    }
+    /// Coasting samples over all arcs (power below [`COAST_W`]).
+    pub fn coasting_samples(&self) -> usize {
+        self.arcs
+            .iter()
+            .flat_map(|a| &a.power_w)
+            .filter(|p| p.abs() < COAST_W)
+            .count()
+    }
+    /// The same arcs with other assumptions.
+    pub fn with(&self, rolling: Held, efficiency: Held, vehicle: RoadVehicle) -> RoadLoadData {
+        RoadLoadData {
+            rolling,
+            efficiency,
+            vehicle,
+            ..self.clone()
+        }
+    }
+    /// Virtual elevation along one arc (Chung): the altitude the fitted
+    /// balance implies, Δh = (η·P̄·Δt − F(v̄)·v̄·Δt − Δ(½·m_eff·v²))/(m·g), from 0.
+    pub fn virtual_elevation(
+        &self,
+        arc: usize,
+        baseline: &[f64],
+        effects: &[(Effect, f64)],
+    ) -> Vec<f64> {
+        let a = &self.arcs[arc];
+        let p = self.physics(baseline, a.config, effects);
+        let veh = &self.vehicle;
+        let (m, m_eff) = (veh.mass_kg, veh.mass_kg + veh.rotating_kg);
+        let mut h = vec![0.0];
+        for i in 1..a.t_s.len() {
+            let dt = a.t_s[i] - a.t_s[i - 1];
+            let v = 0.5 * (a.v_mps[i] + a.v_mps[i - 1]);
+            let work = p.eta * 0.5 * (a.power_w[i] + a.power_w[i - 1]) * dt
+                - (p.crr * m * G + p.f1 * v * m * G + 0.5 * veh.air_density * p.cda * v * v)
+                    * v
+                    * dt
+                - 0.5 * m_eff * (a.v_mps[i].powi(2) - a.v_mps[i - 1].powi(2));
+            h.push(h[i - 1] + work / (m * G));
+        }
+        h
+    }
+}
+
+impl TraceModel for RoadLoadData {
+    fn baseline_terms(&self) -> Vec<String> {
+        let mut t = Vec::new();
+        if self.rolling == Held::Free {
+            t.push("rolling".into());
+        }
+        for k in 0..self.configs {
+            t.push(if self.configs == 1 {
+                "drag_area".into()
+            } else {
+                format!("drag_area[{k}]")
+            });
+        }
+        if self.efficiency == Held::Free {
+            t.push("drive_efficiency".into());
+        }
+        t
+    }
+    fn baseline_start(&self) -> Vec<f64> {
+        let mut s = Vec::new();
+        if self.rolling == Held::Free {
+            s.push(0.005);
+        }
+        s.extend(std::iter::repeat_n(0.3, self.configs));
+        if self.efficiency == Held::Free {
+            s.push(0.9);
+        }
+        s
+    }
+    fn baseline_scales(&self) -> Vec<f64> {
+        let mut s = Vec::new();
+        if self.rolling == Held::Free {
+            s.push(0.003);
+        }
+        s.extend(std::iter::repeat_n(0.1, self.configs));
+        if self.efficiency == Held::Free {
+            s.push(0.05);
+        }
+        s
+    }
+    fn candidates(&self) -> Vec<Candidate> {
+        vec![Candidate {
+            effect: Effect::SpeedLinear,
+            unit: "s/m",
+            scale: 1e-4,
+            // f1·v at 15 m/s: fifty times a tyre's C_rr
+            limit: 0.01,
+        }]
+    }
+    fn n_runs(&self) -> usize {
+        self.arcs.len()
+    }
+    /// Each arc's start speed is a nuisance, but profiled out inside
+    /// [`TraceModel::run_residuals`] (variable projection) rather than fitted
+    /// beside the physics: the physics' Gauss–Newton covariance is the same,
+    /// and a fit of 3 parameters instead of 3 + one per arc stays fast on an
+    /// hour's log.
+    fn nuisance_start(&self, _run: usize) -> Vec<f64> {
+        vec![]
+    }
+    fn nuisance_scales(&self, _run: usize) -> Vec<f64> {
+        vec![]
+    }
+    fn run_residuals(
+        &self,
+        run: usize,
+        baseline: &[f64],
+        effects: &[(Effect, f64)],
+        _nuisance: &[f64],
+    ) -> Vec<f64> {
+        let a = &self.arcs[run];
+        let p = self.physics(baseline, a.config, effects);
+        let (_, r) = profile_start(a, &self.vehicle, p, self.profile_rho);
+        r
+    }
+    fn run_speed(&self, run: usize) -> Vec<f64> {
+        self.arcs[run].v_mps.clone()
+    }
+}
+
+/// Whether the free fit pins a parameter: its interval inside (0, limit] and
+/// its half-width at most [`SEPARABLE_REL`] of its value.
+fn pinned(e: &Estimate, limit: f64) -> bool {
+    let [lo, hi] = e.ci95();
+    lo > 0.0 && hi <= limit && e.half_width() <= SEPARABLE_REL * e.value.abs()
+}
+
+/// The free fit's verdict on C_rr against CdA.
+#[derive(Debug, Clone, Serialize)]
+pub struct Separability {
+    pub separable: bool,
+    pub reason: String,
+    /// The free fit's C_rr and first drag area, when it could be made.
+    pub free_rolling_resistance: Option<Estimate>,
+    pub free_drag_area: Option<Estimate>,
+    /// Their correlation in the free fit.
+    pub correlation: Option<f64>,
+    /// The spread of the fitted arcs' mean speeds, m/s.
+    pub speed_range_mps: [f64; 2],
+}
+
+/// Fit with C_rr free (whitened at `rho`) and judge whether C_rr and CdA separate.
+pub fn separability(data: &RoadLoadData, rho: f64) -> Separability {
+    let free = data.with(Held::Free, data.efficiency, data.vehicle);
+    let means: Vec<f64> = data
+        .arcs
+        .iter()
+        .map(|a| a.v_mps.iter().sum::<f64>() / a.v_mps.len() as f64)
+        .collect();
+    let speed_range_mps = [
+        means.iter().copied().fold(f64::INFINITY, f64::min),
+        means.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    ];
+    let runs: Vec<usize> = (0..free.n_runs()).collect();
+    let w = Whitened { inner: &free, rho };
+    let fitted = fit(&w, &[], &runs);
+    let f = match fitted {
+        Ok(f) => f,
+        Err(e) => {
+            return Separability {
+                separable: false,
+                reason: format!("the fit with C_rr free fails ({e})"),
+                free_rolling_resistance: None,
+                free_drag_area: None,
+                correlation: None,
+                speed_range_mps,
+            }
+        }
+    };
+    let crr = f.estimate(0);
+    let cdas: Vec<Estimate> = (0..free.configs)
+        .map(|k| f.estimate(free.cda_index(k)))
+        .collect();
+    let c = &f.covariance;
+    let i = free.cda_index(0);
+    let corr = c[(0, i)] / (c[(0, 0)] * c[(i, i)]).sqrt();
+    let correlation = corr.is_finite().then_some(corr);
+    let ok = pinned(&crr, CRR_MAX) && cdas.iter().all(|e| pinned(e, CDA_MAX_M2));
+    let [lo, hi] = crr.ci95();
+    let reason = if ok {
+        format!(
+            "the arcs' mean speeds span {:.1}–{:.1} m/s, enough to tell a force that does not depend on speed from one ∝ v²: C_rr {:.4} [{lo:.4}, {hi:.4}]",
+            speed_range_mps[0], speed_range_mps[1], crr.value
+        )
+    } else {
+        format!(
+            "with C_rr free the fit gives C_rr {:.4} [{lo:.4}, {hi:.4}] and CdA {:.3} [{:.3}, {:.3}] m² (correlation {}): the arcs' mean speeds span only {:.1}–{:.1} m/s, too little to tell a force that does not depend on speed from one ∝ v²",
+            crr.value,
+            cdas[0].value,
+            cdas[0].ci95()[0],
+            cdas[0].ci95()[1],
+            correlation.map_or("not computable".into(), |r| format!("{r:.3}")),
+            speed_range_mps[0],
+            speed_range_mps[1]
+        )
+    };
+    Separability {
+        separable: ok,
+        reason,
+        free_rolling_resistance: Some(crr),
+        free_drag_area: Some(cdas[0]),
+        correlation,
+        speed_range_mps,
+    }
+}
+
+/// The plain fit a spreadsheet would make: per sample, least squares of
+/// η·P − m_eff·a·v = C_rr·m·g·v + ½ρ·CdA·v³ with a from centred differences.
+/// Returns (C_rr, CdA).
+pub fn per_sample_fit(
+    data: &RoadLoadData,
+    arcs: &[usize],
+    eta: f64,
+) -> Result<(f64, f64), FitError> {
+    let veh = &data.vehicle;
+    let m_eff = veh.mass_kg + veh.rotating_kg;
+    let (mut rows, mut y) = (Vec::new(), Vec::new());
+    for &k in arcs {
+        let a = &data.arcs[k];
+        for i in 1..a.t_s.len().saturating_sub(1) {
+            let acc = (a.v_mps[i + 1] - a.v_mps[i - 1]) / (a.t_s[i + 1] - a.t_s[i - 1]);
+            let v = a.v_mps[i];
+            rows.push([veh.mass_kg * G * v, 0.5 * veh.air_density * v.powi(3)]);
+            y.push(eta * a.power_w[i] - m_eff * acc * v);
+        }
+    }
+    let x = nalgebra::DMatrix::from_fn(rows.len(), 2, |i, j| rows[i][j]);
+    let f =
+        crate::fit::linear_least_squares("per-sample fit", &x, &nalgebra::DVector::from_vec(y))?;
+    Ok((f.params[0], f.params[1]))
+}
+
+/// Speed RMSE of the arcs replayed from their measured start speeds with
+/// C_rr, a drag area per configuration and η (no extension).
+pub fn replay_rmse(data: &RoadLoadData, arcs: &[usize], crr: f64, cda: f64, eta: f64) -> f64 {
+    let d = data.with(Held::At(crr), Held::At(eta), data.vehicle);
+    let baseline = vec![cda; d.configs];
+    let (mut sse, mut n) = (0.0, 0usize);
+    for &k in arcs {
+        let r = d.replay(k, &baseline, &[]);
+        for (m, p) in d.arcs[k].v_mps.iter().zip(r) {
+            sse += (m - p).powi(2);
+            n += 1;
+        }
+    }
+    (sse / n.max(1) as f64).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn arc(power: f64, v0: f64, n: usize) -> RoadArc {
+        RoadArc {
+            t_s: (0..n).map(|i| i as f64).collect(),
+            v_mps: vec![v0; n],
+            power_w: vec![power; n],
+            altitude_m: None,
+            config: 0,
+            file: 0,
+            lap: 1,
+            line: 1,
+        }
+    }
+
+    const VEH: RoadVehicle = RoadVehicle {
+        mass_kg: 80.0,
+        rotating_kg: 1.0,
+        air_density: 1.2,
+    };
+
+    #[test]
+    fn steady_speed_by_hand() {
+        // At 10 m/s, C_rr 0.004, CdA 0.25, ρ 1.2: F = 0.004·80·9.80665 + 0.6·0.25·100
+        // = 3.138 + 15.0 = 18.138 N; P = F·v/η = 181.38/0.97 W holds the speed.
+        let f = 0.004 * 80.0 * G + 0.5 * 1.2 * 0.25 * 100.0;
+        let p = f * 10.0 / 0.97;
+        let a = arc(p, 10.0, 60);
+        let v = integrate(
+            &a,
+            10.0,
+            &VEH,
+            Physics {
+                crr: 0.004,
+                cda: 0.25,
+                eta: 0.97,
+                f1: 0.0,
+            },
+            SUBSTEPS,
+        );
+        assert!(v.iter().all(|x| (x - 10.0).abs() < 1e-9), "{:?}", &v[..3]);
+    }
+
+    #[test]
+    fn coasting_by_hand_and_the_step_is_converged() {
+        // Coasting with only rolling resistance: dv/dt = −C_rr·m·g/m_eff, exact.
+        let a = arc(0.0, 10.0, 31);
+        let v = integrate(
+            &a,
+            10.0,
+            &VEH,
+            Physics {
+                crr: 0.01,
+                cda: 0.0,
+                eta: 1.0,
+                f1: 0.0,
+            },
+            SUBSTEPS,
+        );
+        let want = 10.0 - 0.01 * 80.0 * G / 81.0 * 30.0;
+        assert!((v[30] - want).abs() < 1e-6, "{} vs {want}", v[30]);
+        // With drag and a varying power, 2 steps per sample against 64: the
+        // error is far below a speed sensor's resolution (0.01 m/s).
+        let mut b = arc(0.0, 9.0, 61);
+        b.power_w = (0..61)
+            .map(|i| 250.0 + 200.0 * ((i as f64) * 0.9).sin())
+            .collect();
+        let p = Physics {
+            crr: 0.004,
+            cda: 0.3,
+            eta: 0.97,
+            f1: 0.0,
+        };
+        let coarse = integrate(&b, 9.0, &VEH, p, SUBSTEPS);
+        let fine = integrate(&b, 9.0, &VEH, p, 64);
+        let err = coarse
+            .iter()
+            .zip(&fine)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-4, "max error {err} m/s");
+        let one = integrate(&b, 9.0, &VEH, p, 1);
+        let err1 = one
+            .iter()
+            .zip(&fine)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            err1 > err,
+            "one step per sample is no better: {err1} vs {err}"
+        );
+    }
+
+    #[test]
+    fn a_climb_costs_its_potential_energy() {
+        // Climbing 1 m at 0 power from 10 m/s, no resistance: ½·m_eff·(v0² − v²) = m·g·1.
+        let mut a = arc(0.0, 10.0, 11);
+        a.altitude_m = Some((0..11).map(|i| i as f64 * 0.1).collect());
+        let v = integrate(
+            &a,
+            10.0,
+            &VEH,
+            Physics {
+                crr: 0.0,
+                cda: 0.0,
+                eta: 1.0,
+                f1: 0.0,
+            },
+            SUBSTEPS,
+        );
+        let want = (100.0 - 2.0 * 80.0 * G / 81.0).sqrt();
+        assert!((v[10] - want).abs() < 1e-9);
+    }
+
+    #[test]
+    fn virtual_elevation_of_the_true_model_is_flat() {
+        let f = 0.004 * 80.0 * G + 0.5 * 1.2 * 0.25 * 100.0;
+        let d = RoadLoadData {
+            arcs: vec![arc(f * 10.0 / 0.97, 10.0, 30)],
+            vehicle: VEH,
+            configs: 1,
+            rolling: Held::At(0.004),
+            efficiency: Held::At(0.97),
+            profile_rho: 0.0,
+        };
+        let h = d.virtual_elevation(0, &[0.25], &[]);
+        assert!(h.iter().all(|x| x.abs() < 1e-9));
+        // 10 % more drag area: the virtual road climbs less, 0.6·0.025·100·10/(80·g) per s.
+        let h = d.virtual_elevation(0, &[0.275], &[]);
+        let slope = -0.5 * 1.2 * 0.025 * 100.0 * 10.0 / (80.0 * G);
+        assert!((h[29] - 29.0 * slope).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,281 @@
+//! The road-load reduction: the noise read, C_rr against CdA judged, η fitted
+//! where the logs coast, the trace diagnosis run on the model that can be
+//! identified, and the assumed values (mass, air density, and C_rr or η when
+//! held) carried into every interval by refitting with each moved by its
+//! standard uncertainty, so that the output says which of them cancel in a
+//! configuration's difference and which do not.
+
+use super::{
+    separability, Held, RoadLoadData, RoadVehicle, Separability, COAST_W, MIN_COAST_SAMPLES,
+};
+use crate::diagnose::{diagnose, Effect, TraceDiagnosis, TraceModel, Undecidable, Whitened};
+use crate::diagnose::{fit, fit_from};
+use crate::fit::{welch_satterthwaite, Estimate, FitError};
+use serde::Serialize;
+
+/// A value the fit does not determine: where it comes from and its standard uncertainty.
+#[derive(Debug, Clone, Serialize)]
+pub struct Assumed {
+    pub key: &'static str,
+    pub value: f64,
+    pub std_uncertainty: f64,
+    pub source: String,
+}
+
+/// What the user (or the sheet) supplies.
+#[derive(Debug, Clone)]
+pub struct Assumptions {
+    pub mass: Assumed,
+    /// m_eff − m, kg (part of the mass's assumption).
+    pub rotating_kg: f64,
+    pub air_density: Assumed,
+    /// C_rr used when the runs cannot separate it.
+    pub rolling: Assumed,
+    /// η used when the logs do not coast enough to fit it.
+    pub efficiency: Assumed,
+}
+
+/// How much one assumed value moves a result (its standard uncertainty's effect).
+#[derive(Debug, Clone, Serialize)]
+pub struct Contribution {
+    pub key: &'static str,
+    /// Standard uncertainty it adds to the first configuration's drag area, m².
+    pub drag_area: f64,
+    /// The largest it adds to a difference against the first, m² (None with one configuration).
+    pub difference: Option<f64>,
+    /// Whether it cancels in the differences (adds under a tenth of what it adds to a drag area).
+    pub cancels: Option<bool>,
+}
+
+/// The whole reduction.
+#[derive(Debug, Clone)]
+pub struct Reduction {
+    pub separability: Separability,
+    pub efficiency_fitted: bool,
+    pub efficiency_reason: String,
+    pub model: RoadLoadData,
+    pub diagnosis: TraceDiagnosis,
+    pub rolling: Estimate,
+    pub drag_areas: Vec<Estimate>,
+    pub efficiency: Estimate,
+    /// Drag area of each configuration minus the first's.
+    pub differences: Vec<Estimate>,
+    pub contributions: Vec<Contribution>,
+    pub assumptions: Vec<Assumed>,
+}
+
+fn pinned_efficiency(e: &Estimate) -> bool {
+    let [lo, hi] = e.ci95();
+    lo > 0.3 && hi <= 1.05 && e.half_width() <= 0.1
+}
+
+/// Reduce the arcs of `data` (its `rolling` and `efficiency` are decided here).
+pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitError> {
+    let vehicle = RoadVehicle {
+        mass_kg: a.mass.value,
+        rotating_kg: a.rotating_kg,
+        air_density: a.air_density.value,
+    };
+    let held = data.with(
+        Held::At(a.rolling.value),
+        Held::At(a.efficiency.value),
+        vehicle,
+    );
+    if held.arcs.is_empty() {
+        return Err(FitError::TooFew {
+            what: "road-load fit".into(),
+            n: 0,
+            p: 1,
+            need: 1,
+        });
+    }
+    let mut held = held;
+    let rho = crate::diagnose::noise_rho(&held, &[]);
+    // Start speeds profiled under the noise the diagnosis will whiten for.
+    held.profile_rho = if rho > crate::diagnose::RHO_MIN {
+        rho
+    } else {
+        0.0
+    };
+    let coasting = held.coasting_samples();
+    let (efficiency, efficiency_reason) = if coasting < MIN_COAST_SAMPLES {
+        (
+            Held::At(a.efficiency.value),
+            format!(
+                "{coasting} samples coast (below {COAST_W} W; {MIN_COAST_SAMPLES} needed): η held at {} ({})",
+                a.efficiency.value, a.efficiency.source
+            ),
+        )
+    } else {
+        let trial = held.with(Held::At(a.rolling.value), Held::Free, vehicle);
+        let runs: Vec<usize> = (0..trial.n_runs()).collect();
+        match fit(&Whitened { inner: &trial, rho }, &[], &runs) {
+            Ok(f) if pinned_efficiency(&f.estimate(trial.eta_index().expect("free"))) => (
+                Held::Free,
+                format!("{coasting} samples coast: η fitted (the coasting pins the road load absolutely)"),
+            ),
+            Ok(f) => {
+                let e = f.estimate(trial.eta_index().expect("free"));
+                let [lo, hi] = e.ci95();
+                (
+                    Held::At(a.efficiency.value),
+                    format!(
+                        "{coasting} samples coast, but η is not pinned ({:.3} [{lo:.3}, {hi:.3}]): held at {} ({})",
+                        e.value, a.efficiency.value, a.efficiency.source
+                    ),
+                )
+            }
+            Err(e) => (
+                Held::At(a.efficiency.value),
+                format!("the fit with η free fails ({e}): held at {}", a.efficiency.value),
+            ),
+        }
+    };
+    let sep = separability(
+        &held.with(Held::At(a.rolling.value), efficiency, vehicle),
+        rho,
+    );
+    let rolling = if sep.separable {
+        Held::Free
+    } else {
+        Held::At(a.rolling.value)
+    };
+    let model = held.with(rolling, efficiency, vehicle);
+    // Where C_rr (∝ v⁰) and CdA (∝ v²) cannot be told apart, a force ∝ v
+    // cannot be told from either: the candidate is undecidable, not tried.
+    let out = if sep.separable {
+        diagnose(&model, None)?
+    } else {
+        let mut out = diagnose(&model, Some(&[]))?;
+        out.diagnosis.undecidable.push(Undecidable {
+            effects: vec![Effect::SpeedLinear],
+            why: "the runs cannot separate rolling resistance from drag area, so a resistance rising in proportion to speed cannot be told from either".into(),
+        });
+        out
+    };
+    let ext = &out.extended;
+    let rho_used = out.diagnosis.noise.as_ref().map_or(0.0, |n| n.rho);
+
+    // Each assumed value moved by its standard uncertainty, the extended model refitted.
+    let mut moved: Vec<(&Assumed, Vec<f64>)> = Vec::new();
+    let perturbed = |key: &'static str| -> Option<RoadLoadData> {
+        let mut v = vehicle;
+        let (mut r, mut e) = (rolling, efficiency);
+        match key {
+            "mass_total" => v.mass_kg += a.mass.std_uncertainty,
+            "air_density" => v.air_density += a.air_density.std_uncertainty,
+            "rolling_resistance" => r = Held::At(a.rolling.value + a.rolling.std_uncertainty),
+            _ => e = Held::At(a.efficiency.value + a.efficiency.std_uncertainty),
+        }
+        Some(model.with(r, e, v))
+    };
+    let mut unknowns = vec![&a.mass, &a.air_density];
+    if rolling != Held::Free {
+        unknowns.push(&a.rolling);
+    }
+    if efficiency != Held::Free {
+        unknowns.push(&a.efficiency);
+    }
+    let runs: Vec<usize> = (0..model.n_runs()).collect();
+    for u in unknowns {
+        if u.std_uncertainty <= 0.0 {
+            continue;
+        }
+        let Some(d) = perturbed(u.key) else { continue };
+        let f = fit_from(
+            &Whitened {
+                inner: &d,
+                rho: rho_used,
+            },
+            &ext.active,
+            &runs,
+            &ext.params,
+        )?;
+        let delta: Vec<f64> = f
+            .params
+            .iter()
+            .zip(&ext.params)
+            .map(|(x, y)| x - y)
+            .collect();
+        moved.push((u, delta));
+    }
+    let total = |i: usize, stat: Estimate| -> Estimate {
+        let mut parts = vec![(stat.std_err, stat.dof)];
+        parts.extend(moved.iter().map(|(_, d)| (d[i].abs(), f64::INFINITY)));
+        Estimate {
+            value: stat.value,
+            std_err: parts.iter().map(|(u, _)| u * u).sum::<f64>().sqrt(),
+            dof: welch_satterthwaite(&parts),
+        }
+    };
+    let drag_areas: Vec<Estimate> = (0..model.configs)
+        .map(|k| {
+            let i = model.cda_index(k);
+            total(i, ext.estimate(i))
+        })
+        .collect();
+    let i0 = model.cda_index(0);
+    let differences: Vec<Estimate> = (1..model.configs)
+        .map(|k| {
+            let i = model.cda_index(k);
+            let c = &ext.covariance;
+            let stat = (c[(i, i)] + c[(i0, i0)] - 2.0 * c[(i, i0)]).max(0.0).sqrt();
+            let mut parts = vec![(stat, ext.dof() as f64)];
+            parts.extend(
+                moved
+                    .iter()
+                    .map(|(_, d)| ((d[i] - d[i0]).abs(), f64::INFINITY)),
+            );
+            Estimate {
+                value: ext.params[i] - ext.params[i0],
+                std_err: parts.iter().map(|(u, _)| u * u).sum::<f64>().sqrt(),
+                dof: welch_satterthwaite(&parts),
+            }
+        })
+        .collect();
+    let contributions = moved
+        .iter()
+        .map(|(u, d)| {
+            let diff = (1..model.configs)
+                .map(|k| (d[model.cda_index(k)] - d[i0]).abs())
+                .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))));
+            Contribution {
+                key: u.key,
+                drag_area: d[i0].abs(),
+                difference: diff,
+                cancels: diff.map(|x| x < 0.1 * d[i0].abs()),
+            }
+        })
+        .collect();
+    let assumed_estimate = |x: &Assumed| Estimate {
+        value: x.value,
+        std_err: x.std_uncertainty,
+        dof: f64::INFINITY,
+    };
+    let rolling_est = match model.crr_index() {
+        Some(i) => total(i, ext.estimate(i)),
+        None => assumed_estimate(&a.rolling),
+    };
+    let efficiency_est = match model.eta_index() {
+        Some(i) => total(i, ext.estimate(i)),
+        None => assumed_estimate(&a.efficiency),
+    };
+    Ok(Reduction {
+        separability: sep,
+        efficiency_fitted: efficiency == Held::Free,
+        efficiency_reason,
+        diagnosis: out,
+        rolling: rolling_est,
+        drag_areas,
+        efficiency: efficiency_est,
+        differences,
+        contributions,
+        assumptions: vec![
+            a.mass.clone(),
+            a.air_density.clone(),
+            a.rolling.clone(),
+            a.efficiency.clone(),
+        ],
+        model,
+    })
+}
