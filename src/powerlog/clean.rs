@@ -86,7 +86,15 @@ pub fn clean(
     let high_rate = median_dt < HIGH_RATE_S;
 
     // Collapse repeated rows into samples.
-    let fix = |r: &RawRow| (r.speed_mps, r.lat_deg, r.lon_deg, r.distance_m);
+    // A fix is its speed and position; the odometer stands in for the
+    // position only where there is none (it may advance between fixes).
+    let fix = |r: &RawRow| {
+        let place = match (r.lat_deg, r.lon_deg) {
+            (Some(a), Some(b)) => (Some(a), Some(b)),
+            _ => (r.distance_m, None),
+        };
+        (r.speed_mps, place)
+    };
     let mut groups: Vec<(usize, usize, bool)> = Vec::new(); // first row, rows, stale
     let mut i = 0;
     while i < rows.len() {

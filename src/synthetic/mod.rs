@@ -17,6 +17,7 @@
 pub mod files;
 pub mod gps;
 pub mod power;
+pub mod powerride;
 pub mod rigs;
 
 use crate::io::measurements::RunLog;

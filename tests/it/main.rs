@@ -15,6 +15,7 @@ mod json_golden;
 mod optimize;
 mod readme_figures;
 mod report_tables;
+mod roadload;
 mod simulator;
 mod support;
 mod synthetic;

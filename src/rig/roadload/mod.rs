@@ -8,8 +8,8 @@
 //!   d/dt(½·m_eff·v²) = η·P(t) − (C_rr·m·g + ½·ρ·CdA·v²)·v − m·g·dh/dt
 //!
 //! integrated from each arc's own start speed (a nuisance, as in the race
-//! diagnosis) by RK4 in e = ½·m_eff·v² (no 1/v singularity), P linear
-//! between samples, dh/dt constant within one. Chung's "virtual elevation"
+//! diagnosis) by RK4 in e = ½·m_eff·v² (no 1/v singularity), P the
+//! logged interval mean, dh/dt constant within one. Chung's "virtual elevation"
 //! is the same balance solved for h.
 //!
 //! Only η/m, C_rr and ρ·CdA/m are seen by the speeds; at steady speed
@@ -28,6 +28,12 @@ pub mod reduce;
 pub const G: f64 = 9.80665;
 /// RK4 steps per sample interval (from the convergence test below).
 pub const SUBSTEPS: usize = 2;
+/// Each logged power is the mean over the interval that ends at its sample
+/// (a power meter's, a current integrator's convention; assumed): the
+/// energy between two samples is P_{i+1}·Δt. Linear interpolation between
+/// the samples instead biased η and CdA by −12 % on the synthetic rides of
+/// `tests/it/roadload.rs` (whose power meter logs interval means).
+pub const INTERVAL_MEAN_POWER: bool = true;
 /// Gauss–Newton steps of each arc's start speed (the speeds are nearly
 /// linear in it; `tests::the_profiled_start_is_converged` checks 3 against 20).
 pub const PROFILE_STEPS: usize = 3;
@@ -115,7 +121,11 @@ fn integrate(arc: &RoadArc, v0: f64, veh: &RoadVehicle, p: Physics, substeps: us
         };
         let rate = |e: f64, s: f64| {
             let v = (2.0 * e.max(0.0) / m_eff).sqrt();
-            let power = p0 + (p1 - p0) * s;
+            let power = if INTERVAL_MEAN_POWER {
+                p1
+            } else {
+                p0 + (p1 - p0) * s
+            };
             p.eta * power - (p.crr * m * G + p.f1 * v * m * G + k * v * v) * v - climb
         };
         let h = 1.0 / substeps as f64;
@@ -224,7 +234,7 @@ impl RoadLoadData {
         }
     }
     /// Virtual elevation along one arc (Chung): the altitude the fitted
-    /// balance implies, Δh = (η·P̄·Δt − F(v̄)·v̄·Δt − Δ(½·m_eff·v²))/(m·g), from 0.
+    /// balance implies, Δh = (η·P_i·Δt − F(v̄)·v̄·Δt − Δ(½·m_eff·v²))/(m·g), from 0.
     pub fn virtual_elevation(
         &self,
         arc: usize,
@@ -239,7 +249,7 @@ impl RoadLoadData {
         for i in 1..a.t_s.len() {
             let dt = a.t_s[i] - a.t_s[i - 1];
             let v = 0.5 * (a.v_mps[i] + a.v_mps[i - 1]);
-            let work = p.eta * 0.5 * (a.power_w[i] + a.power_w[i - 1]) * dt
+            let work = p.eta * a.power_w[i] * dt
                 - (p.crr * m * G + p.f1 * v * m * G + 0.5 * veh.air_density * p.cda * v * v)
                     * v
                     * dt
