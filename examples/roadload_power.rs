@@ -80,7 +80,10 @@ fn holds(e: &vera_rig::fit::Estimate, x: f64) -> bool {
 
 fn main() -> anyhow::Result<()> {
     let argv: Vec<String> = std::env::args().collect();
-    let seeds: u64 = argv.iter().position(|a| a == "--seeds").map_or(50, |i| argv[i + 1].parse().unwrap());
+    let seeds: u64 = argv
+        .iter()
+        .position(|a| a == "--seeds")
+        .map_or(50, |i| argv[i + 1].parse().unwrap());
     let sensor = Sensor {
         speed_sd_mps: 0.03,
         power_rel_sd: 0.02,
@@ -97,7 +100,12 @@ fn main() -> anyhow::Result<()> {
     let (mut insep_said, mut insep_cov) = (0, 0);
     let (mut named, mut diff_cov, mut other) = (0, 0, 0);
     for seed in 0..seeds {
-        let five = ride(&TRUTH, &protocol(&[4.0, 6.0, 8.0, 10.0, 12.0], 60.0, 20.0), &sensor, 1000 + seed);
+        let five = ride(
+            &TRUTH,
+            &protocol(&[4.0, 6.0, 8.0, 10.0, 12.0], 60.0, 20.0),
+            &sensor,
+            1000 + seed,
+        );
         let r = reduce(&data(arcs(&five, 0), 1), &a)?;
         if r.separability.separable {
             sep_said += 1;
@@ -118,7 +126,15 @@ fn main() -> anyhow::Result<()> {
                 drag_area_m2: *cda,
                 ..TRUTH
             };
-            pair.extend(arcs(&ride(&t, &protocol(&[8.0, 10.0, 12.0], 200.0, 0.0), &sensor, 3000 + 2 * seed + k as u64), k));
+            pair.extend(arcs(
+                &ride(
+                    &t,
+                    &protocol(&[8.0, 10.0, 12.0], 200.0, 0.0),
+                    &sensor,
+                    3000 + 2 * seed + k as u64,
+                ),
+                k,
+            ));
         }
         let r = reduce(&data(pair, 2), &a)?;
         let d = r.differences[0];
@@ -126,14 +142,37 @@ fn main() -> anyhow::Result<()> {
         named += usize::from(lo > 0.0);
         diff_cov += usize::from(holds(&d, 0.01));
     }
-    let pct = |k: usize, n: usize| if n == 0 { "–".to_string() } else { format!("{:.0}", 100.0 * k as f64 / n as f64) };
+    let pct = |k: usize, n: usize| {
+        if n == 0 {
+            "–".to_string()
+        } else {
+            format!("{:.0}", 100.0 * k as f64 / n as f64)
+        }
+    };
     let n = seeds as usize;
     println!("| design ({seeds} seeds) | separability said right % | C_rr covered % | CdA covered % | η covered % | named % | coverage % |");
     println!("|---|---|---|---|---|---|---|");
-    println!("| five speeds, coasting (separable) | {} | {} | {} | {} | – | – |", pct(sep_said, n), pct(crr_cov, sep_said), pct(cda_cov, sep_said), pct(eta_cov, sep_said));
-    println!("| one speed, no coasting (not separable) | {} | held | {} | held | – | – |", pct(insep_said, n), pct(insep_cov, insep_said));
-    println!("| two configurations, ΔCdA 0.01 m² | – | – | – | – | {} | {} |", pct(named, n), pct(diff_cov, n));
+    println!(
+        "| five speeds, coasting (separable) | {} | {} | {} | {} | – | – |",
+        pct(sep_said, n),
+        pct(crr_cov, sep_said),
+        pct(cda_cov, sep_said),
+        pct(eta_cov, sep_said)
+    );
+    println!(
+        "| one speed, no coasting (not separable) | {} | held | {} | held | – | – |",
+        pct(insep_said, n),
+        pct(insep_cov, insep_said)
+    );
+    println!(
+        "| two configurations, ΔCdA 0.01 m² | – | – | – | – | {} | {} |",
+        pct(named, n),
+        pct(diff_cov, n)
+    );
     println!();
-    println!("an effect named on the clean separable rides: {} %", pct(other, n));
+    println!(
+        "an effect named on the clean separable rides: {} %",
+        pct(other, n)
+    );
     Ok(())
 }
