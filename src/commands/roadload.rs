@@ -74,6 +74,8 @@ pub struct RoadloadDetails {
     pub separability: Separability,
     pub drive_efficiency_fitted: bool,
     pub drive_efficiency_note: String,
+    /// The intervals are cluster-robust (laps as clusters), wider than the AR(1) model's.
+    pub robust_intervals: bool,
     pub logs: Vec<LogRead>,
     pub vehicle: RoadVehicle,
     pub altitude: &'static str,
@@ -378,6 +380,7 @@ fn details(red: &Reduction, loaded: &Loaded, args: &RoadloadArgs) -> RoadloadDet
         separability: red.separability.clone(),
         drive_efficiency_fitted: red.efficiency_fitted,
         drive_efficiency_note: red.efficiency_reason.clone(),
+        robust_intervals: red.robust_intervals,
         logs: loaded
             .logs
             .iter()

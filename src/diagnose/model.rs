@@ -4,6 +4,7 @@
 use super::Effect;
 use crate::fit::{aicc, nonlinear_least_squares_scaled, t_quantile, FitError, LEVEL};
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 
 /// A candidate effect the model knows how to add.
 #[derive(Debug, Clone)]
@@ -73,6 +74,11 @@ pub trait TraceModel: Sync {
     ) -> Vec<f64>;
     /// A speed for each observation of the run, for binning the residuals.
     fn run_speed(&self, run: usize) -> Vec<f64>;
+    /// The groups of `runs` that the held-out check and the sign-stability
+    /// test leave out together: by default each run alone (leave one out).
+    fn folds(&self, runs: &[usize]) -> Vec<Vec<usize>> {
+        runs.iter().map(|&r| vec![r]).collect()
+    }
 }
 
 /// One fitted model.
@@ -233,12 +239,22 @@ pub(super) fn fit_inner(
             return DVector::from_element(n_obs, f64::NAN);
         }
         let effects = split(b);
+        // The runs are independent: integrated in parallel, joined in order
+        // (the same vector as one after the other, bit for bit).
+        let parts: Vec<Vec<f64>> = memo
+            .par_iter_mut()
+            .enumerate()
+            .map(|(i, m)| {
+                let nu = &b[offsets[i]..offsets[i] + lens[i]];
+                m.residuals(&b[..n_phys], nu, || {
+                    model.run_residuals(runs[i], &b[..nb], &effects, nu)
+                })
+                .to_vec()
+            })
+            .collect();
         let mut all = Vec::with_capacity(n_obs);
-        for (i, &r) in runs.iter().enumerate() {
-            let nu = &b[offsets[i]..offsets[i] + lens[i]];
-            all.extend_from_slice(memo[i].residuals(&b[..n_phys], nu, || {
-                model.run_residuals(r, &b[..nb], &effects, nu)
-            }));
+        for p in &parts {
+            all.extend_from_slice(p);
         }
         DVector::from_vec(all)
     })?;

@@ -73,12 +73,12 @@ fn trial(
     let delta = big.aicc() - reference.aicc();
     let p = nested_f_p(reference, &big);
     let sign_stable = if reference.runs.len() >= 3 {
-        let stable = reference.runs.iter().all(|&left| {
+        let stable = model.folds(&reference.runs).iter().all(|left| {
             let rest: Vec<usize> = reference
                 .runs
                 .iter()
                 .copied()
-                .filter(|&r| r != left)
+                .filter(|r| !left.contains(r))
                 .collect();
             match fit_inner(model, &active, &rest, Some(&big.params)) {
                 Ok(f) => f.params[i].signum() == value.signum(),
@@ -118,8 +118,9 @@ fn excludes_zero(ci: [f64; 2]) -> bool {
     ci[0] > 0.0 || ci[1] < 0.0
 }
 
-/// Leave each run out, fit the rest, predict the held-out run from its own
-/// start; pooled RMSE. `None` with fewer than two runs.
+/// Leave each fold of runs out ([`TraceModel::folds`]: each run alone unless
+/// the model groups them), fit the rest, predict each held-out run from its
+/// own start; pooled RMSE. `None` with fewer than two runs.
 pub(crate) fn heldout_rmse(
     model: &dyn TraceModel,
     active: &[usize],
@@ -131,14 +132,16 @@ pub(crate) fn heldout_rmse(
     }
     let cands = model.candidates();
     let (mut sse, mut n) = (0.0, 0usize);
-    for &left in runs {
-        let rest: Vec<usize> = runs.iter().copied().filter(|&r| r != left).collect();
+    for fold in model.folds(runs) {
+        let rest: Vec<usize> = runs.iter().copied().filter(|r| !fold.contains(r)).collect();
         let f = fit_inner(model, active, &rest, Some(start)).ok()?;
-        let nu = fit_nuisance(model, active, left, &f.params).ok()?;
         let effects = f.effects(&cands);
-        let r = model.run_residuals(left, f.baseline(), &effects, &nu);
-        sse += r.iter().map(|e| e * e).sum::<f64>();
-        n += r.len();
+        for &left in &fold {
+            let nu = fit_nuisance(model, active, left, &f.params).ok()?;
+            let r = model.run_residuals(left, f.baseline(), &effects, &nu);
+            sse += r.iter().map(|e| e * e).sum::<f64>();
+            n += r.len();
+        }
     }
     Some((sse / n as f64).sqrt())
 }

@@ -87,6 +87,9 @@ impl TraceModel for Whitened<'_> {
     fn run_speed(&self, run: usize) -> Vec<f64> {
         self.inner.run_speed(run)
     }
+    fn folds(&self, runs: &[usize]) -> Vec<Vec<usize>> {
+        self.inner.folds(runs)
+    }
 }
 
 /// Below this lag-1 correlation the residuals are taken as white.

@@ -43,6 +43,15 @@ pub fn roadload(
         sep.reason
     );
     let _ = writeln!(s, "  drive efficiency: {}", red.efficiency_reason);
+    let _ = writeln!(
+        s,
+        "  intervals: {}",
+        if red.robust_intervals {
+            "cluster-robust, laps as clusters (wider than the AR(1) noise model's)"
+        } else {
+            "the AR(1) noise model's (the cluster-robust ones are not wider, or there are under 5 laps)"
+        }
+    );
     if up.is_empty() {
         let _ = writeln!(
             s,

@@ -27,7 +27,7 @@ pub mod reduce;
 /// Standard gravity, m/s².
 pub const G: f64 = 9.80665;
 /// RK4 steps per sample interval (from the convergence test below).
-pub const SUBSTEPS: usize = 2;
+pub const SUBSTEPS: usize = 1;
 /// Each logged power is the mean over the interval that ends at its sample
 /// (a power meter's, a current integrator's convention; assumed): the
 /// energy between two samples is P_{i+1}·Δt. Linear interpolation between
@@ -35,8 +35,10 @@ pub const SUBSTEPS: usize = 2;
 /// `tests/it/roadload.rs` (whose power meter logs interval means).
 pub const INTERVAL_MEAN_POWER: bool = true;
 /// Gauss–Newton steps of each arc's start speed (the speeds are nearly
-/// linear in it; `tests::the_profiled_start_is_converged` checks 3 against 20).
-pub const PROFILE_STEPS: usize = 3;
+/// linear in it; `tests::the_profiled_start_is_converged` checks 2 against 20).
+pub const PROFILE_STEPS: usize = 2;
+/// Folds of the held-out check and the sign-stability test.
+pub const FOLDS: usize = 10;
 /// Below this power a sample coasts (W; a power meter reads 0, a motor
 /// controller's idle draw is a few W).
 pub const COAST_W: f64 = 12.0;
@@ -142,38 +144,76 @@ fn integrate(arc: &RoadArc, v0: f64, veh: &RoadVehicle, p: Physics, substeps: us
     out
 }
 
-/// The start speed v₀ of one arc that minimises its (AR(1)-whitened at
-/// `rho`) squared speed residuals, by Gauss–Newton from the measured first
-/// speed (the speeds are nearly linear in v₀: 2–3 steps), and the residuals
-/// measured − model there.
-fn profile_start(arc: &RoadArc, veh: &RoadVehicle, p: Physics, rho: f64) -> (f64, Vec<f64>) {
-    let resid = |v0: f64| -> Vec<f64> {
-        let m = integrate(arc, v0, veh, p, SUBSTEPS);
-        arc.v_mps.iter().zip(m).map(|(x, y)| x - y).collect()
-    };
-    let white = |r: &[f64]| crate::diagnose::whiten(r, rho);
-    let mut v0 = arc.v_mps[0];
-    let mut r = resid(v0);
-    // A fixed number of steps (no tolerance test): the profiled residuals
-    // stay a smooth function of the physics, as the outer fit's
-    // finite-difference Jacobian needs.
-    for _ in 0..PROFILE_STEPS {
-        let h = 1e-4;
-        let rh = resid(v0 + h);
-        let (w, wh) = (white(&r), white(&rh));
-        let (mut jtj, mut jtr) = (0.0, 0.0);
-        for (a, b) in w.iter().zip(&wh) {
-            let j = (b - a) / h; // ∂r/∂v₀
-            jtj += j * j;
-            jtr += j * a;
+/// The arc's speeds from v₀ and their sensitivity ∂v/∂v₀, integrated
+/// together (the forward sensitivity of e = ½·m_eff·v²: ds/dt = ∂ė/∂e·s,
+/// ∂ė/∂e = −d(F·v)/dv / (m_eff·v), s₀ = m_eff·v₀; ∂v/∂v₀ = s/(m_eff·v)).
+fn integrate_sensitivity(arc: &RoadArc, v0: f64, veh: &RoadVehicle, p: Physics) -> (Vec<f64>, Vec<f64>) {
+    let m = veh.mass_kg;
+    let m_eff = m + veh.rotating_kg;
+    let k = 0.5 * veh.air_density * p.cda;
+    let speed = |e: f64| (2.0 * e.max(0.0) / m_eff).sqrt();
+    let (mut v_out, mut d_out) = (Vec::with_capacity(arc.t_s.len()), Vec::with_capacity(arc.t_s.len()));
+    let (mut e, mut s) = (0.5 * m_eff * v0 * v0, m_eff * v0);
+    v_out.push(v0);
+    d_out.push(1.0);
+    for i in 1..arc.t_s.len() {
+        let dt = arc.t_s[i] - arc.t_s[i - 1];
+        let (p0, p1) = (arc.power_w[i - 1], arc.power_w[i]);
+        let climb = match &arc.altitude_m {
+            Some(h) => m * G * (h[i] - h[i - 1]) / dt,
+            None => 0.0,
+        };
+        let rate = |e: f64, s: f64, frac: f64| -> (f64, f64) {
+            let v = speed(e);
+            let power = if INTERVAL_MEAN_POWER { p1 } else { p0 + (p1 - p0) * frac };
+            let de = p.eta * power - (p.crr * m * G + p.f1 * v * m * G + k * v * v) * v - climb;
+            // d(F·v)/dv = C_rr·m·g + 2·f1·v·m·g + 3·k·v²
+            let dfv = p.crr * m * G + 2.0 * p.f1 * v * m * G + 3.0 * k * v * v;
+            (de, -dfv / (m_eff * v.max(0.1)) * s)
+        };
+        let h = 1.0 / SUBSTEPS as f64;
+        for st in 0..SUBSTEPS {
+            let f0 = st as f64 * h;
+            let k1 = rate(e, s, f0);
+            let k2 = rate(e + 0.5 * h * dt * k1.0, s + 0.5 * h * dt * k1.1, f0 + 0.5 * h);
+            let k3 = rate(e + 0.5 * h * dt * k2.0, s + 0.5 * h * dt * k2.1, f0 + 0.5 * h);
+            let k4 = rate(e + h * dt * k3.0, s + h * dt * k3.1, f0 + h);
+            e = (e + h * dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0)).max(0.0);
+            s += h * dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
         }
-        if jtj <= 0.0 || !jtj.is_finite() {
+        let v = speed(e);
+        v_out.push(v);
+        d_out.push(s / (m_eff * v.max(0.1)));
+    }
+    (v_out, d_out)
+}
+
+/// The start speed v₀ of one arc that minimises its (AR(1)-whitened at
+/// `rho`) squared speed residuals, by [`PROFILE_STEPS`] Gauss–Newton steps
+/// from the measured first speed with the forward sensitivity (the speeds
+/// are nearly linear in v₀), and the residuals measured − model there. A
+/// fixed number of steps (no tolerance test) keeps the profiled residuals a
+/// smooth function of the physics, as the outer fit's finite-difference
+/// Jacobian needs.
+fn profile_start(arc: &RoadArc, veh: &RoadVehicle, p: Physics, rho: f64) -> (f64, Vec<f64>) {
+    profile_start_steps(arc, veh, p, rho, PROFILE_STEPS)
+}
+
+fn profile_start_steps(arc: &RoadArc, veh: &RoadVehicle, p: Physics, rho: f64, steps: usize) -> (f64, Vec<f64>) {
+    let mut v0 = arc.v_mps[0];
+    for _ in 0..steps {
+        let (v, dv) = integrate_sensitivity(arc, v0, veh, p);
+        let r: Vec<f64> = arc.v_mps.iter().zip(&v).map(|(x, y)| x - y).collect();
+        let (w, jw) = (crate::diagnose::whiten(&r, rho), crate::diagnose::whiten(&dv, rho));
+        // r(v₀ + δ) ≈ r − (∂v/∂v₀)·δ: δ = Σ j·r / Σ j².
+        let (jtj, jtr) = jw.iter().zip(&w).fold((0.0, 0.0), |(a, b), (j, r)| (a + j * j, b + j * r));
+        if !(jtj > 0.0 && jtj.is_finite()) {
             break;
         }
-        v0 = (v0 - jtr / jtj).max(0.0);
-        r = resid(v0);
+        v0 = (v0 + jtr / jtj).max(0.0);
     }
-    (v0, r)
+    let v = integrate(arc, v0, veh, p, SUBSTEPS);
+    (v0, arc.v_mps.iter().zip(v).map(|(x, y)| x - y).collect())
 }
 
 impl RoadLoadData {
@@ -337,6 +377,12 @@ impl TraceModel for RoadLoadData {
     }
     fn run_speed(&self, run: usize) -> Vec<f64> {
         self.arcs[run].v_mps.clone()
+    }
+    /// At most [`FOLDS`] contiguous blocks of arcs (an hour's log has 60
+    /// arcs: leaving each out alone would refit the log 60 times per test).
+    fn folds(&self, runs: &[usize]) -> Vec<Vec<usize>> {
+        let k = FOLDS.min(runs.len()).max(1);
+        (0..k).map(|f| runs[f * runs.len() / k..(f + 1) * runs.len() / k].to_vec()).collect()
     }
 }
 
@@ -531,8 +577,9 @@ mod tests {
         );
         let want = 10.0 - 0.01 * 80.0 * G / 81.0 * 30.0;
         assert!((v[30] - want).abs() < 1e-6, "{} vs {want}", v[30]);
-        // With drag and a varying power, 2 steps per sample against 64: the
-        // error is far below a speed sensor's resolution (0.01 m/s).
+        // With drag and a varying power, the steps per sample against 64: the
+        // error (3e-7 m/s with one) is far below a speed sensor's resolution
+        // (0.01 m/s) and the noise of any log; one step per sample is used.
         let mut b = arc(0.0, 9.0, 61);
         b.power_w = (0..61)
             .map(|i| 250.0 + 200.0 * ((i as f64) * 0.9).sin())
@@ -543,24 +590,39 @@ mod tests {
             eta: 0.97,
             f1: 0.0,
         };
-        let coarse = integrate(&b, 9.0, &VEH, p, SUBSTEPS);
         let fine = integrate(&b, 9.0, &VEH, p, 64);
-        let err = coarse
-            .iter()
-            .zip(&fine)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert!(err < 1e-4, "max error {err} m/s");
-        let one = integrate(&b, 9.0, &VEH, p, 1);
-        let err1 = one
-            .iter()
-            .zip(&fine)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert!(
-            err1 > err,
-            "one step per sample is no better: {err1} vs {err}"
-        );
+        let err = |steps: usize| {
+            integrate(&b, 9.0, &VEH, p, steps)
+                .iter()
+                .zip(&fine)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        };
+        assert!(err(SUBSTEPS) < 1e-5, "max error {} m/s", err(SUBSTEPS));
+        assert!(err(2) < err(1) / 8.0, "RK4 converges: {} vs {}", err(2), err(1));
+    }
+
+    #[test]
+    fn the_profiled_start_is_converged_and_its_sensitivity_right() {
+        let mut b = arc(0.0, 9.0, 61);
+        b.power_w = (0..61).map(|i| 250.0 + 200.0 * ((i as f64) * 0.9).sin()).collect();
+        let p = Physics { crr: 0.004, cda: 0.3, eta: 0.97, f1: 0.0 };
+        // The "measured" speeds: the model from 9.3 m/s, plus a ripple.
+        let truth = integrate(&b, 9.3, &VEH, p, SUBSTEPS);
+        b.v_mps = truth.iter().enumerate().map(|(i, v)| v + 0.02 * (i as f64 * 2.1).sin()).collect();
+        for rho in [0.0, 0.9] {
+            let (v2, _) = profile_start_steps(&b, &VEH, p, rho, PROFILE_STEPS);
+            let (v20, _) = profile_start_steps(&b, &VEH, p, rho, 20);
+            assert!((v2 - v20).abs() < 1e-6, "ρ {rho}: {v2} vs {v20}");
+            assert!((v20 - 9.3).abs() < 0.02, "{v20}");
+        }
+        // The forward sensitivity against a central difference.
+        let (_, d) = integrate_sensitivity(&b, 9.0, &VEH, p);
+        let (hi, lo) = (integrate(&b, 9.0 + 1e-5, &VEH, p, SUBSTEPS), integrate(&b, 9.0 - 1e-5, &VEH, p, SUBSTEPS));
+        for i in [10, 30, 60] {
+            let fd = (hi[i] - lo[i]) / 2e-5;
+            assert!((d[i] - fd).abs() < 1e-5, "sample {i}: {} vs {fd}", d[i]);
+        }
     }
 
     #[test]

@@ -50,6 +50,8 @@ pub struct Contribution {
 /// The whole reduction.
 #[derive(Debug, Clone)]
 pub struct Reduction {
+    /// Whether the intervals are the cluster-robust ones (laps as clusters).
+    pub robust_intervals: bool,
     pub separability: Separability,
     pub efficiency_fitted: bool,
     pub efficiency_reason: String,
@@ -199,6 +201,26 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
             .collect();
         moved.push((u, delta));
     }
+    // The fit's own covariance assumes the AR(1) model; on real rides the
+    // residuals are more correlated than it can say (ρ at its cap). The
+    // cluster-robust covariance (laps as clusters) holds whatever the
+    // correlation within a lap; the wider of the two is used.
+    let (cov, dof, robust) = match robust_covariance(&model, rho_used, ext) {
+        Some((v, g)) if (0..v.nrows()).all(|i| v[(i, i)].is_finite()) => {
+            let wider = (0..v.nrows()).any(|i| v[(i, i)] > ext.covariance[(i, i)]);
+            if wider {
+                (v, (g - 1) as f64, true)
+            } else {
+                (ext.covariance.clone(), ext.dof() as f64, false)
+            }
+        }
+        _ => (ext.covariance.clone(), ext.dof() as f64, false),
+    };
+    let stat = |i: usize| Estimate {
+        value: ext.params[i],
+        std_err: cov[(i, i)].max(0.0).sqrt(),
+        dof,
+    };
     let total = |i: usize, stat: Estimate| -> Estimate {
         let mut parts = vec![(stat.std_err, stat.dof)];
         parts.extend(moved.iter().map(|(_, d)| (d[i].abs(), f64::INFINITY)));
@@ -211,16 +233,16 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
     let drag_areas: Vec<Estimate> = (0..model.configs)
         .map(|k| {
             let i = model.cda_index(k);
-            total(i, ext.estimate(i))
+            total(i, stat(i))
         })
         .collect();
     let i0 = model.cda_index(0);
     let differences: Vec<Estimate> = (1..model.configs)
         .map(|k| {
             let i = model.cda_index(k);
-            let c = &ext.covariance;
+            let c = &cov;
             let stat = (c[(i, i)] + c[(i0, i0)] - 2.0 * c[(i, i0)]).max(0.0).sqrt();
-            let mut parts = vec![(stat, ext.dof() as f64)];
+            let mut parts = vec![(stat, dof)];
             parts.extend(
                 moved
                     .iter()
@@ -253,14 +275,15 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
         dof: f64::INFINITY,
     };
     let rolling_est = match model.crr_index() {
-        Some(i) => total(i, ext.estimate(i)),
+        Some(i) => total(i, stat(i)),
         None => assumed_estimate(&a.rolling),
     };
     let efficiency_est = match model.eta_index() {
-        Some(i) => total(i, ext.estimate(i)),
+        Some(i) => total(i, stat(i)),
         None => assumed_estimate(&a.efficiency),
     };
     Ok(Reduction {
+        robust_intervals: robust,
         separability: sep,
         efficiency_fitted: efficiency == Held::Free,
         efficiency_reason,
@@ -278,4 +301,83 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
         ],
         model,
     })
+}
+
+/// Fewest clusters for a cluster-robust covariance.
+pub const MIN_CLUSTERS: usize = 5;
+
+/// The cluster-robust (sandwich, CR1) covariance of the extended fit's
+/// physics, laps (within a file and session) as clusters, an arc alone where
+/// there are no laps: V = A⁻¹·(Σ_c g_c·g_cᵀ)·A⁻¹·G/(G − 1), A = JᵀJ, g_c = J_cᵀ·r_c,
+/// on the whitened residuals with each arc's start speed profiled
+/// (Liang & Zeger 1986; Cameron & Miller 2015). With the number of clusters
+/// G; None below [`MIN_CLUSTERS`].
+pub fn robust_covariance(
+    model: &RoadLoadData,
+    rho: f64,
+    ext: &crate::diagnose::ModelFit,
+) -> Option<(nalgebra::DMatrix<f64>, usize)> {
+    use nalgebra::{DMatrix, DVector};
+    let w = Whitened { inner: model, rho };
+    let cands = model.candidates();
+    let n_arcs = model.arcs.len();
+    let mut keys: Vec<(usize, usize, usize, usize)> = Vec::new();
+    let cluster: Vec<usize> = (0..n_arcs)
+        .map(|k| {
+            let a = &model.arcs[k];
+            let key = if a.lap > 0 { (a.file, a.lap, 0, 0) } else { (a.file, 0, 1, k) };
+            keys.iter().position(|x| *x == key).unwrap_or_else(|| {
+                keys.push(key);
+                keys.len() - 1
+            })
+        })
+        .collect();
+    let g = keys.len();
+    if g < MIN_CLUSTERS {
+        return None;
+    }
+    let p = ext.params.len();
+    let residuals = |params: &[f64]| -> Vec<Vec<f64>> {
+        let effects: Vec<(Effect, f64)> = ext
+            .active
+            .iter()
+            .enumerate()
+            .map(|(k, &c)| (cands[c].effect, params[ext.n_baseline + k]))
+            .collect();
+        (0..n_arcs)
+            .map(|k| w.run_residuals(k, &params[..ext.n_baseline], &effects, &[]))
+            .collect()
+    };
+    let r0 = residuals(&ext.params);
+    let scales: Vec<f64> = model
+        .baseline_scales()
+        .into_iter()
+        .chain(ext.active.iter().map(|&c| cands[c].scale))
+        .collect();
+    // J (model derivative, −∂r/∂θ) per arc, by forward differences.
+    let mut jac: Vec<DMatrix<f64>> = r0.iter().map(|r| DMatrix::zeros(r.len(), p)).collect();
+    for j in 0..p {
+        let h = 1e-6 * ext.params[j].abs().max(scales[j]);
+        let mut b = ext.params.clone();
+        b[j] += h;
+        let rh = residuals(&b);
+        for k in 0..n_arcs {
+            for (i, (x, y)) in rh[k].iter().zip(&r0[k]).enumerate() {
+                jac[k][(i, j)] = -(x - y) / h;
+            }
+        }
+    }
+    let mut a = DMatrix::zeros(p, p);
+    let mut scores = vec![DVector::zeros(p); g];
+    for k in 0..n_arcs {
+        a += jac[k].transpose() * &jac[k];
+        scores[cluster[k]] += jac[k].transpose() * DVector::from_column_slice(&r0[k]);
+    }
+    let inv = a.try_inverse()?;
+    let mut meat = DMatrix::zeros(p, p);
+    for s in &scores {
+        meat += s * s.transpose();
+    }
+    let v = &inv * meat * &inv * (g as f64 / (g as f64 - 1.0));
+    Some((v, g))
 }
