@@ -60,6 +60,14 @@ pub struct LogCalibrateResult {
     /// How a GPS export became the run log (absent for an odometer log).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gps: Option<crate::gpslog::GpsSummary>,
+    /// What reading the log did (its one summary line).
+    pub details: LogDetails,
+}
+
+/// `calibrate --log --json`'s `details`.
+#[derive(Debug, Serialize)]
+pub struct LogDetails {
+    pub log: crate::io::measurements::RunLogSummary,
 }
 
 /// Fit `engine_efficiency_peak` to the fuel of the run log `log` (or the
@@ -105,12 +113,16 @@ pub fn run_log(common: &Common, log: &Path, track: &Path, fuel_ml: Option<f64>) 
         c.burns,
         c.fuel_logged_l * 1000.0,
         c.fuel_model_l * 1000.0
-    ) + &gps_notes.iter().map(|n| format!("  {n}\n")).collect::<String>();
+    ) + &format!("  read {}\n", run.summary().line(&input))
+        + &gps_notes.iter().map(|n| format!("  {n}\n")).collect::<String>();
     let result = LogCalibrateResult {
         command: "calibrate",
         input,
         parameters: parameters_json(&up),
         calibration: c,
+        details: LogDetails {
+            log: read.log.summary(),
+        },
         gps: read.gps,
     };
     Ok(Output::new(&result, text)?.with_updates(up))

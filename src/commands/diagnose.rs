@@ -53,6 +53,8 @@ pub struct DiagnoseDetails {
     /// How a GPS export became the run log (absent for an odometer log).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gps: Option<crate::gpslog::GpsSummary>,
+    /// What reading the log did (its one summary line).
+    pub log: crate::io::measurements::RunLogSummary,
 }
 
 /// `diagnose --json`.
@@ -101,6 +103,7 @@ pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Resu
             track.plane.is_some() && track.curvature_se.is_none(),
         ),
         gps,
+        log: log.summary(),
         cannot_show: d.cannot_show.clone(),
         replay: replay_details(&d, &log, &before, &after),
         race,

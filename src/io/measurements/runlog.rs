@@ -98,7 +98,56 @@ fn logged(
     })
 }
 
+/// What reading a run log did, for the one summary line every command that
+/// reads a log prints (and `details.log`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RunLogSummary {
+    pub samples: usize,
+    pub spikes_excluded: usize,
+    pub gaps: usize,
+    pub gap_limit_s: f64,
+    pub stops: usize,
+    pub laps: usize,
+    pub engine_on_s: f64,
+}
+
+impl RunLogSummary {
+    /// The one line.
+    pub fn line(&self, input: &str) -> String {
+        format!(
+            "{input}: {} samples, {} speed spikes left out, {} gaps over {} s (no segment spans one), {} stops, {} laps, engine on {:.0} s",
+            self.samples, self.spikes_excluded, self.gaps, self.gap_limit_s, self.stops, self.laps, self.engine_on_s
+        )
+    }
+}
+
 impl RunLog {
+    /// What reading it did (stops: runs of samples below 0.5 m/s).
+    pub fn summary(&self) -> RunLogSummary {
+        let stopped: Vec<bool> = self.speed_mps.iter().map(|v| *v < 0.5).collect();
+        let stops = (0..stopped.len())
+            .filter(|&k| stopped[k] && (k == 0 || !stopped[k - 1]))
+            .count();
+        let mut laps: Vec<u32> = self.lap.clone().unwrap_or_default();
+        laps.dedup();
+        let engine_on_s = self
+            .t_s
+            .windows(2)
+            .zip(&self.engine)
+            .filter(|(_, on)| **on)
+            .map(|(w, _)| w[1] - w[0])
+            .sum();
+        RunLogSummary {
+            samples: self.t_s.len(),
+            spikes_excluded: self.spikes_excluded,
+            gaps: self.gaps.len(),
+            gap_limit_s: MAX_LOG_GAP_S,
+            stops,
+            laps: laps.len(),
+            engine_on_s,
+        }
+    }
+
     /// A log with no samples yet; `lap` and `fuel` say which optional
     /// columns it holds, `start_m` is its first sample's lap position.
     pub fn empty(lap: bool, fuel: bool, start_m: f64) -> RunLog {

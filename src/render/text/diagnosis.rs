@@ -106,6 +106,7 @@ pub fn diagnose_run(
     use crate::diagnose::effect_name;
     let mut s = String::new();
     let _ = writeln!(s, "Run diagnosis — {input} on {track}");
+    let _ = writeln!(s, "  read {}", d.log.line(input));
     let scale = d
         .alignment
         .scale

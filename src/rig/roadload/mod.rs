@@ -147,12 +147,20 @@ fn integrate(arc: &RoadArc, v0: f64, veh: &RoadVehicle, p: Physics, substeps: us
 /// The arc's speeds from v₀ and their sensitivity ∂v/∂v₀, integrated
 /// together (the forward sensitivity of e = ½·m_eff·v²: ds/dt = ∂ė/∂e·s,
 /// ∂ė/∂e = −d(F·v)/dv / (m_eff·v), s₀ = m_eff·v₀; ∂v/∂v₀ = s/(m_eff·v)).
-fn integrate_sensitivity(arc: &RoadArc, v0: f64, veh: &RoadVehicle, p: Physics) -> (Vec<f64>, Vec<f64>) {
+fn integrate_sensitivity(
+    arc: &RoadArc,
+    v0: f64,
+    veh: &RoadVehicle,
+    p: Physics,
+) -> (Vec<f64>, Vec<f64>) {
     let m = veh.mass_kg;
     let m_eff = m + veh.rotating_kg;
     let k = 0.5 * veh.air_density * p.cda;
     let speed = |e: f64| (2.0 * e.max(0.0) / m_eff).sqrt();
-    let (mut v_out, mut d_out) = (Vec::with_capacity(arc.t_s.len()), Vec::with_capacity(arc.t_s.len()));
+    let (mut v_out, mut d_out) = (
+        Vec::with_capacity(arc.t_s.len()),
+        Vec::with_capacity(arc.t_s.len()),
+    );
     let (mut e, mut s) = (0.5 * m_eff * v0 * v0, m_eff * v0);
     v_out.push(v0);
     d_out.push(1.0);
@@ -165,7 +173,11 @@ fn integrate_sensitivity(arc: &RoadArc, v0: f64, veh: &RoadVehicle, p: Physics) 
         };
         let rate = |e: f64, s: f64, frac: f64| -> (f64, f64) {
             let v = speed(e);
-            let power = if INTERVAL_MEAN_POWER { p1 } else { p0 + (p1 - p0) * frac };
+            let power = if INTERVAL_MEAN_POWER {
+                p1
+            } else {
+                p0 + (p1 - p0) * frac
+            };
             let de = p.eta * power - (p.crr * m * G + p.f1 * v * m * G + k * v * v) * v - climb;
             // d(F·v)/dv = C_rr·m·g + 2·f1·v·m·g + 3·k·v²
             let dfv = p.crr * m * G + 2.0 * p.f1 * v * m * G + 3.0 * k * v * v;
@@ -175,8 +187,16 @@ fn integrate_sensitivity(arc: &RoadArc, v0: f64, veh: &RoadVehicle, p: Physics) 
         for st in 0..SUBSTEPS {
             let f0 = st as f64 * h;
             let k1 = rate(e, s, f0);
-            let k2 = rate(e + 0.5 * h * dt * k1.0, s + 0.5 * h * dt * k1.1, f0 + 0.5 * h);
-            let k3 = rate(e + 0.5 * h * dt * k2.0, s + 0.5 * h * dt * k2.1, f0 + 0.5 * h);
+            let k2 = rate(
+                e + 0.5 * h * dt * k1.0,
+                s + 0.5 * h * dt * k1.1,
+                f0 + 0.5 * h,
+            );
+            let k3 = rate(
+                e + 0.5 * h * dt * k2.0,
+                s + 0.5 * h * dt * k2.1,
+                f0 + 0.5 * h,
+            );
             let k4 = rate(e + h * dt * k3.0, s + h * dt * k3.1, f0 + h);
             e = (e + h * dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0)).max(0.0);
             s += h * dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
@@ -199,14 +219,26 @@ fn profile_start(arc: &RoadArc, veh: &RoadVehicle, p: Physics, rho: f64) -> (f64
     profile_start_steps(arc, veh, p, rho, PROFILE_STEPS)
 }
 
-fn profile_start_steps(arc: &RoadArc, veh: &RoadVehicle, p: Physics, rho: f64, steps: usize) -> (f64, Vec<f64>) {
+fn profile_start_steps(
+    arc: &RoadArc,
+    veh: &RoadVehicle,
+    p: Physics,
+    rho: f64,
+    steps: usize,
+) -> (f64, Vec<f64>) {
     let mut v0 = arc.v_mps[0];
     for _ in 0..steps {
         let (v, dv) = integrate_sensitivity(arc, v0, veh, p);
         let r: Vec<f64> = arc.v_mps.iter().zip(&v).map(|(x, y)| x - y).collect();
-        let (w, jw) = (crate::diagnose::whiten(&r, rho), crate::diagnose::whiten(&dv, rho));
+        let (w, jw) = (
+            crate::diagnose::whiten(&r, rho),
+            crate::diagnose::whiten(&dv, rho),
+        );
         // r(v₀ + δ) ≈ r − (∂v/∂v₀)·δ: δ = Σ j·r / Σ j².
-        let (jtj, jtr) = jw.iter().zip(&w).fold((0.0, 0.0), |(a, b), (j, r)| (a + j * j, b + j * r));
+        let (jtj, jtr) = jw
+            .iter()
+            .zip(&w)
+            .fold((0.0, 0.0), |(a, b), (j, r)| (a + j * j, b + j * r));
         if !(jtj > 0.0 && jtj.is_finite()) {
             break;
         }
@@ -382,7 +414,9 @@ impl TraceModel for RoadLoadData {
     /// arcs: leaving each out alone would refit the log 60 times per test).
     fn folds(&self, runs: &[usize]) -> Vec<Vec<usize>> {
         let k = FOLDS.min(runs.len()).max(1);
-        (0..k).map(|f| runs[f * runs.len() / k..(f + 1) * runs.len() / k].to_vec()).collect()
+        (0..k)
+            .map(|f| runs[f * runs.len() / k..(f + 1) * runs.len() / k].to_vec())
+            .collect()
     }
 }
 
@@ -599,17 +633,33 @@ mod tests {
                 .fold(0.0, f64::max)
         };
         assert!(err(SUBSTEPS) < 1e-5, "max error {} m/s", err(SUBSTEPS));
-        assert!(err(2) < err(1) / 8.0, "RK4 converges: {} vs {}", err(2), err(1));
+        assert!(
+            err(2) < err(1) / 8.0,
+            "RK4 converges: {} vs {}",
+            err(2),
+            err(1)
+        );
     }
 
     #[test]
     fn the_profiled_start_is_converged_and_its_sensitivity_right() {
         let mut b = arc(0.0, 9.0, 61);
-        b.power_w = (0..61).map(|i| 250.0 + 200.0 * ((i as f64) * 0.9).sin()).collect();
-        let p = Physics { crr: 0.004, cda: 0.3, eta: 0.97, f1: 0.0 };
+        b.power_w = (0..61)
+            .map(|i| 250.0 + 200.0 * ((i as f64) * 0.9).sin())
+            .collect();
+        let p = Physics {
+            crr: 0.004,
+            cda: 0.3,
+            eta: 0.97,
+            f1: 0.0,
+        };
         // The "measured" speeds: the model from 9.3 m/s, plus a ripple.
         let truth = integrate(&b, 9.3, &VEH, p, SUBSTEPS);
-        b.v_mps = truth.iter().enumerate().map(|(i, v)| v + 0.02 * (i as f64 * 2.1).sin()).collect();
+        b.v_mps = truth
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 0.02 * (i as f64 * 2.1).sin())
+            .collect();
         for rho in [0.0, 0.9] {
             let (v2, _) = profile_start_steps(&b, &VEH, p, rho, PROFILE_STEPS);
             let (v20, _) = profile_start_steps(&b, &VEH, p, rho, 20);
@@ -618,7 +668,10 @@ mod tests {
         }
         // The forward sensitivity against a central difference.
         let (_, d) = integrate_sensitivity(&b, 9.0, &VEH, p);
-        let (hi, lo) = (integrate(&b, 9.0 + 1e-5, &VEH, p, SUBSTEPS), integrate(&b, 9.0 - 1e-5, &VEH, p, SUBSTEPS));
+        let (hi, lo) = (
+            integrate(&b, 9.0 + 1e-5, &VEH, p, SUBSTEPS),
+            integrate(&b, 9.0 - 1e-5, &VEH, p, SUBSTEPS),
+        );
         for i in [10, 30, 60] {
             let fd = (hi[i] - lo[i]) / 2e-5;
             assert!((d[i] - fd).abs() < 1e-5, "sample {i}: {} vs {fd}", d[i]);

@@ -325,7 +325,11 @@ pub fn robust_covariance(
     let cluster: Vec<usize> = (0..n_arcs)
         .map(|k| {
             let a = &model.arcs[k];
-            let key = if a.lap > 0 { (a.file, a.lap, 0, 0) } else { (a.file, 0, 1, k) };
+            let key = if a.lap > 0 {
+                (a.file, a.lap, 0, 0)
+            } else {
+                (a.file, 0, 1, k)
+            };
             keys.iter().position(|x| *x == key).unwrap_or_else(|| {
                 keys.push(key);
                 keys.len() - 1
