@@ -133,6 +133,14 @@ fn main() -> anyhow::Result<()> {
             (sse_plain / mf).sqrt(),
             (sse_prior / mf).sqrt(),
         );
+        // A replay faster than sound has diverged (the plain fit's CdA < 0).
+        let shown = |x: f64| {
+            if x < 300.0 {
+                format!("{x:.3}")
+            } else {
+                "diverges".into()
+            }
+        };
         heldout_ok += usize::from(h <= hp);
         // Placebo: odd laps against even laps.
         let pa = args(vec![f.clone()], Some(Grouping::Parity), altitude);
@@ -165,12 +173,15 @@ fn main() -> anyhow::Result<()> {
             "held 0.97".into()
         };
         println!(
-            "| {} | {} | {samples} | {} | {} | {crr} | {:.3} [{clo:.3}, {chi:.3}] | {eta_s} | {h:.3} / {hp:.3} / {hq:.3} | {} | {} |",
+            "| {} | {} | {samples} | {} | {} | {crr} | {:.3} [{clo:.3}, {chi:.3}] | {eta_s} | {} / {} / {} | {} | {} |",
             short(f),
             if altitude == AltitudeUse::Flat { "flat" } else { "logged" },
             d.arcs.len(),
             if red.separability.separable { "yes" } else { "no" },
             red.drag_areas[0].value,
+            shown(h),
+            shown(hp),
+            shown(hq),
             placebo.0,
             placebo.1
         );
