@@ -203,8 +203,8 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
     }
     // The fit's own covariance assumes the AR(1) model; on real rides the
     // residuals are more correlated than it can say (ρ at its cap). The
-    // cluster-robust covariance (laps as clusters) holds whatever the
-    // correlation within a lap; the wider of the two is used.
+    // cluster jackknife (laps as clusters) holds whatever the correlation
+    // within a lap; the wider of the two is used.
     let (cov, dof, robust) = match robust_covariance(&model, rho_used, ext) {
         Some((v, g)) if (0..v.nrows()).all(|i| v[(i, i)].is_finite()) => {
             let wider = (0..v.nrows()).any(|i| v[(i, i)] > ext.covariance[(i, i)]);
@@ -305,30 +305,32 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
 
 /// Fewest clusters for a cluster-robust covariance.
 pub const MIN_CLUSTERS: usize = 5;
+/// Most groups the jackknife deletes (clusters dealt into groups beyond).
+pub const MAX_JACKKNIFE_GROUPS: usize = 20;
 
-/// The cluster-robust (sandwich, CR1) covariance of the extended fit's
-/// physics, laps (within a file and session) as clusters, an arc alone where
-/// there are no laps: V = A⁻¹·(Σ_c g_c·g_cᵀ)·A⁻¹·G/(G − 1), A = JᵀJ, g_c = J_cᵀ·r_c,
-/// on the whitened residuals with each arc's start speed profiled
-/// (Liang & Zeger 1986; Cameron & Miller 2015). With the number of clusters
-/// G; None below [`MIN_CLUSTERS`].
+/// The cluster-robust covariance of the extended fit's physics by the
+/// delete-a-group jackknife: laps (within a file) are the clusters, an arc
+/// alone where there are no laps; at most [`MAX_JACKKNIFE_GROUPS`] groups of
+/// clusters (dealt round-robin), each left out in turn and the fit repeated (from
+/// the full fit): V = (G − 1)/G·Σ_g (θ₋g − θ̄)(θ₋g − θ̄)ᵀ (the CR3
+/// jackknife; Cameron & Miller 2015, it holds whatever the correlation
+/// within a lap and, unlike the sandwich, is not biased low with few
+/// clusters). With the number of groups G; None below [`MIN_CLUSTERS`].
 pub fn robust_covariance(
     model: &RoadLoadData,
     rho: f64,
     ext: &crate::diagnose::ModelFit,
 ) -> Option<(nalgebra::DMatrix<f64>, usize)> {
-    use nalgebra::{DMatrix, DVector};
     let w = Whitened { inner: model, rho };
-    let cands = model.candidates();
     let n_arcs = model.arcs.len();
-    let mut keys: Vec<(usize, usize, usize, usize)> = Vec::new();
+    let mut keys: Vec<(usize, usize, usize)> = Vec::new();
     let cluster: Vec<usize> = (0..n_arcs)
         .map(|k| {
             let a = &model.arcs[k];
             let key = if a.lap > 0 {
-                (a.file, a.lap, 0, 0)
+                (a.file, a.lap, usize::MAX)
             } else {
-                (a.file, 0, 1, k)
+                (a.file, 0, k)
             };
             keys.iter().position(|x| *x == key).unwrap_or_else(|| {
                 keys.push(key);
@@ -336,52 +338,34 @@ pub fn robust_covariance(
             })
         })
         .collect();
-    let g = keys.len();
-    if g < MIN_CLUSTERS {
+    let clusters = keys.len();
+    if clusters < MIN_CLUSTERS {
         return None;
     }
+    let g = clusters.min(MAX_JACKKNIFE_GROUPS);
+    // Clusters dealt round-robin into the groups, so that leaving a group out
+    // never leaves a configuration without arcs (refused where it would).
+    let group = |c: usize| c % g;
     let p = ext.params.len();
-    let residuals = |params: &[f64]| -> Vec<Vec<f64>> {
-        let effects: Vec<(Effect, f64)> = ext
-            .active
-            .iter()
-            .enumerate()
-            .map(|(k, &c)| (cands[c].effect, params[ext.n_baseline + k]))
-            .collect();
-        (0..n_arcs)
-            .map(|k| w.run_residuals(k, &params[..ext.n_baseline], &effects, &[]))
-            .collect()
-    };
-    let r0 = residuals(&ext.params);
-    let scales: Vec<f64> = model
-        .baseline_scales()
-        .into_iter()
-        .chain(ext.active.iter().map(|&c| cands[c].scale))
+    let mut thetas: Vec<Vec<f64>> = Vec::with_capacity(g);
+    for left in 0..g {
+        let runs: Vec<usize> = (0..n_arcs).filter(|&k| group(cluster[k]) != left).collect();
+        if (0..model.configs).any(|c| !runs.iter().any(|&k| model.arcs[k].config == c)) {
+            return None;
+        }
+        let f = fit_from(&w, &ext.active, &runs, &ext.params).ok()?;
+        thetas.push(f.params);
+    }
+    let mean: Vec<f64> = (0..p)
+        .map(|i| thetas.iter().map(|t| t[i]).sum::<f64>() / g as f64)
         .collect();
-    // J (model derivative, −∂r/∂θ) per arc, by forward differences.
-    let mut jac: Vec<DMatrix<f64>> = r0.iter().map(|r| DMatrix::zeros(r.len(), p)).collect();
-    for j in 0..p {
-        let h = 1e-6 * ext.params[j].abs().max(scales[j]);
-        let mut b = ext.params.clone();
-        b[j] += h;
-        let rh = residuals(&b);
-        for k in 0..n_arcs {
-            for (i, (x, y)) in rh[k].iter().zip(&r0[k]).enumerate() {
-                jac[k][(i, j)] = -(x - y) / h;
+    let mut v = nalgebra::DMatrix::zeros(p, p);
+    for t in &thetas {
+        for i in 0..p {
+            for j in 0..p {
+                v[(i, j)] += (t[i] - mean[i]) * (t[j] - mean[j]);
             }
         }
     }
-    let mut a = DMatrix::zeros(p, p);
-    let mut scores = vec![DVector::zeros(p); g];
-    for k in 0..n_arcs {
-        a += jac[k].transpose() * &jac[k];
-        scores[cluster[k]] += jac[k].transpose() * DVector::from_column_slice(&r0[k]);
-    }
-    let inv = a.try_inverse()?;
-    let mut meat = DMatrix::zeros(p, p);
-    for s in &scores {
-        meat += s * s.transpose();
-    }
-    let v = &inv * meat * &inv * (g as f64 / (g as f64 - 1.0));
-    Some((v, g))
+    Some((v * ((g as f64 - 1.0) / g as f64), g))
 }
