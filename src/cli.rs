@@ -222,6 +222,10 @@ pub enum Command {
         /// The run's weighed fuel in total, mL (instead of the log's `fuel_ml`).
         #[arg(long, requires = "log")]
         fuel_ml: Option<f64>,
+        /// The columns of a log without a header, in order (`-` skips one), e.g.
+        /// t_s,distance_m,speed_kmh,engine,-,fuel_ml
+        #[arg(long, requires = "log")]
+        columns: Option<String>,
     },
     /// Diagnose a measured run: where the simulation disagrees, the effect that explains it, the gain.
     Diagnose {
@@ -235,6 +239,10 @@ pub enum Command {
         /// Write the named effects into the sheet's `extensions`.
         #[arg(long)]
         apply: bool,
+        /// The columns of a log without a header, in order (`-` skips one), e.g.
+        /// t_s,distance_m,speed_kmh,engine,-,fuel_ml
+        #[arg(long)]
+        columns: Option<String>,
     },
     /// Write the parameter sheet as reports/vera-data.md and reports/vera-data.csv.
     Sheet,

@@ -72,7 +72,13 @@ pub struct LogDetails {
 
 /// Fit `engine_efficiency_peak` to the fuel of the run log `log` (or the
 /// weighed total `fuel_ml`), at the logged speeds and engine states.
-pub fn run_log(common: &Common, log: &Path, track: &Path, fuel_ml: Option<f64>) -> Result<Output> {
+pub fn run_log(
+    common: &Common,
+    log: &Path,
+    track: &Path,
+    fuel_ml: Option<f64>,
+    columns: Option<&[String]>,
+) -> Result<Output> {
     if let Some(f) = fuel_ml {
         if !(f.is_finite() && f > 0.0 && f <= 1e5) {
             anyhow::bail!("--fuel-ml {f}: expected a fuel total above 0 and at most 100000 mL");
@@ -81,7 +87,7 @@ pub fn run_log(common: &Common, log: &Path, track: &Path, fuel_ml: Option<f64>) 
     let sheet = crate::sheet::Sheet::read(&common.data)?;
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
     // A GPS export is matched onto the track (read only for one).
-    let read = crate::gpslog::read_race_log(log, &car, || crate::io::read_track(track))?;
+    let read = crate::gpslog::read_race_log(log, columns, &car, || crate::io::read_track(track))?;
     let run = &read.log;
     let gps_notes = read.gps.as_ref().map(|g| g.notes()).unwrap_or_default();
     let input = display(log);

@@ -69,7 +69,13 @@ pub struct DiagnoseResult {
 }
 
 /// Diagnose the run log `file` on `track_path`; with `apply` its effects go into the sheet's extensions.
-pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Result<Output> {
+pub fn run(
+    common: &Common,
+    file: &Path,
+    track_path: &Path,
+    apply: bool,
+    columns: Option<&[String]>,
+) -> Result<Output> {
     let input = display(file);
     let mut sheet = Sheet::read(&common.data)?;
     // Diagnose against the model without what an earlier run of this log added:
@@ -81,7 +87,7 @@ pub fn run(common: &Common, file: &Path, track_path: &Path, apply: bool) -> Resu
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
     let track = crate::io::read_track(track_path)?;
     let crate::gpslog::RaceLog { log, gps } =
-        crate::gpslog::read_race_log(file, &car, || Ok(track.clone()))?;
+        crate::gpslog::read_race_log(file, columns, &car, || Ok(track.clone()))?;
     let d = dr::diagnose_run(&car, &track, &log, &input)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     // Free replays with the fitted switch times: the sheet's model and the extended one.

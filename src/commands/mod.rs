@@ -53,6 +53,15 @@ fn refuse_output_paths(cli: &Cli) -> Result<()> {
     Ok(())
 }
 
+/// A run log's `--columns`, checked.
+fn run_log_columns(columns: &Option<String>) -> Result<Option<Vec<String>>> {
+    columns
+        .as_deref()
+        .map(crate::gpslog::run_log_columns)
+        .transpose()
+        .map_err(anyhow::Error::msg)
+}
+
 /// The command's output, computed; nothing written yet.
 fn dispatch(command: &Command, common: &Common) -> Result<Output> {
     match command {
@@ -76,7 +85,14 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             track,
             log: Some(log),
             fuel_ml,
-        } => calibrate::run_log(common, log, track, *fuel_ml),
+            columns,
+        } => calibrate::run_log(
+            common,
+            log,
+            track,
+            *fuel_ml,
+            run_log_columns(columns)?.as_deref(),
+        ),
         Command::Calibrate {
             track, log: None, ..
         } => calibrate::run(common, track),
@@ -110,7 +126,18 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             };
             optimize::run(common, &spec)
         }
-        Command::Diagnose { file, track, apply } => diagnose::run(common, file, track, *apply),
+        Command::Diagnose {
+            file,
+            track,
+            apply,
+            columns,
+        } => diagnose::run(
+            common,
+            file,
+            track,
+            *apply,
+            run_log_columns(columns)?.as_deref(),
+        ),
         Command::Sheet => sheet::run(&common.data),
         Command::Init { from } => init::run(common, from.as_deref()),
         Command::Roadload(args) => roadload::run(common, args),

@@ -144,7 +144,7 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
         json: false,
         ..quick
     };
-    let diag = diagnose::run(&common, Path::new(RUN_LOG), Path::new(TRACK), false)?;
+    let diag = diagnose::run(&common, Path::new(RUN_LOG), Path::new(TRACK), false, None)?;
     eprintln!("report [..] diagnosis of the bundled run");
     book.step(
         &format!("Diagnosis of a run log (synthetic, `{RUN_LOG}`)"),

@@ -63,20 +63,61 @@ pub const SPEED_HALF_WINDOW_S: f64 = 1.0;
 /// it is, a GPS export matched onto the track `track()` gives (read only then).
 pub fn read_race_log(
     path: &Path,
+    columns: Option<&[String]>,
     car: &Car,
     track: impl FnOnce() -> Result<Track, InputError>,
 ) -> Result<RaceLog, InputError> {
     let text = crate::io::read_text(path)?;
     let file = path.display().to_string();
-    if !read::is_gps_export(&file, &text) {
-        let t = crate::io::Table::parse(&file, &text, measurements::RUN_LOG_COLUMNS)?;
+    if !read::is_gps_export(&file, &text, columns) {
+        let t = crate::io::Table::parse_with_header(
+            &file,
+            &text,
+            measurements::RUN_LOG_COLUMNS,
+            columns,
+        )?;
         return Ok(RaceLog {
             log: measurements::parse_run_log(&t)?,
             gps: None,
         });
     }
-    let export = read::parse_gps_export(&file, &text)?;
+    let export = read::parse_gps_export_with(&file, &text, columns)?;
     from_export(&export, car, &track()?)
+}
+
+/// The columns a run log's `--columns` may name (a CSV without a header, in
+/// order; `-` skips one): those of the odometer log and of a GPS export.
+pub const RUN_LOG_COLUMN_NAMES: [&str; 9] = [
+    "t_s",
+    "distance_m",
+    "speed_kmh",
+    "engine",
+    "lap",
+    "fuel_ml",
+    "lat_deg",
+    "lon_deg",
+    "altitude_m",
+];
+
+/// A run log's `--columns` list checked: known names, none twice; `-` becomes
+/// a name no reader asks for.
+pub fn run_log_columns(list: &str) -> Result<Vec<String>, String> {
+    let mut out: Vec<String> = Vec::new();
+    for (i, n) in list.split(',').map(str::trim).enumerate() {
+        if n == "-" {
+            out.push(format!("-{i}"));
+        } else if !RUN_LOG_COLUMN_NAMES.contains(&n) {
+            return Err(format!(
+                "--columns: `{n}` is not a run-log column; a run log names {} (or - to skip one); logs with current_ma, clock_ms, distance_km or time_iso are read by `vera-rig roadload`",
+                RUN_LOG_COLUMN_NAMES.join(", ")
+            ));
+        } else if out.iter().any(|o| o == n) {
+            return Err(format!("--columns: `{n}` is named twice"));
+        } else {
+            out.push(n.to_string());
+        }
+    }
+    Ok(out)
 }
 
 /// A GPS export as a run log on `track`.

@@ -29,7 +29,7 @@ pub const GPS_COLUMNS: &str =
 
 /// Whether a run log file is a GPS export: GPX by name or content, or a
 /// CSV whose header names `lat_deg` and no `distance_m`.
-pub fn is_gps_export(file_name: &str, text: &str) -> bool {
+pub fn is_gps_export(file_name: &str, text: &str, columns: Option<&[String]>) -> bool {
     if is_gpx(named_gpx(file_name), text) {
         return true;
     }
@@ -38,21 +38,33 @@ pub fn is_gps_export(file_name: &str, text: &str) -> bool {
         .map(str::trim)
         .find(|l| !l.is_empty() && !l.starts_with('#'))
         .unwrap_or("");
-    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let names: Vec<&str> = match columns {
+        Some(c) => c.iter().map(String::as_str).collect(),
+        None => header.split(',').map(str::trim).collect(),
+    };
     names.contains(&"lat_deg") && !names.contains(&"distance_m")
 }
 
 /// Parse a GPS export (GPX when it opens as XML or is named `.gpx`).
 pub fn parse_gps_export(file: &str, text: &str) -> Result<GpsExport, InputError> {
-    if is_gpx(named_gpx(file), text) {
+    parse_gps_export_with(file, text, None)
+}
+
+/// [`parse_gps_export`] of a CSV without a header, its columns named by `columns`.
+pub fn parse_gps_export_with(
+    file: &str,
+    text: &str,
+    columns: Option<&[String]>,
+) -> Result<GpsExport, InputError> {
+    if columns.is_none() && is_gpx(named_gpx(file), text) {
         read_gpx(file, text)
     } else {
-        read_csv(file, text)
+        read_csv(file, text, columns)
     }
 }
 
-fn read_csv(file: &str, text: &str) -> Result<GpsExport, InputError> {
-    let t = Table::parse(file, text, GPS_COLUMNS)?;
+fn read_csv(file: &str, text: &str, columns: Option<&[String]>) -> Result<GpsExport, InputError> {
+    let t = Table::parse_with_header(file, text, GPS_COLUMNS, columns)?;
     let (c_t, c_lat, c_lon) = (
         t.column("t_s", GPS_COLUMNS)?,
         t.column("lat_deg", GPS_COLUMNS)?,

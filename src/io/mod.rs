@@ -238,7 +238,18 @@ impl Table {
 
     /// Parse CSV text; `file` is used in messages.
     pub fn parse(file: &str, text: &str, expected: &str) -> Result<Table, InputError> {
-        let mut header: Option<(u64, Vec<String>)> = None;
+        Table::parse_with_header(file, text, expected, None)
+    }
+
+    /// [`Table::parse`] of a file without a header row, its columns named by
+    /// `header` (`--columns`; `None`: the file's first row is the header).
+    pub fn parse_with_header(
+        file: &str,
+        text: &str,
+        expected: &str,
+        header: Option<&[String]>,
+    ) -> Result<Table, InputError> {
+        let mut header: Option<(u64, Vec<String>)> = header.map(|h| (0, h.to_vec()));
         let mut rows = Vec::new();
         // Parse line by line through the csv crate so that every record keeps its
         // physical line number even with comment lines interleaved. Quoted cells
@@ -279,7 +290,19 @@ impl Table {
             };
             match &header {
                 None => header = Some((line, cells)),
-                Some((_, h)) => {
+                Some((header_line, h)) => {
+                    if *header_line == 0 && cells.len() != h.len() {
+                        return Err(InputError::Rule {
+                            file: file.into(),
+                            line: line as usize,
+                            msg: format!(
+                                "the row has {} cells but --columns names {} ({})",
+                                cells.len(),
+                                h.len(),
+                                expected
+                            ),
+                        });
+                    }
                     if h.len() == 1 && h[0].contains(';') {
                         // A European spreadsheet's export: semicolons, decimal commas.
                         return Err(InputError::Semicolons {

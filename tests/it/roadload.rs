@@ -389,3 +389,114 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn diagnose_and_calibrate_read_a_run_log_without_a_header_through_columns() {
+    let sb = Sandbox::new();
+    let text = std::fs::read_to_string(PathBuf::from(ROOT).join("data/runs/lausitz-synthetic.csv"))
+        .unwrap();
+    // The same log without its header row, its columns reordered with one skipped.
+    let mut out = String::new();
+    for l in text.lines().filter(|l| !l.starts_with('#')).skip(1) {
+        let c: Vec<&str> = l.split(',').collect();
+        out.push_str(&format!(
+            "{},{},x,{},{},{},{}\n",
+            c[2], c[0], c[1], c[3], c[4], c[5]
+        ));
+    }
+    let f = sb.write("headerless.csv", &out);
+    let cols = "speed_kmh,t_s,-,distance_m,engine,lap,fuel_ml";
+    let a = sb.json(&[
+        "diagnose",
+        f.to_str().unwrap(),
+        "--columns",
+        cols,
+        "--dry-run",
+    ]);
+    let b = sb.json(&["diagnose", "data/runs/lausitz-synthetic.csv", "--dry-run"]);
+    assert_eq!(
+        a["diagnosis"], b["diagnosis"],
+        "the same diagnosis as the headed log"
+    );
+    assert_eq!(
+        a["details"]["log"]["samples"],
+        b["details"]["log"]["samples"]
+    );
+    let c = sb.json(&[
+        "calibrate",
+        "--log",
+        f.to_str().unwrap(),
+        "--columns",
+        cols,
+        "--dry-run",
+    ]);
+    assert_eq!(c["details"]["log"]["laps"], 7);
+    // A unit this reader does not take is named, with the way to read it.
+    let e = sb
+        .cmd(&[
+            "diagnose",
+            f.to_str().unwrap(),
+            "--columns",
+            "t_s,distance_km,speed_kmh,engine",
+            "--dry-run",
+        ])
+        .assert()
+        .failure()
+        .get_output()
+        .stderr
+        .clone();
+    let e = String::from_utf8(e).unwrap();
+    assert!(e.contains("`distance_km`") && e.contains("roadload"), "{e}");
+    // A row with more cells than named names its line.
+    let e = sb
+        .cmd(&[
+            "diagnose",
+            f.to_str().unwrap(),
+            "--columns",
+            "speed_kmh,t_s,-,distance_m,engine,lap",
+            "--dry-run",
+        ])
+        .assert()
+        .failure()
+        .get_output()
+        .stderr
+        .clone();
+    let e = String::from_utf8(e).unwrap();
+    assert!(
+        e.contains("line 1") && e.contains("--columns names 6"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_gpx_ride_with_power_is_read() {
+    let sb = Sandbox::new();
+    let samples = ride(
+        &TRUTH,
+        &protocol(&[7.0, 9.0, 11.0], 120.0, 0.0),
+        &SENSOR,
+        21,
+    );
+    let mut gpx = String::from("<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" creator=\"SYNTHETIC\" xmlns=\"http://www.topografix.com/GPX/1/1\">\n<trk><trkseg>\n");
+    let mut lat = 45.0;
+    for (t, v, p, _) in &samples {
+        lat += v / 111_195.0;
+        gpx.push_str(&format!(
+            "<trkpt lat=\"{lat:.8}\" lon=\"7.0\"><ele>200.0</ele><time>2024-06-01T10:{:02}:{:02}Z</time><extensions><power>{p:.1}</power></extensions></trkpt>\n",
+            (*t as u64) / 60,
+            (*t as u64) % 60
+        ));
+    }
+    gpx.push_str("</trkseg></trk></gpx>\n");
+    let f = sb.write("ride.gpx", &gpx);
+    let out = roadload(&sb, &[f], &[]);
+    let s = &out["details"]["logs"][0]["summary"];
+    assert_eq!(s["format"], "GPX");
+    assert_eq!(s["samples"].as_u64().unwrap() as usize, samples.len());
+    // Speed from the positions: the drag area is still within its interval of the truth.
+    assert!(
+        holds(&out["parameters"]["roadload_drag_area"], TRUTH.drag_area_m2),
+        "{}",
+        out["parameters"]["roadload_drag_area"]
+    );
+}
