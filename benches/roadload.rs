@@ -13,19 +13,8 @@ use vera_rig::rig::roadload::{Held, RoadLoadData, RoadVehicle};
 use vera_rig::synthetic::powerride::{protocol, ride, tidy_csv, RideTruth, Sensor};
 
 fn benches(c: &mut Criterion) {
-    let truth = RideTruth {
-        mass_kg: 80.0,
-        rotating_kg: 1.5,
-        air_density: 1.2,
-        rolling_resistance: 0.005,
-        drag_area_m2: 0.30,
-        efficiency: 0.97,
-    };
-    let sensor = Sensor {
-        speed_sd_mps: 0.03,
-        power_rel_sd: 0.02,
-        pedal_sd_w: 15.0,
-    };
+    let truth = RideTruth::STUDY;
+    let sensor = Sensor::STUDY;
     // 12 stretches of 4.5 min held and 30 s coasted: one hour.
     let speeds = [
         5.0, 7.0, 9.0, 11.0, 6.0, 8.0, 10.0, 12.0, 5.5, 7.5, 9.5, 11.5,

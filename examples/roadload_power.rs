@@ -12,14 +12,7 @@ use vera_rig::rig::roadload::reduce::{reduce, Assumed, Assumptions};
 use vera_rig::rig::roadload::{Held, RoadArc, RoadLoadData, RoadVehicle};
 use vera_rig::synthetic::powerride::{protocol, ride, RideTruth, Samples, Sensor};
 
-const TRUTH: RideTruth = RideTruth {
-    mass_kg: 80.0,
-    rotating_kg: 1.5,
-    air_density: 1.2,
-    rolling_resistance: 0.005,
-    drag_area_m2: 0.30,
-    efficiency: 0.97,
-};
+const TRUTH: RideTruth = RideTruth::STUDY;
 
 fn assumed(key: &'static str, value: f64, rel: f64) -> Assumed {
     Assumed {
@@ -84,11 +77,7 @@ fn main() -> anyhow::Result<()> {
         .iter()
         .position(|a| a == "--seeds")
         .map_or(50, |i| argv[i + 1].parse().unwrap());
-    let sensor = Sensor {
-        speed_sd_mps: 0.03,
-        power_rel_sd: 0.02,
-        pedal_sd_w: 15.0,
-    };
+    let sensor = Sensor::STUDY;
     let a = Assumptions {
         mass: assumed("mass_total", TRUTH.mass_kg, 0.02),
         rotating_kg: TRUTH.rotating_kg,

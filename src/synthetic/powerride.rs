@@ -24,6 +24,19 @@ pub struct RideTruth {
     pub efficiency: f64,
 }
 
+impl RideTruth {
+    /// The rider of the tests, the bench and the power study (SYNTHETIC):
+    /// 80 kg, 1.5 kg rotating, ρ 1.2, C_rr 0.005, CdA 0.30 m², η 0.97.
+    pub const STUDY: RideTruth = RideTruth {
+        mass_kg: 80.0,
+        rotating_kg: 1.5,
+        air_density: 1.2,
+        rolling_resistance: 0.005,
+        drag_area_m2: 0.30,
+        efficiency: 0.97,
+    };
+}
+
 /// One stretch of a ride: hold `speed_mps` for `seconds` (0: coast).
 #[derive(Debug, Clone, Copy)]
 pub struct Stretch {
@@ -39,6 +52,16 @@ pub struct Sensor {
     pub power_rel_sd: f64,
     /// The rider's power wobble around the controller's demand (W, per 0.5 s).
     pub pedal_sd_w: f64,
+}
+
+impl Sensor {
+    /// The logger of the tests, the bench and the power study: speed noise
+    /// 0.03 m/s, power noise 2 %, a pedalling wobble of 15 W.
+    pub const STUDY: Sensor = Sensor {
+        speed_sd_mps: 0.03,
+        power_rel_sd: 0.02,
+        pedal_sd_w: 15.0,
+    };
 }
 
 /// A 1 Hz log (t_s, speed_mps, power_w, lap), one lap per stretch.

@@ -13,20 +13,9 @@ use vera_rig::synthetic::powerride::{
     protocol, quirky_export, ride, tidy_csv, RideTruth, Sensor, QUIRKY_COLUMNS,
 };
 
-const TRUTH: RideTruth = RideTruth {
-    mass_kg: 80.0,
-    rotating_kg: 1.5,
-    air_density: 1.2,
-    rolling_resistance: 0.005,
-    drag_area_m2: 0.30,
-    efficiency: 0.97,
-};
+const TRUTH: RideTruth = RideTruth::STUDY;
 
-const SENSOR: Sensor = Sensor {
-    speed_sd_mps: 0.03,
-    power_rel_sd: 0.02,
-    pedal_sd_w: 15.0,
-};
+const SENSOR: Sensor = Sensor::STUDY;
 
 /// The flags that tell roadload the truth's assumed values (C_rr held at 0.0045: not the truth).
 const ASSUMED: [&str; 12] = [

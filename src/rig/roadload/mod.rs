@@ -249,6 +249,19 @@ fn profile_start_steps(
 }
 
 impl RoadLoadData {
+    /// One value per baseline parameter, in their order: C_rr's (when
+    /// free), each configuration's CdA's, η's (when free).
+    fn per_parameter<T>(&self, rolling: T, cda: impl Fn(usize) -> T, efficiency: T) -> Vec<T> {
+        let mut v = Vec::new();
+        if self.rolling == Held::Free {
+            v.push(rolling);
+        }
+        v.extend((0..self.configs).map(cda));
+        if self.efficiency == Held::Free {
+            v.push(efficiency);
+        }
+        v
+    }
     /// Index of the first CdA among the baseline parameters.
     fn cda_offset(&self) -> usize {
         usize::from(self.rolling == Held::Free)
@@ -334,43 +347,23 @@ impl RoadLoadData {
 
 impl TraceModel for RoadLoadData {
     fn baseline_terms(&self) -> Vec<String> {
-        let mut t = Vec::new();
-        if self.rolling == Held::Free {
-            t.push("rolling".into());
-        }
-        for k in 0..self.configs {
-            t.push(if self.configs == 1 {
-                "drag_area".into()
-            } else {
-                format!("drag_area[{k}]")
-            });
-        }
-        if self.efficiency == Held::Free {
-            t.push("drive_efficiency".into());
-        }
-        t
+        self.per_parameter(
+            "rolling".into(),
+            |k| {
+                if self.configs == 1 {
+                    "drag_area".into()
+                } else {
+                    format!("drag_area[{k}]")
+                }
+            },
+            "drive_efficiency".into(),
+        )
     }
     fn baseline_start(&self) -> Vec<f64> {
-        let mut s = Vec::new();
-        if self.rolling == Held::Free {
-            s.push(0.005);
-        }
-        s.extend(std::iter::repeat_n(0.3, self.configs));
-        if self.efficiency == Held::Free {
-            s.push(0.9);
-        }
-        s
+        self.per_parameter(0.005, |_| 0.3, 0.9)
     }
     fn baseline_scales(&self) -> Vec<f64> {
-        let mut s = Vec::new();
-        if self.rolling == Held::Free {
-            s.push(0.003);
-        }
-        s.extend(std::iter::repeat_n(0.1, self.configs));
-        if self.efficiency == Held::Free {
-            s.push(0.05);
-        }
-        s
+        self.per_parameter(0.003, |_| 0.1, 0.05)
     }
     fn candidates(&self) -> Vec<Candidate> {
         vec![Candidate {
@@ -469,11 +462,22 @@ pub fn separability(data: &RoadLoadData, rho: f64) -> Separability {
             }
         }
     };
-    let crr = f.estimate(0);
-    let cdas: Vec<Estimate> = (0..free.configs)
-        .map(|k| f.estimate(free.cda_index(k)))
-        .collect();
-    let c = &f.covariance;
+    // Judged on the wider of the AR(1) model's and the cluster jackknife's
+    // intervals, as the reported values are.
+    let (c, dof) = match reduce::robust_covariance(&free, rho, &f) {
+        Some((v, g)) if (0..v.nrows()).any(|i| v[(i, i)] > f.covariance[(i, i)]) => {
+            (v, (g - 1) as f64)
+        }
+        _ => (f.covariance.clone(), f.dof() as f64),
+    };
+    let est = |i: usize| Estimate {
+        value: f.params[i],
+        std_err: c[(i, i)].max(0.0).sqrt(),
+        dof,
+    };
+    let crr = est(0);
+    let cdas: Vec<Estimate> = (0..free.configs).map(|k| est(free.cda_index(k))).collect();
+    let c = &c;
     let i = free.cda_index(0);
     let corr = c[(0, i)] / (c[(0, 0)] * c[(i, i)]).sqrt();
     let correlation = corr.is_finite().then_some(corr);
