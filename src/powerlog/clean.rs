@@ -175,7 +175,6 @@ pub fn clean(
         })
         .count();
     let mut laps: Vec<usize> = samples.iter().map(|s| s.lap).filter(|&l| l > 0).collect();
-    laps.dedup();
     laps.sort_unstable();
     laps.dedup();
 

@@ -160,7 +160,7 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
 
     // Each assumed value moved by its standard uncertainty, the extended model refitted.
     let mut moved: Vec<(&Assumed, Vec<f64>)> = Vec::new();
-    let perturbed = |key: &'static str| -> Option<RoadLoadData> {
+    let perturbed = |key: &'static str| -> RoadLoadData {
         let mut v = vehicle;
         let (mut r, mut e) = (rolling, efficiency);
         match key {
@@ -169,7 +169,7 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
             "rolling_resistance" => r = Held::At(a.rolling.value + a.rolling.std_uncertainty),
             _ => e = Held::At(a.efficiency.value + a.efficiency.std_uncertainty),
         }
-        Some(model.with(r, e, v))
+        model.with(r, e, v)
     };
     let mut unknowns = vec![&a.mass, &a.air_density];
     if rolling != Held::Free {
@@ -183,7 +183,7 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
         if u.std_uncertainty <= 0.0 {
             continue;
         }
-        let Some(d) = perturbed(u.key) else { continue };
+        let d = perturbed(u.key);
         let f = fit_from(
             &Whitened {
                 inner: &d,
