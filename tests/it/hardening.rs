@@ -369,3 +369,76 @@ fn strategy_and_design_flags_are_in_range() {
         &["--set mass_total=1e300", "between 0 and 2000"],
     );
 }
+
+/// Issue 29 item 6: no command's text says NaN or inf on the bundled inputs,
+/// and a quantity that cannot be computed is said so in words (a pendulum's
+/// residual tests with one count per test; an inertia group of one drop).
+#[test]
+fn texts_say_not_computable_instead_of_nan() {
+    let sb = Sandbox::new();
+    let runs: [&[&str]; 9] = [
+        &["cg"],
+        &["pendulum", "data/asphalt.csv"],
+        &["inertia"],
+        &["spindown"],
+        &["spindown", "--with-owc"],
+        &["coastdown"],
+        &["simulate"],
+        &["diagnose"],
+        &["check"],
+    ];
+    let bad = |text: &str| {
+        text.split(|c: char| !c.is_alphanumeric())
+            .any(|w| w == "NaN" || w == "inf" || w == "nan")
+    };
+    for args in runs {
+        let out = sb
+            .cmd(args)
+            .arg("--dry-run")
+            .assert()
+            .success()
+            .get_output()
+            .stdout
+            .clone();
+        let text = String::from_utf8(out).unwrap();
+        assert!(!bad(&text), "{args:?} prints NaN or inf:\n{text}");
+    }
+    let out = sb
+        .cmd(&["pendulum", "data/asphalt.csv", "--dry-run"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    assert!(String::from_utf8(out)
+        .unwrap()
+        .contains("not computable (no run has two residuals"));
+    // An inertia file whose 90° group has one drop.
+    let text = std::fs::read_to_string(Path::new(ROOT).join("data/inertia.csv")).unwrap();
+    let mut kept = String::new();
+    let mut ninety = 0;
+    for l in text.lines() {
+        if l.ends_with(",90") {
+            ninety += 1;
+            if ninety > 1 {
+                continue;
+            }
+        }
+        kept.push_str(l);
+        kept.push('\n');
+    }
+    let f = sb.write("inertia-one.csv", &kept);
+    let out = sb
+        .cmd(&["inertia", f.to_str().unwrap(), "--dry-run"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let t = String::from_utf8(out).unwrap();
+    assert!(!bad(&t) && t.contains("not computable (n = 1)"), "{t}");
+    assert!(
+        !t.contains("0.00000   0.00000"),
+        "no zero standing for unknown:\n{t}"
+    );
+}

@@ -8,15 +8,25 @@ pub fn diagnosis(out: &crate::diagnose::TraceDiagnosis, unit: &str) -> String {
     let mut s = String::new();
     let d = &out.diagnosis;
     let t = &out.baseline_tests;
+    let tests = if [t.runs_test_p, t.durbin_watson, t.lag1_p]
+        .iter()
+        .all(|x| x.is_finite())
+    {
+        format!(
+            "residual runs test p = {:.2e}, Durbin–Watson {:.2} (lag-1 p = {:.2e})",
+            t.runs_test_p, t.durbin_watson, t.lag1_p
+        )
+    } else {
+        // One residual per run (a count per test): no sequence to test.
+        "residual runs test and Durbin–Watson not computable (no run has two residuals in sequence)"
+            .to_string()
+    };
     let _ = writeln!(
         s,
-        "  diagnosis: baseline [{}] RMSE {} {unit}, AICc {:.1}; residual runs test p = {:.2e}, Durbin–Watson {:.2} (lag-1 p = {:.2e})",
+        "  diagnosis: baseline [{}] RMSE {} {unit}, AICc {:.1}; {tests}",
         d.baseline.terms.join(", "),
         sig(d.baseline.rmse, 3),
         d.baseline.aicc,
-        t.runs_test_p,
-        t.durbin_watson,
-        t.lag1_p
     );
     s.push_str(&trials(&out.trials));
     if let Some(n) = &d.noise {

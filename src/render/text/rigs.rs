@@ -242,6 +242,15 @@ pub fn inertia(red: &InertiaReduction, input: &str, paper: bool) -> String {
         "  group     n   mean [kg m²]  sd        95 % t half-width  report-style 1.96·s/√n"
     );
     for g in red.by_mass.iter().chain(red.by_position.iter()) {
+        if g.n < 2 {
+            // One drop has no scatter: its sd and intervals are not zero but unknown.
+            let _ = writeln!(
+                s,
+                "  {:<8} {:>2}   {:.5}       not computable (n = 1): one drop has no scatter",
+                g.label, g.n, g.mean_kgm2
+            );
+            continue;
+        }
         let _ = writeln!(
             s,
             "  {:<8} {:>2}   {:.5}       {:.5}   {:.5}            {:.5}",
