@@ -301,21 +301,44 @@ impl Sheet {
 
 /// Is `p` the sheet at `sheet` or its lock (through links, or spelt another way)?
 pub(crate) fn is_sheet_or_lock(p: &Path, sheet: &Path) -> bool {
-    // Resolve what exists: the file itself, else its directory.
-    let resolve = |x: &Path| -> PathBuf {
-        std::fs::canonicalize(x).unwrap_or_else(|_| {
-            let dir = x
-                .parent()
-                .filter(|d| !d.as_os_str().is_empty())
-                .unwrap_or(Path::new("."));
-            match (std::fs::canonicalize(dir), x.file_name()) {
-                (Ok(d), Some(n)) => d.join(n),
-                _ => x.to_path_buf(),
-            }
-        })
-    };
     let (p, s) = (resolve(p), resolve(sheet));
-    p == s || p == lock_path(&s)
+    let lock = lock_path(&s);
+    p == s || p == lock || same_file(&p, &s) || same_file(&p, &lock)
+}
+
+/// Whether two paths name one file: the same resolved path, or (both
+/// existing) the same device and inode (a hard link has another name).
+pub(crate) fn is_same_file(a: &Path, b: &Path) -> bool {
+    let (a, b) = (resolve(a), resolve(b));
+    a == b || same_file(&a, &b)
+}
+
+/// A path resolved as far as it exists: the file itself, else its directory.
+fn resolve(x: &Path) -> PathBuf {
+    std::fs::canonicalize(x).unwrap_or_else(|_| {
+        let dir = x
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        match (std::fs::canonicalize(dir), x.file_name()) {
+            (Ok(d), Some(n)) => d.join(n),
+            _ => x.to_path_buf(),
+        }
+    })
+}
+
+/// Whether two existing paths are one file (a hard link to the sheet has
+/// another name): the same device and inode. False where either is absent.
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return x.dev() == y.dev() && x.ino() == y.ino();
+        }
+    }
+    let _ = (a, b);
+    false
 }
 
 fn lock_path(path: &Path) -> PathBuf {

@@ -41,14 +41,57 @@ fn refuse_output_paths(cli: &Cli) -> Result<()> {
             display(&common.reports)
         );
     }
-    if let Command::Simulate { log: Some(log), .. } = &cli.command {
+    if let Command::Simulate {
+        log: Some(log),
+        race,
+        ..
+    } = &cli.command
+    {
         output::refuse_sheet_path(log, &common.data, "--log")?;
+        let inputs = [
+            ("--track", Some(&race.track)),
+            ("--strategy-file", race.strategy_file.as_ref()),
+        ];
+        refuse_writing_an_input(log, "--log", &inputs)?;
+    }
+    if let Command::Track {
+        file,
+        out: Some(out),
+        altitude,
+        ..
+    } = &cli.command
+    {
+        refuse_writing_an_input(
+            out,
+            "--out",
+            &[("the trace", Some(file)), ("--altitude", altitude.as_ref())],
+        )?;
     }
     if crate::sheet::is_sheet_or_lock(&common.reports, &common.data) {
         bail!(
             "--reports {} is the parameter sheet (refused)",
             display(&common.reports)
         );
+    }
+    Ok(())
+}
+
+/// No command writes over a file it reads (issue 31 item 5): `out` is
+/// refused where it is one of `inputs` (the same path, a link or a hard link).
+fn refuse_writing_an_input(
+    out: &std::path::Path,
+    flag: &str,
+    inputs: &[(&str, Option<&std::path::PathBuf>)],
+) -> Result<()> {
+    for (what, input) in inputs {
+        if let Some(input) = input {
+            if crate::sheet::is_same_file(out, input) {
+                bail!(
+                    "{flag} {}: that is the file this command reads as {what} (refused, nothing written)",
+                    display(out)
+                );
+            }
+        }
     }
     Ok(())
 }

@@ -442,3 +442,57 @@ fn texts_say_not_computable_instead_of_nan() {
         "no zero standing for unknown:\n{t}"
     );
 }
+
+/// Issue 31 item 4: a hard link to the sheet is the sheet. `simulate --log`
+/// onto it is refused and the sheet stays byte for byte.
+#[test]
+fn a_hard_link_to_the_sheet_is_refused_as_an_output() {
+    let sb = Sandbox::new();
+    let before = sb.sheet_bytes();
+    let link = sb.path("t.json");
+    std::fs::hard_link(sb.sheet(), &link).unwrap();
+    let out = sb
+        .cmd(&["simulate", "--log", link.to_str().unwrap()])
+        .assert()
+        .failure()
+        .get_output()
+        .stderr
+        .clone();
+    let e = String::from_utf8(out).unwrap();
+    assert!(e.contains("that is the parameter sheet"), "{e}");
+    assert_eq!(sb.sheet_bytes(), before, "the sheet is untouched");
+}
+
+/// Issue 31 item 5: no command writes over a file it reads.
+#[test]
+fn a_command_does_not_write_over_its_own_input() {
+    let sb = Sandbox::new();
+    let track = sb.path("track.csv");
+    std::fs::copy(Path::new(ROOT).join("data/tracks/nogaro.csv"), &track).unwrap();
+    let before = std::fs::read(&track).unwrap();
+    let t = track.to_str().unwrap();
+    let e = sb
+        .cmd(&["simulate", "--track", t, "--log", t])
+        .assert()
+        .failure()
+        .get_output()
+        .stderr
+        .clone();
+    let e = String::from_utf8(e).unwrap();
+    assert!(e.contains("reads as --track"), "{e}");
+    let centre = sb.write("centre.csv", "x_m,y_m\n0,0\n100,0\n100,100\n0,100\n");
+    let c = centre.to_str().unwrap();
+    let e = sb
+        .cmd(&["track", c, "--out", c])
+        .assert()
+        .failure()
+        .get_output()
+        .stderr
+        .clone();
+    let e = String::from_utf8(e).unwrap();
+    assert!(e.contains("reads as the trace"), "{e}");
+    assert_eq!(std::fs::read(&track).unwrap(), before);
+    assert!(std::fs::read_to_string(&centre)
+        .unwrap()
+        .starts_with("x_m,y_m"));
+}
