@@ -157,6 +157,32 @@ pub(crate) fn gpx_track_points(
 
 fn read_gpx(file: &str, text: &str) -> Result<Trace, InputError> {
     let points = gpx_track_points(file, text, "the lap")?;
+    // Every value read from GPX goes through the ranges CSV cells do (a NaN
+    // or 1e309 <ele> once reached the altitude figure and panicked there).
+    let alt = crate::io::ranges::ALTITUDE_M;
+    for (k, w) in points.iter().enumerate() {
+        let p = w.point();
+        let bad = |what: String| InputError::TooFew {
+            file: file.into(),
+            what: format!("track point {} (of <trk><trkseg>): {what}", k + 1),
+        };
+        if !(p.y().is_finite() && p.y().abs() <= 90.0 && p.x().is_finite() && p.x().abs() <= 180.0)
+        {
+            return Err(bad(format!(
+                "lat {} lon {} is not a position; expected a latitude between -90 and 90 and a longitude between -180 and 180",
+                p.y(),
+                p.x()
+            )));
+        }
+        if let Some(e) = w.elevation {
+            if !alt.contains(e) {
+                return Err(bad(format!(
+                    "<ele> {e} is not allowed; expected {}",
+                    alt.expected()
+                )));
+            }
+        }
+    }
     let lat_lon: Vec<[f64; 2]> = points
         .iter()
         .map(|w| {

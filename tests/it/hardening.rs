@@ -496,3 +496,51 @@ fn a_command_does_not_write_over_its_own_input() {
         .unwrap()
         .starts_with("x_m,y_m"));
 }
+
+/// Issue 31 item 1: a GPX `<ele>` of NaN, 1e309 or 1e12 is refused by its
+/// range (it panicked in the altitude figure), for `track` and `roadload` alike.
+#[test]
+fn gpx_elevations_out_of_range_are_refused_not_drawn() {
+    let sb = Sandbox::new();
+    for ele in ["NaN", "1e309", "-1e309", "1e12"] {
+        let mut gpx = String::from("<?xml version=\"1.0\"?>\n<gpx version=\"1.1\" creator=\"test\" xmlns=\"http://www.topografix.com/GPX/1/1\"><trk><trkseg>\n");
+        for k in 0..40 {
+            let a = k as f64 / 40.0 * std::f64::consts::TAU;
+            let e = if k == 7 {
+                ele.to_string()
+            } else {
+                "120.0".to_string()
+            };
+            gpx.push_str(&format!(
+                "<trkpt lat=\"{:.7}\" lon=\"{:.7}\"><ele>{e}</ele><time>2024-06-01T10:00:{:02}Z</time><extensions><power>150</power></extensions></trkpt>\n",
+                45.0 + 0.002 * a.sin(),
+                7.0 + 0.003 * a.cos(),
+                k
+            ));
+        }
+        gpx.push_str("</trkseg></trk></gpx>\n");
+        let f = sb.write("lap.gpx", &gpx);
+        let out = sb.path("lap.csv");
+        let e = sb
+            .cmd(&["track", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .assert()
+            .failure()
+            .get_output()
+            .stderr
+            .clone();
+        let e = String::from_utf8(e).unwrap();
+        assert!(
+            e.contains("track point 8") && e.contains("<ele>") && !e.contains("panicked"),
+            "{ele}: {e}"
+        );
+        let e = sb
+            .cmd(&["roadload", f.to_str().unwrap(), "--dry-run"])
+            .assert()
+            .failure()
+            .get_output()
+            .stderr
+            .clone();
+        let e = String::from_utf8(e).unwrap();
+        assert!(e.contains("<ele>") && !e.contains("panicked"), "{ele}: {e}");
+    }
+}
