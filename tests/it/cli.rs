@@ -8,20 +8,6 @@ use std::path::Path;
 
 use crate::support::{Sandbox, ROOT};
 
-impl Sandbox {
-    /// The stderr of a run that must fail.
-    fn fails(&self, args: &[&str]) -> String {
-        let out = self
-            .cmd(args)
-            .assert()
-            .failure()
-            .get_output()
-            .stderr
-            .clone();
-        String::from_utf8_lossy(&out).into_owned()
-    }
-}
-
 #[test]
 fn cli_definition_is_consistent() {
     vera_rig::cli::Cli::command().debug_assert();

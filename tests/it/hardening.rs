@@ -471,25 +471,11 @@ fn a_command_does_not_write_over_its_own_input() {
     std::fs::copy(Path::new(ROOT).join("data/tracks/nogaro.csv"), &track).unwrap();
     let before = std::fs::read(&track).unwrap();
     let t = track.to_str().unwrap();
-    let e = sb
-        .cmd(&["simulate", "--track", t, "--log", t])
-        .assert()
-        .failure()
-        .get_output()
-        .stderr
-        .clone();
-    let e = String::from_utf8(e).unwrap();
+    let e = sb.fails(&["simulate", "--track", t, "--log", t]);
     assert!(e.contains("reads as --track"), "{e}");
     let centre = sb.write("centre.csv", "x_m,y_m\n0,0\n100,0\n100,100\n0,100\n");
     let c = centre.to_str().unwrap();
-    let e = sb
-        .cmd(&["track", c, "--out", c])
-        .assert()
-        .failure()
-        .get_output()
-        .stderr
-        .clone();
-    let e = String::from_utf8(e).unwrap();
+    let e = sb.fails(&["track", c, "--out", c]);
     assert!(e.contains("reads as the trace"), "{e}");
     assert_eq!(std::fs::read(&track).unwrap(), before);
     assert!(std::fs::read_to_string(&centre)
@@ -521,26 +507,12 @@ fn gpx_elevations_out_of_range_are_refused_not_drawn() {
         gpx.push_str("</trkseg></trk></gpx>\n");
         let f = sb.write("lap.gpx", &gpx);
         let out = sb.path("lap.csv");
-        let e = sb
-            .cmd(&["track", f.to_str().unwrap(), "--out", out.to_str().unwrap()])
-            .assert()
-            .failure()
-            .get_output()
-            .stderr
-            .clone();
-        let e = String::from_utf8(e).unwrap();
+        let e = sb.fails(&["track", f.to_str().unwrap(), "--out", out.to_str().unwrap()]);
         assert!(
             e.contains("track point 8") && e.contains("<ele>") && !e.contains("panicked"),
             "{ele}: {e}"
         );
-        let e = sb
-            .cmd(&["roadload", f.to_str().unwrap(), "--dry-run"])
-            .assert()
-            .failure()
-            .get_output()
-            .stderr
-            .clone();
-        let e = String::from_utf8(e).unwrap();
+        let e = sb.fails(&["roadload", f.to_str().unwrap(), "--dry-run"]);
         assert!(e.contains("<ele>") && !e.contains("panicked"), "{ele}: {e}");
     }
 }

@@ -206,17 +206,7 @@ fn the_electric_cars_quirky_export_is_read_with_columns() {
 #[test]
 fn bad_power_logs_are_named() {
     let sb = Sandbox::new();
-    let fail = |args: &[&str]| -> String {
-        let out = sb
-            .cmd(args)
-            .arg("--dry-run")
-            .assert()
-            .failure()
-            .get_output()
-            .stderr
-            .clone();
-        String::from_utf8(out).unwrap()
-    };
+    let fail = |args: &[&str]| sb.fails(&[args, &["--dry-run"]].concat());
     let f = sb.write("short.csv", "1,10,200\n2,10,200,9\n");
     let e = fail(&[
         "roadload",
@@ -421,36 +411,22 @@ fn diagnose_and_calibrate_read_a_run_log_without_a_header_through_columns() {
     ]);
     assert_eq!(c["details"]["log"]["laps"], 7);
     // A unit this reader does not take is named, with the way to read it.
-    let e = sb
-        .cmd(&[
-            "diagnose",
-            f.to_str().unwrap(),
-            "--columns",
-            "t_s,distance_km,speed_kmh,engine",
-            "--dry-run",
-        ])
-        .assert()
-        .failure()
-        .get_output()
-        .stderr
-        .clone();
-    let e = String::from_utf8(e).unwrap();
+    let e = sb.fails(&[
+        "diagnose",
+        f.to_str().unwrap(),
+        "--columns",
+        "t_s,distance_km,speed_kmh,engine",
+        "--dry-run",
+    ]);
     assert!(e.contains("`distance_km`") && e.contains("roadload"), "{e}");
     // A row with more cells than named names its line.
-    let e = sb
-        .cmd(&[
-            "diagnose",
-            f.to_str().unwrap(),
-            "--columns",
-            "speed_kmh,t_s,-,distance_m,engine,lap",
-            "--dry-run",
-        ])
-        .assert()
-        .failure()
-        .get_output()
-        .stderr
-        .clone();
-    let e = String::from_utf8(e).unwrap();
+    let e = sb.fails(&[
+        "diagnose",
+        f.to_str().unwrap(),
+        "--columns",
+        "speed_kmh,t_s,-,distance_m,engine,lap",
+        "--dry-run",
+    ]);
     assert!(
         e.contains("line 1") && e.contains("--columns names 6"),
         "{e}"

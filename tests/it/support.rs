@@ -56,6 +56,17 @@ impl Sandbox {
             .clone();
         serde_json::from_slice(&out).expect("stdout is one JSON object")
     }
+    /// The stderr of a run that must fail: `vera-rig ARGS` in the sandbox.
+    pub fn fails(&self, args: &[&str]) -> String {
+        let out = self
+            .cmd(args)
+            .assert()
+            .failure()
+            .get_output()
+            .stderr
+            .clone();
+        String::from_utf8(out).expect("stderr is UTF-8")
+    }
     /// `vera-rig ARGS --data <sandbox sheet> --reports <sandbox>/reports`, run from the project root.
     pub fn cmd(&self, args: &[&str]) -> Command {
         let mut c = Command::cargo_bin("vera-rig").unwrap();

@@ -106,29 +106,52 @@ struct Physics {
     f1: f64,
 }
 
+impl Physics {
+    /// The road load at speed v: F = C_rr·m·g + f1·v·m·g + ½ρ·CdA·v², N.
+    fn road_force(self, veh: &RoadVehicle, v: f64) -> f64 {
+        let m = veh.mass_kg;
+        self.crr * m * G + self.f1 * v * m * G + 0.5 * veh.air_density * self.cda * v * v
+    }
+    /// Its power's slope d(F·v)/dv = C_rr·m·g + 2·f1·v·m·g + 3·½ρ·CdA·v², W s/m.
+    fn road_power_slope(self, veh: &RoadVehicle, v: f64) -> f64 {
+        let m = veh.mass_kg;
+        self.crr * m * G
+            + 2.0 * self.f1 * v * m * G
+            + 3.0 * (0.5 * veh.air_density * self.cda) * v * v
+    }
+}
+
+/// What drives the interval before sample `i`: its length, the power at a
+/// fraction of it (the logged interval mean, see [`INTERVAL_MEAN_POWER`]),
+/// and the climbing power m·g·Δh/Δt.
+fn interval(arc: &RoadArc, veh: &RoadVehicle, i: usize) -> (f64, impl Fn(f64) -> f64, f64) {
+    let dt = arc.t_s[i] - arc.t_s[i - 1];
+    let (p0, p1) = (arc.power_w[i - 1], arc.power_w[i]);
+    let climb = match &arc.altitude_m {
+        Some(h) => veh.mass_kg * G * (h[i] - h[i - 1]) / dt,
+        None => 0.0,
+    };
+    let power = move |frac: f64| {
+        if INTERVAL_MEAN_POWER {
+            p1
+        } else {
+            p0 + (p1 - p0) * frac
+        }
+    };
+    (dt, power, climb)
+}
+
 /// Integrate one arc's speeds from v₀ (see the module's balance).
 fn integrate(arc: &RoadArc, v0: f64, veh: &RoadVehicle, p: Physics, substeps: usize) -> Vec<f64> {
-    let m = veh.mass_kg;
-    let m_eff = m + veh.rotating_kg;
-    let k = 0.5 * veh.air_density * p.cda;
+    let m_eff = veh.mass_kg + veh.rotating_kg;
     let mut out = Vec::with_capacity(arc.t_s.len());
     let mut e = 0.5 * m_eff * v0 * v0;
     out.push(v0);
     for i in 1..arc.t_s.len() {
-        let dt = arc.t_s[i] - arc.t_s[i - 1];
-        let (p0, p1) = (arc.power_w[i - 1], arc.power_w[i]);
-        let climb = match &arc.altitude_m {
-            Some(h) => m * G * (h[i] - h[i - 1]) / dt,
-            None => 0.0,
-        };
+        let (dt, power, climb) = interval(arc, veh, i);
         let rate = |e: f64, s: f64| {
             let v = (2.0 * e.max(0.0) / m_eff).sqrt();
-            let power = if INTERVAL_MEAN_POWER {
-                p1
-            } else {
-                p0 + (p1 - p0) * s
-            };
-            p.eta * power - (p.crr * m * G + p.f1 * v * m * G + k * v * v) * v - climb
+            p.eta * power(s) - p.road_force(veh, v) * v - climb
         };
         let h = 1.0 / substeps as f64;
         for s in 0..substeps {
@@ -153,9 +176,7 @@ fn integrate_sensitivity(
     veh: &RoadVehicle,
     p: Physics,
 ) -> (Vec<f64>, Vec<f64>) {
-    let m = veh.mass_kg;
-    let m_eff = m + veh.rotating_kg;
-    let k = 0.5 * veh.air_density * p.cda;
+    let m_eff = veh.mass_kg + veh.rotating_kg;
     let speed = |e: f64| (2.0 * e.max(0.0) / m_eff).sqrt();
     let (mut v_out, mut d_out) = (
         Vec::with_capacity(arc.t_s.len()),
@@ -165,23 +186,11 @@ fn integrate_sensitivity(
     v_out.push(v0);
     d_out.push(1.0);
     for i in 1..arc.t_s.len() {
-        let dt = arc.t_s[i] - arc.t_s[i - 1];
-        let (p0, p1) = (arc.power_w[i - 1], arc.power_w[i]);
-        let climb = match &arc.altitude_m {
-            Some(h) => m * G * (h[i] - h[i - 1]) / dt,
-            None => 0.0,
-        };
+        let (dt, power, climb) = interval(arc, veh, i);
         let rate = |e: f64, s: f64, frac: f64| -> (f64, f64) {
             let v = speed(e);
-            let power = if INTERVAL_MEAN_POWER {
-                p1
-            } else {
-                p0 + (p1 - p0) * frac
-            };
-            let de = p.eta * power - (p.crr * m * G + p.f1 * v * m * G + k * v * v) * v - climb;
-            // d(F·v)/dv = C_rr·m·g + 2·f1·v·m·g + 3·k·v²
-            let dfv = p.crr * m * G + 2.0 * p.f1 * v * m * G + 3.0 * k * v * v;
-            (de, -dfv / (m_eff * v.max(0.1)) * s)
+            let de = p.eta * power(frac) - p.road_force(veh, v) * v - climb;
+            (de, -p.road_power_slope(veh, v) / (m_eff * v.max(0.1)) * s)
         };
         let h = 1.0 / SUBSTEPS as f64;
         for st in 0..SUBSTEPS {
@@ -335,9 +344,7 @@ impl RoadLoadData {
             let dt = a.t_s[i] - a.t_s[i - 1];
             let v = 0.5 * (a.v_mps[i] + a.v_mps[i - 1]);
             let work = p.eta * a.power_w[i] * dt
-                - (p.crr * m * G + p.f1 * v * m * G + 0.5 * veh.air_density * p.cda * v * v)
-                    * v
-                    * dt
+                - p.road_force(veh, v) * v * dt
                 - 0.5 * m_eff * (a.v_mps[i].powi(2) - a.v_mps[i - 1].powi(2));
             h.push(h[i - 1] + work / (m * G));
         }
