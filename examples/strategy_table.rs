@@ -6,7 +6,7 @@ fn main() {
     let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
     let track = vera_rig::io::read_track(std::path::Path::new("data/tracks/lausitz.csv")).unwrap();
     let t0 = std::time::Instant::now();
-    let c = vera_rig::sim::calibrate::calibrate(&car, &track, &Default::default());
+    let c = vera_rig::sim::calibrate::calibrate(&car, &track, &Default::default()).unwrap();
     println!(
         "efficiency {:.6} ({:.2} s)",
         c.efficiency_peak,

@@ -65,6 +65,24 @@ pub struct RaceArgs {
     /// winner or the DP's burn map, or one rule or schedule) instead of the strategy flags.
     #[arg(long)]
     pub strategy_file: Option<PathBuf>,
+    /// An electric car's throttle while the band drives, % (the current limit is this share
+    /// of motor_current_max); an engine car runs at full load only (100).
+    #[arg(long, default_value_t = 100.0, value_parser = parse_throttle_pct)]
+    pub throttle: f64,
+}
+
+/// A throttle in %: above 0 and at most 100.
+fn parse_throttle_pct(s: &str) -> Result<f64, String> {
+    let v: f64 = s
+        .parse()
+        .map_err(|_| format!("`{s}`: expected a percentage, e.g. 60"))?;
+    if v.is_finite() && v > 0.0 && v <= 100.0 {
+        Ok(v)
+    } else {
+        Err(format!(
+            "{v}: expected a throttle above 0 and at most 100 %"
+        ))
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -249,7 +267,8 @@ pub enum Command {
     /// Start a sheet for a new car at --data: every key the simulator needs, each assumed
     /// with a plausible range and a note saying what to measure (refuses an existing sheet).
     Init {
-        /// `vera` (the bundled Vera sheet as a starting point) or `template` (the default).
+        /// `vera` (the bundled Vera sheet as a starting point), `template` (the default: an
+        /// engine car) or `electric` (a battery-electric car's template).
         #[arg(long)]
         from: Option<String>,
     },

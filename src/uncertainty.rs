@@ -516,7 +516,8 @@ pub fn sheet_moves(
 ) -> Result<(f64, f64, Vec<Move>), String> {
     let (k_base, _) = nominal("report's", base, track, plan, opts)?;
     let (k_to, _) = nominal("measured", to_sheet, track, plan, opts)?;
-    let mut moves: Vec<Move> = crate::sim::keys::SIMULATOR_KEYS
+    let keys: Vec<_> = crate::sim::keys::all_keys().collect();
+    let mut moves: Vec<Move> = keys
         .par_iter()
         .filter_map(|spec| {
             let (a, b) = (base.get(spec.key)?, to_sheet.get(spec.key)?);

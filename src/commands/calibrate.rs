@@ -23,7 +23,8 @@ pub struct CalibrateResult {
 /// Fit `engine_efficiency_peak` so that the simulator reproduces the strategy-0 table on `track_path`.
 pub fn run(common: &Common, track_path: &Path) -> Result<Output> {
     let Loaded { car, track, .. } = Loaded::new(common, track_path)?;
-    let c = crate::sim::calibrate::calibrate(&car, &track, &Default::default());
+    let c = crate::sim::calibrate::calibrate(&car, &track, &Default::default())
+        .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?;
     let mut source = Source::measured("calibrate", "report section D.4 strategy-0 table", "", 7);
     source.kind = SourceKind::Fitted;
     source.rig = None;

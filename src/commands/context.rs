@@ -160,6 +160,8 @@ pub struct RaceSpec {
     /// The strategy flags' rule, or the plan of `--strategy-file`.
     pub strategy: Plan,
     pub dt_s: f64,
+    /// An electric car's throttle while driving, 0–1.
+    pub throttle: f64,
 }
 
 impl TryFrom<&RaceArgs> for RaceSpec {
@@ -191,6 +193,7 @@ impl TryFrom<&RaceArgs> for RaceSpec {
             laps: a.laps,
             strategy,
             dt_s: a.dt,
+            throttle: a.throttle / 100.0,
         })
     }
 }
@@ -202,6 +205,7 @@ impl RaceSpec {
             laps: self.laps,
             dt_s: self.dt_s,
             history,
+            throttle: self.throttle,
             ..Default::default()
         }
     }
@@ -221,5 +225,16 @@ impl Loaded {
         let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
         let track = crate::io::read_track(track)?;
         Ok(Loaded { sheet, car, track })
+    }
+
+    /// As [`Loaded::new`] for the race `spec` describes: its track, and its
+    /// throttle refused for an engine car.
+    pub fn for_race(common: &Common, spec: &RaceSpec) -> Result<Loaded> {
+        let l = Loaded::new(common, &spec.track)?;
+        l.car
+            .clone()
+            .with_throttle(spec.throttle)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?;
+        Ok(l)
     }
 }

@@ -1,4 +1,4 @@
-//! `vera-rig init [--from vera]`: a new sheet with every key the simulator
+//! `vera-rig init [--from vera|template|electric]`: a new sheet with every key the simulator
 //! needs. The template (`sim::keys::template_sheet`): each key `assumed`,
 //! with its plausible range and a note saying what to measure. `--from vera`: the bundled
 //! Vera sheet, each value's note saying it is Vera's. An existing sheet is
@@ -8,6 +8,7 @@ use super::context::display;
 use super::Output;
 use crate::cli::Common;
 use crate::sheet::Sheet;
+use crate::sim::PowertrainKind;
 use anyhow::{bail, Context, Result};
 use serde::Serialize;
 
@@ -48,9 +49,16 @@ pub fn run(common: &Common, from: Option<&str>) -> Result<Output> {
         .into());
     }
     let (sheet, from) = match from {
-        None | Some("template") => (crate::sim::keys::template_sheet(), "template"),
+        None | Some("template") => (
+            crate::sim::keys::template_sheet(PowertrainKind::Engine),
+            "template",
+        ),
+        Some("electric") => (
+            crate::sim::keys::template_sheet(PowertrainKind::Electric),
+            "electric",
+        ),
         Some("vera") => (vera()?, "vera"),
-        Some(other) => bail!("--from {other}: expected `vera` or `template`"),
+        Some(other) => bail!("--from {other}: expected `vera`, `template` or `electric`"),
     };
     let assumed = sheet
         .parameters

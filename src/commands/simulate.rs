@@ -6,7 +6,7 @@ use super::context::{display, Loaded, RaceSpec};
 use super::Output;
 use crate::cli::{Common, RaceArgs};
 use crate::sim::race::{Plan, RaceResult};
-use crate::synthetic::{csv_with, history_log_csv, log_of, Logger};
+use crate::synthetic::{csv_with, electric_log_csv, history_log_csv, log_of, Logger};
 use anyhow::{bail, Result};
 use serde::Serialize;
 use std::path::Path;
@@ -31,7 +31,7 @@ pub fn run(
     plot_dir: Option<&Path>,
 ) -> Result<Output> {
     let spec = RaceSpec::try_from(args)?;
-    let Loaded { car, track, .. } = Loaded::new(common, &spec.track)?;
+    let Loaded { car, track, .. } = Loaded::for_race(common, &spec)?;
     if let Some(hz) = log_hz {
         if !(hz.is_finite() && hz > 0.0 && hz <= 1000.0) {
             bail!("--log-hz {hz}: expected a rate above 0 and at most 1000 Hz");
@@ -46,6 +46,14 @@ pub fn run(
     let mut files = Vec::new();
     if let Some(path) = log {
         let body = match log_hz {
+            _ if car.electric().is_some() => {
+                let every = log_hz.map(|hz| 1.0 / hz);
+                let comment = match log_hz {
+                    Some(hz) => format!("SYNTHETIC: vera-rig simulate of an electric car, sampled at {hz} Hz\nprovenance: synthetic"),
+                    None => "SYNTHETIC: vera-rig simulate of an electric car, one row per 0.5 s and per throttle change\nprovenance: synthetic".into(),
+                };
+                electric_log_csv(&r, &comment, every)
+            }
             Some(hz) => {
                 let comment = format!(
                     "SYNTHETIC: vera-rig simulate, sampled at {hz} Hz\nprovenance: synthetic"

@@ -25,7 +25,7 @@ pub fn run(common: &Common, args: &RaceArgs, draws: usize, seed: u64) -> Result<
     if draws < 10 {
         bail!("--draws {draws}: at least 10 are needed for an interval");
     }
-    let Loaded { sheet, track, .. } = Loaded::new(common, &spec.track)?;
+    let Loaded { sheet, track, .. } = Loaded::for_race(common, &spec)?;
     let bar = progress(common, draws);
     let tick = || bar.inc(1);
     let opts = spec.options(false);

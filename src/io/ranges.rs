@@ -115,6 +115,11 @@ pub(crate) fn sheet_range(key: &str, unit: &str) -> Option<Range> {
         "rpm" => Some(range("a speed", "rpm", 0.0, 50_000.0)),
         "s" => Some(range("a time", "s", 0.0, 1e4)),
         "bar" => Some(range("a pressure", "bar", 0.0, 50.0)),
+        "V" => Some(range("a voltage", "V", 0.0, 1000.0)),
+        "Ω" => Some(range("a resistance", "Ω", 0.0, 100.0)),
+        "N m/A" => Some(range("a torque constant", "N m/A", 0.0, 10.0)),
+        "A" => Some(range("a current", "A", 0.0, 1000.0)),
+        "W" => Some(range("a power", "W", 0.0, 1e5)),
         "1" => Some(range("a dimensionless value", "1", -1e3, 1e3)),
         _ => None,
     })

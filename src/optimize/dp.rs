@@ -328,7 +328,7 @@ struct Decision {
 /// The fuel charged for decision `u` in engine state `e`: the start fuel on an off→on switch.
 fn start_fuel(car: &Car, e: usize, u: usize) -> f64 {
     if u == 1 && e == 0 {
-        car.engine.start_fuel_l
+        car.start_fuel_l()
     } else {
         0.0
     }
@@ -366,7 +366,7 @@ fn solve(
     m: usize,
 ) -> (Vec<(f64, f64)>, f64, f64) {
     let terminal = vec![vec![0.0; t.n_v]; m + 1];
-    let j_all = backward(t, car.engine.start_fuel_l, lambda, m, terminal);
+    let j_all = backward(t, car.start_fuel_l(), lambda, m, terminal);
     let mut car_state = Rolling::default();
     let mut decisions = Vec::with_capacity(t.n_st);
     for i in 0..t.n_st {
@@ -420,7 +420,7 @@ fn solve_lap_invariant(
     m: usize,
     laps: u32,
 ) -> (Vec<(f64, f64)>, f64, f64, LapPattern) {
-    let start_fuel = car.engine.start_fuel_l;
+    let start_fuel = car.start_fuel_l();
     let mut end = vec![vec![0.0; t.n_v]; m + 1];
     let mut j_all = backward(t, start_fuel, lambda, m, end.clone());
     let mut value_iterations = 1;

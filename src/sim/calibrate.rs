@@ -78,17 +78,29 @@ fn mean_log_ratio(rows: &[Row]) -> f64 {
         / rows.len() as f64
 }
 
+/// The engine of `car`, or why an electric car has no engine efficiency to fit.
+fn engine_of(car: &Car) -> Result<&crate::sim::engine::Engine, String> {
+    car.engine().ok_or_else(|| {
+        "the sheet's car is electric: `engine_efficiency_peak` is an engine's constant (an electric car's are fitted by `calibrate --log` on a log with measured power)".to_string()
+    })
+}
+
+/// Set the peak efficiency of an engine car (a no-op for an electric one, refused before).
+fn set_efficiency(c: &mut Car, eta: f64) {
+    if let Some(e) = c.engine_mut() {
+        e.efficiency_peak = eta;
+    }
+}
+
 /// Fit `engine_efficiency_peak`.
-pub fn calibrate(car: &Car, track: &Track, opts: &RaceOptions) -> Calibration {
+pub fn calibrate(car: &Car, track: &Track, opts: &RaceOptions) -> Result<Calibration, String> {
+    let eta_sheet = engine_of(car)?.efficiency_peak;
     let mut c = car.clone();
     let f = |eta: f64, c: &mut Car| {
-        c.engine.efficiency_peak = eta;
+        set_efficiency(c, eta);
         mean_log_ratio(&table(c, track, opts))
     };
-    let (mut x0, mut x1) = (
-        car.engine.efficiency_peak,
-        car.engine.efficiency_peak * 1.05,
-    );
+    let (mut x0, mut x1) = (eta_sheet, eta_sheet * 1.05);
     let (mut f0, mut f1) = (f(x0, &mut c), f(x1, &mut c));
     for _ in 0..20 {
         if (f1 - f0).abs() < 1e-15 {
@@ -103,9 +115,9 @@ pub fn calibrate(car: &Car, track: &Track, opts: &RaceOptions) -> Calibration {
             break;
         }
     }
-    c.engine.efficiency_peak = x1;
+    set_efficiency(&mut c, x1);
     let rows = table(&c, track, opts);
-    Calibration {
+    Ok(Calibration {
         efficiency_peak: x1,
         worst_km_per_l: rows
             .iter()
@@ -116,7 +128,7 @@ pub fn calibrate(car: &Car, track: &Track, opts: &RaceOptions) -> Calibration {
             .map(|r| (r.mean_speed_kmh - r.mean_speed_kmh_report).abs())
             .fold(0.0, f64::max),
         rows,
-    }
+    })
 }
 
 /// `engine_efficiency_peak` fitted to a run log's own fuel (`calibrate --log`).
@@ -170,9 +182,9 @@ pub fn from_log(
     if burns.is_empty() {
         return Err("the log has no sample with the engine on: nothing burns fuel".into());
     }
-    let eta0 = car.engine.efficiency_peak;
+    let eta0 = engine_of(car)?.efficiency_peak;
     let starts = burns.len();
-    let start_fuel = car.engine.start_fuel_l;
+    let start_fuel = car.start_fuel_l();
     // The model's fuel rate at logged sample j, `since_on` after the start.
     let rate = |j: usize, since_on: f64| {
         car.drive_at(log.speed_mps[j].max(0.0), true, since_on)

@@ -5,8 +5,9 @@
 //! engine's torque positive from the clutch's engagement to the peak, the
 //! peak below the maximum speed.
 
-use super::engine::Engine;
-use super::keys::SIMULATOR_KEYS;
+use super::keys::simulator_keys;
+use super::race::Car;
+use super::PowertrainKind;
 use crate::sheet::Sheet;
 use serde::Serialize;
 
@@ -43,7 +44,14 @@ impl Checked {
 /// Check `sheet` as the simulator will read it.
 pub fn check(sheet: &Sheet) -> Checked {
     let mut out = Checked::default();
-    for spec in &SIMULATOR_KEYS {
+    let kind = match super::powertrain_kind(sheet, "the sheet") {
+        Ok(kind) => kind,
+        Err(e) => {
+            out.error("powertrain", e.to_string());
+            return out;
+        }
+    };
+    for spec in simulator_keys(kind) {
         let Some(p) = sheet.get(spec.key) else {
             out.error(
                 spec.key,
@@ -83,9 +91,17 @@ pub fn check(sheet: &Sheet) -> Checked {
     }
     // Whatever else the simulator needs to build the car (the switches, the
     // coast-down's keys when it is the resistance source, the extensions).
-    if out.errors.is_empty() {
+    if out.errors.is_empty() && kind == PowertrainKind::None {
+        out.warn(
+            "powertrain",
+            "\"none\": no drive the simulator can command; `roadload` and `diagnose` read its logs, the race commands refuse it".into(),
+        );
+        if let Err(e) = super::extensions(sheet, "the sheet") {
+            out.error("extensions", e.to_string());
+        }
+    } else if out.errors.is_empty() {
         match super::car_from_sheet(sheet, "the sheet") {
-            Ok(car) => consistency(sheet, &car.engine, &mut out),
+            Ok(car) => consistency(sheet, &car, &mut out),
             Err(e) => out.error(e.key(), e.to_string()),
         }
     } else if let Err(e) = super::extensions(sheet, "the sheet") {
@@ -96,7 +112,7 @@ pub fn check(sheet: &Sheet) -> Checked {
 
 /// The car against itself: the CG position against the wheelbase, and the
 /// engine's full-load torque (the simulator's own curve) at the clutch's engagement.
-fn consistency(sheet: &Sheet, engine: &Engine, out: &mut Checked) {
+fn consistency(sheet: &Sheet, car: &Car, out: &mut Checked) {
     let value = |k: &str| sheet.get(k).map(|p| p.value).unwrap_or(f64::NAN);
     let half = |k: &str| {
         sheet
@@ -119,6 +135,12 @@ fn consistency(sheet: &Sheet, engine: &Engine, out: &mut Checked) {
             ),
         );
     }
+    if let Some(e) = car.electric() {
+        electric_consistency(e, car, out);
+    }
+    let Some(engine) = car.engine() else {
+        return;
+    };
     let (peak_rpm, max_rpm) = (engine.torque_peak_rpm, engine.rpm_max);
     if peak_rpm >= max_rpm {
         out.error(
@@ -141,6 +163,36 @@ fn consistency(sheet: &Sheet, engine: &Engine, out: &mut Checked) {
     }
 }
 
+/// Below this no-load road speed an electric car cannot pulse above the
+/// 25–30 km/h a race's mean demands (assumed margin: a band's top at 35 km/h
+/// and the current falling to 0 at the no-load speed).
+const NO_LOAD_WARN_KMH: f64 = 40.0;
+
+/// An electric car against itself: the motor's no-load speed (where the
+/// back-EMF meets the pack's voltage) above the speeds of a race, and the
+/// current limit's torque above the motor's own friction.
+fn electric_consistency(e: &super::electric::Electric, car: &Car, out: &mut Checked) {
+    let kmh = super::no_load_kmh(e, &car.vehicle);
+    if kmh < NO_LOAD_WARN_KMH {
+        out.warn(
+            "motor_torque_constant",
+            format!(
+                "the motor's no-load speed at the wheel is {kmh:.1} km/h (battery_voltage / motor_torque_constant through gear_ratio): below {NO_LOAD_WARN_KMH} km/h the drive fades before a race's band; a smaller gear_ratio or torque constant raises it"
+            ),
+        );
+    }
+    let torque = e.torque_constant * e.current_max_a;
+    if torque <= e.friction_torque_nm {
+        out.error(
+            "motor_current_max",
+            format!(
+                "the current limit's torque ({torque:.3} N m = motor_torque_constant × motor_current_max) does not exceed motor_friction_torque ({} N m): the motor cannot turn the wheel",
+                e.friction_torque_nm
+            ),
+        );
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -155,15 +207,15 @@ mod tests {
 
     #[test]
     fn the_template_is_usable_and_every_fault_is_named() {
-        let s = template();
+        let s = template(PowertrainKind::Engine);
         let c = check(&s);
         assert!(c.errors.is_empty() && c.warnings.is_empty(), "{c:?}");
         // 1600 "mm" is a unit the simulator does not read.
-        let mut bad = template();
+        let mut bad = template(PowertrainKind::Engine);
         set(&mut bad, "wheelbase", 1600.0, "mm");
         assert_eq!(check(&bad).errors[0].key, "wheelbase");
         // l_f + l_r = 1.5 m against a 1.41 m wheelbase.
-        let mut bad = template();
+        let mut bad = template(PowertrainKind::Engine);
         set(&mut bad, "wheelbase", 1.41, "m");
         let c = check(&bad);
         assert_eq!(c.errors.len(), 1);
@@ -172,20 +224,68 @@ mod tests {
             "{c:?}"
         );
         // T(1700) = 1.2·(1 − ((1700 − 5000)/(5200 − 5000))²) < 0.
-        let mut bad = template();
+        let mut bad = template(PowertrainKind::Engine);
         set(&mut bad, "engine_rpm_max", 5200.0, "rpm");
         assert_eq!(check(&bad).errors[0].key, "clutch_engage_rpm");
         // An effect outside the vocabulary (a typo) is refused, not ignored.
-        let mut bad = template();
+        let mut bad = template(PowertrainKind::Engine);
         bad.extensions
             .push(serde_json::json!({"effect": "constant_drag", "value": 5.0}));
         assert_eq!(check(&bad).errors[0].key, "extensions");
         // Missing, and merely implausible.
-        let mut bad = template();
+        let mut bad = template(PowertrainKind::Engine);
         bad.parameters.shift_remove("gear_ratio");
         set(&mut bad, "mass_total", 300.0, "kg");
         let c = check(&bad);
         assert_eq!(c.errors[0].key, "gear_ratio");
         assert_eq!(c.warnings[0].key, "mass_total");
+    }
+
+    #[test]
+    fn the_electric_template_is_usable_and_its_faults_are_named() {
+        let e = || template(PowertrainKind::Electric);
+        let c = check(&e());
+        assert!(c.errors.is_empty() && c.warnings.is_empty(), "{c:?}");
+        // An engine key is not needed; an electric one is.
+        assert!(e().get("engine_torque_peak").is_none());
+        let mut bad = e();
+        bad.parameters.shift_remove("motor_current_max");
+        assert_eq!(check(&bad).errors[0].key, "motor_current_max");
+        // A negative resistance is refused by the hard range.
+        let mut bad = e();
+        set(&mut bad, "motor_resistance", -0.1, "Ω");
+        assert_eq!(check(&bad).errors[0].key, "motor_resistance");
+        // A zero current limit cannot drive.
+        let mut bad = e();
+        set(&mut bad, "motor_current_max", 0.0, "A");
+        assert_eq!(check(&bad).errors[0].key, "motor_current_max");
+        // k = 1 N m/A: 48 rad/s at the motor, 4 rad/s at the wheel, 4·0.24·0.97 m/s = 3.4 km/h: refused.
+        let mut bad = e();
+        set(&mut bad, "motor_torque_constant", 1.0, "N m/A");
+        let c = check(&bad);
+        assert_eq!(c.errors[0].key, "motor_torque_constant", "{c:?}");
+        assert!(c.errors[0].message.contains("3.4 km/h"), "{c:?}");
+        // k = 0.1: 33.5 km/h, a warning.
+        let mut bad = e();
+        set(&mut bad, "motor_torque_constant", 0.1, "N m/A");
+        let c = check(&bad);
+        assert!(c.errors.is_empty(), "{c:?}");
+        assert_eq!(c.warnings[0].key, "motor_torque_constant", "{c:?}");
+        // A powertrain the simulator does not know.
+        let mut bad = e();
+        bad.extra.insert("powertrain".into(), "diesel".into());
+        assert_eq!(check(&bad).errors[0].key, "powertrain");
+        // "none": usable for logs, with the race commands' refusal said.
+        let mut none = template(PowertrainKind::None);
+        none.extra.insert("powertrain".into(), "none".into());
+        let c = check(&none);
+        assert!(c.errors.is_empty(), "{c:?}");
+        assert_eq!(c.warnings[0].key, "powertrain");
+        let err = crate::sim::car_from_sheet(&none, "s").unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("no drive the simulator can command"),
+            "{err}"
+        );
     }
 }

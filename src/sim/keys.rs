@@ -5,6 +5,8 @@
 //! generic 90 kg prototype with driver, a 25–50 cc four-stroke), not
 //! measured; they bound plausibility, while `io::ranges` refuses the impossible.
 
+use super::PowertrainKind;
+
 /// One key of the simulator.
 #[derive(Debug, Clone, Copy)]
 pub struct KeySpec {
@@ -36,8 +38,8 @@ const fn key(
     }
 }
 
-/// Every key `car_from_sheet` reads.
-pub const SIMULATOR_KEYS: [KeySpec; 35] = [
+/// The keys of every car: body, wheels, resistance and transmission.
+pub const VEHICLE_KEYS: [KeySpec; 23] = [
     key(
         "mass_total",
         "kg",
@@ -175,6 +177,10 @@ pub const SIMULATOR_KEYS: [KeySpec; 35] = [
         5.0,
         "read the gauge",
     ),
+];
+
+/// The keys of an engine car's engine, clutch and fuel.
+pub const ENGINE_KEYS: [KeySpec; 12] = [
     key(
         "engine_torque_peak",
         "N m",
@@ -261,12 +267,92 @@ pub const SIMULATOR_KEYS: [KeySpec; 35] = [
     ),
 ];
 
+/// The keys of an electric car's pack, controller and motor (assumed
+/// template: a 48 V pack and a small geared hub-less BLDC motor of an urban
+/// prototype; its no-load speed through the template gear about 56 km/h).
+pub const ELECTRIC_KEYS: [KeySpec; 8] = [
+    key(
+        "battery_voltage",
+        "V",
+        (12.0, 100.0),
+        48.0,
+        "the pack's open-circuit voltage with a multimeter, rested",
+    ),
+    key(
+        "battery_resistance",
+        "Ω",
+        (0.0, 1.0),
+        0.1,
+        "the voltage drop at a known current step, ΔV/ΔI (or the cells' data sheet × cells in series ÷ in parallel)",
+    ),
+    key(
+        "motor_torque_constant",
+        "N m/A",
+        (0.01, 1.0),
+        0.06,
+        "spin the motor unpowered at a known speed and read the open-circuit voltage: k = V/ω",
+    ),
+    key(
+        "motor_resistance",
+        "Ω",
+        (0.0, 2.0),
+        0.2,
+        "a four-wire resistance between two phases, halved for a star winding",
+    ),
+    key(
+        "motor_friction_torque",
+        "N m",
+        (0.0, 0.5),
+        0.02,
+        "the no-load current × k at a few speeds",
+    ),
+    key(
+        "motor_current_max",
+        "A",
+        (2.0, 100.0),
+        20.0,
+        "the controller's set current limit (its configuration tool)",
+    ),
+    key(
+        "controller_efficiency",
+        "1",
+        (0.7, 1.0),
+        0.95,
+        "`calibrate --log` on a run with logged power, or a bench with power meters on both sides",
+    ),
+    key(
+        "idle_power",
+        "W",
+        (0.0, 50.0),
+        8.0,
+        "the logged power at 0 % throttle, standing",
+    ),
+];
+
+/// Every key `car_from_sheet` reads for `kind`: the vehicle's and its drive's.
+pub fn simulator_keys(kind: PowertrainKind) -> Vec<&'static KeySpec> {
+    let drive: &'static [KeySpec] = match kind {
+        PowertrainKind::Engine => &ENGINE_KEYS,
+        PowertrainKind::Electric => &ELECTRIC_KEYS,
+        PowertrainKind::None => &[],
+    };
+    VEHICLE_KEYS.iter().chain(drive).collect()
+}
+
+/// Every key the simulator reads for any powertrain.
+pub fn all_keys() -> impl Iterator<Item = &'static KeySpec> {
+    VEHICLE_KEYS
+        .iter()
+        .chain(&ENGINE_KEYS)
+        .chain(&ELECTRIC_KEYS)
+}
+
 /// The template sheet `init` writes: every key at its assumed template
 /// value, `assumed`, with its plausible `range` and a note saying what to measure.
-pub fn template_sheet() -> crate::sheet::Sheet {
+pub fn template_sheet(kind: PowertrainKind) -> crate::sheet::Sheet {
     use crate::sheet::{Parameter, Source};
-    let parameters = SIMULATOR_KEYS
-        .iter()
+    let parameters = simulator_keys(kind)
+        .into_iter()
         .map(|k| {
             let mut extra = serde_json::Map::new();
             extra.insert("range".into(), serde_json::Value::from(vec![k.lo, k.hi]));
@@ -284,17 +370,24 @@ pub fn template_sheet() -> crate::sheet::Sheet {
             (k.key.to_string(), p)
         })
         .collect();
+    let mut extra = serde_json::Map::new();
+    if kind != PowertrainKind::Engine {
+        extra.insert(
+            "powertrain".into(),
+            serde_json::to_value(kind).unwrap_or_default(),
+        );
+    }
     crate::sheet::Sheet {
         schema: 1,
         parameters,
         extensions: vec![],
-        extra: Default::default(),
+        extra,
     }
 }
 
 /// The spec of `key`, if the simulator needs it.
 pub fn spec(key: &str) -> Option<&'static KeySpec> {
-    SIMULATOR_KEYS.iter().find(|k| k.key == key)
+    all_keys().find(|k| k.key == key)
 }
 
 #[cfg(test)]
@@ -303,7 +396,7 @@ mod tests {
 
     #[test]
     fn templates_are_plausible_and_inside_the_hard_ranges() {
-        for k in &SIMULATOR_KEYS {
+        for k in all_keys() {
             assert!(k.lo <= k.template && k.template <= k.hi, "{}", k.key);
             assert!(
                 crate::io::ranges::outside_sheet_range(k.key, k.unit, k.template).is_none(),
@@ -312,9 +405,10 @@ mod tests {
             );
         }
         // Each key once.
-        let mut names: Vec<_> = SIMULATOR_KEYS.iter().map(|k| k.key).collect();
+        let mut names: Vec<_> = all_keys().map(|k| k.key).collect();
+        let n = names.len();
         names.sort();
         names.dedup();
-        assert_eq!(names.len(), SIMULATOR_KEYS.len());
+        assert_eq!(names.len(), n);
     }
 }

@@ -1,23 +1,38 @@
 //! The energy ledger: every power of the model integrated beside the motion,
 //! one named field per channel (J; the fuel in L).
 //!
-//! The race's energy balance (report D.2): engine work = Σ losses + kinetic
-//! energy at the finish + potential energy gained. [`Ledger`] holds the
+//! The race's energy balance (report D.2): engine work (or, for an electric
+//! car, the energy drawn from the battery) = Σ losses + kinetic energy at the
+//! finish + potential energy gained. [`Ledger`] holds the
 //! running integrals; [`Ledger::rk4`] advances them with the same weights as
 //! the motion, so the balance closes to the integrator's round-off.
 
 use serde::Serialize;
 
+/// When a loss channel is listed in `energy.losses`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Listed {
+    /// Always.
+    Always,
+    /// For an engine car (the clutch).
+    Engine,
+    /// For an electric car (the pack, the controller, the motor, the idle draw).
+    Electric,
+    /// When it acted (an extension's).
+    Acted,
+}
+
 /// Declares the ledger once: its fields, each loss channel's name in the
-/// contract's `energy.losses` (in that order), and whether the channel is an
-/// extension's (listed only when it acted).
+/// contract's `energy.losses` (in that order), and when it is listed.
 macro_rules! ledger {
-    ($( $field:ident => $name:literal, $extension:literal; )*) => {
+    ($( $field:ident => $name:literal, $listed:ident; )*) => {
         /// Energies (J) and fuel (L) integrated over a race, or their rates (W, L/s).
         #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
         pub struct Ledger {
             /// Engine work, J.
             pub engine: f64,
+            /// Energy drawn from an electric car's battery (V₀·I_b), J.
+            pub battery: f64,
             $(
                 #[doc = concat!("The `", $name, "` loss, J.")]
                 pub $field: f64,
@@ -29,9 +44,9 @@ macro_rules! ledger {
         }
 
         impl Ledger {
-            /// The loss channels in the contract's order: (name, value, is an extension's).
-            pub fn losses(&self) -> [(&'static str, f64, bool); LOSS_CHANNELS] {
-                [$( ($name, self.$field, $extension), )*]
+            /// The loss channels in the contract's order: (name, value, when listed).
+            pub fn losses(&self) -> [(&'static str, f64, Listed); LOSS_CHANNELS] {
+                [$( ($name, self.$field, Listed::$listed), )*]
             }
 
             /// One RK4 update: `self + h/6·(k1 + 2k2 + 2k3 + k4)`, channel by channel.
@@ -41,6 +56,7 @@ macro_rules! ledger {
                 };
                 Ledger {
                     engine: w(self.engine, k[0].engine, k[1].engine, k[2].engine, k[3].engine),
+                    battery: w(self.battery, k[0].battery, k[1].battery, k[2].battery, k[3].battery),
                     $( $field: w(self.$field, k[0].$field, k[1].$field, k[2].$field, k[3].$field), )*
                     potential: w(
                         self.potential,
@@ -60,25 +76,30 @@ macro_rules! ledger {
 }
 
 /// How many loss channels the ledger has (the potential energy apart).
-pub const LOSS_CHANNELS: usize = 16;
+pub const LOSS_CHANNELS: usize = 21;
 
 ledger! {
-    shell_aero => "shell_aero", false;
-    wheel_aero => "wheel_aero", false;
-    rolling => "rolling", false;
-    bearing => "bearing", false;
-    owc => "owc", false;
-    steering => "steering", false;
-    transmission => "transmission", false;
-    slip => "slip", false;
-    clutch => "clutch", false;
-    speed_linear => "speed-linear", true;
-    constant_drag => "constant-drag", true;
-    quadratic_drag => "quadratic-drag", true;
-    wind => "wind", true;
-    grade => "grade", true;
-    cornering => "cornering", true;
-    drivetrain => "drivetrain", true;
+    shell_aero => "shell_aero", Always;
+    wheel_aero => "wheel_aero", Always;
+    rolling => "rolling", Always;
+    bearing => "bearing", Always;
+    owc => "owc", Always;
+    steering => "steering", Always;
+    transmission => "transmission", Always;
+    slip => "slip", Always;
+    clutch => "clutch", Engine;
+    battery_loss => "battery", Electric;
+    controller => "controller", Electric;
+    motor_copper => "motor_copper", Electric;
+    motor_friction => "motor_friction", Electric;
+    idle => "idle", Electric;
+    speed_linear => "speed-linear", Acted;
+    constant_drag => "constant-drag", Acted;
+    quadratic_drag => "quadratic-drag", Acted;
+    wind => "wind", Acted;
+    grade => "grade", Acted;
+    cornering => "cornering", Acted;
+    drivetrain => "drivetrain", Acted;
 }
 
 #[cfg(test)]
@@ -112,8 +133,13 @@ mod tests {
         };
         let losses = l.losses();
         assert_eq!(losses.len(), LOSS_NAMES.len());
-        assert_eq!(losses[4], ("owc", 5.0, false));
-        assert_eq!(losses[15].0, "drivetrain");
-        assert!(losses[9].2, "speed-linear is an extension's channel");
+        assert_eq!(losses[4], ("owc", 5.0, Listed::Always));
+        assert_eq!(losses[20].0, "drivetrain");
+        assert_eq!(
+            losses[14].2,
+            Listed::Acted,
+            "speed-linear is an extension's channel"
+        );
+        assert_eq!(losses[9], ("battery", 0.0, Listed::Electric));
     }
 }

@@ -5,6 +5,7 @@
 
 pub mod calibrate;
 pub mod check;
+pub mod electric;
 pub mod engine;
 pub mod keys;
 pub mod ledger;
@@ -14,8 +15,9 @@ pub mod track;
 pub mod vehicle;
 
 use crate::sheet::Sheet;
+use electric::Electric;
 use engine::Engine;
-use race::Car;
+use race::{Car, Powertrain};
 use vehicle::{Extensions, Vehicle};
 
 #[derive(Debug, thiserror::Error)]
@@ -54,6 +56,10 @@ pub enum SimError {
         effect: String,
         field: &'static str,
     },
+    #[error("{sheet}: `\"powertrain\": \"none\"`: the vehicle has no drive the simulator can command (it is known only through logs of its measured drive power); use `roadload` or `diagnose` on its logs, or describe its drive (`\"engine\"` or `\"electric\"`)")]
+    NoDrive { sheet: String },
+    #[error("{sheet}: the motor's no-load speed is {kmh:.1} km/h (battery_voltage / motor_torque_constant at the wheel through gear_ratio); expected at least 10 km/h, or the car cannot race")]
+    BackEmfTooLow { sheet: String, kmh: f64 },
 }
 
 impl SimError {
@@ -64,6 +70,8 @@ impl SimError {
             | SimError::BadValue { key, .. }
             | SimError::BadSwitch { key, .. } => key,
             SimError::UnknownEffect { .. } | SimError::BadExtension { .. } => "extensions",
+            SimError::NoDrive { .. } => "powertrain",
+            SimError::BackEmfTooLow { .. } => "motor_torque_constant",
         }
     }
 }
@@ -97,6 +105,15 @@ impl Keys<'_> {
         }
     }
 
+    fn non_negative(&self, key: &str, what: &'static str) -> Result<f64, SimError> {
+        let v = self.get(key, what)?;
+        if v >= 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.bad(key, v, "a value of at least 0"))
+        }
+    }
+
     fn positive(&self, key: &str, what: &'static str) -> Result<f64, SimError> {
         let v = self.get(key, what)?;
         if v > 0.0 && v.is_finite() {
@@ -124,8 +141,90 @@ pub fn car_from_sheet(sheet: &Sheet, sheet_name: &str) -> Result<Car, SimError> 
         name: sheet_name,
     };
     let vehicle = vehicle_from(&k)?;
-    let engine = engine_from(&k)?;
-    Ok(Car { vehicle, engine })
+    let powertrain = match powertrain_kind(sheet, sheet_name)? {
+        PowertrainKind::Engine => Powertrain::Engine(engine_from(&k)?),
+        PowertrainKind::Electric => Powertrain::Electric(electric_from(&k, &vehicle)?),
+        PowertrainKind::None => {
+            return Err(SimError::NoDrive {
+                sheet: sheet_name.into(),
+            })
+        }
+    };
+    Ok(Car {
+        vehicle,
+        powertrain,
+    })
+}
+
+/// The sheet's `"powertrain"` (INTERFACE.md, "Battery-electric cars").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PowertrainKind {
+    /// Vera's on/off engine (the default when the key is absent).
+    Engine,
+    /// A battery, a controller and a motor.
+    Electric,
+    /// Known only through logs of its measured drive power.
+    None,
+}
+
+/// The sheet's powertrain; absent means `engine`.
+pub fn powertrain_kind(sheet: &Sheet, sheet_name: &str) -> Result<PowertrainKind, SimError> {
+    match sheet.extra.get("powertrain") {
+        None => Ok(PowertrainKind::Engine),
+        Some(v) => match v.as_str() {
+            Some("engine") => Ok(PowertrainKind::Engine),
+            Some("electric") => Ok(PowertrainKind::Electric),
+            Some("none") => Ok(PowertrainKind::None),
+            _ => Err(SimError::BadSwitch {
+                sheet: sheet_name.into(),
+                key: "powertrain".into(),
+                value: v.to_string(),
+                expected: "\"engine\" (an on/off engine and fuel), \"electric\" (a battery, a controller and a motor) or \"none\" (known only through logs)",
+            }),
+        },
+    }
+}
+
+/// The electric drive: the constants positive where the physics divides by
+/// them, the resistances and losses not negative, and the motor's no-load
+/// speed at the wheel at least 10 km/h.
+fn electric_from(k: &Keys, vehicle: &Vehicle) -> Result<Electric, SimError> {
+    let e = Electric {
+        battery_voltage_v: k.positive("battery_voltage", "the pack")?,
+        battery_resistance_ohm: k.non_negative("battery_resistance", "the pack")?,
+        torque_constant: k.positive("motor_torque_constant", "the motor")?,
+        motor_resistance_ohm: k.non_negative("motor_resistance", "the motor")?,
+        friction_torque_nm: k.non_negative("motor_friction_torque", "the motor")?,
+        current_max_a: k.positive("motor_current_max", "the controller")?,
+        controller_efficiency: k.fraction("controller_efficiency", "the controller")?,
+        idle_power_w: k.non_negative("idle_power", "the idle draw")?,
+        throttle: 1.0,
+    };
+    if e.controller_efficiency <= 0.0 {
+        return Err(k.bad(
+            "controller_efficiency",
+            e.controller_efficiency,
+            "an efficiency above 0 and at most 1",
+        ));
+    }
+    let kmh = no_load_kmh(&e, vehicle);
+    if !(kmh >= 10.0) {
+        return Err(SimError::BackEmfTooLow {
+            sheet: k.name.into(),
+            kmh,
+        });
+    }
+    Ok(e)
+}
+
+/// The road speed at which the motor's back-EMF equals the pack's voltage,
+/// km/h: v₀ = (V₀/k)/i·R·(1 − s_rear).
+pub fn no_load_kmh(e: &Electric, v: &Vehicle) -> f64 {
+    e.no_load_radps() / v.gear_ratio
+        * v.wheel_radius_m
+        * (1.0 - v.slip_rear)
+        * crate::units::KMH_PER_MPS
 }
 
 /// Where the car's resistance comes from: the sheet's `resistance_source`.

@@ -11,6 +11,7 @@
 //! 3 % slip makes its speed jump when the engine engages or lets go; that
 //! jump of rotational energy is booked to `slip`.
 
+use super::electric::{Electric, ElectricState};
 use super::engine::{drive, Engine};
 use super::ledger::Ledger;
 pub use super::ledger::LOSS_NAMES;
@@ -173,6 +174,9 @@ pub struct RaceOptions {
     pub reaction_s: f64,
     /// The driver's speed reading is this much high, km/h (negative: low).
     pub speed_bias_kmh: f64,
+    /// An electric car's throttle while driving, 0–1 (an engine car ignores it:
+    /// the commands refuse any other than 1 for one).
+    pub throttle: f64,
 }
 
 impl Default for RaceOptions {
@@ -184,6 +188,7 @@ impl Default for RaceOptions {
             sample_s: 0.5,
             reaction_s: 0.0,
             speed_bias_kmh: 0.0,
+            throttle: 1.0,
         }
     }
 }
@@ -192,10 +197,13 @@ impl Default for RaceOptions {
 #[derive(Debug, Clone, Serialize)]
 pub struct Energy {
     pub engine_j: f64,
+    /// Drawn from an electric car's battery, J (absent for an engine car).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub battery_j: Option<f64>,
     pub losses: indexmap::IndexMap<String, f64>,
     pub kinetic_final_j: f64,
     pub potential_j: f64,
-    /// engine − Σ losses − kinetic − potential, relative to the engine work.
+    /// (engine + battery) − Σ losses − kinetic − potential, relative to the input.
     pub closure_error: f64,
 }
 
@@ -215,13 +223,27 @@ pub struct Sample {
     pub owc_moment_nm: f64,
     pub wheel_aero_moment_nm: [f64; 3],
     pub shell_aero_n: f64,
+    /// An electric car's throttle, % (0 while free-wheeling; 0 for an engine car).
+    pub throttle_pct: f64,
+    /// Power drawn from an electric car's battery, W.
+    pub power_w: f64,
+    /// Energy drawn from an electric car's battery so far, Wh.
+    pub energy_wh: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
 /// A race's result (INTERFACE.md, `simulate --json`).
 pub struct RaceResult {
+    /// km/L; NaN (null in JSON) for an electric car.
     pub km_per_l: f64,
+    /// Fuel burnt, L; NaN (null in JSON) for an electric car.
     pub fuel_l: f64,
+    /// An electric car's energy drawn from the battery, Wh (absent for an engine car).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub energy_wh: Option<f64>,
+    /// An electric car's km/kWh (absent for an engine car).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh: Option<f64>,
     pub mean_speed_kmh: f64,
     pub time_s: f64,
     pub distance_m: f64,
@@ -240,11 +262,94 @@ pub struct RaceResult {
     pub history: Vec<Sample>,
 }
 
-/// The car: vehicle and engine.
+/// The car: vehicle and what drives it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Car {
     pub vehicle: Vehicle,
-    pub engine: Engine,
+    pub powertrain: Powertrain,
+}
+
+/// What drives the car (the sheet's `"powertrain"`).
+#[derive(Debug, Clone, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Powertrain {
+    /// Vera's on/off engine, its centrifugal clutch and fuel.
+    Engine(Engine),
+    /// A battery, a controller and a motor ([`super::electric`]).
+    Electric(Electric),
+}
+
+impl Car {
+    /// The engine of an engine car.
+    pub fn engine(&self) -> Option<&Engine> {
+        match &self.powertrain {
+            Powertrain::Engine(e) => Some(e),
+            Powertrain::Electric(_) => None,
+        }
+    }
+
+    /// The engine of an engine car, to change.
+    pub fn engine_mut(&mut self) -> Option<&mut Engine> {
+        match &mut self.powertrain {
+            Powertrain::Engine(e) => Some(e),
+            Powertrain::Electric(_) => None,
+        }
+    }
+
+    /// The electric drive of an electric car.
+    pub fn electric(&self) -> Option<&Electric> {
+        match &self.powertrain {
+            Powertrain::Electric(e) => Some(e),
+            Powertrain::Engine(_) => None,
+        }
+    }
+
+    /// The fuel of one engine start, L (0 for an electric car).
+    pub fn start_fuel_l(&self) -> f64 {
+        self.engine().map_or(0.0, |e| e.start_fuel_l)
+    }
+
+    /// How long the drive takes up after a start, s: the clutch's slip time
+    /// (0 for an electric car, whose current limit applies at once).
+    pub fn take_up_s(&self) -> f64 {
+        self.engine().map_or(0.0, |e| e.clutch_slip_time_s)
+    }
+
+    /// An electric car at another throttle than its own, to race at `throttle`.
+    pub(super) fn at_throttle(&self, throttle: f64) -> Option<Car> {
+        match &self.powertrain {
+            Powertrain::Electric(e) if e.throttle != throttle => {
+                let mut c = self.clone();
+                if let Powertrain::Electric(e) = &mut c.powertrain {
+                    e.throttle = throttle;
+                }
+                Some(c)
+            }
+            _ => None,
+        }
+    }
+
+    /// The car with the electric drive's throttle at `throttle` (0–1); an
+    /// engine car runs at full load only, so any other throttle is refused.
+    pub fn with_throttle(mut self, throttle: f64) -> Result<Car, String> {
+        if !(throttle.is_finite() && throttle > 0.0 && throttle <= 1.0) {
+            return Err(format!(
+                "--throttle {}: expected a percentage above 0 and at most 100",
+                throttle * 100.0
+            ));
+        }
+        match &mut self.powertrain {
+            Powertrain::Electric(e) => e.throttle = throttle,
+            Powertrain::Engine(_) if throttle != 1.0 => {
+                return Err(format!(
+                    "--throttle {}: the sheet's car has an on/off engine, which runs at full load; a throttle is for an electric car (`\"powertrain\": \"electric\"`)",
+                    throttle * 100.0
+                ))
+            }
+            Powertrain::Engine(_) => {}
+        }
+        Ok(self)
+    }
 }
 
 /// The model's rates at one instant: dv/dt and every channel of the ledger.
@@ -257,7 +362,8 @@ pub(super) struct Deriv {
     pub point: TrackPoint,
 }
 
-/// What the engine delivers at one instant (all zero with it off).
+/// What the drive delivers at one instant (all zero with an engine off;
+/// an electric car's idle draw at all times).
 #[derive(Debug, Clone, Copy, Default)]
 pub(crate) struct Drive {
     /// Torque at the rear wheel after the transmission, N m.
@@ -272,22 +378,42 @@ pub(crate) struct Drive {
     pub clutch_out_w: f64,
     /// The efficiency the drive sees (an extension's or the sheet's).
     pub eta: f64,
+    /// An electric car's pack, controller and motor (zero for an engine car).
+    pub electric: ElectricState,
 }
 
 impl Car {
     /// The engine, clutch and transmission at speed `v` (m/s), `since_on`
     /// seconds after the start: T_wheel = T_engine·i·η, fuel = P/(η_e·LHV·ρ).
+    /// An electric car: T_wheel = T_shaft·i·η with the motor at the rear
+    /// wheel's speed × gear ([`Electric::state`]).
     pub(crate) fn drive_at(&self, v: f64, on: bool, since_on: f64) -> Drive {
+        let veh = &self.vehicle;
+        let engine = match &self.powertrain {
+            Powertrain::Engine(e) => e,
+            Powertrain::Electric(e) => {
+                let omega_r = v / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
+                let st = e.state(omega_r * veh.gear_ratio, on);
+                let eta = veh.ext.drivetrain.unwrap_or(veh.transmission_efficiency);
+                return Drive {
+                    wheel_torque_nm: st.shaft_torque_nm * veh.gear_ratio * eta,
+                    drive_per_eta_n: st.shaft_torque_nm * veh.gear_ratio / veh.wheel_radius_m,
+                    clutch_out_w: st.shaft_w,
+                    eta,
+                    electric: st,
+                    ..Drive::default()
+                };
+            }
+        };
         if !on {
             return Drive::default();
         }
-        let veh = &self.vehicle;
         let omega_r = v / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
-        let d = drive(&self.engine, omega_r * veh.gear_ratio, since_on);
+        let d = drive(engine, omega_r * veh.gear_ratio, since_on);
         let eta = veh.ext.drivetrain.unwrap_or(veh.transmission_efficiency);
         Drive {
             wheel_torque_nm: d.engine_torque_nm * veh.gear_ratio * eta,
-            fuel_rate_l_s: self.engine.fuel_rate_l_per_s(
+            fuel_rate_l_s: engine.fuel_rate_l_per_s(
                 d.engine_power_w,
                 super::engine::radps_to_rpm(d.engine_radps),
                 d.load,
@@ -297,6 +423,7 @@ impl Car {
             clutch_loss_w: d.clutch_loss_w,
             clutch_out_w: d.clutch_out_w,
             eta,
+            electric: ElectricState::default(),
         }
     }
 
@@ -340,6 +467,12 @@ impl Car {
             grade: f.p_grade_ext,
             cornering: f.p_cornering,
             drivetrain: (eta_sheet - d.eta) * d.clutch_out_w,
+            battery: d.electric.battery_w,
+            battery_loss: d.electric.battery_loss_w,
+            controller: d.electric.controller_loss_w,
+            motor_copper: d.electric.copper_w,
+            motor_friction: d.electric.friction_w,
+            idle: d.electric.idle_w,
             potential: f.p_potential,
             fuel: d.fuel_rate_l_s,
         };
@@ -555,7 +688,7 @@ impl Car {
             for &(on, span) in halves {
                 if on && !was_on {
                     since_on = 0.0;
-                    ledger.fuel += self.engine.start_fuel_l;
+                    ledger.fuel += self.start_fuel_l();
                 }
                 was_on = on;
                 let n = (span / 0.25).ceil().max(1.0) as usize;

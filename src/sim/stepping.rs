@@ -4,7 +4,7 @@
 //! map boundary) with the step redone up to it, the bookkeeping, and the
 //! energy ledger at the finish.
 
-use super::ledger::Ledger;
+use super::ledger::{Ledger, Listed};
 use super::race::{Car, Energy, RaceOptions, RaceResult, Sample, Strategy};
 use super::track::Track;
 use super::vehicle::Lean;
@@ -74,6 +74,9 @@ pub(super) fn race(
     schedule: Option<&[(f64, f64)]>,
     opts: &RaceOptions,
 ) -> RaceResult {
+    if let Some(c) = car.at_throttle(opts.throttle) {
+        return race(&c, track, strategy, schedule, opts);
+    }
     let mut r = Racing::new(car, track, strategy, schedule, opts);
     while !r.step_once() {}
     r.result()
@@ -91,6 +94,9 @@ pub(super) fn race_finish_variants(
     finish_m: &[f64],
     opts: &RaceOptions,
 ) -> Vec<RaceResult> {
+    if let Some(c) = car.at_throttle(opts.throttle) {
+        return race_finish_variants(&c, track, (on_kmh, off_kmh), finish_m, opts);
+    }
     let band = Strategy::Band { on_kmh, off_kmh };
     let variants: Vec<Strategy> = finish_m
         .iter()
@@ -247,7 +253,7 @@ impl<'a> Racing<'a> {
         if on {
             self.since_on = 0.0;
             self.starts += 1;
-            self.ledger.fuel += self.car.engine.start_fuel_l;
+            self.ledger.fuel += self.car.start_fuel_l();
             self.ledger.slip -= jump;
         } else {
             self.ledger.slip += jump;
@@ -257,7 +263,7 @@ impl<'a> Racing<'a> {
     /// The nominal step, a tenth of the clutch's take-up while it slips, and
     /// never past the driver's pending switch or the end of the take-up.
     fn step_size(&self) -> f64 {
-        let slip_s = self.car.engine.clutch_slip_time_s;
+        let slip_s = self.car.take_up_s();
         let slipping = self.on && self.since_on < slip_s;
         let mut h = if slipping {
             slip_s / 10.0
@@ -441,6 +447,12 @@ impl<'a> Racing<'a> {
             owc_moment_nm: f.owc_moment_nm,
             wheel_aero_moment_nm: f.wheel_aero_moment_nm,
             shell_aero_n: f.shell_aero_n,
+            throttle_pct: match self.car.electric() {
+                Some(e) if self.on => e.throttle * 100.0,
+                _ => 0.0,
+            },
+            power_w: d.electric.battery_w,
+            energy_wh: ledger.battery / 3600.0,
         }
     }
 
@@ -493,8 +505,10 @@ impl<'a> Racing<'a> {
     fn result(self) -> RaceResult {
         let (s, t, v) = (self.s, self.t, self.v);
         let kinetic = self.car.vehicle.kinetic_energy(v.max(0.0), self.on);
-        let energy = energy(&self.ledger, kinetic);
+        let electric = self.car.electric().is_some();
+        let energy = energy(&self.ledger, kinetic, electric);
         let fuel_l = self.ledger.fuel;
+        let battery_wh = self.ledger.battery / 3600.0;
         let mean_speed_kmh = if t > 0.0 { s / t * KMH_PER_MPS } else { 0.0 };
         let mut invalid = self.invalid;
         let rule = self.track.min_mean_kmh;
@@ -503,13 +517,13 @@ impl<'a> Racing<'a> {
                 "mean speed {mean_speed_kmh:.2} km/h is below the {rule} km/h the rules require"
             ));
         }
+        let economy = |used: f64| if used > 0.0 { s / 1000.0 / used } else { 0.0 };
         RaceResult {
-            km_per_l: if fuel_l > 0.0 {
-                s / 1000.0 / fuel_l
-            } else {
-                0.0
-            },
-            fuel_l,
+            // An electric car burns no fuel: no km/L (null in JSON).
+            km_per_l: if electric { f64::NAN } else { economy(fuel_l) },
+            fuel_l: if electric { f64::NAN } else { fuel_l },
+            energy_wh: electric.then_some(battery_wh),
+            km_per_kwh: electric.then(|| economy(battery_wh / 1000.0)),
             mean_speed_kmh,
             time_s: t,
             distance_m: s,
@@ -526,27 +540,36 @@ impl<'a> Racing<'a> {
     }
 }
 
-/// The ledger at the finish: the engine's work, each loss (an extension's
-/// only when it acted), the final kinetic and potential energy, and how well
-/// they close.
-fn energy(ledger: &Ledger, kinetic: f64) -> Energy {
+/// The ledger at the finish: the engine's work (or the battery's energy),
+/// each loss (an extension's only when it acted, the clutch's for an engine
+/// car, the pack's, controller's, motor's and idle draw's for an electric
+/// one), the final kinetic and potential energy, and how well they close.
+fn energy(ledger: &Ledger, kinetic: f64, electric: bool) -> Energy {
     let engine_j = ledger.engine;
     let mut losses = indexmap::IndexMap::new();
     let mut sum = 0.0;
-    for (name, val, is_extension) in ledger.losses() {
+    for (name, val, listed) in ledger.losses() {
         sum += val;
-        if !is_extension || val != 0.0 {
+        let shown = match listed {
+            Listed::Always => true,
+            Listed::Engine => !electric,
+            Listed::Electric => electric,
+            Listed::Acted => val != 0.0,
+        };
+        if shown {
             losses.insert(name.to_string(), val);
         }
     }
     let potential = ledger.potential;
-    let closure_error = if engine_j > 0.0 {
-        (engine_j - sum - kinetic - potential) / engine_j
+    let input = engine_j + ledger.battery;
+    let closure_error = if input > 0.0 {
+        (input - sum - kinetic - potential) / input
     } else {
         0.0
     };
     Energy {
         engine_j,
+        battery_j: electric.then_some(ledger.battery),
         losses,
         kinetic_final_j: kinetic,
         potential_j: potential,

@@ -268,6 +268,35 @@ pub(crate) fn history_log_csv(r: &RaceResult) -> String {
     s
 }
 
+/// An electric car's race history as a run log (INTERFACE.md, "Battery-electric
+/// cars"): `power_w`, `throttle_pct` and `energy_wh` in place of `engine` and
+/// `fuel_ml`; one row per history sample (at most one per written
+/// millisecond), or with `every_s` only the rows at its multiples (a logger's
+/// instants; the switches' own rows left out).
+pub(crate) fn electric_log_csv(r: &RaceResult, comment: &str, every_s: Option<f64>) -> String {
+    let mut s = crate::io::comment_lines(comment);
+    s.push_str("t_s,distance_m,speed_kmh,throttle_pct,lap,power_w,energy_wh\n");
+    let mut last = f64::NEG_INFINITY;
+    for h in &r.history {
+        if let Some(every) = every_s {
+            let k = h.t_s / every;
+            if (k - k.round()).abs() > 1e-6 {
+                continue;
+            }
+        }
+        let t = (h.t_s * 1e3).round() / 1e3;
+        if t <= last {
+            continue;
+        }
+        last = t;
+        s.push_str(&format!(
+            "{:.3},{:.3},{:.4},{:.1},{},{:.3},{:.6}\n",
+            t, h.distance_m, h.speed_kmh, h.throttle_pct, h.lap, h.power_w, h.energy_wh
+        ));
+    }
+    s
+}
+
 /// As [`to_csv`], speeds with `speed_decimals` decimals (km/h).
 pub(crate) fn csv_with(log: &RunLog, comment: &str, speed_decimals: usize) -> String {
     let mut s = crate::io::comment_lines(comment);

@@ -6,6 +6,7 @@ mod bad_inputs;
 mod cli;
 mod commands;
 mod convergence;
+mod electric;
 mod fuzz;
 mod gps_log;
 mod hardening;

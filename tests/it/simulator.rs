@@ -62,14 +62,10 @@ fn strategy_0_table_of_the_report() {
 #[test]
 fn the_sheets_efficiency_is_the_fit_not_a_hand_value() {
     let car = car();
-    let c = calibrate(&car, &lausitz(), &RaceOptions::default());
-    let rel = (c.efficiency_peak / car.engine.efficiency_peak - 1.0).abs();
-    assert!(
-        rel < 1e-4,
-        "sheet {} vs fit {}",
-        car.engine.efficiency_peak,
-        c.efficiency_peak
-    );
+    let c = calibrate(&car, &lausitz(), &RaceOptions::default()).unwrap();
+    let sheet = car.engine().unwrap().efficiency_peak;
+    let rel = (c.efficiency_peak / sheet - 1.0).abs();
+    assert!(rel < 1e-4, "sheet {sheet} vs fit {}", c.efficiency_peak);
 }
 
 #[test]
@@ -441,9 +437,9 @@ fn calibrate_on_a_logged_run_recovers_the_engine() {
     use vera_rig::synthetic::{race_log, Logger};
     let sheet_car = car();
     let mut truth = sheet_car.clone();
-    truth.engine.efficiency_peak *= 0.9;
+    truth.engine_mut().unwrap().efficiency_peak *= 0.9;
     let track = lausitz();
-    let eta = truth.engine.efficiency_peak;
+    let eta = truth.engine().unwrap().efficiency_peak;
     let mut covered = 0;
     for seed in 0..10 {
         let log = race_log(&truth, &track, &BAND, 3, &Logger::gps(seed, 0.003));

@@ -183,7 +183,7 @@ pub(crate) fn shoot(
     taus: &[f64],
     n_cols: usize,
 ) -> Shot {
-    let slip = car.engine.clutch_slip_time_s;
+    let slip = car.take_up_s();
     let (x, v, on) = (x0, v0.max(0.0), s.engine[first]);
     let mut hint = 0usize;
     let a_prev = car
@@ -207,7 +207,7 @@ pub(crate) fn shoot(
                 m.on = state;
                 if m.on {
                     m.since_on = 0.0;
-                    fuel += car.engine.start_fuel_l;
+                    fuel += car.start_fuel_l();
                 }
             }
             let mut rem = b - a;

@@ -78,7 +78,8 @@ impl RaceFigures {
 
 /// The energy of a litre of the car's fuel, J: heating value (J/kg) × density (kg/m³) / 1000.
 pub fn fuel_j_per_l(car: &crate::sim::race::Car) -> f64 {
-    car.engine.fuel_heating_value * car.engine.fuel_density / 1000.0
+    car.engine()
+        .map_or(f64::NAN, |e| e.fuel_heating_value * e.fuel_density / 1000.0)
 }
 
 const WHEELS: [&str; 3] = ["front left", "front right", "rear"];
@@ -128,10 +129,13 @@ fn speed(r: &RaceResult, path: &Path) -> PlotResult {
         .filter(|s| s.t_s > 0.0)
         .map(|s| (km(s), s.distance_m / s.t_s * 3.6))
         .collect();
-    let title = format!(
-        "Speed: {:.0} km/L at {:.2} km/h mean",
-        r.km_per_l, r.mean_speed_kmh
-    );
+    let title = match r.km_per_kwh {
+        Some(k) => format!("Speed: {k:.0} km/kWh at {:.2} km/h mean", r.mean_speed_kmh),
+        None => format!(
+            "Speed: {:.0} km/L at {:.2} km/h mean",
+            r.km_per_l, r.mean_speed_kmh
+        ),
+    };
     let lines = vec![
         ("speed", line(r, |s| s.speed_kmh)),
         ("mean speed", mean),
@@ -149,6 +153,15 @@ fn fuel(r: &RaceResult, path: &Path) -> PlotResult {
     let root = canvas(path, (1000, 600))?;
     let parts = root.split_evenly((2, 1));
     let x_max = r.distance_m / 1000.0;
+    if let Some(wh) = r.energy_wh {
+        // An electric car: the battery's power and energy in place of the fuel's.
+        let rate = vec![("battery power", line(r, |s| s.power_w))];
+        panel(&parts[0], "Power drawn from the battery", "W", x_max, &rate)?;
+        let title = format!("Energy drawn from the battery: {wh:.2} Wh");
+        let total = vec![("energy", line(r, |s| s.energy_wh))];
+        panel(&parts[1], &title, "Wh", x_max, &total)?;
+        return Ok(root.present()?);
+    }
     let rate = vec![("fuel rate", line(r, |s| s.fuel_rate_ml_s))];
     panel(
         &parts[0],
@@ -251,11 +264,50 @@ fn losses(r: &RaceResult, path: &Path) -> PlotResult {
     Ok(root.present()?)
 }
 
-/// One stage of the energy flow: its name and its parts (name, J).
+/// One stage of the energy flow: its name, its parts (name, J), and which
+/// part feeds the next stage.
 struct Stage {
     name: &'static str,
     parts: Vec<(String, f64)>,
+    feeds: usize,
 }
+
+/// What a race's energy flow starts from: the fuel's energy (engine car) or
+/// the energy drawn from the battery (electric car), J, with its caption's words.
+fn flow_source(r: &RaceResult, fuel_j_per_l: f64) -> (f64, String, &'static str) {
+    match (r.energy.battery_j, r.energy_wh, r.km_per_kwh) {
+        (Some(j), Some(wh), Some(k)) => (
+            j,
+            format!(
+                "the battery's {:.0} kJ ({wh:.2} Wh, {k:.0} km/kWh)",
+                j / 1000.0
+            ),
+            "of the battery's",
+        ),
+        _ => {
+            let j = r.fuel_l * fuel_j_per_l;
+            (
+                j,
+                format!(
+                    "the fuel's {:.0} kJ ({:.1} mL, {:.0} km/L)",
+                    j / 1000.0,
+                    r.fuel_l * 1000.0,
+                    r.km_per_l
+                ),
+                "of fuel",
+            )
+        }
+    }
+}
+
+/// An electric car's losses between the pack and the motor shaft.
+const ELECTRIC_LOSSES: [&str; 5] = [
+    "battery",
+    "controller",
+    "motor_copper",
+    "motor_friction",
+    "idle",
+];
 
 /// The race's energy from fuel to road in three stages: the fuel's energy
 /// (engine loss + engine work), the engine work (transmission, slip,
@@ -263,14 +315,25 @@ struct Stage {
 /// the kinetic energy at the finish, the potential energy gained).
 fn stages(r: &RaceResult, fuel_j_per_l: f64) -> [Stage; 3] {
     let e = &r.energy;
-    let fuel_j = r.fuel_l * fuel_j_per_l;
     let loss = |k: &str| e.losses.get(k).copied().unwrap_or(0.0);
-    let driveline = ["transmission", "slip", "clutch"];
-    let wheels = e.engine_j - driveline.iter().map(|k| loss(k)).sum::<f64>();
+    let electric = e.battery_j.is_some();
+    let driveline: &[&str] = if electric {
+        &["transmission", "slip"]
+    } else {
+        &["transmission", "slip", "clutch"]
+    };
+    let (source_j, _, _) = flow_source(r, fuel_j_per_l);
+    // Engine work, or the motor's shaft work: the source less its own losses.
+    let shaft_j = if electric {
+        source_j - ELECTRIC_LOSSES.iter().map(|k| loss(k)).sum::<f64>()
+    } else {
+        e.engine_j
+    };
+    let wheels = shaft_j - driveline.iter().map(|k| loss(k)).sum::<f64>();
     let mut road: Vec<(String, f64)> = e
         .losses
         .iter()
-        .filter(|(k, _)| !driveline.contains(&k.as_str()))
+        .filter(|(k, _)| !driveline.contains(&k.as_str()) && !ELECTRIC_LOSSES.contains(&k.as_str()))
         .map(|(k, v)| (k.replace('_', " "), *v))
         .collect();
     road.push(("kinetic at the finish".into(), e.kinetic_final_j));
@@ -278,24 +341,45 @@ fn stages(r: &RaceResult, fuel_j_per_l: f64) -> [Stage; 3] {
     let mut drive: Vec<(String, f64)> =
         driveline.iter().map(|k| (k.to_string(), loss(k))).collect();
     drive.push(("at the wheels".into(), wheels));
-    [
+    let first = if electric {
+        let mut parts: Vec<(String, f64)> = ELECTRIC_LOSSES
+            .iter()
+            .map(|k| (k.replace('_', " "), loss(k)))
+            .collect();
+        parts.push(("motor shaft work".into(), shaft_j));
+        Stage {
+            name: "battery",
+            feeds: parts.len() - 1,
+            parts,
+        }
+    } else {
         Stage {
             name: "fuel",
             parts: vec![
                 (
                     "engine loss (heat, exhaust, starts)".into(),
-                    fuel_j - e.engine_j,
+                    source_j - e.engine_j,
                 ),
                 ("engine work".into(), e.engine_j),
             ],
-        },
+            feeds: 1,
+        }
+    };
+    [
+        first,
         Stage {
-            name: "engine work",
+            name: if electric {
+                "shaft work"
+            } else {
+                "engine work"
+            },
+            feeds: drive.len() - 1,
             parts: drive,
         },
         Stage {
             name: "at the wheels",
             parts: road,
+            feeds: usize::MAX,
         },
     ]
 }
@@ -318,14 +402,9 @@ pub(crate) fn energy_flow(
 }
 
 fn flow_panel(area: &Area, label: &str, r: &RaceResult, fuel_j_per_l: f64) -> PlotResult {
-    let fuel_j = r.fuel_l * fuel_j_per_l;
+    let (fuel_j, source, of_source) = flow_source(r, fuel_j_per_l);
     let st = stages(r, fuel_j_per_l);
-    let caption = format!(
-        "{label}: where the fuel's {:.0} kJ go ({:.1} mL, {:.0} km/L); each bar spreads the part above it",
-        fuel_j / 1000.0,
-        r.fuel_l * 1000.0,
-        r.km_per_l
-    );
+    let caption = format!("{label}: where {source} go; each bar spreads the part above it");
     // Stage k's bar spans y in [top(k) − 0.5, top(k)], the first at the top.
     let top = |k: usize| 3.0 - 1.1 * k as f64;
     let mut chart =
@@ -340,8 +419,6 @@ fn flow_panel(area: &Area, label: &str, r: &RaceResult, fuel_j_per_l: f64) -> Pl
         .x_desc("share of the stage's energy [%]")
         .y_desc("stage")
         .draw()?;
-    // Which part of each stage feeds the next: engine work, then at the wheels.
-    let feeds = [1usize, 3usize];
     for (k, stage) in st.iter().enumerate() {
         let total: f64 = stage
             .parts
@@ -354,7 +431,7 @@ fn flow_panel(area: &Area, label: &str, r: &RaceResult, fuel_j_per_l: f64) -> Pl
         let mut small = vec![];
         for (i, (name, j)) in stage.parts.iter().enumerate() {
             let w = 100.0 * j.max(0.0) / total;
-            let colour = if k < 2 && i == feeds[k] {
+            let colour = if i == stage.feeds {
                 PALETTE[0]
             } else {
                 PALETTE[(i + 1 + k) % PALETTE.len()]
@@ -372,7 +449,7 @@ fn flow_panel(area: &Area, label: &str, r: &RaceResult, fuel_j_per_l: f64) -> Pl
                 (j / 1000.0 * 10.0).round() / 10.0 + 0.0,
                 (100.0 * j / fuel_j.max(1e-9) * 10.0).round() / 10.0 + 0.0,
             );
-            let text = format!("■ {name}: {kj:.1} kJ, {pct:.1} % of fuel");
+            let text = format!("■ {name}: {kj:.1} kJ, {pct:.1} % {of_source}");
             if w >= 16.0 {
                 let short = format!("{kj:.1} kJ ({pct:.1} %)");
                 chart.draw_series([
@@ -390,7 +467,7 @@ fn flow_panel(area: &Area, label: &str, r: &RaceResult, fuel_j_per_l: f64) -> Pl
             } else if j.abs() > 0.0 {
                 small.push((text, colour));
             }
-            if k < 2 && i == feeds[k] {
+            if i == stage.feeds {
                 // The band from this part to the full width of the next stage.
                 chart.draw_series([Polygon::new(
                     vec![(x, y0), (x + w, y0), (100.0, top(k + 1)), (0.0, top(k + 1))],

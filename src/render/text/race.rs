@@ -15,36 +15,56 @@ pub fn simulate(
         "Race: {laps} laps of {track}, strategy {}, standing start",
         plan_label(strategy)
     );
-    let _ = writeln!(
-        s,
-        "  {:.0} km/L ({:.3} mL of fuel for {:.0} m), mean speed {:.2} km/h, {:.0} s, {} engine starts, engine on {:.0} s, finish at {:.1} km/h",
-        r.km_per_l,
-        r.fuel_l * 1000.0,
-        r.distance_m,
-        r.mean_speed_kmh,
-        r.time_s,
-        r.engine_starts,
-        r.engine_on_s,
-        r.final_speed_kmh
-    );
+    match (r.km_per_kwh, r.energy_wh) {
+        (Some(km_per_kwh), Some(wh)) => {
+            let _ = writeln!(
+                s,
+                "  {km_per_kwh:.0} km/kWh ({wh:.2} Wh from the battery for {:.0} m), mean speed {:.2} km/h, {:.0} s, {} pulses, drive on {:.0} s, finish at {:.1} km/h",
+                r.distance_m,
+                r.mean_speed_kmh,
+                r.time_s,
+                r.engine_starts,
+                r.engine_on_s,
+                r.final_speed_kmh
+            );
+        }
+        _ => {
+            let _ = writeln!(
+                s,
+                "  {:.0} km/L ({:.3} mL of fuel for {:.0} m), mean speed {:.2} km/h, {:.0} s, {} engine starts, engine on {:.0} s, finish at {:.1} km/h",
+                r.km_per_l,
+                r.fuel_l * 1000.0,
+                r.distance_m,
+                r.mean_speed_kmh,
+                r.time_s,
+                r.engine_starts,
+                r.engine_on_s,
+                r.final_speed_kmh
+            );
+        }
+    }
     let _ = writeln!(
         s,
         "  {}",
         if r.valid {
-            "valid: mean speed at least 30 km/h".to_string()
+            format!("valid: mean speed at least {} km/h", r.min_mean_kmh)
         } else {
             format!("INVALID: {}", r.invalid.clone().unwrap_or_default())
         }
     );
     let e = &r.energy;
-    let _ = writeln!(s, "  energy: engine work {:.1} kJ", e.engine_j / 1000.0);
+    let (input_name, input_j) = match e.battery_j {
+        Some(b) => ("energy drawn from the battery", b),
+        None => ("engine work", e.engine_j),
+    };
+    let _ = writeln!(s, "  energy: {input_name} {:.1} kJ", input_j / 1000.0);
     for (k, v) in &e.losses {
         let _ = writeln!(
             s,
             "    {:<16} {:>9.2} kJ  {:>5.1} %",
             k,
             v / 1000.0,
-            v / e.engine_j * 100.0
+            v / input_j * 100.0
         );
     }
     let _ = writeln!(
@@ -61,7 +81,7 @@ pub fn simulate(
     );
     let _ = writeln!(
         s,
-        "  the balance closes to {:.1e} of the engine work",
+        "  the balance closes to {:.1e} of the {input_name}",
         e.closure_error
     );
     s

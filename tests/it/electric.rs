@@ -1,0 +1,218 @@
+//! Battery-electric cars (INTERFACE.md, "Battery-electric cars"): the ledger
+//! from the pack to the road, the idle draw, the throttle, the step
+//! convergence, and the commands as a new team runs them.
+
+use crate::support::Sandbox;
+use std::path::Path;
+use vera_rig::sim::keys::template_sheet;
+use vera_rig::sim::race::{Car, RaceOptions, RaceResult, Strategy};
+use vera_rig::sim::track::Track;
+use vera_rig::sim::PowertrainKind;
+
+fn track(name: &str) -> Track {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("data/tracks/{name}.csv"));
+    vera_rig::io::read_track(&p).unwrap()
+}
+
+/// The electric template's car, with `key` set to `value` where given.
+fn electric(set: &[(&str, f64)]) -> Car {
+    let mut s = template_sheet(PowertrainKind::Electric);
+    for &(k, v) in set {
+        s.parameters.get_mut(k).unwrap().value = v;
+    }
+    vera_rig::sim::car_from_sheet(&s, "electric template").unwrap()
+}
+
+const BAND: Strategy = Strategy::Band {
+    on_kmh: 26.0,
+    off_kmh: 36.0,
+};
+
+fn race(car: &Car, t: &Track, throttle: f64, dt_s: f64) -> RaceResult {
+    car.race(
+        t,
+        &BAND,
+        &RaceOptions {
+            throttle,
+            dt_s,
+            ..RaceOptions::default()
+        },
+    )
+}
+
+#[test]
+fn the_ledger_closes_from_the_pack_to_the_road() {
+    let car = electric(&[]);
+    for name in ["lausitz", "nogaro"] {
+        let t = track(name);
+        for throttle in [1.0, 0.6, 0.35] {
+            let r = race(&car, &t, throttle, 0.5);
+            assert!(r.valid, "{name} {throttle}: {:?}", r.invalid);
+            let e = &r.energy;
+            let battery = e.battery_j.unwrap();
+            assert!(e.closure_error.abs() <= 1e-6, "{name} {throttle}: {e:?}");
+            for k in [
+                "battery",
+                "controller",
+                "motor_copper",
+                "motor_friction",
+                "idle",
+            ] {
+                assert!(
+                    e.losses[k] > 0.0,
+                    "{name} {throttle}: {k} = {}",
+                    e.losses[k]
+                );
+            }
+            assert!(!e.losses.contains_key("clutch"));
+            assert_eq!(e.engine_j, 0.0);
+            // km/kWh and Wh agree with the ledger; no km/L.
+            let wh = r.energy_wh.unwrap();
+            assert!((wh * 3600.0 / battery - 1.0).abs() < 1e-12);
+            let k = r.km_per_kwh.unwrap();
+            assert!((k - r.distance_m / wh).abs() < 1e-9 * k);
+            assert!(r.km_per_l.is_nan() && r.fuel_l.is_nan());
+        }
+    }
+}
+
+#[test]
+fn ten_watts_more_idle_cost_ten_watts_times_the_race_time() {
+    let t = track("lausitz");
+    let base = race(&electric(&[]), &t, 1.0, 0.5);
+    let more = race(&electric(&[("idle_power", 18.0)]), &t, 1.0, 0.5);
+    // The idle draw does not move the car: the same race, 10 W more all along
+    // (plus the pack's loss on it, R_b·(2·I_b·ΔI), a fraction of a per cent).
+    assert_eq!(base.time_s, more.time_s);
+    let extra = more.energy.battery_j.unwrap() - base.energy.battery_j.unwrap();
+    let expected = 10.0 * base.time_s;
+    assert!(
+        (extra / expected - 1.0).abs() < 0.01,
+        "{extra} J for {expected} J"
+    );
+}
+
+#[test]
+fn a_partial_throttle_draws_less_current_and_pulses_longer() {
+    let t = track("lausitz");
+    let car = electric(&[]);
+    let full = race(&car, &t, 1.0, 0.5);
+    let part = race(&car, &t, 0.5, 0.5);
+    assert!(part.engine_on_s > 1.5 * full.engine_on_s);
+    // Less copper loss per second on: I² R at half the current.
+    let copper = |r: &RaceResult| r.energy.losses["motor_copper"] / r.engine_on_s;
+    assert!(copper(&part) < 0.5 * copper(&full));
+    // The engine car refuses any throttle but full.
+    let sheet = vera_rig::sim::keys::template_sheet(PowertrainKind::Engine);
+    let engine = vera_rig::sim::car_from_sheet(&sheet, "t").unwrap();
+    assert!(engine.clone().with_throttle(0.5).is_err());
+    assert!(engine.with_throttle(1.0).is_ok());
+}
+
+#[test]
+fn the_default_step_is_converged_for_an_electric_race() {
+    // The engine car's 0.5 s step, judged on the electric car against 0.02 s:
+    // the switches are located exactly, the drive law is smooth between them.
+    let t = track("nogaro");
+    let car = electric(&[]);
+    for throttle in [1.0, 0.5] {
+        let coarse = race(&car, &t, throttle, 0.5).km_per_kwh.unwrap();
+        let fine = race(&car, &t, throttle, 0.02).km_per_kwh.unwrap();
+        let rel = (coarse / fine - 1.0).abs();
+        eprintln!("throttle {throttle}: dt 0.5 s {coarse} vs 0.02 s {fine} km/kWh ({rel:.1e})");
+        assert!(
+            rel < 1e-4,
+            "throttle {throttle}: {coarse} vs {fine} ({rel:.1e})"
+        );
+    }
+}
+
+#[test]
+fn a_new_electric_team_runs_init_check_and_simulate() {
+    let sb = Sandbox::new();
+    std::fs::remove_file(sb.sheet()).unwrap();
+    let init = sb.json(&["init", "--from", "electric"]);
+    assert_eq!(init["from"], "electric");
+    let sheet = sb.sheet_json();
+    assert_eq!(sheet["powertrain"], "electric");
+    assert_eq!(sheet["parameters"]["motor_resistance"]["unit"], "Ω");
+    assert!(sheet["parameters"]["engine_torque_peak"].is_null());
+    let check = sb.json(&["check"]);
+    assert_eq!(check["usable"], true);
+    let r = sb.json(&["simulate", "--throttle", "60"]);
+    assert!(r["km_per_l"].is_null() && r["fuel_l"].is_null(), "{r}");
+    let (wh, k) = (
+        r["energy_wh"].as_f64().unwrap(),
+        r["km_per_kwh"].as_f64().unwrap(),
+    );
+    assert!(wh > 10.0 && k > 100.0, "{r}");
+    assert!(r["energy"]["battery_j"].as_f64().unwrap() > 0.0);
+    assert!(r["energy"]["losses"]["idle"].as_f64().unwrap() > 0.0);
+    // The run log: power, throttle and energy in place of engine and fuel.
+    let log = sb.path("run.csv");
+    sb.cmd(&[
+        "simulate",
+        "--throttle",
+        "60",
+        "--log",
+        log.to_str().unwrap(),
+        "--log-hz",
+        "1",
+    ])
+    .assert()
+    .success();
+    let text = std::fs::read_to_string(&log).unwrap();
+    let header = text.lines().find(|l| !l.starts_with('#')).unwrap();
+    assert_eq!(
+        header,
+        "t_s,distance_m,speed_kmh,throttle_pct,lap,power_w,energy_wh"
+    );
+    let last: Vec<f64> = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|c| c.parse().unwrap())
+        .collect();
+    assert!(
+        last[6] > 0.9 * wh && last[6] <= wh,
+        "{last:?} against {wh} Wh"
+    );
+    // Text: km/kWh, no NaN.
+    let out = sb
+        .cmd(&["simulate"])
+        .assert()
+        .success()
+        .get_output()
+        .stdout
+        .clone();
+    let out = String::from_utf8(out).unwrap();
+    assert!(
+        out.contains("km/kWh") && !out.contains("NaN") && !out.contains("inf"),
+        "{out}"
+    );
+}
+
+#[test]
+fn bad_electric_sheets_are_named_and_none_is_refused_with_its_reason() {
+    let sb = Sandbox::new();
+    std::fs::remove_file(sb.sheet()).unwrap();
+    sb.json(&["init", "--from", "electric"]);
+    let mut sheet = sb.sheet_json();
+    // A zero current limit: refused by check and by the race commands alike.
+    sheet["parameters"]["motor_current_max"]["value"] = 0.0.into();
+    std::fs::write(sb.sheet(), sheet.to_string()).unwrap();
+    assert!(sb.fails(&["check"]).contains("motor_current_max"));
+    assert!(sb.fails(&["simulate"]).contains("motor_current_max"));
+    // "none": known only through logs.
+    sheet["parameters"]["motor_current_max"]["value"] = 20.0.into();
+    sheet["powertrain"] = "none".into();
+    std::fs::write(sb.sheet(), sheet.to_string()).unwrap();
+    let err = sb.fails(&["simulate"]);
+    assert!(err.contains("no drive the simulator can command"), "{err}");
+    // Vera's engine car refuses a throttle.
+    let vera = Sandbox::new();
+    assert!(vera
+        .fails(&["simulate", "--throttle", "50"])
+        .contains("full load"));
+}
