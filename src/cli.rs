@@ -66,9 +66,10 @@ pub struct RaceArgs {
     #[arg(long)]
     pub strategy_file: Option<PathBuf>,
     /// An electric car's throttle while the band drives, % (the current limit is this share
-    /// of motor_current_max); an engine car runs at full load only (100).
-    #[arg(long, default_value_t = 100.0, value_parser = parse_throttle_pct)]
-    pub throttle: f64,
+    /// of motor_current_max; default the --strategy-file's, else 100); an engine car runs at
+    /// full load only (100).
+    #[arg(long, value_parser = parse_throttle_pct)]
+    pub throttle: Option<f64>,
 }
 
 /// A throttle in %: above 0 and at most 100.
@@ -200,6 +201,10 @@ pub enum Command {
         /// can learn); the first lap is the launch from rest.
         #[arg(long)]
         lap_invariant: bool,
+        /// An electric car's throttle while it drives, % (pulse and glide at this throttle;
+        /// an engine car runs at full load only).
+        #[arg(long, default_value_t = 100.0, value_parser = parse_throttle_pct)]
+        throttle: f64,
     },
     /// Propagate the sheet's intervals through the simulator (Monte Carlo): km/L with its interval.
     Uncertainty {

@@ -175,6 +175,8 @@ fn drawn_sheet(base: &Sheet, params: &[Uncertain], z: &[f64]) -> Sheet {
     s
 }
 
+/// The economy (km/kWh for an electric car, km/L otherwise) and mean speed
+/// of the sheet's car, or `None` where it cannot race.
 fn km_per_l(
     sheet: &Sheet,
     track: &Track,
@@ -183,7 +185,16 @@ fn km_per_l(
 ) -> Option<(f64, f64)> {
     let car = crate::sim::car_from_sheet(sheet, "draw").ok()?;
     let r = car.race_plan(track, strategy, opts);
-    (r.km_per_l.is_finite() && r.km_per_l > 0.0).then_some((r.km_per_l, r.mean_speed_kmh))
+    let k = r.economy();
+    (k.is_finite() && k > 0.0).then_some((k, r.mean_speed_kmh))
+}
+
+/// Whether the sheet's car is electric (its economy in km/kWh).
+fn is_electric(sheet: &Sheet) -> bool {
+    matches!(
+        crate::sim::powertrain_kind(sheet, "sheet"),
+        Ok(crate::sim::PowertrainKind::Electric)
+    )
 }
 
 /// The km/L and mean speed of the sheet's own car, or why there are none,
@@ -198,14 +209,15 @@ fn nominal(
     let car = crate::sim::car_from_sheet(sheet, "sheet")
         .map_err(|e| format!("the {which} car cannot be built from the sheet: {e}"))?;
     let r = car.race_plan(track, strategy, opts);
-    if r.km_per_l.is_finite() && r.km_per_l > 0.0 {
-        Ok((r.km_per_l, r.mean_speed_kmh))
+    let k = r.economy();
+    if k.is_finite() && k > 0.0 {
+        Ok((k, r.mean_speed_kmh))
     } else {
         Err(format!(
-            "the {which} car's race on {} gives {} km/L ({}); check the sheet's engine and resistance keys",
+            "the {which} car's race on {} gives {k} {} ({}); check the sheet's drive and resistance keys",
             track.name,
-            r.km_per_l,
-            r.invalid.as_deref().unwrap_or("no fuel burnt")
+            r.economy_unit(),
+            r.invalid.as_deref().unwrap_or("nothing spent")
         ))
     }
 }
@@ -262,7 +274,16 @@ pub struct Improve {
 pub struct UncertaintyResult {
     pub draws: usize,
     pub distribution: &'static str,
-    pub km_per_l: Interval,
+    /// km/L (null for an electric car).
+    pub km_per_l: Option<Interval>,
+    /// An electric car's km/kWh.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh: Option<Interval>,
+    /// The economy either is, and its unit.
+    #[serde(skip)]
+    pub economy: Interval,
+    #[serde(skip)]
+    pub unit: &'static str,
     pub mean_speed_kmh: Interval,
     pub valid_fraction: f64,
     pub shares: Vec<Share>,
@@ -397,7 +418,7 @@ pub fn propagate(
             let car = crate::sim::car_from_sheet(&s, "draw").ok();
             let r = car.map(|c| c.race_plan(track, strategy, opts));
             progress();
-            r.map(|r| (r.km_per_l, r.mean_speed_kmh, r.valid))
+            r.map(|r| (r.economy(), r.mean_speed_kmh, r.valid))
         })
         .collect();
     // (km/L, mean speed, valid) of each finished draw, and its standardized draw.
@@ -419,10 +440,15 @@ pub fn propagate(
     let beta = regression_on_draws(&params, &ks, &z_ok, &sens);
     let total: f64 = beta.iter().map(|b| b * b).sum();
     let (shares, improve) = shares_and_improve(&params, &beta, &sens, total);
+    let economy = summarize(ks, k0);
+    let electric = is_electric(sheet);
     Ok(UncertaintyResult {
-        draws: ks.len(),
+        draws: ok.len(),
         distribution: "normal with σ = the stored standard uncertainty (or ci95 half-width / 1.96), truncated at zero; stored correlations applied",
-        km_per_l: summarize(ks, k0),
+        km_per_l: (!electric).then(|| economy.clone()),
+        km_per_kwh: electric.then(|| economy.clone()),
+        economy,
+        unit: crate::sim::race::economy_unit(electric),
         mean_speed_kmh: summarize(vs, v0),
         valid_fraction,
         shares,
@@ -435,8 +461,21 @@ pub fn propagate(
 #[derive(Debug, Clone, Serialize)]
 /// `whatif --json`: the change's paired km/L gain.
 pub struct WhatIf {
+    /// km/L before and after (null for an electric car).
     pub km_per_l_base: f64,
     pub km_per_l: f64,
+    /// An electric car's km/kWh before and after.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh_base: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh: Option<f64>,
+    /// The economy (km/kWh or km/L) before and after, and its unit.
+    #[serde(skip)]
+    pub economy_base: f64,
+    #[serde(skip)]
+    pub economy: f64,
+    #[serde(skip)]
+    pub unit: &'static str,
     pub mean_speed_kmh_base: f64,
     pub mean_speed_kmh: f64,
     /// Fractional km/L change, with its interval over paired draws.
@@ -482,9 +521,16 @@ pub fn what_if(
         })
         .collect();
     let n_ok = gains.len();
+    let electric = is_electric(base);
+    let l = |x: f64| if electric { f64::NAN } else { x };
     Ok(WhatIf {
-        km_per_l_base: kb,
-        km_per_l: kc,
+        km_per_l_base: l(kb),
+        km_per_l: l(kc),
+        km_per_kwh_base: electric.then_some(kb),
+        km_per_kwh: electric.then_some(kc),
+        economy_base: kb,
+        economy: kc,
+        unit: crate::sim::race::economy_unit(electric),
         mean_speed_kmh_base: vb,
         mean_speed_kmh: vc,
         gain: summarize(gains, kc / kb - 1.0),

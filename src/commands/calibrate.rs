@@ -87,6 +87,13 @@ pub fn run_log(
     }
     let sheet = crate::sheet::Sheet::read(&common.data)?;
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    if car.electric().is_some() {
+        if fuel_ml.is_some() {
+            anyhow::bail!("--fuel-ml: the sheet's car is electric; its log's power_w is the energy it calibrates against");
+        }
+        return run_electric_log(&car, log, columns);
+    }
+    refuse_electric_log(common, log)?;
     // A GPS export is matched onto the track (read only for one).
     let read = crate::gpslog::read_race_log(log, columns, &car, || crate::io::read_track(track))?;
     let run = &read.log;
@@ -131,6 +138,108 @@ pub fn run_log(
             log: read.log.summary(),
         },
         gps: read.gps,
+    };
+    Ok(Output::new(&result, text)?.with_updates(up))
+}
+
+/// An engine sheet against a log with the battery's power: say which car the log is.
+fn refuse_electric_log(common: &Common, log: &Path) -> Result<()> {
+    let text = crate::io::read_text(log)?;
+    let header = text
+        .lines()
+        .find(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
+        .unwrap_or("");
+    if header.split(',').any(|c| c.trim() == "power_w") {
+        anyhow::bail!(
+            "{}: the log has `power_w` (and a throttle): it looks like an electric car's, but {} describes an engine car (`\"powertrain\": \"electric\"` for an electric one)",
+            display(log),
+            display(&common.data)
+        );
+    }
+    Ok(())
+}
+
+/// `calibrate --log --json` of an electric car.
+#[derive(Debug, Serialize)]
+pub struct ElectricCalibrateResult {
+    pub command: &'static str,
+    pub input: String,
+    pub parameters: Parameters,
+    pub calibration: crate::sim::electric_calibrate::ElectricCalibration,
+}
+
+/// Fit `idle_power` and `controller_efficiency` to an electric car's run log.
+fn run_electric_log(
+    car: &crate::sim::race::Car,
+    log: &Path,
+    columns: Option<&[String]>,
+) -> Result<Output> {
+    use crate::io::measurements::{parse_electric_log, ELECTRIC_LOG_COLUMNS};
+    let input = display(log);
+    let text = crate::io::read_text(log)?;
+    let t = crate::io::Table::parse_with_header(&input, &text, ELECTRIC_LOG_COLUMNS, columns)?;
+    let run = parse_electric_log(&t)?;
+    let c = crate::sim::electric_calibrate::from_electric_log(car, &run)
+        .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
+    let fitted = |method: String, n: usize| {
+        let mut source = Source::measured("calibrate", &input, "", n);
+        source.kind = SourceKind::Fitted;
+        source.rig = None;
+        source.method = Some(method);
+        source
+    };
+    let mut up = IndexMap::new();
+    up.insert(
+        "idle_power".to_string(),
+        Parameter {
+            value: (c.idle_power_w * 1e3).round() / 1e3,
+            unit: "W".into(),
+            ci95: Some(c.idle_ci95),
+            source: fitted(
+                format!("vera-rig calibrate --log: mean logged power of the glides (throttle 0, each after its first {} s), less the pack's loss; Student-t interval over the glides", crate::sim::electric_calibrate::GLIDE_SETTLE_S),
+                c.glides,
+            ),
+            extra: Map::new(),
+        },
+    );
+    up.insert(
+        "controller_efficiency".to_string(),
+        Parameter {
+            value: (c.controller_efficiency * 1e6).round() / 1e6,
+            unit: "1".into(),
+            ci95: Some(c.ci95),
+            source: fitted(
+                "vera-rig calibrate --log: the pulses' model battery energy at the logged speeds and throttles equated to the logged energy; ratio-estimator interval over the pulses, the idle's interval carried".into(),
+                c.pulses,
+            ),
+            extra: Map::new(),
+        },
+    );
+    let text = format!(
+        "Calibration of an electric car on the battery power of {input}:\n  idle_power {:.2} W [{:.2}, {:.2}] (was {:.2}) from {} glides\n  controller_efficiency {:.4} [{:.4}, {:.4}] (was {:.4}) from {} pulses: {:.2} Wh logged against {:.2} Wh the model draws at the fit\n  read {input}: {} samples, drive on {:.0} s\n",
+        c.idle_power_w,
+        c.idle_ci95[0],
+        c.idle_ci95[1],
+        c.idle_before_w,
+        c.glides,
+        c.controller_efficiency,
+        c.ci95[0],
+        c.ci95[1],
+        c.efficiency_before,
+        c.pulses,
+        c.energy_logged_wh,
+        c.energy_model_wh,
+        run.t_s.len(),
+        (1..run.t_s.len())
+            .filter(|&k| run.driving(k - 1))
+            .map(|k| run.t_s[k] - run.t_s[k - 1])
+            .sum::<f64>(),
+    );
+    let result = ElectricCalibrateResult {
+        command: "calibrate",
+        input,
+        parameters: parameters_json(&up),
+        calibration: c,
     };
     Ok(Output::new(&result, text)?.with_updates(up))
 }

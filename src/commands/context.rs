@@ -178,9 +178,11 @@ impl TryFrom<&RaceArgs> for RaceSpec {
             StrategyKind::Corner => Strategy::Corner { on_kmh, off_kmh },
         };
         strategy.validate().map_err(anyhow::Error::msg)?;
-        let strategy = match &a.strategy_file {
-            Some(path) => crate::io::strategy_file::read(path).map_err(anyhow::Error::msg)?,
-            None => Plan::Rule(strategy),
+        let (strategy, file_throttle) = match &a.strategy_file {
+            Some(path) => {
+                crate::io::strategy_file::read_with_throttle(path).map_err(anyhow::Error::msg)?
+            }
+            None => (Plan::Rule(strategy), None),
         };
         if a.laps == 0 {
             bail!("--laps 0: a race needs at least one lap");
@@ -193,7 +195,8 @@ impl TryFrom<&RaceArgs> for RaceSpec {
             laps: a.laps,
             strategy,
             dt_s: a.dt,
-            throttle: a.throttle / 100.0,
+            // The flag, else the plan's own, else full.
+            throttle: a.throttle.or(file_throttle).unwrap_or(100.0) / 100.0,
         })
     }
 }
@@ -205,7 +208,7 @@ impl RaceSpec {
             laps: self.laps,
             dt_s: self.dt_s,
             history,
-            throttle: self.throttle,
+            throttle: Some(self.throttle),
             ..Default::default()
         }
     }

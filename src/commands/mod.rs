@@ -156,8 +156,10 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             strategy_file,
             min_burn_m,
             lap_invariant,
+            throttle,
         } => {
             let spec = optimize::OptimizeSpec {
+                throttle: throttle / 100.0,
                 dp: *method == crate::cli::OptimizeMethod::Dp,
                 track: track.clone(),
                 laps: *laps,

@@ -30,6 +30,8 @@ pub struct OptimizeSpec {
     pub min_burn_m: f64,
     /// The DP drives the same burn positions every lap after the first.
     pub lap_invariant: bool,
+    /// An electric car's throttle while it drives, 0–1 (1 for an engine car).
+    pub throttle: f64,
 }
 
 impl OptimizeSpec {
@@ -60,11 +62,15 @@ pub struct BurnMapStrategy {
 #[derive(Debug, Clone, Serialize)]
 pub struct DpBest {
     pub km_per_l: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh: Option<f64>,
     pub mean_speed_kmh: f64,
     pub valid: bool,
     pub admissible: bool,
     pub strategy: BurnMapStrategy,
     pub reduced_km_per_l: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reduced_km_per_kwh: Option<f64>,
     pub gain_over_best_grid: Option<f64>,
     /// With `--lap-invariant`: the lap driven on every lap after the first.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -115,6 +121,9 @@ fn history(laps: u32) -> RaceOptions {
 /// Search strategies as `spec` says, on the sheet's car.
 pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
     let Loaded { car, track, .. } = Loaded::new(common, &spec.track)?;
+    let car = car
+        .with_throttle(spec.throttle)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?;
     run_with(common, spec, &car, &track)
 }
 
@@ -150,7 +159,10 @@ pub fn run_with(common: &Common, spec: &OptimizeSpec, car: &Car, track: &Track) 
     let rec = opt::recommend(&rob).cloned();
     let mut text = text::optimize(&g, &rows);
     if let Some(b) = &g.best {
-        text.push_str(&text::driver_card(&b.strategy));
+        text.push_str(&text::driver_card(
+            &b.strategy,
+            car.electric().map(|e| e.throttle),
+        ));
     }
     text.push_str(&text::robustness(&rob, rec.as_ref()));
     if let Some(d) = &dpr {
@@ -199,7 +211,8 @@ pub fn run_with(common: &Common, spec: &OptimizeSpec, car: &Car, track: &Track) 
         robustness: rob,
         recommendation: rec,
     };
-    let file = strategy_file(spec, g.best.as_ref(), dpr.as_ref());
+    let throttle_pct = car.electric().map(|e| e.throttle * 100.0);
+    let file = strategy_file(spec, g.best.as_ref(), dpr.as_ref(), throttle_pct);
     let mut out = Output::new(&result, text)?.with_figures(figures);
     out.files.push((
         "strategy.json".into(),
@@ -214,6 +227,7 @@ fn strategy_file(
     spec: &OptimizeSpec,
     grid_best: Option<&Evaluated>,
     dpr: Option<&DpRun>,
+    throttle_pct: Option<f64>,
 ) -> StrategyFile {
     StrategyFile {
         schema: 1,
@@ -223,6 +237,7 @@ fn strategy_file(
         use_: if dpr.is_some() { "dp" } else { "grid" }.into(),
         grid: grid_best.map(|e| e.strategy),
         dp: dpr.map(|d| Plan::schedule(d.result.schedule.clone())),
+        throttle_pct,
     }
 }
 
@@ -307,6 +322,7 @@ fn dp_best(d: &DpRun, grid_best: Option<&Evaluated>) -> DpBest {
     let full = &d.result.full;
     DpBest {
         km_per_l: full.km_per_l,
+        km_per_kwh: full.km_per_kwh,
         mean_speed_kmh: full.mean_speed_kmh,
         valid: full.valid,
         admissible: full.admissible,
@@ -316,7 +332,8 @@ fn dp_best(d: &DpRun, grid_best: Option<&Evaluated>) -> DpBest {
             lambda_l_per_s: d.result.lambda,
         },
         reduced_km_per_l: d.result.reduced_km_per_l,
-        gain_over_best_grid: grid_best.map(|b| full.km_per_l / b.km_per_l - 1.0),
+        reduced_km_per_kwh: d.result.reduced_km_per_kwh,
+        gain_over_best_grid: grid_best.map(|b| full.economy / b.economy - 1.0),
         lap_pattern: d.result.lap_pattern.clone(),
     }
 }

@@ -127,6 +127,7 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
         no_timings: true,
     };
     let spec = optimize::OptimizeSpec {
+        throttle: 1.0,
         dp: true,
         track: PathBuf::from(TRACK),
         laps: 7,

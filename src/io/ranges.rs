@@ -32,7 +32,7 @@ impl Range {
     }
 }
 
-const fn range(what: &'static str, unit: &'static str, lo: f64, hi: f64) -> Range {
+pub(crate) const fn range(what: &'static str, unit: &'static str, lo: f64, hi: f64) -> Range {
     Range { what, unit, lo, hi }
 }
 

@@ -27,6 +27,9 @@ pub struct StrategyFile {
     pub use_: String,
     pub grid: Option<Strategy>,
     pub dp: Option<Plan>,
+    /// An electric car's throttle the plan was found at, % (absent for an engine car).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub throttle_pct: Option<f64>,
 }
 
 impl StrategyFile {
@@ -49,6 +52,11 @@ impl StrategyFile {
 /// The plan in the strategy file at `path`, validated; errors name the file
 /// (and, for bad JSON, the line and column).
 pub fn read(path: &Path) -> Result<Plan, String> {
+    read_with_throttle(path).map(|(plan, _)| plan)
+}
+
+/// As [`read`], with the electric throttle the file records (%), if any.
+pub fn read_with_throttle(path: &Path) -> Result<(Plan, Option<f64>), String> {
     let name = path.display();
     let text = crate::io::read_text(path).map_err(|e| format!("{e}"))?;
     let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
@@ -58,9 +66,18 @@ pub fn read(path: &Path) -> Result<Plan, String> {
             e.column()
         )
     })?;
+    let mut throttle = None;
     let plan = if value.get("schema").is_some() {
         let file: StrategyFile = serde_json::from_value(value)
             .map_err(|e| format!("{name}: not a strategy file as `optimize` writes it: {e}"))?;
+        if let Some(t) = file.throttle_pct {
+            if !(t.is_finite() && t > 0.0 && t <= 100.0) {
+                return Err(format!(
+                    "{name}: `throttle_pct` {t}: expected a throttle above 0 and at most 100 %"
+                ));
+            }
+            throttle = Some(t);
+        }
         file.plan().map_err(|e| format!("{name}: {e}"))?
     } else {
         serde_json::from_value::<Plan>(value).map_err(|_| {
@@ -68,7 +85,7 @@ pub fn read(path: &Path) -> Result<Plan, String> {
         })?
     };
     plan.validate().map_err(|e| format!("{name}: {e}"))?;
-    Ok(plan)
+    Ok((plan, throttle))
 }
 
 #[cfg(test)]

@@ -88,7 +88,8 @@ fn transition(
         // The clutch long taken up (1e6 s after the start).
         let d = car.drive_at(v, on, 1e6);
         let f = veh.forces_with(lean, v, &p, lap_x, d.wheel_torque_nm, on, 0.0);
-        let fuel_rate = d.fuel_rate_l_s;
+        // What the race spends: fuel (L/s), or an electric car's battery energy (kWh/s).
+        let fuel_rate = d.fuel_rate_l_s + d.electric.battery_w / 3.6e6;
         let a = if v <= 0.0 {
             f.accel_mps2.max(0.0)
         } else {
@@ -126,10 +127,13 @@ pub struct DpResult {
     /// With `lap_invariant`: the lap driven after the first.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lap_pattern: Option<LapPattern>,
-    /// The price of time, L/s.
+    /// The price of time, L/s (kWh/s for an electric car).
     pub lambda: f64,
-    /// The reduced model's own estimate (not reported as the result).
+    /// The reduced model's own estimate (not reported as the result); null
+    /// for an electric car, whose estimate is `reduced_km_per_kwh`.
     pub reduced_km_per_l: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reduced_km_per_kwh: Option<f64>,
     pub evaluated: usize,
     pub seconds: f64,
     pub full: Evaluated,
@@ -551,7 +555,7 @@ fn search_lambda<S>(
         let (sch, fuel, r) = run(mid);
         if r.valid && r.mean_speed_kmh >= target {
             hi = mid;
-            if best.as_ref().is_none_or(|b| r.km_per_l > b.3.km_per_l) {
+            if best.as_ref().is_none_or(|b| r.economy() > b.3.economy()) {
                 best = Some((mid, sch, fuel, r));
             }
         } else {
@@ -569,7 +573,7 @@ fn search_lambda<S>(
         let (sch, fuel, r) = run(l);
         if r.valid
             && r.mean_speed_kmh >= target
-            && best.as_ref().is_none_or(|b| r.km_per_l > b.3.km_per_l)
+            && best.as_ref().is_none_or(|b| r.economy() > b.3.economy())
         {
             best = Some((l, sch, fuel, r));
         }
@@ -634,11 +638,18 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, Str
                 off_kmh: 0.0,
             },
             km_per_l: race.km_per_l,
+            km_per_kwh: race.km_per_kwh,
+            economy: race.economy(),
             mean_speed_kmh: race.mean_speed_kmh,
             valid: race.valid,
             admissible: race.valid && race.mean_speed_kmh >= target,
         },
-        reduced_km_per_l: total / 1000.0 / fuel,
+        reduced_km_per_l: if race.km_per_kwh.is_some() {
+            f64::NAN
+        } else {
+            total / 1000.0 / fuel
+        },
+        reduced_km_per_kwh: race.km_per_kwh.map(|_| total / 1000.0 / fuel),
         schedule,
         lap_pattern,
         lambda,

@@ -106,7 +106,7 @@ pub fn band_sensitivity(
     opts: &RaceOptions,
     delta_kmh: f64,
 ) -> f64 {
-    let base = car.race(track, strategy, opts).km_per_l;
+    let base = car.race(track, strategy, opts).economy();
     let shifts = [
         (delta_kmh, 0.0),
         (-delta_kmh, 0.0),
@@ -117,7 +117,7 @@ pub fn band_sensitivity(
         .iter()
         .map(|&(d_on, d_off)| {
             let shifted = strategy.with_band_shift(d_on, d_off);
-            (car.race(track, &shifted, opts).km_per_l / base - 1.0).abs()
+            (car.race(track, &shifted, opts).economy() / base - 1.0).abs()
         })
         .fold(0.0, f64::max)
 }
@@ -126,11 +126,25 @@ pub fn band_sensitivity(
 #[derive(Debug, Clone, Serialize)]
 pub struct Evaluated {
     pub strategy: Strategy,
+    /// km/L (null for an electric car).
     pub km_per_l: f64,
+    /// An electric car's km/kWh.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh: Option<f64>,
+    /// What the search ranks by: km/kWh for an electric car, km/L otherwise.
+    #[serde(skip)]
+    pub economy: f64,
     pub mean_speed_kmh: f64,
     pub valid: bool,
     /// Valid with the margin: mean speed ≥ 30 km/h + margin.
     pub admissible: bool,
+}
+
+impl Evaluated {
+    /// The unit of `economy`.
+    pub fn unit(&self) -> &'static str {
+        crate::sim::race::economy_unit(self.km_per_kwh.is_some())
+    }
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -162,6 +176,8 @@ fn evaluated(s: &Strategy, r: &RaceResult, margin: f64) -> Evaluated {
     Evaluated {
         strategy: *s,
         km_per_l: r.km_per_l,
+        km_per_kwh: r.km_per_kwh,
+        economy: r.economy(),
         mean_speed_kmh: r.mean_speed_kmh,
         valid: r.valid,
         admissible: r.valid && r.mean_speed_kmh >= r.min_mean_kmh + margin,
@@ -188,7 +204,7 @@ pub fn grid(
         .map(|(s, r)| evaluated(s, r, margin_kmh))
         .collect();
     let mut ranking: Vec<Evaluated> = all.iter().filter(|e| e.admissible).cloned().collect();
-    ranking.sort_by(|a, b| b.km_per_l.total_cmp(&a.km_per_l));
+    ranking.sort_by(|a, b| b.economy.total_cmp(&a.economy));
     GridResult {
         min_mean_kmh: track.min_mean_kmh,
         evaluated: all.len(),
@@ -257,6 +273,8 @@ pub fn compare(
 pub struct CompareRow {
     pub strategy: String,
     pub km_per_l: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh: Option<f64>,
     pub mean_speed_kmh: f64,
     pub valid: bool,
     pub admissible: bool,
@@ -269,16 +287,17 @@ pub(crate) fn compare_rows(rows: &[(String, Evaluated)]) -> Vec<CompareRow> {
     let best = rows
         .iter()
         .filter(|r| r.1.admissible)
-        .map(|r| r.1.km_per_l)
+        .map(|r| r.1.economy)
         .fold(0.0, f64::max);
     rows.iter()
         .map(|(label, e)| CompareRow {
             strategy: label.clone(),
             km_per_l: e.km_per_l,
+            km_per_kwh: e.km_per_kwh,
             mean_speed_kmh: e.mean_speed_kmh,
             valid: e.valid,
             admissible: e.admissible,
-            gain_of_best: best / e.km_per_l - 1.0,
+            gain_of_best: best / e.economy - 1.0,
         })
         .collect()
 }
@@ -311,6 +330,16 @@ pub struct Robustness {
     pub mean_speed_kmh: f64,
     /// The worst of: 0.5 s late with the speed read 1 km/h high, and with it read 1 km/h low.
     pub worst_km_per_l: f64,
+    /// An electric car's km/kWh, nominal and worst.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub worst_km_per_kwh: Option<f64>,
+    /// The economy (km/kWh or km/L), nominal and worst, as ranked.
+    #[serde(skip)]
+    pub economy: f64,
+    #[serde(skip)]
+    pub worst_economy: f64,
     pub worst_mean_speed_kmh: f64,
     /// (nominal − worst)/nominal.
     pub loss: f64,
@@ -331,10 +360,10 @@ pub fn robustness(car: &Car, track: &Track, laps: u32, label: &str, plan: &Plan)
     };
     let nominal = run(0.0, 0.0);
     let cases = [run(0.5, 1.0), run(0.5, -1.0)];
-    let worst_k = cases
+    let worst = cases
         .iter()
-        .map(|r| r.km_per_l)
-        .fold(f64::INFINITY, f64::min);
+        .min_by(|a, b| a.economy().total_cmp(&b.economy()))
+        .expect("two cases");
     let worst_v = cases
         .iter()
         .map(|r| r.mean_speed_kmh)
@@ -343,9 +372,13 @@ pub fn robustness(car: &Car, track: &Track, laps: u32, label: &str, plan: &Plan)
         label: label.into(),
         km_per_l: nominal.km_per_l,
         mean_speed_kmh: nominal.mean_speed_kmh,
-        worst_km_per_l: worst_k,
+        worst_km_per_l: worst.km_per_l,
+        km_per_kwh: nominal.km_per_kwh,
+        worst_km_per_kwh: worst.km_per_kwh,
+        economy: nominal.economy(),
+        worst_economy: worst.economy(),
         worst_mean_speed_kmh: worst_v,
-        loss: (nominal.km_per_l - worst_k) / nominal.km_per_l,
+        loss: (nominal.economy() - worst.economy()) / nominal.economy(),
         robust: cases.iter().all(|r| r.valid),
     }
 }
@@ -354,5 +387,5 @@ pub fn robustness(car: &Car, track: &Track, laps: u32, label: &str, plan: &Plan)
 pub(crate) fn recommend(rows: &[Robustness]) -> Option<&Robustness> {
     rows.iter()
         .filter(|r| r.robust)
-        .max_by(|a, b| a.worst_km_per_l.total_cmp(&b.worst_km_per_l))
+        .max_by(|a, b| a.worst_economy.total_cmp(&b.worst_economy))
 }

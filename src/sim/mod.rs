@@ -6,6 +6,7 @@
 pub mod calibrate;
 pub mod check;
 pub mod electric;
+pub mod electric_calibrate;
 pub mod engine;
 pub mod keys;
 pub mod ledger;

@@ -174,9 +174,9 @@ pub struct RaceOptions {
     pub reaction_s: f64,
     /// The driver's speed reading is this much high, km/h (negative: low).
     pub speed_bias_kmh: f64,
-    /// An electric car's throttle while driving, 0–1 (an engine car ignores it:
-    /// the commands refuse any other than 1 for one).
-    pub throttle: f64,
+    /// An electric car's throttle while driving, 0–1; `None`: the car's own
+    /// (an engine car ignores it: the commands refuse any other than 1 for one).
+    pub throttle: Option<f64>,
 }
 
 impl Default for RaceOptions {
@@ -188,7 +188,7 @@ impl Default for RaceOptions {
             sample_s: 0.5,
             reaction_s: 0.0,
             speed_bias_kmh: 0.0,
-            throttle: 1.0,
+            throttle: None,
         }
     }
 }
@@ -262,6 +262,28 @@ pub struct RaceResult {
     pub history: Vec<Sample>,
 }
 
+impl RaceResult {
+    /// The economy the car is judged by: km/kWh for an electric car, km/L
+    /// for an engine car.
+    pub fn economy(&self) -> f64 {
+        self.km_per_kwh.unwrap_or(self.km_per_l)
+    }
+
+    /// The unit of [`RaceResult::economy`].
+    pub fn economy_unit(&self) -> &'static str {
+        economy_unit(self.km_per_kwh.is_some())
+    }
+}
+
+/// "km/kWh" for an electric car, "km/L" for an engine car.
+pub fn economy_unit(electric: bool) -> &'static str {
+    if electric {
+        "km/kWh"
+    } else {
+        "km/L"
+    }
+}
+
 /// The car: vehicle and what drives it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Car {
@@ -316,7 +338,8 @@ impl Car {
     }
 
     /// An electric car at another throttle than its own, to race at `throttle`.
-    pub(super) fn at_throttle(&self, throttle: f64) -> Option<Car> {
+    pub(super) fn at_throttle(&self, throttle: Option<f64>) -> Option<Car> {
+        let throttle = throttle?;
         match &self.powertrain {
             Powertrain::Electric(e) if e.throttle != throttle => {
                 let mut c = self.clone();
@@ -385,6 +408,13 @@ pub(crate) struct Drive {
 impl Car {
     /// The engine, clutch and transmission at speed `v` (m/s), `since_on`
     /// seconds after the start: T_wheel = T_engine·i·η, fuel = P/(η_e·LHV·ρ).
+    /// The drive's shaft speed at road speed `v` while driving, rad/s: the
+    /// rear wheel's ω = v/(R·(1 − s_rear)) times the gear ratio.
+    pub(crate) fn motor_radps(&self, v: f64) -> f64 {
+        let veh = &self.vehicle;
+        v / (veh.wheel_radius_m * (1.0 - veh.slip_rear)) * veh.gear_ratio
+    }
+
     /// An electric car: T_wheel = T_shaft·i·η with the motor at the rear
     /// wheel's speed × gear ([`Electric::state`]).
     pub(crate) fn drive_at(&self, v: f64, on: bool, since_on: f64) -> Drive {
@@ -392,8 +422,7 @@ impl Car {
         let engine = match &self.powertrain {
             Powertrain::Engine(e) => e,
             Powertrain::Electric(e) => {
-                let omega_r = v / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
-                let st = e.state(omega_r * veh.gear_ratio, on);
+                let st = e.state(self.motor_radps(v), on);
                 let eta = veh.ext.drivetrain.unwrap_or(veh.transmission_efficiency);
                 return Drive {
                     wheel_torque_nm: st.shaft_torque_nm * veh.gear_ratio * eta,

@@ -32,7 +32,7 @@ fn race_args() -> RaceArgs {
         finish_m: 500.0,
         dt: 0.5,
         strategy_file: None,
-        throttle: 100.0,
+        throttle: None,
     }
 }
 

@@ -33,7 +33,7 @@ fn race(car: &Car, t: &Track, throttle: f64, dt_s: f64) -> RaceResult {
         t,
         &BAND,
         &RaceOptions {
-            throttle,
+            throttle: Some(throttle),
             dt_s,
             ..RaceOptions::default()
         },
@@ -215,4 +215,130 @@ fn bad_electric_sheets_are_named_and_none_is_refused_with_its_reason() {
     assert!(vera
         .fails(&["simulate", "--throttle", "50"])
         .contains("full load"));
+}
+
+/// A 1 Hz electric log of `r`'s history (sampled at 1 s): speed with white
+/// noise `speed_sd_kmh`, power with AR(1) noise of σ `power_sd_w` and
+/// correlation `rho` (a logger's current sensor), seeded.
+fn noisy_log(
+    r: &RaceResult,
+    speed_sd_kmh: f64,
+    power_sd_w: f64,
+    rho: f64,
+    seed: u64,
+) -> vera_rig::io::measurements::ElectricLog {
+    use rand::{rngs::StdRng, SeedableRng};
+    use rand_distr::{Distribution, StandardNormal};
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut gauss = move || -> f64 { StandardNormal.sample(&mut rng) };
+    let mut log = vera_rig::io::measurements::ElectricLog {
+        t_s: vec![],
+        distance_m: vec![],
+        speed_mps: vec![],
+        throttle: vec![],
+        power_w: vec![],
+        energy_wh: None,
+        lap: None,
+    };
+    let mut e = 0.0;
+    let mut last = -1.0;
+    for h in &r.history {
+        if (h.t_s - h.t_s.round()).abs() > 1e-6 || h.t_s <= last {
+            continue;
+        }
+        last = h.t_s;
+        e = rho * e + (1.0 - rho * rho).sqrt() * power_sd_w * gauss();
+        log.t_s.push(h.t_s);
+        log.distance_m.push(h.distance_m);
+        log.speed_mps
+            .push(((h.speed_kmh + speed_sd_kmh * gauss()) / 3.6).max(0.0));
+        log.throttle.push(h.throttle_pct / 100.0);
+        log.power_w.push((h.power_w + e).max(0.0));
+    }
+    log
+}
+
+#[test]
+fn calibrate_log_covers_the_true_idle_and_controller_efficiency() {
+    // Truth η_c = 0.90, idle 10 W; the sheet says 0.95 and 8 W. 100 noise
+    // draws of one 3-lap race at 70 % throttle: white speed noise 0.2 km/h,
+    // power noise 5 W, white and AR(1) ρ = 0.6.
+    use vera_rig::sim::electric_calibrate::from_electric_log;
+    let t = track("lausitz");
+    let truth = electric(&[("controller_efficiency", 0.90), ("idle_power", 10.0)]);
+    let sheet = electric(&[]);
+    let r = truth.race(
+        &t,
+        &BAND,
+        &RaceOptions {
+            laps: 3,
+            history: true,
+            sample_s: 1.0,
+            throttle: Some(0.7),
+            ..RaceOptions::default()
+        },
+    );
+    for rho in [0.0, 0.6] {
+        let (mut eta_in, mut idle_in, n) = (0usize, 0usize, 100u64);
+        let mut worst = 0.0f64;
+        for seed in 0..n {
+            let log = noisy_log(&r, 0.2, 5.0, rho, seed);
+            let c = from_electric_log(&sheet, &log).unwrap();
+            eta_in += (c.ci95[0] <= 0.90 && 0.90 <= c.ci95[1]) as usize;
+            idle_in += (c.idle_ci95[0] <= 10.0 && 10.0 <= c.idle_ci95[1]) as usize;
+            worst = worst.max((c.controller_efficiency / 0.90 - 1.0).abs());
+        }
+        eprintln!(
+            "ρ = {rho}: η_c held {eta_in}/{n}, idle held {idle_in}/{n}, worst η_c error {:.2} %",
+            worst * 100.0
+        );
+        let n_us = n as usize;
+        assert!(
+            eta_in * 10 >= n_us * 9 && idle_in * 10 >= n_us * 9,
+            "ρ = {rho}: η {eta_in}/{n}, idle {idle_in}/{n}"
+        );
+        assert!(worst < 0.02, "ρ = {rho}: worst η_c error {worst}");
+    }
+}
+
+#[test]
+fn calibrate_log_of_an_electric_run_writes_both_constants() {
+    let sb = Sandbox::new();
+    std::fs::remove_file(sb.sheet()).unwrap();
+    sb.json(&["init", "--from", "electric"]);
+    // The "true" car: η_c 0.90, idle 10 W; its own simulated 1 Hz log.
+    let mut truth = sb.sheet_json();
+    truth["parameters"]["controller_efficiency"]["value"] = 0.90.into();
+    truth["parameters"]["idle_power"]["value"] = 10.0.into();
+    let truth_path = sb.write("truth.json", &truth.to_string());
+    let log = sb.path("run.csv");
+    let mut c = assert_cmd::Command::cargo_bin("vera-rig").unwrap();
+    c.current_dir(crate::support::ROOT)
+        .args(["simulate", "--throttle", "70", "--log-hz", "1", "--log"])
+        .arg(&log)
+        .arg("--data")
+        .arg(&truth_path)
+        .arg("--reports")
+        .arg(sb.reports())
+        .assert()
+        .success();
+    let r = sb.json(&["calibrate", "--log", log.to_str().unwrap()]);
+    let p = &r["parameters"];
+    assert!(
+        (p["controller_efficiency"]["value"].as_f64().unwrap() - 0.90).abs() < 1e-4,
+        "{r}"
+    );
+    assert!(
+        (p["idle_power"]["value"].as_f64().unwrap() - 10.0).abs() < 1e-3,
+        "{r}"
+    );
+    let sheet = sb.sheet_json();
+    assert_eq!(
+        sheet["parameters"]["idle_power"]["source"]["kind"],
+        "fitted"
+    );
+    // The same log against Vera's engine sheet: named as an electric car's.
+    let vera = Sandbox::new();
+    let err = vera.fails(&["calibrate", "--log", log.to_str().unwrap()]);
+    assert!(err.contains("looks like an electric car's"), "{err}");
 }

@@ -51,8 +51,8 @@ fn without_intervals_the_interval_collapses_to_the_point() {
         &|| {},
     )
     .unwrap();
-    assert_eq!(r.km_per_l.ci95[0], r.km_per_l.value);
-    assert_eq!(r.km_per_l.ci95[1], r.km_per_l.value);
+    assert_eq!(r.economy.ci95[0], r.economy.value);
+    assert_eq!(r.economy.ci95[1], r.economy.value);
     assert!(r.shares.is_empty());
 }
 
@@ -84,8 +84,8 @@ fn shares_zero_for_unused_keys_and_the_variance_is_accounted_for() {
         "{}",
         r.linear_over_mc
     );
-    let [lo, hi] = r.km_per_l.ci95;
-    assert!(lo < r.km_per_l.value && r.km_per_l.value < hi);
+    let [lo, hi] = r.economy.ci95;
+    assert!(lo < r.economy.value && r.economy.value < hi);
 }
 
 #[test]
@@ -116,7 +116,7 @@ fn paper_covers_what_if_matches_the_design_study() {
     // Both runs under the same draws: the gain's interval is sharper than the
     // difference of two independent km/L intervals would be.
     let u = propagate(&base, &track(), &s, &RaceOptions::default(), 60, 3, &|| {}).unwrap();
-    let rel = (u.km_per_l.ci95[1] - u.km_per_l.ci95[0]) / u.km_per_l.value;
+    let rel = (u.economy.ci95[1] - u.economy.ci95[0]) / u.economy.value;
     assert!(
         w.gain.ci95[1] - w.gain.ci95[0] < rel * 2f64.sqrt(),
         "{:?} vs {rel}",
@@ -195,7 +195,7 @@ fn a_found_extension_is_drawn_from_its_interval() {
         ("extension constant-drag", "fitted")
     );
     assert!(share.sensitivity < 0.0, "more drag, fewer km/L: {share:?}");
-    let [lo, hi] = r.km_per_l.ci95;
+    let [lo, hi] = r.economy.ci95;
     let within = |x: f64, low: f64, high: f64| 0.999 * low <= x && x <= 1.001 * high;
     assert!(within(lo, race(0.74), race(0.66)), "2.5 %: {lo}");
     assert!(within(hi, race(0.34), race(0.26)), "97.5 %: {hi}");

@@ -1,9 +1,11 @@
 //! Typed readers for the measurement files of the static rigs
 //! (formats in `../shared/INTERFACE.md`, "Measurement files").
 
+mod electric_log;
 mod runlog;
 mod trace;
 
+pub use electric_log::*;
 pub use runlog::*;
 pub use trace::*;
 

@@ -29,14 +29,15 @@ pub(crate) fn optimize_grid(
     let cols = finishes.len().clamp(1, 3);
     let rows = finishes.len().div_ceil(cols).max(1);
     let root = canvas(path, (1250, 120 + 420 * rows as u32))?;
+    let unit = bands.first().map_or("km/L", |b| b.unit());
     let title = match best {
         Some(b) => format!(
-            "km/L of each strategy on the grid; best admissible (ringed): {}, {:.0} km/L at {:.2} km/h",
+            "{unit} of each strategy on the grid; best admissible (ringed): {}, {:.0} {unit} at {:.2} km/h",
             crate::render::text::strategy_label(&b.strategy),
-            b.km_per_l,
+            b.economy,
             b.mean_speed_kmh
         ),
-        None => "km/L of each strategy on the grid (none admissible)".to_string(),
+        None => format!("{unit} of each strategy on the grid (none admissible)"),
     };
     let root = root.titled(&title, ("sans-serif", 19))?;
     let (body, bar) = root.split_horizontally(1110);
@@ -60,7 +61,7 @@ pub(crate) fn optimize_grid(
         .iter()
         .filter(|b| b.admissible)
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), b| {
-            (a.min(b.km_per_l), c.max(b.km_per_l))
+            (a.min(b.economy), c.max(b.economy))
         });
     let (k0, k1) = if k0.is_finite() {
         (k0, k1.max(k0 + 1.0))
@@ -87,7 +88,7 @@ pub(crate) fn optimize_grid(
         chart.draw_series(cells.iter().map(|b| {
             let (x, y) = b.strategy.band();
             let colour = if b.admissible {
-                super::viridis((b.km_per_l - k0) / (k1 - k0))
+                super::viridis((b.economy - k0) / (k1 - k0))
             } else if b.valid {
                 RGBColor(215, 215, 215)
             } else {
@@ -126,7 +127,13 @@ pub(crate) fn optimize_grid(
         }
     }
     let (bar, key) = bar.split_vertically(bar.dim_in_pixel().1 - 70);
-    super::colour_bar(&bar, k0, k1, "km/L (admissible cells)", super::viridis)?;
+    super::colour_bar(
+        &bar,
+        k0,
+        k1,
+        &format!("{unit} (admissible cells)"),
+        super::viridis,
+    )?;
     for (i, (grey, text)) in [(215u8, "within the margin"), (165u8, "below the rule")]
         .iter()
         .enumerate()
@@ -171,14 +178,21 @@ pub(crate) fn dp_speed(
         .draw()?;
     for (name, r, color) in [
         (
-            format!("dp: {:.0} km/L, {:.2} km/h", dp.km_per_l, dp.mean_speed_kmh),
+            format!(
+                "dp: {:.0} {}, {:.2} km/h",
+                dp.economy(),
+                dp.economy_unit(),
+                dp.mean_speed_kmh
+            ),
             dp,
             PALETTE[3],
         ),
         (
             format!(
-                "{band_label}: {:.0} km/L, {:.2} km/h",
-                band.km_per_l, band.mean_speed_kmh
+                "{band_label}: {:.0} {}, {:.2} km/h",
+                band.economy(),
+                band.economy_unit(),
+                band.mean_speed_kmh
             ),
             band,
             PALETTE[0],

@@ -135,27 +135,32 @@ pub fn optimize(
         took(r.seconds, Some(r.evaluated)),
         r.min_mean_kmh + r.margin_kmh
     );
-    let _ = writeln!(s, "  best admissible strategies:\n    strategy                               km/L   mean km/h");
+    let unit = rows
+        .first()
+        .map(|r| r.1.unit())
+        .or(r.best.as_ref().map(|b| b.unit()))
+        .unwrap_or("km/L");
+    let _ = writeln!(s, "  best admissible strategies:\n    strategy                             {unit:>6}   mean km/h");
     for e in r.ranking.iter().take(10) {
         let _ = writeln!(
             s,
             "    {:<36} {:>6.0} {:>10.2}",
             strategy_label(&e.strategy),
-            e.km_per_l,
+            e.economy,
             e.mean_speed_kmh
         );
     }
-    let best = r.best.as_ref().map(|b| b.km_per_l);
-    let _ = writeln!(s, "  comparison on the same model:\n    strategy                               km/L   mean km/h  valid  grid best gains");
+    let best = r.best.as_ref().map(|b| b.economy);
+    let _ = writeln!(s, "  comparison on the same model:\n    strategy                             {unit:>6}   mean km/h  valid  grid best gains");
     for (l, e) in rows {
         let gain = best
-            .map(|b| format!("{:+.1} %", (b / e.km_per_l - 1.0) * 100.0))
+            .map(|b| format!("{:+.1} %", (b / e.economy - 1.0) * 100.0))
             .unwrap_or_else(|| "—".into());
         let _ = writeln!(
             s,
             "    {:<36} {:>6.0} {:>10.2}  {:<5}  {gain}",
             l,
-            e.km_per_l,
+            e.economy,
             e.mean_speed_kmh,
             if e.valid { "yes" } else { "no" }
         );
@@ -191,17 +196,27 @@ fn took(seconds: f64, count: Option<usize>) -> String {
 }
 
 /// What a driver is told for a rule, in the order it matters on the track.
-pub fn driver_card(s: &crate::sim::race::Strategy) -> String {
+/// `throttle`: an electric car's (0–1); `None` for an engine car.
+pub fn driver_card(s: &crate::sim::race::Strategy, throttle: Option<f64>) -> String {
     use crate::sim::race::Strategy;
     let (on, off) = s.band();
-    let rule = format!("start the engine when the speed falls to {on} km/h, stop it at {off} km/h");
+    let rule = match throttle {
+        Some(u) => format!(
+            "throttle {:.0} % from {on} km/h to {off} km/h, then release it and glide",
+            u * 100.0
+        ),
+        None => {
+            format!("start the engine when the speed falls to {on} km/h, stop it at {off} km/h")
+        }
+    };
+    let start = if throttle.is_some() { "pulse" } else { "start" };
     match *s {
         Strategy::Band { .. } => format!("  driver card: {rule}\n"),
         Strategy::Finish { finish_m, .. } => format!(
-            "  driver card: {rule}; no new start in the last {finish_m:.0} m (from {finish_m:.0} m before the finish line of the last lap)\n"
+            "  driver card: {rule}; no new {start} in the last {finish_m:.0} m (from {finish_m:.0} m before the finish line of the last lap)\n"
         ),
         Strategy::Corner { .. } => {
-            format!("  driver card: {rule}, but start only on a straight (wait for the corner's exit)\n")
+            format!("  driver card: {rule}, but {start} only on a straight (wait for the corner's exit)\n")
         }
     }
 }
@@ -221,16 +236,17 @@ pub fn robustness(
     rows: &[crate::optimize::Robustness],
     rec: Option<&crate::optimize::Robustness>,
 ) -> String {
-    let mut s = String::from(
-        "  robustness: the driver 0.5 s late and reading the speed 1 km/h high or low (worst case):\n    strategy                               km/L  worst km/L   loss   worst mean km/h  still valid\n",
+    let unit = crate::sim::race::economy_unit(rows.first().is_some_and(|r| r.km_per_kwh.is_some()));
+    let mut s = format!(
+        "  robustness: the driver 0.5 s late and reading the speed 1 km/h high or low (worst case):\n    strategy                             {unit:>6}  worst {unit:<6} loss   worst mean km/h  still valid\n",
     );
     for r in rows {
         let _ = writeln!(
             s,
             "    {:<36} {:>6.0} {:>10.0} {:>6.1} % {:>12.2}      {}",
             r.label,
-            r.km_per_l,
-            r.worst_km_per_l,
+            r.economy,
+            r.worst_economy,
             r.loss * 100.0,
             r.worst_mean_speed_kmh,
             if r.robust { "yes" } else { "no" }
@@ -238,7 +254,7 @@ pub fn robustness(
     }
     match rec {
         Some(r) => {
-            let _ = writeln!(s, "  recommended (best worst case that stays valid): {} — {:.0} km/L, {:.0} km/L at worst", r.label, r.km_per_l, r.worst_km_per_l);
+            let _ = writeln!(s, "  recommended (best worst case that stays valid): {} — {:.0} {unit}, {:.0} {unit} at worst", r.label, r.economy, r.worst_economy);
         }
         None => s.push_str(
             "  no strategy stays valid in the worst case: widen the margin (--margin-kmh)\n",
@@ -253,16 +269,21 @@ pub fn burn_map(
     burns: &[crate::optimize::dp::Burn],
     grid_best: Option<&crate::optimize::Evaluated>,
 ) -> String {
+    let unit = d.full.unit();
     let mut s = format!(
-        "  dynamic programming: {:.0} km/L at {:.2} km/h in the full simulator ({} schedules simulated{}; the reduced model's own estimate {:.0})",
-        d.full.km_per_l, d.full.mean_speed_kmh, d.evaluated, took(d.seconds, None), d.reduced_km_per_l
+        "  dynamic programming: {:.0} {unit} at {:.2} km/h in the full simulator ({} schedules simulated{}; the reduced model's own estimate {:.0})",
+        d.full.economy,
+        d.full.mean_speed_kmh,
+        d.evaluated,
+        took(d.seconds, None),
+        d.reduced_km_per_kwh.unwrap_or(d.reduced_km_per_l)
     );
     if let Some(g) = grid_best {
         let _ = write!(
             s,
-            "; {:+.2} % against the best grid strategy ({:.0} km/L)",
-            (d.full.km_per_l / g.km_per_l - 1.0) * 100.0,
-            g.km_per_l
+            "; {:+.2} % against the best grid strategy ({:.0} {unit})",
+            (d.full.economy / g.economy - 1.0) * 100.0,
+            g.economy
         );
     }
     if let Some(p) = &d.lap_pattern {
@@ -272,7 +293,12 @@ pub fn burn_map(
             p.distinct_laps, p.value_iterations
         );
     }
-    s.push_str("\n  driver card of the burn map, lap by lap in the order the driver meets them (start the engine at → stop at, lap position in m; the speeds the full simulation passes there; laps with the same burns are shown once):\n");
+    let (on_at, off_at) = if unit == "km/kWh" {
+        ("throttle on at", "off at")
+    } else {
+        ("start the engine at", "stop at")
+    };
+    let _ = write!(s, "\n  driver card of the burn map, lap by lap in the order the driver meets them ({on_at} → {off_at}, lap position in m; the speeds the full simulation passes there; laps with the same burns are shown once):\n");
     // Consecutive laps whose burns start and stop at the same metre are one group.
     let mut laps: Vec<(u32, Vec<&crate::optimize::dp::Burn>)> = Vec::new();
     for b in burns {
@@ -323,32 +349,33 @@ pub fn uncertainty(
     strategy: &crate::sim::race::Plan,
 ) -> String {
     let mut s = String::new();
+    let unit = r.unit;
     let _ = writeln!(
         s,
-        "Uncertainty ({}, {} draws{}): km/L {:.0} [{:.0}, {:.0}], mean speed {:.2} [{:.2}, {:.2}] km/h; {:.0} % of the draws valid",
+        "Uncertainty ({}, {} draws{}): {unit} {:.0} [{:.0}, {:.0}], mean speed {:.2} [{:.2}, {:.2}] km/h; {:.0} % of the draws valid",
         plan_label(strategy),
         r.draws,
         took(r.seconds, None),
-        r.km_per_l.value,
-        r.km_per_l.ci95[0],
-        r.km_per_l.ci95[1],
+        r.economy.value,
+        r.economy.ci95[0],
+        r.economy.ci95[1],
         r.mean_speed_kmh.value,
         r.mean_speed_kmh.ci95[0],
         r.mean_speed_kmh.ci95[1],
         r.valid_fraction * 100.0
     );
-    let _ = writeln!(s, "  shares of the km/L variance (first order; their sum is {:.2} × the Monte Carlo variance):", r.linear_over_mc);
+    let _ = writeln!(s, "  shares of the {unit} variance (first order; their sum is {:.2} × the Monte Carlo variance):", r.linear_over_mc);
     for sh in r.shares.iter().filter(|x| x.share > 0.001) {
         let _ = writeln!(
             s,
-            "    {:<32} {:>6.1} %   ({:+.1} km/L per σ, {})",
+            "    {:<32} {:>6.1} %   ({:+.1} {unit} per σ, {})",
             sh.key,
             sh.share * 100.0,
             sh.sensitivity,
             sh.origin
         );
     }
-    let _ = writeln!(s, "  which measurement to improve (the km/L interval narrows by, if that source's intervals were halved):");
+    let _ = writeln!(s, "  which measurement to improve (the {unit} interval narrows by, if that source's intervals were halved):");
     for i in r.improve.iter().filter(|x| x.interval_reduction > 0.0005) {
         let _ = writeln!(
             s,
@@ -373,10 +400,11 @@ pub fn whatif(
         format!(" + {}", exts.join(", "))
     };
     format!(
-        "What if {}{extensions}: {:.0} → {:.0} km/L, gain {:+.2} % [{:+.2}, {:+.2}] % over {} paired draws ({})\n",
+        "What if {}{extensions}: {:.0} → {:.0} {}, gain {:+.2} % [{:+.2}, {:+.2}] % over {} paired draws ({})\n",
         sets.join(", "),
-        w.km_per_l_base,
-        w.km_per_l,
+        w.economy_base,
+        w.economy,
+        w.unit,
         w.gain.value * 100.0,
         w.gain.ci95[0] * 100.0,
         w.gain.ci95[1] * 100.0,
