@@ -244,6 +244,13 @@ pub struct RaceResult {
     /// An electric car's km/kWh (absent for an engine car).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub km_per_kwh: Option<f64>,
+    /// km/L with the finish matched to the start: the fuel's worth of the
+    /// kinetic energy carried over the line (at the race's mean fuel per
+    /// joule at the wheels) taken off; null for an electric car.
+    pub km_per_l_matched: f64,
+    /// The same for an electric car's km/kWh.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh_matched: Option<f64>,
     pub mean_speed_kmh: f64,
     pub time_s: f64,
     pub distance_m: f64,

@@ -58,6 +58,10 @@ struct Racing<'a> {
     invalid: Option<String>,
     /// Time spent at rest, s.
     stuck: f64,
+    /// The kinetic energy at the last switch-on, and the kinetic energy the
+    /// burns have made so far (each burn's end less its start), J.
+    ke_on: f64,
+    burn_ke: f64,
     /// A switch the driver will make, and when.
     pending: Option<(bool, f64)>,
     history: Vec<Sample>,
@@ -168,6 +172,8 @@ impl<'a> Racing<'a> {
             v_max: 0.0,
             invalid: None,
             stuck: 0.0,
+            ke_on: 0.0,
+            burn_ke: 0.0,
             pending: None,
             history: Vec::new(),
             next_sample: 0,
@@ -249,6 +255,12 @@ impl<'a> Racing<'a> {
     fn switch_engine(&mut self, on: bool) {
         let veh = &self.car.vehicle;
         let jump = veh.kinetic_energy(self.v, true) - veh.kinetic_energy(self.v, false);
+        let ke = veh.kinetic_energy(self.v, false);
+        if on {
+            self.ke_on = ke;
+        } else {
+            self.burn_ke += ke - self.ke_on;
+        }
         self.on = on;
         if on {
             self.since_on = 0.0;
@@ -518,12 +530,22 @@ impl<'a> Racing<'a> {
             ));
         }
         let economy = |used: f64| if used > 0.0 { s / 1000.0 / used } else { 0.0 };
+        // A burn still on at the finish has made its kinetic energy so far.
+        let ke_final = self.car.vehicle.kinetic_energy(v.max(0.0), false);
+        let burn_ke = self.burn_ke + if self.on { ke_final - self.ke_on } else { 0.0 };
+        let matched = matched_share(ke_final, burn_ke);
         RaceResult {
             // An electric car burns no fuel: no km/L (null in JSON).
             km_per_l: if electric { f64::NAN } else { economy(fuel_l) },
+            km_per_l_matched: if electric {
+                f64::NAN
+            } else {
+                economy(fuel_l * matched)
+            },
             fuel_l: if electric { f64::NAN } else { fuel_l },
             energy_wh: electric.then_some(battery_wh),
             km_per_kwh: electric.then(|| economy(battery_wh / 1000.0)),
+            km_per_kwh_matched: electric.then(|| economy(battery_wh / 1000.0 * matched)),
             mean_speed_kmh,
             time_s: t,
             distance_m: s,
@@ -537,6 +559,22 @@ impl<'a> Racing<'a> {
             energy,
             history: self.history,
         }
+    }
+}
+
+/// The share of what the race spent that a finish matched to the start's
+/// state would have spent: the kinetic energy carried over the line,
+/// `ke_final`, is taken off at the race's own cost of a joule of kinetic
+/// energy made in its burns (all it spent over `burn_ke`, the kinetic energy
+/// the burns made, each burn's end less its start). One more start just
+/// before the finish spends about what its kinetic energy is then worth, so
+/// km/L matched does not jump with it. The start is standing, so the share
+/// is at most 1; 1 where no burn made kinetic energy.
+fn matched_share(ke_final: f64, burn_ke: f64) -> f64 {
+    if burn_ke > 0.0 {
+        (1.0 - ke_final / burn_ke).max(0.0)
+    } else {
+        1.0
     }
 }
 

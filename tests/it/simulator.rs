@@ -536,3 +536,46 @@ fn the_coastdown_can_be_the_resistance_source() {
         "{err}"
     );
 }
+
+#[test]
+fn matched_km_per_l_does_not_jump_with_one_more_start_before_the_finish() {
+    // The finish distance swept in 10 m steps from 0 to 1500 m: the step that
+    // removes a start near the finish moves km/L by the start's whole burn
+    // (its kinetic energy left on the line); the matched km/L takes that
+    // energy off at the race's mean cost, so it moves far less.
+    let (car, t) = (car(), lausitz());
+    let races: Vec<_> = (0..=150)
+        .map(|k| {
+            car.race(
+                &t,
+                &Strategy::Finish {
+                    on_kmh: 26.0,
+                    off_kmh: 36.0,
+                    finish_m: 10.0 * k as f64,
+                },
+                &RaceOptions::default(),
+            )
+        })
+        .collect();
+    // Only where both races reach the line rolling (a long finish coast
+    // stalls the car; the mean-speed rule is not the point here).
+    let rolling = |r: &vera_rig::sim::race::RaceResult| r.final_speed_kmh > 1.0;
+    let jump = |f: &dyn Fn(&vera_rig::sim::race::RaceResult) -> f64| {
+        races
+            .windows(2)
+            .filter(|w| rolling(&w[0]) && rolling(&w[1]))
+            .map(|w| (f(&w[1]) / f(&w[0]) - 1.0).abs())
+            .fold(0.0, f64::max)
+    };
+    let plain = jump(&|r| r.km_per_l);
+    let matched = jump(&|r| r.km_per_l_matched);
+    eprintln!(
+        "largest step: km/L {:.2} %, matched {:.2} %",
+        plain * 100.0,
+        matched * 100.0
+    );
+    assert!(plain > 0.02, "a start falls out of the sweep: {plain}");
+    assert!(matched < 0.1 * plain, "matched {matched} against {plain}");
+    // Matched to a standing start, the carried energy is a credit.
+    assert!(races.iter().all(|r| r.km_per_l_matched >= r.km_per_l));
+}
