@@ -1,5 +1,6 @@
 //! One 7-lap Lausitz race with the bundled sheet: totals only (what a sweep
-//! needs) and with the full history (plots and logs).
+//! needs) and with the full history (plots and logs); and the electric
+//! template's car on the same race (per simulated second against the engine's).
 //! Run: `cargo bench --bench race`.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -29,6 +30,12 @@ fn benches(c: &mut Criterion) {
     };
     c.bench_function("race: 7 laps Lausitz, full history", |b| {
         b.iter(|| car.race(black_box(&track), &strategy, &full))
+    });
+    let electric_sheet =
+        vera_rig::sim::keys::template_sheet(vera_rig::sim::PowertrainKind::Electric);
+    let electric = vera_rig::sim::car_from_sheet(&electric_sheet, "electric template").unwrap();
+    c.bench_function("race: 7 laps Lausitz, electric car, totals only", |b| {
+        b.iter(|| electric.race(black_box(&track), &strategy, &totals))
     });
 }
 

@@ -93,7 +93,7 @@ pub fn run_log(
         }
         return run_electric_log(&car, log, columns);
     }
-    refuse_electric_log(common, log)?;
+    super::context::refuse_electric_log(common, log)?;
     // A GPS export is matched onto the track (read only for one).
     let read = crate::gpslog::read_race_log(log, columns, &car, || crate::io::read_track(track))?;
     let run = &read.log;
@@ -140,23 +140,6 @@ pub fn run_log(
         gps: read.gps,
     };
     Ok(Output::new(&result, text)?.with_updates(up))
-}
-
-/// An engine sheet against a log with the battery's power: say which car the log is.
-fn refuse_electric_log(common: &Common, log: &Path) -> Result<()> {
-    let text = crate::io::read_text(log)?;
-    let header = text
-        .lines()
-        .find(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
-        .unwrap_or("");
-    if header.split(',').any(|c| c.trim() == "power_w") {
-        anyhow::bail!(
-            "{}: the log has `power_w` (and a throttle): it looks like an electric car's, but {} describes an engine car (`\"powertrain\": \"electric\"` for an electric one)",
-            display(log),
-            display(&common.data)
-        );
-    }
-    Ok(())
 }
 
 /// `calibrate --log --json` of an electric car.

@@ -241,3 +241,20 @@ impl Loaded {
         Ok(l)
     }
 }
+
+/// An engine sheet against a log with the battery's power: say which car the log is.
+pub(crate) fn refuse_electric_log(common: &Common, log: &Path) -> Result<()> {
+    let text = crate::io::read_text(log)?;
+    let header = text
+        .lines()
+        .find(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
+        .unwrap_or("");
+    if header.split(',').any(|c| c.trim() == "power_w") {
+        anyhow::bail!(
+            "{}: the log has `power_w` (and a throttle): it looks like an electric car's, but {} describes an engine car (`\"powertrain\": \"electric\"` for an electric one)",
+            display(log),
+            display(&common.data)
+        );
+    }
+    Ok(())
+}

@@ -85,6 +85,13 @@ pub fn run(
         source.and_then(|i| i.as_str()) != Some(input.as_str())
     });
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    if car.electric().is_some() {
+        anyhow::bail!(
+            "{}: the sheet's car is electric, and `diagnose` of an electric car's log (its logged power as the drive input) is not built yet; `roadload {input}` fits the road-side terms (drag area, rolling resistance) on the same log from its power_w, and `calibrate --log {input}` the drive's idle_power and controller_efficiency",
+            display(&common.data)
+        );
+    }
+    super::context::refuse_electric_log(common, file)?;
     let track = crate::io::read_track(track_path)?;
     let crate::gpslog::RaceLog { log, gps } =
         crate::gpslog::read_race_log(file, columns, &car, || Ok(track.clone()))?;
