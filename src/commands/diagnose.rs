@@ -31,6 +31,12 @@ pub struct ReplayDetails {
     pub method: &'static str,
     pub km_per_l: BeforeAfterMeasured,
     pub fuel_l: BeforeAfterMeasured,
+    /// An electric car's: the energy the fitted arcs draw (before, after) and
+    /// the log's own (`power_w` integrated), Wh, and km/kWh of each.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub energy_wh: Option<BeforeAfterMeasured>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh: Option<BeforeAfterMeasured>,
     pub free_laps: FreeLaps,
 }
 
@@ -85,16 +91,24 @@ pub fn run(
         source.and_then(|i| i.as_str()) != Some(input.as_str())
     });
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
-    if car.electric().is_some() {
-        anyhow::bail!(
-            "{}: the sheet's car is electric, and `diagnose` of an electric car's log (its logged power as the drive input) is not built yet; `roadload {input}` fits the road-side terms (drag area, rolling resistance) on the same log from its power_w, and `calibrate --log {input}` the drive's idle_power and controller_efficiency",
-            display(&common.data)
-        );
-    }
-    super::context::refuse_electric_log(common, file)?;
     let track = crate::io::read_track(track_path)?;
-    let crate::gpslog::RaceLog { log, gps } =
-        crate::gpslog::read_race_log(file, columns, &car, || Ok(track.clone()))?;
+    let (car, electric_energy_wh) = match car.electric() {
+        Some(_) => {
+            let (car, wh) = electric_log(&car, file, columns)?;
+            (car, Some(wh))
+        }
+        None => {
+            super::context::refuse_electric_log(common, file)?;
+            (car, None)
+        }
+    };
+    let crate::gpslog::RaceLog { log, gps } = match electric_energy_wh {
+        Some(_) => crate::gpslog::RaceLog {
+            log: electric_run_log(file, columns)?,
+            gps: None,
+        },
+        None => crate::gpslog::read_race_log(file, columns, &car, || Ok(track.clone()))?,
+    };
     let d = dr::diagnose_run(&car, &track, &log, &input)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     // Free replays with the fitted switch times: the sheet's model and the extended one.
@@ -118,7 +132,7 @@ pub fn run(
         gps,
         log: log.summary(),
         cannot_show: d.cannot_show.clone(),
-        replay: replay_details(&d, &log, &before, &after),
+        replay: replay_details(&d, &log, &before, &after, electric_energy_wh),
         race,
         residual_speed_by_position_kmh: d.residual_by_position.clone(),
         trials: d.trials.clone(),
@@ -214,10 +228,52 @@ fn replay_details(
     log: &RunLog,
     before: &replay::Replay,
     after: &replay::Replay,
+    electric_energy_wh: Option<f64>,
 ) -> ReplayDetails {
     let measured = replay::logged_fuel(log, &d.alignment);
     let [fuel_before, fuel_after] = d.fuel_fitted_l;
     let km = |fuel| replay::km_per_l_of(&d.alignment, fuel);
+    if let Some(wh) = electric_energy_wh {
+        // An electric car's arcs spend kWh (`Car::advance`): its own fields, km/L null.
+        let nan = BeforeAfterMeasured {
+            before: f64::NAN,
+            after: f64::NAN,
+            measured: None,
+        };
+        return ReplayDetails {
+            speed_rmse_kmh: BeforeAfter {
+                before: before.speed_rmse_kmh,
+                after: after.speed_rmse_kmh,
+            },
+            per_lap_rmse_kmh: BeforeAfter {
+                before: before.per_lap_rmse_kmh.clone(),
+                after: after.per_lap_rmse_kmh.clone(),
+            },
+            method: "the battery energy the fitted arcs draw (every arc from its fitted start speed, switches at their fitted times) against the log's power_w integrated; free_laps: every lap replayed freely from its logged start",
+            km_per_l: nan.clone(),
+            fuel_l: nan,
+            energy_wh: Some(BeforeAfterMeasured {
+                before: fuel_before * 1000.0,
+                after: fuel_after * 1000.0,
+                measured: Some(wh),
+            }),
+            km_per_kwh: Some(BeforeAfterMeasured {
+                before: km(fuel_before),
+                after: km(fuel_after),
+                measured: Some(km(wh / 1000.0)),
+            }),
+            free_laps: FreeLaps {
+                km_per_l: BeforeAfter {
+                    before: f64::NAN,
+                    after: f64::NAN,
+                },
+                fuel_l: BeforeAfter {
+                    before: f64::NAN,
+                    after: f64::NAN,
+                },
+            },
+        };
+    }
     ReplayDetails {
         speed_rmse_kmh: BeforeAfter {
             before: before.speed_rmse_kmh,
@@ -248,5 +304,81 @@ fn replay_details(
                 after: after.fuel_l,
             },
         },
+        energy_wh: None,
+        km_per_kwh: None,
     }
+}
+
+/// An electric car's log read for `diagnose`: the car at the throttle the
+/// log drives with, and the energy the log draws, Wh (`power_w` integrated
+/// by the trapezoid). The drive is the model's throttle → current law (the
+/// motion does not depend on the controller's efficiency or the idle draw,
+/// which `calibrate --log` fits from the same log); a log whose throttle
+/// varies while driving by more than 2 points is refused (a per-sample
+/// throttle is not built yet).
+fn electric_log(
+    car: &crate::sim::race::Car,
+    file: &Path,
+    columns: Option<&[String]>,
+) -> Result<(crate::sim::race::Car, f64)> {
+    let log = read_electric(file, columns)?;
+    let mut on: Vec<f64> = (0..log.t_s.len())
+        .filter(|&k| log.driving(k))
+        .map(|k| log.throttle[k])
+        .collect();
+    if on.is_empty() {
+        anyhow::bail!(
+            "{}: the throttle is 0 throughout: nothing drives the car in this log",
+            display(file)
+        );
+    }
+    on.sort_by(f64::total_cmp);
+    let (lo, hi) = (on[0], on[on.len() - 1]);
+    if hi - lo > 0.02 {
+        anyhow::bail!(
+            "{}: the throttle varies while driving ({:.0}–{:.0} %): `diagnose` of an electric log needs one throttle for its pulses (pulse and glide); a per-sample throttle is not built yet",
+            display(file),
+            lo * 100.0,
+            hi * 100.0
+        );
+    }
+    let throttle = on[on.len() / 2];
+    let car = car
+        .clone()
+        .with_throttle(throttle)
+        .map_err(anyhow::Error::msg)?;
+    let wh = (1..log.t_s.len())
+        .map(|k| 0.5 * (log.power_w[k - 1] + log.power_w[k]) * (log.t_s[k] - log.t_s[k - 1]))
+        .sum::<f64>()
+        / 3600.0;
+    Ok((car, wh))
+}
+
+fn read_electric(
+    file: &Path,
+    columns: Option<&[String]>,
+) -> Result<crate::io::measurements::ElectricLog> {
+    use crate::io::measurements::{parse_electric_log, ELECTRIC_LOG_COLUMNS};
+    let text = crate::io::read_text(file)?;
+    let t =
+        crate::io::Table::parse_with_header(&display(file), &text, ELECTRIC_LOG_COLUMNS, columns)?;
+    Ok(parse_electric_log(&t)?)
+}
+
+/// An electric log as the diagnosis reads a run log: the drive on where the
+/// throttle is above 0 (GPS speed spikes left out, gaps recorded, as for any run log).
+fn electric_run_log(file: &Path, columns: Option<&[String]>) -> Result<RunLog> {
+    let e = read_electric(file, columns)?;
+    let mut log = RunLog::empty(e.lap.is_some(), false, 0.0);
+    for k in 0..e.t_s.len() {
+        log.push_sample(
+            e.t_s[k],
+            e.distance_m[k],
+            e.speed_mps[k],
+            e.driving(k),
+            e.lap.as_ref().map(|l| l[k]),
+            None,
+        );
+    }
+    Ok(log)
 }

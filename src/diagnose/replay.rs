@@ -161,7 +161,11 @@ pub(crate) fn km_per_l_of(al: &Alignment, fuel_l: f64) -> f64 {
 pub struct RaceComparison {
     pub band_kmh: [f64; 2],
     pub laps: u32,
+    /// km/L (null for an electric car).
     pub km_per_l: BeforeAfter<f64>,
+    /// An electric car's km/kWh.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub km_per_kwh: Option<BeforeAfter<f64>>,
     pub note: &'static str,
 }
 
@@ -181,12 +185,19 @@ pub(crate) fn race_with_inferred_band(
         laps,
         ..Default::default()
     };
-    let before = car.race(track, &strategy, &opts).km_per_l;
-    let after = d.extended_car.race(track, &strategy, &opts).km_per_l;
+    let before = car.race(track, &strategy, &opts);
+    let after = d.extended_car.race(track, &strategy, &opts);
     Some(RaceComparison {
         band_kmh: [on_kmh, off_kmh],
         laps,
-        km_per_l: BeforeAfter { before, after },
+        km_per_l: BeforeAfter {
+            before: before.km_per_l,
+            after: after.km_per_l,
+        },
+        km_per_kwh: before.km_per_kwh.zip(after.km_per_kwh).map(|(b, a)| BeforeAfter {
+            before: b,
+            after: a,
+        }),
         note: "simulate with the band inferred from the log (median logged speed at the fitted starts and stops)",
     })
 }

@@ -669,7 +669,9 @@ impl Car {
     }
 
     /// One RK4 step of length `h` (the race's own step): the new position,
-    /// speed, and the fuel burnt over the step, L.
+    /// speed, and what the step spent: the fuel burnt, L, or an electric
+    /// car's energy drawn from its battery, kWh (so that a diagnosis's
+    /// "fuel" is the car's own measure of what it spends).
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn advance(
         &self,
@@ -685,7 +687,7 @@ impl Car {
         let k = self.vehicle.lean();
         let zero = Ledger::default();
         let (s1, v1, l1) = self.step(&k, track, hint, s, v, &zero, on, since_on, a_prev, h);
-        (s1, v1, l1.fuel)
+        (s1, v1, l1.fuel + l1.battery / 3.6e6)
     }
 }
 

@@ -342,3 +342,64 @@ fn calibrate_log_of_an_electric_run_writes_both_constants() {
     let err = vera.fails(&["calibrate", "--log", log.to_str().unwrap()]);
     assert!(err.contains("looks like an electric car's"), "{err}");
 }
+
+#[test]
+fn diagnose_of_an_electric_log_names_a_hidden_drag_and_replays_the_energy() {
+    let sb = Sandbox::new();
+    std::fs::remove_file(sb.sheet()).unwrap();
+    sb.json(&["init", "--from", "electric"]);
+    let mut hidden = sb.sheet_json();
+    hidden["extensions"] = serde_json::json!([{"effect": "constant-drag", "value": 1.5}]);
+    let hidden_path = sb.write("hidden.json", &hidden.to_string());
+    let log = sb.path("run.csv");
+    let mut c = assert_cmd::Command::cargo_bin("vera-rig").unwrap();
+    c.current_dir(crate::support::ROOT)
+        .args(["simulate", "--throttle", "70", "--log-hz", "1", "--log"])
+        .arg(&log)
+        .arg("--data")
+        .arg(&hidden_path)
+        .arg("--reports")
+        .arg(sb.reports())
+        .assert()
+        .success();
+    let d = sb.json(&["diagnose", log.to_str().unwrap(), "--dry-run"]);
+    let effects = d["diagnosis"]["effects"].as_array().unwrap();
+    assert_eq!(effects.len(), 1, "{}", d["diagnosis"]);
+    assert_eq!(effects[0]["effect"], "constant-drag");
+    assert!((effects[0]["value"].as_f64().unwrap() - 1.5).abs() < 0.02);
+    let e = &d["details"]["replay"]["energy_wh"];
+    let (after, measured) = (
+        e["after"].as_f64().unwrap(),
+        e["measured"].as_f64().unwrap(),
+    );
+    assert!((after / measured - 1.0).abs() < 0.01, "{e}");
+    assert!(
+        d["details"]["replay"]["km_per_kwh"]["after"]
+            .as_f64()
+            .unwrap()
+            > 100.0
+    );
+    assert!(d["details"]["replay"]["km_per_l"]["before"].is_null());
+    // A throttle that varies while driving is refused, naming the range.
+    let text = std::fs::read_to_string(&log).unwrap();
+    let mut k = 0;
+    let varied: String = text
+        .lines()
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            if cells.len() == 7 && cells[3] == "70.0" {
+                k += 1;
+                if k % 2 == 0 {
+                    return [&cells[..3], &["40.0"], &cells[4..]].concat().join(",") + "\n";
+                }
+            }
+            format!("{l}\n")
+        })
+        .collect();
+    let varied_path = sb.write("varied.csv", &varied);
+    let err = sb.fails(&["diagnose", varied_path.to_str().unwrap()]);
+    assert!(
+        err.contains("throttle varies while driving (40–70 %)"),
+        "{err}"
+    );
+}

@@ -246,21 +246,37 @@ fn diagnose_gain(
         "  free replay of every lap from its logged start, fitted switch times: speed RMSE {:.3} → {:.3} km/h",
         r.speed_rmse_kmh.before, r.speed_rmse_kmh.after,
     );
-    let measured = r
-        .km_per_l
+    let (unit, economy) = match &r.km_per_kwh {
+        Some(k) => ("km/kWh", k),
+        None => ("km/L", &r.km_per_l),
+    };
+    let measured = economy
         .measured
         .map(|m| format!(", logged {m:.0}"))
         .unwrap_or_default();
     let _ = writeln!(
         s,
-        "  km/L of the replay: {:.0} with the sheet's model, {:.0} with the effects{measured}",
-        r.km_per_l.before, r.km_per_l.after
+        "  {unit} of the replay: {:.0} with the sheet's model, {:.0} with the effects{measured}",
+        economy.before, economy.after
     );
-    if let Some(race) = &d.race {
+    if let Some(e) = &r.energy_wh {
         let _ = writeln!(
             s,
-            "  km/L of the race (simulate, band {:.1}–{:.1} km/h as inferred from the log, {} laps): {:.0} with the sheet's model, {:.0} with the effects",
-            race.band_kmh[0], race.band_kmh[1], race.laps, race.km_per_l.before, race.km_per_l.after
+            "  battery energy of the replay: {:.2} Wh with the sheet's model, {:.2} Wh with the effects, {:.2} Wh logged",
+            e.before,
+            e.after,
+            e.measured.unwrap_or(f64::NAN)
+        );
+    }
+    if let Some(race) = &d.race {
+        let (before, after) = match &race.km_per_kwh {
+            Some(k) => (k.before, k.after),
+            None => (race.km_per_l.before, race.km_per_l.after),
+        };
+        let _ = writeln!(
+            s,
+            "  {unit} of the race (simulate, band {:.1}–{:.1} km/h as inferred from the log, {} laps): {before:.0} with the sheet's model, {after:.0} with the effects",
+            race.band_kmh[0], race.band_kmh[1], race.laps
         );
     }
     s
