@@ -10,7 +10,11 @@
 //! distance jitter and a ±0.3 % odometer drift (`vera_rig::synthetic`).
 //! Seeds 1000 and up; the tests use seeds below 1000.
 //!
-//! Run: `cargo run --release --example race_power [-- --seeds 20] [--case LABEL] [--track FILE]`.
+//! `--electric PCT`: the same study for a battery-electric car (the electric
+//! template, `init --from electric`, pulsing at PCT % throttle): km/kWh in
+//! place of km/L, and the replay's battery energy against the truth's.
+//!
+//! Run: `cargo run --release --example race_power [-- --seeds 20] [--case LABEL] [--track FILE] [--ar1 RHO] [--electric PCT]`.
 
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -168,13 +172,32 @@ fn main() {
         .position(|a| a == "--case")
         .and_then(|i| args.get(i + 1))
         .cloned();
-    let sheet = vera_rig::sheet::Sheet::read(Path::new("data/vera-data.json")).expect("sheet");
-    let model = vera_rig::sim::car_from_sheet(&sheet, "sheet").expect("car");
+    let electric: Option<f64> = args
+        .iter()
+        .position(|a| a == "--electric")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|s| s.parse().ok());
+    let sheet = match electric {
+        Some(_) => vera_rig::sim::keys::template_sheet(vera_rig::sim::PowertrainKind::Electric),
+        None => vera_rig::sheet::Sheet::read(Path::new("data/vera-data.json")).expect("sheet"),
+    };
+    let throttle = electric.map_or(1.0, |pct| pct / 100.0);
+    let car_of = |s: &vera_rig::sheet::Sheet| {
+        vera_rig::sim::car_from_sheet(s, "sheet")
+            .expect("car")
+            .with_throttle(throttle)
+            .expect("throttle")
+    };
+    let model = car_of(&sheet);
+    let unit = if electric.is_some() { "km/kWh" } else { "km/L" };
+    if let Some(pct) = electric {
+        println!("Electric car: the electric template (`init --from electric`) pulsing at {pct} % throttle; economy in km/kWh; replay energy error: the battery energy the extended model's fitted arcs draw against the truth race's.");
+    }
     println!("Race diagnosis power study: SYNTHETIC 1 Hz logs, 0.2 km/h speed noise ({}), 0.5 m distance jitter, ±0.3 % odometer drift,", if ar1 > 0.0 { format!("AR(1), ρ = {ar1}") } else { "white".to_string() });
     println!("7 laps, band 26–36 km/h, {seeds} seeds per row (seeds 1000 + k). km/L errors: `simulate` with the band, against the truth;");
     println!("replay fuel error: the fuel the extended model's fitted arcs burn against the logged fuel; ms: wall time per diagnosis, two run at once.");
     println!();
-    println!("| track | hidden | km/L effect | named % | coverage % | other named % | km/L error before | after: mean (max) | after within 1 % | replay fuel error: mean abs (max) | ρ fitted | ms |");
+    println!("| track | hidden | {unit} effect | named % | coverage % | other named % | {unit} error before | after: mean (max) | after within 1 % | replay {} error: mean abs (max) | ρ fitted | ms |", if electric.is_some() { "energy" } else { "fuel" });
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
     // `--track FILE`: one track instead (one with curves, e.g. a built one:
     // data/tracks/ims.csv), the hidden hill's rise at 1500 m.
@@ -193,7 +216,7 @@ fn main() {
         let track_file = track_file.as_str();
         let track = vera_rig::io::read_track(Path::new(track_file)).expect("track");
         let opts = RaceOptions::default();
-        let plain = model.race(&track, &BAND, &opts).km_per_l;
+        let plain = model.race(&track, &BAND, &opts).economy();
         for case in cases(&model, curves, hill_at) {
             if only
                 .as_ref()
@@ -207,8 +230,7 @@ fn main() {
                     let seed = 1000 + k;
                     let mut truth_sheet = sheet.clone();
                     truth_sheet.extensions.extend((case.hidden)(seed));
-                    let truth =
-                        vera_rig::sim::car_from_sheet(&truth_sheet, "truth").expect("truth car");
+                    let truth = car_of(&truth_sheet);
                     let drift = 0.003 * (((seed * 7919) % 21) as f64 / 10.0 - 1.0);
                     let log = race_log(
                         &truth,
@@ -228,12 +250,25 @@ fn main() {
                     let Ok(d) = d else {
                         return t;
                     };
-                    let km_truth = truth.race(&track, &BAND, &opts).km_per_l;
-                    let km_after = d.extended_car.race(&track, &BAND, &opts).km_per_l;
+                    let km_truth = truth.race(&track, &BAND, &opts).economy();
+                    let km_after = d.extended_car.race(&track, &BAND, &opts).economy();
                     t.err_before.push((plain / km_truth - 1.0) * 100.0);
                     t.err_after.push((km_after / km_truth - 1.0) * 100.0);
-                    let f = log.fuel_ml.as_ref().expect("fuel");
-                    let logged = (f[f.len() - 1] - f[0]) / 1000.0;
+                    // What the log spent: its fuel, or the truth race's battery energy (kWh).
+                    let logged = match electric {
+                        Some(_) => {
+                            let o = RaceOptions {
+                                laps: 7,
+                                dt_s: vera_rig::synthetic::TRUTH_DT_S,
+                                ..RaceOptions::default()
+                            };
+                            truth.race(&track, &BAND, &o).energy_wh.unwrap_or(f64::NAN) / 1000.0
+                        }
+                        None => {
+                            let f = log.fuel_ml.as_ref().expect("fuel");
+                            (f[f.len() - 1] - f[0]) / 1000.0
+                        }
+                    };
                     t.fuel_err.push((d.fuel_fitted_l[1] / logged - 1.0) * 100.0);
                     let g = &d.diagnosis;
                     let v_mean = d.mean_speed_mps;

@@ -210,7 +210,7 @@ fn electric_from(k: &Keys, vehicle: &Vehicle) -> Result<Electric, SimError> {
         ));
     }
     let kmh = no_load_kmh(&e, vehicle);
-    if !(kmh >= 10.0) {
+    if kmh.is_nan() || kmh < 10.0 {
         return Err(SimError::BackEmfTooLow {
             sheet: k.name.into(),
             kmh,
