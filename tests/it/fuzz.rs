@@ -26,6 +26,7 @@ fn any_csv() -> impl Strategy<Value = String> {
         Just("v_start_kmh,v_stop_kmh,time_s".to_string()),
         Just("t_s,angle_deg".to_string()),
         Just("t_s,distance_m,speed_kmh,engine,lap".to_string()),
+        Just("t_s,distance_m,speed_kmh,throttle_pct,lap,power_w,energy_wh".to_string()),
         Just("distance_m,altitude_m,radius_m,bank_deg".to_string()),
         "[a-z_,;]{0,40}",
     ];
@@ -126,6 +127,14 @@ proptest! {
             let _ = m::parse_coastdown_summary(&t);
             let _ = m::parse_angle_trace(&t);
             let _ = m::parse_run_log(&t);
+            if let Ok(log) = m::parse_electric_log(&t) {
+                let sheet = vera_rig::sim::keys::template_sheet(vera_rig::sim::PowertrainKind::Electric);
+                let car = vera_rig::sim::car_from_sheet(&sheet, "t").unwrap();
+                if let Ok(c) = vera_rig::sim::electric_calibrate::from_electric_log(&car, &log) {
+                    prop_assert!(c.controller_efficiency.is_finite() && c.ci95.iter().all(|x| x.is_finite()));
+                    prop_assert!(c.idle_power_w.is_finite() && c.idle_ci95.iter().all(|x| x.is_finite()));
+                }
+            }
         }
         if let Ok(trace) = vera_rig::trackmaker::read::parse_trace("fuzz.csv", &text, false) {
             let _ = vera_rig::trackmaker::build(&trace.points, trace.altitude.as_deref(), &Default::default(), "fuzz.csv");
@@ -236,4 +245,45 @@ fn ims_with_origin() -> &'static vera_rig::sim::track::Track {
         }
         t
     })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(60), ..ProptestConfig::default() })]
+
+    /// Random valid-shaped electric logs (pulses and glides of random
+    /// lengths, any speed and power in range) into the electric calibration:
+    /// an error or finite values, never a panic.
+    #[test]
+    fn electric_calibration_on_random_logs_is_finite_or_refused(
+        runs in prop::collection::vec((1usize..12, prop::sample::select(vec![0.0, 40.0, 70.0, 100.0])), 10..40),
+        speeds in prop::collection::vec(0.0f64..60.0, 400),
+        powers in prop::collection::vec(prop_oneof![0.0f64..2000.0, Just(0.0), Just(1e5)], 400),
+    ) {
+        let mut rows = Vec::new();
+        let mut k = 0usize;
+        for (len, u) in runs {
+            for _ in 0..len {
+                if k >= 400 { break; }
+                rows.push(vec![
+                    k.to_string(),
+                    format!("{}", 5.0 * k as f64),
+                    format!("{:.2}", speeds[k]),
+                    format!("{u}"),
+                    format!("{:.3}", powers[k]),
+                ]);
+                k += 1;
+            }
+        }
+        let text = csv_of("t_s,distance_m,speed_kmh,throttle_pct,power_w", &rows);
+        let t = Table::parse("e.csv", &text, "").unwrap();
+        if let Ok(log) = m::parse_electric_log(&t) {
+            let sheet = vera_rig::sim::keys::template_sheet(vera_rig::sim::PowertrainKind::Electric);
+            let car = vera_rig::sim::car_from_sheet(&sheet, "t").unwrap();
+            if let Ok(c) = vera_rig::sim::electric_calibrate::from_electric_log(&car, &log) {
+                prop_assert!(c.controller_efficiency.is_finite() && c.ci95.iter().all(|x| x.is_finite()), "{c:?}");
+                prop_assert!(c.ci95[0] <= c.controller_efficiency && c.controller_efficiency <= c.ci95[1], "{c:?}");
+                prop_assert!(c.idle_power_w.is_finite() && c.idle_ci95.iter().all(|x| x.is_finite()), "{c:?}");
+            }
+        }
+    }
 }
