@@ -349,7 +349,7 @@ fn uncertainty_sections(book: &mut Book, sheet: &Sheet, track: &Track) -> Result
         .push_str("\n![uncertainty-tornado.svg](uncertainty-tornado.svg)\n");
     book.figures.push((
         "uncertainty-tornado.svg".into(),
-        Figure::Tornado(u.shares.clone()),
+        Figure::Tornado(u.shares.clone(), u.unit),
     ));
     let mut ranked: Vec<(&str, WhatIf)> = Vec::new();
     let mut changed_sheets: Vec<(&str, Sheet)> = Vec::new();

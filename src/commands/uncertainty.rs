@@ -34,7 +34,7 @@ pub fn run(common: &Common, args: &RaceArgs, draws: usize, seed: u64) -> Result<
             .map_err(anyhow::Error::msg)?;
     bar.finish_and_clear();
     let text = crate::render::text::uncertainty(&r, &spec.strategy);
-    let figure = Figure::Tornado(r.shares.clone());
+    let figure = Figure::Tornado(r.shares.clone(), r.unit);
     let result = UncertaintyOutput {
         result: &r,
         command: "uncertainty",

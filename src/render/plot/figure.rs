@@ -84,7 +84,8 @@ pub enum Figure {
         band: RaceResult,
         band_label: String,
     },
-    Tornado(Vec<Share>),
+    /// Each key's share of the economy's variance, and the economy's unit (km/L or km/kWh).
+    Tornado(Vec<Share>, &'static str),
     /// A built lap: stations in the plane and their curvature, 1/m.
     TrackMap {
         xy: Vec<[f64; 2]>,
@@ -164,7 +165,7 @@ impl Figure {
                 band,
                 band_label,
             } => strategy::dp_speed(dp, band, band_label, path),
-            Figure::Tornado(shares) => strategy::tornado(shares, path),
+            Figure::Tornado(shares, unit) => strategy::tornado(shares, unit, path),
             Figure::TrackMap { xy, curvature } => track::track_map(xy, curvature, path),
             Figure::TrackAltitude { step_m, altitude } => {
                 track::track_altitude(*step_m, altitude, path)

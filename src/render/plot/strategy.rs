@@ -212,8 +212,8 @@ pub(crate) fn dp_speed(
     Ok(root.present()?)
 }
 
-/// Tornado chart: each parameter's share of the km/L variance.
-pub(crate) fn tornado(shares: &[crate::uncertainty::Share], path: &Path) -> PlotResult {
+/// Tornado chart: each parameter's share of the economy's variance (`unit`: km/L or km/kWh).
+pub(crate) fn tornado(shares: &[crate::uncertainty::Share], unit: &str, path: &Path) -> PlotResult {
     let shown: Vec<&crate::uncertainty::Share> =
         shares.iter().filter(|s| s.share > 0.001).take(15).collect();
     let n = shown.len().max(1);
@@ -221,7 +221,7 @@ pub(crate) fn tornado(shares: &[crate::uncertainty::Share], path: &Path) -> Plot
     let top = shown.iter().map(|s| s.share).fold(0.0, f64::max).max(1e-9) * 1.1;
     let mut chart = Frame::FIGURE.font(18).y_area(220).on(
         &root,
-        "Share of the km/L variance per parameter",
+        format!("Share of the {unit} variance per parameter"),
         0f64..top * 100.0,
         -0.5f64..(n as f64 - 0.5),
     )?;
@@ -240,7 +240,7 @@ pub(crate) fn tornado(shares: &[crate::uncertainty::Share], path: &Path) -> Plot
                 String::new()
             }
         })
-        .x_desc("share of the km/L variance [%]")
+        .x_desc(format!("share of the {unit} variance [%]"))
         .y_desc("sheet key (its uncertainty drawn)")
         .draw()?;
     chart.draw_series(shown.iter().enumerate().map(|(i, s)| {
