@@ -233,6 +233,14 @@ fn replay_details(
     let measured = replay::logged_fuel(log, &d.alignment);
     let [fuel_before, fuel_after] = d.fuel_fitted_l;
     let km = |fuel| replay::km_per_l_of(&d.alignment, fuel);
+    let speed_rmse = BeforeAfter {
+        before: before.speed_rmse_kmh,
+        after: after.speed_rmse_kmh,
+    };
+    let per_lap = BeforeAfter {
+        before: before.per_lap_rmse_kmh.clone(),
+        after: after.per_lap_rmse_kmh.clone(),
+    };
     if let Some(wh) = electric_energy_wh {
         // An electric car's arcs spend kWh (`Car::advance`): its own fields, km/L null.
         let nan = BeforeAfterMeasured {
@@ -241,14 +249,8 @@ fn replay_details(
             measured: None,
         };
         return ReplayDetails {
-            speed_rmse_kmh: BeforeAfter {
-                before: before.speed_rmse_kmh,
-                after: after.speed_rmse_kmh,
-            },
-            per_lap_rmse_kmh: BeforeAfter {
-                before: before.per_lap_rmse_kmh.clone(),
-                after: after.per_lap_rmse_kmh.clone(),
-            },
+            speed_rmse_kmh: speed_rmse.clone(),
+            per_lap_rmse_kmh: per_lap.clone(),
             method: "the battery energy the fitted arcs draw (every arc from its fitted start speed, switches at their fitted times) against the log's power_w integrated; free_laps: every lap replayed freely from its logged start",
             km_per_l: nan.clone(),
             fuel_l: nan,
@@ -275,14 +277,8 @@ fn replay_details(
         };
     }
     ReplayDetails {
-        speed_rmse_kmh: BeforeAfter {
-            before: before.speed_rmse_kmh,
-            after: after.speed_rmse_kmh,
-        },
-        per_lap_rmse_kmh: BeforeAfter {
-            before: before.per_lap_rmse_kmh.clone(),
-            after: after.per_lap_rmse_kmh.clone(),
-        },
+        speed_rmse_kmh: speed_rmse,
+        per_lap_rmse_kmh: per_lap,
         method: "the fuel the fitted arcs burn (every arc from its fitted start speed, switches at their fitted times); free_laps: every lap replayed freely from its logged start",
         km_per_l: BeforeAfterMeasured {
             before: km(fuel_before),

@@ -301,15 +301,9 @@ fn calibrate_log_covers_the_true_idle_and_controller_efficiency() {
     }
 }
 
-#[test]
-fn calibrate_log_of_an_electric_run_writes_both_constants() {
-    let sb = Sandbox::new();
-    std::fs::remove_file(sb.sheet()).unwrap();
-    sb.json(&["init", "--from", "electric"]);
-    // The "true" car: η_c 0.90, idle 10 W; its own simulated 1 Hz log.
-    let mut truth = sb.sheet_json();
-    truth["parameters"]["controller_efficiency"]["value"] = 0.90.into();
-    truth["parameters"]["idle_power"]["value"] = 10.0.into();
+/// The 1 Hz run log `simulate --log` writes for the car of sheet `truth` at
+/// 70 % throttle (the sandbox's own sheet left as it is).
+fn logged_run(sb: &Sandbox, truth: &serde_json::Value) -> std::path::PathBuf {
     let truth_path = sb.write("truth.json", &truth.to_string());
     let log = sb.path("run.csv");
     let mut c = assert_cmd::Command::cargo_bin("vera-rig").unwrap();
@@ -322,6 +316,19 @@ fn calibrate_log_of_an_electric_run_writes_both_constants() {
         .arg(sb.reports())
         .assert()
         .success();
+    log
+}
+
+#[test]
+fn calibrate_log_of_an_electric_run_writes_both_constants() {
+    let sb = Sandbox::new();
+    std::fs::remove_file(sb.sheet()).unwrap();
+    sb.json(&["init", "--from", "electric"]);
+    // The "true" car: η_c 0.90, idle 10 W; its own simulated 1 Hz log.
+    let mut truth = sb.sheet_json();
+    truth["parameters"]["controller_efficiency"]["value"] = 0.90.into();
+    truth["parameters"]["idle_power"]["value"] = 10.0.into();
+    let log = logged_run(&sb, &truth);
     let r = sb.json(&["calibrate", "--log", log.to_str().unwrap()]);
     let p = &r["parameters"];
     assert!(
@@ -350,18 +357,7 @@ fn diagnose_of_an_electric_log_names_a_hidden_drag_and_replays_the_energy() {
     sb.json(&["init", "--from", "electric"]);
     let mut hidden = sb.sheet_json();
     hidden["extensions"] = serde_json::json!([{"effect": "constant-drag", "value": 1.5}]);
-    let hidden_path = sb.write("hidden.json", &hidden.to_string());
-    let log = sb.path("run.csv");
-    let mut c = assert_cmd::Command::cargo_bin("vera-rig").unwrap();
-    c.current_dir(crate::support::ROOT)
-        .args(["simulate", "--throttle", "70", "--log-hz", "1", "--log"])
-        .arg(&log)
-        .arg("--data")
-        .arg(&hidden_path)
-        .arg("--reports")
-        .arg(sb.reports())
-        .assert()
-        .success();
+    let log = logged_run(&sb, &hidden);
     let d = sb.json(&["diagnose", log.to_str().unwrap(), "--dry-run"]);
     let effects = d["diagnosis"]["effects"].as_array().unwrap();
     assert_eq!(effects.len(), 1, "{}", d["diagnosis"]);

@@ -4,7 +4,7 @@
 //! `power_w`, with the cumulative `energy_wh` where it is logged. `simulate
 //! --log` of an electric car writes this format.
 
-use super::super::ranges::{range, Range, SPEED_KMH, TIMESTAMP_S, TRACK_DISTANCE_M};
+use super::super::ranges::{range, Range, SPEED_KMH};
 use super::super::{InputError, Table};
 
 /// A throttle reading.
@@ -67,26 +67,12 @@ pub fn parse_electric_log(t: &Table) -> Result<ElectricLog, InputError> {
         lap: c_lap.map(|_| vec![]),
     };
     for r in &t.rows {
-        let time = t.within(r, c_t, &TIMESTAMP_S)?;
-        if let Some(&prev) = log.t_s.last() {
-            if time <= prev {
-                return Err(t.bad_value(
-                    r,
-                    c_t,
-                    &format!("a time later than the previous row ({prev} s): times must increase"),
-                ));
-            }
-        }
-        let d = t.within(r, c_d, &TRACK_DISTANCE_M)?;
-        if let Some(&prev) = log.distance_m.last() {
-            if d < prev {
-                return Err(t.bad_value(
-                    r,
-                    c_d,
-                    &format!("a distance of at least the previous row's ({prev} m): distance never decreases"),
-                ));
-            }
-        }
+        let (time, d) = super::runlog::time_and_distance(
+            t,
+            r,
+            (c_t, c_d),
+            (log.t_s.last().copied(), log.distance_m.last().copied()),
+        )?;
         let v = t.within(r, c_v, &SPEED_KMH)? / 3.6;
         let u = t.within(r, c_u, &THROTTLE_PCT)? / 100.0;
         let p = t.within(r, c_p, &POWER_W)?;

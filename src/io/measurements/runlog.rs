@@ -37,17 +37,16 @@ struct Logged {
     fuel: Option<f64>,
 }
 
-/// Read one row, each value in its range; time increasing, distance and fuel
-/// never decreasing against the rows kept so far.
-fn logged(
+/// A log row's time and distance, each in its range, the time later and the
+/// distance not shorter than the previous row's (`prev`).
+pub(super) fn time_and_distance(
     t: &Table,
     r: &super::super::Row,
-    (c_t, c_d, c_v, c_e): (usize, usize, usize, usize),
-    (c_lap, c_fuel): (Option<usize>, Option<usize>),
-    log: &RunLog,
-) -> Result<Logged, InputError> {
+    (c_t, c_d): (usize, usize),
+    prev: (Option<f64>, Option<f64>),
+) -> Result<(f64, f64), InputError> {
     let time = t.within(r, c_t, &TIMESTAMP_S)?;
-    if let Some(&prev) = log.t_s.last() {
+    if let Some(prev) = prev.0 {
         if time <= prev {
             return Err(t.bad_value(
                 r,
@@ -57,11 +56,29 @@ fn logged(
         }
     }
     let d = t.within(r, c_d, &TRACK_DISTANCE_M)?;
-    if let Some(&prev) = log.distance_m.last() {
+    if let Some(prev) = prev.1 {
         if d < prev {
             return Err(t.bad_value(r, c_d, &format!("a distance of at least the previous row's ({prev} m): distance never decreases")));
         }
     }
+    Ok((time, d))
+}
+
+/// Read one row, each value in its range; time increasing, distance and fuel
+/// never decreasing against the rows kept so far.
+fn logged(
+    t: &Table,
+    r: &super::super::Row,
+    (c_t, c_d, c_v, c_e): (usize, usize, usize, usize),
+    (c_lap, c_fuel): (Option<usize>, Option<usize>),
+    log: &RunLog,
+) -> Result<Logged, InputError> {
+    let (time, d) = time_and_distance(
+        t,
+        r,
+        (c_t, c_d),
+        (log.t_s.last().copied(), log.distance_m.last().copied()),
+    )?;
     let v = t.within(r, c_v, &SPEED_KMH)? / 3.6;
     let e = t.number_where(r, c_e, "0 (engine off) or 1 (engine on)", |v| {
         v == 0.0 || v == 1.0
