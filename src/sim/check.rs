@@ -94,7 +94,7 @@ pub fn check(sheet: &Sheet) -> Checked {
     if out.errors.is_empty() && kind == PowertrainKind::None {
         out.warn(
             "powertrain",
-            "\"none\": no drive the simulator can command; `roadload` and `diagnose` read its logs, the race commands refuse it".into(),
+            "\"none\": no drive the simulator can command; `roadload` reads its logs, the race commands and `diagnose` refuse it".into(),
         );
         if let Err(e) = super::extensions(sheet, "the sheet") {
             out.error("extensions", e.to_string());

@@ -57,7 +57,7 @@ pub enum SimError {
         effect: String,
         field: &'static str,
     },
-    #[error("{sheet}: `\"powertrain\": \"none\"`: the vehicle has no drive the simulator can command (it is known only through logs of its measured drive power); use `roadload` or `diagnose` on its logs, or describe its drive (`\"engine\"` or `\"electric\"`)")]
+    #[error("{sheet}: `\"powertrain\": \"none\"`: the vehicle has no drive the simulator can command (it is known only through logs of its measured drive power); `roadload` reads its logs; or describe its drive (`\"engine\"` or `\"electric\"`)")]
     NoDrive { sheet: String },
     #[error("{sheet}: the motor's no-load speed is {kmh:.1} km/h (battery_voltage / motor_torque_constant at the wheel through gear_ratio); expected at least 10 km/h, or the car cannot race")]
     BackEmfTooLow { sheet: String, kmh: f64 },
