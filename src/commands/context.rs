@@ -238,6 +238,14 @@ impl Loaded {
             .clone()
             .with_throttle(spec.throttle)
             .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?;
+        // A schedule's own throttles, as strictly as the flag's.
+        if let Plan::Schedule(sch) = &spec.strategy {
+            for u in sch.throttle_pct.iter().flatten() {
+                l.car.clone().with_throttle(u / 100.0).map_err(|e| {
+                    anyhow::anyhow!("{}: the schedule's {e}", display(&common.data))
+                })?;
+            }
+        }
         Ok(l)
     }
 }

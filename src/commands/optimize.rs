@@ -236,7 +236,7 @@ fn strategy_file(
         laps: spec.laps,
         use_: if dpr.is_some() { "dp" } else { "grid" }.into(),
         grid: grid_best.map(|e| e.strategy),
-        dp: dpr.map(|d| Plan::schedule(d.result.schedule.clone())),
+        dp: dpr.map(|d| d.result.plan()),
         throttle_pct,
     }
 }
@@ -264,17 +264,28 @@ fn dynamic_programming(
     track: &Track,
     spec: &OptimizeSpec,
 ) -> Result<DpRun> {
+    // An electric car's DP chooses off, its own throttle and a second level:
+    // full, or half when its own is full.
+    let second_throttle = car
+        .electric()
+        .map(|e| if e.throttle < 1.0 { 1.0 } else { 0.5 });
     let opts = DpOptions {
         laps: spec.laps,
         margin_kmh: spec.margin_kmh,
         min_burn_m: spec.min_burn_m,
         lap_invariant: spec.lap_invariant,
+        second_throttle,
         ..Default::default()
     };
     let result = dp::optimize(car, track, &opts)
         .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?;
-    let race = car.race_schedule(track, &result.schedule, &history(spec.laps));
-    let burns = dp::burn_map(&result.schedule, track, &race);
+    let race = car.race_plan(track, &result.plan(), &history(spec.laps));
+    let burns = dp::burn_map(
+        &result.schedule,
+        result.throttle_pct.as_deref(),
+        track,
+        &race,
+    );
     Ok(DpRun {
         result,
         burns,
@@ -306,7 +317,7 @@ fn robustness(
         ));
     }
     if let Some(d) = dpr {
-        let plan = Plan::schedule(d.result.schedule.clone());
+        let plan = d.result.plan();
         rob.push(opt::robustness(
             car,
             track,

@@ -123,5 +123,12 @@ mod tests {
         assert!(read_text(upside).unwrap_err().contains("off speed"));
         let overlap = r#"{"kind": "schedule", "on_intervals": [[0, 100], [50, 150]]}"#;
         assert!(read_text(overlap).unwrap_err().contains("non-overlapping"));
+        // An electric schedule's throttles: one per interval, each above 0 and at most 100.
+        let two = r#"{"kind": "schedule", "on_intervals": [[0, 100], [200, 250]], "throttle_pct": [100, 50]}"#;
+        assert!(read_text(two).is_ok());
+        let short = r#"{"kind": "schedule", "on_intervals": [[0, 100], [200, 250]], "throttle_pct": [100]}"#;
+        assert!(read_text(short).unwrap_err().contains("one per interval"));
+        let over = r#"{"kind": "schedule", "on_intervals": [[0, 100]], "throttle_pct": [120]}"#;
+        assert!(read_text(over).unwrap_err().contains("at most 100"));
     }
 }

@@ -36,6 +36,10 @@ pub struct DpOptions {
     /// The same burn positions every lap after the first: the schedule a
     /// driver can learn (see [`solve_lap_invariant`]).
     pub lap_invariant: bool,
+    /// An electric car's second throttle level, 0–1, beside its own: the
+    /// decisions are then off, on at the car's throttle, and on at this one
+    /// (`None`: off and on only; an engine car has no other level).
+    pub second_throttle: Option<f64>,
     /// The station length of the lap-invariant DP, m. A repeated lap
     /// changes every lap at once, so its mean speed moves in steps of one
     /// station's burn × laps; 5 m, from the study in `tests/it/optimize.rs`
@@ -54,6 +58,7 @@ impl Default for DpOptions {
             margin_kmh: 0.3,
             min_burn_m: 0.0,
             lap_invariant: false,
+            second_throttle: None,
             lap_station_m: 5.0,
         }
     }
@@ -119,11 +124,26 @@ fn transition(
     })
 }
 
+impl DpResult {
+    /// The DP's schedule as a plan a race command follows (with its throttles).
+    pub fn plan(&self) -> crate::sim::race::Plan {
+        crate::sim::race::Plan::Schedule(crate::sim::race::Schedule {
+            kind: "schedule".into(),
+            on_intervals: self.schedule.clone(),
+            throttle_pct: self.throttle_pct.clone(),
+        })
+    }
+}
+
 /// The DP's answer, run in the full simulator.
 #[derive(Debug, Clone, Serialize)]
 pub struct DpResult {
     /// Engine-on intervals of race distance, m.
     pub schedule: Vec<(f64, f64)>,
+    /// An electric car's throttle over each interval, % (with a second
+    /// throttle level; absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub throttle_pct: Option<Vec<f64>>,
     /// With `lap_invariant`: the lap driven after the first.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lap_pattern: Option<LapPattern>,
@@ -145,15 +165,37 @@ struct Tables {
     n_st: usize,
     n_v: usize,
     dv: f64,
-    /// [station][v][u] transitions.
-    steps: Vec<[Option<Step>; 2]>,
+    /// [station][v][u] transitions: u = 0 off, 1 on, 2 on at the second throttle.
+    steps: Vec<[Option<Step>; DECISIONS]>,
     /// The car's per-car force constants (the forward pass's live transitions use them too).
     lean: Lean,
+    /// The car at the second throttle level (decision 2), if there is one.
+    second: Option<Car>,
 }
+
+/// Decisions at most: off, on, on at the second throttle.
+const DECISIONS: usize = 3;
 
 impl Tables {
     fn idx(&self, i: usize, k: usize) -> usize {
         i * self.n_v + k
+    }
+
+    /// How many decisions there are (2 without a second throttle).
+    fn decisions(&self) -> usize {
+        if self.second.is_some() {
+            3
+        } else {
+            2
+        }
+    }
+
+    /// The car that decision `u` drives.
+    fn car_for<'c>(&'c self, car: &'c Car, u: usize) -> &'c Car {
+        match (u, &self.second) {
+            (2, Some(c)) => c,
+            _ => car,
+        }
     }
 }
 
@@ -163,7 +205,11 @@ fn build(car: &Car, track: &Track, o: &DpOptions, n_st: usize, ds: f64) -> Table
     let dv = o.dv_kmh / KMH_PER_MPS;
     let n_v = (o.v_max_kmh / o.dv_kmh).round() as usize + 1;
     let lean = car.vehicle.lean();
-    let steps: Vec<[Option<Step>; 2]> = (0..n_st * n_v)
+    let second = o
+        .second_throttle
+        .and_then(|u| car.clone().with_throttle(u).ok())
+        .filter(|_| car.electric().is_some());
+    let steps: Vec<[Option<Step>; DECISIONS]> = (0..n_st * n_v)
         .into_par_iter()
         .map(|j| {
             let (i, k) = (j / n_v, j % n_v);
@@ -172,6 +218,9 @@ fn build(car: &Car, track: &Track, o: &DpOptions, n_st: usize, ds: f64) -> Table
             [
                 transition(car, &lean, track, s_mid, ds, v, false),
                 transition(car, &lean, track, s_mid, ds, v, true),
+                second
+                    .as_ref()
+                    .and_then(|c| transition(c, &lean, track, s_mid, ds, v, true)),
             ]
         })
         .collect();
@@ -181,6 +230,7 @@ fn build(car: &Car, track: &Track, o: &DpOptions, n_st: usize, ds: f64) -> Table
         dv,
         steps,
         lean,
+        second,
     }
 }
 
@@ -199,7 +249,7 @@ fn interp(j: &[f64], dv: f64, v: f64) -> f64 {
 /// since the start (m: free to stop). With `m` = 1 it is plain on/off.
 /// The decision u (0 off, 1 on) allowed in state `e`, and the state it leads to.
 fn next_state(e: usize, u: usize, m: usize) -> Option<usize> {
-    match (e, u) {
+    match (e, u.min(1)) {
         (0, 0) => Some(0),
         (0, 1) => Some(1),
         (e, 0) if e >= m => Some(0),
@@ -227,12 +277,12 @@ fn backward(
         let mut cur = vec![vec![STUCK; t.n_v]; states];
         for k in 0..t.n_v {
             for e in 0..states {
-                for u in 0..2 {
+                for u in 0..t.decisions() {
                     let Some(next) = next_state(e, u, m) else {
                         continue;
                     };
                     if let Some(st) = t.steps[t.idx(i, k)][u] {
-                        let start = if u == 1 && e == 0 { start_fuel } else { 0.0 };
+                        let start = if u >= 1 && e == 0 { start_fuel } else { 0.0 };
                         let c = st.fuel
                             + lambda * st.dt
                             + start
@@ -275,7 +325,15 @@ impl Rolling {
         m: usize,
     ) -> Option<()> {
         let next = next_state(self.e, u, m)?;
-        let step = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, self.v, u == 1)?;
+        let step = transition(
+            t.car_for(car, u),
+            &t.lean,
+            track,
+            s0 + 0.5 * ds,
+            ds,
+            self.v,
+            u >= 1,
+        )?;
         self.apply(car, &Decision { u, next, step });
         Some(())
     }
@@ -303,11 +361,14 @@ impl Rolling {
         j_next: &[Vec<f64>],
     ) -> Option<Decision> {
         let mut best: Option<(f64, Decision)> = None;
-        for u in 0..2 {
+        for u in 0..t.decisions() {
             let Some(next) = next_state(self.e, u, m) else {
                 continue;
             };
-            if let Some(step) = transition(car, &t.lean, track, s0 + 0.5 * ds, ds, self.v, u == 1) {
+            let drives = t.car_for(car, u);
+            if let Some(step) =
+                transition(drives, &t.lean, track, s0 + 0.5 * ds, ds, self.v, u >= 1)
+            {
                 let c = step.fuel
                     + lambda * step.dt
                     + start_fuel(car, self.e, u)
@@ -331,7 +392,7 @@ struct Decision {
 
 /// The fuel charged for decision `u` in engine state `e`: the start fuel on an off→on switch.
 fn start_fuel(car: &Car, e: usize, u: usize) -> f64 {
-    if u == 1 && e == 0 {
+    if u >= 1 && e == 0 {
         car.start_fuel_l()
     } else {
         0.0
@@ -340,23 +401,31 @@ fn start_fuel(car: &Car, e: usize, u: usize) -> f64 {
 
 /// Engine-on intervals of race distance from per-station decisions.
 fn intervals(decisions: &[usize], ds: f64) -> Vec<(f64, f64)> {
-    let mut schedule = Vec::new();
-    let mut on_from: Option<f64> = None;
+    intervals_with_levels(decisions, ds).0
+}
+
+/// The on intervals and each one's decision (1 or 2: which throttle); a
+/// change of throttle while on closes one interval and opens the next.
+fn intervals_with_levels(decisions: &[usize], ds: f64) -> (Vec<(f64, f64)>, Vec<usize>) {
+    let (mut schedule, mut levels) = (Vec::new(), Vec::new());
+    let mut on_from: Option<(f64, usize)> = None;
     for (i, &u) in decisions.iter().enumerate() {
         let s0 = i as f64 * ds;
-        match (u, on_from) {
-            (1, None) => on_from = Some(s0),
-            (0, Some(a)) => {
+        match on_from {
+            Some((a, level)) if u != level => {
                 schedule.push((a, s0));
-                on_from = None;
+                levels.push(level);
+                on_from = (u >= 1).then_some((s0, u));
             }
+            None if u >= 1 => on_from = Some((s0, u)),
             _ => {}
         }
     }
-    if let Some(a) = on_from {
+    if let Some((a, level)) = on_from {
         schedule.push((a, decisions.len() as f64 * ds));
+        levels.push(level);
     }
-    schedule
+    (schedule, levels)
 }
 
 /// Backward pass for one λ; then the forward pass from a standing start,
@@ -368,7 +437,7 @@ fn solve(
     ds: f64,
     lambda: f64,
     m: usize,
-) -> (Vec<(f64, f64)>, f64, f64) {
+) -> (Vec<(f64, f64)>, Vec<usize>, f64, f64) {
     let terminal = vec![vec![0.0; t.n_v]; m + 1];
     let j_all = backward(t, car.start_fuel_l(), lambda, m, terminal);
     let mut car_state = Rolling::default();
@@ -381,7 +450,8 @@ fn solve(
         car_state.apply(car, &d);
         decisions.push(d.u);
     }
-    (intervals(&decisions, ds), car_state.fuel, car_state.time)
+    let (schedule, levels) = intervals_with_levels(&decisions, ds);
+    (schedule, levels, car_state.fuel, car_state.time)
 }
 
 /// What the lap-invariant DP found besides its schedule.
@@ -423,7 +493,7 @@ fn solve_lap_invariant(
     lambda: f64,
     m: usize,
     laps: u32,
-) -> (Vec<(f64, f64)>, f64, f64, LapPattern) {
+) -> (Vec<(f64, f64)>, Vec<usize>, f64, f64, LapPattern) {
     let start_fuel = car.start_fuel_l();
     let mut end = vec![vec![0.0; t.n_v]; m + 1];
     let mut j_all = backward(t, start_fuel, lambda, m, end.clone());
@@ -510,16 +580,21 @@ fn solve_lap_invariant(
         distinct_laps: candidates.len(),
         value_iterations,
     };
-    (intervals(&decisions, ds), fuel, time, pattern)
+    let (schedule, levels) = intervals_with_levels(&decisions, ds);
+    (schedule, levels, fuel, time, pattern)
 }
 
 /// Every burn lasts at least `m` stations (or runs to the end).
 fn lengthen_short_burns(decisions: &mut [usize], m: usize) {
     let mut i = 0;
     while i < decisions.len() {
-        if decisions[i] == 1 && (i == 0 || decisions[i - 1] == 0) {
+        if decisions[i] >= 1 && (i == 0 || decisions[i - 1] == 0) {
             let end = (i + m).min(decisions.len());
-            decisions[i..end].iter_mut().for_each(|u| *u = 1);
+            let level = decisions[i];
+            decisions[i..end]
+                .iter_mut()
+                .filter(|u| **u == 0)
+                .for_each(|u| *u = level);
             i = end;
         } else {
             i += 1;
@@ -604,21 +679,34 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, Str
     };
     let mut evaluated = 0;
     let min_stations = ((o.min_burn_m / ds).ceil() as usize).max(1);
+    // Decision 1 drives at the car's own throttle, 2 at the second one.
+    let own = car.electric().map_or(1.0, |e| e.throttle);
+    let throttle_of = |level: usize| match (level, o.second_throttle) {
+        (2, Some(u)) => u,
+        _ => own,
+    };
     let mut run = |lambda: f64| {
-        let (sch, fuel, p) = if o.lap_invariant {
-            let (sch, fuel, _, p) =
+        let (sch, levels, fuel, p) = if o.lap_invariant {
+            let (sch, levels, fuel, _, p) =
                 solve_lap_invariant(&tables, car, track, ds, lambda, min_stations, o.laps);
-            (sch, fuel, Some(p))
+            (sch, levels, fuel, Some(p))
         } else {
-            let (sch, fuel, _) = solve(&tables, car, track, ds, lambda, min_stations);
-            (sch, fuel, None)
+            let (sch, levels, fuel, _) = solve(&tables, car, track, ds, lambda, min_stations);
+            (sch, levels, fuel, None)
         };
-        let r = car.race_schedule(track, &sch, &opts);
+        let throttles: Option<Vec<f64>> = tables
+            .second
+            .as_ref()
+            .map(|_| levels.iter().map(|&l| throttle_of(l)).collect());
+        let r = match &throttles {
+            Some(u) => car.race_schedule_at(track, &sch, u, &opts),
+            None => car.race_schedule(track, &sch, &opts),
+        };
         evaluated += 1;
-        ((sch, p), fuel, r)
+        ((sch, p, throttles), fuel, r)
     };
     let best = search_lambda(&mut run, target);
-    let (lambda, (schedule, lap_pattern), fuel, race) = best.ok_or_else(|| {
+    let (lambda, (schedule, lap_pattern, throttles), fuel, race) = best.ok_or_else(|| {
         if min_stations > 1 {
             format!(
                 "no engine schedule on {} with burns of at least {} m meets the {target:.1} km/h mean speed: burns that long take the car past the DP's {} km/h speed grid; shorten --min-burn-m",
@@ -651,6 +739,7 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, Str
         },
         reduced_km_per_kwh: race.km_per_kwh.map(|_| total / 1000.0 / fuel),
         schedule,
+        throttle_pct: throttles.map(|u| u.iter().map(|x| x * 100.0).collect()),
         lap_pattern,
         lambda,
         evaluated,
@@ -668,10 +757,18 @@ pub struct Burn {
     pub stop_m: f64,
     pub start_kmh: f64,
     pub stop_kmh: f64,
+    /// An electric car's throttle over the burn, % (with throttle levels).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub throttle_pct: Option<f64>,
 }
 
 /// The burn map of `schedule`, with the speeds the full `race` (with history) passes at each start and stop.
-pub fn burn_map(schedule: &[(f64, f64)], track: &Track, race: &RaceResult) -> Vec<Burn> {
+pub fn burn_map(
+    schedule: &[(f64, f64)],
+    throttle_pct: Option<&[f64]>,
+    track: &Track,
+    race: &RaceResult,
+) -> Vec<Burn> {
     // The history holds a sample at every switch, so a burn's ends are
     // samples; between samples the speed is interpolated in distance.
     let speed_at = |x: f64| {
@@ -689,12 +786,14 @@ pub fn burn_map(schedule: &[(f64, f64)], track: &Track, race: &RaceResult) -> Ve
     };
     schedule
         .iter()
-        .map(|&(a, b)| Burn {
+        .enumerate()
+        .map(|(i, &(a, b))| Burn {
             lap: (a / track.lap_m).floor() as u32 + 1,
             start_m: a.rem_euclid(track.lap_m),
             stop_m: b - (a / track.lap_m).floor() * track.lap_m,
             start_kmh: speed_at(a),
             stop_kmh: speed_at(b),
+            throttle_pct: throttle_pct.and_then(|u| u.get(i).copied()),
         })
         .collect()
 }

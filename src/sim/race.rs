@@ -114,6 +114,10 @@ pub struct Schedule {
     /// Always "schedule".
     pub kind: String,
     pub on_intervals: Vec<(f64, f64)>,
+    /// An electric car's throttle over each interval, % (absent: the car's
+    /// own throttle over all of them; an engine car has none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub throttle_pct: Option<Vec<f64>>,
 }
 
 impl Plan {
@@ -122,6 +126,7 @@ impl Plan {
         Plan::Schedule(Schedule {
             kind: "schedule".into(),
             on_intervals,
+            throttle_pct: None,
         })
     }
 
@@ -132,6 +137,23 @@ impl Plan {
             Plan::Schedule(sch) => {
                 if sch.kind != "schedule" {
                     return Err(format!("kind `{}`: expected `schedule`", sch.kind));
+                }
+                if let Some(u) = &sch.throttle_pct {
+                    if u.len() != sch.on_intervals.len() {
+                        return Err(format!(
+                            "throttle_pct has {} values for {} on intervals: expected one per interval",
+                            u.len(),
+                            sch.on_intervals.len()
+                        ));
+                    }
+                    if let Some(bad) = u
+                        .iter()
+                        .find(|x| !(x.is_finite() && **x > 0.0 && **x <= 100.0))
+                    {
+                        return Err(format!(
+                            "throttle_pct {bad}: expected a throttle above 0 and at most 100 %"
+                        ));
+                    }
                 }
                 let mut last = f64::NEG_INFINITY;
                 for &(a, b) in &sch.on_intervals {
@@ -153,7 +175,13 @@ impl Car {
     pub fn race_plan(&self, track: &Track, plan: &Plan, opts: &RaceOptions) -> RaceResult {
         match plan {
             Plan::Rule(s) => self.race(track, s, opts),
-            Plan::Schedule(sch) => self.race_schedule(track, &sch.on_intervals, opts),
+            Plan::Schedule(sch) => match &sch.throttle_pct {
+                Some(u) => {
+                    let fractions: Vec<f64> = u.iter().map(|x| x / 100.0).collect();
+                    self.race_schedule_at(track, &sch.on_intervals, &fractions, opts)
+                }
+                None => self.race_schedule(track, &sch.on_intervals, opts),
+            },
         }
     }
 }
@@ -626,6 +654,18 @@ impl Car {
             off_kmh: 2.0,
         };
         super::stepping::race(self, track, &unused, Some(on_intervals), opts)
+    }
+
+    /// As [`Car::race_schedule`], an electric car at `throttles[i]` (0–1)
+    /// over interval i (an engine car's throttle is 1 throughout).
+    pub fn race_schedule_at(
+        &self,
+        track: &Track,
+        on_intervals: &[(f64, f64)],
+        throttles: &[f64],
+        opts: &RaceOptions,
+    ) -> RaceResult {
+        super::stepping::race_levels(self, track, on_intervals, throttles, opts)
     }
 }
 

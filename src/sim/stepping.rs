@@ -67,6 +67,9 @@ struct Racing<'a> {
     history: Vec<Sample>,
     /// The index of the history's next fixed instant (at `k·sample_s`).
     next_sample: u64,
+    /// A schedule's cars at its throttle levels and each interval's level:
+    /// the car drives interval i as `levels.0[levels.1[i]]`.
+    levels: Option<(&'a [Car], &'a [usize])>,
 }
 
 /// Race `opts.laps` laps from a standing start under `strategy`, or with the
@@ -82,6 +85,42 @@ pub(super) fn race(
         return race(&c, track, strategy, schedule, opts);
     }
     let mut r = Racing::new(car, track, strategy, schedule, opts);
+    while !r.step_once() {}
+    r.result()
+}
+
+/// A schedule raced with an electric car at `throttles[i]` over interval i:
+/// one car per distinct throttle, the race switching between them at the
+/// intervals' boundaries (located exactly, as every schedule boundary is).
+pub(super) fn race_levels(
+    car: &Car,
+    track: &Track,
+    schedule: &[(f64, f64)],
+    throttles: &[f64],
+    opts: &RaceOptions,
+) -> RaceResult {
+    let mut distinct: Vec<f64> = Vec::new();
+    let level: Vec<usize> = throttles
+        .iter()
+        .map(|&u| match distinct.iter().position(|&d| d == u) {
+            Some(k) => k,
+            None => {
+                distinct.push(u);
+                distinct.len() - 1
+            }
+        })
+        .collect();
+    let cars: Vec<Car> = distinct
+        .iter()
+        .map(|&u| car.at_throttle(Some(u)).unwrap_or_else(|| car.clone()))
+        .collect();
+    let unused = Strategy::Band {
+        on_kmh: 1.0,
+        off_kmh: 2.0,
+    };
+    let first = cars.first().unwrap_or(car);
+    let mut r = Racing::new(first, track, &unused, Some(schedule), opts);
+    r.levels = Some((&cars, &level));
     while !r.step_once() {}
     r.result()
 }
@@ -177,12 +216,19 @@ impl<'a> Racing<'a> {
             pending: None,
             history: Vec::new(),
             next_sample: 0,
+            levels: None,
         }
     }
 
     /// One step: the engine decision, the step (redone up to the first event
     /// inside it), the bookkeeping. True when the race ends here.
     fn step_once(&mut self) -> bool {
+        if let (Some((cars, level)), Some(sch)) = (self.levels, self.schedule) {
+            let s = self.s;
+            if let Some(i) = sch.iter().position(|&(a, b)| s >= a - 1e-6 && s < b - 1e-6) {
+                self.car = &cars[level[i]];
+            }
+        }
         let want = self.wanted_engine();
         if let Some(on) = self.driver_acts(want) {
             self.switch_engine(on);

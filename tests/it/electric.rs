@@ -399,3 +399,36 @@ fn diagnose_of_an_electric_log_names_a_hidden_drag_and_replays_the_energy() {
         "{err}"
     );
 }
+
+#[test]
+fn the_dp_over_throttle_levels_races_as_planned_and_beats_on_off() {
+    // Off, full and half throttle against off and full alone, on Nogaro:
+    // the levels' DP is raced again from its plan (a strategy file's) to the
+    // same result, and it is no worse than the on/off DP it contains.
+    use vera_rig::optimize::dp::{optimize, DpOptions};
+    let t = track("nogaro");
+    let car = electric(&[]);
+    let on_off = optimize(&car, &t, &DpOptions::default()).unwrap();
+    let levels = optimize(
+        &car,
+        &t,
+        &DpOptions {
+            second_throttle: Some(0.5),
+            ..DpOptions::default()
+        },
+    )
+    .unwrap();
+    let (a, b) = (on_off.full.economy, levels.full.economy);
+    eprintln!("DP on/off at 100 %: {a:.1} km/kWh; with a 50 % level: {b:.1} km/kWh");
+    assert!(on_off.throttle_pct.is_none());
+    let u = levels.throttle_pct.as_ref().unwrap();
+    assert_eq!(u.len(), levels.schedule.len());
+    assert!(u.iter().all(|&x| x == 100.0 || x == 50.0), "{u:?}");
+    assert!(levels.full.admissible && b >= a, "{b} against {a}");
+    let again = car.race_plan(&t, &levels.plan(), &RaceOptions::default());
+    assert_eq!(again.km_per_kwh, levels.full.km_per_kwh);
+    // The plan round-trips through its JSON (a strategy file's `dp`).
+    let json = serde_json::to_string(&levels.plan()).unwrap();
+    let back: vera_rig::sim::race::Plan = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, levels.plan());
+}

@@ -103,7 +103,7 @@ fn dp_on_a_flat_straight_track_is_a_band_oscillation() {
             ..RaceOptions::default()
         },
     );
-    let burns = vera_rig::optimize::dp::burn_map(&d.schedule, &flat, &race);
+    let burns = vera_rig::optimize::dp::burn_map(&d.schedule, None, &flat, &race);
     // Leave out the standing start and the run-in to the finish.
     let mid: Vec<_> = burns.iter().filter(|b| b.lap >= 2 && b.lap <= 6).collect();
     assert!(mid.len() >= 10, "{} burns", mid.len());
@@ -221,7 +221,7 @@ fn the_lap_invariant_dp_drives_the_same_burns_every_lap() {
             ..RaceOptions::default()
         },
     );
-    let burns = burn_map(&d.schedule, &track, &race);
+    let burns = burn_map(&d.schedule, None, &track, &race);
     let positions = |lap: u32| -> Vec<(f64, f64)> {
         burns
             .iter()

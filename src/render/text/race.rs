@@ -333,8 +333,14 @@ pub fn burn_map(
         for b in &laps[k].1 {
             let _ = write!(
                 s,
-                " {:.0}→{:.0} ({:.1}→{:.1} km/h)",
-                b.start_m, b.stop_m, b.start_kmh, b.stop_kmh
+                " {:.0}→{:.0} ({:.1}→{:.1} km/h{})",
+                b.start_m,
+                b.stop_m,
+                b.start_kmh,
+                b.stop_kmh,
+                b.throttle_pct
+                    .map(|u| format!(", {u:.0} %"))
+                    .unwrap_or_default()
             );
         }
         s.push('\n');
