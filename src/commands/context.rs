@@ -214,6 +214,19 @@ impl RaceSpec {
     }
 }
 
+/// A schedule's own throttles held to the car as strictly as `--throttle` is
+/// (an engine car runs at full load only).
+pub(crate) fn plan_throttles_fit(car: &Car, plan: &Plan) -> Result<(), String> {
+    if let Plan::Schedule(sch) = plan {
+        for u in sch.throttle_pct.iter().flatten() {
+            car.clone()
+                .with_throttle(u / 100.0)
+                .map_err(|e| format!("the schedule's {e}"))?;
+        }
+    }
+    Ok(())
+}
+
 /// The sheet, the car built from it and a track, loaded once.
 pub struct Loaded {
     pub sheet: Sheet,
@@ -238,14 +251,8 @@ impl Loaded {
             .clone()
             .with_throttle(spec.throttle)
             .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?;
-        // A schedule's own throttles, as strictly as the flag's.
-        if let Plan::Schedule(sch) = &spec.strategy {
-            for u in sch.throttle_pct.iter().flatten() {
-                l.car.clone().with_throttle(u / 100.0).map_err(|e| {
-                    anyhow::anyhow!("{}: the schedule's {e}", display(&common.data))
-                })?;
-            }
-        }
+        plan_throttles_fit(&l.car, &spec.strategy)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?;
         Ok(l)
     }
 }

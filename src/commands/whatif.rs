@@ -91,8 +91,9 @@ pub fn run(
     let spec = RaceSpec::try_from(args)?;
     let sheet = Sheet::read(&common.data)?;
     let changed = changed_sheet(&sheet, sets, exts)?;
-    crate::sim::car_from_sheet(&changed, "the changed sheet")?
-        .with_throttle(spec.throttle)
+    let car = crate::sim::car_from_sheet(&changed, "the changed sheet")?;
+    super::context::plan_throttles_fit(&car, &spec.strategy).map_err(anyhow::Error::msg)?;
+    car.with_throttle(spec.throttle)
         .map_err(anyhow::Error::msg)?;
     let track = crate::io::read_track(&spec.track)?;
     let opts = spec.options(false);

@@ -210,11 +210,26 @@ fn bad_electric_sheets_are_named_and_none_is_refused_with_its_reason() {
     std::fs::write(sb.sheet(), sheet.to_string()).unwrap();
     let err = sb.fails(&["simulate"]);
     assert!(err.contains("no drive the simulator can command"), "{err}");
-    // Vera's engine car refuses a throttle.
+    // Vera's engine car refuses a throttle, from the flag or from a schedule.
     let vera = Sandbox::new();
     assert!(vera
         .fails(&["simulate", "--throttle", "50"])
         .contains("full load"));
+    let plan = vera.write(
+        "plan.json",
+        r#"{"kind": "schedule", "on_intervals": [[0, 100]], "throttle_pct": [50]}"#,
+    );
+    for cmd in ["simulate", "uncertainty", "whatif"] {
+        let mut args = vec![cmd, "--strategy-file", plan.to_str().unwrap()];
+        if cmd == "whatif" {
+            args.extend(["--set", "mass_total=180"]);
+        }
+        let err = vera.fails(&args);
+        assert!(
+            err.contains("the schedule's") && err.contains("full load"),
+            "{cmd}: {err}"
+        );
+    }
 }
 
 /// A 1 Hz electric log of `r`'s history (sampled at 1 s): speed with white
