@@ -157,11 +157,8 @@ fn run_electric_log(
     log: &Path,
     columns: Option<&[String]>,
 ) -> Result<Output> {
-    use crate::io::measurements::{parse_electric_log, ELECTRIC_LOG_COLUMNS};
     let input = display(log);
-    let text = crate::io::read_text(log)?;
-    let t = crate::io::Table::parse_with_header(&input, &text, ELECTRIC_LOG_COLUMNS, columns)?;
-    let run = parse_electric_log(&t)?;
+    let run = crate::io::measurements::read_electric_log(log, columns)?;
     let c = crate::sim::electric_calibrate::from_electric_log(car, &run)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     let fitted = |method: String, n: usize| {

@@ -92,23 +92,24 @@ pub fn run(
     });
     let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
     let track = crate::io::read_track(track_path)?;
-    let (car, electric_energy_wh) = match car.electric() {
+    let (car, electric) = match car.electric() {
         Some(_) => {
-            let (car, wh) = electric_log(&car, file, columns)?;
-            (car, Some(wh))
+            let e = crate::io::measurements::read_electric_log(file, columns)?;
+            (car_at_log_throttle(&car, &e, file)?, Some(e))
         }
         None => {
             super::context::refuse_electric_log(common, file)?;
             (car, None)
         }
     };
-    let crate::gpslog::RaceLog { log, gps } = match electric_energy_wh {
-        Some(_) => crate::gpslog::RaceLog {
-            log: electric_run_log(file, columns)?,
+    let crate::gpslog::RaceLog { log, gps } = match &electric {
+        Some(e) => crate::gpslog::RaceLog {
+            log: e.run_log(),
             gps: None,
         },
         None => crate::gpslog::read_race_log(file, columns, &car, || Ok(track.clone()))?,
     };
+    let electric_energy_wh = electric.as_ref().map(|e| e.energy_drawn_wh());
     let d = dr::diagnose_run(&car, &track, &log, &input)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     // Free replays with the fitted switch times: the sheet's model and the extended one.
@@ -305,19 +306,16 @@ fn replay_details(
     }
 }
 
-/// An electric car's log read for `diagnose`: the car at the throttle the
-/// log drives with, and the energy the log draws, Wh (`power_w` integrated
-/// by the trapezoid). The drive is the model's throttle → current law (the
-/// motion does not depend on the controller's efficiency or the idle draw,
-/// which `calibrate --log` fits from the same log); a log whose throttle
-/// varies while driving by more than 2 points is refused (a per-sample
-/// throttle is not built yet).
-fn electric_log(
+/// The car at the throttle an electric log drives with. The drive is the
+/// model's throttle → current law (the motion does not depend on the
+/// controller's efficiency or the idle draw, which `calibrate --log` fits
+/// from the same log); a log whose throttle varies while driving by more
+/// than 2 points is refused (a per-sample throttle is not built yet).
+fn car_at_log_throttle(
     car: &crate::sim::race::Car,
+    log: &crate::io::measurements::ElectricLog,
     file: &Path,
-    columns: Option<&[String]>,
-) -> Result<(crate::sim::race::Car, f64)> {
-    let log = read_electric(file, columns)?;
+) -> Result<crate::sim::race::Car> {
     let mut on: Vec<f64> = (0..log.t_s.len())
         .filter(|&k| log.driving(k))
         .map(|k| log.throttle[k])
@@ -339,42 +337,7 @@ fn electric_log(
         );
     }
     let throttle = on[on.len() / 2];
-    let car = car
-        .clone()
+    car.clone()
         .with_throttle(throttle)
-        .map_err(anyhow::Error::msg)?;
-    let wh = (1..log.t_s.len())
-        .map(|k| 0.5 * (log.power_w[k - 1] + log.power_w[k]) * (log.t_s[k] - log.t_s[k - 1]))
-        .sum::<f64>()
-        / 3600.0;
-    Ok((car, wh))
-}
-
-fn read_electric(
-    file: &Path,
-    columns: Option<&[String]>,
-) -> Result<crate::io::measurements::ElectricLog> {
-    use crate::io::measurements::{parse_electric_log, ELECTRIC_LOG_COLUMNS};
-    let text = crate::io::read_text(file)?;
-    let t =
-        crate::io::Table::parse_with_header(&display(file), &text, ELECTRIC_LOG_COLUMNS, columns)?;
-    Ok(parse_electric_log(&t)?)
-}
-
-/// An electric log as the diagnosis reads a run log: the drive on where the
-/// throttle is above 0 (GPS speed spikes left out, gaps recorded, as for any run log).
-fn electric_run_log(file: &Path, columns: Option<&[String]>) -> Result<RunLog> {
-    let e = read_electric(file, columns)?;
-    let mut log = RunLog::empty(e.lap.is_some(), false, 0.0);
-    for k in 0..e.t_s.len() {
-        log.push_sample(
-            e.t_s[k],
-            e.distance_m[k],
-            e.speed_mps[k],
-            e.driving(k),
-            e.lap.as_ref().map(|l| l[k]),
-            None,
-        );
-    }
-    Ok(log)
+        .map_err(anyhow::Error::msg)
 }

@@ -93,8 +93,7 @@ fn transition(
         // The clutch long taken up (1e6 s after the start).
         let d = car.drive_at(v, on, 1e6);
         let f = veh.forces_with(lean, v, &p, lap_x, d.wheel_torque_nm, on, 0.0);
-        // What the race spends: fuel (L/s), or an electric car's battery energy (kWh/s).
-        let fuel_rate = d.fuel_rate_l_s + d.electric.battery_w / 3.6e6;
+        let fuel_rate = d.spend_rate();
         let a = if v <= 0.0 {
             f.accel_mps2.max(0.0)
         } else {

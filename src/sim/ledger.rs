@@ -44,6 +44,11 @@ macro_rules! ledger {
         }
 
         impl Ledger {
+            /// What was spent: fuel, L, or an electric car's battery energy, kWh.
+            pub(crate) fn spent(&self) -> f64 {
+                self.fuel + self.battery / crate::units::J_PER_KWH
+            }
+
             /// The loss channels in the contract's order: (name, value, when listed).
             pub fn losses(&self) -> [(&'static str, f64, Listed); LOSS_CHANNELS] {
                 [$( ($name, self.$field, Listed::$listed), )*]

@@ -440,9 +440,15 @@ pub(crate) struct Drive {
     pub electric: ElectricState,
 }
 
+impl Drive {
+    /// What the drive spends per second: fuel, L/s, or an electric car's
+    /// battery energy, kWh/s (the optimizer's and the diagnosis's "fuel").
+    pub(crate) fn spend_rate(&self) -> f64 {
+        self.fuel_rate_l_s + self.electric.battery_w / crate::units::J_PER_KWH
+    }
+}
+
 impl Car {
-    /// The engine, clutch and transmission at speed `v` (m/s), `since_on`
-    /// seconds after the start: T_wheel = T_engine·i·η, fuel = P/(η_e·LHV·ρ).
     /// The drive's shaft speed at road speed `v` while driving, rad/s: the
     /// rear wheel's ω = v/(R·(1 − s_rear)) times the gear ratio.
     pub(crate) fn motor_radps(&self, v: f64) -> f64 {
@@ -450,6 +456,8 @@ impl Car {
         v / (veh.wheel_radius_m * (1.0 - veh.slip_rear)) * veh.gear_ratio
     }
 
+    /// The engine, clutch and transmission at speed `v` (m/s), `since_on`
+    /// seconds after the start: T_wheel = T_engine·i·η, fuel = P/(η_e·LHV·ρ).
     /// An electric car: T_wheel = T_shaft·i·η with the motor at the rear
     /// wheel's speed × gear ([`Electric::state`]).
     pub(crate) fn drive_at(&self, v: f64, on: bool, since_on: f64) -> Drive {
@@ -472,8 +480,7 @@ impl Car {
         if !on {
             return Drive::default();
         }
-        let omega_r = v / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
-        let d = drive(engine, omega_r * veh.gear_ratio, since_on);
+        let d = drive(engine, self.motor_radps(v), since_on);
         let eta = veh.ext.drivetrain.unwrap_or(veh.transmission_efficiency);
         Drive {
             wheel_torque_nm: d.engine_torque_nm * veh.gear_ratio * eta,
@@ -648,12 +655,13 @@ impl Car {
         on_intervals: &[(f64, f64)],
         opts: &RaceOptions,
     ) -> RaceResult {
-        // The band is not used in schedule mode; any valid one will do.
-        let unused = Strategy::Band {
-            on_kmh: 1.0,
-            off_kmh: 2.0,
-        };
-        super::stepping::race(self, track, &unused, Some(on_intervals), opts)
+        super::stepping::race(
+            self,
+            track,
+            &super::stepping::SCHEDULE_BAND,
+            Some(on_intervals),
+            opts,
+        )
     }
 
     /// As [`Car::race_schedule`], an electric car at `throttles[i]` (0–1)
@@ -727,7 +735,7 @@ impl Car {
         let k = self.vehicle.lean();
         let zero = Ledger::default();
         let (s1, v1, l1) = self.step(&k, track, hint, s, v, &zero, on, since_on, a_prev, h);
-        (s1, v1, l1.fuel + l1.battery / 3.6e6)
+        (s1, v1, l1.spent())
     }
 }
 

@@ -89,6 +89,13 @@ pub(super) fn race(
     r.result()
 }
 
+/// The band a schedule race carries: not used in schedule mode (the
+/// schedule decides), any valid one will do.
+pub(super) const SCHEDULE_BAND: Strategy = Strategy::Band {
+    on_kmh: 1.0,
+    off_kmh: 2.0,
+};
+
 /// A schedule raced with an electric car at `throttles[i]` over interval i:
 /// one car per distinct throttle, the race switching between them at the
 /// intervals' boundaries (located exactly, as every schedule boundary is).
@@ -114,12 +121,8 @@ pub(super) fn race_levels(
         .iter()
         .map(|&u| car.at_throttle(Some(u)).unwrap_or_else(|| car.clone()))
         .collect();
-    let unused = Strategy::Band {
-        on_kmh: 1.0,
-        off_kmh: 2.0,
-    };
     let first = cars.first().unwrap_or(car);
-    let mut r = Racing::new(first, track, &unused, Some(schedule), opts);
+    let mut r = Racing::new(first, track, &SCHEDULE_BAND, Some(schedule), opts);
     r.levels = Some((&cars, &level));
     while !r.step_once() {}
     r.result()
@@ -510,7 +513,7 @@ impl<'a> Racing<'a> {
                 _ => 0.0,
             },
             power_w: d.electric.battery_w,
-            energy_wh: ledger.battery / 3600.0,
+            energy_wh: ledger.battery / crate::units::J_PER_WH,
         }
     }
 
@@ -566,7 +569,7 @@ impl<'a> Racing<'a> {
         let electric = self.car.electric().is_some();
         let energy = energy(&self.ledger, kinetic, electric);
         let fuel_l = self.ledger.fuel;
-        let battery_wh = self.ledger.battery / 3600.0;
+        let battery_wh = self.ledger.battery / crate::units::J_PER_WH;
         let mean_speed_kmh = if t > 0.0 { s / t * KMH_PER_MPS } else { 0.0 };
         let mut invalid = self.invalid;
         let rule = self.track.min_mean_kmh;

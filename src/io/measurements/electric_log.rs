@@ -40,6 +40,46 @@ impl ElectricLog {
     pub fn driving(&self, k: usize) -> bool {
         self.throttle[k] > 0.0
     }
+
+    /// The energy the log draws, Wh: `power_w` integrated by the trapezoid.
+    pub fn energy_drawn_wh(&self) -> f64 {
+        (1..self.t_s.len())
+            .map(|k| {
+                0.5 * (self.power_w[k - 1] + self.power_w[k]) * (self.t_s[k] - self.t_s[k - 1])
+            })
+            .sum::<f64>()
+            / crate::units::J_PER_WH
+    }
+
+    /// The log as the diagnosis reads a run log: the drive on where the
+    /// throttle is above 0 (GPS speed spikes left out, gaps recorded, as for
+    /// any run log; no fuel).
+    pub fn run_log(&self) -> super::RunLog {
+        let mut log = super::RunLog::empty(self.lap.is_some(), false, 0.0);
+        for k in 0..self.t_s.len() {
+            log.push_sample(
+                self.t_s[k],
+                self.distance_m[k],
+                self.speed_mps[k],
+                self.driving(k),
+                self.lap.as_ref().map(|l| l[k]),
+                None,
+            );
+        }
+        log
+    }
+}
+
+/// Read an electric run log at `path`; without a header row its columns
+/// are named by `columns`.
+pub fn read_electric_log(
+    path: &std::path::Path,
+    columns: Option<&[String]>,
+) -> Result<ElectricLog, InputError> {
+    let text = crate::io::read_text(path)?;
+    let file = path.display().to_string();
+    let t = Table::parse_with_header(&file, &text, ELECTRIC_LOG_COLUMNS, columns)?;
+    parse_electric_log(&t)
 }
 
 /// Whether a table is an electric run log (it has the battery's power).

@@ -15,34 +15,33 @@ pub fn simulate(
         "Race: {laps} laps of {track}, strategy {}, standing start",
         plan_label(strategy)
     );
-    match (r.km_per_kwh, r.energy_wh) {
-        (Some(km_per_kwh), Some(wh)) => {
-            let _ = writeln!(
-                s,
-                "  {km_per_kwh:.0} km/kWh ({wh:.2} Wh from the battery for {:.0} m), mean speed {:.2} km/h, {:.0} s, {} pulses, drive on {:.0} s, finish at {:.1} km/h",
-                r.distance_m,
-                r.mean_speed_kmh,
-                r.time_s,
-                r.engine_starts,
-                r.engine_on_s,
-                r.final_speed_kmh
-            );
-        }
-        _ => {
-            let _ = writeln!(
-                s,
-                "  {:.0} km/L ({:.3} mL of fuel for {:.0} m), mean speed {:.2} km/h, {:.0} s, {} engine starts, engine on {:.0} s, finish at {:.1} km/h",
+    // What the race spent, and what the drive's switches are called.
+    let (spent, starts, on) = match (r.km_per_kwh, r.energy_wh) {
+        (Some(km_per_kwh), Some(wh)) => (
+            format!("{km_per_kwh:.0} km/kWh ({wh:.2} Wh from the battery"),
+            "pulses",
+            "drive on",
+        ),
+        _ => (
+            format!(
+                "{:.0} km/L ({:.3} mL of fuel",
                 r.km_per_l,
-                r.fuel_l * 1000.0,
-                r.distance_m,
-                r.mean_speed_kmh,
-                r.time_s,
-                r.engine_starts,
-                r.engine_on_s,
-                r.final_speed_kmh
-            );
-        }
-    }
+                r.fuel_l * 1000.0
+            ),
+            "engine starts",
+            "engine on",
+        ),
+    };
+    let _ = writeln!(
+        s,
+        "  {spent} for {:.0} m), mean speed {:.2} km/h, {:.0} s, {} {starts}, {on} {:.0} s, finish at {:.1} km/h",
+        r.distance_m,
+        r.mean_speed_kmh,
+        r.time_s,
+        r.engine_starts,
+        r.engine_on_s,
+        r.final_speed_kmh
+    );
     let _ = writeln!(
         s,
         "  {}",

@@ -625,16 +625,7 @@ mod tests {
         // With drag and a varying power, the steps per sample against 64: the
         // error (3e-7 m/s with one) is far below a speed sensor's resolution
         // (0.01 m/s) and the noise of any log; one step per sample is used.
-        let mut b = arc(0.0, 9.0, 61);
-        b.power_w = (0..61)
-            .map(|i| 250.0 + 200.0 * ((i as f64) * 0.9).sin())
-            .collect();
-        let p = Physics {
-            crr: 0.004,
-            cda: 0.3,
-            eta: 0.97,
-            f1: 0.0,
-        };
+        let (b, p) = varying_arc();
         let fine = integrate(&b, 9.0, &VEH, p, 64);
         let err = |steps: usize| {
             integrate(&b, 9.0, &VEH, p, steps)
@@ -652,8 +643,8 @@ mod tests {
         );
     }
 
-    #[test]
-    fn the_profiled_start_is_converged_and_its_sensitivity_right() {
+    /// A 60 s arc from 9 m/s under a power swinging 50–450 W, and a car's road load.
+    fn varying_arc() -> (RoadArc, Physics) {
         let mut b = arc(0.0, 9.0, 61);
         b.power_w = (0..61)
             .map(|i| 250.0 + 200.0 * ((i as f64) * 0.9).sin())
@@ -664,6 +655,12 @@ mod tests {
             eta: 0.97,
             f1: 0.0,
         };
+        (b, p)
+    }
+
+    #[test]
+    fn the_profiled_start_is_converged_and_its_sensitivity_right() {
+        let (mut b, p) = varying_arc();
         // The "measured" speeds: the model from 9.3 m/s, plus a ripple.
         let truth = integrate(&b, 9.3, &VEH, p, SUBSTEPS);
         b.v_mps = truth
