@@ -18,6 +18,48 @@ pub struct Cli {
     pub command: Command,
 }
 
+impl Cli {
+    /// The command line of this process, with the paths it leaves to their
+    /// defaults resolved (issue 30 items 2 and 4): a bundled sheet from any
+    /// directory ([`crate::io::bundled_fallback`]), and the figures of a
+    /// team's sheet kept out of the project's tracked `reports/`.
+    pub fn parse_resolved() -> Cli {
+        use clap::{CommandFactory, FromArgMatches};
+        let matches = Cli::command().get_matches();
+        let mut cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+        let reports_given =
+            matches.value_source("reports") == Some(clap::parser::ValueSource::CommandLine);
+        cli.common.data = crate::io::bundled_fallback(&cli.common.data);
+        if !reports_given && !matches!(cli.command, Command::Report) {
+            if let Some(own) = team_reports(&cli.common) {
+                eprintln!(
+                    "note: reports/ holds the project's tracked figures of Vera; the figures and files of {} go to {} (--reports DIR puts them elsewhere)",
+                    cli.common.data.display(),
+                    own.display()
+                );
+                cli.common.reports = own;
+            }
+        }
+        cli
+    }
+}
+
+/// Where a team's sheet's figures go when `--reports` is left to its default
+/// and that default is the project's tracked `reports/`: `reports/<sheet>/`
+/// (git-ignored). `None` when the default is not the project's or the sheet
+/// is the bundled one.
+fn team_reports(common: &Common) -> Option<PathBuf> {
+    use crate::sheet::is_same_file;
+    let project = crate::io::project_dir();
+    let tracked = is_same_file(&common.reports, &project.join("reports"));
+    let bundled_sheet = is_same_file(&common.data, &project.join("data/vera-data.json"));
+    if !tracked || bundled_sheet {
+        return None;
+    }
+    let stem = common.data.file_stem()?.to_string_lossy().to_string();
+    Some(common.reports.join(stem))
+}
+
 #[derive(Debug, Clone, Args)]
 /// Flags every command takes (global: before or after the subcommand).
 pub struct Common {
@@ -39,15 +81,21 @@ pub struct Common {
     pub no_timings: bool,
 }
 
+/// The track a race runs on when neither `--track` nor a strategy file names one.
+pub const DEFAULT_TRACK: &str = "data/tracks/lausitz.csv";
+/// The laps of a race when neither `--laps` nor a strategy file says.
+pub const DEFAULT_LAPS: u32 = 7;
+
 /// Race settings shared by `simulate` and later commands.
 #[derive(Debug, Clone, Args)]
 pub struct RaceArgs {
-    /// Track file.
-    #[arg(long, default_value = "data/tracks/lausitz.csv")]
-    pub track: PathBuf,
-    /// Laps from a standing start (1 to 1000).
-    #[arg(long, default_value_t = 7, value_parser = clap::value_parser!(u32).range(1..=LAPS_MAX))]
-    pub laps: u32,
+    /// Track file, or a bundled track's name [default: the --strategy-file's track, else
+    /// data/tracks/lausitz.csv].
+    #[arg(long)]
+    pub track: Option<PathBuf>,
+    /// Laps from a standing start, 1 to 1000 [default: the --strategy-file's laps, else 7].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=LAPS_MAX))]
+    pub laps: Option<u32>,
     /// band (engine on below --on-kmh, off above --off-kmh), finish (no start within
     /// --finish-m of the finish) or corner (start only on straights).
     #[arg(long, value_enum, default_value_t = StrategyKind::Band)]
@@ -268,7 +316,10 @@ pub enum Command {
         columns: Option<String>,
     },
     /// Write the parameter sheet as reports/vera-data.md and reports/vera-data.csv.
-    Sheet,
+    Sheet {
+        #[command(subcommand)]
+        action: Option<SheetAction>,
+    },
     /// Start a sheet for a new car at --data: every key the simulator needs, each assumed
     /// with a plausible range and a note saying what to measure (refuses an existing sheet).
     Init {
@@ -311,6 +362,36 @@ pub enum Command {
     /// The main job: every bundled rig reduced, plots, the sheet with the results, in reports/.
     /// Leaves the sheet file itself unchanged.
     Report,
+}
+
+/// What `sheet` does besides writing its tables.
+#[derive(Debug, Subcommand)]
+pub enum SheetAction {
+    /// Set values no rig measures (e.g. track_width, wheel_radius) by hand, through the
+    /// sheet's lock: the key's unit and hard range checked, `measured` by hand with --note
+    /// (or `assumed` with --assumed). `resistance_source=components|coastdown` and
+    /// `powertrain=engine|electric|none` set the sheet's switches.
+    Set(SheetSetArgs),
+}
+
+/// `sheet set`'s arguments.
+#[derive(Debug, Clone, Args)]
+pub struct SheetSetArgs {
+    /// KEY=VALUE, the value in the key's unit (several may be given).
+    #[arg(required = true, value_name = "KEY=VALUE")]
+    pub assignments: Vec<String>,
+    /// The value's 95 % interval, LO,HI (one KEY=VALUE only).
+    #[arg(long, value_name = "LO,HI", allow_hyphen_values = true)]
+    pub ci95: Option<String>,
+    /// The unit the value is in; it must be the key's (convert the value, do not relabel it).
+    #[arg(long)]
+    pub unit: Option<String>,
+    /// How the value was measured (or, with --assumed, why it is assumed): kept in its source.
+    #[arg(long)]
+    pub note: Option<String>,
+    /// The value is chosen, not measured: its source is `assumed`.
+    #[arg(long)]
+    pub assumed: bool,
 }
 
 /// `roadload`'s arguments.

@@ -353,6 +353,16 @@ fn lock_path(path: &Path) -> PathBuf {
 /// Merge `updates` into the sheet at `path`, under an exclusive lock, with an
 /// atomic replace. On any error the file on disk is unchanged.
 pub fn update(path: &Path, updates: &IndexMap<String, Parameter>) -> Result<Sheet, SheetError> {
+    update_with_switches(path, updates, &[])
+}
+
+/// As [`update`], also setting the sheet's top-level switches
+/// (`resistance_source`, `powertrain`) in the same locked, atomic write.
+pub fn update_with_switches(
+    path: &Path,
+    updates: &IndexMap<String, Parameter>,
+    switches: &[(String, String)],
+) -> Result<Sheet, SheetError> {
     // A result that is not a number, or out of its range, is the input's
     // fault, not the sheet's: blame the file (or rig) that produced it.
     for (k, p) in updates {
@@ -385,6 +395,9 @@ pub fn update(path: &Path, updates: &IndexMap<String, Parameter>) -> Result<Shee
     }
     modify(path, |sheet| {
         sheet.merge(updates);
+        for (key, value) in switches {
+            sheet.extra.insert(key.clone(), Value::from(value.as_str()));
+        }
     })
 }
 

@@ -178,26 +178,79 @@ impl TryFrom<&RaceArgs> for RaceSpec {
             StrategyKind::Corner => Strategy::Corner { on_kmh, off_kmh },
         };
         strategy.validate().map_err(anyhow::Error::msg)?;
-        let (strategy, file_throttle) = match &a.strategy_file {
-            Some(path) => {
-                crate::io::strategy_file::read_with_throttle(path).map_err(anyhow::Error::msg)?
-            }
-            None => (Plan::Rule(strategy), None),
+        let file = match &a.strategy_file {
+            Some(path) => Some((
+                path,
+                crate::io::strategy_file::read_plan_file(path).map_err(anyhow::Error::msg)?,
+            )),
+            None => None,
         };
-        if a.laps == 0 {
+        let (track, laps) = race_of_plan_file(a, file.as_ref());
+        if laps == 0 {
             bail!("--laps 0: a race needs at least one lap");
         }
         if !(a.dt > 0.0 && a.dt <= 2.0) {
             bail!("--dt {}: expected a step between 0 and 2 s", a.dt);
         }
+        let (strategy, file_throttle) = match file {
+            Some((_, f)) => (f.plan, f.throttle_pct),
+            None => (Plan::Rule(strategy), None),
+        };
         Ok(RaceSpec {
-            track: a.track.clone(),
-            laps: a.laps,
+            track,
+            laps,
             strategy,
             dt_s: a.dt,
             // The flag, else the plan's own, else full.
             throttle: a.throttle.or(file_throttle).unwrap_or(100.0) / 100.0,
         })
+    }
+}
+
+/// The track and laps of a race: the flags', else the strategy file's (the
+/// race its plan was found for), else Lausitz and 7. A flag that races a plan
+/// on another track or over other laps than it was found for is said on stderr.
+fn race_of_plan_file(
+    a: &RaceArgs,
+    file: Option<&(&std::path::PathBuf, crate::io::strategy_file::PlanFile)>,
+) -> (std::path::PathBuf, u32) {
+    let recorded = file.map(|(path, f)| (path, f.track.clone(), f.laps));
+    if let Some((path, track, laps)) = &recorded {
+        let path = display(path);
+        if let (Some(given), Some(found)) = (&a.track, track) {
+            if !same_track(given, Path::new(found)) {
+                eprintln!(
+                    "warning: {path} was found on `{found}`; racing it on `{}` as --track says",
+                    display(given)
+                );
+            }
+        }
+        if let (Some(given), Some(found)) = (a.laps, laps) {
+            if given != *found {
+                eprintln!(
+                    "warning: {path} was found for {found} laps; racing {given} as --laps says"
+                );
+            }
+        }
+    }
+    let (file_track, file_laps) = match recorded {
+        Some((_, track, laps)) => (track.map(std::path::PathBuf::from), laps),
+        None => (None, None),
+    };
+    let track = a
+        .track
+        .clone()
+        .or(file_track)
+        .unwrap_or_else(|| crate::cli::DEFAULT_TRACK.into());
+    let laps = a.laps.or(file_laps).unwrap_or(crate::cli::DEFAULT_LAPS);
+    (track, laps)
+}
+
+/// Whether two track arguments name one track (the same file, or the same bundled name).
+fn same_track(a: &Path, b: &Path) -> bool {
+    match (crate::io::resolve_track(a), crate::io::resolve_track(b)) {
+        (Ok(a), Ok(b)) => a == b || crate::sheet::is_same_file(&a, &b),
+        _ => a == b,
     }
 }
 

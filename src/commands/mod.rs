@@ -49,7 +49,7 @@ fn refuse_output_paths(cli: &Cli) -> Result<()> {
     {
         output::refuse_sheet_path(log, &common.data, "--log")?;
         let inputs = [
-            ("--track", Some(&race.track)),
+            ("--track", race.track.as_ref()),
             ("--strategy-file", race.strategy_file.as_ref()),
         ];
         refuse_writing_an_input(log, "--log", &inputs)?;
@@ -77,12 +77,19 @@ fn refuse_output_paths(cli: &Cli) -> Result<()> {
 }
 
 /// No command writes over a file it reads (issue 31 item 5): `out` is
-/// refused where it is one of `inputs` (the same path, a link or a hard link).
+/// refused where it is one of `inputs` (the same path, a link or a hard link),
+/// or one of the project's bundled tracks (issue 30 item 2).
 fn refuse_writing_an_input(
     out: &std::path::Path,
     flag: &str,
     inputs: &[(&str, Option<&std::path::PathBuf>)],
 ) -> Result<()> {
+    if crate::io::is_bundled_track(out) {
+        bail!(
+            "{flag} {}: that is one of the project's bundled tracks (refused, nothing written); write your own track elsewhere, e.g. --out our-track.csv",
+            display(out)
+        );
+    }
     for (what, input) in inputs {
         if let Some(input) = input {
             if crate::sheet::is_same_file(out, input) {
@@ -183,7 +190,10 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             *apply,
             run_log_columns(columns)?.as_deref(),
         ),
-        Command::Sheet => sheet::run(&common.data),
+        Command::Sheet { action: None } => sheet::run(&common.data),
+        Command::Sheet {
+            action: Some(crate::cli::SheetAction::Set(args)),
+        } => sheet::set(common, args),
         Command::Init { from } => init::run(common, from.as_deref()),
         Command::Roadload(args) => roadload::run(common, args),
         Command::Check => check::run(common),

@@ -30,6 +30,8 @@ pub struct Output {
     pub extensions: Option<(String, Vec<Value>)>,
     /// A new sheet to create at `--data` (`init`; an existing one is refused).
     pub new_sheet: Option<Sheet>,
+    /// The sheet's top-level switches to set with the updates (`sheet set`).
+    pub switches: Vec<(String, String)>,
 }
 
 impl Output {
@@ -42,6 +44,7 @@ impl Output {
             figures: vec![],
             files: vec![],
             new_sheet: None,
+            switches: vec![],
             race_figures: None,
             extensions: None,
         })
@@ -87,7 +90,8 @@ fn file_path(common: &Common, name: &str) -> PathBuf {
 
 /// Write everything the output holds, the sheet last; returns what was written.
 pub fn write(common: &Common, out: &Output) -> Result<Vec<PathBuf>> {
-    let changes_sheet = !out.updates.is_empty() || out.extensions.is_some();
+    let changes_sheet =
+        !out.updates.is_empty() || !out.switches.is_empty() || out.extensions.is_some();
     if changes_sheet {
         // Fail before plotting if the sheet cannot be read: then nothing is written.
         Sheet::read(&common.data)?;
@@ -126,8 +130,8 @@ pub fn write(common: &Common, out: &Output) -> Result<Vec<PathBuf>> {
     if let Some(f) = &out.race_figures {
         written.extend(crate::render::plot::race::figures(f)?);
     }
-    if !out.updates.is_empty() {
-        sheet::update(&common.data, &out.updates)?;
+    if !out.updates.is_empty() || !out.switches.is_empty() {
+        sheet::update_with_switches(&common.data, &out.updates, &out.switches)?;
         written.push(common.data.clone());
     }
     if let Some((input, ext)) = &out.extensions {

@@ -1,10 +1,13 @@
-//! `vera-rig sheet`: the parameter sheet as Markdown and CSV tables.
+//! `vera-rig sheet`: the parameter sheet as Markdown and CSV tables, and
+//! `vera-rig sheet set`: values no rig measures, set by hand through the lock.
 
 use super::context::display;
 use super::Output;
+use crate::cli::{Common, SheetSetArgs};
 use crate::render::table::{self, SheetRow};
-use crate::sheet::Sheet;
-use anyhow::Result;
+use crate::sheet::{Parameter, Sheet, Source, SourceKind};
+use anyhow::{bail, Result};
+use indexmap::IndexMap;
 use serde::Serialize;
 use std::path::Path;
 
@@ -35,4 +38,220 @@ pub fn run(data: &Path) -> Result<Output> {
     let mut out = Output::new(&result, md.clone())?;
     out.files = vec![("vera-data.md".into(), md), ("vera-data.csv".into(), csv)];
     Ok(out)
+}
+
+/// The sheet's top-level switches `sheet set` may write, with their values.
+const SWITCHES: [(&str, &[&str]); 2] = [
+    ("resistance_source", &["components", "coastdown"]),
+    ("powertrain", &["engine", "electric", "none"]),
+];
+
+/// `sheet set --json`.
+#[derive(Debug, Serialize)]
+pub struct SetResult {
+    pub command: &'static str,
+    pub input: String,
+    /// The keys set, as they will stand in the sheet.
+    pub parameters: IndexMap<String, Parameter>,
+    /// The switches set.
+    pub switches: IndexMap<String, String>,
+}
+
+/// `vera-rig sheet set KEY=VALUE …`: values no rig measures, written by hand
+/// through the sheet's lock (issue 30 item 3). A key is one the simulator
+/// reads or one already in the sheet; its unit is the key's (a different
+/// `--unit` is refused: convert the value, do not relabel it), its value
+/// inside the hard range, its interval around it; the source is `measured`
+/// by hand with the note, or `assumed`.
+pub fn set(common: &Common, args: &SheetSetArgs) -> Result<Output> {
+    let sheet = Sheet::read(&common.data)?;
+    let file = display(&common.data);
+    // A value needs its note; a switch alone does not.
+    let note = || {
+        args.note
+            .as_deref()
+            .map(str::trim)
+            .filter(|n| !n.is_empty())
+            .ok_or_else(|| {
+                anyhow::anyhow!(
+                    "sheet set: --note TEXT is needed: say how the value was measured (or, with --assumed, why it is assumed); it is kept in the value's source"
+                )
+            })
+    };
+    if args.ci95.is_some() && args.assignments.len() > 1 {
+        bail!("sheet set: --ci95 belongs to one value; give one KEY=VALUE with it");
+    }
+    let ci95 = args.ci95.as_deref().map(parse_interval).transpose()?;
+    let mut parameters = IndexMap::new();
+    let mut switches = IndexMap::new();
+    for assignment in &args.assignments {
+        let (key, value) = assignment
+            .split_once('=')
+            .map(|(k, v)| (k.trim(), v.trim()))
+            .filter(|(k, v)| !k.is_empty() && !v.is_empty())
+            .ok_or_else(|| anyhow::anyhow!("sheet set: `{assignment}`: expected KEY=VALUE"))?;
+        if let Some((_, allowed)) = SWITCHES.iter().find(|(k, _)| *k == key) {
+            if !allowed.contains(&value) {
+                bail!(
+                    "sheet set: {key}={value}: expected one of {}",
+                    allowed.join(", ")
+                );
+            }
+            if args.ci95.is_some() || args.unit.is_some() {
+                bail!("sheet set: {key} is a switch: it takes no --ci95 and no --unit");
+            }
+            switches.insert(key.to_string(), value.to_string());
+            continue;
+        }
+        let p = parameter(&sheet, &file, key, value, args, ci95, note()?)?;
+        parameters.insert(key.to_string(), p);
+    }
+    refuse_breaking_switches(&sheet, &file, &parameters, &switches)?;
+    let mut text = String::new();
+    for (k, p) in &parameters {
+        let ci = p
+            .ci95
+            .map(|[lo, hi]| format!(" [{lo}, {hi}]"))
+            .unwrap_or_default();
+        text.push_str(&format!(
+            "{k} = {}{ci} {} ({})\n",
+            p.value,
+            p.unit,
+            p.source.describe()
+        ));
+    }
+    for (k, v) in &switches {
+        text.push_str(&format!("{k} = {v}\n"));
+    }
+    let result = SetResult {
+        command: "sheet set",
+        input: file,
+        parameters: parameters.clone(),
+        switches: switches.clone(),
+    };
+    let mut out = Output::new(&result, text)?.with_updates(parameters);
+    out.switches = switches.into_iter().collect();
+    Ok(out)
+}
+
+/// A switch that would turn a sheet that makes a car into one that does not
+/// (`resistance_source=coastdown` before the coast-down ran) is refused, naming why.
+fn refuse_breaking_switches(
+    sheet: &Sheet,
+    file: &str,
+    parameters: &IndexMap<String, Parameter>,
+    switches: &IndexMap<String, String>,
+) -> Result<()> {
+    // `powertrain=none` is a vehicle known only through its logged power: no car, by choice.
+    let no_car_wanted = switches.get("powertrain").is_some_and(|v| v == "none");
+    if switches.is_empty() || no_car_wanted || crate::sim::car_from_sheet(sheet, file).is_err() {
+        return Ok(());
+    }
+    let mut after = sheet.clone();
+    after.merge(parameters);
+    for (k, v) in switches {
+        after.extra.insert(k.clone(), v.as_str().into());
+    }
+    if let Err(e) = crate::sim::car_from_sheet(&after, file) {
+        let set: Vec<String> = switches.iter().map(|(k, v)| format!("{k}={v}")).collect();
+        bail!(
+            "sheet set {}: the sheet would no longer make a car (refused, nothing written): {e}",
+            set.join(" ")
+        );
+    }
+    Ok(())
+}
+
+/// One key set by hand, checked against its spec (or its entry in the sheet).
+fn parameter(
+    sheet: &Sheet,
+    file: &str,
+    key: &str,
+    value: &str,
+    args: &SheetSetArgs,
+    ci95: Option<[f64; 2]>,
+    note: &str,
+) -> Result<Parameter> {
+    let known_unit = crate::sim::keys::spec(key)
+        .map(|s| s.unit.to_string())
+        .or_else(|| sheet.get(key).map(|p| p.unit.clone()));
+    let Some(unit) = known_unit else {
+        bail!(
+            "sheet set: `{key}` is not a key of the simulator nor of {file}{}",
+            nearest_names(sheet, key)
+        );
+    };
+    if let Some(given) = args.unit.as_deref().filter(|u| *u != unit) {
+        bail!("sheet set: {key} is in {unit}, not {given}: convert the value, do not relabel it");
+    }
+    let v: f64 = value
+        .parse()
+        .ok()
+        .filter(|v: &f64| v.is_finite())
+        .ok_or_else(|| anyhow::anyhow!("sheet set: {key}={value}: expected a number in {unit}"))?;
+    for x in std::iter::once(v).chain(ci95.into_iter().flatten()) {
+        if let Some(r) = crate::io::ranges::outside_sheet_range(key, &unit, x) {
+            bail!("sheet set: {key} = {x} {unit}: expected {}", r.expected());
+        }
+    }
+    if let Some([lo, hi]) = ci95 {
+        if !(lo <= v && v <= hi) {
+            bail!("sheet set: --ci95 {lo},{hi} does not hold the value {v} of {key}");
+        }
+    }
+    let mut source = if args.assumed {
+        Source::assumed(note)
+    } else {
+        let mut s = Source::assumed(note);
+        s.kind = SourceKind::Measured;
+        s.method = Some("by hand (vera-rig sheet set)".into());
+        s
+    };
+    source.provenance = None;
+    // What the old value carried about its own uncertainty does not hold for the new one.
+    let mut extra = sheet.get(key).map(|p| p.extra.clone()).unwrap_or_default();
+    extra.remove("std_uncertainty");
+    extra.remove("dof");
+    Ok(Parameter {
+        value: v,
+        unit,
+        ci95,
+        source,
+        extra,
+    })
+}
+
+/// `LO,HI`, two finite numbers with LO ≤ HI.
+fn parse_interval(s: &str) -> Result<[f64; 2]> {
+    let parts: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| anyhow::anyhow!("--ci95 {s}: expected LO,HI, two numbers"))?;
+    match parts[..] {
+        [lo, hi] if lo.is_finite() && hi.is_finite() && lo <= hi => Ok([lo, hi]),
+        _ => bail!("--ci95 {s}: expected LO,HI, two finite numbers with LO ≤ HI"),
+    }
+}
+
+/// "; did you mean …?" with the known keys nearest to `key` (by edit
+/// distance, at most three), or nothing when none is close.
+fn nearest_names(sheet: &Sheet, key: &str) -> String {
+    let mut known: Vec<&str> = crate::sim::keys::all_keys().map(|k| k.key).collect();
+    known.extend(sheet.parameters.keys().map(String::as_str));
+    known.extend(SWITCHES.iter().map(|(k, _)| *k));
+    known.sort();
+    known.dedup();
+    let mut scored: Vec<(f64, &str)> = known
+        .into_iter()
+        .map(|k| (strsim::normalized_damerau_levenshtein(key, k), k))
+        .filter(|(score, k)| *score >= 0.6 || k.contains(key))
+        .collect();
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let names: Vec<&str> = scored.into_iter().take(3).map(|(_, k)| k).collect();
+    if names.is_empty() {
+        "; `vera-rig sheet` lists the sheet's keys".into()
+    } else {
+        format!("; did you mean {}?", names.join(", "))
+    }
 }

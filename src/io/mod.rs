@@ -193,6 +193,7 @@ pub struct Row {
 pub(crate) fn read_text(path: &Path) -> Result<String, InputError> {
     use std::io::Read;
     let file = path.display().to_string();
+    let path = &bundled_fallback(path);
     let unreadable = |source| InputError::Unreadable {
         file: file.clone(),
         source,
@@ -438,23 +439,65 @@ impl Table {
     }
 }
 
-/// The bundled tracks' directory: `data/tracks` of the project this binary was built from.
-fn bundled_dir() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/tracks")
+/// The project this binary was built from: its bundled data and rigs, and the
+/// tracked figures of `reports/`.
+pub fn project_dir() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The file a track argument names: the path itself, or, for a bare name
-/// (`nogaro`, `lausitz`: no directory, no extension) that is not a file
-/// here, the bundled `data/tracks/<name>.csv`, so it works from any
-/// directory; a bare name that is neither is refused, listing the bundled ones.
+/// The bundled tracks, by name (`data/tracks/<name>.csv` of the project): a
+/// list, not a directory listing, so a team's own track written there is not
+/// taken for one of the project's.
+pub const BUNDLED_TRACKS: [&str; 3] = ["ims", "lausitz", "nogaro"];
+
+/// A bundled track's file.
+fn bundled_track_file(name: &str) -> std::path::PathBuf {
+    project_dir()
+        .join("data/tracks")
+        .join(name)
+        .with_extension("csv")
+}
+
+/// A relative path under `data/` or `rigs/` that is not there from here but
+/// is in the project: the project's file, so that the bundled data and the
+/// defaults (`data/tracks/lausitz.csv`, `rigs/cg.json`, …) work from any
+/// directory. Any other path is returned as it is.
+pub fn bundled_fallback(path: &Path) -> std::path::PathBuf {
+    let under_bundled = path.is_relative()
+        && matches!(
+            path.components().next(),
+            Some(std::path::Component::Normal(c)) if c == "data" || c == "rigs"
+        );
+    if under_bundled && !path.exists() {
+        let bundled = project_dir().join(path);
+        if bundled.is_file() {
+            return bundled;
+        }
+    }
+    path.to_path_buf()
+}
+
+/// Whether `path` is one of the project's bundled tracks (the same file, by
+/// identity): no command writes over one.
+pub fn is_bundled_track(path: &Path) -> bool {
+    BUNDLED_TRACKS
+        .iter()
+        .any(|name| crate::sheet::is_same_file(path, &bundled_track_file(name)))
+}
+
+/// The file a track argument names: the path itself (a bundled `data/…` path
+/// from any directory, [`bundled_fallback`]), or, for a bare name (`nogaro`,
+/// `lausitz`: no directory, no extension) that is not a file here, the
+/// bundled track of that name; a bare name that is neither is refused,
+/// listing the bundled ones.
 pub fn resolve_track(path: &Path) -> Result<std::path::PathBuf, InputError> {
     let bare = path.components().count() == 1 && path.extension().is_none();
     if !bare || path.exists() {
-        return Ok(path.to_path_buf());
+        return Ok(bundled_fallback(path));
     }
-    let bundled = bundled_dir().join(path).with_extension("csv");
-    if bundled.exists() {
-        return Ok(bundled);
+    let name = path.to_string_lossy();
+    if BUNDLED_TRACKS.contains(&name.as_ref()) {
+        return Ok(bundled_track_file(&name));
     }
     Err(InputError::NoTrack {
         file: path.display().to_string(),
@@ -462,20 +505,9 @@ pub fn resolve_track(path: &Path) -> Result<std::path::PathBuf, InputError> {
     })
 }
 
-/// The names of the bundled tracks (`data/tracks/*.csv`).
+/// The names of the bundled tracks.
 pub fn bundled_tracks() -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(bundled_dir())
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter_map(|e| {
-            let p = e.path();
-            let stem = p.file_stem()?.to_string_lossy().to_string();
-            (p.extension()? == "csv").then_some(stem)
-        })
-        .collect();
-    names.sort();
-    names
+    BUNDLED_TRACKS.iter().map(|s| s.to_string()).collect()
 }
 
 /// Read a track file (`distance_m,altitude_m,radius_m,bank_deg`), or a

@@ -52,11 +52,23 @@ impl StrategyFile {
 /// The plan in the strategy file at `path`, validated; errors name the file
 /// (and, for bad JSON, the line and column).
 pub fn read(path: &Path) -> Result<Plan, String> {
-    read_with_throttle(path).map(|(plan, _)| plan)
+    read_plan_file(path).map(|f| f.plan)
 }
 
-/// As [`read`], with the electric throttle the file records (%), if any.
-pub fn read_with_throttle(path: &Path) -> Result<(Plan, Option<f64>), String> {
+/// What a race command takes from a strategy file: the plan, and the race
+/// `optimize` found it for (absent in a file holding one plan alone).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanFile {
+    pub plan: Plan,
+    /// An electric car's throttle the plan was found at, %.
+    pub throttle_pct: Option<f64>,
+    /// The track the plan was found on, as `optimize` was given it.
+    pub track: Option<String>,
+    pub laps: Option<u32>,
+}
+
+/// As [`read`], with the race the file records (throttle, track, laps).
+pub fn read_plan_file(path: &Path) -> Result<PlanFile, String> {
     let name = path.display();
     let text = crate::io::read_text(path).map_err(|e| format!("{e}"))?;
     let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
@@ -67,6 +79,7 @@ pub fn read_with_throttle(path: &Path) -> Result<(Plan, Option<f64>), String> {
         )
     })?;
     let mut throttle = None;
+    let mut race = (None, None);
     let plan = if value.get("schema").is_some() {
         let file: StrategyFile = serde_json::from_value(value)
             .map_err(|e| format!("{name}: not a strategy file as `optimize` writes it: {e}"))?;
@@ -78,6 +91,19 @@ pub fn read_with_throttle(path: &Path) -> Result<(Plan, Option<f64>), String> {
             }
             throttle = Some(t);
         }
+        if !(1..=crate::io::ranges::caps::LAPS).contains(&file.laps) {
+            return Err(format!(
+                "{name}: `laps` {}: expected 1 to {}",
+                file.laps,
+                crate::io::ranges::caps::LAPS
+            ));
+        }
+        if file.track.trim().is_empty() {
+            return Err(format!(
+                "{name}: `track` is empty: expected the track's file or name"
+            ));
+        }
+        race = (Some(file.track.clone()), Some(file.laps));
         file.plan().map_err(|e| format!("{name}: {e}"))?
     } else {
         serde_json::from_value::<Plan>(value).map_err(|_| {
@@ -85,7 +111,12 @@ pub fn read_with_throttle(path: &Path) -> Result<(Plan, Option<f64>), String> {
         })?
     };
     plan.validate().map_err(|e| format!("{name}: {e}"))?;
-    Ok((plan, throttle))
+    Ok(PlanFile {
+        plan,
+        throttle_pct: throttle,
+        track: race.0,
+        laps: race.1,
+    })
 }
 
 #[cfg(test)]

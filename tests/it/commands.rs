@@ -24,8 +24,8 @@ fn common() -> Common {
 
 fn race_args() -> RaceArgs {
     RaceArgs {
-        track: at("data/tracks/lausitz.csv"),
-        laps: 2,
+        track: Some(at("data/tracks/lausitz.csv")),
+        laps: Some(2),
         strategy: StrategyKind::Band,
         on_kmh: 26.0,
         off_kmh: 36.0,
