@@ -320,6 +320,16 @@ pub enum Command {
         #[command(subcommand)]
         action: Option<SheetAction>,
     },
+    /// Write SYNTHETIC example files for a car that has measured nothing yet: every rig's
+    /// data and rig file, a logged run, a GPS walk of a lap, and truth.json (what the rigs
+    /// should find). Refuses to replace a file.
+    Example {
+        /// The directory to write them into (created).
+        dir: PathBuf,
+        /// Seed of the noise.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
     /// Start a sheet for a new car at --data: every key the simulator needs, each assumed
     /// with a plausible range and a note saying what to measure (refuses an existing sheet).
     Init {

@@ -11,6 +11,7 @@ pub mod check;
 pub mod coastdown;
 pub mod context;
 pub mod diagnose;
+pub mod example;
 pub mod inertia;
 pub mod init;
 pub mod optimize;
@@ -195,6 +196,7 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             action: Some(crate::cli::SheetAction::Set(args)),
         } => sheet::set(common, args),
         Command::Init { from } => init::run(common, from.as_deref()),
+        Command::Example { dir, seed } => example::run(dir, *seed),
         Command::Roadload(args) => roadload::run(common, args),
         Command::Check => check::run(common),
         Command::Track {
