@@ -158,7 +158,8 @@ pub fn run_with(common: &Common, spec: &OptimizeSpec, car: &Car, track: &Track) 
     }
     let rec = opt::recommend(&rob).cloned();
     let mut text = text::optimize(&g, &rows);
-    if let Some(b) = &g.best {
+    // With the DP, its burn map is the driver card: the grid's comparison gets none.
+    if let (Some(b), None) = (&g.best, &dpr) {
         text.push_str(&text::driver_card(
             &b.strategy,
             car.electric().map(|e| e.throttle),
@@ -166,7 +167,12 @@ pub fn run_with(common: &Common, spec: &OptimizeSpec, car: &Car, track: &Track) 
     }
     text.push_str(&text::robustness(&rob, rec.as_ref()));
     if let Some(d) = &dpr {
-        text.push_str(&text::burn_map(&d.result, &d.burns, g.best.as_ref()));
+        text.push_str(&text::burn_map(
+            &d.result,
+            &d.burns,
+            g.best.as_ref(),
+            track.lap_m,
+        ));
     }
     let mut figures = vec![(
         "optimize-grid.svg".to_string(),
@@ -212,13 +218,40 @@ pub fn run_with(common: &Common, spec: &OptimizeSpec, car: &Car, track: &Track) 
         recommendation: rec,
     };
     let throttle_pct = car.electric().map(|e| e.throttle * 100.0);
-    let file = strategy_file(spec, g.best.as_ref(), dpr.as_ref(), throttle_pct);
+    let mut file = strategy_file(spec, g.best.as_ref(), dpr.as_ref(), throttle_pct);
+    if let Some(kept) = finer_grid_entry(common, &file) {
+        text.push_str(&format!(
+            "  strategy.json keeps the grid entry of the earlier {} km/h grid run ({}); the DP's own {} km/h comparison grid does not replace it
+",
+            kept.1,
+            strategy_label(&kept.0),
+            file.grid_step_kmh.unwrap_or(f64::NAN)
+        ));
+        file.grid = Some(kept.0);
+        file.grid_step_kmh = Some(kept.1);
+    }
     let mut out = Output::new(&result, text)?.with_figures(figures);
     out.files.push((
         "strategy.json".into(),
         serde_json::to_string_pretty(&file)? + "\n",
     ));
     Ok(out)
+}
+
+/// With the DP, the grid entry of an earlier, finer grid run of the same race
+/// in `<reports>/strategy.json` (its strategy and step): the DP's coarse
+/// comparison grid does not overwrite it (issue 30 item 7).
+fn finer_grid_entry(common: &Common, new: &StrategyFile) -> Option<(crate::sim::race::Strategy, f64)> {
+    if new.use_ != "dp" {
+        return None;
+    }
+    let path = common.reports.join("strategy.json");
+    let text = std::fs::read_to_string(path).ok()?;
+    let old: StrategyFile = serde_json::from_str(&text).ok()?;
+    let same_race =
+        old.track == new.track && old.laps == new.laps && old.throttle_pct == new.throttle_pct;
+    let (grid, step) = (old.grid?, old.grid_step_kmh?);
+    (same_race && grid.validate().is_ok() && step < new.grid_step_kmh?).then_some((grid, step))
 }
 
 /// What `--strategy-file` reads back: the grid's best, the DP's burn map,
@@ -236,19 +269,25 @@ fn strategy_file(
         laps: spec.laps,
         use_: if dpr.is_some() { "dp" } else { "grid" }.into(),
         grid: grid_best.map(|e| e.strategy),
+        grid_step_kmh: grid_best.map(|_| grid_step_kmh(spec)),
         dp: dpr.map(|d| d.result.plan()),
         throttle_pct,
+    }
+}
+
+/// The grid's step: `--step-kmh`, or (with dp) at least 1 km/h for the comparison.
+fn grid_step_kmh(spec: &OptimizeSpec) -> f64 {
+    if spec.dp {
+        spec.step_kmh.max(1.0)
+    } else {
+        spec.step_kmh
     }
 }
 
 /// The grid: the method itself, or (with dp) the 1 km/h comparison.
 fn grid(common: &Common, car: &Car, track: &Track, spec: &OptimizeSpec) -> GridResult {
     let grid = opt::Grid {
-        step_kmh: if spec.dp {
-            spec.step_kmh.max(1.0)
-        } else {
-            spec.step_kmh
-        },
+        step_kmh: grid_step_kmh(spec),
         ..Default::default()
     };
     let bar = progress(common, grid.strategies().len());

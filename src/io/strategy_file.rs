@@ -26,6 +26,9 @@ pub struct StrategyFile {
     #[serde(rename = "use")]
     pub use_: String,
     pub grid: Option<Strategy>,
+    /// The grid step `grid` was found at, km/h (absent in files before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grid_step_kmh: Option<f64>,
     pub dp: Option<Plan>,
     /// An electric car's throttle the plan was found at, % (absent for an engine car).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -46,6 +46,22 @@ pub(crate) fn is_gpx(gpx_name: bool, text: &str) -> bool {
 
 /// A trace from its text: GPX when `gpx_name` or when the text opens as XML, else CSV.
 pub fn parse_trace(file: &str, text: &str, gpx_name: bool) -> Result<Trace, InputError> {
+    let head: String = text.trim_start().chars().take(400).collect();
+    let other = if head.contains("TrainingCenterDatabase") {
+        Some("a Garmin TCX file")
+    } else if head.starts_with('{') {
+        Some("a JSON file (a GoldenCheetah ride?)")
+    } else {
+        None
+    };
+    if let Some(format) = other {
+        return Err(InputError::TooFew {
+            file: file.into(),
+            what: format!(
+                "{format}: `track` reads GPX or CSV ({CENTRE_COLUMNS}); export the lap as GPX (`roadload` reads this format)"
+            ),
+        });
+    }
     if is_gpx(gpx_name, text) {
         read_gpx(file, text)
     } else {

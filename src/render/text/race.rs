@@ -267,6 +267,7 @@ pub fn burn_map(
     d: &crate::optimize::dp::DpResult,
     burns: &[crate::optimize::dp::Burn],
     grid_best: Option<&crate::optimize::Evaluated>,
+    lap_m: f64,
 ) -> String {
     let unit = d.full.unit();
     let mut s = format!(
@@ -330,11 +331,16 @@ pub fn burn_map(
             let _ = write!(s, "    lap {}:", laps[k].0);
         }
         for b in &laps[k].1 {
+            // A burn across the line stops at a position of the next lap.
+            let stop = if b.stop_m > lap_m {
+                format!("{:.0} of the next lap", b.stop_m - lap_m)
+            } else {
+                format!("{:.0}", b.stop_m)
+            };
             let _ = write!(
                 s,
-                " {:.0}→{:.0} ({:.1}→{:.1} km/h{})",
+                " {:.0}→{stop} ({:.1}→{:.1} km/h{})",
                 b.start_m,
-                b.stop_m,
                 b.start_kmh,
                 b.stop_kmh,
                 b.throttle_pct
