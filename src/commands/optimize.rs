@@ -241,7 +241,10 @@ pub fn run_with(common: &Common, spec: &OptimizeSpec, car: &Car, track: &Track) 
 /// With the DP, the grid entry of an earlier, finer grid run of the same race
 /// in `<reports>/strategy.json` (its strategy and step): the DP's coarse
 /// comparison grid does not overwrite it (issue 30 item 7).
-fn finer_grid_entry(common: &Common, new: &StrategyFile) -> Option<(crate::sim::race::Strategy, f64)> {
+fn finer_grid_entry(
+    common: &Common,
+    new: &StrategyFile,
+) -> Option<(crate::sim::race::Strategy, f64)> {
     if new.use_ != "dp" {
         return None;
     }

@@ -362,9 +362,7 @@ impl Table {
             return "; the file is separated by semicolons: vera-rig reads comma-separated CSV"
                 .into();
         }
-        if !self.header.is_empty()
-            && self.header.iter().all(|h| h.trim().parse::<f64>().is_ok())
-        {
+        if !self.header.is_empty() && self.header.iter().all(|h| h.trim().parse::<f64>().is_ok()) {
             return "; the first row is all numbers: no header row? Add one naming the columns"
                 .into();
         }

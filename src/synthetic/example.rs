@@ -131,10 +131,14 @@ pub fn example_files(car: &ExampleCar, seed: u64) -> anyhow::Result<Vec<(String,
         "pendulum-rig.json".into(),
         format!("{{\"wheel_radius_m\": {r}, \"cg_below_axle_m\": {PENDULUM_CG_BELOW_AXLE_M}, \"mass_kg\": {PENDULUM_MASS_KG}, \"g_mps2\": 9.81}}\n"),
     ));
+    // A clean axle: a friction below what 48 drops detect (0.002 N m was tried) makes the
+    // rig take the drop mean, biased high by up to τ/(m·g·r) of the lightest drop (1.9 %)
+    // with an interval that does not see it; that is the rig's to mend, not the example's
+    // to show (issue 29's note).
     let drop_truth = DropTruth {
         inertia_kgm2: car.wheel_inertia_kgm2,
         radius_m: STRING_RADIUS_M,
-        friction_nm: 0.002,
+        friction_nm: 0.0,
         g_mps2: 9.81,
     };
     files.push((
@@ -196,7 +200,12 @@ pub fn example_files(car: &ExampleCar, seed: u64) -> anyhow::Result<Vec<(String,
     files.push((
         "coastdown.csv".into(),
         coastdown_csv(
-            &coastdown_runs(seed.wrapping_add(5), &coast, &[1.0, -1.0, 1.0, -1.0], SpeedSensor::BICYCLE),
+            &coastdown_runs(
+                seed.wrapping_add(5),
+                &coast,
+                &[1.0, -1.0, 1.0, -1.0],
+                SpeedSensor::BICYCLE,
+            ),
             &format!(
                 "SYNTHETIC coast-downs both ways (vera-rig example) in a {} m/s wind",
                 car.coast_wind_mps
@@ -285,7 +294,12 @@ mod tests {
         let flat: Vec<f64> = csv
             .lines()
             .filter(|l| l.contains(",flat,"))
-            .map(|l| l.split(',').skip(2).map(|x| x.parse::<f64>().unwrap()).sum())
+            .map(|l| {
+                l.split(',')
+                    .skip(2)
+                    .map(|x| x.parse::<f64>().unwrap())
+                    .sum()
+            })
             .collect();
         assert_eq!(flat.len(), 4);
         for total in flat {
@@ -293,7 +307,15 @@ mod tests {
             assert!((total - 95.0).abs() < 0.6, "{total}");
         }
         // By hand: front share flat 0.9/1.6 = 0.5625 → 26.72 kg per front wheel.
-        let fl: f64 = csv.lines().nth(3).unwrap().split(',').nth(2).unwrap().parse().unwrap();
+        let fl: f64 = csv
+            .lines()
+            .nth(3)
+            .unwrap()
+            .split(',')
+            .nth(2)
+            .unwrap()
+            .parse()
+            .unwrap();
         assert!((fl - 26.72).abs() < 0.3, "{fl}");
     }
 

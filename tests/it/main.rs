@@ -15,6 +15,7 @@ mod hidden_run;
 mod json_golden;
 mod optimize;
 mod readme_figures;
+mod readme_walkthrough;
 mod report_tables;
 mod roadload;
 mod simulator;
