@@ -2,7 +2,9 @@
 //!
 //! Each parameter with a 95 % interval is drawn from a **normal distribution**
 //! with σ its stored standard uncertainty (or the interval's half-width over
-//! 1.96), truncated at zero for quantities that must be positive; parameters a
+//! 1.96), truncated to the key's physical range (`io::ranges`: a slip or an
+//! efficiency within 0–1; an assumed value within its plausible range), and
+//! above 1e-3 of its value for quantities that must be positive; parameters a
 //! fit reduced together are drawn correlated where the sheet stores their
 //! correlation (`correlation: {other_key: ρ}` beside the value). Every draw is
 //! a full race. Shares of the km/L variance: the draws' km/L regressed on the
@@ -37,6 +39,10 @@ pub struct Uncertain {
     /// The extension's index in the sheet's `extensions` (None: a parameter).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub extension: Option<usize>,
+    /// Where a draw may fall: an assumed value's plausible range, else the
+    /// key's physical range (`io::ranges`); unbounded for an extension.
+    #[serde(skip)]
+    pub bounds: [f64; 2],
 }
 
 impl Uncertain {
@@ -65,12 +71,17 @@ impl Uncertain {
 /// σ of an assumed value from its assumed `range: [lo, hi]` (what `init`
 /// writes), read as a 95 % interval: (hi − lo)/(2·1.96).
 fn assumed_sigma(p: &crate::sheet::Parameter) -> Option<f64> {
+    assumed_range(p).map(|[lo, hi]| (hi - lo) / (2.0 * 1.96))
+}
+
+/// An assumed value's assumed `range: [lo, hi]`, where it has one.
+fn assumed_range(p: &crate::sheet::Parameter) -> Option<[f64; 2]> {
     if p.source.kind != crate::sheet::SourceKind::Assumed {
         return None;
     }
     let r = p.extra.get("range")?.as_array()?;
     let (lo, hi) = (r.first()?.as_f64()?, r.get(1)?.as_f64()?);
-    (hi > lo).then(|| (hi - lo) / (2.0 * 1.96))
+    (hi > lo).then_some([lo, hi])
 }
 
 /// The sheet's values with an uncertainty, each with its σ and origin: a
@@ -78,8 +89,16 @@ fn assumed_sigma(p: &crate::sheet::Parameter) -> Option<f64> {
 /// `assumed`, so that its share of the variance is listed apart).
 pub(crate) fn uncertain_parameters(sheet: &Sheet) -> Vec<Uncertain> {
     let parameters = sheet.parameters.iter().filter_map(|(k, p)| {
-        let sigma = p.standard_uncertainty().or_else(|| assumed_sigma(p))?;
+        let measured = p.standard_uncertainty();
+        let sigma = measured.or_else(|| assumed_sigma(p))?;
+        let hard = crate::io::ranges::sheet_range(k, &p.unit)
+            .map_or([f64::NEG_INFINITY, f64::INFINITY], |r| [r.lo, r.hi]);
+        let bounds = match (measured, assumed_range(p)) {
+            (None, Some([lo, hi])) => [lo.max(hard[0]), hi.min(hard[1])],
+            _ => hard,
+        };
         (sigma > 0.0 && sigma.is_finite()).then(|| Uncertain {
+            bounds,
             key: k.clone(),
             value: p.value,
             sigma,
@@ -121,6 +140,7 @@ fn uncertain_extensions(sheet: &Sheet) -> impl Iterator<Item = Uncertain> + '_ {
                 .unwrap_or("fitted")
                 .to_string(),
             extension: Some(i),
+            bounds: [f64::NEG_INFINITY, f64::INFINITY],
         })
     })
 }
@@ -161,9 +181,31 @@ fn draws(n: usize, params: &[Uncertain], corr: &[(usize, usize, f64)], seed: u64
             for &(i, j, r) in corr {
                 z[j] = r * z[i] + (1.0 - r * r).sqrt() * z[j];
             }
+            truncate(&mut z, params, &mut rng);
             z
         })
         .collect()
+}
+
+/// Each standardized draw held to its parameter's bounds (a truncated
+/// normal, by rejection: a component outside is drawn again, alone, so a
+/// redrawn component loses its stored correlation; after 1000 misses it is
+/// held at the nearer bound). A slip or an efficiency is never drawn
+/// negative or above 1, an assumed value never outside its plausible range.
+fn truncate(z: &mut [f64], params: &[Uncertain], rng: &mut StdRng) {
+    for (zi, u) in z.iter_mut().zip(params) {
+        let [lo, hi] = u.bounds.map(|b| (b - u.value) / u.sigma);
+        if !(lo <= 0.0 && 0.0 <= hi) {
+            // The value itself is outside its bounds: leave it to the sheet's check.
+            continue;
+        }
+        let mut tries = 0;
+        while !(lo <= *zi && *zi <= hi) && tries < 1000 {
+            *zi = StandardNormal.sample(rng);
+            tries += 1;
+        }
+        *zi = zi.clamp(lo, hi);
+    }
 }
 
 /// A sheet with the draw applied (see [`Uncertain::set`]).
@@ -183,10 +225,113 @@ fn km_per_l(
     strategy: &Plan,
     opts: &RaceOptions,
 ) -> Option<(f64, f64)> {
-    let car = crate::sim::car_from_sheet(sheet, "draw").ok()?;
+    race_of_draw(sheet, track, strategy, opts)
+        .ok()
+        .map(|r| (r.economy, r.mean_speed_kmh))
+}
+
+/// A drawn car's race: its economy, mean speed and whether it met the rules.
+#[derive(Debug, Clone, Copy)]
+struct Raced {
+    economy: f64,
+    mean_speed_kmh: f64,
+    valid: bool,
+}
+
+/// The race of a drawn sheet, or why the draw could not race (issue 29 item
+/// 5): its car cannot be built, or the race did not finish (stalled, out of
+/// time, a non-finite speed), or it spent nothing. Such a draw has no km/L:
+/// it is dropped and counted, never counted as 0.
+fn race_of_draw(
+    sheet: &Sheet,
+    track: &Track,
+    strategy: &Plan,
+    opts: &RaceOptions,
+) -> Result<Raced, String> {
+    let car = crate::sim::car_from_sheet(sheet, "draw").map_err(|e| {
+        // Grouped by the key at fault, not by the drawn value.
+        let e = e.to_string();
+        match e.split('`').nth(1) {
+            Some(key) => format!("the car cannot be built (`{key}`)"),
+            None => format!("the car cannot be built ({})", first_clause(&e)),
+        }
+    })?;
     let r = car.race_plan(track, strategy, opts);
+    let total = opts.laps as f64 * track.lap_m;
+    if r.distance_m < total - 1.0 {
+        let why = r.invalid.as_deref().unwrap_or("did not finish");
+        return Err(first_clause(why));
+    }
     let k = r.economy();
-    (k.is_finite() && k > 0.0).then_some((k, r.mean_speed_kmh))
+    if !(k.is_finite() && k > 0.0) {
+        return Err("the race spent nothing".into());
+    }
+    Ok(Raced {
+        economy: k,
+        mean_speed_kmh: r.mean_speed_kmh,
+        valid: r.valid,
+    })
+}
+
+/// A reason without its place and numbers ("the car stalled at 0 m (10.3 s): …"
+/// → "the car stalled"), so that draws failing the same way count together.
+fn first_clause(why: &str) -> String {
+    let cut = [" at ", ":", " (", ";"]
+        .iter()
+        .filter_map(|p| why.find(p))
+        .min()
+        .unwrap_or(why.len());
+    why[..cut].trim().to_string()
+}
+
+/// The draws that could not race, by reason.
+#[derive(Debug, Clone, Serialize, Default, PartialEq)]
+pub struct Dropped {
+    pub count: usize,
+    /// Each reason and how many draws it dropped, most first.
+    pub reasons: Vec<DroppedReason>,
+}
+
+/// One reason draws were dropped.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct DroppedReason {
+    pub reason: String,
+    pub draws: usize,
+}
+
+impl Dropped {
+    fn of(reasons: impl IntoIterator<Item = String>) -> Dropped {
+        let mut counts: indexmap::IndexMap<String, usize> = indexmap::IndexMap::new();
+        for r in reasons {
+            *counts.entry(r).or_default() += 1;
+        }
+        let mut reasons: Vec<DroppedReason> = counts
+            .into_iter()
+            .map(|(reason, draws)| DroppedReason { reason, draws })
+            .collect();
+        reasons.sort_by_key(|r| std::cmp::Reverse(r.draws));
+        Dropped {
+            count: reasons.iter().map(|r| r.draws).sum(),
+            reasons,
+        }
+    }
+
+    /// "12 of 200 draws could not race (the car stalled: 10, …); they are not in the interval".
+    pub fn sentence(&self, asked: usize) -> Option<String> {
+        (self.count > 0).then(|| {
+            let why: Vec<String> = self
+                .reasons
+                .iter()
+                .map(|r| format!("{}: {}", r.reason, r.draws))
+                .collect();
+            format!(
+                "{} of {asked} draws could not race ({}); they are left out of the interval, which is of the {} that raced",
+                self.count,
+                why.join(", "),
+                asked - self.count
+            )
+        })
+    }
 }
 
 /// Whether the sheet's car is electric (its economy in km/kWh).
@@ -255,10 +400,15 @@ fn summarize(mut v: Vec<f64>, nominal: f64) -> Interval {
 pub struct Share {
     pub key: String,
     pub origin: String,
-    /// Share of the (first-order) km/L variance.
+    /// Share of the (first-order) km/L variance: sensitivity² over the sum of them.
     pub share: f64,
-    /// km/L change for +1σ.
+    /// km/L change for +1σ: the slope of the regression of the draws' km/L on
+    /// the standardized draws (the same slope the share is made of).
     pub sensitivity: f64,
+    /// km/L change for +1σ at the nominal car alone (central difference at
+    /// ±σ): differs from `sensitivity` where km/L is not linear over the
+    /// draws' spread.
+    pub local_sensitivity: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -285,6 +435,11 @@ pub struct UncertaintyResult {
     #[serde(skip)]
     pub unit: &'static str,
     pub mean_speed_kmh: Interval,
+    /// The draws asked for.
+    pub draws_asked: usize,
+    /// The draws that could not race, by reason (not in the interval, not in `draws`).
+    pub dropped: Dropped,
+    /// Of the draws that raced, the share that met the rules' mean speed.
     pub valid_fraction: f64,
     pub shares: Vec<Share>,
     /// Σ first-order variances over the Monte Carlo variance (≈ 1 when linear).
@@ -365,7 +520,8 @@ fn shares_and_improve(
             key: u.key.clone(),
             origin: u.origin.clone(),
             share: if total > 0.0 { b * b / total } else { 0.0 },
-            sensitivity: *d,
+            sensitivity: *b,
+            local_sensitivity: *d,
         })
         .collect();
     shares.sort_by(|a, b| b.share.total_cmp(&a.share));
@@ -411,26 +567,31 @@ pub fn propagate(
     let corr = correlations(sheet, &params);
     let (k0, v0) = nominal("nominal", sheet, track, strategy, opts)?;
     let zs = draws(n, &params, &corr, seed);
-    let results: Vec<Option<(f64, f64, bool)>> = zs
+    let results: Vec<Result<Raced, String>> = zs
         .par_iter()
         .map(|z| {
-            let s = drawn_sheet(sheet, &params, z);
-            let car = crate::sim::car_from_sheet(&s, "draw").ok();
-            let r = car.map(|c| c.race_plan(track, strategy, opts));
+            let r = race_of_draw(&drawn_sheet(sheet, &params, z), track, strategy, opts);
             progress();
-            r.map(|r| (r.economy(), r.mean_speed_kmh, r.valid))
+            r
         })
         .collect();
-    // (km/L, mean speed, valid) of each finished draw, and its standardized draw.
-    type Run = (f64, f64, bool);
-    let (ok, z_ok): (Vec<Run>, Vec<&Vec<f64>>) = results
-        .into_iter()
-        .zip(&zs)
-        .filter_map(|(r, z)| r.filter(|r| r.0.is_finite()).map(|r| (r, z)))
-        .unzip();
-    let ks: Vec<f64> = ok.iter().map(|r| r.0).collect();
-    let vs: Vec<f64> = ok.iter().map(|r| r.1).collect();
-    let valid_fraction = ok.iter().filter(|r| r.2).count() as f64 / ok.len().max(1) as f64;
+    let mut dropped = vec![];
+    // Each draw that raced, and its standardized draw.
+    let mut ok: Vec<Raced> = vec![];
+    let mut z_ok: Vec<&Vec<f64>> = vec![];
+    for (r, z) in results.into_iter().zip(&zs) {
+        match r {
+            Ok(r) => {
+                ok.push(r);
+                z_ok.push(z);
+            }
+            Err(why) => dropped.push(why),
+        }
+    }
+    let dropped = Dropped::of(dropped);
+    let ks: Vec<f64> = ok.iter().map(|r| r.economy).collect();
+    let vs: Vec<f64> = ok.iter().map(|r| r.mean_speed_kmh).collect();
+    let valid_fraction = ok.iter().filter(|r| r.valid).count() as f64 / ok.len().max(1) as f64;
     let var_mc = if ks.len() > 1 {
         crate::fit::std_dev(&ks).powi(2)
     } else {
@@ -444,12 +605,14 @@ pub fn propagate(
     let electric = is_electric(sheet);
     Ok(UncertaintyResult {
         draws: ok.len(),
-        distribution: "normal with σ = the stored standard uncertainty (or ci95 half-width / 1.96), truncated at zero; stored correlations applied",
+        distribution: "normal with σ = the stored standard uncertainty (or ci95 half-width / 1.96), truncated to the key's physical range (an assumed value to its plausible range); stored correlations applied",
         km_per_l: (!electric).then(|| economy.clone()),
         km_per_kwh: electric.then(|| economy.clone()),
         economy,
         unit: crate::sim::race::economy_unit(electric),
         mean_speed_kmh: summarize(vs, v0),
+        draws_asked: n,
+        dropped,
         valid_fraction,
         shares,
         linear_over_mc: if var_mc > 0.0 { total / var_mc } else { f64::NAN },
@@ -481,6 +644,9 @@ pub struct WhatIf {
     /// Fractional km/L change, with its interval over paired draws.
     pub gain: Interval,
     pub draws: usize,
+    pub draws_asked: usize,
+    /// The draw pairs where either car could not race, by reason (not in the interval).
+    pub dropped: Dropped,
 }
 
 /// km/L change of `changed` against `base`, both under the same draws of the base's uncertainties.
@@ -505,9 +671,9 @@ pub fn what_if(
         .filter(|(k, p)| base.get(k).map(|b| b.value != p.value).unwrap_or(true))
         .map(|(k, _)| k.as_str())
         .collect();
-    let gains: Vec<f64> = zs
+    let pairs: Vec<Result<f64, String>> = zs
         .par_iter()
-        .filter_map(|z| {
+        .map(|z| {
             let b = drawn_sheet(base, &params, z);
             let mut c = drawn_sheet(changed, &params, z);
             for k in &fixed {
@@ -515,11 +681,22 @@ pub fn what_if(
                     p.value = v.value;
                 }
             }
-            let kb = km_per_l(&b, track, strategy, opts)?.0;
-            let kc = km_per_l(&c, track, strategy, opts)?.0;
-            Some(kc / kb - 1.0)
+            let kb = race_of_draw(&b, track, strategy, opts)
+                .map_err(|e| format!("current car: {e}"))?
+                .economy;
+            let kc = race_of_draw(&c, track, strategy, opts)
+                .map_err(|e| format!("changed car: {e}"))?
+                .economy;
+            Ok(kc / kb - 1.0)
         })
         .collect();
+    let (mut gains, mut why) = (vec![], vec![]);
+    for p in pairs {
+        match p {
+            Ok(g) => gains.push(g),
+            Err(e) => why.push(e),
+        }
+    }
     let n_ok = gains.len();
     let electric = is_electric(base);
     let l = |x: f64| if electric { f64::NAN } else { x };
@@ -535,6 +712,8 @@ pub fn what_if(
         mean_speed_kmh: vc,
         gain: summarize(gains, kc / kb - 1.0),
         draws: n_ok,
+        draws_asked: n,
+        dropped: Dropped::of(why),
     })
 }
 

@@ -200,3 +200,42 @@ fn a_found_extension_is_drawn_from_its_interval() {
     assert!(within(lo, race(0.74), race(0.66)), "2.5 %: {lo}");
     assert!(within(hi, race(0.34), race(0.26)), "97.5 %: {hi}");
 }
+
+/// Issue 29 item 5: on a fresh template sheet every draw is accounted for
+/// (raced or dropped with a reason), no stalled race is counted as 0 km/L,
+/// no draw leaves its assumed plausible range (a slip is never negative),
+/// and each share is the square of the slope printed beside it.
+#[test]
+fn template_draws_are_raced_or_dropped_with_a_reason_and_shares_match_their_slopes() {
+    let sheet = vera_rig::sim::keys::template_sheet(vera_rig::sim::PowertrainKind::Engine);
+    let r = propagate(
+        &sheet,
+        &track(),
+        &Plan::Rule(BAND),
+        &RaceOptions {
+            laps: 2,
+            ..Default::default()
+        },
+        200,
+        3,
+        &|| {},
+    )
+    .unwrap();
+    assert_eq!(r.draws + r.dropped.count, 200);
+    assert_eq!(r.draws_asked, 200);
+    assert!(r.dropped.reasons.iter().all(|d| !d.reason.is_empty()));
+    // A slip or an efficiency out of 0–1 would be "cannot be built": none is drawn.
+    assert!(
+        r.dropped
+            .reasons
+            .iter()
+            .all(|d| !d.reason.contains("cannot be built")),
+        "{:?}",
+        r.dropped
+    );
+    assert!(r.economy.ci95[0] > 0.0, "a stalled race counted as 0 km/L");
+    let total: f64 = r.shares.iter().map(|s| s.sensitivity.powi(2)).sum();
+    for s in &r.shares {
+        assert!((s.share - s.sensitivity.powi(2) / total).abs() < 1e-9, "{s:?}");
+    }
+}

@@ -361,9 +361,22 @@ pub fn uncertainty(
 ) -> String {
     let mut s = String::new();
     let unit = r.unit;
+    if r.draws == 0 {
+        let _ = writeln!(
+            s,
+            "Uncertainty ({}): {unit} {:.0} for the sheet's own car; no interval: none of the {} draws could race",
+            plan_label(strategy),
+            r.economy.value,
+            r.draws_asked
+        );
+        if let Some(d) = r.dropped.sentence(r.draws_asked) {
+            let _ = writeln!(s, "  {d}");
+        }
+        return s;
+    }
     let _ = writeln!(
         s,
-        "Uncertainty ({}, {} draws{}): {unit} {:.0} [{:.0}, {:.0}], mean speed {:.2} [{:.2}, {:.2}] km/h; {:.0} % of the draws valid",
+        "Uncertainty ({}, {} draws{}): {unit} {:.0} [{:.0}, {:.0}], mean speed {:.2} [{:.2}, {:.2}] km/h; {:.0} % of the draws that raced valid",
         plan_label(strategy),
         r.draws,
         took(r.seconds, None),
@@ -375,14 +388,25 @@ pub fn uncertainty(
         r.mean_speed_kmh.ci95[1],
         r.valid_fraction * 100.0
     );
-    let _ = writeln!(s, "  shares of the {unit} variance (first order; their sum is {:.2} × the Monte Carlo variance):", r.linear_over_mc);
+    if let Some(d) = r.dropped.sentence(r.draws_asked) {
+        let _ = writeln!(s, "  {d}");
+    }
+    if r.shares.is_empty() {
+        let _ = writeln!(
+            s,
+            "  no value of the sheet carries an interval (or an assumed range): nothing is drawn, so the interval is the point; measure the rigs (or `vera-rig report` merges the bundled ones) to get one"
+        );
+        return s;
+    }
+    let _ = writeln!(s, "  shares of the {unit} variance (first order: each the square of its slope over the draws, {unit} per σ, over the sum of squares; that sum is {:.2} × the Monte Carlo variance; 'at nominal' is the slope of ±1σ at the sheet's own car, which differs where {unit} is not linear over the draws):", r.linear_over_mc);
     for sh in r.shares.iter().filter(|x| x.share > 0.001) {
         let _ = writeln!(
             s,
-            "    {:<32} {:>6.1} %   ({:+.1} {unit} per σ, {})",
+            "    {:<32} {:>6.1} %   ({:+.1} {unit} per σ over the draws, {:+.1} at nominal; {})",
             sh.key,
             sh.share * 100.0,
             sh.sensitivity,
+            sh.local_sensitivity,
             sh.origin
         );
     }
@@ -410,18 +434,29 @@ pub fn whatif(
     } else {
         format!(" + {}", exts.join(", "))
     };
-    format!(
-        "What if {}{extensions}: {:.0} → {:.0} {}, gain {:+.2} % [{:+.2}, {:+.2}] % over {} paired draws ({})\n",
+    let interval = if w.draws == 0 {
+        "no interval: no draw pair could race".to_string()
+    } else {
+        format!(
+            "[{:+.2}, {:+.2}] % over {} paired draws",
+            w.gain.ci95[0] * 100.0,
+            w.gain.ci95[1] * 100.0,
+            w.draws
+        )
+    };
+    let mut s = format!(
+        "What if {}{extensions}: {:.0} → {:.0} {}, gain {:+.2} % {interval} ({})\n",
         sets.join(", "),
         w.economy_base,
         w.economy,
         w.unit,
         w.gain.value * 100.0,
-        w.gain.ci95[0] * 100.0,
-        w.gain.ci95[1] * 100.0,
-        w.draws,
         plan_label(strategy)
-    )
+    );
+    if let Some(d) = w.dropped.sentence(w.draws_asked) {
+        let _ = writeln!(s, "  {d}");
+    }
+    s
 }
 
 /// The design changes ranked by their km/L gain.
