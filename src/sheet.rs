@@ -453,6 +453,8 @@ pub fn create(path: &Path, sheet: &Sheet) -> Result<(), SheetError> {
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("sheet");
+    // A killed `init` leaves its temporary file: removed by the next one.
+    crate::io::remove_dead_temporaries(dir, &format!(".{name}.new."));
     let tmp = dir.join(format!(".{name}.new.{}", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp).map_err(werr("creating the temporary file"))?;

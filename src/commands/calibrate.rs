@@ -86,7 +86,8 @@ pub fn run_log(
         }
     }
     let sheet = crate::sheet::Sheet::read(&common.data)?;
-    let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    let car = crate::sim::check::checked_car(&sheet, &display(&common.data))
+        .map_err(anyhow::Error::msg)?;
     if car.electric().is_some() {
         if fuel_ml.is_some() {
             anyhow::bail!("--fuel-ml: the sheet's car is electric; its log's power_w is the energy it calibrates against");

@@ -152,10 +152,7 @@ fn stall_warnings(keys: &[TemplateKey]) -> Vec<Finding> {
 }
 
 fn lines(findings: &[Finding]) -> String {
-    findings
-        .iter()
-        .map(|f| format!("  {}: {}\n", f.key, f.message))
-        .collect()
+    crate::sim::check::Checked::lines(findings)
 }
 
 /// Check the sheet at `--data`.
@@ -163,16 +160,8 @@ pub fn run(common: &Common) -> Result<Output> {
     let sheet = Sheet::read(&common.data)?;
     let name = display(&common.data);
     let found = check(&sheet);
-    if !found.errors.is_empty() {
-        bail!(
-            "{name}: the sheet cannot make a car:\n{}{}",
-            lines(&found.errors),
-            if found.warnings.is_empty() {
-                String::new()
-            } else {
-                format!("and warnings:\n{}", lines(&found.warnings))
-            }
-        );
+    if let Some(refusal) = found.refusal(&name) {
+        bail!("{}", refusal.trim_end());
     }
     let template_keys = template_sweep(&sheet, &name);
     let mut found = found;

@@ -250,6 +250,9 @@ fn allowed_candidates(
     let mut idx = Vec::new();
     for n in names.iter().map(|n| n.trim()) {
         match cands.iter().position(|c| name_of(c) == n) {
+            Some(i) if idx.contains(&i) => bail!(
+                "--effects: `{n}` is named twice (each candidate is tested once)"
+            ),
             Some(i) => idx.push(i),
             None if (n == "wind" || n == "grade") && !has_direction => bail!(
                 "{file}, line 1: the effect `{n}` needs the column `direction` (+1 / -1 for the way each run goes), which the file does not have"

@@ -280,6 +280,33 @@ pub(crate) fn plan_throttles_fit(car: &Car, plan: &Plan) -> Result<(), String> {
     Ok(())
 }
 
+/// The most integration steps one command may take (issue 31 item 2): about
+/// two minutes of one core here (a step costs about 0.7 µs), so that no
+/// product of flags (`--laps 1000 --dt 0.001`, `--draws 100000 --laps 1000`)
+/// runs for hours unasked.
+pub(crate) const STEP_BUDGET: f64 = 2e8;
+
+/// Refuse, before any work, a command whose `races` races of `laps` laps at
+/// step `dt_s` would take more than [`STEP_BUDGET`] steps (each race counted
+/// at the rules' least mean speed, at least 20 km/h), with the figure.
+pub(crate) fn refuse_over_budget(
+    what: &str,
+    track: &Track,
+    laps: u32,
+    dt_s: f64,
+    races: usize,
+) -> Result<()> {
+    let v_mps = track.min_mean_kmh.max(20.0) / crate::units::KMH_PER_MPS;
+    let steps = laps as f64 * track.lap_m / v_mps / dt_s * races as f64;
+    if steps > STEP_BUDGET {
+        bail!(
+            "{what}: about {steps:.1e} integration steps ({races} race(s) of {laps} laps of {:.0} m at --dt {dt_s} s); one command may take {STEP_BUDGET:.0e} (a few minutes): ask for fewer laps or draws, or a larger --dt",
+            track.lap_m
+        );
+    }
+    Ok(())
+}
+
 /// The sheet, the car built from it and a track, loaded once.
 pub struct Loaded {
     pub sheet: Sheet,
@@ -291,7 +318,8 @@ impl Loaded {
     /// Read the sheet of `--data`, build its car, read `track`.
     pub fn new(common: &Common, track: &Path) -> Result<Loaded> {
         let sheet = Sheet::read(&common.data)?;
-        let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+        let car = crate::sim::check::checked_car(&sheet, &display(&common.data))
+            .map_err(anyhow::Error::msg)?;
         let track = crate::io::read_track(track)?;
         Ok(Loaded { sheet, car, track })
     }

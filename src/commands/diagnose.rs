@@ -90,7 +90,8 @@ pub fn run(
         let source = e.get("source").and_then(|s| s.get("input"));
         source.and_then(|i| i.as_str()) != Some(input.as_str())
     });
-    let car = crate::sim::car_from_sheet(&sheet, &display(&common.data))?;
+    let car = crate::sim::check::checked_car(&sheet, &display(&common.data))
+        .map_err(anyhow::Error::msg)?;
     let track = crate::io::read_track(track_path)?;
     let (car, electric) = match car.electric() {
         Some(_) => {

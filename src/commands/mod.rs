@@ -85,6 +85,12 @@ fn refuse_writing_an_input(
     flag: &str,
     inputs: &[(&str, Option<&std::path::PathBuf>)],
 ) -> Result<()> {
+    if std::fs::metadata(out).is_ok_and(|m| !m.is_file()) {
+        bail!(
+            "{flag} {}: not a regular file (a directory, a FIFO or a device); expected a file to write (refused, nothing written)",
+            display(out)
+        );
+    }
     if crate::io::is_bundled_track(out) {
         bail!(
             "{flag} {}: that is one of the project's bundled tracks (refused, nothing written); write your own track elsewhere, e.g. --out our-track.csv",

@@ -121,6 +121,13 @@ fn history(laps: u32) -> RaceOptions {
 /// Search strategies as `spec` says, on the sheet's car.
 pub fn run(common: &Common, spec: &OptimizeSpec) -> Result<Output> {
     let Loaded { car, track, .. } = Loaded::new(common, &spec.track)?;
+    let grid_races = opt::Grid {
+        step_kmh: grid_step_kmh(spec),
+        ..Default::default()
+    }
+    .strategies()
+    .len();
+    super::context::refuse_over_budget("optimize", &track, spec.laps, 0.5, grid_races)?;
     let car = car
         .with_throttle(spec.throttle)
         .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?;

@@ -116,7 +116,7 @@ pub fn write(common: &Common, out: &Output) -> Result<Vec<PathBuf>> {
     }
     for (name, figure) in &out.figures {
         let p = common.reports.join(name);
-        figure.draw(&p)?;
+        crate::io::replace_via_temp(&p, anyhow::Error::from, |tmp| Ok(figure.draw(tmp)?))?;
         written.push(p);
     }
     for (name, body) in &out.files {
@@ -124,7 +124,10 @@ pub fn write(common: &Common, out: &Output) -> Result<Vec<PathBuf>> {
         if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).with_context(|| format!("creating {}", display(dir)))?;
         }
-        std::fs::write(&p, body).with_context(|| format!("writing {}", display(&p)))?;
+        crate::io::replace_via_temp(&p, anyhow::Error::from, |tmp| {
+            Ok(std::fs::write(tmp, body)?)
+        })
+        .with_context(|| format!("writing {}", display(&p)))?;
         written.push(p);
     }
     if let Some(f) = &out.race_figures {

@@ -113,10 +113,12 @@ pub fn run(data: &Path, reports: &Path) -> Result<Output> {
     let track = crate::io::read_track(Path::new(TRACK))?;
     // The report's table on the report's values (the engine's calibration),
     // then the one question on both sheets; every later step on the measured one.
-    let report_car = crate::sim::car_from_sheet(&original, &display(data))?;
+    let report_car =
+        crate::sim::check::checked_car(&original, &display(data)).map_err(anyhow::Error::msg)?;
     strategy_table_section(&mut book, &report_car, &track);
     two_sheets_section(&mut book, &original, &sheet, &track)?;
-    let car = crate::sim::car_from_sheet(&sheet, "the measured sheet")?;
+    let car =
+        crate::sim::check::checked_car(&sheet, "the measured sheet").map_err(anyhow::Error::msg)?;
     let race = race_section(&mut book, &car, &track);
     eprintln!("report [..] the strategy-0 table, both sheets, the race");
     let quick = Common {

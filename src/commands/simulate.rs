@@ -32,6 +32,7 @@ pub fn run(
 ) -> Result<Output> {
     let spec = RaceSpec::try_from(args)?;
     let Loaded { car, track, .. } = Loaded::for_race(common, &spec)?;
+    super::context::refuse_over_budget("simulate", &track, spec.laps, spec.dt_s, 1)?;
     if let Some(hz) = log_hz {
         if !(hz.is_finite() && hz > 0.0 && hz <= 1000.0) {
             bail!("--log-hz {hz}: expected a rate above 0 and at most 1000 Hz");

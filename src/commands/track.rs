@@ -105,6 +105,19 @@ fn track_csv(b: &Built, altitude: &[f64], header: &str, straight_m: f64) -> Stri
 
 /// Build the track file.
 pub fn run(spec: &TrackSpec) -> Result<Output> {
+    // A note is a comment: none of its lines may read as a directive of the track file.
+    if let Some(note) = &spec.note {
+        for line in note.lines() {
+            let bare = line.trim().trim_start_matches('#').trim();
+            if let Some(key) = ["rules:", "origin:"].iter().find(|k| bare.starts_with(**k)) {
+                bail!(
+                    "--note: the line `{}` would be read as the track file's `# {key}` directive; reword it (e.g. `note: {}`)",
+                    line.trim(),
+                    bare
+                );
+            }
+        }
+    }
     if !(0.5..=50.0).contains(&spec.step_m) {
         bail!(
             "--step {}: expected a row spacing between 0.5 and 50 m",
@@ -184,6 +197,13 @@ pub fn run(spec: &TrackSpec) -> Result<Output> {
         straight = spec.straight_m,
     );
     let csv = track_csv(&b, &altitude, &header, spec.straight_m);
+    // Read back as every command will read it: a track that its own reader
+    // refuses (a radius below 1 m, an altitude out of range) is not written.
+    crate::io::parse_track(&out, &csv).map_err(|e| {
+        anyhow::anyhow!(
+            "the track built from {input} would not be readable, so it is not written: {e}"
+        )
+    })?;
     let result = TrackResult {
         command: "track",
         input: input.clone(),

@@ -26,6 +26,9 @@ pub fn run(common: &Common, args: &RaceArgs, draws: usize, seed: u64) -> Result<
         bail!("--draws {draws}: at least 10 are needed for an interval");
     }
     let Loaded { sheet, track, .. } = Loaded::for_race(common, &spec)?;
+    // The draws, and two races per uncertain value for the sensitivities.
+    let races = draws + 2 * crate::uncertainty::uncertain_parameters(&sheet).len() + 1;
+    super::context::refuse_over_budget("uncertainty", &track, spec.laps, spec.dt_s, races)?;
     let bar = progress(common, draws);
     let tick = || bar.inc(1);
     let opts = spec.options(false);

@@ -62,8 +62,10 @@ pub fn energy_flow(
     plan: &Plan,
     opts: &crate::sim::race::RaceOptions,
 ) -> Result<crate::render::plot::Figure> {
-    let base_car = crate::sim::car_from_sheet(sheet, "the sheet")?;
-    let changed_car = crate::sim::car_from_sheet(changed, "the changed sheet")?;
+    let base_car =
+        crate::sim::check::checked_car(sheet, "the sheet").map_err(anyhow::Error::msg)?;
+    let changed_car =
+        crate::sim::check::checked_car(changed, "the changed sheet").map_err(anyhow::Error::msg)?;
     Ok(crate::render::plot::Figure::EnergyFlow {
         races: vec![
             (
@@ -91,13 +93,15 @@ pub fn run(
     let spec = RaceSpec::try_from(args)?;
     let sheet = Sheet::read(&common.data)?;
     let changed = changed_sheet(&sheet, sets, exts)?;
-    let car = crate::sim::car_from_sheet(&changed, "the changed sheet")?;
+    let car = crate::sim::check::checked_car(&changed, "the changed sheet")
+        .map_err(anyhow::Error::msg)?;
     super::context::plan_throttles_fit(&car, &spec.strategy).map_err(anyhow::Error::msg)?;
     car.with_throttle(spec.throttle)
         .map_err(anyhow::Error::msg)?;
     let track = crate::io::read_track(&spec.track)?;
     let opts = spec.options(false);
     let draws = draws.max(10);
+    super::context::refuse_over_budget("whatif", &track, spec.laps, spec.dt_s, 2 * draws + 2)?;
     let w =
         crate::uncertainty::what_if(&sheet, &changed, &track, &spec.strategy, &opts, draws, seed)
             .map_err(anyhow::Error::msg)?;

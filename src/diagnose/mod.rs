@@ -51,6 +51,26 @@ pub(crate) fn effect_name(e: Effect) -> String {
         .unwrap_or_default()
 }
 
+/// The physical limits of a race diagnosis's effect values: the simulator's
+/// own limits of an extension ([`crate::sim::extension_limit`]).
+pub(crate) fn run_limit(e: Effect) -> (f64, f64, &'static str) {
+    crate::sim::extension_limit(&effect_name(e)).unwrap_or((f64::NEG_INFINITY, f64::INFINITY, ""))
+}
+
+/// Why a race diagnosis's value of `e` cannot be named (issue 29 item 2):
+/// it lies beyond the effect's physical limit, so the fit ran into what the
+/// data cannot tell, not into the car. `None` inside the limits.
+pub(crate) fn beyond_run_limit(e: Effect, value: f64) -> Option<String> {
+    let (lo, hi, unit) = run_limit(e);
+    (!(lo..=hi).contains(&value)).then(|| {
+        let limit = if value > hi { hi } else { lo };
+        format!(
+            "cannot be identified: the fit runs into the limit of {} ({value:.4} beyond {limit} {unit}); not named, not applied",
+            effect_name(e)
+        )
+    })
+}
+
 impl Diagnosis {
     /// The names of the effects found, in the contract's vocabulary.
     pub fn effect_names(&self) -> Vec<String> {
@@ -60,6 +80,28 @@ impl Diagnosis {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn a_value_beyond_its_physical_limit_is_not_named() {
+        // The issue's case: a relabelled mass made the fit name 109 m/s and 830 (an efficiency).
+        assert!(beyond_run_limit(Effect::Wind, 109.0)
+            .unwrap()
+            .contains("limit of wind"));
+        assert!(beyond_run_limit(Effect::Drivetrain, 830.0).is_some());
+        assert!(beyond_run_limit(Effect::Drivetrain, 1.0001).is_some());
+        assert!(beyond_run_limit(Effect::Drivetrain, -0.2).is_some());
+        assert!(beyond_run_limit(Effect::Grade, -0.12).is_some());
+        for (e, v) in [
+            (Effect::Wind, 24.9),
+            (Effect::Drivetrain, 0.93),
+            (Effect::Grade, 0.05),
+            (Effect::ConstantDrag, -3.0),
+            (Effect::Cornering, 0.3),
+        ] {
+            assert_eq!(beyond_run_limit(e, v), None, "{e:?} {v}");
+        }
+    }
+
     use super::*;
 
     #[test]

@@ -70,6 +70,19 @@ fn trial(
     };
     let i = big.index_of(c).expect("active");
     let value = big.params[i];
+    // The fit stops at the candidate's physical limit (its sum of squares is
+    // undefined beyond): a value there is the limit, not the rig's effect.
+    let limit = cands[c].limit;
+    if value.abs() >= 0.999 * limit {
+        return (
+            fail(format!(
+                "cannot be identified: the fit runs into the limit of {} ({value:.4e} at its limit {limit:e} {})",
+                crate::diagnose::effect_name(effect),
+                cands[c].unit
+            )),
+            None,
+        );
+    }
     let delta = big.aicc() - reference.aicc();
     let p = nested_f_p(reference, &big);
     let sign_stable = if reference.runs.len() >= 3 {

@@ -514,14 +514,67 @@ pub fn bundled_tracks() -> Vec<String> {
     BUNDLED_TRACKS.iter().map(|s| s.to_string()).collect()
 }
 
+/// Write `path` through a temporary file beside it (`.NAME.tmp.PID`) and a
+/// rename (issue 31 item 6): a reader, or a kill, never sees half a file.
+/// `write` fills the temporary file; on any error it is removed, and the
+/// temporaries of killed runs for the same name are removed first.
+pub fn replace_via_temp<E>(
+    path: &Path,
+    map_io: impl Fn(std::io::Error) -> E,
+    write: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| "output".into());
+    let stem = format!(".{name}.tmp.");
+    remove_dead_temporaries(dir, &stem);
+    let tmp = dir.join(format!("{stem}{}", std::process::id()));
+    let result = write(&tmp).and_then(|()| std::fs::rename(&tmp, path).map_err(&map_io));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Remove the files `dir/<stem><PID>` whose process is gone (a killed run's
+/// temporaries); a live process's are left alone. Where the process table
+/// cannot be read (no `/proc`), nothing is removed.
+pub fn remove_dead_temporaries(dir: &Path, stem: &str) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let name = e.file_name();
+        let Some(pid) = name.to_str().and_then(|n| n.strip_prefix(stem)) else {
+            continue;
+        };
+        if pid.parse::<u32>().is_ok() && !Path::new("/proc").join(pid).exists() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// Read a track file (`distance_m,altitude_m,radius_m,bank_deg`), or a
 /// bundled track by name ([`resolve_track`]).
 pub fn read_track(path: &Path) -> Result<crate::sim::track::Track, InputError> {
-    const COLS: &str = "distance_m,altitude_m,radius_m,bank_deg";
     let resolved = resolve_track(path)?;
     let path = resolved.as_path();
     // Read once: the table and its `# rules:` line come from the same text.
     let text = read_text(path)?;
+    parse_track(path, &text)
+}
+
+/// A track from its text, as [`read_track`] reads the file `path` (named in
+/// the errors; its stem is the track's name): what `track` reads back before
+/// it writes one.
+pub fn parse_track(path: &Path, text: &str) -> Result<crate::sim::track::Track, InputError> {
+    const COLS: &str = "distance_m,altitude_m,radius_m,bank_deg";
+    let text = text.to_string();
     let t = Table::parse(&path.display().to_string(), &text, COLS)?;
     let (cd, ca, cr, cb) = (
         t.column("distance_m", COLS)?,

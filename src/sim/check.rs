@@ -41,6 +41,42 @@ impl Checked {
     }
 }
 
+impl Checked {
+    /// The findings as lines, `  key: message`.
+    pub fn lines(findings: &[Finding]) -> String {
+        findings
+            .iter()
+            .map(|f| format!("  {}: {}\n", f.key, f.message))
+            .collect()
+    }
+
+    /// What every command that builds a car says of a sheet `check` refuses
+    /// (issue 29 item 1), the same words as `check`; `None` when it has no error.
+    pub fn refusal(&self, name: &str) -> Option<String> {
+        (!self.errors.is_empty()).then(|| {
+            format!(
+                "{name}: the sheet cannot make a car:\n{}{}",
+                Checked::lines(&self.errors),
+                if self.warnings.is_empty() {
+                    String::new()
+                } else {
+                    format!("and warnings:\n{}", Checked::lines(&self.warnings))
+                }
+            )
+        })
+    }
+}
+
+/// The car of `sheet`, refused with `check`'s own message where `check`
+/// refuses the sheet: no command races, diagnoses or calibrates a car that
+/// `check` calls unusable (a relabelled unit, a value out of its hard range).
+pub fn checked_car(sheet: &Sheet, name: &str) -> Result<Car, String> {
+    if let Some(refusal) = check(sheet).refusal(name) {
+        return Err(refusal.trim_end().to_string());
+    }
+    super::car_from_sheet(sheet, name).map_err(|e| e.to_string())
+}
+
 /// Check `sheet` as the simulator will read it.
 pub fn check(sheet: &Sheet) -> Checked {
     let mut out = Checked::default();

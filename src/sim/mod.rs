@@ -57,6 +57,14 @@ pub enum SimError {
         effect: String,
         field: &'static str,
     },
+    #[error("{sheet}: extension {index} ({effect}) has the value {value}; expected {expected} (where its physics has a meaning)")]
+    ExtensionOutOfRange {
+        sheet: String,
+        index: usize,
+        effect: String,
+        value: f64,
+        expected: String,
+    },
     #[error("{sheet}: `\"powertrain\": \"none\"`: the vehicle has no drive the simulator can command (it is known only through logs of its measured drive power); `roadload` reads its logs; or describe its drive (`\"engine\"` or `\"electric\"`)")]
     NoDrive { sheet: String },
     #[error("{sheet}: the motor's no-load speed is {kmh:.1} km/h (battery_voltage / motor_torque_constant at the wheel through gear_ratio); expected at least 10 km/h, or the car cannot race")]
@@ -70,7 +78,9 @@ impl SimError {
             SimError::MissingKey { key, .. }
             | SimError::BadValue { key, .. }
             | SimError::BadSwitch { key, .. } => key,
-            SimError::UnknownEffect { .. } | SimError::BadExtension { .. } => "extensions",
+            SimError::UnknownEffect { .. }
+            | SimError::BadExtension { .. }
+            | SimError::ExtensionOutOfRange { .. } => "extensions",
             SimError::NoDrive { .. } => "powertrain",
             SimError::BackEmfTooLow { .. } => "motor_torque_constant",
         }
@@ -338,6 +348,27 @@ pub const EFFECTS: [&str; 7] = [
 ];
 
 /// The sheet's `extensions` as model effects; an effect outside the vocabulary is refused.
+/// The physical limits of an extension's `value` (assumed, for an
+/// Eco-marathon car on a circuit), by effect name: a resistance coefficient
+/// f1 within ±0.01 s/m (+0.1 of f_r at 10 m/s), a force within ±100 N (thirty
+/// times a prototype's rolling resistance), a drag area within ±1 m², a wind
+/// of 0 to 25 m/s (a gale: no race runs in it), a grade within ±10 %, a
+/// cornering k of 0 to 2 (a negative k would make curves give energy), an
+/// efficiency above 0 and at most 1. The diagnoses name nothing beyond them
+/// and the simulator refuses an extension beyond them.
+pub fn extension_limit(effect: &str) -> Option<(f64, f64, &'static str)> {
+    Some(match effect {
+        "speed-linear" => (-0.01, 0.01, "s/m"),
+        "constant-drag" => (-100.0, 100.0, "N"),
+        "quadratic-drag" => (-1.0, 1.0, "m²"),
+        "wind" => (0.0, 25.0, "m/s"),
+        "grade" => (-0.10, 0.10, "rise per metre"),
+        "cornering" => (0.0, 2.0, "k"),
+        "drivetrain" => (f64::MIN_POSITIVE, 1.0, "efficiency"),
+        _ => return None,
+    })
+}
+
 pub fn extensions(sheet: &Sheet, sheet_name: &str) -> Result<Extensions, SimError> {
     let mut ext = Extensions::default();
     for (index, e) in sheet.extensions.iter().enumerate() {
@@ -347,14 +378,27 @@ pub fn extensions(sheet: &Sheet, sheet_name: &str) -> Result<Extensions, SimErro
             .unwrap_or("")
             .to_string();
         let num = |field: &'static str| {
-            e.get(field)
-                .and_then(|v| v.as_f64())
-                .ok_or_else(|| SimError::BadExtension {
-                    sheet: sheet_name.into(),
-                    index,
-                    effect: effect.clone(),
-                    field,
-                })
+            let v =
+                e.get(field)
+                    .and_then(|v| v.as_f64())
+                    .ok_or_else(|| SimError::BadExtension {
+                        sheet: sheet_name.into(),
+                        index,
+                        effect: effect.clone(),
+                        field,
+                    })?;
+            match extension_limit(&effect).filter(|_| field == "value") {
+                Some((lo, hi, unit)) if !(lo..=hi).contains(&v) => {
+                    Err(SimError::ExtensionOutOfRange {
+                        sheet: sheet_name.into(),
+                        index,
+                        effect: effect.clone(),
+                        value: v,
+                        expected: format!("{} to {hi} {unit}", if lo > 0.0 { 0.0 } else { lo }),
+                    })
+                }
+                _ => Ok(v),
+            }
         };
         match effect.as_str() {
             "speed-linear" => ext.speed_linear += num("value")?,

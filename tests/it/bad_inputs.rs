@@ -528,3 +528,53 @@ fn a_million_row_trace_is_read_and_fitted_quickly() {
     assert!((bm / b - 1.0).abs() < 0.01, "{bm}");
     assert!(secs < 20.0, "{secs} s");
 }
+
+/// Issue 29 item 1: what `check` refuses, no command that builds a car runs
+/// on: each refusal (a value relabelled in another unit, a value out of its
+/// hard range) through every race command, `diagnose` and `calibrate`, each
+/// failing with `check`'s own words for the key, the sheet unchanged.
+#[test]
+fn every_command_that_builds_a_car_refuses_what_check_refuses() {
+    let refusals: [(&str, &str, f64); 4] = [
+        ("wheelbase", "mm", 1410.0),
+        ("mass_total", "g", 80600.0),
+        ("gear_ratio", "1", 0.01),
+        ("rolling_resistance", "1", 0.5),
+    ];
+    for (key, unit, value) in refusals {
+        let sb = Sandbox::new();
+        let mut sheet = sb.sheet_json();
+        sheet["parameters"][key]["unit"] = unit.into();
+        sheet["parameters"][key]["value"] = value.into();
+        std::fs::write(sb.sheet(), serde_json::to_string_pretty(&sheet).unwrap()).unwrap();
+        let before = sb.sheet_bytes();
+        let check = sb.fails(&["check"]);
+        // check's own words for the key: every command must say the same.
+        let line = check
+            .lines()
+            .find(|l| l.contains(key))
+            .unwrap_or_else(|| panic!("check does not name {key}: {check}"));
+        let said = line.split_once(": ").map_or(line, |(_, rest)| rest).trim();
+        let log = format!("{ROOT}/data/runs/lausitz-synthetic.csv");
+        for args in [
+            vec!["simulate"],
+            vec!["optimize", "--laps", "1", "--step-kmh", "5"],
+            vec!["uncertainty", "--draws", "10"],
+            vec!["whatif", "--set", "air_density=1.2", "--draws", "2"],
+            vec!["diagnose", log.as_str(), "--apply"],
+            vec!["calibrate", "--log", log.as_str()],
+            vec!["calibrate"],
+        ] {
+            let e = sb.fails(&args);
+            assert!(
+                e.contains(said) && e.contains(key),
+                "{key} in {unit}, {args:?}: `{said}` not in: {e}"
+            );
+        }
+        assert_eq!(
+            before,
+            sb.sheet_bytes(),
+            "{key}: a refused run wrote the sheet"
+        );
+    }
+}

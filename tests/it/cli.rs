@@ -720,7 +720,11 @@ fn simulate_bad_inputs() {
     let mut s = sb.sheet_json();
     s["parameters"].as_object_mut().unwrap().remove("cg_height");
     std::fs::write(sb.sheet(), serde_json::to_string(&s).unwrap()).unwrap();
-    fails_with(&sb, &["simulate"], &["vera-data.json", "`cg_height`"]);
+    fails_with(
+        &sb,
+        &["simulate"],
+        &["vera-data.json", "cg_height: missing"],
+    );
 }
 
 #[test]

@@ -516,3 +516,99 @@ fn gpx_elevations_out_of_range_are_refused_not_drawn() {
         assert!(e.contains("<ele>") && !e.contains("panicked"), "{ele}: {e}");
     }
 }
+
+/// Issue 31 item 2: the products of flags that ran for minutes or hours are
+/// refused up front with the figure; a duplicated effect, a negative cornering
+/// extension and a FIFO as an output are refused.
+#[test]
+fn round_three_work_and_meaning_are_bounded() {
+    let sb = Sandbox::new();
+    let start = Instant::now();
+    // ≈ 4 min and ≈ 8 h before.
+    sb.refused(
+        &["simulate", "--laps", "1000", "--dt", "0.001"],
+        1,
+        &["integration steps", "one command may take"],
+    );
+    sb.refused(
+        &["uncertainty", "--draws", "100000", "--laps", "1000"],
+        1,
+        &["integration steps"],
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(20),
+        "refused before the work"
+    );
+    let coast = format!("{ROOT}/data/coastdown.csv");
+    sb.refused(
+        &["coastdown", &coast, "--effects", "wind,wind"],
+        1,
+        &["`wind` is named twice"],
+    );
+    // A negative cornering k made optimize run for minutes while check said "usable".
+    let mut sheet = sb.sheet_json();
+    sheet["extensions"] = serde_json::json!([{"effect": "cornering", "value": -0.5,
+        "source": {"kind": "fitted"}}]);
+    std::fs::write(sb.sheet(), serde_json::to_string_pretty(&sheet).unwrap()).unwrap();
+    sb.refused(&["check"], 1, &["cornering", "expected 0 to 2"]);
+    sb.refused(
+        &["optimize", "--laps", "1"],
+        1,
+        &["cornering", "expected 0 to 2"],
+    );
+    let fifo = sb.path("out.fifo");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if made.is_ok_and(|s| s.success()) {
+        let sb = Sandbox::new();
+        sb.refused(
+            &["simulate", "--log", fifo.to_str().unwrap()],
+            1,
+            &["not a regular file"],
+        );
+    }
+}
+
+/// Issue 31 items 6 and 7: outputs go through a temporary file and a rename
+/// (a killed run's temporary is removed by the next); `track` reads its
+/// track back before writing it, and `--note` cannot inject a directive.
+#[test]
+fn outputs_are_whole_and_tracks_are_readable() {
+    let sb = Sandbox::new();
+    // A temporary of a process that no longer exists (PID 4194304 is above Linux's maximum).
+    let log = sb.path("run.csv");
+    let stale = sb.path(".run.csv.tmp.4194304");
+    std::fs::write(&stale, "half a log").unwrap();
+    let out = sb.output(&["simulate", "--laps", "1", "--log", log.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(std::fs::read_to_string(&log)
+        .unwrap()
+        .contains("t_s,distance_m"));
+    if Path::new("/proc/self").exists() {
+        assert!(!stale.exists(), "a dead run's temporary is left");
+    }
+    let leftovers: Vec<_> = std::fs::read_dir(sb.dir.path())
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp."))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+    let centre = format!("{ROOT}/data/centerlines/ims-centerline.csv");
+    let out_track = sb.path("ims.csv");
+    sb.refused(
+        &[
+            "track",
+            &centre,
+            "--out",
+            out_track.to_str().unwrap(),
+            "--note",
+            "rules: min_mean_kmh=5",
+        ],
+        1,
+        &["--note", "directive"],
+    );
+    assert!(!out_track.exists());
+}

@@ -13,6 +13,7 @@ mod hardening;
 mod hidden_effects;
 mod hidden_run;
 mod json_golden;
+mod new_team;
 mod optimize;
 mod readme_figures;
 mod readme_walkthrough;

@@ -236,6 +236,9 @@ fn template_draws_are_raced_or_dropped_with_a_reason_and_shares_match_their_slop
     assert!(r.economy.ci95[0] > 0.0, "a stalled race counted as 0 km/L");
     let total: f64 = r.shares.iter().map(|s| s.sensitivity.powi(2)).sum();
     for s in &r.shares {
-        assert!((s.share - s.sensitivity.powi(2) / total).abs() < 1e-9, "{s:?}");
+        assert!(
+            (s.share - s.sensitivity.powi(2) / total).abs() < 1e-9,
+            "{s:?}"
+        );
     }
 }

@@ -319,7 +319,7 @@ pub fn diagnose_run(
     let arcs = arcs_of(&s, log)?;
     let Limits {
         pool,
-        cannot_show,
+        mut cannot_show,
         warnings,
     } = limits(track, log, &al, &arcs);
     let mut setup = setup(car, track, log, &al, s, arcs, pool);
@@ -334,7 +334,8 @@ pub fn diagnose_run(
         let (a, b) = (arcs[0].first, arcs[arcs.len() - 1].end - 1);
         (al.x[b] - al.x[a]) / (log.t_s[b] - log.t_s[a])
     };
-    let named = verdict::named(&setup, &sel, input, mean_speed);
+    let mut named = verdict::named(&setup, &sel, input, mean_speed);
+    cannot_show.append(&mut named.beyond);
     let detectable = verdict::detectable(&setup, &sel);
     let (mut diagnosis, mut extensions) =
         verdict::summary(&setup, &base_lin, &sel, named, detectable);

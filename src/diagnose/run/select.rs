@@ -56,11 +56,20 @@ fn judged(t: Term, thr: f64, test: &Test) -> RunTrial {
         (test.values[0], [test.values[0] - h, test.values[0] + h])
     };
     let excludes_zero = ci[0] > 0.0 || ci[1] < 0.0;
+    // The drivetrain's value here is a change of the sheet's efficiency: its
+    // limit is judged on the efficiency itself, in the verdict.
+    let beyond = match t {
+        Term::Linear(crate::diagnose::Effect::Drivetrain, _) => None,
+        _ => crate::diagnose::beyond_run_limit(t.effect(), value),
+    };
     let passed = test.delta_aicc < 0.0
         && test.p < thr
         && excludes_zero
-        && test.heldout_better != Some(false);
-    let note = if passed {
+        && test.heldout_better != Some(false)
+        && beyond.is_none();
+    let note = if let Some(why) = beyond {
+        why
+    } else if passed {
         PASSES.to_string()
     } else if test.delta_aicc >= 0.0 {
         "AICc does not fall".into()

@@ -21,6 +21,8 @@ pub(super) struct Named {
     pub effects: Vec<FoundEffect>,
     pub extensions: Vec<Value>,
     pub undecidable: Vec<Undecidable>,
+    /// Selected terms whose final value lies beyond its physical limit: not named.
+    pub beyond: Vec<super::CannotShow>,
 }
 
 /// Each selected term's estimate and interval from the extended fit.
@@ -44,6 +46,7 @@ pub(super) fn named(setup: &Setup, sel: &Selected, input: &str, mean_speed: f64)
         effects: vec![],
         extensions: vec![],
         undecidable: vec![],
+        beyond: vec![],
     };
     let source = json!({"kind": "fitted", "input": input, "method": "diagnose (multiple shooting over every logged sample)"});
     let mut o = 0;
@@ -68,6 +71,10 @@ pub(super) fn named(setup: &Setup, sel: &Selected, input: &str, mean_speed: f64)
             _ => {}
         }
         let e = t.effect();
+        if let Some(why) = crate::diagnose::beyond_run_limit(e, value) {
+            out.beyond.push(super::CannotShow { effect: e, why });
+            continue;
+        }
         let mut x = json!({
             "effect": effect_name(e), "value": value, "unit": unit_of(e), "ci95": ci,
             "source": source
@@ -129,6 +136,13 @@ fn hill(
     for (a, b, w) in t.grade_pieces(setup.n_bins, setup.prob.track.lap_m) {
         let (v, c) = (w * value, [w * ci[0], w * ci[1]]);
         let c = [c[0].min(c[1]), c[0].max(c[1])];
+        if let Some(why) = crate::diagnose::beyond_run_limit(Effect::Grade, v) {
+            out.beyond.push(super::CannotShow {
+                effect: Effect::Grade,
+                why: format!("{why} (from {a:.0} to {b:.0} m)"),
+            });
+            continue;
+        }
         out.effects.push(FoundEffect {
             effect: Effect::Grade,
             value: v,

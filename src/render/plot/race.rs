@@ -104,17 +104,25 @@ pub fn figures(f: &RaceFigures) -> Result<Vec<PathBuf>, PlotError> {
     std::fs::create_dir_all(dir).map_err(|x| PlotError(format!("{}: {x}", dir.display())))?;
     let draws: [fn(&RaceResult, &Path) -> PlotResult; 5] = [speed, fuel, moments, aero, losses];
     let mut written = Vec::new();
+    // Each figure through a temporary file and a rename (never half a figure).
+    let io = |x: std::io::Error| PlotError(x.to_string());
     for (name, draw) in FIGURES.iter().zip(draws) {
         let p = dir.join(name);
-        draw(r, &p).map_err(|e| e.at(&p))?;
+        crate::io::replace_via_temp(&p, io, |tmp| draw(r, tmp)).map_err(|e| e.at(&p))?;
         written.push(p);
     }
     let p = dir.join(FIGURES[5]);
-    energy_flow(&[("The race".into(), r.clone())], f.fuel_j_per_l, &p).map_err(|e| e.at(&p))?;
+    crate::io::replace_via_temp(&p, io, |tmp| {
+        energy_flow(&[("The race".into(), r.clone())], f.fuel_j_per_l, tmp)
+    })
+    .map_err(|e| e.at(&p))?;
     written.push(p);
     let p = dir.join(FIGURES[6]);
     let title = format!("The lap of {}", f.track.name);
-    super::track::race_map(&f.track, &r.history, &title, &p).map_err(|e| e.at(&p))?;
+    crate::io::replace_via_temp(&p, io, |tmp| {
+        super::track::race_map(&f.track, &r.history, &title, tmp)
+    })
+    .map_err(|e| e.at(&p))?;
     written.push(p);
     Ok(written)
 }
