@@ -363,6 +363,18 @@ pub fn update_with_switches(
     updates: &IndexMap<String, Parameter>,
     switches: &[(String, String)],
 ) -> Result<Sheet, SheetError> {
+    check_updates(updates)?;
+    modify(path, |sheet| {
+        sheet.merge(updates);
+        for (key, value) in switches {
+            sheet.extra.insert(key.clone(), Value::from(value.as_str()));
+        }
+    })
+}
+
+/// What [`update`] would refuse in `updates`, without writing: a result that
+/// is not a number, or out of its range (`--dry-run` refuses the same).
+pub fn check_updates(updates: &IndexMap<String, Parameter>) -> Result<(), SheetError> {
     // A result that is not a number, or out of its range, is the input's
     // fault, not the sheet's: blame the file (or rig) that produced it.
     for (k, p) in updates {
@@ -393,12 +405,7 @@ pub fn update_with_switches(
             )));
         }
     }
-    modify(path, |sheet| {
-        sheet.merge(updates);
-        for (key, value) in switches {
-            sheet.extra.insert(key.clone(), Value::from(value.as_str()));
-        }
-    })
+    Ok(())
 }
 
 /// Replace the extensions that came from `input` (their `source.input`) by

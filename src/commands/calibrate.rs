@@ -109,10 +109,11 @@ pub fn run_log(
         Some(f) => format!("vera-rig calibrate --log: the burns' model fuel at the logged speeds against a weighed {f} mL"),
         None => "vera-rig calibrate --log: ratio estimator of the logged fuel per burn against the model's at the logged speeds, Student-t interval over the burns".into(),
     });
+    let (value, ci95) = rounded_within(c.efficiency_peak, c.ci95, 1e-6);
     let efficiency = Parameter {
-        value: (c.efficiency_peak * 1e6).round() / 1e6,
+        value,
         unit: "1".into(),
-        ci95: Some(c.ci95),
+        ci95: Some(ci95),
         source,
         extra: Map::new(),
     };
@@ -173,9 +174,9 @@ fn run_electric_log(
     up.insert(
         "idle_power".to_string(),
         Parameter {
-            value: (c.idle_power_w * 1e3).round() / 1e3,
+            value: rounded_within(c.idle_power_w, c.idle_ci95, 1e-3).0,
             unit: "W".into(),
-            ci95: Some(c.idle_ci95),
+            ci95: Some(rounded_within(c.idle_power_w, c.idle_ci95, 1e-3).1),
             source: fitted(
                 format!("vera-rig calibrate --log: mean logged power of the glides (throttle 0, each after its first {} s), less the pack's loss; Student-t interval over the glides", crate::sim::electric_calibrate::GLIDE_SETTLE_S),
                 c.glides,
@@ -186,9 +187,9 @@ fn run_electric_log(
     up.insert(
         "controller_efficiency".to_string(),
         Parameter {
-            value: (c.controller_efficiency * 1e6).round() / 1e6,
+            value: rounded_within(c.controller_efficiency, c.ci95, 1e-6).0,
             unit: "1".into(),
-            ci95: Some(c.ci95),
+            ci95: Some(rounded_within(c.controller_efficiency, c.ci95, 1e-6).1),
             source: fitted(
                 "vera-rig calibrate --log: the pulses' model battery energy at the logged speeds and throttles equated to the logged energy; ratio-estimator interval over the pulses, the idle's interval carried".into(),
                 c.pulses,
@@ -223,4 +224,32 @@ fn run_electric_log(
         calibration: c,
     };
     Ok(Output::new(&result, text)?.with_updates(up))
+}
+
+/// A fitted value rounded to `step` for the sheet, with its interval rounded
+/// outward to the same step (and widened to hold the value), so that the
+/// written value always lies inside its written interval (issue 31 item 8:
+/// eight `engine_efficiency_peak` values were rounded out of their own ci95).
+fn rounded_within(value: f64, ci: [f64; 2], step: f64) -> (f64, [f64; 2]) {
+    let v = (value / step).round() * step;
+    let lo = (ci[0].min(value) / step).floor() * step;
+    let hi = (ci[1].max(value) / step).ceil() * step;
+    (v, [lo.min(v), hi.max(v)])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rounded_within;
+
+    #[test]
+    fn a_rounded_value_stays_inside_its_rounded_interval() {
+        // By hand: 0.1698004 in [0.16979, 0.1698001] (an interval tighter than the step).
+        let (v, [lo, hi]) = rounded_within(0.1698004, [0.16979, 0.1698001], 1e-6);
+        assert!((v - 0.169800).abs() < 1e-12);
+        assert!(lo <= v && v <= hi, "{lo} {v} {hi}");
+        assert!((lo - 0.169790).abs() < 1e-12 && (hi - 0.169801).abs() < 1e-12);
+        // A zero-width interval at the value.
+        let (v, [lo, hi]) = rounded_within(0.15000049, [0.15000049; 2], 1e-6);
+        assert!(lo <= v && v <= hi, "{lo} {v} {hi}");
+    }
 }

@@ -42,6 +42,23 @@ fn vera() -> Result<Sheet> {
 /// A new sheet at `--data`: the template, or Vera's with `from = "vera"`.
 pub fn run(common: &Common, from: Option<&str>) -> Result<Output> {
     // Refused before any work, also under --dry-run (`sheet::create` refuses it again at the write).
+    // What is there, named as what it is (issue 31 item 9).
+    let path = &common.data;
+    if let Ok(m) = std::fs::symlink_metadata(path) {
+        let name = display(path);
+        if m.file_type().is_symlink() && !path.exists() {
+            let to = std::fs::read_link(path)
+                .map(|t| display(&t))
+                .unwrap_or_default();
+            bail!("--data {name}: a symbolic link to `{to}`, which does not exist; init writes a new file, not through a dangling link: remove the link or give another path");
+        }
+        if path.is_dir() {
+            bail!("--data {name}: a directory; expected the path of a new sheet file, e.g. {name}/our-car.json");
+        }
+        if !path.is_file() {
+            bail!("--data {name}: not a regular file (a device or a FIFO); expected the path of a new sheet file");
+        }
+    }
     if common.data.exists() {
         return Err(crate::sheet::SheetError::Exists {
             file: display(&common.data),

@@ -232,6 +232,8 @@ pub fn run(cli: Cli) -> Result<()> {
     let common = &cli.common;
     let out = dispatch(&cli.command, common)?;
     let written = if common.dry_run {
+        // A dry run refuses what the real run would (a result out of its range).
+        crate::sheet::check_updates(&out.updates)?;
         vec![]
     } else {
         output::write(common, &out)?

@@ -22,6 +22,25 @@ pub struct SimulateResult<'a> {
     pub strategy: Plan,
 }
 
+/// The most rows a run log (or a race's history) may hold: 2 million, about
+/// 100 MB of CSV and 200 MB of history in memory (issue 31 item 3: `--laps
+/// 1000 --log-hz 1000` built 8 GB per 100 laps).
+pub(crate) const LOG_ROWS_MAX: f64 = 2e6;
+
+/// Refuse, before the race, a history of more than [`LOG_ROWS_MAX`] rows: the
+/// race's time counted at the rules' least mean speed (at least 20 km/h).
+fn refuse_long_history(track: &crate::sim::track::Track, laps: u32, hz: f64) -> Result<()> {
+    let v_mps = track.min_mean_kmh.max(20.0) / crate::units::KMH_PER_MPS;
+    let rows = laps as f64 * track.lap_m / v_mps * hz;
+    if rows > LOG_ROWS_MAX {
+        bail!(
+            "--log-hz {hz}: about {rows:.1e} rows ({laps} laps of {:.0} m); a run log holds at most {LOG_ROWS_MAX:.0e} (about 100 MB): ask for fewer laps or a lower rate",
+            track.lap_m
+        );
+    }
+    Ok(())
+}
+
 /// Race the sheet's car; optionally write its run log (`log`, sampled at `log_hz`) and its figures (`plot_dir`).
 pub fn run(
     common: &Common,
@@ -37,6 +56,9 @@ pub fn run(
         if !(hz.is_finite() && hz > 0.0 && hz <= 1000.0) {
             bail!("--log-hz {hz}: expected a rate above 0 and at most 1000 Hz");
         }
+    }
+    if let Some(hz) = log_hz.filter(|_| log.is_some() || plot_dir.is_some()) {
+        refuse_long_history(&track, spec.laps, hz)?;
     }
     let mut opts = spec.options(log.is_some() || plot_dir.is_some());
     if let Some(hz) = log_hz {

@@ -29,6 +29,12 @@ pub enum InputError {
     NotRegular { file: String },
     #[error("{file}: {bytes} bytes; an input may hold at most {cap} bytes")]
     TooLarge { file: String, bytes: u64, cap: u64 },
+    #[error("{file}: not UTF-8 text (an invalid byte at offset {offset}, line {line}); save it as UTF-8 (or plain ASCII) text")]
+    NotUtf8 {
+        file: String,
+        offset: usize,
+        line: usize,
+    },
     #[error("{file}: cannot read the file")]
     Unreadable {
         file: String,
@@ -221,8 +227,14 @@ pub(crate) fn read_text(path: &Path) -> Result<String, InputError> {
             cap,
         });
     }
-    let text = String::from_utf8(bytes)
-        .map_err(|e| unreadable(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let offset = e.utf8_error().valid_up_to();
+        let line = 1 + e.as_bytes()[..offset]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        InputError::NotUtf8 { file, offset, line }
+    })?;
     // Spreadsheet exports often start with a UTF-8 byte-order mark: it is not data.
     Ok(match text.strip_prefix('\u{feff}') {
         Some(rest) => rest.to_string(),

@@ -4,7 +4,7 @@
 //! ```json
 //! {"schema": 1, "command": "optimize", "track": "…", "laps": 7, "use": "grid",
 //!  "grid": {"kind": "band", "on_kmh": 26.0, "off_kmh": 36.0},
-//!  "dp": {"kind": "schedule", "on_intervals": [[12.5, 140.0], …]}}
+//!  "dp": {"kind": "schedule", "on_intervals": [[0.0, 140.0], …]}}
 //! ```
 //!
 //! `use` says which of the two a race command follows (`dp` when the DP ran).

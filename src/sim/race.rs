@@ -155,6 +155,20 @@ impl Plan {
                         ));
                     }
                 }
+                // The plan's fault, not the sheet's: a car at rest moves only in a burn.
+                match sch.on_intervals.first() {
+                    None => {
+                        return Err(
+                            "the schedule has no burns (on_intervals is empty): the car would never leave the start".into(),
+                        )
+                    }
+                    Some(&(a, _)) if a.is_finite() && a > 0.0 => {
+                        return Err(format!(
+                            "the first burn starts at {a} m: the car stands at 0 m until a burn starts there (expected the first interval from 0)"
+                        ))
+                    }
+                    _ => {}
+                }
                 let mut last = f64::NEG_INFINITY;
                 for &(a, b) in &sch.on_intervals {
                     if !(a.is_finite() && b.is_finite() && a >= last && b > a) {

@@ -144,6 +144,24 @@ fn read_csv(file: &str, text: &str) -> Result<Trace, InputError> {
     })
 }
 
+/// The deepest nesting of XML elements a GPX file may have.
+const MAX_XML_DEPTH: usize = 32;
+
+/// The depth of the deepest element of `doc` (the root element 1), in one pass.
+fn xml_depth(doc: &roxmltree::Document) -> usize {
+    let mut deepest = 0;
+    let mut stack = vec![(doc.root(), 0usize)];
+    while let Some((node, d)) = stack.pop() {
+        deepest = deepest.max(d);
+        stack.extend(
+            node.children()
+                .filter(|c| c.is_element())
+                .map(|c| (c, d + 1)),
+        );
+    }
+    deepest
+}
+
 /// The track points of a GPX file (every `<trkpt>` of every `<trk><trkseg>`,
 /// in order), or why there are none; `what` names what the file should hold.
 pub(crate) fn gpx_track_points(
@@ -155,6 +173,17 @@ pub(crate) fn gpx_track_points(
         file: file.into(),
         what,
     };
+    // roxmltree first: its errors say where (line:column), and a nesting far
+    // deeper than GPX's few levels is refused before the GPX reader, whose
+    // time grows with the square of the depth (issue 31 items 2 and 9).
+    let doc =
+        roxmltree::Document::parse(text).map_err(|e| bad(format!("not well-formed XML: {e}")))?;
+    let depth = xml_depth(&doc);
+    if depth > MAX_XML_DEPTH {
+        return Err(bad(format!(
+            "XML nested {depth} levels deep; a GPX file has about 5 (gpx, trk, trkseg, trkpt, ele), at most {MAX_XML_DEPTH} accepted"
+        )));
+    }
     let g =
         gpx::read(text.as_bytes()).map_err(|e| bad(format!("not a readable GPX file ({e})")))?;
     let points: Vec<gpx::Waypoint> = g

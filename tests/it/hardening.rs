@@ -40,6 +40,15 @@ impl Sandbox {
             "{args:?}: the sheet changed"
         );
     }
+    /// As [`Sandbox::refused`] where the sheet's path holds no sheet file (exit 1).
+    fn refused_without_sheet(&self, args: &[&str], needles: &[&str]) {
+        let out = self.output(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args:?}: expected `{n}` in: {err}");
+        }
+    }
     /// Set one sheet value (a hostile sheet), bypassing the tool.
     fn set_sheet_value(&self, key: &str, value: f64) {
         let mut v: serde_json::Value =
@@ -611,4 +620,82 @@ fn outputs_are_whole_and_tracks_are_readable() {
         &["--note", "directive"],
     );
     assert!(!out_track.exists());
+}
+
+/// Issue 31 items 3 and 9: a run log too long for memory is refused with its
+/// figure; errors name the input at fault and say why.
+#[test]
+fn round_three_errors_name_what_is_at_fault() {
+    let sb = Sandbox::new();
+    let log = sb.path("run.csv");
+    sb.refused(
+        &[
+            "simulate",
+            "--laps",
+            "1000",
+            "--log-hz",
+            "1000",
+            "--log",
+            log.to_str().unwrap(),
+        ],
+        1,
+        &["--log-hz 1000", "rows", "at most"],
+    );
+    assert!(!log.exists());
+    // A schedule with no burns is the plan's fault, not the sheet's.
+    let plan = sb.path("plan.json");
+    std::fs::write(&plan, r#"{"kind": "schedule", "on_intervals": []}"#).unwrap();
+    for cmd in ["simulate", "uncertainty", "whatif"] {
+        let mut args = vec![cmd, "--strategy-file", plan.to_str().unwrap()];
+        if cmd == "whatif" {
+            args.extend(["--set", "mass_total=80"]);
+        }
+        sb.refused(&args, 1, &["plan.json", "no burns"]);
+    }
+    // Not UTF-8: the byte and its line.
+    let latin1 = sb.path("cg.csv");
+    std::fs::write(
+        &latin1,
+        b"test,condition,front_left_kg,front_right_kg,rear_kg\n1,flat,20,20,40 \xe9\n",
+    )
+    .unwrap();
+    sb.refused(
+        &["cg", latin1.to_str().unwrap()],
+        1,
+        &["cg.csv", "not UTF-8", "line 2"],
+    );
+    // XML that is not well formed: where; nested far deeper than GPX: refused before the GPX reader.
+    let bad = sb.path("bad.gpx");
+    std::fs::write(
+        &bad,
+        "<gpx><trk><trkseg>\n<trkpt lat=\"1\" lon=\"2\"></trk></gpx>\n",
+    )
+    .unwrap();
+    sb.refused(
+        &["track", bad.to_str().unwrap()],
+        1,
+        &["bad.gpx", "not well-formed XML", "2:"],
+    );
+    let deep = sb.path("deep.gpx");
+    let n = 5000;
+    std::fs::write(
+        &deep,
+        format!("<gpx>{}{}</gpx>", "<a>".repeat(n), "</a>".repeat(n)),
+    )
+    .unwrap();
+    let start = Instant::now();
+    sb.refused(
+        &["track", deep.to_str().unwrap()],
+        1,
+        &["deep.gpx", "levels deep"],
+    );
+    assert!(start.elapsed() < Duration::from_secs(5));
+    // init names what stands at the path.
+    let sb2 = Sandbox::new();
+    std::fs::remove_file(sb2.sheet()).unwrap();
+    std::os::unix::fs::symlink(sb2.path("nowhere.json"), sb2.sheet()).unwrap();
+    sb2.refused_without_sheet(&["init"], &["symbolic link", "does not exist"]);
+    std::fs::remove_file(sb2.sheet()).unwrap();
+    std::fs::create_dir(sb2.sheet()).unwrap();
+    sb2.refused_without_sheet(&["init"], &["a directory"]);
 }
