@@ -157,18 +157,9 @@ fn the_readme_walkthrough_runs_from_another_directory_and_leaves_the_checkout_un
     assert_eq!(strategy["track"], "nogaro");
 
     let json = |args: &[&str]| -> Value {
-        let out = std::process::Command::new(&bin)
-            .args(args)
-            .args(["--data", "our-car.json", "--json", "--dry-run"])
-            .current_dir(&work)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{args:?}: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice(&out.stdout).unwrap()
+        let mut all = args.to_vec();
+        all.extend(["--data", "our-car.json"]);
+        crate::support::dry_json_in(&work, &all)
     };
     let check = json(&["check"]);
     assert_eq!(check["usable"], true);

@@ -82,9 +82,14 @@ impl Sandbox {
 
 /// `vera-rig ARGS --json --dry-run` on the bundled sheet (nothing written).
 pub fn bundled_json(args: &[&str]) -> Value {
+    dry_json_in(Path::new(ROOT), args)
+}
+
+/// `vera-rig ARGS --json --dry-run` run in `dir`: it must succeed.
+pub fn dry_json_in(dir: &Path, args: &[&str]) -> Value {
     let out = Command::cargo_bin("vera-rig")
         .unwrap()
-        .current_dir(ROOT)
+        .current_dir(dir)
         .args(args)
         .args(["--json", "--dry-run"])
         .output()
