@@ -32,11 +32,14 @@ impl Cli {
         cli.common.data = crate::io::bundled_fallback(&cli.common.data);
         if !reports_given && !matches!(cli.command, Command::Report) {
             if let Some(own) = team_reports(&cli.common) {
-                eprintln!(
+                // Said where something may be written (a dry run writes nothing).
+                if !cli.common.dry_run {
+                    eprintln!(
                     "note: reports/ holds the project's tracked figures of Vera; the figures and files of {} go to {} (--reports DIR puts them elsewhere)",
                     cli.common.data.display(),
                     own.display()
                 );
+                }
                 cli.common.reports = own;
             }
         }

@@ -148,7 +148,32 @@ pub fn check(sheet: &Sheet) -> Checked {
 
 /// The car against itself: the CG position against the wheelbase, and the
 /// engine's full-load torque (the simulator's own curve) at the clutch's engagement.
+/// The resistances a car may not have negative: each resists the motion, so
+/// a negative one feeds the car energy (a bearing moment of −0.05 N m raced
+/// Vera at 75 km/h for 27,495 km/L; issue 31 item 8).
+const RESISTANCES: [(&str, &str); 8] = [
+    ("rolling_resistance", "rolling resistance"),
+    ("bearing_moment", "bearing moment"),
+    ("owc_moment", "one-way clutch drag"),
+    ("wheel_aero_coefficient", "wheel aero moment"),
+    ("drag_coefficient", "drag"),
+    ("frontal_area", "frontal area"),
+    ("coastdown_rolling_resistance", "rolling resistance"),
+    ("coastdown_drag_coefficient", "drag"),
+];
+
 fn consistency(sheet: &Sheet, car: &Car, out: &mut Checked) {
+    for (key, what) in RESISTANCES {
+        if let Some(p) = sheet.get(key).filter(|p| p.value < 0.0) {
+            out.error(
+                key,
+                format!(
+                    "{} {}: a negative {what} would feed the car energy as it rolls; expected 0 or more",
+                    p.value, p.unit
+                ),
+            );
+        }
+    }
     let value = |k: &str| sheet.get(k).map(|p| p.value).unwrap_or(f64::NAN);
     let half = |k: &str| {
         sheet

@@ -578,3 +578,25 @@ fn every_command_that_builds_a_car_refuses_what_check_refuses() {
         );
     }
 }
+
+/// Issue 31 item 8: a negative resistance (here a bearing moment of −0.05 N m,
+/// which raced Vera at 75 km/h for 27,495 km/L) is refused by `check` and by
+/// every command that builds the car.
+#[test]
+fn a_negative_resistance_is_no_car() {
+    let sb = Sandbox::new();
+    let mut sheet = sb.sheet_json();
+    sheet["parameters"]["bearing_moment"]["value"] = (-0.05).into();
+    std::fs::write(sb.sheet(), serde_json::to_string_pretty(&sheet).unwrap()).unwrap();
+    for args in [
+        vec!["check"],
+        vec!["simulate"],
+        vec!["optimize", "--laps", "1"],
+    ] {
+        let e = sb.fails(&args);
+        assert!(
+            e.contains("bearing_moment") && e.contains("feed the car energy"),
+            "{args:?}: {e}"
+        );
+    }
+}

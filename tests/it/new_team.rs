@@ -135,14 +135,15 @@ fn the_bundled_tracks_are_a_list_and_none_is_written_over() {
 fn a_teams_sheet_keeps_its_figures_out_of_the_tracked_reports() {
     // In the checkout, with --reports left to its default: the sandbox's sheet is not Vera's.
     let sb = Sandbox::new();
-    let a = in_dir(&sb, Path::new(ROOT), &["check", "--dry-run"]).success();
+    // (check writes nothing, so the checkout stays as it is.)
+    let a = in_dir(&sb, Path::new(ROOT), &["check"]).success();
     assert!(
         stderr(&a).contains("go to reports/vera-data"),
         "{}",
         stderr(&a)
     );
     // Given, --reports is taken as it is; outside the checkout, reports/ is the team's own.
-    let a = in_dir(&sb, sb.dir.path(), &["check", "--dry-run"]).success();
+    let a = in_dir(&sb, sb.dir.path(), &["check"]).success();
     assert!(!stderr(&a).contains("tracked figures"), "{}", stderr(&a));
 }
 
