@@ -6,7 +6,7 @@ use super::Output;
 use crate::cli::Common;
 use crate::sheet::{Parameter, Source, SourceKind};
 use crate::sim::calibrate::{Calibration, LogCalibration};
-use anyhow::Result;
+use anyhow::{bail, Result};
 use indexmap::IndexMap;
 use serde::Serialize;
 use serde_json::Map;
@@ -25,6 +25,23 @@ pub fn run(common: &Common, track_path: &Path) -> Result<Output> {
     let Loaded { car, track, .. } = Loaded::new(common, track_path)?;
     let c = crate::sim::calibrate::calibrate(&car, &track, &Default::default())
         .map_err(|e| anyhow::anyhow!("{}: {e}", display(&common.data)))?;
+    // The report's table is the truth here: an efficiency out of its range is the sheet's car's fault.
+    if !c.efficiency_peak.is_finite() {
+        bail!(
+            "{}: no engine efficiency makes this sheet's car burn the report's strategy-0 fuel (the fit found none: the car may not race the table's strategies); the sheet's car is not the report's (check its resistance and engine keys)",
+            display(&common.data)
+        );
+    }
+    if let Some(r) =
+        crate::io::ranges::outside_sheet_range("engine_efficiency_peak", "1", c.efficiency_peak)
+    {
+        bail!(
+            "{}: the engine efficiency that makes this sheet's car burn the report's strategy-0 fuel is {:.4}, expected {}; the sheet's car is not the report's (check its resistance and engine keys)",
+            display(&common.data),
+            c.efficiency_peak,
+            r.expected()
+        );
+    }
     let mut source = Source::measured("calibrate", "report section D.4 strategy-0 table", "", 7);
     source.kind = SourceKind::Fitted;
     source.rig = None;

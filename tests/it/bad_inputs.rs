@@ -600,3 +600,20 @@ fn a_negative_resistance_is_no_car() {
         );
     }
 }
+
+/// Issue 31 item 9: `calibrate` on a sheet whose car cannot burn the report's
+/// strategy-0 fuel blames the sheet, not "report section D.4", and prints no NaN.
+#[test]
+fn calibrate_blames_the_sheet_not_the_report() {
+    let sb = Sandbox::new();
+    let mut sheet = sb.sheet_json();
+    sheet["parameters"]["drag_coefficient"]["value"] = 2.9.into();
+    sheet["parameters"]["rolling_resistance"]["value"] = 0.09.into();
+    std::fs::write(sb.sheet(), serde_json::to_string_pretty(&sheet).unwrap()).unwrap();
+    let e = sb.fails(&["calibrate"]);
+    assert!(
+        e.contains("vera-data.json") && e.contains("the sheet's car is not the report's"),
+        "{e}"
+    );
+    assert!(!e.contains("NaN") && !e.contains("D.4"), "{e}");
+}
