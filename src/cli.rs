@@ -489,7 +489,7 @@ fn parse_arc_s(s: &str) -> Result<f64, String> {
     bounded(s, 10.0, 3600.0, "s")
 }
 
-use crate::io::ranges::caps;
+use crate::ranges::caps;
 
 const LAPS_MAX: i64 = caps::LAPS as i64;
 
@@ -539,7 +539,7 @@ fn parse_draws(s: &str) -> Result<usize, String> {
 }
 
 fn parse_band_kmh(s: &str) -> Result<f64, String> {
-    bounded(s, 0.0, crate::io::ranges::SPEED_KMH.hi, "km/h")
+    bounded(s, 0.0, crate::ranges::SPEED_KMH.hi, "km/h")
 }
 
 fn parse_finish_m(s: &str) -> Result<f64, String> {

@@ -14,6 +14,7 @@ pub mod io;
 pub mod optimize;
 pub mod paper;
 pub mod powerlog;
+pub mod ranges;
 pub mod render;
 pub mod rig;
 pub mod sheet;

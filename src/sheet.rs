@@ -260,7 +260,7 @@ impl Sheet {
             if !p.value.is_finite() {
                 return Err(bad(format!("parameter `{k}` has a non-finite value")));
             }
-            if let Some(r) = crate::io::ranges::outside_sheet_range(k, &p.unit, p.value) {
+            if let Some(r) = crate::ranges::outside_sheet_range(k, &p.unit, p.value) {
                 return Err(bad(format!(
                     "parameter `{k}` = {} {}: expected {}",
                     p.value,
@@ -396,7 +396,7 @@ pub fn check_updates(updates: &IndexMap<String, Parameter>) -> Result<(), SheetE
                 p.value, p.unit, p.ci95
             )));
         }
-        if let Some(r) = crate::io::ranges::outside_sheet_range(k, &p.unit, p.value) {
+        if let Some(r) = crate::ranges::outside_sheet_range(k, &p.unit, p.value) {
             return Err(blame(format!(
                 "{} {}; expected {}",
                 p.value,

@@ -91,7 +91,7 @@ pub(crate) fn uncertain_parameters(sheet: &Sheet) -> Vec<Uncertain> {
     let parameters = sheet.parameters.iter().filter_map(|(k, p)| {
         let measured = p.standard_uncertainty();
         let sigma = measured.or_else(|| assumed_sigma(p))?;
-        let hard = crate::io::ranges::sheet_range(k, &p.unit)
+        let hard = crate::ranges::sheet_range(k, &p.unit)
             .map_or([f64::NEG_INFINITY, f64::INFINITY], |r| [r.lo, r.hi]);
         let bounds = match (measured, assumed_range(p)) {
             (None, Some([lo, hi])) => [lo.max(hard[0]), hi.min(hard[1])],

@@ -33,7 +33,7 @@ pub fn run(common: &Common, track_path: &Path) -> Result<Output> {
         );
     }
     if let Some(r) =
-        crate::io::ranges::outside_sheet_range("engine_efficiency_peak", "1", c.efficiency_peak)
+        crate::ranges::outside_sheet_range("engine_efficiency_peak", "1", c.efficiency_peak)
     {
         bail!(
             "{}: the engine efficiency that makes this sheet's car burn the report's strategy-0 fuel is {:.4}, expected {}; the sheet's car is not the report's (check its resistance and engine keys)",

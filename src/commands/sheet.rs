@@ -190,7 +190,7 @@ fn parameter(
         .filter(|v: &f64| v.is_finite())
         .ok_or_else(|| anyhow::anyhow!("sheet set: {key}={value}: expected a number in {unit}"))?;
     for x in std::iter::once(v).chain(ci95.into_iter().flatten()) {
-        if let Some(r) = crate::io::ranges::outside_sheet_range(key, &unit, x) {
+        if let Some(r) = crate::ranges::outside_sheet_range(key, &unit, x) {
             bail!("sheet set: {key} = {x} {unit}: expected {}", r.expected());
         }
     }

@@ -39,7 +39,7 @@ pub fn changed_sheet(sheet: &Sheet, sets: &[String], exts: &[String]) -> Result<
             .parameters
             .get_mut(k.trim())
             .with_context(|| format!("--set {s}: the sheet has no key `{k}`"))?;
-        if let Some(r) = crate::io::ranges::outside_sheet_range(k.trim(), &p.unit, v) {
+        if let Some(r) = crate::ranges::outside_sheet_range(k.trim(), &p.unit, v) {
             bail!("--set {s}: expected {}", r.expected());
         }
         p.value = v;

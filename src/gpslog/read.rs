@@ -2,8 +2,8 @@
 //! `speed_kmh`, `altitude_m`, `engine`, `fuel_ml`) or GPX track points
 //! with their times (and GPX 1.0's `<speed>`, m/s), through the `gpx` crate.
 
-use crate::io::ranges::{FUEL_ML, SPEED_KMH, TIMESTAMP_S};
 use crate::io::{InputError, Table};
+use crate::ranges::{FUEL_ML, SPEED_KMH, TIMESTAMP_S};
 use crate::trackmaker::read::{gpx_track_points, is_gpx, named_gpx};
 
 /// One GPS export as read: a fix per row, times increasing.

@@ -8,10 +8,11 @@
 //! what an editor shows.
 
 pub mod measurements;
-pub mod ranges;
+
 pub mod rigfile;
 pub mod strategy_file;
 
+use crate::ranges;
 use std::path::Path;
 
 /// Everything that can be wrong with an input file.

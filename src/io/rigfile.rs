@@ -2,8 +2,8 @@
 //! Unknown keys are errors (a typo must fail loudly), every length and mass
 //! must be positive.
 
-use super::ranges::*;
 use super::{read_text, InputError};
+use crate::ranges::*;
 use serde::de::DeserializeOwned;
 use std::path::Path;
 

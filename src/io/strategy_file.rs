@@ -94,11 +94,11 @@ pub fn read_plan_file(path: &Path) -> Result<PlanFile, String> {
             }
             throttle = Some(t);
         }
-        if !(1..=crate::io::ranges::caps::LAPS).contains(&file.laps) {
+        if !(1..=crate::ranges::caps::LAPS).contains(&file.laps) {
             return Err(format!(
                 "{name}: `laps` {}: expected 1 to {}",
                 file.laps,
-                crate::io::ranges::caps::LAPS
+                crate::ranges::caps::LAPS
             ));
         }
         if file.track.trim().is_empty() {

@@ -108,7 +108,7 @@ pub fn check(sheet: &Sheet) -> Checked {
             );
             continue;
         }
-        if let Some(r) = crate::io::ranges::outside_sheet_range(spec.key, &p.unit, p.value) {
+        if let Some(r) = crate::ranges::outside_sheet_range(spec.key, &p.unit, p.value) {
             out.error(
                 spec.key,
                 format!("{} {}; expected {}", p.value, p.unit, r.expected()),

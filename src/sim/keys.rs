@@ -399,7 +399,7 @@ mod tests {
         for k in all_keys() {
             assert!(k.lo <= k.template && k.template <= k.hi, "{}", k.key);
             assert!(
-                crate::io::ranges::outside_sheet_range(k.key, k.unit, k.template).is_none(),
+                crate::ranges::outside_sheet_range(k.key, k.unit, k.template).is_none(),
                 "{}",
                 k.key
             );

@@ -641,54 +641,6 @@ impl Car {
         let out = ledger.rk4(h, [&d1.rates, &d2.rates, &d3.rates, &d4.rates]);
         (s1, v1, out)
     }
-
-    /// Race `opts.laps` laps of `track` from a standing start.
-    pub fn race(&self, track: &Track, strategy: &Strategy, opts: &RaceOptions) -> RaceResult {
-        super::stepping::race(self, track, strategy, None, opts)
-    }
-
-    /// The band (`on_kmh`, `off_kmh`) and its `finish` variants, one result
-    /// per distance of `finish_m` (0: the plain band), each bit-identical to
-    /// its own [`Car::race`]: the band is raced once and every variant
-    /// resumes from where its rule can first matter.
-    pub fn race_finish_variants(
-        &self,
-        track: &Track,
-        band: (f64, f64),
-        finish_m: &[f64],
-        opts: &RaceOptions,
-    ) -> Vec<RaceResult> {
-        super::stepping::race_finish_variants(self, track, band, finish_m, opts)
-    }
-
-    /// Race with the engine on exactly over the given race-distance intervals
-    /// [from, to) (a burn map), off elsewhere.
-    pub fn race_schedule(
-        &self,
-        track: &Track,
-        on_intervals: &[(f64, f64)],
-        opts: &RaceOptions,
-    ) -> RaceResult {
-        super::stepping::race(
-            self,
-            track,
-            &super::stepping::SCHEDULE_BAND,
-            Some(on_intervals),
-            opts,
-        )
-    }
-
-    /// As [`Car::race_schedule`], an electric car at `throttles[i]` (0–1)
-    /// over interval i (an engine car's throttle is 1 throughout).
-    pub fn race_schedule_at(
-        &self,
-        track: &Track,
-        on_intervals: &[(f64, f64)],
-        throttles: &[f64],
-        opts: &RaceOptions,
-    ) -> RaceResult {
-        super::stepping::race_levels(self, track, on_intervals, throttles, opts)
-    }
 }
 
 /// The model at one instant, as the diagnosis's shooting integrator needs it.

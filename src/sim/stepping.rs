@@ -663,3 +663,50 @@ fn energy(ledger: &Ledger, kinetic: f64, electric: bool) -> Energy {
         closure_error,
     }
 }
+
+/// The race entry points of a car: the loop of this module under each plan
+/// (here, not in `race.rs`, so that the arrow runs one way: the loop uses
+/// the car, the car's module does not call the loop).
+impl Car {
+    /// Race `opts.laps` laps of `track` from a standing start.
+    pub fn race(&self, track: &Track, strategy: &Strategy, opts: &RaceOptions) -> RaceResult {
+        race(self, track, strategy, None, opts)
+    }
+
+    /// The band (`on_kmh`, `off_kmh`) and its `finish` variants, one result
+    /// per distance of `finish_m` (0: the plain band), each bit-identical to
+    /// its own [`Car::race`]: the band is raced once and every variant
+    /// resumes from where its rule can first matter.
+    pub fn race_finish_variants(
+        &self,
+        track: &Track,
+        band: (f64, f64),
+        finish_m: &[f64],
+        opts: &RaceOptions,
+    ) -> Vec<RaceResult> {
+        race_finish_variants(self, track, band, finish_m, opts)
+    }
+
+    /// Race with the engine on exactly over the given race-distance intervals
+    /// [from, to) (a burn map), off elsewhere.
+    pub fn race_schedule(
+        &self,
+        track: &Track,
+        on_intervals: &[(f64, f64)],
+        opts: &RaceOptions,
+    ) -> RaceResult {
+        race(self, track, &SCHEDULE_BAND, Some(on_intervals), opts)
+    }
+
+    /// As [`Car::race_schedule`], an electric car at `throttles[i]` (0–1)
+    /// over interval i (an engine car's throttle is 1 throughout).
+    pub fn race_schedule_at(
+        &self,
+        track: &Track,
+        on_intervals: &[(f64, f64)],
+        throttles: &[f64],
+        opts: &RaceOptions,
+    ) -> RaceResult {
+        race_levels(self, track, on_intervals, throttles, opts)
+    }
+}

@@ -138,7 +138,7 @@ impl Track {
             }
         }
         let last = rows[rows.len() - 1];
-        let cap = crate::io::ranges::caps::TRACK_LENGTH_M;
+        let cap = crate::ranges::caps::TRACK_LENGTH_M;
         if last.0 > cap {
             return Err(TrackError::TooLong {
                 line: last.4,

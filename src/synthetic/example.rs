@@ -152,37 +152,7 @@ pub fn example_files(car: &ExampleCar, seed: u64) -> anyhow::Result<Vec<(String,
         "inertia-rig.json".into(),
         format!("{{\"radius_m\": {STRING_RADIUS_M}, \"g_mps2\": 9.81}}\n"),
     ));
-    let spin = SpinTruth {
-        inertia_kgm2: car.wheel_inertia_kgm2,
-        radius_m: r,
-        constant_nm: car.bearing_moment_nm,
-        viscous_nms: 0.0,
-        aero_nms2: car.wheel_aero_nms2,
-    };
-    files.push((
-        "spindown-free.csv".into(),
-        spindown_csv(
-            &spindown_runs(seed.wrapping_add(3), &spin, 4, SpeedSensor::BICYCLE),
-            r,
-            "SYNTHETIC free-wheel spin-downs (vera-rig example)",
-        ),
-    ));
-    let with_owc = SpinTruth {
-        constant_nm: car.bearing_moment_nm + car.owc_moment_nm,
-        ..spin
-    };
-    files.push((
-        "spindown-owc.csv".into(),
-        spindown_csv(
-            &spindown_runs(seed.wrapping_add(4), &with_owc, 4, SpeedSensor::BICYCLE),
-            r,
-            "SYNTHETIC spin-downs with the one-way clutch engaged (vera-rig example)",
-        ),
-    ));
-    files.push((
-        "spindown-rig.json".into(),
-        format!("{{\"wheel_radius_m\": {r}, \"bearing_mu\": 0.0015, \"bearing_bore_m\": 0.015}}\n"),
-    ));
+    files.extend(spindown_files(car, seed));
     let coast = CoastTruth {
         mass_kg: car.mass_kg,
         wheels: 3,
@@ -219,6 +189,44 @@ pub fn example_files(car: &ExampleCar, seed: u64) -> anyhow::Result<Vec<(String,
         serde_json::to_string_pretty(&car.truth_sheet())? + "\n",
     ));
     Ok(files)
+}
+
+/// Four free-wheel spin-downs, four with the one-way clutch engaged, and the rig file.
+fn spindown_files(car: &ExampleCar, seed: u64) -> Vec<(String, String)> {
+    let r = car.wheel_radius_m;
+    let mut files = vec![];
+    let spin = SpinTruth {
+        inertia_kgm2: car.wheel_inertia_kgm2,
+        radius_m: r,
+        constant_nm: car.bearing_moment_nm,
+        viscous_nms: 0.0,
+        aero_nms2: car.wheel_aero_nms2,
+    };
+    files.push((
+        "spindown-free.csv".into(),
+        spindown_csv(
+            &spindown_runs(seed.wrapping_add(3), &spin, 4, SpeedSensor::BICYCLE),
+            r,
+            "SYNTHETIC free-wheel spin-downs (vera-rig example)",
+        ),
+    ));
+    let with_owc = SpinTruth {
+        constant_nm: car.bearing_moment_nm + car.owc_moment_nm,
+        ..spin
+    };
+    files.push((
+        "spindown-owc.csv".into(),
+        spindown_csv(
+            &spindown_runs(seed.wrapping_add(4), &with_owc, 4, SpeedSensor::BICYCLE),
+            r,
+            "SYNTHETIC spin-downs with the one-way clutch engaged (vera-rig example)",
+        ),
+    ));
+    files.push((
+        "spindown-rig.json".into(),
+        format!("{{\"wheel_radius_m\": {r}, \"bearing_mu\": 0.0015, \"bearing_bore_m\": 0.015}}\n"),
+    ));
+    files
 }
 
 /// Four flat and four raised weighings (the front raised `RAISE_M`), read to

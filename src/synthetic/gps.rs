@@ -233,7 +233,7 @@ pub const SYNTHETIC_ORIGIN: [f64; 2] = [45.0, 7.0];
 
 /// A track as a team makes it: `laps` GPS laps of `lap` walked with the
 /// error `e` (placed at [`SYNTHETIC_ORIGIN`]), written as `walk.csv` in
-/// `dir` and built by `vera-rig track` into `dir/walked.csv`, read back.
+/// `dir` and built as `vera-rig track` builds it into `dir/walked.csv`, read back.
 pub fn walked_track(
     lap: &ArcLap,
     seed: u64,
@@ -251,7 +251,7 @@ pub fn walked_track(
     let walk = dir.join("walk.csv");
     std::fs::write(&walk, csv)?;
     let out = dir.join("walked.csv");
-    let spec = crate::commands::track::TrackSpec {
+    let spec = crate::trackmaker::file::TrackSpec {
         file: walk,
         out: Some(out.clone()),
         smooth_m: crate::trackmaker::BuildOptions::default().smooth_m,
@@ -260,12 +260,7 @@ pub fn walked_track(
         altitude: None,
         note: Some("SYNTHETIC: built from a synthetic GPS walk".into()),
     };
-    let built = crate::commands::track::run(&spec)?;
-    let (_, text) = built
-        .files
-        .iter()
-        .find(|(p, _)| p.ends_with("walked.csv"))
-        .ok_or_else(|| anyhow::anyhow!("the track command wrote no track"))?;
-    std::fs::write(&out, text)?;
-    Ok(crate::io::read_track(&out)?)
+    let made = crate::trackmaker::file::make_track_file(&spec)?;
+    std::fs::write(&out, &made.csv)?;
+    Ok(made.track)
 }

@@ -11,6 +11,7 @@
 //!    through them; positive: a left turn) and its radius 1/κ; the heading's
 //!    total change must be ±360°.
 
+pub mod file;
 pub mod read;
 
 use thiserror::Error;

@@ -127,7 +127,7 @@ fn read_csv(file: &str, text: &str) -> Result<Trace, InputError> {
         };
         raw.push([u, v]);
         if let Some(c) = altitude_col {
-            alt.push(t.within(r, c, &crate::io::ranges::ALTITUDE_M)?);
+            alt.push(t.within(r, c, &crate::ranges::ALTITUDE_M)?);
         }
     }
     let origin = (kind == "GPS trace").then(|| super::projection_origin(&raw));
@@ -204,7 +204,7 @@ fn read_gpx(file: &str, text: &str) -> Result<Trace, InputError> {
     let points = gpx_track_points(file, text, "the lap")?;
     // Every value read from GPX goes through the ranges CSV cells do (a NaN
     // or 1e309 <ele> once reached the altitude figure and panicked there).
-    let alt = crate::io::ranges::ALTITUDE_M;
+    let alt = crate::ranges::ALTITUDE_M;
     for (k, w) in points.iter().enumerate() {
         let p = w.point();
         let bad = |what: String| InputError::TooFew {

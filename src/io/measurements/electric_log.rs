@@ -4,8 +4,8 @@
 //! `power_w`, with the cumulative `energy_wh` where it is logged. `simulate
 //! --log` of an electric car writes this format.
 
-use super::super::ranges::{range, Range, SPEED_KMH};
 use super::super::{InputError, Table};
+use crate::ranges::{range, Range, SPEED_KMH};
 
 /// A throttle reading.
 const THROTTLE_PCT: Range = range("a throttle", "%", 0.0, 100.0);

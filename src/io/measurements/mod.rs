@@ -9,8 +9,8 @@ pub use electric_log::*;
 pub use runlog::*;
 pub use trace::*;
 
-use super::ranges::*;
 use super::{InputError, Table};
+use crate::ranges::*;
 use std::path::Path;
 
 /// Which way the car stood on the scales.

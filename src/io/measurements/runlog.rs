@@ -1,7 +1,7 @@
 //! A race's run log: time, distance, speed, engine, optional lap and fuel.
 
-use super::super::ranges::*;
 use super::super::{InputError, Table};
+use crate::ranges::*;
 
 /// A run log (`t_s,distance_m,speed_kmh,engine`, optional `lap`, `fuel_ml`),
 /// with the rows that had to be excluded, counted.

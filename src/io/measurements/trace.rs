@@ -1,8 +1,8 @@
 //! Speed traces (spin-down, coast-down), the coast-down summary and the
 //! pendulum's angle trace.
 
-use super::super::ranges::*;
 use super::super::{InputError, Table};
+use crate::ranges::*;
 use std::path::Path;
 
 /// What a speed trace's values are.
