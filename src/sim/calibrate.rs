@@ -161,7 +161,8 @@ pub const WEIGHED_ML: f64 = 0.3;
 /// burn are used (both ends on, the burn's first interval left out, so no
 /// switch, no start's fuel and no clutch take-up falls inside), where the
 /// logged fuel F_k of burn k is exact and its model fuel B_k at the sheet's
-/// η₀ is the trapezoid of the rate at the logged speeds. Then
+/// η₀ is Simpson's rule on the rate at the logged speeds (the trapezoid on an
+/// odd last interval). Then
 /// η̂ = η₀·ΣB_k/ΣF_k (a ratio estimator), with the Student-t interval of the
 /// ratio from the burns' scatter (n − 1 degrees of freedom). A 1 Hz log of
 /// 4–5 s burns cannot tell each burn's length to better than ±0.5 s (±11 %),
@@ -220,12 +221,15 @@ pub fn from_log(
             let (mut f_k, mut b_k) = (Vec::new(), Vec::new());
             for &(a, b) in &burns {
                 // Intervals [j, j + 1] with both ends on, the first one left out.
-                let (mut f, mut m) = (0.0, 0.0);
-                for j in (a + 1)..b.saturating_sub(1) {
-                    f += (fuel[j + 1] - fuel[j]) / 1000.0;
-                    let dt = log.t_s[j + 1] - log.t_s[j];
-                    m += 0.5 * dt * (rate(j, 1e6) + rate(j + 1, 1e6));
-                }
+                let range = (a + 1)..b.saturating_sub(1).max(a + 1);
+                let f: f64 = range
+                    .clone()
+                    .map(|j| (fuel[j + 1] - fuel[j]) / 1000.0)
+                    .sum();
+                let samples = range.start..(range.end + 1).min(n);
+                let (t, r): (Vec<f64>, Vec<f64>) =
+                    samples.map(|j| (log.t_s[j], rate(j, 1e6))).unzip();
+                let m = quadrature(&t, &r);
                 if m > 0.0 {
                     f_k.push(f);
                     b_k.push(m);
@@ -278,6 +282,28 @@ pub fn from_log(
         fuel_model_l,
         efficiency_before: eta0,
     })
+}
+
+/// ∫ r dt over samples (t, r): Simpson's rule on each pair of equal
+/// intervals, the trapezoid on an odd last one or where the spacing is not
+/// equal (a gap). On an exact 1 Hz log the trapezoid alone biased the fuel
+/// calibration by −0.065 %, about its interval's own half-width; Simpson's
+/// leaves −0.02 % (`calibrate_power` and the test below).
+pub(crate) fn quadrature(t: &[f64], r: &[f64]) -> f64 {
+    let mut sum = 0.0;
+    let mut j = 0;
+    while j + 1 < t.len() {
+        let equal_pair = j + 2 < t.len()
+            && ((t[j + 1] - t[j]) - (t[j + 2] - t[j + 1])).abs() <= 1e-9 * (t[j + 2] - t[j]);
+        if equal_pair {
+            sum += (t[j + 2] - t[j]) / 6.0 * (r[j] + 4.0 * r[j + 1] + r[j + 2]);
+            j += 2;
+        } else {
+            sum += 0.5 * (t[j + 1] - t[j]) * (r[j] + r[j + 1]);
+            j += 1;
+        }
+    }
+    sum
 }
 
 /// The burns of a log: (first sample on, first sample off after it).

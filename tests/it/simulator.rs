@@ -429,9 +429,7 @@ fn history_is_at_fixed_instants_and_switches_are_samples() {
 /// than the sheet says, raced and logged by a 1 Hz GPS logger (speed noise,
 /// odometer drift), gives its efficiency back within 1 % for every one of
 /// 10 seeds. The printed interval is the burns' scatter only; its coverage
-/// on such logs is measured here and stated in README (not asserted: the
-/// 1 Hz trapezoid and the noise's convexity add a bias of ~0.1–0.2 % the
-/// scatter does not see).
+/// over 400 seeds is `examples/calibrate_power.rs`'s, stated in README.
 #[test]
 fn calibrate_on_a_logged_run_recovers_the_engine() {
     use vera_rig::synthetic::{race_log, Logger};
@@ -459,6 +457,12 @@ fn calibrate_on_a_logged_run_recovers_the_engine() {
         );
     }
     eprintln!("calibrate --log: {covered} of 10 intervals cover the truth");
+    // The method's own bias, on a perfect 1 Hz log: the trapezoid left −0.065 %
+    // (about the interval's half-width under 0.2 km/h noise), Simpson's −0.02 %.
+    let log = race_log(&truth, &track, &BAND, 3, &Logger::exact(1.0));
+    let c = vera_rig::sim::calibrate::from_log(&sheet_car, &log, None).unwrap();
+    let bias = c.efficiency_peak / eta - 1.0;
+    assert!(bias.abs() < 4e-4, "bias {bias:e} on an exact log");
 }
 
 /// Event rules as data (issue 14): a track file's `# rules: min_mean_kmh=X`
