@@ -38,6 +38,8 @@ fn main() -> anyhow::Result<()> {
     let sheet_car = vera_rig::sim::car_from_sheet(&sheet, "sheet")?;
     // `--exact`: a perfect 1 Hz logger (no noise, no drift): what is left is the method's own bias.
     let exact = args.iter().any(|a| a == "--exact");
+    // `--fixed-phase`: every log sampled at the same phase (as before the phase was varied).
+    let fixed_phase = args.iter().any(|a| a == "--fixed-phase");
     let mut truth = sheet_car.clone();
     truth
         .engine_mut()
@@ -57,11 +59,16 @@ fn main() -> anyhow::Result<()> {
         for weighed in [false, true] {
             let (mut covered, mut err, mut half, mut signed) = (0, vec![], vec![], vec![]);
             for seed in 0..seeds {
+                // Each seed its own sampling phase against the race's switches
+                // (golden-ratio steps through the second): the race itself is
+                // deterministic, so without it every seed shares one phase.
+                let phase = (seed as f64 * 0.618_034).fract();
                 let logger = if exact {
                     Logger::exact(1.0)
                 } else {
                     Logger::gps(seed, 0.003).with_ar1(rho)
-                };
+                }
+                .with_phase(if fixed_phase { 0.0 } else { phase });
                 let log = race_log(&truth, &track, &BAND, 3, &logger);
                 let total = weighed
                     .then(|| log.fuel_ml.as_ref().map(|f| f[f.len() - 1] - f[0]))

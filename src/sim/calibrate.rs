@@ -170,7 +170,8 @@ pub const WEIGHED_ML: f64 = 0.3;
 ///
 /// With a weighed total (`fuel_total_ml`) there are no per-burn readings:
 /// each burn lasts from the midpoint of its switch-on samples to that of its
-/// switch-off samples and each start adds `start_fuel_l`; the interval adds
+/// switch-off samples (its take-up integrated at the first sample's speed)
+/// and each start adds `start_fuel_l`; the interval adds
 /// the weighing's assumed ±[`WEIGHED_ML`] to the burns' length uncertainty
 /// (each switch uniform within its sample interval, independent).
 pub fn from_log(
@@ -199,10 +200,18 @@ pub fn from_log(
             for &(a, b) in &burns {
                 let t_on = if a > 0 { mid(a) } else { log.t_s[0] };
                 let t_off = if b < n { mid(b) } else { log.t_s[n - 1] };
-                // Trapezoid on the burn's samples, the rate held to the two ends.
-                let mut fuel = 0.0;
-                let mut prev = (t_on, rate(a, 0.0));
-                for j in a..b {
+                // From the switch to the first sample on, the clutch's take-up:
+                // the rate rises from 0 over the slip time, much shorter than a
+                // sample interval, so it is integrated at the first sample's speed
+                // in 20 midpoint steps (a straight trapezoid from 0 counted about
+                // 0.1 s of full rate too little per burn: the fit came out 2 % low).
+                let first = log.t_s[a].clamp(t_on, t_off);
+                let steps = 20;
+                let h = (first - t_on) / steps as f64;
+                let mut fuel: f64 = (0..steps).map(|k| h * rate(a, (k as f64 + 0.5) * h)).sum();
+                // Then the trapezoid on the burn's samples, the rate held to the off switch.
+                let mut prev = (first, rate(a, first - t_on));
+                for j in (a + 1)..b {
                     let here = (log.t_s[j].clamp(t_on, t_off), rate(j, log.t_s[j] - t_on));
                     fuel += 0.5 * (here.0 - prev.0) * (here.1 + prev.1);
                     prev = here;

@@ -127,6 +127,11 @@ pub struct Logger {
     /// sensor: AR(1) with marginal σ = `speed_noise_kmh`); 0 = white.
     pub speed_noise_rho: f64,
     pub seed: u64,
+    /// The time of the first sample, s (0 ≤ phase < period): where the
+    /// logger's clock falls against the race's switches. A race is
+    /// deterministic, so logs that differ only in noise share every switch's
+    /// sampling phase; a study of what the phase does must vary it.
+    pub phase_s: f64,
 }
 
 impl Logger {
@@ -140,6 +145,7 @@ impl Logger {
             display_kmh: 0.1,
             speed_noise_rho: 0.0,
             seed,
+            phase_s: 0.0,
         }
     }
 
@@ -159,7 +165,14 @@ impl Logger {
             display_kmh: 0.0,
             speed_noise_rho: 0.0,
             seed: 0,
+            phase_s: 0.0,
         }
+    }
+
+    /// The same logger with its first sample at `phase_s` (within one period).
+    pub fn with_phase(mut self, phase_s: f64) -> Logger {
+        self.phase_s = phase_s.rem_euclid(self.period_s);
+        self
     }
 }
 
@@ -181,8 +194,13 @@ pub fn race_log(
             laps,
             dt_s: TRUTH_DT_S,
             history: true,
-            // The history at the logger's own instants: no interpolation.
-            sample_s: logger.period_s,
+            // The history at the logger's own instants (no interpolation); a
+            // logger with a phase reads a history 50 times finer instead.
+            sample_s: if logger.phase_s == 0.0 {
+                logger.period_s
+            } else {
+                logger.period_s / 50.0
+            },
             ..RaceOptions::default()
         },
     );
@@ -206,7 +224,7 @@ pub(crate) fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
     }
     .start();
     loop {
-        let t = i as f64 * logger.period_s;
+        let t = logger.phase_s + i as f64 * logger.period_s;
         i += 1;
         if t > r.time_s {
             break;
