@@ -257,8 +257,7 @@ fn race_of_draw(
         }
     })?;
     let r = car.race_plan(track, strategy, opts);
-    let total = opts.laps as f64 * track.lap_m;
-    if r.distance_m < total - 1.0 {
+    if !r.finished(track, opts.laps) {
         let why = r.invalid.as_deref().unwrap_or("did not finish");
         return Err(first_clause(why));
     }

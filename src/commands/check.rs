@@ -68,8 +68,7 @@ fn template_sweep(sheet: &Sheet, name: &str) -> Vec<TemplateKey> {
         }
         let car = crate::sim::car_from_sheet(&s, name).map_err(|e| e.to_string())?;
         let r = car.race(&track, &band, &opts);
-        let finished = r.distance_m >= 7.0 * track.lap_m - 1.0;
-        match (&r.invalid, finished) {
+        match (&r.invalid, r.finished(&track, opts.laps)) {
             (Some(why), false) => Err(why.clone()),
             (None, false) => Err("did not finish".into()),
             _ if !r.economy().is_finite() => Err("no finite economy".into()),

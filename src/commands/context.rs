@@ -296,8 +296,7 @@ pub(crate) fn refuse_over_budget(
     dt_s: f64,
     races: usize,
 ) -> Result<()> {
-    let v_mps = track.min_mean_kmh.max(20.0) / crate::units::KMH_PER_MPS;
-    let steps = laps as f64 * track.lap_m / v_mps / dt_s * races as f64;
+    let steps = crate::sim::race::RaceResult::time_bound_s(track, laps) / dt_s * races as f64;
     if steps > STEP_BUDGET {
         bail!(
             "{what}: about {steps:.1e} integration steps ({races} race(s) of {laps} laps of {:.0} m at --dt {dt_s} s); one command may take {STEP_BUDGET:.0e} (a few minutes): ask for fewer laps or draws, or a larger --dt",

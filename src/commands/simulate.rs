@@ -30,8 +30,7 @@ pub(crate) const LOG_ROWS_MAX: f64 = 2e6;
 /// Refuse, before the race, a history of more than [`LOG_ROWS_MAX`] rows: the
 /// race's time counted at the rules' least mean speed (at least 20 km/h).
 fn refuse_long_history(track: &crate::sim::track::Track, laps: u32, hz: f64) -> Result<()> {
-    let v_mps = track.min_mean_kmh.max(20.0) / crate::units::KMH_PER_MPS;
-    let rows = laps as f64 * track.lap_m / v_mps * hz;
+    let rows = RaceResult::time_bound_s(track, laps) * hz;
     if rows > LOG_ROWS_MAX {
         bail!(
             "--log-hz {hz}: about {rows:.1e} rows ({laps} laps of {:.0} m); a run log holds at most {LOG_ROWS_MAX:.0e} (about 100 MB): ask for fewer laps or a lower rate",

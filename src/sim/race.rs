@@ -312,6 +312,18 @@ pub struct RaceResult {
 }
 
 impl RaceResult {
+    /// Whether the race covered its `laps` laps of `track` (a stall or the
+    /// time limit ends it short).
+    pub fn finished(&self, track: &Track, laps: u32) -> bool {
+        self.distance_m >= laps as f64 * track.lap_m - 1.0
+    }
+
+    /// An upper bound of how long `laps` laps of `track` can last, s: at the
+    /// rules' least mean speed, at least 20 km/h (what the work and log caps count).
+    pub fn time_bound_s(track: &Track, laps: u32) -> f64 {
+        laps as f64 * track.lap_m / (track.min_mean_kmh.max(20.0) / crate::units::KMH_PER_MPS)
+    }
+
     /// The economy the car is judged by: km/kWh for an electric car, km/L
     /// for an engine car.
     pub fn economy(&self) -> f64 {
