@@ -391,6 +391,16 @@ fn diagnose_of_an_electric_log_names_a_hidden_drag_and_replays_the_energy() {
             > 100.0
     );
     assert!(d["details"]["replay"]["km_per_l"]["before"].is_null());
+    // The text's reading line says the drive, not an engine, was on.
+    let out = sb
+        .cmd(&["diagnose", log.to_str().unwrap(), "--dry-run"])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        said.contains(" drive on ") && !said.contains("engine on"),
+        "{said}"
+    );
     // A throttle that varies while driving is refused, naming the range.
     let text = std::fs::read_to_string(&log).unwrap();
     let mut k = 0;

@@ -131,9 +131,22 @@ pub struct RunLogSummary {
 impl RunLogSummary {
     /// The one line.
     pub fn line(&self, input: &str) -> String {
+        self.line_for(input, false)
+    }
+
+    /// The one line of an engine car's log, or of an electric car's (whose
+    /// `engine_on_s` is the time its throttle was open: "drive on").
+    pub fn line_for(&self, input: &str, electric: bool) -> String {
         format!(
-            "{input}: {} samples, {} speed spikes left out, {} gaps over {} s (no segment spans one), {} stops, {} laps, engine on {:.0} s",
-            self.samples, self.spikes_excluded, self.gaps, self.gap_limit_s, self.stops, self.laps, self.engine_on_s
+            "{input}: {} samples, {} speed spikes left out, {} gaps over {} s (no segment spans one), {} stops, {} laps, {} on {:.0} s",
+            self.samples,
+            self.spikes_excluded,
+            self.gaps,
+            self.gap_limit_s,
+            self.stops,
+            self.laps,
+            if electric { "drive" } else { "engine" },
+            self.engine_on_s
         )
     }
 }

@@ -116,7 +116,11 @@ pub fn diagnose_run(
     use crate::diagnose::effect_name;
     let mut s = String::new();
     let _ = writeln!(s, "Run diagnosis — {input} on {track}");
-    let _ = writeln!(s, "  read {}", d.log.line(input));
+    let _ = writeln!(
+        s,
+        "  read {}",
+        d.log.line_for(input, d.replay.energy_wh.is_some())
+    );
     let scale = d
         .alignment
         .scale
