@@ -187,13 +187,15 @@ fn run_electric_log(
         source.method = Some(method);
         source
     };
+    let (idle, idle_ci) = rounded_within(c.idle_power_w, c.idle_ci95, 1e-3);
+    let (eta_c, eta_c_ci) = rounded_within(c.controller_efficiency, c.ci95, 1e-6);
     let mut up = IndexMap::new();
     up.insert(
         "idle_power".to_string(),
         Parameter {
-            value: rounded_within(c.idle_power_w, c.idle_ci95, 1e-3).0,
+            value: idle,
             unit: "W".into(),
-            ci95: Some(rounded_within(c.idle_power_w, c.idle_ci95, 1e-3).1),
+            ci95: Some(idle_ci),
             source: fitted(
                 format!("vera-rig calibrate --log: mean logged power of the glides (throttle 0, each after its first {} s), less the pack's loss; Student-t interval over the glides", crate::sim::electric_calibrate::GLIDE_SETTLE_S),
                 c.glides,
@@ -204,9 +206,9 @@ fn run_electric_log(
     up.insert(
         "controller_efficiency".to_string(),
         Parameter {
-            value: rounded_within(c.controller_efficiency, c.ci95, 1e-6).0,
+            value: eta_c,
             unit: "1".into(),
-            ci95: Some(rounded_within(c.controller_efficiency, c.ci95, 1e-6).1),
+            ci95: Some(eta_c_ci),
             source: fitted(
                 "vera-rig calibrate --log: the pulses' model battery energy at the logged speeds and throttles equated to the logged energy; ratio-estimator interval over the pulses, the idle's interval carried".into(),
                 c.pulses,

@@ -40,6 +40,14 @@ fn race(car: &Car, t: &Track, throttle: f64, dt_s: f64) -> RaceResult {
     )
 }
 
+/// A sandbox whose sheet is `init --from electric`'s template.
+fn electric_sandbox() -> Sandbox {
+    let sb = Sandbox::new();
+    std::fs::remove_file(sb.sheet()).unwrap();
+    sb.json(&["init", "--from", "electric"]);
+    sb
+}
+
 #[test]
 fn the_ledger_closes_from_the_pack_to_the_road() {
     let car = electric(&[]);
@@ -195,9 +203,7 @@ fn a_new_electric_team_runs_init_check_and_simulate() {
 
 #[test]
 fn bad_electric_sheets_are_named_and_none_is_refused_with_its_reason() {
-    let sb = Sandbox::new();
-    std::fs::remove_file(sb.sheet()).unwrap();
-    sb.json(&["init", "--from", "electric"]);
+    let sb = electric_sandbox();
     let mut sheet = sb.sheet_json();
     // A zero current limit: refused by check and by the race commands alike.
     sheet["parameters"]["motor_current_max"]["value"] = 0.0.into();
@@ -336,9 +342,7 @@ fn logged_run(sb: &Sandbox, truth: &serde_json::Value) -> std::path::PathBuf {
 
 #[test]
 fn calibrate_log_of_an_electric_run_writes_both_constants() {
-    let sb = Sandbox::new();
-    std::fs::remove_file(sb.sheet()).unwrap();
-    sb.json(&["init", "--from", "electric"]);
+    let sb = electric_sandbox();
     // The "true" car: η_c 0.90, idle 10 W; its own simulated 1 Hz log.
     let mut truth = sb.sheet_json();
     truth["parameters"]["controller_efficiency"]["value"] = 0.90.into();
@@ -367,9 +371,7 @@ fn calibrate_log_of_an_electric_run_writes_both_constants() {
 
 #[test]
 fn diagnose_of_an_electric_log_names_a_hidden_drag_and_replays_the_energy() {
-    let sb = Sandbox::new();
-    std::fs::remove_file(sb.sheet()).unwrap();
-    sb.json(&["init", "--from", "electric"]);
+    let sb = electric_sandbox();
     let mut hidden = sb.sheet_json();
     hidden["extensions"] = serde_json::json!([{"effect": "constant-drag", "value": 1.5}]);
     let log = logged_run(&sb, &hidden);
