@@ -14,7 +14,15 @@
 //! template, `init --from electric`, pulsing at PCT % throttle): km/kWh in
 //! place of km/L, and the replay's battery energy against the truth's.
 //!
-//! Run: `cargo run --release --example race_power [-- --seeds 20] [--case LABEL] [--track FILE] [--ar1 RHO] [--electric PCT]`.
+//! `--independent` (with `--electric`): the logs come from
+//! `vera_rig::synthetic::electric_race`, written apart from the diagnosis
+//! (its own integrator and motor law, the controller's ramp after each
+//! release, every pulse at its own throttle in 50–100 %); `--steady` holds
+//! every pulse at PCT instead. `--throttle-law` drops the logged power, so
+//! that the diagnosis drives its arcs by the model's throttle law at PCT
+//! (the method before the logged drive), for comparison.
+//!
+//! Run: `cargo run --release --example race_power [-- --seeds 20] [--case LABEL] [--track FILE] [--ar1 RHO] [--electric PCT [--independent [--steady]] [--throttle-law]]`.
 
 use rayon::prelude::*;
 use serde_json::{json, Value};
@@ -22,6 +30,7 @@ use std::path::Path;
 use std::time::Instant;
 use vera_rig::diagnose::Effect;
 use vera_rig::sim::race::{Car, RaceOptions, Strategy};
+use vera_rig::synthetic::electric_race::{electric_race_log, Driving};
 use vera_rig::synthetic::{race_log, Logger};
 
 const BAND: Strategy = Strategy::Band {
@@ -147,6 +156,8 @@ struct Tally {
     other: usize,
     err_before: Vec<f64>,
     err_after: Vec<f64>,
+    /// The same against the matched economy (`RaceResult::economy_matched`).
+    err_after_matched: Vec<f64>,
     fuel_err: Vec<f64>,
     rho: Vec<f64>,
     ms: Vec<f64>,
@@ -182,6 +193,17 @@ fn main() {
         None => vera_rig::sheet::Sheet::read(Path::new("data/vera-data.json")).expect("sheet"),
     };
     let throttle = electric.map_or(1.0, |pct| pct / 100.0);
+    let flag = |f: &str| args.iter().any(|a| a == f);
+    let independent = electric.is_some() && flag("--independent");
+    let throttle_law = flag("--throttle-law");
+    let driving = Driving {
+        throttle: if flag("--steady") {
+            (throttle, throttle)
+        } else {
+            Driving::STUDY.throttle
+        },
+        ..Driving::STUDY
+    };
     let car_of = |s: &vera_rig::sheet::Sheet| {
         vera_rig::sim::car_from_sheet(s, "sheet")
             .expect("car")
@@ -192,13 +214,19 @@ fn main() {
     let unit = if electric.is_some() { "km/kWh" } else { "km/L" };
     if let Some(pct) = electric {
         println!("Electric car: the electric template (`init --from electric`) pulsing at {pct} % throttle; economy in km/kWh; replay energy error: the battery energy the extended model's fitted arcs draw against the truth race's.");
+        if independent {
+            println!("Logs from the independent generator (`synthetic::electric_race`: semi-implicit Euler at 10 ms, its own motor law, a controller ramp of τ = {} s after each release, every pulse's throttle in {:.0}–{:.0} %); the replay's energy against the logged power's. The races (km/kWh) are the simulator's at {pct} %.", vera_rig::synthetic::electric_race::RAMP_TAU_S, driving.throttle.0 * 100.0, driving.throttle.1 * 100.0);
+        }
+        if throttle_law {
+            println!("The logged power dropped: the diagnosis drives its arcs by the model's throttle law at {pct} % (the method before the logged drive).");
+        }
     }
     println!("Race diagnosis power study: SYNTHETIC 1 Hz logs, 0.2 km/h speed noise ({}), 0.5 m distance jitter, ±0.3 % odometer drift,", if ar1 > 0.0 { format!("AR(1), ρ = {ar1}") } else { "white".to_string() });
-    println!("7 laps, band 26–36 km/h, {seeds} seeds per row (seeds 1000 + k). km/L errors: `simulate` with the band, against the truth;");
+    println!("7 laps, band 26–36 km/h, {seeds} seeds per row (seeds 1000 + k). km/L errors: `simulate` with the band, against the truth; matched: the same with the finish matched to the start (`km_per_l_matched`, the kinetic energy carried over the line taken off);");
     println!("replay fuel error: the fuel the extended model's fitted arcs burn against the logged fuel; ms: wall time per diagnosis, two run at once.");
     println!();
-    println!("| track | hidden | {unit} effect | named % | coverage % | other named % | {unit} error before | after: mean (max) | after within 1 % | replay {} error: mean abs (max) | ρ fitted | ms |", if electric.is_some() { "energy" } else { "fuel" });
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| track | hidden | {unit} effect | named % | coverage % | other named % | {unit} error before | after: mean (max) | after within 1 % | matched within 1 % | replay {} error: mean abs (max) | ρ fitted | ms |", if electric.is_some() { "energy" } else { "fuel" });
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     // `--track FILE`: one track instead (one with curves, e.g. a built one:
     // data/tracks/ims.csv), the hidden hill's rise at 1500 m.
     let tracks: Vec<(String, bool, f64)> = match args.iter().position(|a| a == "--track") {
@@ -232,13 +260,21 @@ fn main() {
                     truth_sheet.extensions.extend((case.hidden)(seed));
                     let truth = car_of(&truth_sheet);
                     let drift = 0.003 * (((seed * 7919) % 21) as f64 / 10.0 - 1.0);
-                    let log = race_log(
-                        &truth,
-                        &track,
-                        &BAND,
-                        7,
-                        &Logger::gps(seed, drift).with_ar1(ar1),
-                    );
+                    let logger = Logger::gps(seed, drift).with_ar1(ar1);
+                    let mut log = match independent {
+                        true => electric_race_log(&truth, &track, 7, &driving, &logger),
+                        false => race_log(&truth, &track, &BAND, 7, &logger),
+                    };
+                    // The logged energy (kWh), before `--throttle-law` drops the power.
+                    let logged_kwh = log.power_w.as_ref().map(|p| {
+                        (1..p.len())
+                            .map(|k| 0.5 * (p[k - 1] + p[k]) * (log.t_s[k] - log.t_s[k - 1]))
+                            .sum::<f64>()
+                            / 3.6e6
+                    });
+                    if throttle_law {
+                        log.power_w = None;
+                    }
                     let t0 = Instant::now();
                     let d = vera_rig::diagnose::run::diagnose_run(&model, &track, &log, "study");
                     let ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -250,12 +286,19 @@ fn main() {
                     let Ok(d) = d else {
                         return t;
                     };
-                    let km_truth = truth.race(&track, &BAND, &opts).economy();
-                    let km_after = d.extended_car.race(&track, &BAND, &opts).economy();
+                    let truth_race = truth.race(&track, &BAND, &opts);
+                    let after_race = d.extended_car.race(&track, &BAND, &opts);
+                    let km_truth = truth_race.economy();
+                    let km_after = after_race.economy();
                     t.err_before.push((plain / km_truth - 1.0) * 100.0);
                     t.err_after.push((km_after / km_truth - 1.0) * 100.0);
+                    t.err_after_matched.push(
+                        (after_race.economy_matched() / truth_race.economy_matched() - 1.0)
+                            * 100.0,
+                    );
                     // What the log spent: its fuel, or the truth race's battery energy (kWh).
                     let logged = match electric {
+                        Some(_) if independent => logged_kwh.expect("an electric log"),
                         Some(_) => {
                             let o = RaceOptions {
                                 laps: 7,
@@ -359,6 +402,7 @@ fn main() {
                 s.other += t.other;
                 s.err_before.extend(t.err_before);
                 s.err_after.extend(t.err_after);
+                s.err_after_matched.extend(t.err_after_matched);
                 s.fuel_err.extend(t.fuel_err);
                 s.rho.extend(t.rho);
                 s.ms.extend(t.ms);
@@ -382,9 +426,14 @@ fn main() {
                 .unwrap_or(track_file)
                 .trim_end_matches(".csv");
             let within = s.err_after.iter().filter(|e| e.abs() <= 1.0).count();
+            let within_matched = s
+                .err_after_matched
+                .iter()
+                .filter(|e| e.abs() <= 1.0)
+                .count();
             let abs_fuel: Vec<f64> = s.fuel_err.iter().map(|e| e.abs()).collect();
             println!(
-                "| {name} | {} | {:+.1} % | {} | {} | {} | {:+.2} % | {:+.2} % ({:+.2} %) | {} % | {:.2} % ({:+.2} %) | {:.2} | {:.0} |",
+                "| {name} | {} | {:+.1} % | {} | {} | {} | {:+.2} % | {:+.2} % ({:+.2} %) | {} % | {} % | {:.2} % ({:+.2} %) | {:.2} | {:.0} |",
                 case.label,
                 -mean(&s.err_before),
                 if case.effect.is_some() { pct(s.named, s.n) } else { "—".into() },
@@ -394,6 +443,7 @@ fn main() {
                 mean(&s.err_after),
                 maxabs(&s.err_after),
                 pct(within, s.err_after.len()),
+                pct(within_matched, s.err_after_matched.len()),
                 mean(&abs_fuel),
                 maxabs(&s.fuel_err),
                 mean(&s.rho),

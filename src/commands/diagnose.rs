@@ -93,10 +93,13 @@ pub fn run(
     let car = crate::sim::check::checked_car(&sheet, &display(&common.data))
         .map_err(anyhow::Error::msg)?;
     let track = crate::io::read_track(track_path)?;
+    let mut drive_notes = Vec::new();
     let (car, electric) = match car.electric() {
         Some(_) => {
             let e = crate::io::measurements::read_electric_log(file, columns)?;
-            (car_at_log_throttle(&car, &e, file)?, Some(e))
+            let (car, note) = car_at_log_throttle(&car, &e, file)?;
+            drive_notes.extend(note);
+            (car, Some(e))
         }
         None => {
             super::context::refuse_electric_log(common, file)?;
@@ -125,12 +128,17 @@ pub fn run(
         samples: d.samples,
         mean_speed_kmh: d.mean_speed_mps * 3.6,
         residual_rmse_kmh: d.residual_rmse_kmh,
-        warnings: warnings(
-            &d,
-            &log,
-            gps.as_ref(),
-            track.plane.is_some() && track.curvature_se.is_none(),
-        ),
+        warnings: {
+            let mut w = warnings(
+                &d,
+                &log,
+                gps.as_ref(),
+                track.plane.is_some() && track.curvature_se.is_none(),
+            );
+            w.extend(logged_drive_notes(&car, &log));
+            w.append(&mut drive_notes);
+            w
+        },
         gps,
         log: log.summary(),
         cannot_show: d.cannot_show.clone(),
@@ -307,16 +315,33 @@ fn replay_details(
     }
 }
 
-/// The car at the throttle an electric log drives with. The drive is the
-/// model's throttle → current law (the motion does not depend on the
-/// controller's efficiency or the idle draw, which `calibrate --log` fits
-/// from the same log); a log whose throttle varies while driving by more
-/// than 2 points is refused (a per-sample throttle is not built yet).
+/// What an electric log's drive input means for the verdict: the arcs are
+/// driven by the logged power through the sheet's pack, controller and
+/// motor, and the samples the controller's ramp adds after a release.
+fn logged_drive_notes(car: &crate::sim::race::Car, log: &RunLog) -> Vec<String> {
+    let Some(d) = dr::logged_drive(car, log) else {
+        return vec![];
+    };
+    let mut w = vec!["the arcs are driven by the logged battery power (the motor current it implies through the sheet's pack, controller_efficiency, idle_power and motor), so the road-side effects are judged against what the motor delivered; a controller_efficiency or idle_power that is off shows here as `drivetrain` (battery to wheel): run `calibrate --log` on this log first, which fits both from its energy".to_string()];
+    if d.ramp_samples > 0 {
+        w.push(format!(
+            "{} samples after a throttle release still drive the car (their power above the glide's by more than 3σ: the controller ramping its current down); the model's races release at once",
+            d.ramp_samples
+        ));
+    }
+    w
+}
+
+/// The car at the throttle an electric log drives with: the median throttle
+/// while driving. The diagnosis's arcs are driven by the logged power
+/// ([`dr::logged_drive`]), so a throttle that varies is no obstacle to the
+/// fit; only the race comparison and the replays' band use this one
+/// throttle, and a log whose throttle varies by more than 2 points says so.
 fn car_at_log_throttle(
     car: &crate::sim::race::Car,
     log: &crate::io::measurements::ElectricLog,
     file: &Path,
-) -> Result<crate::sim::race::Car> {
+) -> Result<(crate::sim::race::Car, Option<String>)> {
     let mut on: Vec<f64> = (0..log.t_s.len())
         .filter(|&k| log.driving(k))
         .map(|k| log.throttle[k])
@@ -329,16 +354,18 @@ fn car_at_log_throttle(
     }
     on.sort_by(f64::total_cmp);
     let (lo, hi) = (on[0], on[on.len() - 1]);
-    if hi - lo > 0.02 {
-        anyhow::bail!(
-            "{}: the throttle varies while driving ({:.0}–{:.0} %): `diagnose` of an electric log needs one throttle for its pulses (pulse and glide); a per-sample throttle is not built yet",
-            display(file),
-            lo * 100.0,
-            hi * 100.0
-        );
-    }
     let throttle = on[on.len() / 2];
-    car.clone()
+    let note = (hi - lo > 0.02).then(|| {
+        format!(
+            "the throttle varies while driving ({:.0}–{:.0} %): the fit follows the logged power, but the race comparison drives the band at the median throttle, {:.0} %",
+            lo * 100.0,
+            hi * 100.0,
+            throttle * 100.0
+        )
+    });
+    let car = car
+        .clone()
         .with_throttle(throttle)
-        .map_err(anyhow::Error::msg)
+        .map_err(anyhow::Error::msg)?;
+    Ok((car, note))
 }

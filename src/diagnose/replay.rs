@@ -40,12 +40,14 @@ pub fn replay(
         })
         .collect();
     let tau = switch_times.unwrap_or(&mid);
+    let drive = super::run::logged_drive(car, log);
     let s = Samples {
         t: &log.t_s,
         x: &al.x,
         v: &log.speed_mps,
-        engine: &log.engine,
+        engine: drive.as_ref().map_or(&log.engine, |d| &d.on),
         lap: &al.lap_of,
+        drive_a: drive.as_ref().map(|d| d.current_a.as_slice()),
     };
     let mut sim = vec![0.0; n];
     let (mut fuel, mut per_lap) = (0.0, Vec::new());

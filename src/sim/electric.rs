@@ -49,6 +49,11 @@ pub struct Electric {
     pub idle_power_w: f64,
     /// The driver's throttle while the drive is on, 0–1 (the band's `--throttle`).
     pub throttle: f64,
+    /// A motor current given from outside in place of the throttle law, A
+    /// (the current a logged battery power implies, [`Electric::current_for_power`]):
+    /// the diagnosis drives its arcs with what the motor really delivered.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub current_command_a: Option<f64>,
 }
 
 /// The electric drive at one instant; every power in W.
@@ -87,6 +92,9 @@ impl Electric {
     /// I = min(u·I_max, (V₀ − k·ω)/(R_b + R_m)), not below 0; then held to the
     /// pack's largest power, V₀²/(4·R_b), where a high R_b would exceed it.
     pub fn current(&self, shaft_radps: f64) -> f64 {
+        if let Some(i) = self.current_command_a {
+            return i.max(0.0);
+        }
         let w = shaft_radps.max(0.0);
         let e = self.torque_constant * w;
         let series = self.battery_resistance_ohm + self.motor_resistance_ohm;
@@ -116,6 +124,33 @@ impl Electric {
             (-e + (e * e + 4.0 * r_m * p_out).sqrt()) / (2.0 * r_m)
         } else {
             p_out / e
+        }
+    }
+
+    /// The motor current that draws the chemical power `power_w` = V₀·I_b
+    /// (what a logger's current × nominal voltage reads) at shaft speed
+    /// `shaft_radps`: the inverse of [`Electric::state`]. The pack's terminals
+    /// give P_t = V₀·I_b − R_b·I_b² with I_b = P/V₀; the winding receives
+    /// η_c·(P_t − P_idle) = R_m·I² + k·ω·I, so
+    /// I = (−k·ω + √((k·ω)² + 4·R_m·η_c·(P_t − P_idle)))/(2·R_m); 0 where the
+    /// power does not exceed the idle draw.
+    pub fn current_for_power(&self, power_w: f64, shaft_radps: f64) -> f64 {
+        let v0 = self.battery_voltage_v;
+        let ib = power_w / v0;
+        let terminal_w = power_w - self.battery_resistance_ohm * ib * ib;
+        let winding_w = self.controller_efficiency * (terminal_w - self.idle_power_w);
+        if !(winding_w > 0.0) {
+            return 0.0;
+        }
+        let e = self.torque_constant * shaft_radps.max(0.0);
+        let r_m = self.motor_resistance_ohm;
+        if r_m > 0.0 {
+            // The root in the cancellation-free form 2c/(b + √(b² + 4ac)).
+            2.0 * winding_w / (e + (e * e + 4.0 * r_m * winding_w).sqrt())
+        } else if e > 0.0 {
+            winding_w / e
+        } else {
+            0.0
         }
     }
 
@@ -166,7 +201,31 @@ mod tests {
             controller_efficiency: 0.95,
             idle_power_w: 8.0,
             throttle: 1.0,
+            current_command_a: None,
         }
+    }
+
+    #[test]
+    fn the_current_for_a_logged_power_inverts_the_drive_by_hand() {
+        let e = drive();
+        // The worked case above: 400 rad/s, 20 A draws V₀·I_b = 48·12.7881 = 613.83 W.
+        let s = e.state(400.0, true);
+        assert_relative_eq!(e.current_for_power(s.battery_w, 400.0), 20.0, max_relative = 1e-9);
+        // By hand from 613.83 W: I_b = 12.7881 A, P_t = 613.83 − 0.1·163.54 = 597.47 W,
+        // winding 0.95·589.47 = 560.0 W = 0.2·I² + 24·I → I = 20 A.
+        assert_relative_eq!(e.current_for_power(613.829, 400.0), 20.0, max_relative = 1e-4);
+        // At the idle draw or below it, no current.
+        assert_eq!(e.current_for_power(8.0, 400.0), 0.0);
+        assert_eq!(e.current_for_power(0.0, 0.0), 0.0);
+        // At a standstill the whole winding power is copper: 0.2·I² = 0.95·(P_t − 8).
+        let st = e.state(0.0, true);
+        assert_relative_eq!(e.current_for_power(st.battery_w, 0.0), 20.0, max_relative = 1e-9);
+        // Given as a command, the current replaces the throttle law, limits and all.
+        let cmd = Electric {
+            current_command_a: Some(25.0),
+            ..drive()
+        };
+        assert_eq!(cmd.current(750.0), 25.0);
     }
 
     #[test]

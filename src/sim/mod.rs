@@ -211,6 +211,7 @@ fn electric_from(k: &Keys, vehicle: &Vehicle) -> Result<Electric, SimError> {
         controller_efficiency: k.fraction("controller_efficiency", "the controller")?,
         idle_power_w: k.non_negative("idle_power", "the idle draw")?,
         throttle: 1.0,
+        current_command_a: None,
     };
     if e.controller_efficiency <= 0.0 {
         return Err(k.bad(

@@ -330,6 +330,13 @@ impl RaceResult {
         self.km_per_kwh.unwrap_or(self.km_per_l)
     }
 
+    /// The economy with the finish matched to the start (`km_per_kwh_matched`
+    /// or `km_per_l_matched`): what the race spent less the kinetic energy
+    /// it carries over the line, so a race that ends mid-pulse does not jump.
+    pub fn economy_matched(&self) -> f64 {
+        self.km_per_kwh_matched.unwrap_or(self.km_per_l_matched)
+    }
+
     /// The unit of [`RaceResult::economy`].
     pub fn economy_unit(&self) -> &'static str {
         economy_unit(self.km_per_kwh.is_some())
@@ -410,6 +417,14 @@ impl Car {
                 Some(c)
             }
             _ => None,
+        }
+    }
+
+    /// Drive an electric car's motor at `current_a` in place of its throttle
+    /// law ([`Electric::current_command_a`]); nothing for an engine car.
+    pub fn command_current(&mut self, current_a: f64) {
+        if let Powertrain::Electric(e) = &mut self.powertrain {
+            e.current_command_a = Some(current_a);
         }
     }
 

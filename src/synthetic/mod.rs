@@ -14,6 +14,7 @@
 //! from generators that share no code with the estimators; [`files`]: those
 //! data as the files the rig commands read.
 
+pub mod electric_race;
 pub mod example;
 pub mod files;
 pub mod gps;
@@ -26,7 +27,7 @@ use crate::sim::race::{Car, RaceOptions, RaceResult, Strategy};
 use crate::sim::track::Track;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::{Distribution, Normal, StandardNormal};
 
 /// A speed sensor: Gaussian noise of marginal σ `sigma_kmh`, lag-1
 /// correlated by `rho` between samples (AR(1), a filtering sensor; 0: white),
@@ -132,6 +133,9 @@ pub struct Logger {
     /// deterministic, so logs that differ only in noise share every switch's
     /// sampling phase; a study of what the phase does must vary it.
     pub phase_s: f64,
+    /// An electric log's power noise, white: σ = `.0` W + `.1` × the reading
+    /// (assumed, a Hall-effect current sensor's offset and gain noise).
+    pub power_noise: (f64, f64),
 }
 
 impl Logger {
@@ -146,6 +150,7 @@ impl Logger {
             speed_noise_rho: 0.0,
             seed,
             phase_s: 0.0,
+            power_noise: (0.5, 0.01),
         }
     }
 
@@ -166,6 +171,7 @@ impl Logger {
             speed_noise_rho: 0.0,
             seed: 0,
             phase_s: 0.0,
+            power_noise: (0.0, 0.0),
         }
     }
 
@@ -216,6 +222,14 @@ pub(crate) fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
     let mut rng = StdRng::seed_from_u64(logger.seed);
     let jitter = Normal::new(0.0, logger.distance_jitter_m.max(1e-12)).expect("σ > 0");
     let mut log = RunLog::empty(true, true, 0.0);
+    // An electric race's battery power, read with its own noise stream (so
+    // that the speed noise of a seed is the same as an engine log's).
+    let electric = r.energy_wh.is_some();
+    if electric {
+        log.power_w = Some(vec![]);
+        log.energy_wh = Some(vec![]);
+    }
+    let mut power_rng = StdRng::seed_from_u64(logger.seed ^ 0x5eed_0f_90e5);
     let (mut k, mut i) = (0, 0u64);
     let mut sensor = SpeedSensor {
         sigma_kmh: logger.speed_noise_kmh,
@@ -256,6 +270,17 @@ pub(crate) fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
         }
         if let Some(f) = log.fuel_ml.as_mut() {
             f.push(a.fuel_ml + u * (b.fuel_ml - a.fuel_ml));
+        }
+        if let Some(p) = log.power_w.as_mut() {
+            // The power of the history sample at or before the instant: it
+            // jumps at a switch, which the history records as its own row.
+            let (abs, rel) = logger.power_noise;
+            let sigma = abs + rel * a.power_w.abs();
+            let noise: f64 = StandardNormal.sample(&mut power_rng);
+            p.push((a.power_w + sigma * noise).max(0.0));
+        }
+        if let Some(e) = log.energy_wh.as_mut() {
+            e.push(a.energy_wh + u * (b.energy_wh - a.energy_wh));
         }
     }
     log

@@ -403,7 +403,17 @@ fn diagnose_of_an_electric_log_names_a_hidden_drag_and_replays_the_energy() {
         said.contains(" drive on ") && !said.contains("engine on"),
         "{said}"
     );
-    // A throttle that varies while driving is refused, naming the range.
+    // The arcs follow the logged power, and the reading says so.
+    let warned = |d: &serde_json::Value, what: &str| {
+        d["details"]["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|w| w.as_str().unwrap().contains(what))
+    };
+    assert!(warned(&d, "driven by the logged battery power"), "{d}");
+    // A throttle that varies while driving (its power as logged) is diagnosed
+    // the same, with the range said: the fit follows the power.
     let text = std::fs::read_to_string(&log).unwrap();
     let mut k = 0;
     let varied: String = text
@@ -420,11 +430,12 @@ fn diagnose_of_an_electric_log_names_a_hidden_drag_and_replays_the_energy() {
         })
         .collect();
     let varied_path = sb.write("varied.csv", &varied);
-    let err = sb.fails(&["diagnose", varied_path.to_str().unwrap()]);
-    assert!(
-        err.contains("throttle varies while driving (40–70 %)"),
-        "{err}"
-    );
+    let v = sb.json(&["diagnose", varied_path.to_str().unwrap(), "--dry-run"]);
+    assert!(warned(&v, "throttle varies while driving (40–70 %)"), "{v}");
+    let effects = v["diagnosis"]["effects"].as_array().unwrap();
+    assert_eq!(effects.len(), 1, "{}", v["diagnosis"]);
+    assert_eq!(effects[0]["effect"], "constant-drag");
+    assert!((effects[0]["value"].as_f64().unwrap() - 1.5).abs() < 0.02);
 }
 
 #[test]
@@ -458,4 +469,40 @@ fn the_dp_over_throttle_levels_races_as_planned_and_beats_on_off() {
     let json = serde_json::to_string(&levels.plan()).unwrap();
     let back: vera_rig::sim::race::Plan = serde_json::from_str(&json).unwrap();
     assert_eq!(back, levels.plan());
+}
+
+#[test]
+fn diagnose_follows_the_logged_power_through_a_varying_throttle_and_the_controllers_ramp() {
+    // Logs from the generator written apart from the diagnosis (its own
+    // integrator and motor law, every pulse at its own throttle in 50–100 %,
+    // the controller's current ramping down after each release): a clean log
+    // names nothing, a hidden constant drag of 1 N is named alone and held
+    // by its interval, on two seeds each (the power study,
+    // `race_power --electric 70 --independent`, runs 100 per row).
+    use vera_rig::diagnose::run::{diagnose_run, logged_drive};
+    use vera_rig::synthetic::electric_race::{electric_race_log, Driving};
+    use vera_rig::synthetic::Logger;
+    let t = track("lausitz");
+    let model = electric(&[]).with_throttle(0.7).unwrap();
+    for seed in [11, 12] {
+        let clean = electric_race_log(&model, &t, 7, &Driving::STUDY, &Logger::gps(seed, 0.002));
+        // The ramp is read from the log: samples after a release still driving.
+        let drive = logged_drive(&model, &clean).unwrap();
+        assert!(drive.ramp_samples > 5, "{}", drive.ramp_samples);
+        let d = diagnose_run(&model, &t, &clean, "clean").unwrap();
+        assert!(
+            d.diagnosis.effects.is_empty() && d.diagnosis.undecidable.is_empty(),
+            "seed {seed}: {:?}",
+            d.diagnosis
+        );
+        let mut truth = model.clone();
+        truth.vehicle.ext.constant_drag = 1.0;
+        let log = electric_race_log(&truth, &t, 7, &Driving::STUDY, &Logger::gps(seed, 0.002));
+        let d = diagnose_run(&model, &t, &log, "drag").unwrap();
+        let e = &d.diagnosis.effects;
+        assert_eq!(e.len(), 1, "seed {seed}: {:?}", d.diagnosis);
+        assert_eq!(e[0].effect, vera_rig::diagnose::Effect::ConstantDrag);
+        let ci = e[0].ci95.unwrap();
+        assert!(ci[0] <= 1.0 && 1.0 <= ci[1], "seed {seed}: {:?}", e[0]);
+    }
 }

@@ -34,6 +34,7 @@
 
 mod align;
 mod candidates;
+mod logged_drive;
 mod noise;
 mod select;
 mod track_error;
@@ -41,6 +42,7 @@ mod verdict;
 
 pub(crate) use align::align;
 pub use align::Alignment;
+pub use logged_drive::{logged_drive, LoggedDrive};
 pub(crate) use noise::{arc_lag1, rho_from_whitened};
 
 use super::shooting::{
@@ -309,12 +311,14 @@ pub fn diagnose_run(
     input: &str,
 ) -> Result<RunDiagnosis, String> {
     let al = align(log, track)?;
+    let drive = logged_drive(car, log);
     let s = Samples {
         t: &log.t_s,
         x: &al.x,
         v: &log.speed_mps,
-        engine: &log.engine,
+        engine: drive.as_ref().map_or(&log.engine, |d| &d.on),
         lap: &al.lap_of,
+        drive_a: drive.as_ref().map(|d| d.current_a.as_slice()),
     };
     let arcs = arcs_of(&s, log)?;
     let Limits {

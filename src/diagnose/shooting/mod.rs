@@ -73,6 +73,10 @@ pub struct Samples<'a> {
     pub v: &'a [f64],
     pub engine: &'a [bool],
     pub lap: &'a [usize],
+    /// An electric log's motor current over each sample interval k → k+1,
+    /// A: the drive in place of the throttle law where it is given
+    /// (`run::logged_drive`).
+    pub drive_a: Option<&'a [f64]>,
 }
 
 /// One shooting arc: data samples `first..end`.
@@ -196,6 +200,7 @@ mod tests {
             v: &v,
             engine: &e,
             lap: &l,
+            drive_a: None,
         };
         let mut tau = t.clone();
         tau[30] = 29.37;
@@ -212,6 +217,7 @@ mod tests {
             v: &vf,
             engine: &ef,
             lap: &lf,
+            drive_a: None,
         };
         let k = ef.iter().position(|&b| b).unwrap();
         let mut tauf = tf.clone();
@@ -238,6 +244,7 @@ mod tests {
             v: &v,
             engine: &e,
             lap: &l,
+            drive_a: None,
         };
         let mut tau = t.clone();
         tau[30] = 29.5;

@@ -201,7 +201,13 @@ pub(crate) fn shoot(
     let mut shot = Shot::new(last - first + 1, n_cols);
     let mut var = Variations::new(n_cols);
     shot.record(m.v, &var);
+    // An electric log's drive: the car with the interval's motor current.
+    let mut driven = s.drive_a.map(|_| car.clone());
     for k in first..last {
+        if let (Some(c), Some(i)) = (driven.as_mut(), s.drive_a) {
+            c.command_current(i[k]);
+        }
+        let car = driven.as_ref().unwrap_or(car);
         for (a, b, state) in pieces(s, taus, k) {
             if state != m.on {
                 m.on = state;

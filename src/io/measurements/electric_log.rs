@@ -53,11 +53,14 @@ impl ElectricLog {
 
     /// The log as the diagnosis reads a run log: the drive on where the
     /// throttle is above 0 (GPS speed spikes left out, gaps recorded, as for
-    /// any run log; no fuel).
+    /// any run log; no fuel), with the battery power (and the cumulative
+    /// energy, where logged) of every sample kept.
     pub fn run_log(&self) -> super::RunLog {
         let mut log = super::RunLog::empty(self.lap.is_some(), false, 0.0);
+        let mut power = Vec::with_capacity(self.t_s.len());
+        let mut energy = Vec::with_capacity(self.t_s.len());
         for k in 0..self.t_s.len() {
-            log.push_sample(
+            let kept = log.push_sample(
                 self.t_s[k],
                 self.distance_m[k],
                 self.speed_mps[k],
@@ -65,7 +68,15 @@ impl ElectricLog {
                 self.lap.as_ref().map(|l| l[k]),
                 None,
             );
+            if kept {
+                power.push(self.power_w[k]);
+                if let Some(e) = &self.energy_wh {
+                    energy.push(e[k]);
+                }
+            }
         }
+        log.power_w = Some(power);
+        log.energy_wh = self.energy_wh.is_some().then_some(energy);
         log
     }
 }

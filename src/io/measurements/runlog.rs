@@ -13,6 +13,12 @@ pub struct RunLog {
     pub engine: Vec<bool>,
     pub lap: Option<Vec<u32>>,
     pub fuel_ml: Option<Vec<f64>>,
+    /// An electric log's battery power at each sample, W (V₀·I_b as the
+    /// logger reads it): the drive input of the diagnosis's arcs.
+    pub power_w: Option<Vec<f64>>,
+    /// The cumulative battery energy an electric log reads, Wh, where it is
+    /// logged: each interval's energy exactly, whatever the power did inside it.
+    pub energy_wh: Option<Vec<f64>>,
     /// Rows left out as GPS speed spikes (a jump above `MAX_LOG_ACCEL_MPS2`).
     pub spikes_excluded: usize,
     /// Gaps in time longer than `MAX_LOG_GAP_S`; no segment spans one.
@@ -188,6 +194,8 @@ impl RunLog {
             engine: vec![],
             lap: lap.then(Vec::new),
             fuel_ml: fuel.then(Vec::new),
+            power_w: None,
+            energy_wh: None,
             spikes_excluded: 0,
             gaps: vec![],
             start_m,
@@ -196,7 +204,8 @@ impl RunLog {
 
     /// Add one sample, unless it is a GPS speed spike (a speed change above
     /// [`MAX_LOG_ACCEL_MPS2`] from the last sample kept, which is left out and
-    /// counted); a time gap above [`MAX_LOG_GAP_S`] is recorded.
+    /// counted); a time gap above [`MAX_LOG_GAP_S`] is recorded. Whether the
+    /// sample was kept.
     pub fn push_sample(
         &mut self,
         time: f64,
@@ -205,11 +214,11 @@ impl RunLog {
         engine: bool,
         lap: Option<u32>,
         fuel: Option<f64>,
-    ) {
+    ) -> bool {
         if let (Some(&t0), Some(&v0)) = (self.t_s.last(), self.speed_mps.last()) {
             if (v - v0).abs() / (time - t0) > MAX_LOG_ACCEL_MPS2 && time - t0 <= MAX_LOG_GAP_S {
                 self.spikes_excluded += 1;
-                return;
+                return false;
             }
             if time - t0 > MAX_LOG_GAP_S {
                 self.gaps.push(self.t_s.len());
@@ -225,6 +234,7 @@ impl RunLog {
         if let (Some(f), Some(x)) = (self.fuel_ml.as_mut(), fuel) {
             f.push(x);
         }
+        true
     }
 }
 
