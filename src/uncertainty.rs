@@ -48,7 +48,7 @@ pub struct Uncertain {
 impl Uncertain {
     /// `sheet` with this value set to `v` (a positive parameter kept above
     /// 1e-3 of its nominal value; an extension's value as drawn).
-    fn set(&self, sheet: &mut Sheet, v: f64) {
+    pub(crate) fn set(&self, sheet: &mut Sheet, v: f64) {
         match self.extension {
             Some(i) => {
                 if let Some(e) = sheet.extensions.get_mut(i).and_then(|e| e.as_object_mut()) {
@@ -208,13 +208,94 @@ fn truncate(z: &mut [f64], params: &[Uncertain], rng: &mut StdRng) {
     }
 }
 
-/// A sheet with the draw applied (see [`Uncertain::set`]).
-fn drawn_sheet(base: &Sheet, params: &[Uncertain], z: &[f64]) -> Sheet {
+/// A sheet with the draw applied (see [`Uncertain::set`]), each calibrated
+/// value following the assumed values it was fitted through
+/// ([`follow_calibrations`]); why not, where a calibration cannot follow.
+fn drawn_sheet(base: &Sheet, params: &[Uncertain], z: &[f64]) -> Result<Sheet, String> {
     let mut s = base.clone();
     for (u, zi) in params.iter().zip(z) {
         u.set(&mut s, u.value + u.sigma * zi);
     }
-    s
+    follow_calibrations(&mut s, base)?;
+    Ok(s)
+}
+
+/// The sheet key of a calibrated value's dependences (`calibrate --log`).
+pub const CONDITIONAL_ON: &str = "conditional_on";
+
+/// A calibrated value's dependence on the values it was fitted through
+/// (issue 29 item 8): `calibrate --log` fits `engine_efficiency_peak` to the
+/// logged fuel *given* the assumed engine shape. Drawn independently, the
+/// shape and the calibrated η count the shape's uncertainty twice (the log
+/// pins their combination). So the calibration stores how long the log's
+/// burns ran at each speed (`conditional_on.burn_time_at_speed`, a
+/// sufficient statistic: [`crate::sim::calibrate::burn_time_at_speed`]),
+/// and here each value with such a record is scaled by the ratio of the
+/// drawn car's full-load fuel at those speeds to the sheet's car's (both
+/// at the sheet's η): exactly the η a refit on the same log would give at
+/// the drawn shape (up to the 0.5 km/h bins), whatever the keys that moved
+/// it (torque curve, efficiency map, gear, wheel, fuel). With a weighed
+/// total (`--fuel-ml`) a drawn start fuel moves it too: η ∝ 1/(F − n·s).
+/// η's own interval is the fit's, given the shape. A draw whose car burns
+/// nothing at those speeds cannot follow: it is dropped with that reason.
+pub fn follow_calibrations(sheet: &mut Sheet, base: &Sheet) -> Result<(), String> {
+    let mut moves = Vec::new();
+    for (k, p) in &base.parameters {
+        let Some(dep) = p.extra.get(CONDITIONAL_ON) else {
+            continue;
+        };
+        let Some(profile) = burn_profile(dep) else {
+            continue;
+        };
+        let moved = sheet
+            .parameters
+            .iter()
+            .any(|(x, q)| x != k && base.get(x).is_none_or(|b| b.value != q.value));
+        if !moved {
+            continue;
+        }
+        // Both cars at the sheet's η: only the shape differs.
+        let mut at_base_eta = sheet.clone();
+        if let Some(q) = at_base_eta.parameters.get_mut(k) {
+            q.value = p.value;
+        }
+        let cannot = |why: &str| format!("`{k}` cannot follow this draw: {why}");
+        let car = crate::sim::car_from_sheet(&at_base_eta, "draw").map_err(|e| cannot(&e.to_string()))?;
+        let base_car = crate::sim::car_from_sheet(base, "sheet").map_err(|e| cannot(&e.to_string()))?;
+        let mut factor = crate::sim::calibrate::fuel_ratio_at_burn_speeds(&profile, &car, &base_car)
+            .ok_or_else(|| cannot("its car burns nothing at the calibration log's speeds"))?;
+        if let Some(w) = dep.get("weighed") {
+            let (fuel, starts) = (w["fuel_l"].as_f64(), w["starts"].as_f64());
+            if let (Some(f), Some(n)) = (fuel, starts) {
+                let (s_new, s_base) = (car.start_fuel_l(), base_car.start_fuel_l());
+                let (a, b) = (f - n * s_base, f - n * s_new);
+                if !(a > 0.0 && b > 0.0) {
+                    return Err(cannot("its start fuel exceeds the weighed total"));
+                }
+                factor *= a / b;
+            }
+        }
+        moves.push((k.clone(), factor));
+    }
+    for (k, factor) in moves {
+        if let Some(p) = sheet.parameters.get_mut(&k) {
+            p.value *= factor;
+        }
+    }
+    Ok(())
+}
+
+/// A stored burn profile, (speed m/s, seconds).
+fn burn_profile(dep: &serde_json::Value) -> Option<Vec<(f64, f64)>> {
+    let b = dep.get("burn_time_at_speed")?;
+    let v = b.get("speed_kmh")?.as_array()?;
+    let w = b.get("seconds")?.as_array()?;
+    (v.len() == w.len() && !v.is_empty()).then(|| {
+        v.iter()
+            .zip(w)
+            .filter_map(|(v, w)| Some((v.as_f64()? / 3.6, w.as_f64()?)))
+            .collect()
+    })
 }
 
 /// The economy (km/kWh for an electric car, km/L otherwise) and mean speed
@@ -463,7 +544,9 @@ fn sensitivities(
             let at = |d: f64| {
                 let mut s = sheet.clone();
                 u.set(&mut s, u.value + d);
-                km_per_l(&s, track, strategy, opts)
+                follow_calibrations(&mut s, sheet)
+                    .ok()
+                    .and_then(|_| km_per_l(&s, track, strategy, opts))
                     .map(|r| r.0)
                     .unwrap_or(k0)
             };
@@ -569,7 +652,8 @@ pub fn propagate(
     let results: Vec<Result<Raced, String>> = zs
         .par_iter()
         .map(|z| {
-            let r = race_of_draw(&drawn_sheet(sheet, &params, z), track, strategy, opts);
+            let r = drawn_sheet(sheet, &params, z)
+                .and_then(|s| race_of_draw(&s, track, strategy, opts));
             progress();
             r
         })
@@ -673,8 +757,8 @@ pub fn what_if(
     let pairs: Vec<Result<f64, String>> = zs
         .par_iter()
         .map(|z| {
-            let b = drawn_sheet(base, &params, z);
-            let mut c = drawn_sheet(changed, &params, z);
+            let b = drawn_sheet(base, &params, z).map_err(|e| format!("current car: {e}"))?;
+            let mut c = drawn_sheet(changed, &params, z).map_err(|e| format!("changed car: {e}"))?;
             for k in &fixed {
                 if let (Some(p), Some(v)) = (c.parameters.get_mut(*k), changed.get(k)) {
                     p.value = v.value;

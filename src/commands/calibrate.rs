@@ -4,7 +4,9 @@
 use super::context::{display, parameters_json, Loaded, Parameters};
 use super::Output;
 use crate::cli::Common;
-use crate::sheet::{Parameter, Source, SourceKind};
+use crate::io::measurements::RunLog;
+use crate::sheet::{Parameter, Sheet, Source, SourceKind};
+use crate::uncertainty::CONDITIONAL_ON;
 use crate::sim::calibrate::{Calibration, LogCalibration};
 use anyhow::{bail, Result};
 use indexmap::IndexMap;
@@ -127,12 +129,23 @@ pub fn run_log(
         None => "vera-rig calibrate --log: ratio estimator of the logged fuel per burn against the model's at the logged speeds, Student-t interval over the burns".into(),
     });
     let (value, ci95) = rounded_within(c.efficiency_peak, c.ci95, 1e-6);
+    let dependences = dependences(&sheet, run, fuel_ml, (c.efficiency_peak, c.starts));
+    let mut extra = Map::new();
+    if !dependences.is_empty() {
+        source.note = Some(format!(
+            "Fitted given the sheet's assumed engine shape: {CONDITIONAL_ON} keeps the log's burn time at each speed, and `uncertainty` moves η with a drawn shape as a refit on this log would, so that the shape's uncertainty is not counted twice; the ci95 is the fit's, given the shape."
+        ));
+        extra.insert(
+            CONDITIONAL_ON.into(),
+            serde_json::Value::Object(dependences.clone()),
+        );
+    }
     let efficiency = Parameter {
         value,
         unit: "1".into(),
         ci95: Some(ci95),
         source,
-        extra: Map::new(),
+        extra,
     };
     let mut up = IndexMap::new();
     up.insert("engine_efficiency_peak".to_string(), efficiency);
@@ -147,7 +160,8 @@ pub fn run_log(
         c.fuel_logged_l * 1000.0,
         c.fuel_model_l * 1000.0
     ) + &format!("  read {}\n", run.summary().line(&input))
-        + &gps_notes.iter().map(|n| format!("  {n}\n")).collect::<String>();
+        + &gps_notes.iter().map(|n| format!("  {n}\n")).collect::<String>()
+        + &dependences_text(&dependences);
     let result = LogCalibrateResult {
         command: "calibrate",
         input,
@@ -159,6 +173,85 @@ pub fn run_log(
         gps: read.gps,
     };
     Ok(Output::new(&result, text)?.with_updates(up))
+}
+
+/// What `uncertainty` needs to carry the calibration with a drawn shape
+/// (issue 29 item 8, [`crate::uncertainty::follow_calibrations`]): the
+/// burns' time at each speed, the weighed total and starts (with
+/// `--fuel-ml`), and for the text how far η moves per σ of each uncertain
+/// value (the same rule at ±σ, one value at a time; kept where it moves).
+fn dependences(
+    sheet: &Sheet,
+    run: &RunLog,
+    fuel_ml: Option<f64>,
+    (eta, starts): (f64, usize),
+) -> Map<String, serde_json::Value> {
+    let profile = crate::sim::calibrate::burn_time_at_speed(run, fuel_ml.is_some());
+    let mut dep = Map::new();
+    dep.insert(
+        "burn_time_at_speed".into(),
+        serde_json::json!({
+            "speed_kmh": profile.iter().map(|p| (p.0 * 3.6 * 1e3).round() / 1e3).collect::<Vec<_>>(),
+            "seconds": profile.iter().map(|p| (p.1 * 1e3).round() / 1e3).collect::<Vec<_>>(),
+        }),
+    );
+    if let Some(f) = fuel_ml {
+        dep.insert(
+            "weighed".into(),
+            serde_json::json!({"fuel_l": f / 1000.0, "starts": starts}),
+        );
+    }
+    let mut with_dep = sheet.clone();
+    if let Some(p) = with_dep.parameters.get_mut("engine_efficiency_peak") {
+        p.value = eta;
+        p.extra.insert(CONDITIONAL_ON.into(), serde_json::Value::Object(dep.clone()));
+    }
+    let eta_at = |u: &crate::uncertainty::Uncertain, d: f64| {
+        let mut s = with_dep.clone();
+        u.set(&mut s, u.value + d);
+        crate::uncertainty::follow_calibrations(&mut s, &with_dep).ok()?;
+        s.get("engine_efficiency_peak").map(|p| p.value)
+    };
+    let moves: Map<String, serde_json::Value> = crate::uncertainty::uncertain_parameters(sheet)
+        .iter()
+        .filter(|u| u.extension.is_none() && u.key != "engine_efficiency_peak")
+        .filter_map(|u| {
+            let m = match (eta_at(u, u.sigma), eta_at(u, -u.sigma)) {
+                (Some(a), Some(b)) => Some((a - b) / 2.0),
+                _ => None,
+            };
+            m.is_none_or(|m| m.abs() > 1e-9 * eta)
+                .then(|| (u.key.clone(), serde_json::json!(m)))
+        })
+        .collect();
+    if moves.is_empty() {
+        return Map::new();
+    }
+    dep.insert("moves_eta_per_sigma".into(), serde_json::Value::Object(moves));
+    dep
+}
+
+/// The text's line for the calibration's dependences, largest first.
+fn dependences_text(d: &Map<String, serde_json::Value>) -> String {
+    let Some(moves) = d.get("moves_eta_per_sigma").and_then(|m| m.as_object()) else {
+        return String::new();
+    };
+    let mut rows: Vec<(&String, Option<f64>)> = moves.iter().map(|(k, v)| (k, v.as_f64())).collect();
+    rows.sort_by(|a, b| {
+        let key = |m: Option<f64>| m.map_or(f64::INFINITY, f64::abs);
+        key(b.1).total_cmp(&key(a.1))
+    });
+    let list: Vec<String> = rows
+        .iter()
+        .map(|(k, m)| match m {
+            Some(m) => format!("{k} {m:+.5}"),
+            None => format!("{k} (its car burns nothing at ±σ)"),
+        })
+        .collect();
+    format!(
+        "  fitted given the assumed shape; η per σ of each: {} (`uncertainty` moves η with them)\n",
+        list.join(", ")
+    )
 }
 
 /// `calibrate --log --json` of an electric car.

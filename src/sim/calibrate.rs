@@ -315,6 +315,75 @@ pub(crate) fn quadrature(t: &[f64], r: &[f64]) -> f64 {
     sum
 }
 
+/// How long a log's burns spent at each speed, as [`from_log`] weighs
+/// them: with per-sample readings, the quadrature weight of each sample it
+/// integrates (a burn's samples after its first, Simpson's rule); with a
+/// weighed total, each sample on its trapezoid share, the ends out to the
+/// midpoints where the switches are taken (the take-up at the first
+/// sample's speed, as a full-load second: a small approximation there).
+/// Binned by 0.5 km/h, each bin at its time-weighted mean speed:
+/// (speed m/s, seconds).
+///
+/// A sufficient statistic for refitting the log's calibration at another
+/// engine shape (issue 29 item 8): the fit is η̂ = η₀·B/F, B the model's
+/// fuel over the burns at η₀ and F the logged fuel, and B ∝ 1/η₀, so
+/// η̂(shape) ∝ B₁(shape) = Σ_samples w·r₁(v; shape) with r₁ the full-load
+/// fuel rate at unit peak efficiency: η̂ moves with the ratio of Σ w·r(v)
+/// between two shapes at one peak efficiency ([`fuel_ratio_at_burn_speeds`]).
+pub fn burn_time_at_speed(log: &RunLog, weighed: bool) -> Vec<(f64, f64)> {
+    let n = log.t_s.len();
+    let mut bins: std::collections::BTreeMap<i64, (f64, f64)> = Default::default();
+    for (a, b) in burns_of(&log.engine) {
+        let weights: Vec<(usize, f64)> = if weighed {
+            (a..b)
+                .map(|j| {
+                    let left = if j > 0 { log.t_s[j] - log.t_s[j - 1] } else { 0.0 };
+                    let right = if j + 1 < n { log.t_s[j + 1] - log.t_s[j] } else { 0.0 };
+                    (j, 0.5 * (left + right))
+                })
+                .collect()
+        } else {
+            let end = b.saturating_sub(1).max(a + 1);
+            let samples: Vec<usize> = ((a + 1)..(end + 1).min(n)).collect();
+            let t: Vec<f64> = samples.iter().map(|&j| log.t_s[j]).collect();
+            samples
+                .iter()
+                .enumerate()
+                .map(|(i, &j)| {
+                    let unit: Vec<f64> = (0..t.len()).map(|m| (m == i) as u8 as f64).collect();
+                    (j, quadrature(&t, &unit))
+                })
+                .collect()
+        };
+        for (j, w) in weights {
+            let v = log.speed_mps[j].max(0.0);
+            let e = bins.entry((v * 3.6 / 0.5).floor() as i64).or_default();
+            e.0 += w;
+            e.1 += w * v;
+        }
+    }
+    bins.values()
+        .filter(|(w, _)| *w > 0.0)
+        .map(|&(w, wv)| (wv / w, w))
+        .collect()
+}
+
+/// Σ w·r(v; `car`) / Σ w·r(v; `base`) over a burn profile (speed m/s,
+/// seconds), the two cars' fuel rates at full load after the take-up: how
+/// much more fuel `car` burns than `base` at the speeds a log's burns ran.
+/// None where either burns nothing there.
+pub fn fuel_ratio_at_burn_speeds(profile: &[(f64, f64)], car: &Car, base: &Car) -> Option<f64> {
+    let fuel = |c: &Car| -> f64 {
+        profile
+            .iter()
+            .map(|&(v, w)| w * c.drive_at(v, true, 1e6).fuel_rate_l_s)
+            .sum()
+    };
+    let (a, b) = (fuel(car), fuel(base));
+    let r = a / b;
+    (a > 0.0 && b > 0.0 && r.is_finite()).then_some(r)
+}
+
 /// The burns of a log: (first sample on, first sample off after it).
 pub(crate) fn burns_of(engine: &[bool]) -> Vec<(usize, usize)> {
     let mut burns = Vec::new();

@@ -242,3 +242,119 @@ fn template_draws_are_raced_or_dropped_with_a_reason_and_shares_match_their_slop
         );
     }
 }
+
+/// Issue 29 item 8: after `calibrate --log`, the calibrated
+/// `engine_efficiency_peak` follows the assumed engine shape it was fitted
+/// through (`conditional_on`), so that `uncertainty` does not count the
+/// shape twice. A refit on the same log at a moved shape gives the η the
+/// stored slope predicts, and the km/L interval is narrower than with the
+/// two drawn independently (printed: before and after).
+#[test]
+fn a_calibrated_efficiency_follows_the_shape_it_was_fitted_through() {
+    use crate::support::Sandbox;
+    let sb = Sandbox::new();
+    // The measured sheet with the template's assumed ranges on the engine's shape.
+    let mut sheet = sb.sheet_json();
+    let template = serde_json::to_value(vera_rig::sim::keys::template_sheet(
+        vera_rig::sim::PowertrainKind::Engine,
+    ))
+    .unwrap();
+    let shape = [
+        "engine_efficiency_rpm",
+        "engine_efficiency_rpm_curvature",
+        "engine_efficiency_load_curvature",
+        "engine_torque_peak_rpm",
+    ];
+    for k in shape {
+        let p = &mut sheet["parameters"][k];
+        p["source"] = serde_json::json!({"kind": "assumed", "note": "test: the template's range"});
+        p["range"] = template["parameters"][k]["range"].clone();
+        assert!(p["range"].is_array(), "{k}");
+    }
+    sb.write("vera-data.json", &serde_json::to_string_pretty(&sheet).unwrap());
+    // A 1 Hz log of the same car with a true peak efficiency of 0.17.
+    let mut s = Sheet::read(&sb.sheet()).unwrap();
+    s.parameters.get_mut("engine_efficiency_peak").unwrap().value = 0.17;
+    let truth = vera_rig::sim::car_from_sheet(&s, "truth").unwrap();
+    let log = vera_rig::synthetic::race_log(
+        &truth,
+        &track(),
+        &BAND,
+        7,
+        &vera_rig::synthetic::Logger::gps(7, 0.0),
+    );
+    let run = sb.write(
+        "run.csv",
+        &vera_rig::synthetic::to_csv(&log, "SYNTHETIC: test"),
+    );
+    sb.json(&["calibrate", "--log", run.to_str().unwrap()]);
+    let calibrated = Sheet::read(&sb.sheet()).unwrap();
+    let eta = calibrated.get("engine_efficiency_peak").unwrap();
+    // The log as `calibrate --log` read it (rounded as written).
+    let log = vera_rig::gpslog::read_race_log(&run, None, &truth, || Ok(track()))
+        .unwrap()
+        .log;
+    let dep = &eta.extra["conditional_on"];
+    let deps = dep["moves_eta_per_sigma"].as_object().unwrap().clone();
+    assert!(deps.contains_key("engine_efficiency_rpm"), "{deps:?}");
+    assert!(!deps.contains_key("mass_total"), "{deps:?}");
+    // The log as `calibrate --log` read it (rounded as written).
+    let log = vera_rig::gpslog::read_race_log(&run, None, &truth, || Ok(track()))
+        .unwrap()
+        .log;
+    // Every dependent key moved at once, off the stored grid: the η that
+    // `uncertainty` carries against a refit on the same log at that shape.
+    let moved_by = |z: f64| {
+        let mut moved = calibrated.clone();
+        for (i, k) in deps.keys().enumerate() {
+            // Each key its own share of z σ (signs alternating), σ from its range.
+            let p = moved.parameters.get_mut(k.as_str()).unwrap();
+            let r = p.extra["range"].as_array().unwrap();
+            let sigma = (r[1].as_f64().unwrap() - r[0].as_f64().unwrap()) / 3.92;
+            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            p.value += sign * z * sigma / (1.0 + i as f64);
+        }
+        moved
+    };
+    for z in [0.3, -0.3, 0.6, -0.6] {
+        let mut moved = moved_by(z);
+        vera_rig::uncertainty::follow_calibrations(&mut moved, &calibrated).unwrap();
+        let carried = moved.get("engine_efficiency_peak").unwrap().value;
+        let car = vera_rig::sim::car_from_sheet(&moved, "moved").unwrap();
+        let refit = vera_rig::sim::calibrate::from_log(&car, &log, None)
+            .unwrap_or_else(|e| panic!("z {z}: {e}"))
+            .efficiency_peak;
+        eprintln!(
+            "shape moved {z:+}: η carried {carried:.5}, refitted {refit:.5} (from {:.5})",
+            eta.value
+        );
+        // The bins' 0.5 km/h and the quadrature (trapezoid against the
+        // fit's Simpson) are all that part them.
+        assert!(
+            (carried / refit - 1.0).abs() < 2e-3,
+            "z {z}: carried {carried} refit {refit}"
+        );
+        assert!((refit / eta.value - 1.0).abs() > 0.01, "z {z}: the shape hardly moved η");
+    }
+    // km/L: the shape drawn with η following it, against both drawn independently.
+    let opts = RaceOptions::default();
+    let width = |s: &Sheet| {
+        let r = propagate(s, &track(), &Plan::Rule(BAND), &opts, 300, 4, &|| {}).unwrap();
+        (r.economy.ci95[1] - r.economy.ci95[0], r.economy.value)
+    };
+    let after = width(&calibrated);
+    let mut independent = calibrated.clone();
+    independent
+        .parameters
+        .get_mut("engine_efficiency_peak")
+        .unwrap()
+        .extra
+        .remove("conditional_on");
+    assert!(independent.get("engine_efficiency_peak").unwrap().extra.is_empty());
+    let before = width(&independent);
+    eprintln!(
+        "km/L {:.0}: 95 % width {:.1} with η and the shape drawn independently, {:.1} with η following the shape",
+        after.1, before.0, after.0
+    );
+    assert!(after.0 < before.0, "{after:?} against {before:?}");
+}
