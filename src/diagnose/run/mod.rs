@@ -43,7 +43,6 @@ mod verdict;
 pub(crate) use align::align;
 pub use align::Alignment;
 pub use logged_drive::{logged_drive, LoggedDrive};
-pub(crate) use noise::{arc_lag1, rho_from_whitened};
 
 use super::shooting::{
     self, extended_car, least_squares, Linear, Problem, Samples, State, Term, BIN_M, C_CONST,
@@ -230,33 +229,33 @@ fn limits(track: &Track, log: &RunLog, al: &Alignment, arcs: &[shooting::Arc]) -
     }
 }
 
-/// The sheet's model fitted under its noise model: the lag-1 correlation of
-/// what every single-force candidate together leaves (so that a missing
-/// force does not pass for correlated noise), within arcs, corrected for the
-/// arcs' fitted start speeds and switch times (the lag-1 estimator's bias
-/// −(1 + 3ρ)/n). Then refined: what the whitened fit leaves should be white;
-/// if its lag-1 is still r_w, the ρ that makes an AR(1) whitened with ρ₀
-/// show r_w is taken (two rounds).
+/// The sheet's model fitted under its noise model: the AR(1) ρ of what
+/// every single-force candidate together leaves (so that a missing force
+/// does not pass for correlated noise), read by [`noise::rho_matching`]
+/// (the ρ under which the fit's own design reads the same lag-1, so the
+/// bias of what the arcs' start speeds, switch times and the candidates
+/// remove is taken back). Then refitted whitened with that ρ and read
+/// again the same way, whitened (two rounds).
 fn baseline_fit(setup: &mut Setup) -> (State, Linear) {
     let prob = &mut setup.prob;
     let (mut base_state, mut base_lin) = prob.fit(prob.initial_state(&[], &[]), MAX_ITER);
     let (pool, n_bins) = (&setup.pool, setup.n_bins);
-    let leftover = |lin: &Linear| {
+    let rho_of = |lin: &Linear, rho0: f64| {
         let full = lin.model_matrix(pool, n_bins);
         let e = match least_squares(&full, &lin.rt) {
             Some(f) => &lin.rt - &full * f.beta,
             None => lin.rt.clone(),
         };
-        arc_lag1(lin, &e)
+        noise::rho_matching(lin, &full, &e, rho0)
     };
-    let mut rho = leftover(&base_lin).clamp(0.0, 0.95);
+    let mut rho = rho_of(&base_lin, 0.0);
     for _ in 0..2 {
         if rho <= RHO_MIN {
             break;
         }
         prob.rho = rho;
         (base_state, base_lin) = prob.fit(base_state.clone(), MAX_ITER);
-        let next = rho_from_whitened(rho, leftover(&base_lin));
+        let next = rho_of(&base_lin, rho);
         if (next - rho).abs() < 0.01 {
             break;
         }

@@ -395,13 +395,9 @@ pub(super) fn reread_noise(setup: &mut Setup, sel: &mut Selected) {
     if sel.st.terms.is_empty() {
         return;
     }
-    let r_w = super::noise::arc_lag1(&sel.lin, &sel.lin.rt);
     let rho = setup.prob.rho;
-    let next = if rho > 0.0 {
-        super::noise::rho_from_whitened(rho, r_w)
-    } else {
-        r_w.clamp(0.0, 0.95)
-    };
+    let design = sel.lin.model_matrix(&sel.st.terms, setup.n_bins);
+    let next = super::noise::rho_matching(&sel.lin, &design, &sel.lin.rt, rho);
     let next = if next <= super::RHO_MIN { 0.0 } else { next };
     if (next - rho).abs() > 0.02 {
         setup.prob.rho = next;
