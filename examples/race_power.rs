@@ -293,8 +293,7 @@ fn main() {
                     t.err_before.push((plain / km_truth - 1.0) * 100.0);
                     t.err_after.push((km_after / km_truth - 1.0) * 100.0);
                     t.err_after_matched.push(
-                        (after_race.economy_matched() / truth_race.economy_matched() - 1.0)
-                            * 100.0,
+                        (after_race.economy_matched() / truth_race.economy_matched() - 1.0) * 100.0,
                     );
                     // What the log spent: its fuel, or the truth race's battery energy (kWh).
                     let logged = match electric {

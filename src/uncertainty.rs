@@ -260,10 +260,13 @@ pub fn follow_calibrations(sheet: &mut Sheet, base: &Sheet) -> Result<(), String
             q.value = p.value;
         }
         let cannot = |why: &str| format!("`{k}` cannot follow this draw: {why}");
-        let car = crate::sim::car_from_sheet(&at_base_eta, "draw").map_err(|e| cannot(&e.to_string()))?;
-        let base_car = crate::sim::car_from_sheet(base, "sheet").map_err(|e| cannot(&e.to_string()))?;
-        let mut factor = crate::sim::calibrate::fuel_ratio_at_burn_speeds(&profile, &car, &base_car)
-            .ok_or_else(|| cannot("its car burns nothing at the calibration log's speeds"))?;
+        let car =
+            crate::sim::car_from_sheet(&at_base_eta, "draw").map_err(|e| cannot(&e.to_string()))?;
+        let base_car =
+            crate::sim::car_from_sheet(base, "sheet").map_err(|e| cannot(&e.to_string()))?;
+        let mut factor =
+            crate::sim::calibrate::fuel_ratio_at_burn_speeds(&profile, &car, &base_car)
+                .ok_or_else(|| cannot("its car burns nothing at the calibration log's speeds"))?;
         if let Some(w) = dep.get("weighed") {
             let (fuel, starts) = (w["fuel_l"].as_f64(), w["starts"].as_f64());
             if let (Some(f), Some(n)) = (fuel, starts) {
@@ -758,7 +761,8 @@ pub fn what_if(
         .par_iter()
         .map(|z| {
             let b = drawn_sheet(base, &params, z).map_err(|e| format!("current car: {e}"))?;
-            let mut c = drawn_sheet(changed, &params, z).map_err(|e| format!("changed car: {e}"))?;
+            let mut c =
+                drawn_sheet(changed, &params, z).map_err(|e| format!("changed car: {e}"))?;
             for k in &fixed {
                 if let (Some(p), Some(v)) = (c.parameters.get_mut(*k), changed.get(k)) {
                     p.value = v.value;

@@ -6,8 +6,8 @@ use super::Output;
 use crate::cli::Common;
 use crate::io::measurements::RunLog;
 use crate::sheet::{Parameter, Sheet, Source, SourceKind};
-use crate::uncertainty::CONDITIONAL_ON;
 use crate::sim::calibrate::{Calibration, LogCalibration};
+use crate::uncertainty::CONDITIONAL_ON;
 use anyhow::{bail, Result};
 use indexmap::IndexMap;
 use serde::Serialize;
@@ -204,7 +204,10 @@ fn dependences(
     let mut with_dep = sheet.clone();
     if let Some(p) = with_dep.parameters.get_mut("engine_efficiency_peak") {
         p.value = eta;
-        p.extra.insert(CONDITIONAL_ON.into(), serde_json::Value::Object(dep.clone()));
+        p.extra.insert(
+            CONDITIONAL_ON.into(),
+            serde_json::Value::Object(dep.clone()),
+        );
     }
     let eta_at = |u: &crate::uncertainty::Uncertain, d: f64| {
         let mut s = with_dep.clone();
@@ -227,7 +230,10 @@ fn dependences(
     if moves.is_empty() {
         return Map::new();
     }
-    dep.insert("moves_eta_per_sigma".into(), serde_json::Value::Object(moves));
+    dep.insert(
+        "moves_eta_per_sigma".into(),
+        serde_json::Value::Object(moves),
+    );
     dep
 }
 
@@ -236,7 +242,8 @@ fn dependences_text(d: &Map<String, serde_json::Value>) -> String {
     let Some(moves) = d.get("moves_eta_per_sigma").and_then(|m| m.as_object()) else {
         return String::new();
     };
-    let mut rows: Vec<(&String, Option<f64>)> = moves.iter().map(|(k, v)| (k, v.as_f64())).collect();
+    let mut rows: Vec<(&String, Option<f64>)> =
+        moves.iter().map(|(k, v)| (k, v.as_f64())).collect();
     rows.sort_by(|a, b| {
         let key = |m: Option<f64>| m.map_or(f64::INFINITY, f64::abs);
         key(b.1).total_cmp(&key(a.1))

@@ -179,6 +179,7 @@ pub fn diagnose(
     out.diagnosis.noise = Some(crate::diagnose::NoiseModel {
         model: if rho > 0.0 { "ar1" } else { "white" }.into(),
         rho,
+        white_share: None,
     });
     // The smallest size of each candidate not named that this data would
     // have named with 90 % power, given the extended model.

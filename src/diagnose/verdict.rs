@@ -74,10 +74,14 @@ pub struct Detectable {
 /// The residual model the tests and intervals used.
 #[derive(Debug, Clone, Serialize)]
 pub struct NoiseModel {
-    /// "white" or "ar1".
+    /// "white", "ar1", or "ar1+white" (AR(1) with a white share beside it).
     pub model: String,
     /// Lag-1 correlation between consecutive samples (0 for white).
     pub rho: f64,
+    /// The white share of the noise's variance beside the AR(1) (a
+    /// display's rounding), where the model has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub white_share: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]

@@ -24,6 +24,56 @@ pub(crate) fn whiten_in_place(e: &mut [f64], rho: f64) {
     }
 }
 
+/// The whitening of AR(1) noise with a white share beside it: Σ_ij =
+/// (1 − w)·ρ^|i−j| + w·δ_ij (unit marginal variance), Σ = L·Lᵀ, and
+/// e ← √(1 − ρ²)·L⁻¹·e (forward substitution), scaled so that w = 0 is the
+/// Prais–Winsten transform exactly ([`whiten_in_place`]). A sensor's AR(1)
+/// noise read on a rounding display is such noise (issue 29 item 4).
+#[derive(Debug, Clone)]
+pub(crate) struct ArWhite {
+    n: usize,
+    /// L row by row, scaled by 1/√(1 − ρ²).
+    l: Vec<f64>,
+}
+
+impl ArWhite {
+    /// The factor for `n` samples.
+    pub(crate) fn new(n: usize, rho: f64, white: f64) -> ArWhite {
+        let cov = |i: usize, j: usize| {
+            (1.0 - white) * rho.powi((i as i32 - j as i32).abs()) + if i == j { white } else { 0.0 }
+        };
+        let mut l = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..=i {
+                let mut s = cov(i, j);
+                for k in 0..j {
+                    s -= l[i * n + k] * l[j * n + k];
+                }
+                l[i * n + j] = if i == j {
+                    s.max(1e-300).sqrt()
+                } else {
+                    s / l[j * n + j]
+                };
+            }
+        }
+        let scale = 1.0 / (1.0 - rho * rho).sqrt();
+        l.iter_mut().for_each(|x| *x *= scale);
+        ArWhite { n, l }
+    }
+
+    /// e ← L⁻¹·e (its first `n` samples).
+    pub(crate) fn apply(&self, e: &mut [f64]) {
+        let n = self.n.min(e.len());
+        for i in 0..n {
+            let mut s = e[i];
+            for k in 0..i {
+                s -= self.l[i * self.n + k] * e[k];
+            }
+            e[i] = s / self.l[i * self.n + i];
+        }
+    }
+}
+
 /// Prais–Winsten transform of one run's residuals.
 pub(crate) fn whiten(e: &[f64], rho: f64) -> Vec<f64> {
     let mut out = e.to_vec();
@@ -113,5 +163,30 @@ pub(crate) fn noise_rho(model: &dyn TraceModel, pool: &[usize]) -> f64 {
         best.clamp(0.0, 0.95)
     } else {
         0.0
+    }
+}
+
+#[cfg(test)]
+mod ar_white_tests {
+    use super::*;
+
+    #[test]
+    fn without_a_white_share_it_is_prais_winsten_and_with_one_it_whitens() {
+        let e: Vec<f64> = (0..12)
+            .map(|i| ((i * 7 % 5) as f64 - 2.0) * 0.3 + 0.1 * i as f64)
+            .collect();
+        let (mut a, mut b) = (e.clone(), e.clone());
+        whiten_in_place(&mut a, 0.7);
+        ArWhite::new(e.len(), 0.7, 0.0).apply(&mut b);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-12, "{a:?} {b:?}");
+        }
+        // By hand for n = 2, ρ = 0.5, w = 0.2: Σ = [[1, 0.4], [0.4, 1]],
+        // L = [[1, 0], [0.4, √0.84]]; times √0.75: y₀ = √0.75·e₀,
+        // y₁ = √0.75·(e₁ − 0.4·e₀)/√0.84.
+        let mut v = [1.0, 2.0];
+        ArWhite::new(2, 0.5, 0.2).apply(&mut v);
+        assert!((v[0] - 0.75f64.sqrt()).abs() < 1e-12);
+        assert!((v[1] - 0.75f64.sqrt() * (2.0 - 0.4) / 0.84f64.sqrt()).abs() < 1e-12);
     }
 }

@@ -337,8 +337,16 @@ pub fn burn_time_at_speed(log: &RunLog, weighed: bool) -> Vec<(f64, f64)> {
         let weights: Vec<(usize, f64)> = if weighed {
             (a..b)
                 .map(|j| {
-                    let left = if j > 0 { log.t_s[j] - log.t_s[j - 1] } else { 0.0 };
-                    let right = if j + 1 < n { log.t_s[j + 1] - log.t_s[j] } else { 0.0 };
+                    let left = if j > 0 {
+                        log.t_s[j] - log.t_s[j - 1]
+                    } else {
+                        0.0
+                    };
+                    let right = if j + 1 < n {
+                        log.t_s[j + 1] - log.t_s[j]
+                    } else {
+                        0.0
+                    };
                     (j, 0.5 * (left + right))
                 })
                 .collect()

@@ -210,16 +210,28 @@ mod tests {
         let e = drive();
         // The worked case above: 400 rad/s, 20 A draws V₀·I_b = 48·12.7881 = 613.83 W.
         let s = e.state(400.0, true);
-        assert_relative_eq!(e.current_for_power(s.battery_w, 400.0), 20.0, max_relative = 1e-9);
+        assert_relative_eq!(
+            e.current_for_power(s.battery_w, 400.0),
+            20.0,
+            max_relative = 1e-9
+        );
         // By hand from 613.83 W: I_b = 12.7881 A, P_t = 613.83 − 0.1·163.54 = 597.47 W,
         // winding 0.95·589.47 = 560.0 W = 0.2·I² + 24·I → I = 20 A.
-        assert_relative_eq!(e.current_for_power(613.829, 400.0), 20.0, max_relative = 1e-4);
+        assert_relative_eq!(
+            e.current_for_power(613.829, 400.0),
+            20.0,
+            max_relative = 1e-4
+        );
         // At the idle draw or below it, no current.
         assert_eq!(e.current_for_power(8.0, 400.0), 0.0);
         assert_eq!(e.current_for_power(0.0, 0.0), 0.0);
         // At a standstill the whole winding power is copper: 0.2·I² = 0.95·(P_t − 8).
         let st = e.state(0.0, true);
-        assert_relative_eq!(e.current_for_power(st.battery_w, 0.0), 20.0, max_relative = 1e-9);
+        assert_relative_eq!(
+            e.current_for_power(st.battery_w, 0.0),
+            20.0,
+            max_relative = 1e-9
+        );
         // Given as a command, the current replaces the throttle law, limits and all.
         let cmd = Electric {
             current_command_a: Some(25.0),

@@ -73,8 +73,7 @@ fn drive(car: &Car, v: f64, current_a: f64) -> (f64, f64, f64) {
     let veh = &car.vehicle;
     let omega = v.max(0.0) * veh.gear_ratio / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
     let emf = e.torque_constant * omega;
-    let limit = ((e.battery_voltage_v - emf)
-        / (e.battery_resistance_ohm + e.motor_resistance_ohm))
+    let limit = ((e.battery_voltage_v - emf) / (e.battery_resistance_ohm + e.motor_resistance_ohm))
         .max(0.0);
     let i = current_a.min(limit).max(0.0);
     let torque = (e.torque_constant * i - e.friction_torque_nm).max(0.0);
@@ -219,7 +218,9 @@ mod tests {
         let (i, f, p) = drive(&car, 7.0, 10.0);
         let w = 7.0 * veh.gear_ratio / (veh.wheel_radius_m * (1.0 - veh.slip_rear));
         let emf = e.torque_constant * w;
-        assert!(emf < e.battery_voltage_v - 10.0 * (e.battery_resistance_ohm + e.motor_resistance_ohm));
+        assert!(
+            emf < e.battery_voltage_v - 10.0 * (e.battery_resistance_ohm + e.motor_resistance_ohm)
+        );
         assert_eq!(i, 10.0);
         let t = e.torque_constant * 10.0 - e.friction_torque_nm;
         let want_f = t * veh.gear_ratio * veh.transmission_efficiency / veh.wheel_radius_m;
@@ -299,7 +300,8 @@ mod ramp {
         let car = crate::sim::car_from_sheet(&sheet, "electric template").unwrap();
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
         for name in ["lausitz", "nogaro"] {
-            let track = crate::io::read_track(&root.join(format!("data/tracks/{name}.csv"))).unwrap();
+            let track =
+                crate::io::read_track(&root.join(format!("data/tracks/{name}.csv"))).unwrap();
             let at = |tau: f64| {
                 let d = Driving {
                     throttle: (0.7, 0.7),

@@ -289,21 +289,22 @@ fn the_replay_of_a_true_model_closes_on_the_logged_fuel() {
 
 #[test]
 fn correlated_sensor_noise_is_estimated_and_names_nothing_false() {
-    // AR(1) noise of ρ = 0.8 between samples, as a filtering GPS makes it.
-    // The diagnosis estimates ρ (its lag-1 estimator, corrected for each
-    // arc's fitted start speed and switch times, reads 0.68–0.78 on these
-    // logs, whose 0.1 km/h display adds a little white noise), whitens every
-    // arc with it, names nothing in clean logs and still finds a drivetrain.
+    // AR(1) noise of ρ = 0.8 between samples, as a filtering GPS makes it,
+    // read on a 0.1 km/h display (white rounding noise beside it). The
+    // diagnosis estimates both (a parametric bootstrap of its own design's
+    // lag-1 and lag-2: `noise::noise_matching`), whitens every arc with
+    // them, names nothing in clean logs and still finds a drivetrain.
     let t = track("lausitz");
     for seed in 70..73 {
         let r = run_with(&[], &t, seed, 0.8);
         let noise = r.d.diagnosis.noise.as_ref().unwrap();
-        assert_eq!(noise.model, "ar1");
+        assert!(noise.model.starts_with("ar1"), "{noise:?}");
         assert!(
-            (0.6..0.9).contains(&noise.rho),
+            (0.7..0.9).contains(&noise.rho),
             "seed {seed}: ρ {}",
             noise.rho
         );
+        assert!(noise.white_share.unwrap_or(0.0) < 0.3, "{noise:?}");
         assert!(
             r.d.diagnosis.effects.is_empty() && r.d.diagnosis.undecidable.is_empty(),
             "seed {seed}: {:?}",

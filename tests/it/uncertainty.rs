@@ -271,10 +271,16 @@ fn a_calibrated_efficiency_follows_the_shape_it_was_fitted_through() {
         p["range"] = template["parameters"][k]["range"].clone();
         assert!(p["range"].is_array(), "{k}");
     }
-    sb.write("vera-data.json", &serde_json::to_string_pretty(&sheet).unwrap());
+    sb.write(
+        "vera-data.json",
+        &serde_json::to_string_pretty(&sheet).unwrap(),
+    );
     // A 1 Hz log of the same car with a true peak efficiency of 0.17.
     let mut s = Sheet::read(&sb.sheet()).unwrap();
-    s.parameters.get_mut("engine_efficiency_peak").unwrap().value = 0.17;
+    s.parameters
+        .get_mut("engine_efficiency_peak")
+        .unwrap()
+        .value = 0.17;
     let truth = vera_rig::sim::car_from_sheet(&s, "truth").unwrap();
     let log = vera_rig::synthetic::race_log(
         &truth,
@@ -334,7 +340,10 @@ fn a_calibrated_efficiency_follows_the_shape_it_was_fitted_through() {
             (carried / refit - 1.0).abs() < 2e-3,
             "z {z}: carried {carried} refit {refit}"
         );
-        assert!((refit / eta.value - 1.0).abs() > 0.01, "z {z}: the shape hardly moved η");
+        assert!(
+            (refit / eta.value - 1.0).abs() > 0.01,
+            "z {z}: the shape hardly moved η"
+        );
     }
     // km/L: the shape drawn with η following it, against both drawn independently.
     let opts = RaceOptions::default();
@@ -350,7 +359,11 @@ fn a_calibrated_efficiency_follows_the_shape_it_was_fitted_through() {
         .unwrap()
         .extra
         .remove("conditional_on");
-    assert!(independent.get("engine_efficiency_peak").unwrap().extra.is_empty());
+    assert!(independent
+        .get("engine_efficiency_peak")
+        .unwrap()
+        .extra
+        .is_empty());
     let before = width(&independent);
     eprintln!(
         "km/L {:.0}: 95 % width {:.1} with η and the shape drawn independently, {:.1} with η following the shape",

@@ -50,7 +50,10 @@ pub fn logged_drive(car: &Car, log: &RunLog) -> Option<LoggedDrive> {
     let e = car.electric()?;
     let power = log.power_w.as_ref()?;
     let n = log.t_s.len();
-    let mut glide: Vec<f64> = (0..n).filter(|&k| !log.engine[k]).map(|k| power[k]).collect();
+    let mut glide: Vec<f64> = (0..n)
+        .filter(|&k| !log.engine[k])
+        .map(|k| power[k])
+        .collect();
     let level = match glide.len() {
         0 => f64::INFINITY,
         _ => {
@@ -79,8 +82,7 @@ pub fn logged_drive(car: &Car, log: &RunLog) -> Option<LoggedDrive> {
                     at(p, 0.5 * (log.speed_mps[k] + log.speed_mps[k + 1]))
                 }
                 None => {
-                    0.5 * (at(power[k], log.speed_mps[k])
-                        + at(power[k + 1], log.speed_mps[k + 1]))
+                    0.5 * (at(power[k], log.speed_mps[k]) + at(power[k + 1], log.speed_mps[k + 1]))
                 }
             },
             (false, true) => at(power[k + 1], log.speed_mps[k + 1]),
@@ -128,7 +130,9 @@ mod tests {
         }
         log.power_w = Some(power.to_vec());
         let d = logged_drive(&car, &log).unwrap();
-        let want = [false, false, true, true, true, true, true, false, false, false];
+        let want = [
+            false, false, true, true, true, true, true, false, false, false,
+        ];
         assert_eq!(d.on, want);
         assert_eq!(d.ramp_samples, 2);
         // The currents are the drive's own inverse at the logged speed: the

@@ -229,40 +229,42 @@ fn limits(track: &Track, log: &RunLog, al: &Alignment, arcs: &[shooting::Arc]) -
     }
 }
 
-/// The sheet's model fitted under its noise model: the AR(1) ρ of what
-/// every single-force candidate together leaves (so that a missing force
-/// does not pass for correlated noise), read by [`noise::rho_matching`]
-/// (the ρ under which the fit's own design reads the same lag-1, so the
-/// bias of what the arcs' start speeds, switch times and the candidates
-/// remove is taken back). Then refitted whitened with that ρ and read
-/// again the same way, whitened (two rounds).
+/// The sheet's model fitted under its noise model: the AR(1) ρ and white
+/// share of what every single-force candidate together leaves (so that a
+/// missing force does not pass for correlated noise), read by
+/// [`noise::noise_matching`] (the noise under which the fit's own design
+/// reads the same lag-1 and lag-2, so the bias of what the arcs' start
+/// speeds, switch times and the candidates remove is taken back). Then
+/// refitted whitened with it and read again the same way (two rounds).
 fn baseline_fit(setup: &mut Setup) -> (State, Linear) {
     let prob = &mut setup.prob;
     let (mut base_state, mut base_lin) = prob.fit(prob.initial_state(&[], &[]), MAX_ITER);
     let (pool, n_bins) = (&setup.pool, setup.n_bins);
-    let rho_of = |lin: &Linear, rho0: f64| {
+    let noise_of = |lin: &Linear, noise0: (f64, f64)| {
         let full = lin.model_matrix(pool, n_bins);
         let e = match least_squares(&full, &lin.rt) {
             Some(f) => &lin.rt - &full * f.beta,
             None => lin.rt.clone(),
         };
-        noise::rho_matching(lin, &full, &e, rho0)
+        noise::noise_matching(lin, &full, &e, noise0)
     };
-    let mut rho = rho_of(&base_lin, 0.0);
+    let mut noise = noise::as_modelled(noise_of(&base_lin, (0.0, 0.0)));
     for _ in 0..2 {
-        if rho <= RHO_MIN {
+        if noise.0 == 0.0 {
             break;
         }
-        prob.rho = rho;
+        (prob.rho, prob.white) = noise;
         (base_state, base_lin) = prob.fit(base_state.clone(), MAX_ITER);
-        let next = rho_of(&base_lin, rho);
-        if (next - rho).abs() < 0.01 {
+        let next = noise::as_modelled(noise_of(&base_lin, noise));
+        if (next.0 - noise.0).abs() < 0.01 && (next.1 - noise.1).abs() < 0.01 {
             break;
         }
-        rho = next;
+        noise = next;
     }
-    if prob.rho > 0.0 && (rho - prob.rho).abs() >= 0.01 {
-        prob.rho = rho;
+    if prob.rho > 0.0
+        && ((noise.0 - prob.rho).abs() >= 0.01 || (noise.1 - prob.white).abs() >= 0.01)
+    {
+        (prob.rho, prob.white) = noise;
         (base_state, base_lin) = prob.fit(base_state.clone(), MAX_ITER);
     }
     (base_state, base_lin)
@@ -292,6 +294,7 @@ fn setup<'a>(
             al.scale_bounds[1] / al.scale[0] - 1.0,
         ),
         rho: 0.0,
+        white: 0.0,
     };
     Setup {
         prob,

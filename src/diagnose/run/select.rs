@@ -395,12 +395,16 @@ pub(super) fn reread_noise(setup: &mut Setup, sel: &mut Selected) {
     if sel.st.terms.is_empty() {
         return;
     }
-    let rho = setup.prob.rho;
+    let now = (setup.prob.rho, setup.prob.white);
     let design = sel.lin.model_matrix(&sel.st.terms, setup.n_bins);
-    let next = super::noise::rho_matching(&sel.lin, &design, &sel.lin.rt, rho);
-    let next = if next <= super::RHO_MIN { 0.0 } else { next };
-    if (next - rho).abs() > 0.02 {
-        setup.prob.rho = next;
+    let next = super::noise::as_modelled(super::noise::noise_matching(
+        &sel.lin,
+        &design,
+        &sel.lin.rt,
+        now,
+    ));
+    if (next.0 - now.0).abs() > 0.02 || (next.1 - now.1).abs() > 0.02 {
+        (setup.prob.rho, setup.prob.white) = next;
         let st = sel.st.clone();
         sel.refit(setup, st);
     }

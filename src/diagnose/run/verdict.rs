@@ -265,7 +265,7 @@ pub(super) fn summary(
             .chain(terms.iter().map(|t| effect_name(t.effect())))
             .collect()
     };
-    let rho = setup.prob.rho;
+    let (rho, white) = (setup.prob.rho, setup.prob.white);
     let diagnosis = Diagnosis {
         baseline: FitSummary {
             terms: names(&[]),
@@ -286,8 +286,14 @@ pub(super) fn summary(
         },
         detectable,
         noise: Some(NoiseModel {
-            model: if rho > 0.0 { "ar1" } else { "white" }.into(),
+            model: match (rho > 0.0, white > 0.0) {
+                (true, true) => "ar1+white",
+                (true, false) => "ar1",
+                _ => "white",
+            }
+            .into(),
             rho,
+            white_share: (rho > 0.0 && white > 0.0).then_some(white),
         }),
     };
     (diagnosis, named.extensions)

@@ -35,6 +35,9 @@ pub struct Problem<'a> {
     /// Lag-1 correlation of the speed noise between consecutive samples
     /// (AR(1)); 0 for white noise. Every arc is whitened with it.
     pub rho: f64,
+    /// The white share of the noise's variance beside the AR(1) (a
+    /// display's rounding); 0: AR(1) alone.
+    pub white: f64,
 }
 
 /// One arc's rows in the linear problem and its nuisance columns N = QR.
@@ -208,7 +211,7 @@ impl<'a> Problem<'a> {
             // AR(1) noise: whiten the arc's residuals, columns and nuisance columns.
             r_plain.rows_mut(row, na).copy_from(&r.rows(row, na));
             if self.rho > 0.0 {
-                whiten_arc(self.rho, &mut r, &mut x, &mut nm, row);
+                whiten_arc((self.rho, self.white), &mut r, &mut x, &mut nm, row);
             }
             let qr = nm.clone().qr();
             let (q, rr) = (qr.q(), qr.r());
@@ -342,26 +345,33 @@ impl<'a> Problem<'a> {
     }
 }
 
-/// AR(1) noise: whiten one arc's residuals, its rows of the columns and its
-/// nuisance columns (`nm`, the arc's rows only) from `row` on.
+/// AR(1) noise (with a white share): whiten one arc's residuals, its rows
+/// of the columns and its nuisance columns (`nm`, the arc's rows only) from
+/// `row` on (`crate::diagnose::whiten::ArWhite`; Prais–Winsten without a
+/// white share).
 fn whiten_arc(
-    rho: f64,
+    (rho, white): (f64, f64),
     r: &mut DVector<f64>,
     x: &mut DMatrix<f64>,
     nm: &mut DMatrix<f64>,
     row: usize,
 ) {
     let (na, k) = (nm.nrows(), nm.ncols());
-    whiten_in_place(&mut r.as_mut_slice()[row..row + na], rho);
+    let factor = (white > 0.0).then(|| crate::diagnose::whiten::ArWhite::new(na, rho, white));
+    let whiten = |e: &mut [f64]| match &factor {
+        Some(f) => f.apply(e),
+        None => whiten_in_place(e, rho),
+    };
+    whiten(&mut r.as_mut_slice()[row..row + na]);
     // Column-major storage: an arc's rows of a column are contiguous.
     let (nrows, nc) = (x.nrows(), x.ncols());
     let xs = x.as_mut_slice();
     for c in 0..nc {
-        whiten_in_place(&mut xs[c * nrows + row..c * nrows + row + na], rho);
+        whiten(&mut xs[c * nrows + row..c * nrows + row + na]);
     }
     let ns = nm.as_mut_slice();
     for j in 0..k {
-        whiten_in_place(&mut ns[j * na..(j + 1) * na], rho);
+        whiten(&mut ns[j * na..(j + 1) * na]);
     }
 }
 
