@@ -65,11 +65,14 @@ impl ArWhite {
     pub(crate) fn apply(&self, e: &mut [f64]) {
         let n = self.n.min(e.len());
         for i in 0..n {
-            let mut s = e[i];
-            for k in 0..i {
-                s -= self.l[i * self.n + k] * e[k];
-            }
-            e[i] = s / self.l[i * self.n + i];
+            let row = &self.l[i * self.n..i * self.n + i + 1];
+            let s: f64 = e[i]
+                - row[..i]
+                    .iter()
+                    .zip(&e[..i])
+                    .map(|(l, x)| l * x)
+                    .sum::<f64>();
+            e[i] = s / row[i];
         }
     }
 }

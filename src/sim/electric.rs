@@ -139,7 +139,7 @@ impl Electric {
         let ib = power_w / v0;
         let terminal_w = power_w - self.battery_resistance_ohm * ib * ib;
         let winding_w = self.controller_efficiency * (terminal_w - self.idle_power_w);
-        if !(winding_w > 0.0) {
+        if winding_w.is_nan() || winding_w <= 0.0 {
             return 0.0;
         }
         let e = self.torque_constant * shaft_radps.max(0.0);

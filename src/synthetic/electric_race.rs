@@ -106,7 +106,7 @@ pub fn electric_race_log(
     let e = *car.electric().expect("an electric car");
     let mut rng = StdRng::seed_from_u64(logger.seed);
     let mut driver_rng = StdRng::seed_from_u64(logger.seed ^ 0xd7_1e5);
-    let mut power_rng = StdRng::seed_from_u64(logger.seed ^ 0x5eed_0f_90e5);
+    let mut power_rng = StdRng::seed_from_u64(logger.seed ^ 0x005e_ed0f_90e5);
     let jitter = Normal::new(0.0, logger.distance_jitter_m.max(1e-12)).expect("σ > 0");
     let mut sensor = super::SpeedSensor {
         sigma_kmh: logger.speed_noise_kmh,
@@ -147,7 +147,7 @@ pub fn electric_race_log(
         let (i, force, power) = drive(car, v, current);
         // What flows (the pack may hold it below the target) is where a ramp starts.
         current = i;
-        if step % steps_per_sample == 0 {
+        if step.is_multiple_of(steps_per_sample) {
             let mut d = s * (1.0 + logger.distance_drift);
             if logger.distance_jitter_m > 0.0 {
                 d += jitter.sample(&mut rng);

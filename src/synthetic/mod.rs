@@ -229,7 +229,7 @@ pub(crate) fn log_of(r: &RaceResult, track: &Track, logger: &Logger) -> RunLog {
         log.power_w = Some(vec![]);
         log.energy_wh = Some(vec![]);
     }
-    let mut power_rng = StdRng::seed_from_u64(logger.seed ^ 0x5eed_0f_90e5);
+    let mut power_rng = StdRng::seed_from_u64(logger.seed ^ 0x005e_ed0f_90e5);
     let (mut k, mut i) = (0, 0u64);
     let mut sensor = SpeedSensor {
         sigma_kmh: logger.speed_noise_kmh,

@@ -296,10 +296,6 @@ fn a_calibrated_efficiency_follows_the_shape_it_was_fitted_through() {
     sb.json(&["calibrate", "--log", run.to_str().unwrap()]);
     let calibrated = Sheet::read(&sb.sheet()).unwrap();
     let eta = calibrated.get("engine_efficiency_peak").unwrap();
-    // The log as `calibrate --log` read it (rounded as written).
-    let log = vera_rig::gpslog::read_race_log(&run, None, &truth, || Ok(track()))
-        .unwrap()
-        .log;
     let dep = &eta.extra["conditional_on"];
     let deps = dep["moves_eta_per_sigma"].as_object().unwrap().clone();
     assert!(deps.contains_key("engine_efficiency_rpm"), "{deps:?}");
