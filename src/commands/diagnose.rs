@@ -150,14 +150,38 @@ pub fn run(
     };
     let track_name = display(track_path);
     let text = crate::render::text::diagnose_run(&input, &track_name, &d.diagnosis, &details);
-    let forces = replay::where_on_the_lap(&car, &d.extended_car, &track, &log, &d.alignment, 50.0);
+    let figures = figures(&car, &track, log, &d, before, after);
+    let result = DiagnoseResult {
+        command: "diagnose",
+        input: input.clone(),
+        track: track_name,
+        parameters: Parameters::new(),
+        diagnosis: d.diagnosis.clone(),
+        details,
+    };
+    let mut out = Output::new(&result, text)?.with_figures(figures);
+    out.extensions = apply.then_some((input, d.extensions));
+    Ok(out)
+}
+
+/// The diagnosis's four figures: every lap, where on the lap the found
+/// forces act, the speeds, and the residual by lap position.
+fn figures(
+    car: &crate::sim::race::Car,
+    track: &crate::sim::track::Track,
+    log: RunLog,
+    d: &RunDiagnosis,
+    before: replay::Replay,
+    after: replay::Replay,
+) -> Vec<(String, Figure)> {
+    let forces = replay::where_on_the_lap(car, &d.extended_car, track, &log, &d.alignment, 50.0);
     let named = d.diagnosis.effect_names();
     let effects = if named.is_empty() {
         "no effect found (the line: zero)".to_string()
     } else {
         named.join(" + ")
     };
-    let figures = vec![
+    vec![
         (
             "diagnose-laps.svg".into(),
             Figure::DiagnoseLaps {
@@ -185,18 +209,7 @@ pub fn run(
             "diagnose-residual.svg".into(),
             Figure::DiagnoseResidual(d.residual_by_position.clone()),
         ),
-    ];
-    let result = DiagnoseResult {
-        command: "diagnose",
-        input: input.clone(),
-        track: track_name,
-        parameters: Parameters::new(),
-        diagnosis: d.diagnosis.clone(),
-        details,
-    };
-    let mut out = Output::new(&result, text)?.with_figures(figures);
-    out.extensions = apply.then_some((input, d.extensions));
-    Ok(out)
+    ]
 }
 
 /// The diagnosis's warnings and what the log reader left out.

@@ -44,30 +44,12 @@ pub(crate) fn optimize_grid(
     let panels = body.split_evenly((rows, cols));
     let on: Vec<f64> = bands.iter().map(|b| b.strategy.band().0).collect();
     let off: Vec<f64> = bands.iter().map(|b| b.strategy.band().1).collect();
-    // The grid's step: the least spacing of distinct on speeds.
-    let mut distinct = on.clone();
-    distinct.sort_by(f64::total_cmp);
-    distinct.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
-    let step = distinct
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .fold(f64::INFINITY, f64::min);
-    let step = if step.is_finite() { step } else { 1.0 };
+    let step = grid_step(&on);
     let half = 0.5 * step;
     let (x0, x1) = range(on.iter().copied(), 0.0);
     let (y0, y1) = range(off.iter().copied(), 0.0);
     let (x0, x1, y0, y1) = (x0 - half, x1 + half, y0 - half, y1 + half);
-    let (k0, k1) = bands
-        .iter()
-        .filter(|b| b.admissible)
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), b| {
-            (a.min(b.economy), c.max(b.economy))
-        });
-    let (k0, k1) = if k0.is_finite() {
-        (k0, k1.max(k0 + 1.0))
-    } else {
-        (0.0, 1.0)
-    };
+    let (k0, k1) = admissible_scale(bands);
     for (f, area) in finishes.iter().zip(panels.iter()) {
         let cells: Vec<&crate::optimize::Evaluated> = bands
             .iter()
@@ -126,6 +108,43 @@ pub(crate) fn optimize_grid(
             chart.draw_series([Circle::new((x, y), 9, RED.stroke_width(3))])?;
         }
     }
+    grid_key(&bar, (k0, k1), unit)?;
+    Ok(root.present()?)
+}
+
+/// The grid's step: the least spacing of its distinct on speeds (1 with one).
+fn grid_step(on: &[f64]) -> f64 {
+    let mut distinct = on.to_vec();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let step = distinct
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    if step.is_finite() {
+        step
+    } else {
+        1.0
+    }
+}
+
+/// The colour scale of the admissible cells' economy ((0, 1) without any).
+fn admissible_scale(bands: &[crate::optimize::Evaluated]) -> (f64, f64) {
+    let (k0, k1) = bands
+        .iter()
+        .filter(|b| b.admissible)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), b| {
+            (a.min(b.economy), c.max(b.economy))
+        });
+    if k0.is_finite() {
+        (k0, k1.max(k0 + 1.0))
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+/// The grid's colour bar and its key for the cells that are not admissible.
+fn grid_key(bar: &super::Area, (k0, k1): (f64, f64), unit: &str) -> PlotResult {
     let (bar, key) = bar.split_vertically(bar.dim_in_pixel().1 - 70);
     super::colour_bar(
         &bar,
@@ -145,7 +164,7 @@ pub(crate) fn optimize_grid(
         ))?;
         key.draw(&Text::new(*text, (30, y + 3), ("sans-serif", 12)))?;
     }
-    Ok(root.present()?)
+    Ok(())
 }
 
 /// Dynamic programming: the optimal schedule's speed against distance beside the best band's.

@@ -170,6 +170,53 @@ fn speed_and_burn(
     out
 }
 
+/// The lap's points every 5 m with their lap position: the plane (or the
+/// heading's integral), or, `unrolled`, altitude against lap position.
+fn map_points(track: &crate::sim::track::Track, unrolled: bool) -> Vec<(f64, [f64; 2])> {
+    if !unrolled {
+        return lap_points(track, 5.0);
+    }
+    let mut hint = 0;
+    (0..=(track.lap_m / 5.0).ceil() as usize)
+        .map(|k| {
+            let d = (k as f64 * 5.0).min(track.lap_m);
+            let p = track.at(d.min(track.lap_m - 1e-9), hint);
+            hint = p.segment;
+            (d, [d, p.altitude_m])
+        })
+        .collect()
+}
+
+/// The colour scale of the mean speeds, whole km/h ((0, 1) without any).
+fn speed_scale(stats: &[(f64, f64)]) -> (f64, f64) {
+    let (lo, hi) = stats
+        .iter()
+        .map(|s| s.0)
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if lo.is_finite() {
+        (lo.floor(), hi.ceil())
+    } else {
+        (0.0, 1.0)
+    }
+}
+
+/// What the map is drawn from, for its corner note.
+fn drawn_from(track: &crate::sim::track::Track, unrolled: bool) -> String {
+    if unrolled {
+        "the track file has no curve radii: the lap unrolled".to_string()
+    } else if track.plane.is_some() {
+        "drawn from the track's plane".to_string()
+    } else {
+        format!(
+            "drawn from the track's heading; its {:.0} m gap at the start spread over the lap",
+            closure_gap_m(track)
+        )
+    }
+}
+
 /// The lap on a map, coloured by the race's mean speed at each place (a
 /// colour bar in km/h), the stretches where the engine runs on most passes
 /// drawn under a wide dark band; the start marked.
@@ -194,19 +241,7 @@ pub(crate) fn race_map(
     };
     let root = canvas(path, size)?;
     let (map_area, bar_area) = root.split_horizontally(split);
-    let points: Vec<(f64, [f64; 2])> = if unrolled {
-        let mut hint = 0;
-        (0..=(track.lap_m / 5.0).ceil() as usize)
-            .map(|k| {
-                let d = (k as f64 * 5.0).min(track.lap_m);
-                let p = track.at(d.min(track.lap_m - 1e-9), hint);
-                hint = p.segment;
-                (d, [d, p.altitude_m])
-            })
-            .collect()
-    } else {
-        lap_points(track, 5.0)
-    };
+    let points = map_points(track, unrolled);
     let stats = speed_and_burn(&points, track.lap_m, history);
     let (x0, x1) = range(points.iter().map(|p| p.1[0]), 0.02);
     let (y0, y1) = range(points.iter().map(|p| p.1[1]), 0.1);
@@ -218,28 +253,8 @@ pub(crate) fn race_map(
     } else {
         (cx - half..cx + half, cy - half..cy + half)
     };
-    let (v_lo, v_hi) = stats
-        .iter()
-        .map(|s| s.0)
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
-    let (v_lo, v_hi) = if v_lo.is_finite() {
-        (v_lo.floor(), v_hi.ceil())
-    } else {
-        (0.0, 1.0)
-    };
-    let drawn_from = if unrolled {
-        "the track file has no curve radii: the lap unrolled".to_string()
-    } else if track.plane.is_some() {
-        "drawn from the track's plane".to_string()
-    } else {
-        format!(
-            "drawn from the track's heading; its {:.0} m gap at the start spread over the lap",
-            closure_gap_m(track)
-        )
-    };
+    let (v_lo, v_hi) = speed_scale(&stats);
+    let drawn_from = drawn_from(track, unrolled);
     let caption = format!("{title}: mean speed; grey under it: engine on (darker: more passes)");
     let mut chart = Frame::FIGURE
         .font(17)
