@@ -7,6 +7,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod details;
 pub mod diagnose;
 pub mod fit;
 pub mod gpslog;

@@ -10,39 +10,15 @@ use crate::diagnose::{Candidate, TraceDiagnosis, TraceModel};
 use crate::fit::Estimate;
 use crate::io::{measurements, Table};
 use crate::render::plot::Figure;
-use crate::rig::coastdown::{self as cd, Agreement, CoastData, CoastVehicle, ComponentPrediction};
-use crate::rig::coastdown::{PairFit, PairMean, SummaryReduction};
+use crate::rig::coastdown::{self as cd, CoastData, CoastVehicle};
+use crate::rig::coastdown::{PairFit, SummaryReduction};
 use crate::sheet::{Sheet, Source};
 use anyhow::{bail, Context, Result};
 use indexmap::IndexMap;
 use serde::Serialize;
 use std::path::Path;
 
-/// The sheet's components against the coast-down's lumped values.
-#[derive(Debug, Clone, Serialize)]
-pub struct Components {
-    pub prediction: ComponentPrediction,
-    pub rolling: Agreement,
-    pub drag: Agreement,
-}
-
-/// A summary has `summary`; traces have `runs`, `pairs`, `pair_mean`, `rmse_mps`.
-#[derive(Debug, Clone, Serialize)]
-pub struct CoastDetails {
-    pub kind: &'static str,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub summary: Option<SummaryReduction>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub runs: Option<usize>,
-    pub vehicle: CoastVehicle,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub pairs: Option<Vec<PairFit>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub pair_mean: Option<PairMean>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub rmse_mps: Option<f64>,
-    pub components: Components,
-}
+pub use crate::details::coastdown::*;
 
 /// `coastdown --json`.
 #[derive(Debug, Serialize)]

@@ -56,14 +56,7 @@ pub struct PendulumTraceResult {
     pub details: TraceDetails,
 }
 
-/// Per protocol: the mean count observed, the Coulomb-only fit's and the extended fit's.
-pub struct ProtocolCounts {
-    pub start_deg: f64,
-    pub end_deg: f64,
-    pub observed: f64,
-    pub coulomb: f64,
-    pub extended: f64,
-}
+pub use crate::details::pendulum::*;
 
 fn stem_of(file: &Path, fallback: &str) -> String {
     file.file_stem()

@@ -111,7 +111,7 @@ pub fn diagnose_run(
     input: &str,
     track: &str,
     g: &crate::diagnose::Diagnosis,
-    d: &crate::commands::diagnose::DiagnoseDetails,
+    d: &crate::details::diagnose::DiagnoseDetails,
 ) -> String {
     use crate::diagnose::effect_name;
     let mut s = String::new();
@@ -236,7 +236,7 @@ fn run_trials(trials: &[crate::diagnose::run::RunTrial]) -> String {
 /// The held-out and replay lines of the race diagnosis.
 fn diagnose_gain(
     g: &crate::diagnose::Diagnosis,
-    d: &crate::commands::diagnose::DiagnoseDetails,
+    d: &crate::details::diagnose::DiagnoseDetails,
 ) -> String {
     let mut s = String::new();
     let r = &d.replay;

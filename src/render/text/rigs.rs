@@ -181,7 +181,7 @@ fn pendulum_tests(red: &PendulumReduction) -> String {
 /// The pendulum counts as a model: per protocol, the mean count observed,
 /// the Coulomb-only fit's and the extended fit's.
 pub(crate) fn pendulum_counts_model(
-    protocols: &[crate::commands::pendulum::ProtocolCounts],
+    protocols: &[crate::details::pendulum::ProtocolCounts],
     speed_linear: bool,
 ) -> String {
     let mut s =
@@ -307,7 +307,7 @@ pub fn inertia(red: &InertiaReduction, input: &str, paper: bool) -> String {
 /// The spin-down: both methods, the OWC or SKF comparison, the energy split and the diagnosis.
 pub fn spindown(
     input: &str,
-    d: &crate::commands::spindown::SpindownDetails,
+    d: &crate::details::spindown::SpindownDetails,
     diag: &crate::diagnose::TraceDiagnosis,
     with_owc: bool,
     paper: bool,
@@ -361,7 +361,7 @@ pub fn spindown(
 }
 
 /// The OWC moment by both methods, or (free wheel) the SKF comparison.
-fn owc_or_skf(d: &crate::commands::spindown::SpindownDetails, paper: bool) -> String {
+fn owc_or_skf(d: &crate::details::spindown::SpindownDetails, paper: bool) -> String {
     let mut s = String::new();
     if let Some(o) = &d.owc {
         let _ = writeln!(
@@ -427,7 +427,7 @@ fn energy_split_table(rows: &[crate::rig::spindown::EnergySplit]) -> String {
 /// The coast-down: the lumped values, the pairs, the components' verdicts and the diagnosis.
 pub fn coastdown(
     input: &str,
-    d: &crate::commands::coastdown::CoastDetails,
+    d: &crate::details::coastdown::CoastDetails,
     up: &indexmap::IndexMap<String, crate::sheet::Parameter>,
     provenance: Option<&str>,
     diag: Option<&crate::diagnose::TraceDiagnosis>,

@@ -3,7 +3,7 @@
 //! their differences, the trace diagnosis.
 
 use super::{est, updated};
-use crate::commands::roadload::RoadloadDetails;
+use crate::details::roadload::RoadloadDetails;
 use crate::render::sig;
 use crate::rig::roadload::reduce::Reduction;
 use std::fmt::Write;
