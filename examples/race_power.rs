@@ -266,12 +266,10 @@ fn main() {
                         false => race_log(&truth, &track, &BAND, 7, &logger),
                     };
                     // The logged energy (kWh), before `--throttle-law` drops the power.
-                    let logged_kwh = log.power_w.as_ref().map(|p| {
-                        (1..p.len())
-                            .map(|k| 0.5 * (p[k - 1] + p[k]) * (log.t_s[k] - log.t_s[k - 1]))
-                            .sum::<f64>()
-                            / 3.6e6
-                    });
+                    let logged_kwh = log
+                        .power_w
+                        .as_ref()
+                        .map(|p| vera_rig::io::measurements::energy_drawn_wh(&log.t_s, p) / 1000.0);
                     if throttle_law {
                         log.power_w = None;
                     }

@@ -89,7 +89,7 @@ pub fn run(
                 gps.as_ref(),
                 track.plane.is_some() && track.curvature_se.is_none(),
             );
-            w.extend(logged_drive_notes(&car, &log));
+            w.extend(logged_drive_notes(d.logged_drive.as_ref()));
             w.append(&mut drive_notes);
             w
         },
@@ -285,8 +285,8 @@ fn replay_details(
 /// What an electric log's drive input means for the verdict: the arcs are
 /// driven by the logged power through the sheet's pack, controller and
 /// motor, and the samples the controller's ramp adds after a release.
-fn logged_drive_notes(car: &crate::sim::race::Car, log: &RunLog) -> Vec<String> {
-    let Some(d) = dr::logged_drive(car, log) else {
+fn logged_drive_notes(drive: Option<&dr::LoggedDrive>) -> Vec<String> {
+    let Some(d) = drive else {
         return vec![];
     };
     let mut w = vec!["the arcs are driven by the logged battery power (the motor current it implies through the sheet's pack, controller_efficiency, idle_power and motor), so the road-side effects are judged against what the motor delivered; a controller_efficiency or idle_power that is off shows here as `drivetrain` (battery to wheel): run `calibrate --log` on this log first, which fits both from its energy".to_string()];

@@ -20,6 +20,21 @@ pub fn mean(x: &[f64]) -> f64 {
     x.iter().sum::<f64>() / x.len() as f64
 }
 
+/// Median (the mean of the middle two for an even count), sorting `v` in
+/// place; NaN for an empty slice.
+pub fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
 /// Sample standard deviation (divisor n − 1); 0 for a single value.
 pub fn std_dev(x: &[f64]) -> f64 {
     if x.len() < 2 {

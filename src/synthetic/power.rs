@@ -6,6 +6,7 @@
 
 use crate::diagnose::Effect;
 use crate::diagnose::{diagnose, TraceModel};
+use crate::fit::median;
 use rayon::prelude::*;
 use statrs::distribution::{Binomial, DiscreteCDF};
 
@@ -104,19 +105,6 @@ pub fn study<M: TraceModel>(
         ar1: runs.iter().filter(|r| r.rho > 0.0).count(),
         rho_median: median(&mut rhos),
         detectable,
-    }
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }
 

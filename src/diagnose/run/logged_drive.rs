@@ -25,6 +25,7 @@
 //! release is still driving while its power exceeds the median by more than
 //! 3σ (a 0.13 % one-sided false rate for Gaussian noise).
 
+use crate::fit::median;
 use crate::io::measurements::RunLog;
 use crate::sim::race::Car;
 
@@ -95,16 +96,6 @@ pub fn logged_drive(car: &Car, log: &RunLog) -> Option<LoggedDrive> {
         current_a,
         ramp_samples,
     })
-}
-
-fn median(x: &mut [f64]) -> f64 {
-    x.sort_by(f64::total_cmp);
-    let n = x.len();
-    if n % 2 == 1 {
-        x[n / 2]
-    } else {
-        0.5 * (x[n / 2 - 1] + x[n / 2])
-    }
 }
 
 #[cfg(test)]

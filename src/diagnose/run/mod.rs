@@ -122,6 +122,8 @@ pub struct RunDiagnosis {
     /// Fuel of the whole log as the fitted arcs burn it, L: the sheet's model
     /// and the extended one (the standing start replayed from rest).
     pub fuel_fitted_l: [f64; 2],
+    /// An electric log's drive as the arcs were driven by it ([`logged_drive`]).
+    pub logged_drive: Option<LoggedDrive>,
 }
 
 /// What every step of the selection works with.
@@ -391,6 +393,7 @@ pub fn diagnose_run(
         fuel_fitted_l,
         rho: setup.prob.rho,
         residual_rmse_kmh: verdict::rmse_kmh(lin.rt.norm_squared(), lin.rows()),
+        logged_drive: drive,
     })
 }
 

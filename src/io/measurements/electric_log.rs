@@ -43,12 +43,7 @@ impl ElectricLog {
 
     /// The energy the log draws, Wh: `power_w` integrated by the trapezoid.
     pub fn energy_drawn_wh(&self) -> f64 {
-        (1..self.t_s.len())
-            .map(|k| {
-                0.5 * (self.power_w[k - 1] + self.power_w[k]) * (self.t_s[k] - self.t_s[k - 1])
-            })
-            .sum::<f64>()
-            / crate::units::J_PER_WH
+        energy_drawn_wh(&self.t_s, &self.power_w)
     }
 
     /// The log as the diagnosis reads a run log: the drive on where the
@@ -79,6 +74,14 @@ impl ElectricLog {
         log.energy_wh = self.energy_wh.is_some().then_some(energy);
         log
     }
+}
+
+/// The energy logged powers `power_w` at times `t_s` draw, Wh (the trapezoid).
+pub fn energy_drawn_wh(t_s: &[f64], power_w: &[f64]) -> f64 {
+    (1..t_s.len().min(power_w.len()))
+        .map(|k| 0.5 * (power_w[k - 1] + power_w[k]) * (t_s[k] - t_s[k - 1]))
+        .sum::<f64>()
+        / crate::units::J_PER_WH
 }
 
 /// Read an electric run log at `path`; without a header row its columns
