@@ -364,6 +364,11 @@ pub enum Command {
         /// A line for the file's header: where the trace came from, what it lacks.
         #[arg(long)]
         note: Option<String>,
+        /// The columns of a CSV trace without a header, in order (`-` skips one), e.g. a
+        /// logger's export: time_iso,lat_deg,lon_deg,speed_kmh,-,… (only lat_deg, lon_deg and
+        /// altitude_m are read).
+        #[arg(long)]
+        columns: Option<String>,
     },
     /// The field road-load test on logs with measured drive power (a power meter's ride, an
     /// electric car's battery power): rolling resistance and drag area, the drive efficiency

@@ -111,9 +111,9 @@ pub fn run_log(
         if fuel_ml.is_some() {
             anyhow::bail!("--fuel-ml: the sheet's car is electric; its log's power_w is the energy it calibrates against");
         }
-        return run_electric_log(&car, log, columns);
+        return run_electric_log(&car, log, columns, track);
     }
-    super::context::refuse_electric_log(common, log)?;
+    super::context::refuse_electric_log(common, log, columns)?;
     // A GPS export is matched onto the track (read only for one).
     let read = crate::gpslog::read_race_log(log, columns, &car, || crate::io::read_track(track))?;
     let run = &read.log;
@@ -268,6 +268,8 @@ pub struct ElectricCalibrateResult {
     pub input: String,
     pub parameters: Parameters,
     pub calibration: crate::sim::electric_calibrate::ElectricCalibration,
+    /// How a logger's export was read (empty for the tidy electric run log).
+    pub warnings: Vec<String>,
 }
 
 /// Fit `idle_power` and `controller_efficiency` to an electric car's run log.
@@ -275,9 +277,12 @@ fn run_electric_log(
     car: &crate::sim::race::Car,
     log: &Path,
     columns: Option<&[String]>,
+    track: &Path,
 ) -> Result<Output> {
     let input = display(log);
-    let run = crate::io::measurements::read_electric_log(log, columns)?;
+    let (run, read_notes) = crate::powerlog::electric::read_electric_run(log, columns, || {
+        Ok(crate::io::read_track(track)?)
+    })?;
     let c = crate::sim::electric_calibrate::from_electric_log(car, &run)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     let fitted = |method: String, n: usize| {
@@ -336,11 +341,16 @@ fn run_electric_log(
             .map(|k| run.t_s[k] - run.t_s[k - 1])
             .sum::<f64>(),
     );
+    let mut text = text;
+    for n in &read_notes {
+        text.push_str(&format!("  {n}\n"));
+    }
     let result = ElectricCalibrateResult {
         command: "calibrate",
         input,
         parameters: parameters_json(&up),
         calibration: c,
+        warnings: read_notes,
     };
     Ok(Output::new(&result, text)?.with_updates(up))
 }

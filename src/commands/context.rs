@@ -338,13 +338,26 @@ impl Loaded {
 }
 
 /// An engine sheet against a log with the battery's power: say which car the log is.
-pub(crate) fn refuse_electric_log(common: &Common, log: &Path) -> Result<()> {
+/// A `--columns` list names only run-log columns here: an electric
+/// logger's (`current_ma`, `clock_ms`, …) are refused with that reason.
+pub(crate) fn refuse_electric_log(
+    common: &Common,
+    log: &Path,
+    columns: Option<&[String]>,
+) -> Result<()> {
+    if let Some(c) = columns {
+        crate::gpslog::engine_log_columns(c).map_err(anyhow::Error::msg)?;
+    }
     let text = crate::io::read_text(log)?;
     let header = text
         .lines()
         .find(|l| !l.trim_start().starts_with('#') && !l.trim().is_empty())
         .unwrap_or("");
-    if header.split(',').any(|c| c.trim() == "power_w") {
+    let named = |n: &str| match columns {
+        Some(c) => c.iter().any(|x| x == n),
+        None => header.split(',').any(|c| c.trim() == n),
+    };
+    if named("power_w") {
         anyhow::bail!(
             "{}: the log has `power_w` (and a throttle): it looks like an electric car's, but {} describes an engine car (`\"powertrain\": \"electric\"` for an electric one)",
             display(log),

@@ -50,13 +50,15 @@ pub fn run(
     let mut drive_notes = Vec::new();
     let (car, electric) = match car.electric() {
         Some(_) => {
-            let e = crate::io::measurements::read_electric_log(file, columns)?;
+            let (e, read_notes) =
+                crate::powerlog::electric::read_electric_run(file, columns, || Ok(track.clone()))?;
+            drive_notes.extend(read_notes);
             let (car, note) = car_at_log_throttle(&car, &e, file)?;
             drive_notes.extend(note);
             (car, Some(e))
         }
         None => {
-            super::context::refuse_electric_log(common, file)?;
+            super::context::refuse_electric_log(common, file, columns)?;
             (car, None)
         }
     };
@@ -67,7 +69,7 @@ pub fn run(
         },
         None => crate::gpslog::read_race_log(file, columns, &car, || Ok(track.clone()))?,
     };
-    let electric_energy_wh = electric.as_ref().map(|e| e.energy_drawn_wh());
+    let electric_energy_wh = electric.as_ref().and(log.energy_between_gaps_wh());
     let d = dr::diagnose_run(&car, &track, &log, &input)
         .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
     // Free replays with the fitted switch times: the sheet's model and the extended one.
@@ -209,7 +211,7 @@ fn replay_details(
 ) -> ReplayDetails {
     let measured = replay::logged_fuel(log, &d.alignment);
     let [fuel_before, fuel_after] = d.fuel_fitted_l;
-    let km = |fuel| replay::km_per_l_of(&d.alignment, fuel);
+    let km = |fuel| replay::km_per_l_of(log, &d.alignment, fuel);
     let speed_rmse = BeforeAfter {
         before: before.speed_rmse_kmh,
         after: after.speed_rmse_kmh,
@@ -228,7 +230,7 @@ fn replay_details(
         return ReplayDetails {
             speed_rmse_kmh: speed_rmse.clone(),
             per_lap_rmse_kmh: per_lap.clone(),
-            method: "the battery energy the fitted arcs draw (every arc from its fitted start speed, switches at their fitted times) against the log's power_w integrated; free_laps: every lap replayed freely from its logged start",
+            method: "the battery energy the fitted arcs draw (every arc from its fitted start speed, switches at their fitted times) against the log's energy over the same stretches (its energy_wh counter, else power_w by the trapezoid; gaps in time left out); free_laps: every lap replayed freely from its logged start",
             km_per_l: nan.clone(),
             fuel_l: nan,
             energy_wh: Some(BeforeAfterMeasured {

@@ -213,6 +213,7 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             straight_m,
             altitude,
             note,
+            columns,
         } => track::run(&track::TrackSpec {
             file: file.clone(),
             out: out.clone(),
@@ -221,6 +222,7 @@ fn dispatch(command: &Command, common: &Common) -> Result<Output> {
             straight_m: *straight_m,
             altitude: altitude.clone(),
             note: note.clone(),
+            columns: run_log_columns(columns)?,
         }),
         Command::Report => report::run(&common.data, &common.reports),
     }

@@ -61,24 +61,36 @@ pub fn replay(
         if b <= a {
             continue;
         }
-        let since = shooting::since_last_start(&s, a, tau, Some(log.t_s[0]));
-        let shot = shooting::shoot(
-            car,
-            track,
-            &s,
-            a,
-            b,
-            al.x[a],
-            log.speed_mps[a],
-            since,
-            tau,
-            0,
-        );
-        fuel += shot.fuel_l;
+        // A gap in time inside the lap restarts the replay from the speed
+        // logged after it: what the car did in the gap is not in the log.
+        let mut pieces = vec![a];
+        pieces.extend(log.gaps.iter().copied().filter(|&g| a < g && g <= b));
         let mut se = 0.0;
-        for (i, vs) in (a..=b).zip(&shot.v) {
-            sim[i] = vs * 3.6;
-            se += (vs * 3.6 - log.speed_mps[i] * 3.6).powi(2);
+        for (j, &p0) in pieces.iter().enumerate() {
+            let p1 = pieces.get(j + 1).map_or(b, |&g| g - 1);
+            if p1 == p0 {
+                // One sample between gaps: the replay starts on it.
+                sim[p0] = log.speed_mps[p0] * 3.6;
+                continue;
+            }
+            let since = shooting::since_last_start(&s, p0, tau, Some(log.t_s[0]));
+            let shot = shooting::shoot(
+                car,
+                track,
+                &s,
+                p0,
+                p1,
+                al.x[p0],
+                log.speed_mps[p0],
+                since,
+                tau,
+                0,
+            );
+            fuel += shot.fuel_l;
+            for (i, vs) in (p0..=p1).zip(&shot.v) {
+                sim[i] = vs * 3.6;
+                se += (vs * 3.6 - log.speed_mps[i] * 3.6).powi(2);
+            }
         }
         per_lap.push((se / (b - a + 1) as f64).sqrt());
     }
@@ -89,7 +101,7 @@ pub fn replay(
         speed_rmse_kmh: (se / n as f64).sqrt(),
         per_lap_rmse_kmh: per_lap,
         fuel_l: fuel,
-        km_per_l: km_per_l_of(al, fuel),
+        km_per_l: km_per_l_of(log, al, fuel),
         speed_kmh: sim,
     }
 }
@@ -138,19 +150,27 @@ pub struct BeforeAfterMeasured {
     pub measured: Option<f64>,
 }
 
-/// The fuel the log itself records, L, and its km/L over the aligned distance.
+/// The rise of `y` over the log's sample intervals, gaps in time left out
+/// (the model spans none; without gaps, y's last less its first).
+fn rise_between_gaps(log: &RunLog, y: &[f64]) -> f64 {
+    (1..y.len())
+        .filter(|k| !log.gaps.contains(k))
+        .map(|k| y[k] - y[k - 1])
+        .sum()
+}
+
+/// The fuel the log itself records, L, and its km/L over the aligned
+/// distance, both between gaps.
 pub(crate) fn logged_fuel(log: &RunLog, al: &Alignment) -> Option<(f64, f64)> {
-    let n = log.t_s.len();
     log.fuel_ml.as_ref().map(|f| {
-        let fuel_l = (f[n - 1] - f[0]) / 1000.0;
-        (fuel_l, (al.x[n - 1] - al.x[0]) / 1000.0 / fuel_l)
+        let fuel_l = rise_between_gaps(log, f) / 1000.0;
+        (fuel_l, rise_between_gaps(log, &al.x) / 1000.0 / fuel_l)
     })
 }
 
-/// km/L of the aligned log's distance on `fuel_l` (0 without fuel).
-pub(crate) fn km_per_l_of(al: &Alignment, fuel_l: f64) -> f64 {
-    let n = al.x.len();
-    let dist_km = (al.x[n - 1] - al.x[0]) / 1000.0;
+/// km/L of the aligned log's distance between gaps on `fuel_l` (0 without fuel).
+pub(crate) fn km_per_l_of(log: &RunLog, al: &Alignment, fuel_l: f64) -> f64 {
+    let dist_km = rise_between_gaps(log, &al.x) / 1000.0;
     if fuel_l > 0.0 {
         dist_km / fuel_l
     } else {

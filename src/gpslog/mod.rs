@@ -99,17 +99,20 @@ pub const RUN_LOG_COLUMN_NAMES: [&str; 9] = [
     "altitude_m",
 ];
 
-/// A run log's `--columns` list checked: known names, none twice; `-` becomes
-/// a name no reader asks for.
+/// A run log's `--columns` list checked: known names (an engine car's run
+/// log's, or an electric car's logger's, [`crate::powerlog::read`]), none
+/// twice; `-` becomes a name no reader asks for. Which names a log of the
+/// sheet's car may have is [`engine_log_columns`]' to say.
 pub fn run_log_columns(list: &str) -> Result<Vec<String>, String> {
     let mut out: Vec<String> = Vec::new();
     for (i, n) in list.split(',').map(str::trim).enumerate() {
         if n == "-" {
             out.push(format!("-{i}"));
-        } else if !RUN_LOG_COLUMN_NAMES.contains(&n) {
+        } else if !RUN_LOG_COLUMN_NAMES.contains(&n) && !crate::powerlog::read::is_column(n) {
             return Err(format!(
-                "--columns: `{n}` is not a run-log column; a run log names {} (or - to skip one); logs with current_ma, clock_ms, distance_km or time_iso are read by `vera-rig roadload`",
-                RUN_LOG_COLUMN_NAMES.join(", ")
+                "--columns: `{n}` is not a run-log column; a run log names {} (or - to skip one); an electric car's log also {}",
+                RUN_LOG_COLUMN_NAMES.join(", "),
+                crate::powerlog::read::accepted_columns()
             ));
         } else if out.iter().any(|o| o == n) {
             return Err(format!("--columns: `{n}` is named twice"));
@@ -118,6 +121,21 @@ pub fn run_log_columns(list: &str) -> Result<Vec<String>, String> {
         }
     }
     Ok(out)
+}
+
+/// An engine car's run log names only [`RUN_LOG_COLUMN_NAMES`]: an
+/// electric logger's columns are refused with the reason.
+pub fn engine_log_columns(columns: &[String]) -> Result<(), String> {
+    match columns
+        .iter()
+        .find(|n| !n.starts_with('-') && !RUN_LOG_COLUMN_NAMES.contains(&n.as_str()))
+    {
+        Some(n) => Err(format!(
+            "--columns: `{n}` is an electric car's logger column, but the sheet describes an engine car (an engine car's run log names {}); a log with measured power is read by `vera-rig roadload`, or by `diagnose` and `calibrate --log` with an electric sheet (`\"powertrain\": \"electric\"`)",
+            RUN_LOG_COLUMN_NAMES.join(", ")
+        )),
+        None => Ok(()),
+    }
 }
 
 /// A GPS export as a run log on `track`.

@@ -6,6 +6,7 @@
 //! such a log prints.
 
 pub mod clean;
+pub mod electric;
 pub mod read;
 
 use anyhow::Result;

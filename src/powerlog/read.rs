@@ -87,6 +87,11 @@ const fn col(name: &'static str, what: &'static str, lo: f64, hi: f64) -> Column
     ColumnKind { name, what, lo, hi }
 }
 
+/// Whether `name` is a column this reader knows.
+pub fn is_column(name: &str) -> bool {
+    COLUMNS.iter().any(|c| c.name == name)
+}
+
 /// The accepted column names, for messages.
 pub fn accepted_columns() -> String {
     let mut names: Vec<&str> = COLUMNS.iter().map(|c| c.name).collect();

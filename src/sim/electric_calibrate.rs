@@ -2,14 +2,17 @@
 //! measure on a rig, fitted to the battery power its logger records.
 //!
 //! - `idle_power` from the glides (throttle 0): each glide's mean logged
-//!   power after its first [`GLIDE_SETTLE_S`] (a real controller's current
+//!   power (the rise of the `energy_wh` counter over its intervals where it
+//!   is logged, else the mean of its samples' `power_w`) after its first
+//!   [`GLIDE_SETTLE_S`] (a real controller's current
 //!   decays over about 2 s after a release, which this model does not carry),
 //!   less the pack's own loss on it; the mean over the glides, with the
 //!   Student-t interval of their scatter (n − 1 degrees of freedom).
 //! - `controller_efficiency` from the pulses: only the sample intervals with
 //!   the drive on at both ends and the same throttle, each pulse's first
 //!   interval left out (no switch and no take-up falls inside). Pulse j's
-//!   logged energy F_j (trapezoid of `power_w`) against the model's B_j(η)
+//!   logged energy F_j (the counter's rise where `energy_wh` is logged, else
+//!   the trapezoid of `power_w`) against the model's B_j(η)
 //!   at the logged speeds and throttles (trapezoid of the model's battery
 //!   power, the fitted idle included); η̂ solves ΣB_j(η) = ΣF_j (bisection:
 //!   B falls with η). The interval: the ratio estimator's, R = ΣF/ΣB with
@@ -23,7 +26,7 @@
 
 use super::electric::Electric;
 use super::race::Car;
-use crate::io::measurements::ElectricLog;
+use crate::io::measurements::{ElectricLog, MAX_LOG_GAP_S};
 use serde::Serialize;
 
 /// A glide's first seconds are left out of the idle fit, s (a controller's
@@ -65,12 +68,30 @@ fn idle_fit(car: &Car, log: &ElectricLog) -> Result<(f64, f64, usize), String> {
             k += 1;
         }
         let t0 = log.t_s[start];
-        let p: Vec<f64> = (start..k)
-            .filter(|&j| log.t_s[j] - t0 >= GLIDE_SETTLE_S)
-            .map(|j| log.power_w[j])
-            .collect();
-        if p.len() >= 2 {
-            means.push(p.iter().sum::<f64>() / p.len() as f64);
+        let settled = (start..k).filter(|&j| log.t_s[j] - t0 >= GLIDE_SETTLE_S);
+        match &log.energy_wh {
+            // The counter's rise over the glide's intervals (throttle shut at
+            // both ends): a logger that reports each interval's mean power
+            // puts part of the next pulse into the glide's last sample.
+            Some(e) => {
+                let (mut j_sum, mut t_sum) = (0.0, 0.0);
+                for a in settled.clone().filter(|&a| a + 1 < k) {
+                    let dt = log.t_s[a + 1] - log.t_s[a];
+                    if dt <= MAX_LOG_GAP_S {
+                        j_sum += (e[a + 1] - e[a]) * crate::units::J_PER_WH;
+                        t_sum += dt;
+                    }
+                }
+                if t_sum > 0.0 {
+                    means.push(j_sum / t_sum);
+                }
+            }
+            None => {
+                let p: Vec<f64> = settled.map(|j| log.power_w[j]).collect();
+                if p.len() >= 2 {
+                    means.push(p.iter().sum::<f64>() / p.len() as f64);
+                }
+            }
         }
     }
     let m = means.len();
@@ -118,7 +139,14 @@ fn pulses(log: &ElectricLog) -> Pulses {
                 continue;
             }
             let dt = log.t_s[b] - log.t_s[a];
-            f += 0.5 * dt * (log.power_w[a] + log.power_w[b]);
+            if dt > MAX_LOG_GAP_S {
+                // A gap in the log (a new session): what the car drew in it is not logged.
+                continue;
+            }
+            f += match &log.energy_wh {
+                Some(e) => (e[b] - e[a]) * crate::units::J_PER_WH,
+                None => 0.5 * dt * (log.power_w[a] + log.power_w[b]),
+            };
             out.intervals.push((j, dt, a, b));
             used = true;
         }

@@ -184,6 +184,7 @@ pub fn example_files(car: &ExampleCar, seed: u64) -> anyhow::Result<Vec<(String,
     ));
     files.push(("run.csv".into(), run_log_csv(car)?));
     files.push(("laps.csv".into(), gps_laps_csv(seed.wrapping_add(6))));
+    files.push(("ev-export.csv".into(), ev_export_csv(seed.wrapping_add(7))?));
     files.push((
         "truth.json".into(),
         serde_json::to_string_pretty(&car.truth_sheet())? + "\n",
@@ -271,6 +272,53 @@ fn run_log_csv(car: &ExampleCar) -> anyhow::Result<String> {
     Ok(super::to_csv(
         &log,
         "SYNTHETIC run log (vera-rig example): three laps of Lausitz in the 26-36 km/h band, 1 Hz, fuel_ml from the simulated engine",
+    ))
+}
+
+/// The columns of `ev-export.csv`, for `--columns`.
+pub const EV_EXPORT_COLUMNS: &str = super::powerride::QUIRKY_COLUMNS;
+
+/// An electric car's logger export: `init --from electric`'s template car,
+/// four laps of the circuit of `laps.csv` in the 26–36 km/h band at 70 %
+/// throttle, logged by the independent generator
+/// ([`super::electric_race`]) and exported as a real team's logger writes
+/// it ([`super::electric_export`]): no header, 10 rows a second, two
+/// sessions, GPS stalls. The lap is built in a scratch directory, as
+/// `vera-rig track` builds it from a noise-free walk, and removed.
+fn ev_export_csv(seed: u64) -> anyhow::Result<String> {
+    use super::electric_race::{electric_race_log, Driving};
+    use super::gps::{walked_track, ArcLap, GpsError};
+    let scratch =
+        std::env::temp_dir().join(format!("vera-rig-example-{}-{seed}", std::process::id()));
+    std::fs::create_dir_all(&scratch)?;
+    let exact = GpsError {
+        wander_m: 0.0,
+        tau_s: 60.0,
+        jitter_m: 0.0,
+    };
+    let track = walked_track(&ArcLap::study(), 0, &exact, 1.0, &scratch);
+    let _ = std::fs::remove_dir_all(&scratch);
+    let track = track?;
+    let sheet = crate::sim::keys::template_sheet(crate::sim::PowertrainKind::Electric);
+    let car = crate::sim::car_from_sheet(&sheet, "the electric template")?
+        .with_throttle(0.7)
+        .map_err(anyhow::Error::msg)?;
+    let driving = Driving {
+        throttle: (0.7, 0.7),
+        ..Driving::STUDY
+    };
+    let log = electric_race_log(&car, &track, 4, &driving, &super::Logger::gps(seed, 0.0));
+    let (rows, _) = super::electric_export::logger_export(
+        &log,
+        &track,
+        &GpsError::CONSUMER,
+        Some(log.t_s.len() / 2),
+        97,
+        70.0,
+        seed,
+    );
+    Ok(format!(
+        "# SYNTHETIC electric logger export (vera-rig example): `init --from electric`'s template car (idle_power 8 W, controller_efficiency 0.95), four laps of the circuit of laps.csv at 70 % throttle, the controller's current ramping down after each release; no header, its columns: {EV_EXPORT_COLUMNS}\n{rows}"
     ))
 }
 

@@ -258,6 +258,7 @@ pub fn walked_track(
         step_m: crate::trackmaker::BuildOptions::default().step_m,
         straight_m: crate::trackmaker::BuildOptions::default().straight_m,
         altitude: None,
+        columns: None,
         note: Some("SYNTHETIC: built from a synthetic GPS walk".into()),
     };
     let made = crate::trackmaker::file::make_track_file(&spec)?;

@@ -14,6 +14,7 @@
 //! from generators that share no code with the estimators; [`files`]: those
 //! data as the files the rig commands read.
 
+pub mod electric_export;
 pub mod electric_race;
 pub mod example;
 pub mod files;

@@ -220,7 +220,7 @@ pub fn quirky_export(sessions: &[Samples], stall_every: usize, seed: u64) -> (St
 }
 
 /// ISO 8601 UTC of seconds since 1970 (civil date by Hinnant's algorithm).
-fn iso(t: f64) -> String {
+pub(crate) fn iso(t: f64) -> String {
     let days = (t / 86400.0).floor() as i64;
     let secs = t - days as f64 * 86400.0;
     let z = days + 719468;

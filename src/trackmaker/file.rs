@@ -22,6 +22,8 @@ pub struct TrackSpec {
     pub altitude: Option<PathBuf>,
     /// A line for the header (the trace's origin, what it lacks).
     pub note: Option<String>,
+    /// A header-less CSV trace's columns, in order.
+    pub columns: Option<Vec<String>>,
 }
 
 /// A track file made, not yet written.
@@ -133,7 +135,7 @@ pub fn make_track_file(spec: &TrackSpec) -> Result<TrackFile> {
             spec.straight_m
         );
     }
-    let trace = read_trace(&spec.file)?;
+    let trace = read_trace(&spec.file, spec.columns.as_deref())?;
     let input = spec.file.display().to_string();
     let o = BuildOptions {
         step_m: spec.step_m,

@@ -23,11 +23,15 @@ pub struct Trace {
 const CENTRE_COLUMNS: &str =
     "x_m,y_m[,altitude_m] (a centre line) or lat_deg,lon_deg[,altitude_m][,t_s] (a GPS trace)";
 
-/// Read a trace: GPX by its extension or its `<gpx` root, else CSV.
-pub fn read_trace(path: &Path) -> Result<Trace, InputError> {
+/// Read a trace: GPX by its extension or its `<gpx` root, else CSV (its
+/// columns named by `columns` where it has no header).
+pub fn read_trace(path: &Path, columns: Option<&[String]>) -> Result<Trace, InputError> {
     let file = path.display().to_string();
     let text = crate::io::read_text(path)?;
-    parse_trace(&file, &text, named_gpx(&file))
+    match columns {
+        Some(c) => read_csv(&file, &text, Some(c)),
+        None => parse_trace(&file, &text, named_gpx(&file)),
+    }
 }
 
 /// Whether a file name ends in `.gpx` (any case).
@@ -65,7 +69,7 @@ pub fn parse_trace(file: &str, text: &str, gpx_name: bool) -> Result<Trace, Inpu
     if is_gpx(gpx_name, text) {
         read_gpx(file, text)
     } else {
-        read_csv(file, &uncomment_header(text))
+        read_csv(file, &uncomment_header(text), None)
     }
 }
 
@@ -96,8 +100,8 @@ fn uncomment_header(text: &str) -> String {
     out
 }
 
-fn read_csv(file: &str, text: &str) -> Result<Trace, InputError> {
-    let t = Table::parse(file, text, CENTRE_COLUMNS)?;
+fn read_csv(file: &str, text: &str, columns: Option<&[String]>) -> Result<Trace, InputError> {
+    let t = Table::parse_with_header(file, text, CENTRE_COLUMNS, columns)?;
     let altitude_col = t.optional_column("altitude_m");
     let (kind, a, b) = match (t.optional_column("x_m"), t.optional_column("lat_deg")) {
         (Some(x), _) => ("centre line", x, t.column("y_m", CENTRE_COLUMNS)?),

@@ -260,6 +260,7 @@ fn noisy_log(
         power_w: vec![],
         energy_wh: None,
         lap: None,
+        start_m: 0.0,
     };
     let mut e = 0.0;
     let mut last = -1.0;
@@ -505,4 +506,164 @@ fn diagnose_follows_the_logged_power_through_a_varying_throttle_and_the_controll
         let ci = e[0].ci95.unwrap();
         assert!(ci[0] <= 1.0 && 1.0 <= ci[1], "seed {seed}: {:?}", e[0]);
     }
+}
+
+#[test]
+fn a_logger_export_with_its_quirks_is_read_diagnosed_and_calibrated() {
+    // The export a real team's logger writes (../shared/real/README.md), made
+    // SYNTHETIC from the independent generator's race on a lap of known
+    // geometry: no header (`--columns`), ten rows a second repeating each
+    // GPS fix, receive times in bursts, two sessions (clock, energy and
+    // distance reset), GPS stalls. Diagnosed on a track the team built from
+    // three GPS laps, as `vera-rig track` builds it: a clean export names
+    // nothing, a hidden 1.5 N drag is named alone and held by its interval,
+    // and `calibrate --log` reads the same export.
+    use vera_rig::synthetic::electric_export::logger_export;
+    use vera_rig::synthetic::electric_race::{electric_race_log, Driving};
+    use vera_rig::synthetic::gps::{walked_track, ArcLap, GpsError};
+    use vera_rig::synthetic::powerride::QUIRKY_COLUMNS;
+    use vera_rig::synthetic::Logger;
+    let sb = electric_sandbox();
+    let lap = ArcLap::study();
+    let (a, b) = (sb.path("truth"), sb.path("built"));
+    std::fs::create_dir_all(&a).unwrap();
+    std::fs::create_dir_all(&b).unwrap();
+    let exact = GpsError {
+        wander_m: 0.0,
+        tau_s: 60.0,
+        jitter_m: 0.0,
+    };
+    let truth_track = walked_track(&lap, 0, &exact, 1.0, &a).unwrap();
+    walked_track(&lap, 7, &GpsError::CONSUMER, 3.0, &b).unwrap();
+    let built = b.join("walked.csv");
+    let model = electric(&[]).with_throttle(0.7).unwrap();
+    let export = |car: &Car, seed: u64, name: &str| {
+        // One throttle and no ramp, so that the replay's energy (the model's
+        // throttle law at the log's throttle) is comparable with the export's.
+        let driving = Driving {
+            throttle: (0.7, 0.7),
+            ramp_tau_s: 0.0,
+            ..Driving::STUDY
+        };
+        let log = electric_race_log(car, &truth_track, 7, &driving, &Logger::gps(seed, 0.0));
+        let split = log.t_s.len() / 2;
+        let (text, q) = logger_export(
+            &log,
+            &truth_track,
+            &GpsError::CONSUMER,
+            Some(split),
+            97,
+            70.0,
+            seed,
+        );
+        assert_eq!((q.sessions, q.stalls > 3), (2, true), "{q:?}");
+        (sb.write(name, &text), log)
+    };
+    let diagnose = |file: &Path| {
+        sb.json(&[
+            "diagnose",
+            file.to_str().unwrap(),
+            "--track",
+            built.to_str().unwrap(),
+            "--columns",
+            QUIRKY_COLUMNS,
+            "--dry-run",
+        ])
+    };
+    let said =
+        |d: &serde_json::Value, what: &str| d["details"]["warnings"].to_string().contains(what);
+    let (clean_file, clean_log) = export(&model, 21, "clean.csv");
+    let clean = diagnose(&clean_file);
+    assert!(
+        said(&clean, "2 sessions"),
+        "{}",
+        clean["details"]["warnings"]
+    );
+    assert!(
+        said(&clean, "lap position from GPS"),
+        "{}",
+        clean["details"]["warnings"]
+    );
+    assert!(
+        said(&clean, "stale GPS fixes"),
+        "{}",
+        clean["details"]["warnings"]
+    );
+    assert!(
+        clean["diagnosis"]["effects"].as_array().unwrap().is_empty(),
+        "{}",
+        clean["diagnosis"]
+    );
+    let mut truth = model.clone();
+    truth.vehicle.ext.constant_drag = 1.5;
+    let (drag_file, _) = export(&truth, 22, "drag.csv");
+    let d = diagnose(&drag_file);
+    let effects = d["diagnosis"]["effects"].as_array().unwrap();
+    assert_eq!(effects.len(), 1, "{}", d["diagnosis"]);
+    assert_eq!(effects[0]["effect"], "constant-drag");
+    let ci = [
+        effects[0]["ci95"][0].as_f64().unwrap(),
+        effects[0]["ci95"][1].as_f64().unwrap(),
+    ];
+    assert!(ci[0] <= 1.5 && 1.5 <= ci[1], "{}", effects[0]);
+    // The replay's energy against the export's (its current over its rows).
+    let e = &d["details"]["replay"]["energy_wh"];
+    let (after, measured) = (
+        e["after"].as_f64().unwrap(),
+        e["measured"].as_f64().unwrap(),
+    );
+    assert!((after / measured - 1.0).abs() < 0.02, "{e}");
+    // calibrate --log on the same export: the template's idle draw within its interval.
+    let c = sb.json(&[
+        "calibrate",
+        "--log",
+        clean_file.to_str().unwrap(),
+        "--track",
+        built.to_str().unwrap(),
+        "--columns",
+        QUIRKY_COLUMNS,
+        "--dry-run",
+    ]);
+    // The export loses nothing the calibration needs: its estimates lie
+    // inside the intervals of the generator's own log read as the tidy
+    // electric run log (whose coverage over seeds is
+    // `calibrate_log_covers_the_true_idle_and_controller_efficiency`'s).
+    let tidy = vera_rig::io::measurements::ElectricLog {
+        t_s: clean_log.t_s.clone(),
+        distance_m: clean_log.distance_m.clone(),
+        speed_mps: clean_log.speed_mps.clone(),
+        throttle: clean_log
+            .engine
+            .iter()
+            .map(|&on| if on { 0.7 } else { 0.0 })
+            .collect(),
+        power_w: clean_log.power_w.clone().unwrap(),
+        energy_wh: clean_log.energy_wh.clone(),
+        lap: None,
+        start_m: 0.0,
+    };
+    let want = vera_rig::sim::electric_calibrate::from_electric_log(&model, &tidy).unwrap();
+    let got = &c["calibration"];
+    let idle = got["idle_power_w"].as_f64().unwrap();
+    let eta = got["controller_efficiency"].as_f64().unwrap();
+    assert!(
+        want.idle_ci95[0] <= idle && idle <= want.idle_ci95[1],
+        "{got} against {want:?}"
+    );
+    assert!(
+        want.ci95[0] <= eta && eta <= want.ci95[1],
+        "{got} against {want:?}"
+    );
+    assert!(c["warnings"].to_string().contains("2 sessions"), "{c}");
+    // An engine sheet refuses the electric logger's columns with the reason.
+    let engine = Sandbox::new();
+    let m = engine.fails(&[
+        "diagnose",
+        clean_file.to_str().unwrap(),
+        "--track",
+        built.to_str().unwrap(),
+        "--columns",
+        QUIRKY_COLUMNS,
+    ]);
+    assert!(m.contains("electric car's logger column"), "{m}");
 }

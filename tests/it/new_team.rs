@@ -262,7 +262,7 @@ fn example_writes_synthetic_files_and_never_replaces_one() {
     let dir = sb.dir.path();
     let out = stdout_json(in_dir(&sb, dir, &["example", "ex", "--json"]));
     let files = out["files"].as_array().unwrap();
-    assert_eq!(files.len(), 13);
+    assert_eq!(files.len(), 14);
     let cg = std::fs::read_to_string(dir.join("ex/cg.csv")).unwrap();
     assert!(cg.starts_with("# SYNTHETIC"));
     let a = in_dir(&sb, dir, &["example", "ex"]).failure();

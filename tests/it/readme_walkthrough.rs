@@ -220,3 +220,48 @@ fn shell_words_by_hand() {
     );
     assert!(words("# only a comment").is_empty());
 }
+
+#[test]
+fn the_electric_export_walkthrough_runs_as_readme_says() {
+    // README's "Your logger's own export": `cargo run --release -- …` lines
+    // with one shell variable, run in a scratch directory as a new team
+    // would; the example's clean export names nothing and the calibration
+    // finds the template's idle draw.
+    let readme = std::fs::read_to_string(Path::new(ROOT).join("README.md")).unwrap();
+    let lines = block(&readme, "### Your logger's own export\n");
+    let dir = tempfile::tempdir().unwrap();
+    let bin = assert_cmd::cargo::cargo_bin("vera-rig");
+    let mut cols = String::new();
+    let mut outputs = Vec::new();
+    for line in &lines {
+        if let Some(v) = line.strip_prefix("COLS=") {
+            cols = v.to_string();
+            continue;
+        }
+        let w = words(line);
+        assert_eq!(&w[..3], ["cargo", "run", "--release"], "{line}");
+        let args: Vec<String> = w[4..].iter().map(|a| a.replace("$COLS", &cols)).collect();
+        let out = std::process::Command::new(&bin)
+            .args(&args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "`{line}` failed:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        outputs.push(String::from_utf8_lossy(&out.stdout).to_string());
+    }
+    assert_eq!(outputs.len(), 5, "{lines:?}");
+    let calibrate = &outputs[3];
+    assert!(
+        calibrate.contains("idle_power 7.") || calibrate.contains("idle_power 8."),
+        "{calibrate}"
+    );
+    let diagnose = &outputs[4];
+    assert!(
+        diagnose.contains("effects: none") && diagnose.contains("2 sessions"),
+        "{diagnose}"
+    );
+}

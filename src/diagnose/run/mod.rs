@@ -338,10 +338,7 @@ pub fn diagnose_run(
     select::backward_check(&setup, &mut sel);
     select::reread_noise(&mut setup, &mut sel);
     let arcs = &setup.prob.arcs;
-    let mean_speed = {
-        let (a, b) = (arcs[0].first, arcs[arcs.len() - 1].end - 1);
-        (al.x[b] - al.x[a]) / (log.t_s[b] - log.t_s[a])
-    };
+    let mean_speed = mean_speed_between_gaps(arcs, &al.x, &log.t_s);
     let mut named = verdict::named(&setup, &sel, input, mean_speed);
     cannot_show.append(&mut named.beyond);
     let detectable = verdict::detectable(&setup, &sel);
@@ -421,6 +418,20 @@ fn residual_by_position(setup: &Setup, base: &Linear, al: &Alignment) -> Vec<(f6
 
 /// Fuel before the first arc, as the fitted model burns it: the standing
 /// start replayed from the first sample, L.
+/// The mean speed over the arcs, m/s: from the first arc's first sample to
+/// the last's last, less every gap in time between two arcs (a new session,
+/// minutes long, is no part of the car's speed).
+fn mean_speed_between_gaps(arcs: &[shooting::Arc], x: &[f64], t: &[f64]) -> f64 {
+    let (a, b) = (arcs[0].first, arcs[arcs.len() - 1].end - 1);
+    let (mut dx, mut dt) = (x[b] - x[a], t[b] - t[a]);
+    for w in arcs.windows(2).filter(|w| w[0].before_gap) {
+        let (i, j) = (w[0].end - 1, w[1].first);
+        dx -= x[j] - x[i];
+        dt -= t[j] - t[i];
+    }
+    dx / dt
+}
+
 fn lead_in_fuel(setup: &Setup, log: &RunLog, al: &Alignment, c: &Car, state: &State) -> f64 {
     let first = setup.prob.arcs[0].first;
     if first == 0 {

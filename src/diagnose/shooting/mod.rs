@@ -87,6 +87,22 @@ pub struct Arc {
     pub end: usize,
     /// Sample indices k (first < k < end) where the logged engine state differs from k − 1.
     pub switches: Vec<usize>,
+    /// Whether a gap in time follows the arc: its shot then stops at its own
+    /// last sample, not at the next arc's first (what the car did, and drew,
+    /// in the gap is not in the log).
+    pub before_gap: bool,
+}
+
+impl Arc {
+    /// The sample the arc's shot runs to: the next arc's first, or its own
+    /// last before a gap (or at the log's end).
+    pub fn shot_end(&self, n: usize) -> usize {
+        if self.before_gap {
+            self.end - 1
+        } else {
+            self.end.min(n - 1)
+        }
+    }
 }
 
 /// Cut the log into arcs: from sample `start`, about [`ARC_S`] seconds each,
@@ -126,6 +142,7 @@ pub fn arcs(s: &Samples, gaps: &[usize], start: usize) -> Vec<Arc> {
                 switches: (i + 1..cut)
                     .filter(|&k| s.engine[k] != s.engine[k - 1])
                     .collect(),
+                before_gap: gaps.contains(&cut),
             });
         }
         i = cut;
@@ -186,6 +203,32 @@ mod tests {
         let v = vec![8.0; 60];
         let e: Vec<bool> = (0..60).map(|i| i >= 30).collect();
         (t, x, v, e, vec![0; 60])
+    }
+
+    #[test]
+    fn an_arc_before_a_gap_shoots_to_its_own_last_sample() {
+        // 60 samples with a gap before sample 30: the arcs meet at the gap,
+        // the first runs to sample 29 (not into the gap), the last to the end.
+        let (t, x, v, e, l) = samples();
+        let s = Samples {
+            t: &t,
+            x: &x,
+            v: &v,
+            engine: &e,
+            lap: &l,
+            drive_a: None,
+        };
+        let arcs = arcs(&s, &[30], 0);
+        let before: Vec<&Arc> = arcs.iter().filter(|a| a.end == 30).collect();
+        assert_eq!(before.len(), 1);
+        assert!(before[0].before_gap);
+        assert_eq!(before[0].shot_end(60), 29);
+        let last = arcs.last().unwrap();
+        assert!(!last.before_gap && last.shot_end(60) == 59);
+        // An arc that the next one follows runs to that one's first sample.
+        if let Some(mid) = arcs.iter().find(|a| !a.before_gap && a.end < 60) {
+            assert_eq!(mid.shot_end(60), mid.end);
+        }
     }
 
     #[test]

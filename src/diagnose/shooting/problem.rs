@@ -186,7 +186,7 @@ impl<'a> Problem<'a> {
         let n = self.s.t.len();
         let mut n_nuis = 0;
         for (ai, a) in self.arcs.iter().enumerate() {
-            let last = a.end.min(n - 1);
+            let last = a.shot_end(n);
             let since = self.since_on_at(a.first, &st.tau);
             let x0 = self.s.x[a.first] * (1.0 + st.odo);
             let shot = shoot(

@@ -33,6 +33,10 @@ pub struct ElectricLog {
     pub power_w: Vec<f64>,
     pub energy_wh: Option<Vec<f64>>,
     pub lap: Option<Vec<u32>>,
+    /// The lap position of the first sample, m: 0 for this tidy log (it
+    /// starts on the line); a logger export's first GPS fix, map-matched
+    /// (`crate::powerlog::electric`).
+    pub start_m: f64,
 }
 
 impl ElectricLog {
@@ -51,7 +55,7 @@ impl ElectricLog {
     /// any run log; no fuel), with the battery power (and the cumulative
     /// energy, where logged) of every sample kept.
     pub fn run_log(&self) -> super::RunLog {
-        let mut log = super::RunLog::empty(self.lap.is_some(), false, 0.0);
+        let mut log = super::RunLog::empty(self.lap.is_some(), false, self.start_m);
         let mut power = Vec::with_capacity(self.t_s.len());
         let mut energy = Vec::with_capacity(self.t_s.len());
         for k in 0..self.t_s.len() {
@@ -119,6 +123,7 @@ pub fn parse_electric_log(t: &Table) -> Result<ElectricLog, InputError> {
         power_w: vec![],
         energy_wh: c_e.map(|_| vec![]),
         lap: c_lap.map(|_| vec![]),
+        start_m: 0.0,
     };
     for r in &t.rows {
         let (time, d) = super::runlog::time_and_distance(

@@ -184,6 +184,22 @@ impl RunLog {
         }
     }
 
+    /// An electric log's energy over its sample intervals, Wh, gaps left out
+    /// (no arc of the diagnosis spans one): each interval's rise of the
+    /// cumulative `energy_wh` where it is logged (exact, whatever the power did
+    /// inside), else the trapezoid of `power_w`. None without power.
+    pub fn energy_between_gaps_wh(&self) -> Option<f64> {
+        let p = self.power_w.as_ref()?;
+        let j = (1..self.t_s.len())
+            .filter(|k| !self.gaps.contains(k))
+            .map(|k| match &self.energy_wh {
+                Some(e) => (e[k] - e[k - 1]) * crate::units::J_PER_WH,
+                None => 0.5 * (p[k - 1] + p[k]) * (self.t_s[k] - self.t_s[k - 1]),
+            })
+            .sum::<f64>();
+        Some(j / crate::units::J_PER_WH)
+    }
+
     /// A log with no samples yet; `lap` and `fuel` say which optional
     /// columns it holds, `start_m` is its first sample's lap position.
     pub fn empty(lap: bool, fuel: bool, start_m: f64) -> RunLog {
