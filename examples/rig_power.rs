@@ -15,7 +15,7 @@
 use vera_rig::diagnose::Effect;
 use vera_rig::synthetic::power::{study, Rates};
 use vera_rig::synthetic::rigs::{
-    coastdown_runs, pendulum_traces, spindown_runs, CoastTruth, PendulumTruth, SpeedSensor,
+    coastdown_runs, pendulum_traces_ar1, spindown_runs, CoastTruth, PendulumTruth, SpeedSensor,
     SpinTruth,
 };
 
@@ -85,9 +85,22 @@ fn main() {
     );
     println!("| rig | noise | case | named % | interval holds % | other named % | median ρ | detectable |");
     println!("| --- | --- | --- | --- | --- | --- | --- | --- |");
+    // Issue 29 item 4: a hidden effect at 1.5× the size the clean data state
+    // they would name with 90 % power; its interval should hold the truth in
+    // ≥ 90 % of the seeds that name it.
+    let at_stated = |clean: &vera_rig::synthetic::power::Rates, e: Effect| {
+        clean
+            .detectable
+            .iter()
+            .find(|d| d.0 == e)
+            .map(|d| 1.5 * d.1)
+    };
     if want("spindown") {
         let b = 1.5e-4;
         for (label, sensor) in sensors(false) {
+            if !want_noise(label) {
+                continue;
+            }
             let clean = study(
                 seeds,
                 base,
@@ -110,6 +123,24 @@ fn main() {
                 &clean,
                 Some(Effect::SpeedLinear),
             );
+            if let Some(b15) = at_stated(&clean, Effect::SpeedLinear).filter(|_| want_case("1.5×"))
+            {
+                let hidden = SpinTruth::vera_with_viscous(b15);
+                let r = study(
+                    seeds,
+                    base + 150_000,
+                    |s| spindown_runs(s, &hidden, 4, sensor),
+                    Some((Effect::SpeedLinear, b15)),
+                );
+                row(
+                    "spin-down",
+                    label,
+                    &format!("speed-linear at 1.5× the detectable, b {b15:.2e} N m s"),
+                    &r,
+                    &clean,
+                    Some(Effect::SpeedLinear),
+                );
+            }
         }
     }
     if want("coastdown") {
@@ -175,41 +206,79 @@ fn main() {
                 );
                 row("coast-down", label, case, &r, &clean, Some(*effect));
             }
+            for (k, effect) in [Effect::Grade, Effect::SpeedLinear].into_iter().enumerate() {
+                let Some(v) = at_stated(&clean, effect).filter(|_| want_case("1.5×")) else {
+                    continue;
+                };
+                let truth = match effect {
+                    Effect::Grade => CoastTruth { grade: v, ..c },
+                    _ => CoastTruth { f1: v, ..c },
+                };
+                let r = study(
+                    seeds,
+                    base + 1_900_000 + 100_000 * k as u64,
+                    |s| coastdown_runs(s, &truth, &ways, sensor),
+                    Some((effect, v)),
+                );
+                let name = if effect == Effect::Grade {
+                    "grade"
+                } else {
+                    "speed-linear"
+                };
+                let case = format!("{name} at 1.5× the detectable, {v:.2e}");
+                row("coast-down", label, &case, &r, &clean, Some(effect));
+            }
         }
     }
     if want("pendulum") {
-        let clean = study(
-            seeds,
-            base + 800_000,
-            |s| pendulum_traces(s, &PendulumTruth::VERA),
-            None,
-        );
-        row(
-            "pendulum trace",
-            "white 0.05°",
-            "clean",
-            &clean,
-            &clean,
-            None,
-        );
         let hidden = PendulumTruth {
             f0: 0.0020,
             f1: 0.002,
             ..PendulumTruth::VERA
         };
-        let r = study(
-            seeds,
-            base + 900_000,
-            |s| pendulum_traces(s, &hidden),
-            Some((Effect::SpeedLinear, 0.002)),
-        );
-        row(
-            "pendulum trace",
-            "white 0.05°",
-            "speed-linear 0.002 s/m",
-            &r,
-            &clean,
-            Some(Effect::SpeedLinear),
-        );
+        for (label, rho) in [("white 0.05°", 0.0), ("AR(1) 0.8, 0.05°", 0.8)] {
+            if !want_noise(label) {
+                continue;
+            }
+            let clean = study(
+                seeds,
+                base + 800_000,
+                |s| pendulum_traces_ar1(s, &PendulumTruth::VERA, rho),
+                None,
+            );
+            row("pendulum trace", label, "clean", &clean, &clean, None);
+            let r = study(
+                seeds,
+                base + 900_000,
+                |s| pendulum_traces_ar1(s, &hidden, rho),
+                Some((Effect::SpeedLinear, 0.002)),
+            );
+            row(
+                "pendulum trace",
+                label,
+                "speed-linear 0.002 s/m",
+                &r,
+                &clean,
+                Some(Effect::SpeedLinear),
+            );
+            if let Some(f1) = at_stated(&clean, Effect::SpeedLinear).filter(|_| want_case("1.5×"))
+            {
+                let at = PendulumTruth { f1, ..hidden };
+                let r = study(
+                    seeds,
+                    base + 2_900_000,
+                    |s| pendulum_traces_ar1(s, &at, rho),
+                    Some((Effect::SpeedLinear, f1)),
+                );
+                row(
+                    "pendulum trace",
+                    label,
+                    &format!("speed-linear at 1.5× the detectable, {f1:.2e} s/m"),
+                    &r,
+                    &clean,
+                    Some(Effect::SpeedLinear),
+                );
+            }
+        }
     }
 }

@@ -28,6 +28,7 @@ mod residuals;
 pub mod run;
 mod selection;
 pub mod shooting;
+mod trace_noise;
 pub mod verdict;
 mod whiten;
 

@@ -97,6 +97,9 @@ pub struct ModelFit {
     pub sse: f64,
     pub residuals: Vec<Vec<f64>>,
     pub nuisance: Vec<Vec<f64>>,
+    /// The fit's Jacobian at the estimate, every parameter (nuisance
+    /// included), rows in the order of `residuals` (run after run).
+    pub jacobian: DMatrix<f64>,
 }
 
 impl ModelFit {
@@ -278,6 +281,7 @@ pub(super) fn fit_inner(
         sse: f.sse(),
         residuals,
         nuisance,
+        jacobian: f.jacobian,
     })
 }
 

@@ -161,7 +161,7 @@ pub(crate) fn heldout_rmse(
 
 /// Run the whole diagnosis. `allowed` restricts the candidates (indices into
 /// `candidates()`); `None` tries every candidate the model offers. The noise
-/// is first read ([`noise_rho`]); correlated noise is whitened.
+/// is first read ([`noise_ar_white`]: AR(1) with a white share, through the fit's projection); correlated noise is whitened.
 pub fn diagnose(
     model: &dyn TraceModel,
     allowed: Option<&[usize]>,
@@ -169,21 +169,35 @@ pub fn diagnose(
     let pool: Vec<usize> = allowed
         .map(|a| a.to_vec())
         .unwrap_or_else(|| (0..model.candidates().len()).collect());
-    let rho = noise_rho(model, &pool);
-    let mut out = if rho > RHO_MIN {
-        diagnose_with(&Whitened { inner: model, rho }, allowed)?
+    let (rho, white) = noise_ar_white(model, &pool);
+    // White where the noise's lag-1 correlation, (1 − w)·ρ, is below RHO_MIN.
+    let (rho, white) = if (1.0 - white) * rho > RHO_MIN {
+        (rho, white)
+    } else {
+        (0.0, 0.0)
+    };
+    let whitened = Whitened {
+        inner: model,
+        rho,
+        white,
+    };
+    let mut out = if rho > 0.0 {
+        diagnose_with(&whitened, allowed)?
     } else {
         diagnose_with(model, allowed)?
     };
-    let rho = if rho > RHO_MIN { rho } else { 0.0 };
     out.diagnosis.noise = Some(crate::diagnose::NoiseModel {
-        model: if rho > 0.0 { "ar1" } else { "white" }.into(),
+        model: match (rho > 0.0, white > 0.0) {
+            (false, _) => "white",
+            (true, false) => "ar1",
+            (true, true) => "ar1+white",
+        }
+        .into(),
         rho,
-        white_share: None,
+        white_share: (white > 0.0).then_some(white),
     });
     // The smallest size of each candidate not named that this data would
     // have named with 90 % power, given the extended model.
-    let whitened = Whitened { inner: model, rho };
     let m: &dyn TraceModel = if rho > 0.0 { &whitened } else { model };
     let cands = model.candidates();
     let runs: Vec<usize> = (0..model.n_runs()).collect();

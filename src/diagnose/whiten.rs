@@ -6,11 +6,13 @@ use super::Effect;
 
 /// A trace model whose residuals are whitened for AR(1) noise of lag-1
 /// correlation `rho` within each run (Prais–Winsten: √(1 − ρ²)·e₀, then
-/// e_i − ρ·e_{i−1}), so that least squares, the F-test and the intervals are
-/// those of generalised least squares.
+/// e_i − ρ·e_{i−1}), with a white share `white` beside it ([`ArWhite`]), so
+/// that least squares, the F-test and the intervals are those of
+/// generalised least squares.
 pub struct Whitened<'a> {
     pub inner: &'a dyn TraceModel,
     pub rho: f64,
+    pub white: f64,
 }
 
 /// Prais–Winsten transform in place: √(1 − ρ²)·e₀, then e_i − ρ·e_{i−1}.
@@ -26,53 +28,41 @@ pub(crate) fn whiten_in_place(e: &mut [f64], rho: f64) {
 
 /// The whitening of AR(1) noise with a white share beside it: Σ_ij =
 /// (1 − w)·ρ^|i−j| + w·δ_ij (unit marginal variance), Σ = L·Lᵀ, and
-/// e ← √(1 − ρ²)·L⁻¹·e (forward substitution), scaled so that w = 0 is the
-/// Prais–Winsten transform exactly ([`whiten_in_place`]). A sensor's AR(1)
-/// noise read on a rounding display is such noise (issue 29 item 4).
-#[derive(Debug, Clone)]
+/// e ← √(1 − ρ²)·L⁻¹·e, scaled so that w = 0 is the Prais–Winsten transform
+/// exactly ([`whiten_in_place`]). A sensor's AR(1) noise read on a rounding
+/// display is such noise (issue 29 item 4).
+///
+/// L⁻¹·e is computed as the Kalman filter's standardised innovations of the
+/// state-space form x_i = ρ·x_{i−1} + η_i (var η = (1 − w)(1 − ρ²)), e_i =
+/// x_i + ν_i (var ν = w): the innovations of a Gaussian sequence are its
+/// Cholesky whitening (Brockwell & Davis, *Time Series*, §5.2, the
+/// innovations algorithm), in O(n) instead of the dense factor's O(n³).
+#[derive(Debug, Clone, Copy)]
 pub(crate) struct ArWhite {
     n: usize,
-    /// L row by row, scaled by 1/√(1 − ρ²).
-    l: Vec<f64>,
+    rho: f64,
+    white: f64,
 }
 
 impl ArWhite {
     /// The factor for `n` samples.
     pub(crate) fn new(n: usize, rho: f64, white: f64) -> ArWhite {
-        let cov = |i: usize, j: usize| {
-            (1.0 - white) * rho.powi((i as i32 - j as i32).abs()) + if i == j { white } else { 0.0 }
-        };
-        let mut l = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..=i {
-                let mut s = cov(i, j);
-                for k in 0..j {
-                    s -= l[i * n + k] * l[j * n + k];
-                }
-                l[i * n + j] = if i == j {
-                    s.max(1e-300).sqrt()
-                } else {
-                    s / l[j * n + j]
-                };
-            }
-        }
-        let scale = 1.0 / (1.0 - rho * rho).sqrt();
-        l.iter_mut().for_each(|x| *x *= scale);
-        ArWhite { n, l }
+        ArWhite { n, rho, white }
     }
 
-    /// e ← L⁻¹·e (its first `n` samples).
+    /// e ← √(1 − ρ²)·L⁻¹·e (its first `n` samples).
     pub(crate) fn apply(&self, e: &mut [f64]) {
-        let n = self.n.min(e.len());
-        for i in 0..n {
-            let row = &self.l[i * self.n..i * self.n + i + 1];
-            let s: f64 = e[i]
-                - row[..i]
-                    .iter()
-                    .zip(&e[..i])
-                    .map(|(l, x)| l * x)
-                    .sum::<f64>();
-            e[i] = s / row[i];
+        let (rho, w) = (self.rho, self.white);
+        let scale = (1.0 - rho * rho).sqrt();
+        let q = (1.0 - w) * (1.0 - rho * rho);
+        let (mut m, mut p) = (0.0, 1.0 - w);
+        for y in e.iter_mut().take(self.n) {
+            let f = (p + w).max(1e-300);
+            let v = *y - m;
+            *y = scale * v / f.sqrt();
+            let k = p / f;
+            m = rho * (m + k * v);
+            p = rho * rho * p * (1.0 - k) + q;
         }
     }
 }
@@ -132,10 +122,13 @@ impl TraceModel for Whitened<'_> {
         effects: &[(Effect, f64)],
         nuisance: &[f64],
     ) -> Vec<f64> {
-        whiten(
-            &self.inner.run_residuals(run, baseline, effects, nuisance),
-            self.rho,
-        )
+        let mut r = self.inner.run_residuals(run, baseline, effects, nuisance);
+        if self.white > 0.0 {
+            ArWhite::new(r.len(), self.rho, self.white).apply(&mut r);
+        } else {
+            whiten_in_place(&mut r, self.rho);
+        }
+        r
     }
     fn run_speed(&self, run: usize) -> Vec<f64> {
         self.inner.run_speed(run)
@@ -167,6 +160,26 @@ pub(crate) fn noise_rho(model: &dyn TraceModel, pool: &[usize]) -> f64 {
     } else {
         0.0
     }
+}
+
+/// The noise of a trace diagnosis: (ρ, white share) read through each fit's
+/// projection ([`super::trace_noise`]) for the baseline and for each single
+/// candidate, the fit whose residuals leave the least lag-1 correlation
+/// (1 − w)·ρ taken (a missing effect must not pass for correlated noise).
+/// (0, 0) when the runs hold single observations.
+pub(crate) fn noise_ar_white(model: &dyn TraceModel, pool: &[usize]) -> (f64, f64) {
+    let runs: Vec<usize> = (0..model.n_runs()).collect();
+    std::iter::once(vec![])
+        .chain(pool.iter().map(|&c| vec![c]))
+        .filter_map(|active| {
+            let f = fit(model, &active, &runs).ok()?;
+            let lens: Vec<usize> = f.residuals.iter().map(Vec::len).collect();
+            let design = super::trace_noise::Design::new(&f.jacobian, &lens)?;
+            let (r1, r2) = super::trace_noise::lag_correlations(&f.residuals)?;
+            Some(design.match_lags(r1, r2))
+        })
+        .min_by(|a, b| ((1.0 - a.1) * a.0).total_cmp(&((1.0 - b.1) * b.0)))
+        .unwrap_or((0.0, 0.0))
 }
 
 #[cfg(test)]

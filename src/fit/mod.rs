@@ -160,6 +160,9 @@ pub struct Fit {
     /// Covariance of the parameters, (JᵀJ)⁻¹·s².
     pub covariance: DMatrix<f64>,
     pub residuals: DVector<f64>,
+    /// The model's derivatives at the estimate, n × p (a linear fit's design):
+    /// its columns span what the fit can absorb of the noise.
+    pub jacobian: DMatrix<f64>,
     /// Residual degrees of freedom n − p.
     pub dof: usize,
     /// Why the iteration stopped (linear fits: `Converged`).
@@ -305,6 +308,7 @@ pub(crate) fn linear_least_squares(
         params: beta,
         covariance: inv * s2,
         residuals,
+        jacobian: x.clone(),
         dof,
         outcome: FitOutcome::Converged,
     })

@@ -168,6 +168,7 @@ fn fit_at(
         params: DVector::from_vec(beta),
         covariance: inv * s2,
         residuals: r,
+        jacobian: j.clone(),
         dof,
         outcome,
     })

@@ -83,58 +83,8 @@ pub fn electric_log(p: &PowerLog, track: &Track) -> Result<(ElectricLog, Vec<Str
             kept_count(s, |x| !x.stale && !usable(x)),
         ));
     }
-    let positions = kept
-        .iter()
-        .all(|&k| s[k].lat_deg.is_some() && s[k].lon_deg.is_some());
-    let distances = kept.iter().all(|&k| s[k].distance_m.is_some());
-    let (chosen, distance, start_m) = if positions && (track.plane.is_some() || !distances) {
-        let g = GpsExport {
-            file: input.clone(),
-            format: "logger export",
-            t_s: kept.iter().map(|&k| times[k]).collect(),
-            lat_lon_deg: kept
-                .iter()
-                .map(|&k| [s[k].lat_deg.unwrap_or(0.0), s[k].lon_deg.unwrap_or(0.0)])
-                .collect(),
-            speed_mps: Some(
-                kept.iter()
-                    .map(|&k| s[k].speed_mps.unwrap_or(0.0))
-                    .collect(),
-            ),
-            engine: None,
-            fuel_ml: None,
-            line: kept.iter().map(|&k| s[k].line as u64).collect(),
-        };
-        let m = map_match(&g, track)?;
-        let rms =
-            (m.offset_m.iter().map(|d| d * d).sum::<f64>() / m.offset_m.len().max(1) as f64).sqrt();
-        notes.push(format!(
-            "lap position from GPS: {} of {} fixes matched onto the track `{}` ({:.1} m rms from its centre line), {} isolated fixes off it left out",
-            m.kept.len(),
-            kept.len(),
-            track.name,
-            rms,
-            m.dropped
-        ));
-        let start = m.distance_m.first().copied().unwrap_or(0.0);
-        let chosen: Vec<usize> = m.kept.iter().map(|&j| kept[j]).collect();
-        let d: Vec<f64> = m.distance_m.iter().map(|d| d - start).collect();
-        (chosen, d, start)
-    } else if distances {
-        notes.push(format!(
-            "lap position from the logger's distance, joined across its resets, from the line (assumed: the log has no GPS positions{}); a log that starts elsewhere puts every grade and curve in the wrong place",
-            if positions { "" } else { " on every sample" }
-        ));
-        let d = joined_distance(
-            &kept
-                .iter()
-                .map(|&k| s[k].distance_m.unwrap_or(0.0))
-                .collect::<Vec<_>>(),
-        );
-        (kept.clone(), d, 0.0)
-    } else {
-        bail!("{input}: no position in the log: it needs GPS fixes (lat_deg, lon_deg) and a track built from GPS by `vera-rig track`, or a cumulative distance (distance_m or distance_km)");
-    };
+    let (chosen, distance, start_m, note) = lap_position(p, &kept, &times, track)?;
+    notes.push(note);
     if chosen.len() < 60 {
         bail!(
             "{input}: {} usable samples; a diagnosis or calibration needs at least 60 (a minute at 1 Hz)",
@@ -162,6 +112,69 @@ pub fn electric_log(p: &PowerLog, track: &Track) -> Result<(ElectricLog, Vec<Str
         start_m,
     };
     Ok((log, notes))
+}
+
+/// Each kept sample's lap position: the GPS fixes map-matched onto `track`
+/// (one built from GPS), else the logger's distance joined across its
+/// resets from the line. (samples chosen, distance from the first, the
+/// first's lap position, what was done in one line).
+fn lap_position(
+    p: &PowerLog,
+    kept: &[usize],
+    times: &[f64],
+    track: &Track,
+) -> Result<(Vec<usize>, Vec<f64>, f64, String)> {
+    let (input, s) = (&p.input, &p.samples);
+    let positions = kept
+        .iter()
+        .all(|&k| s[k].lat_deg.is_some() && s[k].lon_deg.is_some());
+    let distances = kept.iter().all(|&k| s[k].distance_m.is_some());
+    if positions && (track.plane.is_some() || !distances) {
+        let g = GpsExport {
+            file: input.clone(),
+            format: "logger export",
+            t_s: kept.iter().map(|&k| times[k]).collect(),
+            lat_lon_deg: kept
+                .iter()
+                .map(|&k| [s[k].lat_deg.unwrap_or(0.0), s[k].lon_deg.unwrap_or(0.0)])
+                .collect(),
+            speed_mps: Some(
+                kept.iter()
+                    .map(|&k| s[k].speed_mps.unwrap_or(0.0))
+                    .collect(),
+            ),
+            engine: None,
+            fuel_ml: None,
+            line: kept.iter().map(|&k| s[k].line as u64).collect(),
+        };
+        let m = map_match(&g, track)?;
+        let rms =
+            (m.offset_m.iter().map(|d| d * d).sum::<f64>() / m.offset_m.len().max(1) as f64).sqrt();
+        let note = format!(
+            "lap position from GPS: {} of {} fixes matched onto the track `{}` ({:.1} m rms from its centre line), {} isolated fixes off it left out",
+            m.kept.len(),
+            kept.len(),
+            track.name,
+            rms,
+            m.dropped
+        );
+        let start = m.distance_m.first().copied().unwrap_or(0.0);
+        let chosen: Vec<usize> = m.kept.iter().map(|&j| kept[j]).collect();
+        let d: Vec<f64> = m.distance_m.iter().map(|d| d - start).collect();
+        Ok((chosen, d, start, note))
+    } else if distances {
+        let note = format!(
+            "lap position from the logger's distance, joined across its resets, from the line (assumed: the log has no GPS positions{}); a log that starts elsewhere puts every grade and curve in the wrong place",
+            if positions { "" } else { " on every sample" }
+        );
+        let raw: Vec<f64> = kept
+            .iter()
+            .map(|&k| s[k].distance_m.unwrap_or(0.0))
+            .collect();
+        Ok((kept.to_vec(), joined_distance(&raw), 0.0, note))
+    } else {
+        bail!("{input}: no position in the log: it needs GPS fixes (lat_deg, lon_deg) and a track built from GPS by `vera-rig track`, or a cumulative distance (distance_m or distance_km)");
+    }
 }
 
 /// The tidy electric run log's columns (INTERFACE.md), which

@@ -335,6 +335,13 @@ impl PendulumTruth {
 /// by an encoder with 0.05° white noise. RK4 at 0.1 ms with the friction
 /// sign taken per step.
 pub fn pendulum_traces(seed: u64, t: &PendulumTruth) -> PendulumTraces {
+    pendulum_traces_ar1(seed, t, 0.0)
+}
+
+/// [`pendulum_traces`] read by an angle sensor whose 0.05° noise is AR(1) of
+/// lag-1 correlation `rho` between the 50 Hz samples (a potentiometer behind
+/// an RC filter; `rho` = 0: the encoder's white noise, the same draws).
+pub fn pendulum_traces_ar1(seed: u64, t: &PendulumTruth, rho: f64) -> PendulumTraces {
     let mut rng = StdRng::seed_from_u64(seed);
     let noise = Normal::new(0.0, 0.05f64.to_radians()).expect("σ > 0");
     let mut runs = Vec::new();
@@ -342,10 +349,17 @@ pub fn pendulum_traces(seed: u64, t: &PendulumTruth) -> PendulumTraces {
         let (mut th, mut w, mut time, dt) = (start.to_radians(), 0.0f64, 0.0, 1e-4);
         let (mut t_s, mut theta_rad) = (vec![], vec![]);
         let mut next = 0.0;
+        let mut e: Option<f64> = None;
         while time < 12.0 {
             if time >= next - 1e-9 {
                 t_s.push(next);
-                theta_rad.push(th + noise.sample(&mut rng));
+                let z = noise.sample(&mut rng);
+                let x = match e {
+                    Some(prev) => rho * prev + (1.0 - rho * rho).sqrt() * z,
+                    None => z,
+                };
+                e = Some(x);
+                theta_rad.push(th + x);
                 next += 0.02;
             }
             if w == 0.0 && t.holds_at_rest(th) {

@@ -289,3 +289,43 @@ fn pendulum_trace_hidden_speed_linear_is_found() {
     );
     assert_found(&r, "pendulum trace speed-linear");
 }
+
+#[test]
+fn spindown_ar1_reads_its_rho_and_holds_the_truth_at_one_and_a_half_the_stated_size() {
+    // Issue 29 item 4: under AR(1) ρ = 0.8 on the 0.1 km/h display, the
+    // noise is read through the fit's projection (AR(1) with a white share):
+    // median ρ within 0.05 of 0.8 (the lag-1 correction before read 0.72),
+    // and a viscous moment at 1.5× the size the clean data say they would
+    // name is held by its interval at a 90 % rate of the seeds that name it.
+    let sensor = SpeedSensor::ar1(0.8, 0.1);
+    let base = seed_base();
+    let clean = study(
+        SEEDS,
+        base,
+        |s| spindown_runs(s, &SpinTruth::VERA, 4, sensor),
+        None,
+    );
+    assert!(
+        (clean.rho_median - 0.8).abs() < 0.05,
+        "ρ {}",
+        clean.rho_median
+    );
+    let stated = clean
+        .detectable
+        .iter()
+        .find(|d| d.0 == Effect::SpeedLinear)
+        .map(|d| d.1)
+        .unwrap();
+    let b = 1.5 * stated;
+    let hidden = SpinTruth::vera_with_viscous(b);
+    let r = study(
+        SEEDS,
+        base + 150_000,
+        |s| spindown_runs(s, &hidden, 4, sensor),
+        Some((Effect::SpeedLinear, b)),
+    );
+    assert_found(
+        &r,
+        &format!("spin-down AR(1) speed-linear at 1.5× {stated:.2e}"),
+    );
+}

@@ -104,19 +104,19 @@ fn inertia_figures() {
 
 #[test]
 fn spindown_free_figures() {
-    // "ρ = 0.57", "B = 0.00054 [0.00016, 0.00092] N m", "b ≥ 8.7e-4 N m s".
+    // "ρ = 0.59", "B = 0.00054 [0.00014, 0.00094] N m", "b ≥ 8.9e-4 N m s".
     let j = run(&["spindown"]);
     pin_interval(
         &j["parameters"]["bearing_moment"],
-        ["0.00054", "0.00016", "0.00092"],
+        ["0.00054", "0.00014", "0.00094"],
         "B",
     );
     let d = &j["diagnosis"];
-    pin(value(&d["noise"]["rho"]), "0.57", "spin-down ρ");
+    pin(value(&d["noise"]["rho"]), "0.59", "spin-down ρ");
     assert_eq!(d["effects"].as_array().unwrap().len(), 0);
     pin(
         value(&d["detectable"][0]["min_value"]),
-        "8.7e-4",
+        "8.9e-4",
         "detectable b",
     );
 }

@@ -30,18 +30,12 @@ pub fn diagnosis(out: &crate::diagnose::TraceDiagnosis, unit: &str) -> String {
     );
     s.push_str(&trials(&out.trials));
     if let Some(n) = &d.noise {
-        let _ = writeln!(
-            s,
-            "  noise model: {}",
-            if n.rho > 0.0 {
-                format!(
-                    "AR(1), ρ = {:.2} between consecutive samples (estimated; residuals whitened)",
-                    n.rho
-                )
-            } else {
-                "white".into()
-            }
-        );
+        let model = if n.rho > 0.0 {
+            correlated(n, "residuals whitened")
+        } else {
+            "white".into()
+        };
+        let _ = writeln!(s, "  noise model: {model}");
     }
     if d.effects.is_empty() && d.undecidable.is_empty() {
         let _ = writeln!(s, "  effects: none — the baseline explains the data");
@@ -146,10 +140,7 @@ pub fn diagnose_run(
     s.push_str(&run_trials(&d.trials));
     if let Some(n) = &g.noise {
         let model = if n.rho > 0.0 {
-            format!(
-                "AR(1), ρ = {:.2} between consecutive samples (estimated; every arc whitened)",
-                n.rho
-            )
+            correlated(n, "every arc whitened")
         } else {
             "white (the residuals show no lag-1 correlation)".into()
         };
@@ -284,4 +275,16 @@ fn diagnose_gain(
         );
     }
     s
+}
+
+/// A correlated noise model in words: AR(1) and its white share, if any.
+fn correlated(n: &crate::diagnose::NoiseModel, whitened: &str) -> String {
+    let white = match n.white_share {
+        Some(w) if w > 0.0 => format!(" with a white share of {:.0} %", 100.0 * w),
+        _ => String::new(),
+    };
+    format!(
+        "AR(1), ρ = {:.2} between consecutive samples{white} (estimated; {whitened})",
+        n.rho
+    )
 }

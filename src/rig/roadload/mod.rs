@@ -454,7 +454,11 @@ pub fn separability(data: &RoadLoadData, rho: f64) -> Separability {
         means.iter().copied().fold(f64::NEG_INFINITY, f64::max),
     ];
     let runs: Vec<usize> = (0..free.n_runs()).collect();
-    let w = Whitened { inner: &free, rho };
+    let w = Whitened {
+        inner: &free,
+        rho,
+        white: 0.0,
+    };
     let fitted = fit(&w, &[], &runs);
     let f = match fitted {
         Ok(f) => f,

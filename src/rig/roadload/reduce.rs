@@ -111,7 +111,11 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
     } else {
         let trial = held.with(Held::At(a.rolling.value), Held::Free, vehicle);
         let runs: Vec<usize> = (0..trial.n_runs()).collect();
-        match fit(&Whitened { inner: &trial, rho }, &[], &runs) {
+        match fit(&Whitened {
+            inner: &trial,
+            rho,
+            white: 0.0,
+        }, &[], &runs) {
             Ok(f) if pinned_efficiency(&f.estimate(trial.eta_index().expect("free"))) => (
                 Held::Free,
                 format!("{coasting} samples coast: η fitted (the coasting pins the road load absolutely)"),
@@ -188,6 +192,7 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
             &Whitened {
                 inner: &d,
                 rho: rho_used,
+                white: 0.0,
             },
             &ext.active,
             &runs,
@@ -321,7 +326,11 @@ pub fn robust_covariance(
     rho: f64,
     ext: &crate::diagnose::ModelFit,
 ) -> Option<(nalgebra::DMatrix<f64>, usize)> {
-    let w = Whitened { inner: model, rho };
+    let w = Whitened {
+        inner: model,
+        rho,
+        white: 0.0,
+    };
     let n_arcs = model.arcs.len();
     let mut keys: Vec<(usize, usize, usize)> = Vec::new();
     let cluster: Vec<usize> = (0..n_arcs)
