@@ -150,27 +150,18 @@ pub struct BeforeAfterMeasured {
     pub measured: Option<f64>,
 }
 
-/// The rise of `y` over the log's sample intervals, gaps in time left out
-/// (the model spans none; without gaps, y's last less its first).
-fn rise_between_gaps(log: &RunLog, y: &[f64]) -> f64 {
-    (1..y.len())
-        .filter(|k| !log.gaps.contains(k))
-        .map(|k| y[k] - y[k - 1])
-        .sum()
-}
-
 /// The fuel the log itself records, L, and its km/L over the aligned
 /// distance, both between gaps.
 pub(crate) fn logged_fuel(log: &RunLog, al: &Alignment) -> Option<(f64, f64)> {
     log.fuel_ml.as_ref().map(|f| {
-        let fuel_l = rise_between_gaps(log, f) / 1000.0;
-        (fuel_l, rise_between_gaps(log, &al.x) / 1000.0 / fuel_l)
+        let fuel_l = log.rise_between_gaps(f) / 1000.0;
+        (fuel_l, log.rise_between_gaps(&al.x) / 1000.0 / fuel_l)
     })
 }
 
 /// km/L of the aligned log's distance between gaps on `fuel_l` (0 without fuel).
 pub(crate) fn km_per_l_of(log: &RunLog, al: &Alignment, fuel_l: f64) -> f64 {
-    let dist_km = rise_between_gaps(log, &al.x) / 1000.0;
+    let dist_km = log.rise_between_gaps(&al.x) / 1000.0;
     if fuel_l > 0.0 {
         dist_km / fuel_l
     } else {

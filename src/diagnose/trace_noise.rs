@@ -44,6 +44,8 @@ pub(crate) struct Design {
     g: [f64; 2],
     /// Qᵀ·D_k·Q, k = 1, 2.
     gm: [DMatrix<f64>; 2],
+    /// D_k·q_c for every column c of Q, k = 1, 2.
+    dq: [Vec<Vec<f64>>; 2],
     n: usize,
     p: usize,
 }
@@ -110,20 +112,23 @@ impl Design {
         }
         let q = j.qr().q();
         let p = q.ncols();
+        let dq: [Vec<Vec<f64>>; 2] = [1, 2].map(|lag| {
+            (0..p)
+                .map(|c| lag_matrix_times(lens, q.column(c).as_slice(), lag))
+                .collect()
+        });
         let mut gm = [DMatrix::zeros(p, p), DMatrix::zeros(p, p)];
-        for (k, m) in gm.iter_mut().enumerate() {
-            let dq: Vec<Vec<f64>> = (0..p)
-                .map(|c| lag_matrix_times(lens, q.column(c).as_slice(), k + 1))
-                .collect();
+        for (m, d) in gm.iter_mut().zip(&dq) {
             for a in 0..p {
                 for b in 0..p {
-                    m[(a, b)] = q.column(a).iter().zip(&dq[b]).map(|(x, y)| x * y).sum();
+                    m[(a, b)] = q.column(a).iter().zip(&d[b]).map(|(x, y)| x * y).sum();
                 }
             }
         }
         Some(Design {
             lens: lens.to_vec(),
             g: [gm[0].trace(), gm[1].trace()],
+            dq,
             gm,
             q,
             n,
@@ -154,11 +159,11 @@ impl Design {
             let lag = k + 1;
             let pairs: usize = self.lens.iter().map(|&n| n.saturating_sub(lag)).sum();
             // tr(Qᵀ·D_k·S·Q) = Σ_c (D_k·q_c)·(S·q_c).
-            let mut t = 0.0;
-            for (c, s) in sq.iter().enumerate() {
-                let dq = lag_matrix_times(&self.lens, self.q.column(c).as_slice(), lag);
-                t += dq.iter().zip(s).map(|(x, y)| x * y).sum::<f64>();
-            }
+            let t: f64 = sq
+                .iter()
+                .zip(&self.dq[k])
+                .map(|(s, d)| d.iter().zip(s).map(|(x, y)| x * y).sum::<f64>())
+                .sum();
             *ak = pairs as f64 * rho.powi(lag as i32) - 2.0 * t + (&self.gm[k] * &h).trace();
         }
         Traces {

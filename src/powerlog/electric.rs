@@ -223,10 +223,9 @@ pub fn read_electric_run(
 ) -> Result<(ElectricLog, Vec<String>)> {
     let text = crate::io::read_text(path)?;
     if is_tidy(path, &text, columns) {
-        return Ok((
-            crate::io::measurements::read_electric_log(path, columns)?,
-            vec![],
-        ));
+        let file = path.display().to_string();
+        let log = crate::io::measurements::parse_electric_text(&file, &text, columns)?;
+        return Ok((log, vec![]));
     }
     let p = PowerLog::read(path, columns, ARC_S)?;
     electric_log(&p, &track()?)

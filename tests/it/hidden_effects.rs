@@ -78,12 +78,7 @@ fn assert_found(r: &Rates, what: &str) {
 /// aero lowered by b/35 so the total at 35 rad/s is unchanged).
 fn spindown_study(sensor: SpeedSensor, what: &str) {
     let base = seed_base();
-    let clean = study(
-        SEEDS,
-        base,
-        |s| spindown_runs(s, &SpinTruth::VERA, 4, sensor),
-        None,
-    );
+    let clean = spindown_clean(sensor);
     assert_clean(&clean, &format!("spin-down {what} clean"));
     let b = 1.5e-4;
     let hidden = SpinTruth::vera_with_viscous(b);
@@ -94,6 +89,16 @@ fn spindown_study(sensor: SpeedSensor, what: &str) {
         Some((Effect::SpeedLinear, b)),
     );
     assert_found(&r, &format!("spin-down {what} speed-linear"));
+}
+
+/// Clean spin-downs (four runs of Vera's wheel) read by `sensor`, over the seeds.
+fn spindown_clean(sensor: SpeedSensor) -> Rates {
+    study(
+        SEEDS,
+        seed_base(),
+        |s| spindown_runs(s, &SpinTruth::VERA, 4, sensor),
+        None,
+    )
 }
 
 #[test]
@@ -298,13 +303,7 @@ fn spindown_ar1_reads_its_rho_and_holds_the_truth_at_one_and_a_half_the_stated_s
     // and a viscous moment at 1.5× the size the clean data say they would
     // name is held by its interval at a 90 % rate of the seeds that name it.
     let sensor = SpeedSensor::ar1(0.8, 0.1);
-    let base = seed_base();
-    let clean = study(
-        SEEDS,
-        base,
-        |s| spindown_runs(s, &SpinTruth::VERA, 4, sensor),
-        None,
-    );
+    let clean = spindown_clean(sensor);
     assert!(
         (clean.rho_median - 0.8).abs() < 0.05,
         "ρ {}",
@@ -320,7 +319,7 @@ fn spindown_ar1_reads_its_rho_and_holds_the_truth_at_one_and_a_half_the_stated_s
     let hidden = SpinTruth::vera_with_viscous(b);
     let r = study(
         SEEDS,
-        base + 150_000,
+        seed_base() + 150_000,
         |s| spindown_runs(s, &hidden, 4, sensor),
         Some((Effect::SpeedLinear, b)),
     );

@@ -95,8 +95,16 @@ pub fn read_electric_log(
     columns: Option<&[String]>,
 ) -> Result<ElectricLog, InputError> {
     let text = crate::io::read_text(path)?;
-    let file = path.display().to_string();
-    let t = Table::parse_with_header(&file, &text, ELECTRIC_LOG_COLUMNS, columns)?;
+    parse_electric_text(&path.display().to_string(), &text, columns)
+}
+
+/// [`read_electric_log`] of a file's text already read.
+pub fn parse_electric_text(
+    file: &str,
+    text: &str,
+    columns: Option<&[String]>,
+) -> Result<ElectricLog, InputError> {
+    let t = Table::parse_with_header(file, text, ELECTRIC_LOG_COLUMNS, columns)?;
     parse_electric_log(&t)
 }
 

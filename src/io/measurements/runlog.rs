@@ -190,14 +190,24 @@ impl RunLog {
     /// inside), else the trapezoid of `power_w`. None without power.
     pub fn energy_between_gaps_wh(&self) -> Option<f64> {
         let p = self.power_w.as_ref()?;
+        if let Some(e) = &self.energy_wh {
+            return Some(self.rise_between_gaps(e));
+        }
         let j = (1..self.t_s.len())
             .filter(|k| !self.gaps.contains(k))
-            .map(|k| match &self.energy_wh {
-                Some(e) => (e[k] - e[k - 1]) * crate::units::J_PER_WH,
-                None => 0.5 * (p[k - 1] + p[k]) * (self.t_s[k] - self.t_s[k - 1]),
-            })
+            .map(|k| 0.5 * (p[k - 1] + p[k]) * (self.t_s[k] - self.t_s[k - 1]))
             .sum::<f64>();
         Some(j / crate::units::J_PER_WH)
+    }
+
+    /// The rise of a per-sample quantity `y` (a cumulative fuel or energy, a
+    /// distance) over the log's sample intervals, gaps in time left out (the
+    /// model spans none; without gaps, y's last less its first).
+    pub fn rise_between_gaps(&self, y: &[f64]) -> f64 {
+        (1..y.len())
+            .filter(|k| !self.gaps.contains(k))
+            .map(|k| y[k] - y[k - 1])
+            .sum()
     }
 
     /// A log with no samples yet; `lap` and `fuel` say which optional
