@@ -357,8 +357,15 @@ fn race_of_draw(
 }
 
 /// A reason without its place and numbers ("the car stalled at 0 m (10.3 s): …"
-/// → "the car stalled"), so that draws failing the same way count together.
+/// → "the car stalled"), so that draws failing the same way count together;
+/// a stall with the drive off keeps its blame ("… with the drive off").
 fn first_clause(why: &str) -> String {
+    if why.contains(crate::sim::COASTED_TO_A_STOP) {
+        return format!(
+            "the car stalled {} (the strategy's burns end too soon)",
+            crate::sim::COASTED_TO_A_STOP
+        );
+    }
     let cut = [" at ", ":", " (", ";"]
         .iter()
         .filter_map(|p| why.find(p))
@@ -441,11 +448,16 @@ fn nominal(
     if k.is_finite() && k > 0.0 {
         Ok((k, r.mean_speed_kmh))
     } else {
+        let why = r.invalid.as_deref().unwrap_or("nothing spent");
+        let check = if why.contains(crate::sim::COASTED_TO_A_STOP) {
+            "check the strategy: its burns end before the car can finish"
+        } else {
+            "check the sheet's drive and resistance keys"
+        };
         Err(format!(
-            "the {which} car's race on {} gives {k} {} ({}); check the sheet's drive and resistance keys",
+            "the {which} car's race on {} gives {k} {} ({why}); {check}",
             track.name,
             r.economy_unit(),
-            r.invalid.as_deref().unwrap_or("nothing spent")
         ))
     }
 }

@@ -84,6 +84,16 @@ pub fn read_plan_file(path: &Path) -> Result<PlanFile, String> {
     let mut throttle = None;
     let mut race = (None, None);
     let plan = if value.get("schema").is_some() {
+        // Each plan on its own first, so that a fault is named where it is
+        // (serde's "did not match any variant of untagged enum Plan" names nothing).
+        for key in ["grid", "dp"] {
+            match value.get(key) {
+                None | Some(serde_json::Value::Null) => {}
+                Some(v) => {
+                    plan_value(v).map_err(|e| format!("{name}: `{key}`: {e}"))?;
+                }
+            }
+        }
         let file: StrategyFile = serde_json::from_value(value)
             .map_err(|e| format!("{name}: not a strategy file as `optimize` writes it: {e}"))?;
         if let Some(t) = file.throttle_pct {
@@ -109,8 +119,8 @@ pub fn read_plan_file(path: &Path) -> Result<PlanFile, String> {
         race = (Some(file.track.clone()), Some(file.laps));
         file.plan().map_err(|e| format!("{name}: {e}"))?
     } else {
-        serde_json::from_value::<Plan>(value).map_err(|_| {
-            format!("{name}: expected a strategy file (`optimize` writes one), a rule {{\"kind\": \"band\"|\"finish\"|\"corner\", \"on_kmh\", \"off_kmh\"[, \"finish_m\"]}} or a schedule {{\"kind\": \"schedule\", \"on_intervals\": [[from_m, to_m], …]}}")
+        plan_value(&value).map_err(|e| {
+            format!("{name}: {e}; expected a strategy file (`optimize` writes one), a rule {{\"kind\": \"band\"|\"finish\"|\"corner\", \"on_kmh\", \"off_kmh\"[, \"finish_m\"]}} or a schedule {{\"kind\": \"schedule\", \"on_intervals\": [[from_m, to_m], …]}}")
         })?
     };
     plan.validate().map_err(|e| format!("{name}: {e}"))?;
@@ -120,6 +130,26 @@ pub fn read_plan_file(path: &Path) -> Result<PlanFile, String> {
         track: race.0,
         laps: race.1,
     })
+}
+
+/// One plan from its JSON, by its `kind`: a rule or a schedule, each
+/// fault said in the words of that kind (a missing or mistyped field).
+fn plan_value(v: &serde_json::Value) -> Result<Plan, String> {
+    match v.get("kind").and_then(|k| k.as_str()) {
+        Some("schedule") => serde_json::from_value::<crate::sim::race::Schedule>(v.clone())
+            .map(Plan::Schedule)
+            .map_err(|e| format!("a schedule: {e}")),
+        Some(k @ ("band" | "finish" | "corner")) => serde_json::from_value::<Strategy>(v.clone())
+            .map(Plan::Rule)
+            .map_err(|e| format!("a `{k}` rule: {e}")),
+        Some(other) => Err(format!(
+            "`kind` is `{other}`; expected band, finish, corner or schedule"
+        )),
+        None => Err(
+            "no `kind` (a plan is {\"kind\": \"band\"|\"finish\"|\"corner\"|\"schedule\", …})"
+                .into(),
+        ),
+    }
 }
 
 #[cfg(test)]
@@ -164,5 +194,23 @@ mod tests {
         assert!(read_text(short).unwrap_err().contains("one per interval"));
         let over = r#"{"kind": "schedule", "on_intervals": [[0, 100]], "throttle_pct": [120]}"#;
         assert!(read_text(over).unwrap_err().contains("at most 100"));
+        // A fault inside a plan is named where it is (issue 31 item 9: serde's
+        // "untagged enum Plan" named nothing).
+        let no_kind = r#"{"schema": 1, "command": "optimize", "track": "t", "laps": 2, "use": "dp",
+            "grid": null, "dp": {"burns": [], "lambda_l_per_s": 0}}"#;
+        let e = read_text(no_kind).unwrap_err();
+        assert!(e.contains("`dp`: no `kind`"), "{e}");
+        let no_field = r#"{"schema": 1, "command": "optimize", "track": "t", "laps": 2, "use": "grid",
+            "grid": {"kind": "band", "on_kmh": 26}, "dp": null}"#;
+        let e = read_text(no_field).unwrap_err();
+        assert!(
+            e.contains("`grid`: a `band` rule: missing field `off_kmh`"),
+            "{e}"
+        );
+        let e = read_text(r#"{"kind": "schedule"}"#).unwrap_err();
+        assert!(
+            e.contains("a schedule: missing field `on_intervals`"),
+            "{e}"
+        );
     }
 }

@@ -12,6 +12,7 @@ pub mod keys;
 pub mod ledger;
 pub mod race;
 mod stepping;
+pub use stepping::COASTED_TO_A_STOP;
 pub mod track;
 pub mod vehicle;
 

@@ -10,6 +10,9 @@ use super::track::Track;
 use super::vehicle::Lean;
 use crate::units::KMH_PER_MPS;
 
+/// How a race's `invalid` says the car stopped while the strategy kept the
+/// drive off: the strategy's fault, not the sheet's (issue 31 item 9).
+pub const COASTED_TO_A_STOP: &str = "with the drive off";
 /// What ends a step early.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Event {
@@ -544,7 +547,14 @@ impl<'a> Racing<'a> {
             self.v = self.v.max(0.0);
             self.stuck += h;
             if self.stuck > 10.0 {
-                self.invalid = Some(format!("the car stalled at {s:.0} m ({t:.1} s): the drive cannot overcome the resistance there"));
+                // Blame where it lies (issue 31 item 9): a drive that is on
+                // and cannot move the car is the sheet's; a car left to coast
+                // to a stop is the strategy's.
+                self.invalid = Some(if self.on {
+                    format!("the car stalled at {s:.0} m ({t:.1} s): the drive cannot overcome the resistance there")
+                } else {
+                    format!("the car stalled at {s:.0} m ({t:.1} s) {COASTED_TO_A_STOP}: the strategy does not start it again before the car coasts to a stop")
+                });
                 return true;
             }
         } else {

@@ -699,3 +699,40 @@ fn round_three_errors_name_what_is_at_fault() {
     std::fs::create_dir(sb2.sheet()).unwrap();
     sb2.refused_without_sheet(&["init"], &["a directory"]);
 }
+
+#[test]
+fn a_strategy_that_stops_burning_is_blamed_not_the_sheet() {
+    // Issue 31 item 9: a strategy with no burns after the first 10 m was
+    // blamed on "the sheet's engine and resistance keys"; a strategy file's
+    // plan without a `kind` said only serde's "untagged enum Plan".
+    let sb = Sandbox::new();
+    let tiny = sb.write(
+        "tiny.json",
+        r#"{"kind": "schedule", "on_intervals": [[0, 10]]}"#,
+    );
+    let j = sb.json(&["simulate", "--strategy-file", tiny.to_str().unwrap()]);
+    let why = j["invalid"].as_str().unwrap();
+    assert!(why.contains("with the drive off: the strategy"), "{why}");
+    let u = sb.json(&[
+        "uncertainty",
+        "--strategy-file",
+        tiny.to_str().unwrap(),
+        "--draws",
+        "10",
+    ]);
+    let reasons = u["dropped"]["reasons"].to_string();
+    assert!(
+        reasons.contains("the strategy's burns end too soon"),
+        "{reasons}"
+    );
+    assert!(!reasons.contains("resistance keys"), "{reasons}");
+    let no_kind = sb.write(
+        "nokind.json",
+        r#"{"schema": 1, "command": "optimize", "track": "lausitz", "laps": 2, "use": "dp", "grid": null, "dp": {"burns": []}}"#,
+    );
+    let m = sb.fails(&["simulate", "--strategy-file", no_kind.to_str().unwrap()]);
+    assert!(
+        m.contains("`dp`: no `kind`") && !m.contains("untagged"),
+        "{m}"
+    );
+}
