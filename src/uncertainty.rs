@@ -479,7 +479,15 @@ fn percentile(sorted: &[f64], q: f64) -> f64 {
 /// A nominal value and the 2.5/97.5 % percentiles of the draws.
 pub struct Interval {
     pub value: f64,
+    /// `null` in JSON where it has no width (nothing was drawn): no interval
+    /// is known, and a zero-width one would say the value is exact (issue 29
+    /// item 6; INTERFACE.md: "`ci95` is `null` where no interval is known").
+    #[serde(serialize_with = "interval_or_null")]
     pub ci95: [f64; 2],
+}
+
+fn interval_or_null<S: serde::Serializer>(ci: &[f64; 2], s: S) -> Result<S::Ok, S::Error> {
+    (ci[0] != ci[1]).then_some(ci).serialize(s)
 }
 
 fn summarize(mut v: Vec<f64>, nominal: f64) -> Interval {

@@ -80,7 +80,8 @@ impl serde::Serialize for Estimate {
         use serde::ser::SerializeStruct;
         let mut st = s.serialize_struct("Estimate", 4)?;
         st.serialize_field("value", &self.value)?;
-        st.serialize_field("ci95", &self.ci95())?;
+        // No uncertainty (a value taken as exact): no interval, not a zero-width one.
+        st.serialize_field("ci95", &(self.std_err > 0.0).then(|| self.ci95()))?;
         st.serialize_field("std_err", &self.std_err)?;
         // JSON has no infinity: an unbounded dof (type-B only) is written as null.
         st.serialize_field("dof", &self.dof.is_finite().then_some(self.dof))?;

@@ -21,12 +21,19 @@ pub(crate) fn sig(x: f64, sig: usize) -> String {
 /// `value [low, high]` with `sig` significant digits.
 pub(crate) fn with_interval(value: f64, ci: Option<[f64; 2]>, digits: usize) -> String {
     match ci {
-        Some([lo, hi]) => format!(
-            "{} [{}, {}]",
-            sig(value, digits),
-            sig(lo, digits),
-            sig(hi, digits)
-        ),
+        Some([lo, hi]) => {
+            // As many more digits as it takes for an interval that is not
+            // zero-width to read as one (issue 29 item 6), at most six more.
+            let digits = (digits..=digits + 6)
+                .find(|&d| lo == hi || sig(lo, d) != sig(hi, d))
+                .unwrap_or(digits + 6);
+            format!(
+                "{} [{}, {}]",
+                sig(value, digits),
+                sig(lo, digits),
+                sig(hi, digits)
+            )
+        }
         None => format!("{} (no interval)", sig(value, digits)),
     }
 }
@@ -41,5 +48,10 @@ mod tests {
         assert_eq!(sig(80.6, 3), "80.6");
         assert_eq!(sig(1.55e-5, 3), "1.55e-5");
         assert_eq!(with_interval(1.0, Some([0.5, 1.5]), 2), "1.0 [0.50, 1.5]");
+        // A narrow interval gets the digits it needs to read as an interval.
+        assert_eq!(
+            with_interval(0.32002, Some([0.31984, 0.32021]), 3),
+            "0.3200 [0.3198, 0.3202]"
+        );
     }
 }

@@ -963,9 +963,11 @@ fn uncertainty_and_whatif_print_their_fields() {
     let sb = Sandbox::new();
     let u = sb.json(&["uncertainty", "--draws", "20", "--dry-run"]);
     assert_eq!(u["draws"], 20);
-    assert!(u["km_per_l"]["value"].is_number() && u["km_per_l"]["ci95"].is_array());
-    assert!(u["mean_speed_kmh"]["ci95"].is_array());
-    assert!(u["shares"].is_array());
+    assert!(u["km_per_l"]["value"].is_number());
+    // The bundled sheet's values carry no intervals: nothing is drawn, and
+    // no interval is known (null, not a zero-width one: issue 29 item 6).
+    assert!(u["shares"].as_array().unwrap().is_empty());
+    assert!(u["km_per_l"]["ci95"].is_null() && u["mean_speed_kmh"]["ci95"].is_null());
     let w = sb.json(&[
         "whatif",
         "--set",
@@ -976,7 +978,7 @@ fn uncertainty_and_whatif_print_their_fields() {
     ]);
     assert!(w["km_per_l"].as_f64().unwrap() > w["km_per_l_base"].as_f64().unwrap());
     assert!(w["gain"]["value"].as_f64().unwrap() > 0.1);
-    assert!(w["gain"]["ci95"].is_array());
+    assert!(w["gain"]["ci95"].is_null());
     // Run for real, whatif draws the sheet's energy flow beside the change's.
     let w = sb.json(&[
         "whatif",

@@ -385,9 +385,10 @@ fn strategy_and_design_flags_are_in_range() {
 #[test]
 fn texts_say_not_computable_instead_of_nan() {
     let sb = Sandbox::new();
-    let runs: [&[&str]; 9] = [
+    let runs: [&[&str]; 16] = [
         &["cg"],
         &["pendulum", "data/asphalt.csv"],
+        &["pendulum", "data/pendulum-trace.csv"],
         &["inertia"],
         &["spindown"],
         &["spindown", "--with-owc"],
@@ -395,22 +396,33 @@ fn texts_say_not_computable_instead_of_nan() {
         &["simulate"],
         &["diagnose"],
         &["check"],
+        &["calibrate"],
+        &["uncertainty", "--draws", "20"],
+        &["whatif", "--set", "mass_total=80", "--draws", "20"],
+        &["optimize", "--laps", "2", "--step-kmh", "2"],
+        &["sheet"],
+        &[
+            "track",
+            "data/centerlines/ims-centerline.csv",
+            "--out",
+            "ims.csv",
+        ],
     ];
-    let bad = |text: &str| {
-        text.split(|c: char| !c.is_alphanumeric())
-            .any(|w| w == "NaN" || w == "inf" || w == "nan")
-    };
     for args in runs {
-        let out = sb
-            .cmd(args)
-            .arg("--dry-run")
-            .assert()
-            .success()
-            .get_output()
-            .stdout
-            .clone();
-        let text = String::from_utf8(out).unwrap();
-        assert!(!bad(&text), "{args:?} prints NaN or inf:\n{text}");
+        let run = |json: bool| {
+            let mut c = sb.cmd(args);
+            c.arg("--dry-run");
+            if json {
+                c.arg("--json");
+            }
+            let out = c.assert().success().get_output().stdout.clone();
+            String::from_utf8(out).unwrap()
+        };
+        let text = run(false);
+        let json: serde_json::Value = serde_json::from_str(&run(true)).unwrap();
+        if let Some(why) = crate::support::not_a_number(&text, Some(&json)) {
+            panic!("{args:?}: {why}:\n{text}");
+        }
     }
     let out = sb
         .cmd(&["pendulum", "data/asphalt.csv", "--dry-run"])
@@ -445,7 +457,10 @@ fn texts_say_not_computable_instead_of_nan() {
         .stdout
         .clone();
     let t = String::from_utf8(out).unwrap();
-    assert!(!bad(&t) && t.contains("not computable (n = 1)"), "{t}");
+    assert!(
+        crate::support::not_a_number(&t, None).is_none() && t.contains("not computable (n = 1)"),
+        "{t}"
+    );
     assert!(
         !t.contains("0.00000   0.00000"),
         "no zero standing for unknown:\n{t}"

@@ -106,6 +106,11 @@ fn the_readme_walkthrough_runs_from_another_directory_and_leaves_the_checkout_un
             "`{line}` failed:\n{}",
             String::from_utf8_lossy(&out.stderr)
         );
+        // Issue 29 item 6 on generated inputs: no NaN, inf or zero-width interval.
+        let said = String::from_utf8_lossy(&out.stdout);
+        if let Some(why) = crate::support::not_a_number(&said, None) {
+            panic!("`{line}`: {why}:\n{said}");
+        }
         ran += 1;
     }
     assert!(ran >= 15, "the blocks were found: {ran} commands");
@@ -251,7 +256,11 @@ fn the_electric_export_walkthrough_runs_as_readme_says() {
             "`{line}` failed:\n{}",
             String::from_utf8_lossy(&out.stderr)
         );
-        outputs.push(String::from_utf8_lossy(&out.stdout).to_string());
+        let said = String::from_utf8_lossy(&out.stdout).to_string();
+        if let Some(why) = crate::support::not_a_number(&said, None) {
+            panic!("`{line}`: {why}:\n{said}");
+        }
+        outputs.push(said);
     }
     assert_eq!(outputs.len(), 5, "{lines:?}");
     let calibrate = &outputs[3];

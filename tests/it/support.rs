@@ -101,3 +101,50 @@ pub fn dry_json_in(dir: &Path, args: &[&str]) -> Value {
     );
     serde_json::from_slice(&out.stdout).unwrap()
 }
+
+/// Issue 29 item 6: where a text or a JSON says NaN or inf, or gives a
+/// zero-width interval in place of "unknown" (`[x, x]` in text, a `ci95` of
+/// two equal numbers in JSON). The first such place, or None.
+pub fn not_a_number(text: &str, json: Option<&Value>) -> Option<String> {
+    if let Some(w) = text
+        .split(|c: char| !c.is_alphanumeric())
+        .find(|w| *w == "NaN" || *w == "inf" || *w == "nan")
+    {
+        return Some(format!("the text says `{w}`"));
+    }
+    for (i, _) in text.match_indices('[') {
+        let Some(end) = text[i..].find(']') else {
+            continue;
+        };
+        let inner = &text[i + 1..i + end];
+        if let Some((a, b)) = inner.split_once(", ") {
+            if a == b && a.trim().parse::<f64>().is_ok() {
+                return Some(format!("the text gives a zero-width interval [{inner}]"));
+            }
+        }
+    }
+    fn walk(v: &Value, path: &str) -> Option<String> {
+        match v {
+            Value::Object(m) => m.iter().find_map(|(k, x)| {
+                if k == "ci95" {
+                    if let Some([a, b]) = x
+                        .as_array()
+                        .map(|a| a.as_slice())
+                        .and_then(|a| <&[Value; 2]>::try_from(a).ok())
+                    {
+                        if a.as_f64().is_some() && a == b {
+                            return Some(format!("{path}.ci95 is zero-width: {x}"));
+                        }
+                    }
+                }
+                walk(x, &format!("{path}.{k}"))
+            }),
+            Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, x)| walk(x, &format!("{path}[{i}]"))),
+            _ => None,
+        }
+    }
+    json.and_then(|j| walk(j, ""))
+}

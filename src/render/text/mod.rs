@@ -14,8 +14,10 @@ use crate::fit::Estimate;
 use crate::paper::paper_value;
 use crate::render::{sig, with_interval};
 
+/// An estimate as `value [low, high]`, or `value (no interval)` where it
+/// carries no uncertainty (a value taken as exact: never a zero-width interval).
 fn est(e: &Estimate, digits: usize) -> String {
-    with_interval(e.value, Some(e.ci95()), digits)
+    with_interval(e.value, (e.std_err > 0.0).then(|| e.ci95()), digits)
 }
 
 fn report_of(key: &str) -> String {

@@ -374,18 +374,25 @@ pub fn uncertainty(
         }
         return s;
     }
+    // Nothing drawn: the interval would be the point; say so instead (issue 29 item 6).
+    let nothing_drawn = r.shares.is_empty();
+    let interval = |lo: f64, hi: f64, digits: usize| {
+        if nothing_drawn {
+            " (no interval: nothing is drawn)".to_string()
+        } else {
+            format!(" [{lo:.digits$}, {hi:.digits$}]")
+        }
+    };
     let _ = writeln!(
         s,
-        "Uncertainty ({}, {} draws{}): {unit} {:.0} [{:.0}, {:.0}], mean speed {:.2} [{:.2}, {:.2}] km/h; {:.0} % of the draws that raced valid",
+        "Uncertainty ({}, {} draws{}): {unit} {:.0}{}, mean speed {:.2}{} km/h; {:.0} % of the draws that raced valid",
         plan_label(strategy),
         r.draws,
         took(r.seconds, None),
         r.economy.value,
-        r.economy.ci95[0],
-        r.economy.ci95[1],
+        interval(r.economy.ci95[0], r.economy.ci95[1], 0),
         r.mean_speed_kmh.value,
-        r.mean_speed_kmh.ci95[0],
-        r.mean_speed_kmh.ci95[1],
+        interval(r.mean_speed_kmh.ci95[0], r.mean_speed_kmh.ci95[1], 2),
         r.valid_fraction * 100.0
     );
     if let Some(d) = r.dropped.sentence(r.draws_asked) {
@@ -436,6 +443,9 @@ pub fn whatif(
     };
     let interval = if w.draws == 0 {
         "no interval: no draw pair could race".to_string()
+    } else if w.gain.ci95[0] == w.gain.ci95[1] {
+        // The sheet's values carry no interval: every pair is the nominal pair.
+        format!("(no interval: nothing is drawn; {} paired draws)", w.draws)
     } else {
         format!(
             "[{:+.2}, {:+.2}] % over {} paired draws",

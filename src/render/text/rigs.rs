@@ -164,7 +164,12 @@ fn pendulum_tests(red: &PendulumReduction) -> String {
             t.test,
             t.start_deg,
             t.end_deg,
-            t.periods,
+            // Counted periods as counted; a fractional count (a timed trace) to 0.01.
+            if t.periods.fract() == 0.0 {
+                format!("{}", t.periods)
+            } else {
+                format!("{:.2}", t.periods)
+            },
             t.time_s,
             t.period_s,
             t.rolling_resistance_linear,
