@@ -374,14 +374,13 @@ pub fn uncertainty(
         }
         return s;
     }
-    // Nothing drawn: the interval would be the point; say so instead (issue 29 item 6).
+    // A zero-width interval would say the value is exact: say why there is
+    // none instead (issue 29 item 6), as the JSON's null ci95 does.
     let nothing_drawn = r.shares.is_empty();
-    let interval = |lo: f64, hi: f64, digits: usize| {
-        if nothing_drawn {
-            " (no interval: nothing is drawn)".to_string()
-        } else {
-            format!(" [{lo:.digits$}, {hi:.digits$}]")
-        }
+    let interval = |lo: f64, hi: f64, digits: usize| match (lo == hi, nothing_drawn) {
+        (true, true) => " (no interval: nothing is drawn)".to_string(),
+        (true, false) => " (no interval: every draw raced the same)".to_string(),
+        (false, _) => format!(" [{lo:.digits$}, {hi:.digits$}]"),
     };
     let _ = writeln!(
         s,
@@ -444,8 +443,11 @@ pub fn whatif(
     let interval = if w.draws == 0 {
         "no interval: no draw pair could race".to_string()
     } else if w.gain.ci95[0] == w.gain.ci95[1] {
-        // The sheet's values carry no interval: every pair is the nominal pair.
-        format!("(no interval: nothing is drawn; {} paired draws)", w.draws)
+        // A zero-width interval would say the gain is exact (the JSON's ci95 is null).
+        format!(
+            "(no interval: every one of the {} paired draws gives the same)",
+            w.draws
+        )
     } else {
         format!(
             "[{:+.2}, {:+.2}] % over {} paired draws",
