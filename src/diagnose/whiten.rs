@@ -50,9 +50,15 @@ impl ArWhite {
         ArWhite { n, rho, white }
     }
 
-    /// e ← √(1 − ρ²)·L⁻¹·e (its first `n` samples).
+    /// e ← √(1 − ρ²)·L⁻¹·e (its first `n` samples); without a white share,
+    /// the Prais–Winsten transform itself ([`whiten_in_place`]).
     pub(crate) fn apply(&self, e: &mut [f64]) {
         let (rho, w) = (self.rho, self.white);
+        if w <= 0.0 {
+            let n = self.n.min(e.len());
+            whiten_in_place(&mut e[..n], rho);
+            return;
+        }
         let scale = (1.0 - rho * rho).sqrt();
         let q = (1.0 - w) * (1.0 - rho * rho);
         let (mut m, mut p) = (0.0, 1.0 - w);
@@ -123,11 +129,7 @@ impl TraceModel for Whitened<'_> {
         nuisance: &[f64],
     ) -> Vec<f64> {
         let mut r = self.inner.run_residuals(run, baseline, effects, nuisance);
-        if self.white > 0.0 {
-            ArWhite::new(r.len(), self.rho, self.white).apply(&mut r);
-        } else {
-            whiten_in_place(&mut r, self.rho);
-        }
+        ArWhite::new(r.len(), self.rho, self.white).apply(&mut r);
         r
     }
     fn run_speed(&self, run: usize) -> Vec<f64> {

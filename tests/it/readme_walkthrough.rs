@@ -54,6 +54,27 @@ fn words(line: &str) -> Vec<String> {
     out
 }
 
+/// Run one README line's command in `dir`: it succeeds, and its text says
+/// no NaN, inf or zero-width interval (issue 29 item 6 on generated inputs).
+/// Its stdout.
+fn run_line(bin: &Path, args: &[String], dir: &Path, line: &str) -> String {
+    let out = std::process::Command::new(bin)
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "`{line}` failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let said = String::from_utf8_lossy(&out.stdout).to_string();
+    if let Some(why) = crate::support::not_a_number(&said, None) {
+        panic!("`{line}`: {why}:\n{said}");
+    }
+    said
+}
+
 /// Every file under the checkout's data/, rigs/ and reports/, with a hash of its bytes.
 fn checkout_files() -> BTreeMap<PathBuf, u64> {
     use std::hash::{Hash, Hasher};
@@ -96,21 +117,7 @@ fn the_readme_walkthrough_runs_from_another_directory_and_leaves_the_checkout_un
             Some("vera-rig") => {}
             Some(other) => panic!("README's walkthrough runs `{other}`: only vera-rig lines"),
         }
-        let out = std::process::Command::new(&bin)
-            .args(&w[1..])
-            .current_dir(&work)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "`{line}` failed:\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        // Issue 29 item 6 on generated inputs: no NaN, inf or zero-width interval.
-        let said = String::from_utf8_lossy(&out.stdout);
-        if let Some(why) = crate::support::not_a_number(&said, None) {
-            panic!("`{line}`: {why}:\n{said}");
-        }
+        run_line(&bin, &w[1..], &work, line);
         ran += 1;
     }
     assert!(ran >= 15, "the blocks were found: {ran} commands");
@@ -246,21 +253,7 @@ fn the_electric_export_walkthrough_runs_as_readme_says() {
         let w = words(line);
         assert_eq!(&w[..3], ["cargo", "run", "--release"], "{line}");
         let args: Vec<String> = w[4..].iter().map(|a| a.replace("$COLS", &cols)).collect();
-        let out = std::process::Command::new(&bin)
-            .args(&args)
-            .current_dir(dir.path())
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "`{line}` failed:\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let said = String::from_utf8_lossy(&out.stdout).to_string();
-        if let Some(why) = crate::support::not_a_number(&said, None) {
-            panic!("`{line}`: {why}:\n{said}");
-        }
-        outputs.push(said);
+        outputs.push(run_line(&bin, &args, dir.path(), line));
     }
     assert_eq!(outputs.len(), 5, "{lines:?}");
     let calibrate = &outputs[3];

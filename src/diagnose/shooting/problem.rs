@@ -2,7 +2,6 @@
 //! projected out arc by arc, and its Gauss–Newton fit.
 
 use super::*;
-use crate::diagnose::whiten_in_place;
 use crate::sim::race::Car;
 use crate::sim::track::Track;
 use nalgebra::{DMatrix, DVector};
@@ -357,11 +356,8 @@ fn whiten_arc(
     row: usize,
 ) {
     let (na, k) = (nm.nrows(), nm.ncols());
-    let factor = (white > 0.0).then(|| crate::diagnose::whiten::ArWhite::new(na, rho, white));
-    let whiten = |e: &mut [f64]| match &factor {
-        Some(f) => f.apply(e),
-        None => whiten_in_place(e, rho),
-    };
+    let factor = crate::diagnose::whiten::ArWhite::new(na, rho, white);
+    let whiten = |e: &mut [f64]| factor.apply(e);
     whiten(&mut r.as_mut_slice()[row..row + na]);
     // Column-major storage: an arc's rows of a column are contiguous.
     let (nrows, nc) = (x.nrows(), x.ncols());
