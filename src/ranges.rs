@@ -145,6 +145,11 @@ pub mod caps {
     pub const STEP_KMH_MIN: f64 = 0.05;
     /// A track's length, m.
     pub const TRACK_LENGTH_M: f64 = 100_000.0;
+    /// Counted pendulum tests in one table: a session counts 5 to 20; each
+    /// test costs about 20 ms (its exact-equation solve, the leave-one-out
+    /// and the power of the effect search), so 200 take about 4 s. Found by
+    /// the command fuzzer (`tests/it/fuzz_commands.rs`): 2,006 rows took 52 s.
+    pub const PENDULUM_TESTS: usize = 200;
 }
 
 #[cfg(test)]

@@ -32,7 +32,8 @@ pub fn parameter(e: &Estimate, unit: &str, source: Source) -> Parameter {
     Parameter {
         value: e.value,
         unit: unit.into(),
-        ci95: Some(e.ci95()),
+        // No uncertainty (a value fitted exactly, or taken as exact): no interval, not a zero-width one.
+        ci95: (e.std_err > 0.0).then(|| e.ci95()),
         source,
         extra,
     }

@@ -616,6 +616,7 @@ pub fn parse_track(path: &Path, text: &str) -> Result<crate::sim::track::Track, 
             file: t.file.clone(),
             what: format!("{e}"),
         })?;
+    track.file = Some(t.file.clone());
     if let Some(rule) = track_rules(path, &text)? {
         track.min_mean_kmh = rule;
     }

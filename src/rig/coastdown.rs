@@ -347,12 +347,14 @@ pub const COMPONENT_COVERAGE: f64 = 1.96;
 pub struct Agreement {
     pub part: String,
     pub measured: f64,
-    pub measured_ci95: [f64; 2],
+    /// `null` where the measurement has no interval (a two-row summary fits exactly).
+    pub measured_ci95: Option<[f64; 2]>,
     pub components: f64,
     pub difference_percent: f64,
     /// The difference lies within the combined 95 % half-width: the
     /// measurement's t half-width and 1.96 × the prediction's uncertainty.
-    pub agrees: bool,
+    /// Whether the difference is inside the combined interval; `null` where neither side has one.
+    pub agrees: Option<bool>,
 }
 
 /// Judge `measured` against the components' `predicted` value of standard uncertainty `u_predicted`.
@@ -369,10 +371,11 @@ pub(crate) fn agreement(
     Agreement {
         part: part.into(),
         measured: measured.value,
-        measured_ci95: measured.ci95(),
+        measured_ci95: (measured.std_err > 0.0).then(|| measured.ci95()),
         components: predicted,
         difference_percent: diff / predicted * 100.0,
-        agrees: diff.abs() <= half,
+        // Without an interval on either side the difference cannot be judged (`null`).
+        agrees: (half > 0.0).then_some(diff.abs() <= half),
     }
 }
 
@@ -527,7 +530,14 @@ mod tests {
             dof: f64::INFINITY,
         };
         // |0.0036 − 0.0033| = 3e-4 against √((1.96e-4)² + (1.96·1e-4)²) = 2.77e-4: disagrees.
-        assert!(!agreement("rolling", &m, 0.0033, 1e-4).agrees);
-        assert!(agreement("rolling", &m, 0.0034, 1e-4).agrees);
+        assert_eq!(agreement("rolling", &m, 0.0033, 1e-4).agrees, Some(false));
+        assert_eq!(agreement("rolling", &m, 0.0034, 1e-4).agrees, Some(true));
+        // Neither side with an interval (a two-row summary on exact components): not judged.
+        let exact = Estimate {
+            value: 0.0036,
+            std_err: 0.0,
+            dof: f64::INFINITY,
+        };
+        assert_eq!(agreement("rolling", &exact, 0.0036, 0.0).agrees, None);
     }
 }

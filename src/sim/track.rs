@@ -31,6 +31,9 @@ pub struct Track {
     /// gives it (`curvature_se`: a track built from several GPS laps).
     #[serde(skip)]
     pub curvature_se: Option<Vec<f64>>,
+    /// The file the track was read from (errors that may be the track's name it).
+    #[serde(skip)]
+    pub file: Option<String>,
     /// Per segment, for [`Track::at`]: 1/length, curvature 1/R (0 straight)
     /// and sin of the banking, computed once here instead of per lookup.
     #[serde(skip)]
@@ -206,6 +209,7 @@ impl Track {
             min_mean_kmh: DEFAULT_MIN_MEAN_KMH,
             plane: None,
             curvature_se: None,
+            file: None,
             breaks,
             name: name.into(),
             lap_m: lap,

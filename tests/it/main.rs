@@ -8,6 +8,7 @@ mod commands;
 mod convergence;
 mod electric;
 mod fuzz;
+mod fuzz_commands;
 mod gps_log;
 mod hardening;
 mod hidden_effects;

@@ -105,6 +105,13 @@ pub fn parse_pendulum_counts(t: &Table) -> Result<Vec<PendulumCount>, InputError
     let c_end = t.column("end_deg", PENDULUM_COLUMNS)?;
     let c_n = t.column("periods", PENDULUM_COLUMNS)?;
     let c_t = t.column("time_s", PENDULUM_COLUMNS)?;
+    let cap = crate::ranges::caps::PENDULUM_TESTS;
+    if t.rows.len() > cap {
+        return Err(t.too_few(format!(
+            "{} tests; a pendulum table may hold at most {cap} (a session counts 5 to 20; each test costs about 20 ms to reduce)",
+            t.rows.len()
+        )));
+    }
     let mut out = Vec::new();
     for (i, r) in t.rows.iter().enumerate() {
         let start_deg = t.number_where(

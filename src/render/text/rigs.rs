@@ -466,6 +466,12 @@ pub fn coastdown(
             sig(sm.bosch_drag_coefficient, 3),
             sig(sm.bosch_rolling_resistance, 3)
         );
+        if !sm.has_interval {
+            let _ = writeln!(
+                s,
+                "  no interval: two rows determine the two constants exactly; a third row at another speed gives one"
+            );
+        }
     }
     for pr in d.pairs.iter().flatten() {
         let _ = writeln!(
@@ -494,7 +500,11 @@ pub fn coastdown(
             sig(c.measured, 3),
             sig(c.components, 3),
             c.difference_percent,
-            if c.agrees { "agrees" } else { "DISAGREES" }
+            match c.agrees {
+                Some(true) => "agrees",
+                Some(false) => "DISAGREES",
+                None => "cannot be judged: neither side has an interval",
+            }
         );
     }
     if let Some(o) = diag {
