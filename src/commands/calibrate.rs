@@ -30,16 +30,18 @@ pub fn run(common: &Common, track_path: &Path) -> Result<Output> {
     // The report's table is the truth here: an efficiency out of its range is the sheet's car's fault.
     if !c.efficiency_peak.is_finite() {
         bail!(
-            "{}: no engine efficiency makes this sheet's car burn the report's strategy-0 fuel (the fit found none: the car may not race the table's strategies); the sheet's car is not the report's (check its resistance and engine keys)",
-            display(&common.data)
+            "{}: no engine efficiency makes this sheet's car burn the report's strategy-0 fuel on {} (the fit found none: the car may not race the table's strategies); the sheet's car is not the report's (check its resistance and engine keys), or the track is not the one the table was driven on (the report's Lausitz)",
+            display(&common.data),
+            display(track_path)
         );
     }
     if let Some(r) =
         crate::ranges::outside_sheet_range("engine_efficiency_peak", "1", c.efficiency_peak)
     {
         bail!(
-            "{}: the engine efficiency that makes this sheet's car burn the report's strategy-0 fuel is {:.4}, expected {}; the sheet's car is not the report's (check its resistance and engine keys)",
+            "{}: the engine efficiency that makes this sheet's car burn the report's strategy-0 fuel on {} is {:.4}, expected {}; the sheet's car is not the report's (check its resistance and engine keys), or the track is not the one the table was driven on (the report's Lausitz)",
             display(&common.data),
+            display(track_path),
             c.efficiency_peak,
             r.expected()
         );

@@ -92,9 +92,15 @@ pub fn run(
 ) -> Result<Output> {
     let spec = RaceSpec::try_from(args)?;
     let sheet = Sheet::read(&common.data)?;
+    let file = super::context::display(&common.data);
+    // A sheet unusable before any change is the file's fault, named as such.
+    crate::sim::check::checked_car(&sheet, &file).map_err(anyhow::Error::msg)?;
     let changed = changed_sheet(&sheet, sets, exts)?;
-    let car = crate::sim::check::checked_car(&changed, "the changed sheet")
-        .map_err(anyhow::Error::msg)?;
+    let car = crate::sim::check::checked_car(
+        &changed,
+        &format!("the changed sheet ({file} with the --set and --extension changes)"),
+    )
+    .map_err(anyhow::Error::msg)?;
     super::context::plan_throttles_fit(&car, &spec.strategy).map_err(anyhow::Error::msg)?;
     car.with_throttle(spec.throttle)
         .map_err(anyhow::Error::msg)?;

@@ -900,3 +900,36 @@ fn the_fuzzers_findings_stay_fixed() {
         "{e}"
     );
 }
+
+/// Every case the long passes found, run again by its seed and number (the
+/// mutation is a function of the seed, the case number and the bundled
+/// files): none is a finding now. Seed 1 (3,000 cases): a track file cut
+/// short named only the log (755), a NaN typed into a note (1612, the
+/// input echoed, not a finding), 2,006 pendulum tests ran 52 s (2667).
+/// Seed 2 (10,000 cases): a held-out RMSE printed as NaN (1509, 5491), a
+/// lap length mismatch and a failed calibration named the log or the sheet
+/// but not the track (5180, 6350), ΔAICc printed as inf (6964).
+#[test]
+fn the_long_passes_cases_are_no_longer_findings() {
+    for (seed, n) in [
+        (31, 160),
+        (1, 755),
+        (1, 1612),
+        (1, 2667),
+        (2, 1509),
+        (2, 5180),
+        (2, 5491),
+        (2, 6350),
+        (2, 6964),
+    ] {
+        let c = run_case(seed, n, None);
+        assert!(
+            !matches!(c.verdict, Verdict::Finding(_) | Verdict::Vague(_)),
+            "seed {seed} case {n} ({} on {}, {:?}): {:?}",
+            c.target,
+            c.mutated,
+            c.how,
+            c.verdict
+        );
+    }
+}

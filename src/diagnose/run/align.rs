@@ -54,11 +54,12 @@ pub(crate) fn align(log: &RunLog, track: &Track) -> Result<Alignment, String> {
         let off = l / track.lap_m - 1.0;
         if off.abs() > 0.02 {
             return Err(format!(
-                "lap {} is {:.0} m by the log, {:+.1} % from the track's {:.0} m (more than 2 %): is this the right track?",
+                "lap {} is {:.0} m by the log, {:+.1} % from the track's {:.0} m{} (more than 2 %): is this the right track?",
                 k + 1,
                 l,
                 off * 100.0,
-                track.lap_m
+                track.lap_m,
+                track.file.as_ref().map(|f| format!(" ({f})")).unwrap_or_default()
             ));
         }
     }

@@ -23,10 +23,10 @@ pub fn diagnosis(out: &crate::diagnose::TraceDiagnosis, unit: &str) -> String {
     };
     let _ = writeln!(
         s,
-        "  diagnosis: baseline [{}] RMSE {} {unit}, AICc {:.1}; {tests}",
+        "  diagnosis: baseline [{}] RMSE {} {unit}, AICc {}; {tests}",
         d.baseline.terms.join(", "),
         sig(d.baseline.rmse, 3),
-        d.baseline.aicc,
+        delta_aicc(d.baseline.aicc),
     );
     s.push_str(&trials(&out.trials));
     if let Some(n) = &d.noise {
@@ -64,14 +64,34 @@ pub fn diagnosis(out: &crate::diagnose::TraceDiagnosis, unit: &str) -> String {
             .collect();
         let _ = writeln!(s, "  undecidable: {} — {}", names.join(" vs "), u.why);
     }
-    let _ = writeln!(
-        s,
-        "  held out ({}): baseline RMSE {} , extended {} {unit}",
-        d.heldout.scheme,
-        sig(d.heldout.baseline_rmse, 3),
-        sig(d.heldout.extended_rmse, 3)
-    );
+    let (b, e) = (d.heldout.baseline_rmse, d.heldout.extended_rmse);
+    let _ = match (b.is_finite(), e.is_finite()) {
+        (true, true) => writeln!(
+            s,
+            "  held out ({}): baseline RMSE {} , extended {} {unit}",
+            d.heldout.scheme,
+            sig(b, 3),
+            sig(e, 3)
+        ),
+        (true, false) => writeln!(
+            s,
+            "  held out ({}): baseline RMSE {} {unit}, extended not computable (a held-out fit of the extended model failed)",
+            d.heldout.scheme,
+            sig(b, 3)
+        ),
+        _ => writeln!(s, "  held out ({}): not computable", d.heldout.scheme),
+    };
     s
+}
+
+/// A ΔAICc as text: `inf` where the extended model has as many parameters
+/// as the data have points (AICc's n − k − 1 ≤ 0) is said in words.
+fn delta_aicc(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.1}")
+    } else {
+        "not computable (too few points for one more parameter)".into()
+    }
 }
 
 /// A trace rig's candidates, one line each.
@@ -85,9 +105,7 @@ fn trials(trials: &[crate::diagnose::Trial]) -> String {
             tr.value
                 .map(|v| with_interval(v, tr.ci95, 3))
                 .unwrap_or_else(|| "—".into()),
-            tr.delta_aicc
-                .map(|v| format!("{v:.1}"))
-                .unwrap_or_else(|| "—".into()),
+            tr.delta_aicc.map(delta_aicc).unwrap_or_else(|| "—".into()),
             tr.p_value
                 .map(|v| format!("{v:.1e}"))
                 .unwrap_or_else(|| "—".into()),
@@ -215,7 +233,7 @@ fn run_trials(trials: &[crate::diagnose::run::RunTrial]) -> String {
             "    candidate {:<15} {:>12}  ΔAICc {:>8}  p {:>9} (threshold {:.1e})  → {}",
             effect_name(t.effect),
             or_dash(t.value.map(|v| sig(v, 3))),
-            or_dash(t.delta_aicc.map(|v| format!("{v:.1}"))),
+            or_dash(t.delta_aicc.map(delta_aicc)),
             or_dash(t.p_value.map(|v| format!("{v:.1e}"))),
             t.p_threshold,
             t.note
@@ -231,11 +249,15 @@ fn diagnose_gain(
 ) -> String {
     let mut s = String::new();
     let r = &d.replay;
-    let _ = writeln!(
-        s,
-        "  held out (leave one lap out): speed RMSE {:.3} → {:.3} km/h",
-        g.heldout.baseline_rmse, g.heldout.extended_rmse
-    );
+    let _ = if g.heldout.baseline_rmse.is_finite() && g.heldout.extended_rmse.is_finite() {
+        writeln!(
+            s,
+            "  held out (leave one lap out): speed RMSE {:.3} → {:.3} km/h",
+            g.heldout.baseline_rmse, g.heldout.extended_rmse
+        )
+    } else {
+        writeln!(s, "  held out (leave one lap out): not computable")
+    };
     let _ = writeln!(
         s,
         "  free replay of every lap from its logged start, fitted switch times: speed RMSE {:.3} → {:.3} km/h",
