@@ -132,6 +132,10 @@ pub(crate) fn outside_sheet_range(key: &str, unit: &str, value: f64) -> Option<R
 
 /// Caps on work a flag or an input can multiply (each refused above, with a
 /// message that says the cap).
+/// The steepest grade a track's rows may have between them (the steepest
+/// public streets are about 35 %; Shell Eco-marathon tracks stay under 10 %).
+pub const TRACK_GRADE_MAX: f64 = 0.35;
+
 pub mod caps {
     /// Bytes of any one input file.
     pub const INPUT_BYTES: u64 = 64 * 1024 * 1024;

@@ -452,11 +452,16 @@ fn nominal(
         let check = if why.contains(crate::sim::COASTED_TO_A_STOP) {
             "check the strategy: its burns end before the car can finish"
         } else {
-            "check the sheet's drive and resistance keys"
+            "check the sheet's drive and resistance keys, and the track's altitude there"
         };
         Err(format!(
-            "the {which} car's race on {} gives {k} {} ({why}); {check}",
+            "the {which} car's race on {}{} gives {k} {} ({why}); {check}",
             track.name,
+            track
+                .file
+                .as_ref()
+                .map(|f| format!(" ({f})"))
+                .unwrap_or_default(),
             r.economy_unit(),
         ))
     }

@@ -607,6 +607,26 @@ pub fn parse_track(path: &Path, text: &str) -> Result<crate::sim::track::Track, 
             r.line,
         ));
     }
+    // A grade no road has (the steepest public streets are about 35 %): a
+    // mistyped altitude, refused where it is rather than raced as a wall.
+    for w in rows.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let grade = (b.1 - a.1) / (b.0 - a.0);
+        if b.0 > a.0 && grade.abs() > ranges::TRACK_GRADE_MAX {
+            return Err(InputError::Rule {
+                file: t.file.clone(),
+                line: b.4 as usize,
+                msg: format!(
+                    "altitude {} m after {} m at distance {} m: a grade of {:+.0} % from the row before; expected at most {:.0} % (a road, not a wall: is the altitude mistyped?)",
+                    b.1,
+                    a.1,
+                    b.0,
+                    grade * 100.0,
+                    ranges::TRACK_GRADE_MAX * 100.0
+                ),
+            });
+        }
+    }
     let name = path
         .file_stem()
         .map(|s| s.to_string_lossy().to_string())

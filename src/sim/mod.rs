@@ -5,6 +5,7 @@
 
 pub mod calibrate;
 pub mod check;
+mod dopri;
 pub mod electric;
 pub mod electric_calibrate;
 pub mod engine;

@@ -663,19 +663,16 @@ fn run_case(seed: u64, n: u64, keep: Option<&Path>) -> Case {
             let names_other = inputs
                 .iter()
                 .find(|n| **n != mutated && stderr.contains(n.as_str()));
-            if sheet_after != sheet_before {
-                Verdict::Finding(format!("a failed run ({s}) changed the sheet"))
-            } else if s.code() != Some(1) {
-                Verdict::Finding(format!("exit {s}: {first_line}"))
-            } else if !names_mutated && names_other.is_some() {
-                Verdict::Finding(format!(
-                    "misblamed on {}: {first_line}",
-                    names_other.unwrap()
-                ))
-            } else if !names_mutated {
-                Verdict::Vague(first_line)
-            } else {
-                Verdict::Refused
+            match names_other {
+                _ if sheet_after != sheet_before => {
+                    Verdict::Finding(format!("a failed run ({s}) changed the sheet"))
+                }
+                _ if s.code() != Some(1) => Verdict::Finding(format!("exit {s}: {first_line}")),
+                Some(other) if !names_mutated => {
+                    Verdict::Finding(format!("misblamed on {other}: {first_line}"))
+                }
+                None if !names_mutated => Verdict::Vague(first_line),
+                _ => Verdict::Refused,
             }
         }
     };
@@ -780,15 +777,14 @@ fn every_command_survives_mutated_inputs() {
         println!("| {t} | {} | {} | {} | {} |", r[0], r[1], r[2], r[3]);
     }
     println!("{} cases, seed {seed}, slowest {slowest:.1} s", cases.len());
-    let mut vague: Vec<String> = cases
+    let vague: Vec<String> = cases
         .iter()
-        .filter_map(|c| match &c.verdict {
-            Verdict::Vague(m) => Some(format!("{} ({}): {m}", c.target, c.mutated)),
+        .enumerate()
+        .filter_map(|(n, c)| match &c.verdict {
+            Verdict::Vague(m) => Some(format!("case {n}, {} ({}): {m}", c.target, c.mutated)),
             _ => None,
         })
         .collect();
-    vague.sort();
-    vague.dedup();
     for v in &vague {
         println!("vague: {v}");
     }
@@ -908,7 +904,11 @@ fn the_fuzzers_findings_stay_fixed() {
 /// input echoed, not a finding), 2,006 pendulum tests ran 52 s (2667).
 /// Seed 2 (10,000 cases): a held-out RMSE printed as NaN (1509, 5491), a
 /// lap length mismatch and a failed calibration named the log or the sheet
-/// but not the track (5180, 6350), ΔAICc printed as inf (6964).
+/// but not the track (5180, 6350), ΔAICc printed as inf (6964). Seed 3
+/// (10,000 cases): a 1 m radius typed into a built track made the run
+/// diagnosis's sensitivities 10⁴⁹ and its intervals zero-width (2684, now
+/// refused naming the arc and the track), a 1000 m altitude step gave a
+/// NaN residual (7035, now refused by the track reader: a grade over 35 %).
 #[test]
 fn the_long_passes_cases_are_no_longer_findings() {
     for (seed, n) in [

@@ -333,6 +333,16 @@ pub fn diagnose_run(
     let mut setup = setup(car, track, log, &al, s, arcs, pool);
     let n_bins = setup.n_bins;
     let (base_state, base_lin) = baseline_fit(&mut setup);
+    if !base_lin.rt.iter().all(|r| r.is_finite()) {
+        return Err(format!(
+            "on the track `{}`{}: the sheet's model cannot replay this log (its speed residuals are not finite: somewhere the model's car cannot move as the logged one did, e.g. up a grade it cannot climb); check the track's altitude and the sheet's drive and resistance keys",
+            track.name,
+            track.file.as_ref().map(|f| format!(" ({f})")).unwrap_or_default()
+        ));
+    }
+    if let Some(why) = blown_up_sensitivity(&setup, &base_lin, &al, track) {
+        return Err(why);
+    }
     let mut sel = select::forward(&setup, base_state.clone(), base_lin.clone());
     select::collapse_speed_family(&setup, &mut sel);
     select::backward_check(&setup, &mut sel);
@@ -395,6 +405,57 @@ pub fn diagnose_run(
 }
 
 use select::Selected;
+
+/// The largest sensitivity of the logged speed to a candidate's parameter
+/// that physics allows, per unit of the parameter in its own unit: a grade
+/// of 1 changes the speed by g·T over an arc of T seconds (under 10⁴ m/s for
+/// any arc of a race), a drag area of 1 m² or a force of 1 N by less. A
+/// column past 10¹² is the linearisation blowing up (a fuzzed track's 1 m
+/// pothole gave 10⁴⁹), and every interval from it would be meaningless.
+const SENSITIVITY_MAX: f64 = 1e12;
+
+/// Where the baseline's candidate columns exceed [`SENSITIVITY_MAX`] (or are
+/// not finite): the arc and its lap position, as the refusal says them.
+fn blown_up_sensitivity(
+    setup: &Setup,
+    lin: &Linear,
+    al: &Alignment,
+    track: &Track,
+) -> Option<String> {
+    let (mut worst, mut row) = (0.0f64, 0usize);
+    for col in lin.x.column_iter() {
+        for (i, &x) in col.iter().enumerate() {
+            if !x.is_finite() || x.abs() > worst {
+                worst = if x.is_finite() {
+                    x.abs()
+                } else {
+                    f64::INFINITY
+                };
+                row = i;
+            }
+        }
+    }
+    if worst <= SENSITIVITY_MAX {
+        return None;
+    }
+    let arc = lin
+        .blocks
+        .iter()
+        .position(|b| row >= b.row && row < b.row + b.len)
+        .unwrap_or(0);
+    let a = setup.prob.arcs.get(arc)?;
+    let x =
+        al.x.get(a.first)
+            .copied()
+            .unwrap_or(0.0)
+            .rem_euclid(track.lap_m);
+    Some(format!(
+        "the model's sensitivities to the candidate effects blow up ({worst:.1e} per unit) on the arc that starts {x:.0} m into lap {} of the track `{}`{}: the model cannot be linearised about this log there (a step in the track's altitude or radius the car meets at speed?); check the track near {x:.0} m",
+        a.lap + 1,
+        track.name,
+        track.file.as_ref().map(|f| format!(" ({f})")).unwrap_or_default()
+    ))
+}
 
 /// The baseline residual by lap position (100 m bins), km/h, for plots.
 fn residual_by_position(setup: &Setup, base: &Linear, al: &Alignment) -> Vec<(f64, f64)> {

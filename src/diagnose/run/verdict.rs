@@ -57,8 +57,12 @@ pub(super) fn named(setup: &Setup, sel: &Selected, input: &str, mean_speed: f64)
         o += q;
         let tr = &sel.chosen[k];
         let (mut value, mut ci) = term_estimate(t, p, &cov, dof, tq);
+        // Without the extended fit's covariance (no fit, or a numerically
+        // singular one whose variance is not positive) there is no interval,
+        // not a zero-width one.
+        let known = fin.is_some() && (0..q).all(|i| cov[(i, i)] > 0.0 && cov[(i, i)].is_finite());
         if let Term::Hill { .. } = *t {
-            hill(setup, t, value, ci, tr, &source, &mut out);
+            hill(setup, t, value, known.then_some(ci), tr, &source, &mut out);
             continue;
         }
         let mut from_deg = None;
@@ -76,7 +80,7 @@ pub(super) fn named(setup: &Setup, sel: &Selected, input: &str, mean_speed: f64)
             continue;
         }
         let mut x = json!({
-            "effect": effect_name(e), "value": value, "unit": unit_of(e), "ci95": ci,
+            "effect": effect_name(e), "value": value, "unit": unit_of(e), "ci95": known.then_some(ci),
             "source": source
         });
         if let Some(d) = from_deg {
@@ -93,7 +97,7 @@ pub(super) fn named(setup: &Setup, sel: &Selected, input: &str, mean_speed: f64)
                 effect: e,
                 value,
                 unit: unit_of(e).into(),
-                ci95: Some(ci),
+                ci95: known.then_some(ci),
                 delta_aicc: tr.delta_aicc.unwrap_or(0.0),
                 p_value: tr.p_value.unwrap_or(1.0),
                 from_deg,
@@ -128,14 +132,17 @@ fn hill(
     setup: &Setup,
     t: &Term,
     value: f64,
-    ci: [f64; 2],
+    ci: Option<[f64; 2]>,
     tr: &RunTrial,
     source: &Value,
     out: &mut Named,
 ) {
     for (a, b, w) in t.grade_pieces(setup.n_bins, setup.prob.track.lap_m) {
-        let (v, c) = (w * value, [w * ci[0], w * ci[1]]);
-        let c = [c[0].min(c[1]), c[0].max(c[1])];
+        let v = w * value;
+        let c = ci.map(|ci| {
+            let c = [w * ci[0], w * ci[1]];
+            [c[0].min(c[1]), c[0].max(c[1])]
+        });
         if let Some(why) = crate::diagnose::beyond_run_limit(Effect::Grade, v) {
             out.beyond.push(super::CannotShow {
                 effect: Effect::Grade,
@@ -147,7 +154,7 @@ fn hill(
             effect: Effect::Grade,
             value: v,
             unit: "1".into(),
-            ci95: Some(c),
+            ci95: c,
             delta_aicc: tr.delta_aicc.unwrap_or(0.0),
             p_value: tr.p_value.unwrap_or(1.0),
             from_deg: None,
