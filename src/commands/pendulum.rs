@@ -10,7 +10,7 @@ use crate::paper::results;
 use crate::render::plot::Figure;
 use crate::render::text;
 use crate::rig::pendulum::{self, PendulumReduction};
-use crate::rig::pendulum_trace::{AngleRun, PendulumCounts, PendulumTraces};
+use crate::rig::pendulum_trace::{AngleRun, PendulumCounts, PendulumTraces, StartError};
 use crate::sheet::Source;
 use anyhow::{bail, Context, Result};
 use indexmap::IndexMap;
@@ -194,10 +194,22 @@ fn run_trace(
             theta_rad,
         })
         .collect();
-    let inertia_start = rig
-        .inertia_cg_kgm2
-        .or_else(|| PendulumTraces::inertia_from_crossings(&runs, &rig))
-        .with_context(|| format!("{input}: the first test does not swing through zero three times; cannot start the fit"))?;
+    let inertia_start = match rig.inertia_cg_kgm2 {
+        Some(i) => i,
+        None => match PendulumTraces::inertia_start(&runs, &rig) {
+            Ok(i) => i,
+            Err(StartError::TooFewCrossings) => bail!(
+                "{input}: the first test does not swing through zero three times; cannot start the fit"
+            ),
+            Err(StartError::NoInertia { period_s, inertia }) => bail!(
+                "{}: its mass_kg {} kg, wheel_radius_m {} m and cg_below_axle_m {} m cannot swing with the period {period_s:.3} s of {input}'s first test: the inertia about the CG would be {inertia:.3} kg m² (I = m·g·h·(T/2π)² − m(r − h)²); is cg_below_axle_m right?",
+                display(rig_path),
+                rig.mass_kg,
+                rig.wheel_radius_m,
+                rig.cg_below_axle_m
+            ),
+        },
+    };
     let model = PendulumTraces {
         runs,
         rig,

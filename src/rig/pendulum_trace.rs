@@ -120,7 +120,14 @@ impl PendulumTraces {
 
     /// Start value of I from the zero crossings of the first run.
     pub(crate) fn inertia_from_crossings(runs: &[AngleRun], rig: &PendulumRig) -> Option<f64> {
-        let r = runs.first()?;
+        Self::inertia_start(runs, rig).ok()
+    }
+
+    /// [`Self::inertia_from_crossings`], or why not, blaming the input at
+    /// fault: the trace (fewer than three zero crossings), or the rig (a
+    /// period its mass, radius and CG depth cannot swing with: I ≤ 0).
+    pub(crate) fn inertia_start(runs: &[AngleRun], rig: &PendulumRig) -> Result<f64, StartError> {
+        let r = runs.first().ok_or(StartError::TooFewCrossings)?;
         let crossings: Vec<f64> = r
             .t_s
             .windows(2)
@@ -129,13 +136,29 @@ impl PendulumTraces {
             .map(|(t, a)| t[0] + (t[1] - t[0]) * a[0] / (a[0] - a[1]))
             .collect();
         if crossings.len() < 3 {
-            return None;
+            return Err(StartError::TooFewCrossings);
         }
         let period =
             2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
         let i = PendulumModel::inertia_from_period(rig, period);
-        (i > 0.0).then_some(i)
+        if i > 0.0 {
+            Ok(i)
+        } else {
+            Err(StartError::NoInertia {
+                period_s: period,
+                inertia: i,
+            })
+        }
     }
+}
+
+/// Why a pendulum trace's fit cannot start.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum StartError {
+    /// The first test crosses zero fewer than three times: no period.
+    TooFewCrossings,
+    /// The period from the crossings, s, gives I = m·g·h·(T/2π)² − m(r − h)² ≤ 0, kg m².
+    NoInertia { period_s: f64, inertia: f64 },
 }
 
 impl TraceModel for PendulumTraces {

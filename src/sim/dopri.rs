@@ -111,6 +111,11 @@ pub(super) struct Dense {
 }
 
 impl Step {
+    /// dv/dt at the step's end, m/s² (its seventh stage: f(y₁)).
+    pub fn accel_end(&self) -> f64 {
+        self.stages[6][1]
+    }
+
     /// The state at fraction θ ∈ [0, 1] of the step (DOPRI5's `CONTD5`):
     /// y(θ) = y₀ + θ(Δ + (1 − θ)(r₃ + θ(r₄ + (1 − θ)r₅))), with Δ = y₁ − y₀,
     /// r₃ = h·k₁ − Δ, r₄ = Δ − h·k₇ − r₃, r₅ = h·Σ d_i k_i.
@@ -214,37 +219,41 @@ mod tests {
         assert!(D.iter().sum::<f64>().abs() < 1e-12);
     }
 
-    /// The dense output on y′ = cos t (y = sin t) over a step of 0.5: the
-    /// interpolant is fourth order, so inside the step it is within
-    /// C·h⁵ of the truth (here below 1e-6), and exact at both ends.
+    /// The dense output on y′ = cos t (y = sin t): exact at both ends of the
+    /// step, and fourth order inside it: halving the step divides the
+    /// largest error inside it by about 2⁵ = 32 (at least 20 asked here).
     #[test]
     fn dense_output_is_fourth_order_inside_the_step() {
-        let h = 0.5;
-        let mut stages = [[0.0; 4]; 7];
-        for (i, st) in stages.iter_mut().enumerate() {
-            st[0] = (C[i] * h).cos();
-        }
-        let s1 = (0..7).map(|i| h * B[i] * stages[i][0]).sum::<f64>();
-        let step = Step {
-            s1,
-            v1: 0.0,
-            ledger: Ledger::default(),
-            err_s: 0.0,
-            err_v: 0.0,
-            stages,
-            s0: 0.0,
-            v0: 0.0,
-            fuel0: 0.0,
-            battery0: 0.0,
-            h,
+        let worst = |h: f64| {
+            let mut stages = [[0.0; 4]; 7];
+            for (i, st) in stages.iter_mut().enumerate() {
+                st[0] = (C[i] * h).cos();
+            }
+            let s1 = (0..7).map(|i| h * B[i] * stages[i][0]).sum::<f64>();
+            let step = Step {
+                s1,
+                v1: 0.0,
+                ledger: Ledger::default(),
+                err_s: 0.0,
+                err_v: 0.0,
+                stages,
+                s0: 0.0,
+                v0: 0.0,
+                fuel0: 0.0,
+                battery0: 0.0,
+                h,
+            };
+            assert_eq!(step.at(1.0).s, s1);
+            assert_eq!(step.at(0.0).s, 0.0);
+            (1..10)
+                .map(|k| {
+                    let th = k as f64 / 10.0;
+                    (step.at(th).s - (th * h).sin()).abs()
+                })
+                .fold(0.0, f64::max)
         };
-        assert!((s1 - h.sin()).abs() < 1e-7, "{s1}");
-        for k in 0..=10 {
-            let th = k as f64 / 10.0;
-            let got = step.at(th).s;
-            assert!((got - (th * h).sin()).abs() < 1e-6, "θ {th}: {got}");
-        }
-        assert_eq!(step.at(1.0).s, s1);
-        assert_eq!(step.at(0.0).s, 0.0);
+        let (coarse, fine) = (worst(0.5), worst(0.25));
+        assert!(coarse < 1e-5, "{coarse}");
+        assert!(coarse / fine > 20.0, "order: {coarse:e} / {fine:e}");
     }
 }

@@ -276,6 +276,22 @@ impl<'a> Racing<'a> {
         let want = self.wanted_engine();
         if let Some(on) = self.driver_acts(want) {
             self.switch_engine(on);
+            if self.opts.tolerance.is_some() {
+                // The acceleration jumps with the drive: the load transfer reads the new one.
+                let (car, track) = (self.car, self.track);
+                self.a_prev = car
+                    .deriv(
+                        &self.lean,
+                        track,
+                        &mut self.hint,
+                        self.s,
+                        self.v,
+                        self.on,
+                        self.since_on,
+                        self.a_prev,
+                    )
+                    .dv;
+            }
             if self.opts.history {
                 self.record_here();
             }
@@ -305,7 +321,8 @@ impl<'a> Racing<'a> {
         if self.opts.history {
             self.record_instants(h, &taken);
         }
-        self.advance(taken.s1, taken.v1, taken.ledger, h);
+        let a_end = taken.dopri.as_ref().map(|st| st.accel_end());
+        self.advance(taken.s1, taken.v1, taken.ledger, h, a_end);
         let stop = self.stops(event == Event::Finish, h);
         if stop && self.opts.history {
             self.record_here();
@@ -616,8 +633,12 @@ impl<'a> Racing<'a> {
         }
     }
 
-    fn advance(&mut self, s1: f64, v1: f64, l1: Ledger, h: f64) {
-        self.a_prev = (v1 - self.v) / h;
+    /// The state after a step of `h` to (s1, v1, l1). The load transfer's
+    /// acceleration for the next step: a fixed RK4 step's mean (v₁ − v)/h,
+    /// as always; an adaptive step's own dv/dt at its end, so that a long
+    /// coast's step does not carry its mean into the next one.
+    fn advance(&mut self, s1: f64, v1: f64, l1: Ledger, h: f64, a_end: Option<f64>) {
+        self.a_prev = a_end.unwrap_or((v1 - self.v) / h);
         self.t += h;
         if self.on {
             self.on_time += h;

@@ -50,12 +50,30 @@ fn survey_altitude(path: &Path, b: &Built) -> Result<(Vec<f64>, f64), InputError
     const COLS: &str = "distance_m,altitude_m";
     let t = Table::read(path, COLS)?;
     let (cd, ca) = (t.column("distance_m", COLS)?, t.column("altitude_m", COLS)?);
-    let mut rows = Vec::new();
+    let mut rows: Vec<(f64, f64)> = Vec::new();
     for r in &t.rows {
-        rows.push((
+        let row = (
             t.within(r, cd, &crate::ranges::TRACK_DISTANCE_M)?,
             t.within(r, ca, &crate::ranges::ALTITUDE_M)?,
-        ));
+        );
+        // The survey's own grade, as a track's rows are held to it.
+        if let Some(&(d0, z0)) = rows.last() {
+            let grade = (row.1 - z0) / (row.0 - d0);
+            if row.0 > d0 && grade.abs() > crate::ranges::TRACK_GRADE_MAX {
+                return Err(InputError::Rule {
+                    file: t.file.clone(),
+                    line: r.line as usize,
+                    msg: format!(
+                        "altitude {} m after {z0} m at distance {} m: a grade of {:+.0} % from the row before; expected at most {:.0} % (is the altitude mistyped?)",
+                        row.1,
+                        row.0,
+                        grade * 100.0,
+                        crate::ranges::TRACK_GRADE_MAX * 100.0
+                    ),
+                });
+            }
+        }
+        rows.push(row);
     }
     if rows.len() < 2 || rows.windows(2).any(|w| w[1].0 <= w[0].0) {
         return Err(t.too_few("at least two rows with increasing distance_m"));
@@ -199,8 +217,19 @@ pub fn make_track_file(spec: &TrackSpec) -> Result<TrackFile> {
     // Read back as every command will read it: a track that its own reader
     // refuses (a radius below 1 m, an altitude out of range) is not written.
     let track = crate::io::parse_track(&out, &csv).map_err(|e| {
+        // A survey squeezed onto a shorter lap steepens by its scale.
+        let survey = spec
+            .altitude
+            .as_ref()
+            .map(|p| {
+                format!(
+                    " (its altitude from the survey {}, {altitude_note})",
+                    p.display()
+                )
+            })
+            .unwrap_or_default();
         anyhow::anyhow!(
-            "the track built from {input} would not be readable, so it is not written: {e}"
+            "the track built from {input}{survey} would not be readable, so it is not written: {e}"
         )
     })?;
     Ok(TrackFile {

@@ -909,6 +909,11 @@ fn the_fuzzers_findings_stay_fixed() {
 /// diagnosis's sensitivities 10⁴⁹ and its intervals zero-width (2684, now
 /// refused naming the arc and the track), a 1000 m altitude step gave a
 /// NaN residual (7035, now refused by the track reader: a grade over 35 %).
+/// Seed 4 (10,000 cases): an altitude survey with a wall blamed on the GPS
+/// trace the track was built from (1702; 7 cases), a 7 m radius whose
+/// selected model's sensitivities reached 1e108 (3294), a rig's CG depth that
+/// no period fits blamed on the trace (7693), a race that spent nothing
+/// printed NaN % shares (9418).
 #[test]
 fn the_long_passes_cases_are_no_longer_findings() {
     for (seed, n) in [

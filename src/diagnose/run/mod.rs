@@ -347,6 +347,11 @@ pub fn diagnose_run(
     select::collapse_speed_family(&setup, &mut sel);
     select::backward_check(&setup, &mut sel);
     select::reread_noise(&mut setup, &mut sel);
+    // The selected model's linearisation too (a 7 m radius typed into a track
+    // kept the baseline's sensitivities sane and gave the selected one 1e90).
+    if let Some(why) = blown_up_sensitivity(&setup, &sel.lin, &al, track) {
+        return Err(why);
+    }
     let arcs = &setup.prob.arcs;
     let mean_speed = mean_speed_between_gaps(arcs, &al.x, &log.t_s);
     let mut named = verdict::named(&setup, &sel, input, mean_speed);

@@ -58,13 +58,13 @@ pub fn simulate(
     };
     let _ = writeln!(s, "  energy: {input_name} {:.1} kJ", input_j / 1000.0);
     for (k, v) in &e.losses {
-        let _ = writeln!(
-            s,
-            "    {:<16} {:>9.2} kJ  {:>5.1} %",
-            k,
-            v / 1000.0,
-            v / input_j * 100.0
-        );
+        // A race that spent nothing has no shares (not NaN %).
+        let share = if input_j > 0.0 {
+            format!("{:>5.1} %", v / input_j * 100.0)
+        } else {
+            "    — (nothing spent)".into()
+        };
+        let _ = writeln!(s, "    {:<16} {:>9.2} kJ  {share}", k, v / 1000.0);
     }
     let _ = writeln!(
         s,
