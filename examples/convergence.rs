@@ -2,9 +2,7 @@
 //! the highest speed of the default race against the step, each against the
 //! converged reference (the smallest step), and with `--grid` every strategy
 //! of the default grid at each step against the reference.
-//! With `--adaptive`, the same for the adaptive step (Dormand–Prince 5(4))
-//! at each tolerance, against the fixed-step reference.
-//! Run: `cargo run --release --example convergence [-- --grid] [--adaptive]`.
+//! Run: `cargo run --release --example convergence [-- --grid]`.
 
 use std::path::Path;
 use std::time::Instant;
@@ -48,73 +46,8 @@ fn main() {
             r.max_speed_kmh,
         );
     }
-    if std::env::args().any(|a| a == "--adaptive") {
-        adaptive_study(&car, &track, &band, &reference);
-        return;
-    }
     if std::env::args().any(|a| a == "--grid") {
         grid_study(&car, &track);
-    }
-}
-
-/// The tolerances of the adaptive step studied.
-const TOLERANCES: [f64; 6] = [1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8];
-
-/// The adaptive step at each tolerance: the default race against the
-/// fixed-step reference, and with `--grid` every grid strategy against the
-/// 0.0625 s grid reference.
-fn adaptive_study(
-    car: &vera_rig::sim::race::Car,
-    track: &vera_rig::sim::track::Track,
-    band: &Strategy,
-    reference: &vera_rig::sim::race::RaceResult,
-) {
-    let at = |tol: f64| RaceOptions {
-        tolerance: Some(tol),
-        ..RaceOptions::default()
-    };
-    println!("\n| tolerance | km/L | error | mean speed error | max speed [km/h] | closure | ms per race |");
-    println!("|---|---|---|---|---|---|---|");
-    for tol in TOLERANCES {
-        let t0 = Instant::now();
-        let n = 20;
-        let mut r = car.race(track, band, &at(tol));
-        for _ in 1..n {
-            r = car.race(track, band, &at(tol));
-        }
-        let ms = t0.elapsed().as_secs_f64() * 1e3 / n as f64;
-        println!(
-            "| {tol:.0e} | {:.3} | {:+.2e} | {:+.2e} | {:.4} | {:.1e} | {ms:.2} |",
-            r.km_per_l,
-            r.km_per_l / reference.km_per_l - 1.0,
-            r.mean_speed_kmh / reference.mean_speed_kmh - 1.0,
-            r.max_speed_kmh,
-            r.energy.closure_error,
-        );
-    }
-    if !std::env::args().any(|a| a == "--grid") {
-        return;
-    }
-    let grid = Grid::default();
-    let reference_dt = 0.0625;
-    let reference = convergence::reference(car, track, &grid, reference_dt);
-    println!(
-        "\n{} grid strategies against fixed RK4 at dt = {reference_dt} s:",
-        reference.len()
-    );
-    println!("| tolerance | p99 km/L error | max (knife edges apart) | over 0.1 % | knife edges | admissibility flips | races/s |");
-    println!("|---|---|---|---|---|---|---|");
-    for tol in TOLERANCES {
-        let st = convergence::study_with(car, track, &grid, &at(tol), &reference, reference_dt);
-        println!(
-            "| {tol:.0e} | {:.4} % | {:.4} % | {} | {} | {} | {:.0} |",
-            st.p99 * 100.0,
-            st.max * 100.0,
-            st.over,
-            st.knife_edges.len(),
-            st.flips,
-            st.races_per_s
-        );
     }
 }
 

@@ -16,12 +16,10 @@ pub const KNIFE_EDGE_DELTA_KMH: f64 = 1e-3;
 /// A strategy is admissible with a margin: mean speed at least this, km/h.
 const ADMISSIBLE_KMH: f64 = 30.3;
 
-/// One step size (or one adaptive tolerance) against the reference.
+/// One step size against the reference.
 #[derive(Debug, Clone)]
 pub struct StepStudy {
     pub dt_s: f64,
-    /// The adaptive step's tolerance studied (`None`: fixed RK4 at `dt_s`).
-    pub tolerance: Option<f64>,
     /// 99th percentile and largest relative km/L error, the knife edges left out of the largest.
     pub p99: f64,
     pub max: f64,
@@ -40,11 +38,9 @@ pub fn reference(car: &Car, track: &Track, grid: &Grid, dt_s: f64) -> Vec<(Strat
     grid.race_all(car, track, &at(dt_s), &|| {})
 }
 
-/// Fixed RK4 steps of `dt_s` (the reference's integrator).
-pub fn at(dt_s: f64) -> RaceOptions {
+fn at(dt_s: f64) -> RaceOptions {
     RaceOptions {
         dt_s,
-        tolerance: None,
         ..RaceOptions::default()
     }
 }
@@ -53,7 +49,7 @@ fn admissible(r: &RaceResult) -> bool {
     r.valid && r.mean_speed_kmh >= ADMISSIBLE_KMH
 }
 
-/// The grid at fixed step `dt_s` against `reference` (raced at `reference_dt_s`).
+/// The grid at `dt_s` against `reference` (raced at `reference_dt_s`).
 pub fn study(
     car: &Car,
     track: &Track,
@@ -62,21 +58,8 @@ pub fn study(
     reference: &[(Strategy, RaceResult)],
     reference_dt_s: f64,
 ) -> StepStudy {
-    study_with(car, track, grid, &at(dt_s), reference, reference_dt_s)
-}
-
-/// The grid raced with `opts` (a fixed step or an adaptive tolerance)
-/// against `reference` (raced at the fixed step `reference_dt_s`).
-pub fn study_with(
-    car: &Car,
-    track: &Track,
-    grid: &Grid,
-    opts: &RaceOptions,
-    reference: &[(Strategy, RaceResult)],
-    reference_dt_s: f64,
-) -> StepStudy {
     let t0 = std::time::Instant::now();
-    let races = grid.race_all(car, track, opts, &|| {});
+    let races = grid.race_all(car, track, &at(dt_s), &|| {});
     let races_per_s = races.len() as f64 / t0.elapsed().as_secs_f64();
     let errors: Vec<f64> = races
         .iter()
@@ -110,8 +93,7 @@ pub fn study_with(
         .map(|(e, _)| *e)
         .fold(0.0, f64::max);
     StepStudy {
-        dt_s: opts.dt_s,
-        tolerance: opts.tolerance,
+        dt_s,
         p99,
         max,
         over: real.len(),

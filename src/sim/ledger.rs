@@ -75,19 +75,6 @@ macro_rules! ledger {
             }
         }
 
-        impl Ledger {
-            /// `self += w·k`, channel by channel, in place (the adaptive
-            /// race's stages are summed into the step's ledger as they come).
-            #[inline(always)]
-            pub(crate) fn add_scaled(&mut self, w: f64, k: &Ledger) {
-                self.engine += w * k.engine;
-                self.battery += w * k.battery;
-                $( self.$field += w * k.$field; )*
-                self.potential += w * k.potential;
-                self.fuel += w * k.fuel;
-            }
-        }
-
         /// The loss channels' names in the contract's order (`energy.losses`).
         pub const LOSS_NAMES: [&str; LOSS_CHANNELS] = [$( $name, )*];
     };
@@ -141,24 +128,6 @@ mod tests {
         assert_eq!(next.rolling, 16.0);
         assert_eq!(next.fuel, 15.0);
         assert_eq!(next.engine, 0.0);
-    }
-
-    #[test]
-    fn add_scaled_by_hand() {
-        // 1 + 0.5·4 = 3 in every channel that k has, the rest untouched.
-        let mut l = Ledger {
-            rolling: 1.0,
-            fuel: 1.0,
-            engine: 7.0,
-            ..Ledger::default()
-        };
-        let k = Ledger {
-            rolling: 4.0,
-            fuel: 4.0,
-            ..Ledger::default()
-        };
-        l.add_scaled(0.5, &k);
-        assert_eq!((l.rolling, l.fuel, l.engine, l.owc), (3.0, 3.0, 7.0, 0.0));
     }
 
     #[test]

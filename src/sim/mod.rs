@@ -5,7 +5,6 @@
 
 pub mod calibrate;
 pub mod check;
-mod dopri;
 pub mod electric;
 pub mod electric_calibrate;
 pub mod engine;

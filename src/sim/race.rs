@@ -204,14 +204,8 @@ impl Car {
 /// How a race is run.
 pub struct RaceOptions {
     pub laps: u32,
-    /// The fixed RK4 step, s, where `tolerance` is `None`; else the step
-    /// the adaptive race starts with.
+    /// Nominal step, s.
     pub dt_s: f64,
-    /// The adaptive step's tolerance: each Dormand–Prince 5(4) step's
-    /// error estimate at most this many m in position and m/s in speed
-    /// (`None`: fixed RK4 steps of `dt_s`). Chosen by the convergence study
-    /// (`tests/it/convergence.rs`).
-    pub tolerance: Option<f64>,
     /// Keep a history (plots, logs): a sample at every `sample_s` instant,
     /// at every engine switch and at the finish.
     pub history: bool,
@@ -232,7 +226,6 @@ impl Default for RaceOptions {
         RaceOptions {
             laps: 7,
             dt_s: 0.5,
-            tolerance: None,
             history: false,
             sample_s: 0.5,
             reaction_s: 0.0,
@@ -550,7 +543,7 @@ impl Car {
     /// point there and the ledger's powers. `hint` carries the track segment.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    pub(super) fn deriv(
+    fn deriv(
         &self,
         k: &Lean,
         track: &Track,

@@ -4,7 +4,6 @@
 //! map boundary) with the step redone up to it, the bookkeeping, and the
 //! energy ledger at the finish.
 
-use super::dopri;
 use super::ledger::{Ledger, Listed};
 use super::race::{Car, Energy, RaceOptions, RaceResult, Sample, Strategy};
 use super::track::Track;
@@ -32,40 +31,6 @@ const EVENT_REFINEMENTS: usize = 12;
 /// or the position to its mark, m.
 const EVENT_TOL_MPS: f64 = 1e-7;
 const EVENT_TOL_M: f64 = 1e-6;
-
-/// The adaptive step's bounds, s: the largest step (a coast on a straight
-/// is smooth for minutes; the bound keeps the load transfer's previous-step
-/// acceleration a recent one) and the smallest (where the error estimate
-/// cannot be met, at a kink of the forces, the step goes on at this).
-const MAX_STEP_S: f64 = 10.0;
-const MIN_STEP_S: f64 = 1e-4;
-
-/// The step controller's safety factor and its bounds on one change of the
-/// step (Hairer, Nørsett & Wanner II.4: h·min(5, max(0.2, 0.9·err^(−1/5)))).
-const SAFETY: f64 = 0.9;
-const GROW_MAX: f64 = 5.0;
-const SHRINK_MAX: f64 = 0.2;
-
-/// A step taken: the state it reaches, its error against the tolerance
-/// (≤ 1 accepted; 0 for a fixed RK4 step) and, for an adaptive step, what
-/// its dense output needs.
-#[derive(Clone, Copy)]
-struct Taken {
-    s1: f64,
-    v1: f64,
-    ledger: Ledger,
-    err: f64,
-    dopri: Option<dopri::Step>,
-}
-
-/// The controller's factor on the step for an error `err` (relative to the tolerance).
-fn step_factor(err: f64, max: f64) -> f64 {
-    if err > 0.0 {
-        (SAFETY * err.powf(-0.2)).clamp(SHRINK_MAX, max)
-    } else {
-        max
-    }
-}
 
 /// The race in progress.
 #[derive(Clone)]
@@ -108,8 +73,6 @@ struct Racing<'a> {
     /// A schedule's cars at its throttle levels and each interval's level:
     /// the car drives interval i as `levels.0[levels.1[i]]`.
     levels: Option<(&'a [Car], &'a [usize])>,
-    /// The adaptive step the controller proposes next, s.
-    h_next: f64,
 }
 
 /// Race `opts.laps` laps from a standing start under `strategy`, or with the
@@ -260,7 +223,6 @@ impl<'a> Racing<'a> {
             history: Vec::new(),
             next_sample: 0,
             levels: None,
-            h_next: opts.dt_s.min(MAX_STEP_S),
         }
     }
 
@@ -276,53 +238,20 @@ impl<'a> Racing<'a> {
         let want = self.wanted_engine();
         if let Some(on) = self.driver_acts(want) {
             self.switch_engine(on);
-            if self.opts.tolerance.is_some() {
-                // The acceleration jumps with the drive: the load transfer reads the new one.
-                let (car, track) = (self.car, self.track);
-                self.a_prev = car
-                    .deriv(
-                        &self.lean,
-                        track,
-                        &mut self.hint,
-                        self.s,
-                        self.v,
-                        self.on,
-                        self.since_on,
-                        self.a_prev,
-                    )
-                    .dv;
-            }
             if self.opts.history {
                 self.record_here();
             }
         }
         let mut h = self.step_size();
-        let mut taken = self.step(h);
-        if self.opts.tolerance.is_some() {
-            // A step cut short by the driver or the clutch says nothing of a longer one.
-            let capped = h < self.h_next;
-            let mut rejected = false;
-            while taken.err > 1.0 && h > MIN_STEP_S {
-                h = (h * step_factor(taken.err, 1.0)).max(MIN_STEP_S);
-                taken = self.step(h);
-                rejected = true;
-            }
-            let proposal = (h * step_factor(taken.err, GROW_MAX)).min(MAX_STEP_S);
-            self.h_next = if capped && !rejected {
-                self.h_next.max(proposal)
-            } else {
-                proposal
-            };
-        }
-        let (event, frac) = self.first_event(taken.s1, taken.v1);
+        let (mut s1, mut v1, mut l1) = self.step(h);
+        let (event, frac) = self.first_event(s1, v1);
         if event != Event::None && frac < 1.0 {
-            (h, taken) = self.locate(event, h, frac, (taken.s1, taken.v1));
+            (h, s1, v1, l1) = self.locate(event, h, frac, (s1, v1));
         }
         if self.opts.history {
-            self.record_instants(h, &taken);
+            self.record_instants(h);
         }
-        let a_end = taken.dopri.as_ref().map(|st| st.accel_end());
-        self.advance(taken.s1, taken.v1, taken.ledger, h, a_end);
+        self.advance(s1, v1, l1, h);
         let stop = self.stops(event == Event::Finish, h);
         if stop && self.opts.history {
             self.record_here();
@@ -400,11 +329,10 @@ impl<'a> Racing<'a> {
     fn step_size(&self) -> f64 {
         let slip_s = self.car.take_up_s();
         let slipping = self.on && self.since_on < slip_s;
-        let mut h = match (self.opts.tolerance, slipping) {
-            (Some(_), true) => self.h_next.min(slip_s / 10.0),
-            (Some(_), false) => self.h_next,
-            (None, true) => slip_s / 10.0,
-            (None, false) => self.opts.dt_s,
+        let mut h = if slipping {
+            slip_s / 10.0
+        } else {
+            self.opts.dt_s
         };
         if let Some((_, at)) = self.pending {
             h = h.min((at - self.t).max(1e-6));
@@ -415,55 +343,21 @@ impl<'a> Racing<'a> {
         h
     }
 
-    /// One step of length `h` from the present state: fixed RK4, or a
-    /// Dormand–Prince step with its error against the tolerance.
-    fn step(&mut self, h: f64) -> Taken {
+    fn step(&mut self, h: f64) -> (f64, f64, Ledger) {
         let (s, v, on, since_on, a_prev) = (self.s, self.v, self.on, self.since_on, self.a_prev);
         let (car, track) = (self.car, self.track);
-        match self.opts.tolerance {
-            None => {
-                let (s1, v1, ledger) = car.step(
-                    &self.lean,
-                    track,
-                    &mut self.hint,
-                    s,
-                    v,
-                    &self.ledger,
-                    on,
-                    since_on,
-                    a_prev,
-                    h,
-                );
-                Taken {
-                    s1,
-                    v1,
-                    ledger,
-                    err: 0.0,
-                    dopri: None,
-                }
-            }
-            Some(tol) => {
-                let st = car.dopri_step(
-                    &self.lean,
-                    track,
-                    &mut self.hint,
-                    s,
-                    v,
-                    &self.ledger,
-                    on,
-                    since_on,
-                    a_prev,
-                    h,
-                );
-                Taken {
-                    s1: st.s1,
-                    v1: st.v1,
-                    ledger: st.ledger,
-                    err: st.err_s.max(st.err_v) / tol,
-                    dopri: Some(st),
-                }
-            }
-        }
+        car.step(
+            &self.lean,
+            track,
+            &mut self.hint,
+            s,
+            v,
+            &self.ledger,
+            on,
+            since_on,
+            a_prev,
+            h,
+        )
     }
 
     /// The earliest event inside the step to (s1, v1), as a fraction of the
@@ -520,7 +414,13 @@ impl<'a> Racing<'a> {
     /// full step `h` (which reached `full`), regula falsi (Illinois) on the
     /// step length until the speed meets its threshold or the position its
     /// mark, so that an event costs no accuracy whatever the step.
-    fn locate(&mut self, event: Event, h: f64, frac: f64, full: (f64, f64)) -> (f64, Taken) {
+    fn locate(
+        &mut self,
+        event: Event,
+        h: f64,
+        frac: f64,
+        full: (f64, f64),
+    ) -> (f64, f64, f64, Ledger) {
         let (speed, target, tol) = match event {
             Event::Off => (true, self.v_off, EVENT_TOL_MPS),
             Event::On => (true, self.v_on, EVENT_TOL_MPS),
@@ -537,9 +437,9 @@ impl<'a> Racing<'a> {
         // end is replaced twice running, the other end's value is halved).
         let mut replaced_a = None;
         for _ in 0..EVENT_REFINEMENTS {
-            let taken = self.step(hk);
-            let g = miss(taken.s1, taken.v1);
-            last = Some((hk, taken));
+            let (s1, v1, l1) = self.step(hk);
+            let g = miss(s1, v1);
+            last = Some((hk, s1, v1, l1));
             if g.abs() <= tol || gb == ga {
                 break;
             }
@@ -564,11 +464,10 @@ impl<'a> Racing<'a> {
         last.expect("at least one refinement")
     }
 
-    /// The history's fixed instants inside the step [t, t + h): read off
-    /// the adaptive step's dense output, or (fixed RK4) each integrated to
-    /// from the step's start by an RK4 step of its own, so a sample holds
-    /// the model's state at that instant, not a step's.
-    fn record_instants(&mut self, h: f64, taken: &Taken) {
+    /// The history's fixed instants inside the step [t, t + h): each one
+    /// integrated to from the step's start (one RK4 step of its own), so a
+    /// sample holds the model's state at that instant, not a step's.
+    fn record_instants(&mut self, h: f64) {
         let every = self.opts.sample_s;
         loop {
             let at = self.next_sample as f64 * every;
@@ -581,19 +480,7 @@ impl<'a> Racing<'a> {
                 self.record_here();
                 continue;
             }
-            let (s, v, ledger) = match &taken.dopri {
-                Some(st) => {
-                    let d = st.at(dt / h);
-                    let mut ledger = self.ledger;
-                    ledger.fuel = d.fuel;
-                    ledger.battery = d.battery;
-                    (d.s, d.v, ledger)
-                }
-                None => {
-                    let t = self.step(dt);
-                    (t.s1, t.v1, t.ledger)
-                }
-            };
+            let (s, v, ledger) = self.step(dt);
             let sample = self.sample(at, s, v, &ledger, self.since_on + dt);
             self.history.push(sample);
         }
@@ -633,12 +520,8 @@ impl<'a> Racing<'a> {
         }
     }
 
-    /// The state after a step of `h` to (s1, v1, l1). The load transfer's
-    /// acceleration for the next step: a fixed RK4 step's mean (v₁ − v)/h,
-    /// as always; an adaptive step's own dv/dt at its end, so that a long
-    /// coast's step does not carry its mean into the next one.
-    fn advance(&mut self, s1: f64, v1: f64, l1: Ledger, h: f64, a_end: Option<f64>) {
-        self.a_prev = a_end.unwrap_or((v1 - self.v) / h);
+    fn advance(&mut self, s1: f64, v1: f64, l1: Ledger, h: f64) {
+        self.a_prev = (v1 - self.v) / h;
         self.t += h;
         if self.on {
             self.on_time += h;
