@@ -163,6 +163,9 @@ pub struct RaceSpec {
     pub dt_s: f64,
     /// An electric car's throttle while driving, 0–1.
     pub throttle: f64,
+    /// The strategy file that named the track, where no `--track` did (its
+    /// errors then name the file too).
+    pub track_named_by: Option<std::path::PathBuf>,
 }
 
 impl TryFrom<&RaceArgs> for RaceSpec {
@@ -187,6 +190,10 @@ impl TryFrom<&RaceArgs> for RaceSpec {
             None => None,
         };
         let (track, laps) = race_of_plan_file(a, file.as_ref());
+        let track_named_by = match (&a.track, &file) {
+            (None, Some((path, f))) if f.track.is_some() => Some(path.to_path_buf()),
+            _ => None,
+        };
         if laps == 0 {
             bail!("--laps 0: a race needs at least one lap");
         }
@@ -204,6 +211,7 @@ impl TryFrom<&RaceArgs> for RaceSpec {
             dt_s: a.dt,
             // The flag, else the plan's own, else full.
             throttle: a.throttle.or(file_throttle).unwrap_or(100.0) / 100.0,
+            track_named_by,
         })
     }
 }
@@ -256,6 +264,18 @@ fn same_track(a: &Path, b: &Path) -> bool {
 }
 
 impl RaceSpec {
+    /// The race's track, read; a track the strategy file named is blamed on that file too.
+    pub(crate) fn read_track(&self) -> Result<Track> {
+        crate::io::read_track(&self.track).map_err(|e| match &self.track_named_by {
+            Some(plan) => anyhow::anyhow!(
+                "the track `{}` that {} names: {e}",
+                display(&self.track),
+                display(plan)
+            ),
+            None => e.into(),
+        })
+    }
+
     /// The simulator's options for this race, with or without the history.
     pub(crate) fn options(&self, history: bool) -> RaceOptions {
         RaceOptions {
@@ -327,7 +347,11 @@ impl Loaded {
     /// As [`Loaded::new`] for the race `spec` describes: its track, and its
     /// throttle refused for an engine car.
     pub fn for_race(common: &Common, spec: &RaceSpec) -> Result<Loaded> {
-        let l = Loaded::new(common, &spec.track)?;
+        let sheet = Sheet::read(&common.data)?;
+        let car = crate::sim::check::checked_car(&sheet, &display(&common.data))
+            .map_err(anyhow::Error::msg)?;
+        let track = spec.read_track()?;
+        let l = Loaded { sheet, car, track };
         l.car
             .clone()
             .with_throttle(spec.throttle)

@@ -70,8 +70,14 @@ pub fn run(
         None => crate::gpslog::read_race_log(file, columns, &car, || Ok(track.clone()))?,
     };
     let electric_energy_wh = electric.as_ref().and(log.energy_between_gaps_wh());
-    let d = dr::diagnose_run(&car, &track, &log, &input)
-        .map_err(|e| anyhow::anyhow!("{input}: {e}"))?;
+    let d = dr::diagnose_run(&car, &track, &log, &input).map_err(|e| {
+        // A model that cannot replay the log may be the sheet's fault: it is named too.
+        if e.contains("the sheet's") {
+            anyhow::anyhow!("{input}: {e} (the sheet: {})", display(&common.data))
+        } else {
+            anyhow::anyhow!("{input}: {e}")
+        }
+    })?;
     // Free replays with the fitted switch times: the sheet's model and the extended one.
     let switches = Some(d.switch_times.as_slice());
     let before = replay::replay(&car, &track, &log, &d.alignment, switches);

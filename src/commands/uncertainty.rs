@@ -34,7 +34,7 @@ pub fn run(common: &Common, args: &RaceArgs, draws: usize, seed: u64) -> Result<
     let opts = spec.options(false);
     let r =
         crate::uncertainty::propagate(&sheet, &track, &spec.strategy, &opts, draws, seed, &tick)
-            .map_err(anyhow::Error::msg)?;
+            .map_err(|e| blame_the_sheet_file(e, &common.data))?;
     bar.finish_and_clear();
     let text = crate::render::text::uncertainty(&r, &spec.strategy);
     let figure = Figure::Tornado(r.shares.clone(), r.unit);
@@ -44,4 +44,13 @@ pub fn run(common: &Common, args: &RaceArgs, draws: usize, seed: u64) -> Result<
         strategy: spec.strategy,
     };
     Ok(Output::new(&result, text)?.with_figures(vec![("uncertainty-tornado.svg".into(), figure)]))
+}
+
+/// An error that sends the user to the sheet's keys names the sheet's file.
+pub(crate) fn blame_the_sheet_file(e: String, data: &std::path::Path) -> anyhow::Error {
+    if e.contains("check the sheet's") {
+        anyhow::anyhow!("{}: {e}", super::context::display(data))
+    } else {
+        anyhow::Error::msg(e)
+    }
 }

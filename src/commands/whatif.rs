@@ -104,7 +104,7 @@ pub fn run(
     super::context::plan_throttles_fit(&car, &spec.strategy).map_err(anyhow::Error::msg)?;
     car.with_throttle(spec.throttle)
         .map_err(anyhow::Error::msg)?;
-    let track = crate::io::read_track(&spec.track)?;
+    let track = spec.read_track()?;
     let opts = spec.options(false);
     let draws = draws.max(10);
     super::context::refuse_over_budget("whatif", &track, spec.laps, spec.dt_s, 2 * draws + 2)?;

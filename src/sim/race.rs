@@ -625,6 +625,7 @@ impl Car {
 
     /// One RK4 step of length h from (s, v, ledger): the new position, speed and ledger.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub(super) fn step(
         &self,
         k: &Lean,
@@ -638,6 +639,27 @@ impl Car {
         a_prev: f64,
         h: f64,
     ) -> (f64, f64, Ledger) {
+        let (s1, v1, out, _) =
+            self.step_with_stages(k, track, hint, s, v, ledger, on, since_on, a_prev, h);
+        (s1, v1, out)
+    }
+
+    /// [`Car::step`] and its stages, for the step's dense output ([`Stages::at`]).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub(super) fn step_with_stages(
+        &self,
+        k: &Lean,
+        track: &Track,
+        hint: &mut usize,
+        s: f64,
+        v: f64,
+        ledger: &Ledger,
+        on: bool,
+        since_on: f64,
+        a_prev: f64,
+        h: f64,
+    ) -> (f64, f64, Ledger, Stages) {
         let d1 = self.deriv(k, track, hint, s, v, on, since_on, a_prev);
         let v2 = v + 0.5 * h * d1.dv;
         let d2 = self.deriv(
@@ -666,7 +688,56 @@ impl Car {
         let s1 = s + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
         let v1 = v + h / 6.0 * (d1.dv + 2.0 * d2.dv + 2.0 * d3.dv + d4.dv);
         let out = ledger.rk4(h, [&d1.rates, &d2.rates, &d3.rates, &d4.rates]);
-        (s1, v1, out)
+        let stages = Stages {
+            s0: s,
+            v0: v,
+            fuel0: ledger.fuel,
+            battery0: ledger.battery,
+            h,
+            k: [
+                [v, d1.dv, d1.rates.fuel, d1.rates.battery],
+                [v2, d2.dv, d2.rates.fuel, d2.rates.battery],
+                [v3, d3.dv, d3.rates.fuel, d3.rates.battery],
+                [v4, d4.dv, d4.rates.fuel, d4.rates.battery],
+            ],
+        };
+        (s1, v1, out, stages)
+    }
+}
+
+/// An RK4 step's stages: its start, its length and, per stage, ds/dt, dv/dt,
+/// the fuel rate and the battery power. What the history reads between the
+/// step's ends.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Stages {
+    s0: f64,
+    v0: f64,
+    fuel0: f64,
+    battery0: f64,
+    h: f64,
+    k: [[f64; 4]; 4],
+}
+
+impl Stages {
+    /// Position, speed, fuel and battery energy at fraction θ of the step:
+    /// the classic RK4's continuous extension of order 3 (Hairer, Nørsett &
+    /// Wanner, *Solving ODE I*, II.6), y(θh) = y₀ + h·Σ b_i(θ)·k_i with
+    /// b₁ = θ − 3θ²/2 + 2θ³/3, b₂ = b₃ = θ² − 2θ³/3, b₄ = −θ²/2 + 2θ³/3
+    /// (at θ = 1 the step's own 1/6, 1/3, 1/3, 1/6).
+    pub(super) fn at(&self, theta: f64) -> [f64; 4] {
+        let (t2, t3) = (theta * theta, theta * theta * theta);
+        let b = [
+            theta - 1.5 * t2 + 2.0 / 3.0 * t3,
+            t2 - 2.0 / 3.0 * t3,
+            t2 - 2.0 / 3.0 * t3,
+            -0.5 * t2 + 2.0 / 3.0 * t3,
+        ];
+        let y0 = [self.s0, self.v0, self.fuel0, self.battery0];
+        let mut out = [0.0; 4];
+        for c in 0..4 {
+            out[c] = y0[c] + self.h * (0..4).map(|i| b[i] * self.k[i][c]).sum::<f64>();
+        }
+        out
     }
 }
 
@@ -788,5 +859,45 @@ impl Car {
             out.push(v);
         }
         (out, ledger.fuel)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The continuous extension on y′ = cos t (y = sin t, the stages
+    /// cos(c_i·h), c = 0, ½, ½, 1): at θ = 1 the step itself, and order 3
+    /// inside it: halving the step divides the largest error inside by
+    /// about 2⁴ = 16 (at least 10 asked here).
+    #[test]
+    fn the_steps_dense_output_is_third_order() {
+        let worst = |h: f64| {
+            let c = [0.0, 0.5, 0.5, 1.0];
+            let mut k = [[0.0; 4]; 4];
+            for i in 0..4 {
+                k[i][0] = (c[i] * h).cos();
+            }
+            let st = Stages {
+                s0: 0.0,
+                v0: 0.0,
+                fuel0: 0.0,
+                battery0: 0.0,
+                h,
+                k,
+            };
+            let rk4 = h / 6.0 * (k[0][0] + 2.0 * k[1][0] + 2.0 * k[2][0] + k[3][0]);
+            assert!((st.at(1.0)[0] - rk4).abs() < 1e-15);
+            assert_eq!(st.at(0.0)[0], 0.0);
+            (1..10)
+                .map(|j| {
+                    let th = j as f64 / 10.0;
+                    (st.at(th)[0] - (th * h).sin()).abs()
+                })
+                .fold(0.0, f64::max)
+        };
+        let (coarse, fine) = (worst(0.5), worst(0.25));
+        assert!(coarse < 1e-3, "{coarse}");
+        assert!(coarse / fine > 10.0, "order: {coarse:e} / {fine:e}");
     }
 }

@@ -1,4 +1,6 @@
-//! Issue 31: a seeded mutation fuzzer over every reader and command, run as
+//! Issue 31: a seeded mutation fuzzer over every reader and command that
+//! reads a file (`report`, `example` and `init` read none a user gives: the
+//! first is the bundled run, the others write), run as
 //! a user runs them (the binary, in a sandbox, with a time and an address
 //! space limit). Each case takes one command and its bundled or generated
 //! inputs, mutates one input (a number made hostile, a line dropped,
@@ -18,7 +20,7 @@
 //!   "the car stalls at 812 m" is the right answer there).
 //!
 //! `cargo test` runs a bounded pass (`FUZZ_RUNS`, default 300 cases, seed
-//! `FUZZ_SEED`, default 31). The long pass (README, "Tests"):
+//! `FUZZ_SEED`, default 32). The long pass (README, "Tests"):
 //! `FUZZ_RUNS=20000 cargo test --release --test it fuzz_commands:: -- --nocapture`.
 //! A finding prints its case number; `FUZZ_SEED=S FUZZ_ONLY=N` runs that case
 //! alone and keeps its files under `target/fuzz-findings/`.
@@ -331,8 +333,9 @@ fn seeds() -> &'static Seeds {
 fn targets() -> Vec<Target> {
     let r = |p: &str| Path::new(ROOT).join(p);
     let g = |p: &str| seeds().path.join(p);
-    let tcx =
-        Path::new(ROOT).join("../shared/real/goldencheetah/velodrome-2017-activity_1940614748.tcx");
+    let real = Path::new(ROOT).join("../shared/real/goldencheetah");
+    let tcx = real.join("velodrome-2017-activity_1940614748.tcx");
+    let gc_json = real.join("compton-challenge-TA.json");
     let t = |name, sheet, inputs, args| Target {
         name,
         sheet,
@@ -498,8 +501,27 @@ fn targets() -> Vec<Target> {
     if tcx.exists() {
         v.push(t("roadload-tcx", Vera, vec![tcx], "roadload {0}"));
     }
+    // Added after the seeds 1-5 and 31 passes: those seeds draw from the 27 above.
+    v.push(t(
+        "optimize-dp",
+        Vera,
+        vec![r("data/tracks/lausitz.csv")],
+        "optimize --method dp --laps 1 --step-kmh 4 --track {0}",
+    ));
+    v.push(t(
+        "sheet-set",
+        Vera,
+        vec![],
+        "sheet set mass_total=81 --note fuzz",
+    ));
+    if gc_json.exists() {
+        v.push(t("roadload-json", Vera, vec![gc_json], "roadload {0}"));
+    }
     v
 }
+
+/// How many targets the passes of seeds 1-5 and 31 drew from.
+const FIRST_TARGETS: usize = 27;
 
 /// What one case did.
 #[derive(Debug, Clone, PartialEq)]
@@ -522,7 +544,13 @@ struct Case {
 fn run_case(seed: u64, n: u64, keep: Option<&Path>) -> Case {
     let mut rng = Rng(seed.wrapping_mul(1_000_003).wrapping_add(n));
     let targets = targets();
-    let target = &targets[rng.below(targets.len())];
+    // The first passes' seeds keep their cases: they draw from the targets they had.
+    let n = if seed <= 5 || seed == 31 {
+        FIRST_TARGETS.min(targets.len())
+    } else {
+        targets.len()
+    };
+    let target = &targets[rng.below(n)];
     let dir = tempfile::tempdir().unwrap();
     let sb = keep
         .map(Path::to_path_buf)
@@ -722,7 +750,7 @@ fn env_u64(key: &str, default: u64) -> u64 {
 /// or misblame. Prints the table of outcomes per target.
 #[test]
 fn every_command_survives_mutated_inputs() {
-    let seed = env_u64("FUZZ_SEED", 31);
+    let seed = env_u64("FUZZ_SEED", 32);
     if let Ok(only) = std::env::var("FUZZ_ONLY") {
         let n: u64 = only.parse().expect("FUZZ_ONLY is a case number");
         let keep = Path::new(ROOT).join(format!("target/fuzz-findings/{seed}-{n}"));
@@ -913,7 +941,10 @@ fn the_fuzzers_findings_stay_fixed() {
 /// trace the track was built from (1702; 7 cases), a 7 m radius whose
 /// selected model's sensitivities reached 1e108 (3294), a rig's CG depth that
 /// no period fits blamed on the trace (7693), a race that spent nothing
-/// printed NaN % shares (9418).
+/// printed NaN % shares (9418). Seed 5 (20,000 cases): uncertainty's
+/// stalled nominal race (2563) and a diagnosis whose sheet's model cannot
+/// replay the log (19012) not naming the sheet file, a track a strategy
+/// file names not naming that file (18065).
 #[test]
 fn the_long_passes_cases_are_no_longer_findings() {
     for (seed, n) in [
