@@ -713,8 +713,9 @@ pub fn optimize(car: &Car, track: &Track, o: &DpOptions) -> Result<DpResult, Str
             )
         } else {
             format!(
-                "no engine schedule on {} meets the {target:.1} km/h mean speed: the sheet's car is too slow for the rules (check its engine and resistance keys)",
-                track.name
+                "no engine schedule on {}{} meets the {target:.1} km/h mean speed: the sheet's car is too slow for the rules on this track (check its engine and resistance keys, and the track's altitude)",
+                track.name,
+                track.file.as_ref().map(|f| format!(" ({f})")).unwrap_or_default()
             )
         }
     })?;

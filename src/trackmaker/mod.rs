@@ -32,12 +32,23 @@ pub enum BuildError {
         step_m: f64,
         length_m: f64,
     },
+    #[error("{file}: the points make a path of {length_m:.0} m inside a box of {extent_m:.0} m perimeter (over {MAX_LENGTH_PER_EXTENT}×): the points are out of order (sorted by something other than the way round the lap?)")]
+    OutOfOrder {
+        file: String,
+        length_m: f64,
+        extent_m: f64,
+    },
     #[error("{file}: the lap is {length_m:.1} m long; a track is at least 100 m (x_m, y_m given in degrees? GPS traces use lat_deg, lon_deg)")]
     TooShort { file: String, length_m: f64 },
 }
 
 /// Stations on a lap at most (20 km at 1 m).
 pub const MAX_STATIONS: usize = 20_000;
+
+/// The longest a lap's path may be against the perimeter of its bounding
+/// box: a circle's is π/4 of it, a street circuit's switchbacks a few times
+/// it; far beyond, the points are out of order.
+pub const MAX_LENGTH_PER_EXTENT: f64 = 10.0;
 
 /// Mean Earth radius, m (IUGG).
 pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
@@ -404,6 +415,26 @@ pub fn build(
         return Err(BuildError::TooShort {
             file: file.into(),
             length_m: raw_length,
+        });
+    }
+    // A lap winds, but not back and forth across its own extent dozens of
+    // times: such a path is points out of order (a scrambled centre line of
+    // 400 points made a 79 km "lap" whose smoothing took 13.9 s).
+    let (lo, hi) = lap.iter().fold(
+        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+        |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1])],
+                [hi[0].max(p[0]), hi[1].max(p[1])],
+            )
+        },
+    );
+    let extent_m = 2.0 * ((hi[0] - lo[0]) + (hi[1] - lo[1]));
+    if raw_length > MAX_LENGTH_PER_EXTENT * extent_m {
+        return Err(BuildError::OutOfOrder {
+            file: file.into(),
+            length_m: raw_length,
+            extent_m,
         });
     }
     let n = (raw_length / o.step_m).round().max(3.0) as usize;

@@ -944,7 +944,10 @@ fn the_fuzzers_findings_stay_fixed() {
 /// printed NaN % shares (9418). Seed 5 (20,000 cases): uncertainty's
 /// stalled nominal race (2563) and a diagnosis whose sheet's model cannot
 /// replay the log (19012) not naming the sheet file, a track a strategy
-/// file names not naming that file (18065).
+/// file names not naming that file (18065). Seed 6 (20,000 cases, 30
+/// targets): a car of 0.08 g raced to NaN (2602, now refused: mass_total at
+/// least 1 kg), the DP's "too slow for the rules" on a broken track naming
+/// only the sheet (14796).
 #[test]
 fn the_long_passes_cases_are_no_longer_findings() {
     for (seed, n) in [

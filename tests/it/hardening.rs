@@ -375,7 +375,7 @@ fn strategy_and_design_flags_are_in_range() {
     sb.refused(
         &["whatif", "--set", "mass_total=1e300", "--draws", "5"],
         1,
-        &["--set mass_total=1e300", "between 0 and 2000"],
+        &["--set mass_total=1e300", "between 1 and 2000"],
     );
 }
 
@@ -580,6 +580,52 @@ fn round_three_work_and_meaning_are_bounded() {
         1,
         &["cornering", "expected 0 to 2"],
     );
+    // A centre line of 400 points in scrambled order took 13.9 s to build and
+    // refuse. Twenty scrambles (Fisher–Yates on a fixed LCG): each refused
+    // at once, those whose lap closes late as "out of order" before the
+    // smoothing, the others for the few points their early closure leaves.
+    let centre =
+        std::fs::read_to_string(format!("{ROOT}/data/centerlines/ims-centerline.csv")).unwrap();
+    let (head, rows): (Vec<&str>, Vec<&str>) = centre
+        .lines()
+        .partition(|l| !l.starts_with(|c: char| c.is_ascii_digit() || c == '-'));
+    let start = Instant::now();
+    let mut out_of_order = 0;
+    for seed in 0..20u64 {
+        let mut state = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut pts: Vec<&str> = rows[..400].to_vec();
+        for i in (1..pts.len()).rev() {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            pts.swap(i, (state >> 33) as usize % (i + 1));
+        }
+        let path = sb.write(
+            "scrambled.csv",
+            &format!("{}\n{}\n", head.join("\n"), pts.join("\n")),
+        );
+        let out = sb.output(&[
+            "track",
+            path.to_str().unwrap(),
+            "--out",
+            sb.path("s.csv").to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.contains("scrambled.csv"), "{err}");
+        out_of_order += err.contains("out of order") as usize;
+    }
+    assert!(
+        out_of_order > 0,
+        "no scramble reached the out-of-order check"
+    );
+    assert!(
+        start.elapsed() < Duration::from_secs(10),
+        "{:?}",
+        start.elapsed()
+    );
     let fifo = sb.path("out.fifo");
     let made = std::process::Command::new("mkfifo").arg(&fifo).status();
     if made.is_ok_and(|s| s.success()) {
@@ -657,6 +703,21 @@ fn round_three_errors_name_what_is_at_fault() {
         &["--log-hz 1000", "rows", "at most"],
     );
     assert!(!log.exists());
+    // A run log longer than a diagnosis takes: refused with its figure, at once.
+    let mut rows = String::from("t_s,distance_m,speed_kmh,engine,lap\n");
+    for k in 0..50_001u32 {
+        let t = k as f64 * 0.1;
+        let d = t * 30.0 / 3.6;
+        rows += &format!("{t:.1},{d:.2},30.0,0,{}\n", (d / 3200.0).floor() as u32 + 1);
+    }
+    let long = sb.write("long.csv", &rows);
+    let start = Instant::now();
+    sb.refused(
+        &["diagnose", long.to_str().unwrap()],
+        1,
+        &["long.csv", "50001 samples", "at most 50000"],
+    );
+    assert!(start.elapsed() < Duration::from_secs(10));
     // A schedule with no burns is the plan's fault, not the sheet's.
     let plan = sb.path("plan.json");
     std::fs::write(&plan, r#"{"kind": "schedule", "on_intervals": []}"#).unwrap();

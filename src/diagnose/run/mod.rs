@@ -314,6 +314,12 @@ pub fn diagnose_run(
     log: &RunLog,
     input: &str,
 ) -> Result<RunDiagnosis, String> {
+    let n = log.t_s.len();
+    if n > MAX_RUN_SAMPLES {
+        return Err(format!(
+            "{n} samples; a run diagnosis takes at most {MAX_RUN_SAMPLES} (its cost grows with them: a 7-lap race logged at 10 Hz, 26,740 samples, takes 4.3 s and 220 MB here): cut the log to the race, or thin it"
+        ));
+    }
     let al = align(log, track)?;
     let drive = logged_drive(car, log);
     let s = Samples {
@@ -410,6 +416,11 @@ pub fn diagnose_run(
 }
 
 use select::Selected;
+
+/// The most samples a run diagnosis takes (issue 31 item 3: a 4 MiB GPS
+/// export of about 100,000 fixes took 46 s and 875 MB, a 60 MiB one
+/// aborted on a 1.5 GB allocation).
+pub const MAX_RUN_SAMPLES: usize = 50_000;
 
 /// The largest sensitivity of the logged speed to a candidate's parameter
 /// that physics allows, per unit of the parameter in its own unit: a grade
