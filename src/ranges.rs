@@ -105,7 +105,7 @@ pub(crate) fn sheet_range(key: &str, unit: &str) -> Option<Range> {
         "engine_start_fuel_l" => Some(range("a start's fuel", "L", 0.0, 1e-3)),
         // The whole car with its driver: a mass of grams made the race NaN
         // (the command fuzzer: 8.06e-5 kg).
-        "mass_total" => Some(range("a car's mass with its driver", "kg", 1.0, 2000.0)),
+        "mass_total" => Some(range("a mass (the car with its driver)", "kg", 1.0, 2000.0)),
         _ => None,
     };
     by_key.or(match unit {
