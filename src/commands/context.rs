@@ -337,21 +337,23 @@ pub struct Loaded {
 impl Loaded {
     /// Read the sheet of `--data`, build its car, read `track`.
     pub fn new(common: &Common, track: &Path) -> Result<Loaded> {
+        Loaded::reading(common, || Ok(crate::io::read_track(track)?))
+    }
+
+    /// The sheet and its car, then the track `read_track` reads (the sheet's
+    /// faults are said first).
+    fn reading(common: &Common, read_track: impl FnOnce() -> Result<Track>) -> Result<Loaded> {
         let sheet = Sheet::read(&common.data)?;
         let car = crate::sim::check::checked_car(&sheet, &display(&common.data))
             .map_err(anyhow::Error::msg)?;
-        let track = crate::io::read_track(track)?;
+        let track = read_track()?;
         Ok(Loaded { sheet, car, track })
     }
 
     /// As [`Loaded::new`] for the race `spec` describes: its track, and its
     /// throttle refused for an engine car.
     pub fn for_race(common: &Common, spec: &RaceSpec) -> Result<Loaded> {
-        let sheet = Sheet::read(&common.data)?;
-        let car = crate::sim::check::checked_car(&sheet, &display(&common.data))
-            .map_err(anyhow::Error::msg)?;
-        let track = spec.read_track()?;
-        let l = Loaded { sheet, car, track };
+        let l = Loaded::reading(common, || spec.read_track())?;
         l.car
             .clone()
             .with_throttle(spec.throttle)
