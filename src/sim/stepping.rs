@@ -351,24 +351,7 @@ impl<'a> Racing<'a> {
     fn step(&mut self, h: f64) -> (f64, f64, Ledger) {
         let (s, v, on, since_on, a_prev) = (self.s, self.v, self.on, self.since_on, self.a_prev);
         let (car, track) = (self.car, self.track);
-        if self.opts.history {
-            // A history reads the step between its ends: its stages are kept.
-            let (s1, v1, l1, st) = car.step_with_stages(
-                &self.lean,
-                track,
-                &mut self.hint,
-                s,
-                v,
-                &self.ledger,
-                on,
-                since_on,
-                a_prev,
-                h,
-            );
-            self.stages = st;
-            return (s1, v1, l1);
-        }
-        car.step(
+        let (s1, v1, l1, st) = car.step_with_stages(
             &self.lean,
             track,
             &mut self.hint,
@@ -379,7 +362,12 @@ impl<'a> Racing<'a> {
             since_on,
             a_prev,
             h,
-        )
+        );
+        // A history reads the step between its ends: its stages are kept.
+        if self.opts.history {
+            self.stages = st;
+        }
+        (s1, v1, l1)
     }
 
     /// The earliest event inside the step to (s1, v1), as a fraction of the
