@@ -23,7 +23,7 @@ impl Range {
 
     /// "a mass in kg between 0.001 and 1000".
     pub fn expected(&self) -> String {
-        let unit = if self.unit.is_empty() {
+        let unit = if self.unit.is_empty() || self.unit == "1" {
             String::new()
         } else {
             format!(" in {}", self.unit)

@@ -397,10 +397,15 @@ pub fn check_updates(updates: &IndexMap<String, Parameter>) -> Result<(), SheetE
             )));
         }
         if let Some(r) = crate::ranges::outside_sheet_range(k, &p.unit, p.value) {
+            // A pure number's unit "1" is not printed after it.
+            let unit = if p.unit == "1" {
+                String::new()
+            } else {
+                format!(" {}", p.unit)
+            };
             return Err(blame(format!(
-                "{} {}; expected {}",
+                "{}{unit}; expected {}",
                 p.value,
-                p.unit,
                 r.expected()
             )));
         }

@@ -168,6 +168,8 @@ pub struct Fit {
     pub dof: usize,
     /// Why the iteration stopped (linear fits: `Converged`).
     pub outcome: FitOutcome,
+    /// Iterations taken (linear fits: 0).
+    pub iterations: usize,
 }
 
 /// How an iterative fit ended: a typed outcome, never a bare bool.
@@ -312,6 +314,7 @@ pub(crate) fn linear_least_squares(
         jacobian: x.clone(),
         dof,
         outcome: FitOutcome::Converged,
+        iterations: 0,
     })
 }
 
@@ -448,15 +451,53 @@ mod tests {
 
     #[test]
     fn statistical_stop_matches_a_converged_reference() {
-        // A coast-down-like decay v' = −(a + b·v²) with 1 Hz samples and
-        // 0.05 m/s noise, fitted with its start speed; 20 seeds. Each stopping
-        // level is compared with the fit run to machine precision (stop 0):
-        // the largest difference of any estimate, in its standard errors.
+        // A coast-down-like decay v' = −(a + b·v²) + F(t) with 1 Hz samples
+        // and 0.05 m/s noise, fitted with its start speed; 20 seeds. Each
+        // stopping level is compared with the fit run to machine precision
+        // (stop 0): the largest difference of any estimate, in its standard
+        // errors. First a plain coast (F = 0). Then a driven ride,
+        // F = 0.05 + 0.5·sin(2πt/12) m/s², whose speed dips to 7.6–8 m/s
+        // every 12 s, the model's speed held at a floor of 7.7 m/s (a stall,
+        // as the road-load model's kinetic energy is held at 0): the sum of
+        // squares has a kink wherever a dip reaches the floor. These kinks
+        // are mild (the Gauss–Newton steps still succeed); the damped stop
+        // (`STOP_DECREMENT_IN_S2`) is studied on a real ride whose are not,
+        // `rig::roadload::tests::the_fits_stops_hold_on_a_real_ride_whose_model_stalls`.
         use rand::SeedableRng;
         use rand_distr::{Distribution, Normal};
         let t: Vec<f64> = (0..150).map(|i| i as f64).collect();
-        let truth = integrate_decay(&t, 13.0, 4, |v| -(0.03 + 4e-4 * v * v));
-        let worst = |stop: f64| {
+        let ride = |v0: f64, a: f64, b: f64, drive: bool, floor: f64| -> Vec<f64> {
+            let f = |v: f64, s: f64| {
+                let push = if drive {
+                    0.05 + 0.5 * (std::f64::consts::TAU * s / 12.0).sin()
+                } else {
+                    0.0
+                };
+                push - (a + b * v * v)
+            };
+            let mut v = v0.max(floor);
+            let mut out = Vec::with_capacity(t.len());
+            for &ti in &t {
+                out.push(v);
+                for q in 0..4 {
+                    let (h, s) = (0.25, ti + q as f64 * 0.25);
+                    let k1 = f(v, s);
+                    let k2 = f(v + 0.5 * h * k1, s + 0.5 * h);
+                    let k3 = f(v + 0.5 * h * k2, s + 0.5 * h);
+                    let k4 = f(v + h * k3, s + h);
+                    // The state held at the floor, as the road-load model's
+                    // kinetic energy is held at zero: a stall moves the rest of the ride.
+                    v = (v + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)).max(floor);
+                }
+            }
+            out
+        };
+        let worst = |stop: f64, drive: bool, floor: f64| {
+            let (v0, truth) = if drive {
+                (8.0, ride(8.0, 0.03, 4e-4, true, floor))
+            } else {
+                (13.0, ride(13.0, 0.03, 4e-4, false, 0.0))
+            };
             let mut worst: f64 = 0.0;
             for seed in 0..20 {
                 let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
@@ -465,11 +506,11 @@ mod tests {
                 let run = |stop: f64| {
                     levenberg_marquardt(
                         "decay",
-                        &[12.0, 0.02, 1e-4],
+                        &[if drive { v0 + 0.5 } else { v0 - 1.0 }, 0.02, 1e-4],
                         &[10.0, 0.03, 4e-4],
                         t.len(),
                         |b| {
-                            let m = integrate_decay(&t, b[0], 4, |v| -(b[1] + b[2] * v * v));
+                            let m = ride(b[0], b[1], b[2], drive, floor);
                             DVector::from_iterator(t.len(), y.iter().zip(m).map(|(y, m)| y - m))
                         },
                         stop,
@@ -484,13 +525,15 @@ mod tests {
             }
             worst
         };
-        for stop in [1e-2, 1e-4, STOP_SSE_IN_S2] {
-            eprintln!(
-                "stop at {stop:e} s²: worst {:.2e} σ from the reference",
-                worst(stop)
-            );
+        for (drive, floor) in [(false, 0.0), (true, 7.7)] {
+            for stop in [1e-2, 1e-4, STOP_SSE_IN_S2] {
+                eprintln!(
+                    "driven {drive}, floor {floor} m/s, stop at {stop:e} s²: worst {:.2e} σ from the reference",
+                    worst(stop, drive, floor)
+                );
+            }
+            assert!(worst(STOP_SSE_IN_S2, drive, floor) <= 0.01, "floor {floor}");
         }
-        assert!(worst(STOP_SSE_IN_S2) <= 0.01);
     }
 
     #[test]

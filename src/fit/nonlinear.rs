@@ -69,6 +69,55 @@ where
     j
 }
 
+/// Where the last step needed damping, the fit also stops once the
+/// Gauss–Newton decrement is below this many s²: the linearised optimum then
+/// lies within √1e-4 = 0.01 standard errors, the tolerance of
+/// `tests::statistical_stop_matches_a_converged_reference`. Its study on an
+/// objective with kinks is `rig::roadload::tests::the_fits_stops_hold_on_a_real_ride_whose_model_stalls`
+/// (0.003 σ from the converged reference in 36 iterations instead of 49).
+pub const STOP_DECREMENT_IN_S2: f64 = 1e-4;
+
+/// The iteration cap of [`levenberg_marquardt`] (its outcome says when it is reached).
+pub const MAX_ITERATIONS: usize = 200;
+
+/// A step accepted only at a damping λ of at least this (the Gauss–Newton
+/// step failed) is followed by a [`pattern_move`].
+pub const PATTERN_LAMBDA: f64 = 1.0;
+
+/// The pattern move of Hooke & Jeeves (1961): from the point β reached, along
+/// the last two accepted steps d = β − β₋₂, to β + d, β + 3d, β + 7d, … (the
+/// move doubled) while the sum of squares keeps falling. Where the objective
+/// is a narrow curved valley whose walls are not smooth (a road-load fit whose
+/// model speed stalls on slow climbs, C_rr and CdA correlated −0.99), the
+/// damped steps zig-zag across it and creep along it by ~1/1000 of the way per
+/// step; the two-step direction points along it. Only a lower sum of squares
+/// is taken, so the fit stays a descent method and its stopping rules hold.
+fn pattern_move<F>(
+    beta: &mut Vec<f64>,
+    two_ago: &[f64],
+    r: &mut DVector<f64>,
+    sse: &mut f64,
+    residual: &mut F,
+) where
+    F: FnMut(&[f64]) -> DVector<f64>,
+{
+    let d: Vec<f64> = beta.iter().zip(two_ago).map(|(b, o)| b - o).collect();
+    let mut reach = 1.0;
+    // 20 doublings: the move at most 2²⁰ times the two steps.
+    for _ in 0..20 {
+        let trial: Vec<f64> = beta.iter().zip(&d).map(|(b, x)| b + reach * x).collect();
+        let rt = residual(&trial);
+        let sse_t = rt.norm_squared();
+        if !(sse_t.is_finite() && sse_t < *sse) {
+            return;
+        }
+        *beta = trial;
+        *r = rt;
+        *sse = sse_t;
+        reach *= 2.0;
+    }
+}
+
 /// Every component of the step below 1e-10 of its parameter (or scale).
 fn negligible(step: &[f64], beta: &[f64], scales: &[f64]) -> bool {
     step.iter()
@@ -78,7 +127,7 @@ fn negligible(step: &[f64], beta: &[f64], scales: &[f64]) -> bool {
 
 /// The Levenberg–Marquardt iteration, stopping at `stop_sse_in_s2` (0: only at
 /// machine precision, the converged reference of the stopping-rule study).
-pub(super) fn levenberg_marquardt<F>(
+pub(crate) fn levenberg_marquardt<F>(
     what: &str,
     start: &[f64],
     scales: &[f64],
@@ -103,10 +152,30 @@ where
     let mut sse = r.norm_squared();
     let mut lambda = 1e-3;
     let mut outcome = FitOutcome::MaxIterations;
-    for _ in 0..200 {
+    let mut two_ago: Option<Vec<f64>> = None;
+    // Whether the last step was taken only with damping (the Gauss–Newton step failed).
+    let mut last_damped = false;
+    let mut iterations = 0;
+    for _ in 0..MAX_ITERATIONS {
+        iterations += 1;
         let j = jacobian(&beta, &r, scales, &mut residual);
         let jtj = j.transpose() * &j;
         let jtr = j.transpose() * &r;
+        if last_damped && stop_sse_in_s2 > 0.0 {
+            // Where Gauss–Newton steps fail (an objective whose walls are not
+            // smooth), the decrease of a damped step no longer measures the
+            // distance to the optimum; the linear model's own prediction does:
+            // the decrement rᵀJ(JᵀJ)⁻¹Jᵀr is the fall of the sum of squares
+            // to the linearised optimum, and (in its standard errors)² the
+            // squared distance to it. Below ε·s² the estimates are within √ε σ.
+            let s2 = sse / (n - p) as f64;
+            if let Some(dec) = jtj.clone().cholesky().map(|c| c.solve(&jtr).dot(&jtr)) {
+                if dec <= STOP_DECREMENT_IN_S2 * s2 {
+                    outcome = FitOutcome::Converged;
+                    break;
+                }
+            }
+        }
         let mut improved = false;
         for _ in 0..30 {
             let mut a = jtj.clone();
@@ -128,11 +197,19 @@ where
                 let s2 = sse_t / (n - p) as f64;
                 let settled = lambda <= 1e-3 && sse - sse_t <= stop_sse_in_s2 * s2;
                 let small_step = negligible(step.as_slice(), &trial, scales);
-                beta = trial;
+                let damped = lambda >= PATTERN_LAMBDA;
+                last_damped = lambda > 1e-3;
+                let before = std::mem::replace(&mut beta, trial);
                 r = rt;
                 sse = sse_t;
                 lambda = (lambda / 10.0).max(1e-12);
                 improved = true;
+                if damped {
+                    if let Some(old) = &two_ago {
+                        pattern_move(&mut beta, old, &mut r, &mut sse, &mut residual);
+                    }
+                }
+                two_ago = Some(before);
                 if rel < 1e-14 || small_step || settled {
                     outcome = FitOutcome::Converged;
                 }
@@ -149,7 +226,9 @@ where
         }
     }
     let j = jacobian(&beta, &r, scales, &mut residual);
-    fit_at(what, &j, beta, r, sse, outcome)
+    let mut fit = fit_at(what, &j, beta, r, sse, outcome)?;
+    fit.iterations = iterations;
+    Ok(fit)
 }
 
 /// The fit at its optimum: covariance (JᵀJ)⁻¹·s² with s² = SSE/(n − p).
@@ -171,5 +250,6 @@ fn fit_at(
         jacobian: j.clone(),
         dof,
         outcome,
+        iterations: 0,
     })
 }

@@ -207,7 +207,7 @@ fn degenerate_traces_give_an_error_not_nan() {
 
 proptest! {
     // A cloud's path is long (up to 150 jumps of up to 280 m: 2 × 10⁴ m,
-    // 8000 stations), and the smoother's cost grows with their square.
+    // 8000 stations); the smoother is linear in them (issue 31).
     #![proptest_config(ProptestConfig { cases: cases(100), ..ProptestConfig::default() })]
 
     /// Any cloud of points either builds a lap with finite radii, length and

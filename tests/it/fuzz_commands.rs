@@ -8,7 +8,9 @@
 //! word swapped), runs the command and judges the outcome:
 //!
 //! - **panic**: exit 101 or "panicked" on stderr;
-//! - **hang**: past the time limit; **abort**: killed by a signal (memory);
+//! - **hang**: past the time limit (40 s of processor time: the campaign's
+//!   20 s on each of 2 cores; or 120 s of wall time for a run that blocks);
+//!   **abort**: killed by a signal (memory);
 //! - **sheet touched**: a failed run changed the sheet, or any run left it
 //!   unreadable;
 //! - **not a number**: an exit-0 run prints NaN, inf or a zero-width interval
@@ -541,16 +543,30 @@ struct Case {
 }
 
 /// Runs case `n` of seed `seed`; `keep` keeps its sandbox.
-fn run_case(seed: u64, n: u64, keep: Option<&Path>) -> Case {
+/// Case `n` of pass `seed`: its generator, and which target it drew.
+fn draw_target(seed: u64, n: u64, targets: &[Target]) -> (Rng, usize) {
     let mut rng = Rng(seed.wrapping_mul(1_000_003).wrapping_add(n));
-    let targets = targets();
     // The first passes' seeds keep their cases: they draw from the targets they had.
     let n = if seed <= 5 || seed == 31 {
         FIRST_TARGETS.min(targets.len())
     } else {
         targets.len()
     };
-    let target = &targets[rng.below(n)];
+    let k = rng.below(n);
+    (rng, k)
+}
+
+/// A case's processor time at most, s: the campaign's 20 s on each of 2 cores.
+const CPU_LIMIT_S: u64 = 40;
+/// A case's wall time at most, s (a run that blocks uses no processor time).
+const WALL_LIMIT_S: u64 = 120;
+/// The signal past the processor-time limit.
+const SIGXCPU: i32 = 24;
+
+fn run_case(seed: u64, n: u64, keep: Option<&Path>) -> Case {
+    let targets = targets();
+    let (mut rng, k) = draw_target(seed, n, &targets);
+    let target = &targets[k];
     let dir = tempfile::tempdir().unwrap();
     let sb = keep
         .map(Path::to_path_buf)
@@ -610,10 +626,16 @@ fn run_case(seed: u64, n: u64, keep: Option<&Path>) -> Case {
     let stdout_path = sb.join("stdout");
     let stderr_path = sb.join("stderr");
     let start = Instant::now();
-    // A 4 GiB address-space limit, as the campaign's: an allocation past it aborts the run.
+    // A 4 GiB address-space limit, as the campaign's: an allocation past it
+    // aborts the run. The campaign's 20 s are taken as processor time, 20 s
+    // on each of this machine's 2 cores (`CPU_LIMIT_S`; SIGXCPU past it), so
+    // that a case is judged alike alone and beside the rest of the suite; a
+    // run that waits without working (a FIFO) meets the wall limit instead.
     let mut child = Command::new("sh")
         .arg("-c")
-        .arg("ulimit -v 4194304 2>/dev/null; exec \"$0\" \"$@\"")
+        .arg(format!(
+            "ulimit -v 4194304 2>/dev/null; ulimit -S -t {CPU_LIMIT_S} 2>/dev/null; exec \"$0\" \"$@\""
+        ))
         .arg(env!("CARGO_BIN_EXE_vera-rig"))
         .args(&args)
         .current_dir(ROOT)
@@ -622,7 +644,7 @@ fn run_case(seed: u64, n: u64, keep: Option<&Path>) -> Case {
         .stderr(std::fs::File::create(&stderr_path).unwrap())
         .spawn()
         .unwrap();
-    let limit = Duration::from_secs(20);
+    let limit = Duration::from_secs(WALL_LIMIT_S);
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {
             break Some(s);
@@ -645,7 +667,10 @@ fn run_case(seed: u64, n: u64, keep: Option<&Path>) -> Case {
         .unwrap_or("")
         .to_string();
     let verdict = match status {
-        None => Verdict::Finding(format!("hang: past {} s", limit.as_secs())),
+        None => Verdict::Finding(format!("hang: past {} s of wall time", limit.as_secs())),
+        Some(s) if std::os::unix::process::ExitStatusExt::signal(&s) == Some(SIGXCPU) => {
+            Verdict::Finding(format!("hang: past {CPU_LIMIT_S} s of processor time"))
+        }
         Some(s) if s.code() == Some(101) || stderr.contains("panicked") => {
             Verdict::Finding(format!("panic: {}", stderr.trim()))
         }
@@ -768,13 +793,22 @@ fn every_command_survives_mutated_inputs() {
         return;
     }
     let runs = env_u64("FUZZ_RUNS", 300);
+    // `FUZZ_TARGET=NAME`: of the pass's cases, only those that drew this target.
+    let only_target = std::env::var("FUZZ_TARGET").ok();
+    let only_target = &only_target;
     let threads = env_u64("FUZZ_THREADS", 2);
     let cases: Vec<Case> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
             .map(|k| {
                 s.spawn(move || {
+                    let targets = targets();
                     (0..runs)
                         .filter(|n| n % threads == k)
+                        .filter(|&n| {
+                            only_target
+                                .as_deref()
+                                .is_none_or(|t| targets[draw_target(seed, n, &targets).1].name == t)
+                        })
                         .map(|n| (n, run_case(seed, n, None)))
                         .collect::<Vec<_>>()
                 })
@@ -947,10 +981,16 @@ fn the_fuzzers_findings_stay_fixed() {
 /// file names not naming that file (18065). Seed 6 (20,000 cases, 30
 /// targets): a car of 0.08 g raced to NaN (2602, now refused: mass_total at
 /// least 1 kg), the DP's "too slow for the rules" on a broken track naming
-/// only the sheet (14796).
+/// only the sheet (14796), a real ride with one sample dropped whose road-load
+/// fit crept along its valley past 20 s (938, 18.9 s; now 3.9 s with the
+/// LM's pattern move and damped stop; 10 more cases like it), and two that
+/// this had hidden:
+/// η fitted to 1.06 and the sheet then refused (4885, now held and said) and
+/// an η interval printed as [1.330, 1.330] (5544, now with the digits that
+/// show its width).
 #[test]
 fn the_long_passes_cases_are_no_longer_findings() {
-    for (seed, n) in [
+    let cases: [(u64, u64); 23] = [
         (31, 160),
         (1, 755),
         (1, 1612),
@@ -960,8 +1000,27 @@ fn the_long_passes_cases_are_no_longer_findings() {
         (2, 5491),
         (2, 6350),
         (2, 6964),
-    ] {
-        let c = run_case(seed, n, None);
+        (3, 2684),
+        (3, 7035),
+        (4, 1702),
+        (4, 3294),
+        (4, 7693),
+        (4, 9418),
+        (5, 2563),
+        (5, 18065),
+        (5, 19012),
+        (6, 938),
+        (6, 2602),
+        (6, 4885),
+        (6, 5544),
+        (6, 14796),
+    ];
+    // One after the other: the road-load cases take 2–4 s alone, and the
+    // rest of the suite runs beside this test.
+    let results = cases
+        .iter()
+        .map(|&(seed, n)| (seed, n, run_case(seed, n, None)));
+    for (seed, n, c) in results {
         assert!(
             !matches!(c.verdict, Verdict::Finding(_) | Verdict::Vague(_)),
             "seed {seed} case {n} ({} on {}, {:?}): {:?}",

@@ -587,6 +587,95 @@ mod tests {
     };
 
     #[test]
+    fn the_fits_stops_hold_on_a_real_ride_whose_model_stalls() {
+        // The road loop of `../shared/real/` with its logged altitude and the
+        // sheet's assumed values, CdA and η free (C_rr held), fitted as
+        // `reduce` fits it: the model's speed stalls on the slow climbs
+        // (kinetic energy held at 0), so the sum of squares has kinks and
+        // the Gauss–Newton steps fail near the optimum; the command's fits
+        // of this ride crept up to 200 iterations along their valleys before
+        // the pattern move and the damped stop (`fit::STOP_DECREMENT_IN_S2`).
+        // The default stops against the converged reference (stop 0: only
+        // where no step lowers the sum of squares, or at the cap), in the
+        // reference's standard errors. Measured: 36 iterations against 49,
+        // 0.003 σ apart.
+        use crate::cli::{AltitudeUse, RoadloadArgs};
+        let file =
+            crate::io::project_dir().join("../shared/real/goldencheetah/compton-challenge-TA.json");
+        let args = RoadloadArgs {
+            files: vec![file],
+            by: None,
+            labels: None,
+            columns: None,
+            mass_kg: Some(80.6),
+            rotating_kg: Some(2.18),
+            air_density: Some(1.2),
+            drive_efficiency: Some(0.8),
+            rolling_resistance: Some(0.0019),
+            altitude: AltitudeUse::Logged,
+            arc_s: 60.0,
+        };
+        let loaded = crate::commands::roadload::load(&args).unwrap();
+        let mut data = RoadLoadData {
+            arcs: loaded.arcs,
+            vehicle: RoadVehicle {
+                mass_kg: 80.6,
+                rotating_kg: 2.18,
+                air_density: 1.2,
+            },
+            configs: 1,
+            rolling: Held::At(0.0019),
+            efficiency: Held::Free,
+            profile_rho: 0.0,
+        };
+        // As `reduce` fits it: whitened at the noise's AR(1) ρ, the start
+        // speeds profiled under it.
+        let rho = crate::diagnose::noise_rho(&data, &[]);
+        data.profile_rho = rho;
+        let w = crate::diagnose::Whitened {
+            inner: &data,
+            rho,
+            white: 0.0,
+        };
+        let n: usize = data.arcs.iter().map(|a| a.t_s.len()).sum();
+        let runs: Vec<usize> = (0..data.arcs.len()).collect();
+        let residual = |b: &[f64]| {
+            nalgebra::DVector::from_iterator(
+                n,
+                runs.iter().flat_map(|&k| w.run_residuals(k, b, &[], &[])),
+            )
+        };
+        let fit = |stop: f64| {
+            crate::fit::levenberg_marquardt(
+                "ride",
+                &data.baseline_start(),
+                &data.baseline_scales(),
+                n,
+                residual,
+                stop,
+            )
+            .unwrap()
+        };
+        let (reference, default) = (fit(0.0), fit(crate::fit::STOP_SSE_IN_S2));
+        let s2 = reference.sse() / reference.dof as f64;
+        let worst = (0..reference.params.len())
+            .map(|k| {
+                (default.params[k] - reference.params[k]).abs()
+                    / reference.covariance[(k, k)].sqrt()
+            })
+            .fold(0.0f64, f64::max);
+        eprintln!(
+            "default: {:?} in {} iterations; reference: {:?} in {}; ΔSSE {:.2e} s²; worst {worst:.2e} σ",
+            default.params.as_slice(),
+            default.iterations,
+            reference.params.as_slice(),
+            reference.iterations,
+            (default.sse() - reference.sse()) / s2
+        );
+        assert!(worst <= 0.01, "{worst} σ");
+    }
+
+    #[test]
     fn steady_speed_by_hand() {
         // At 10 m/s, C_rr 0.004, CdA 0.25, ρ 1.2: F = 0.004·80·9.80665 + 0.6·0.25·100
         // = 3.138 + 15.0 = 18.138 N; P = F·v/η = 181.38/0.97 W holds the speed.

@@ -11,6 +11,7 @@ use super::{
 use crate::diagnose::{diagnose, Effect, TraceDiagnosis, TraceModel, Undecidable, Whitened};
 use crate::diagnose::{fit, fit_from};
 use crate::fit::{welch_satterthwaite, Estimate, FitError};
+use crate::render::with_interval;
 use serde::Serialize;
 
 /// A value the fit does not determine: where it comes from and its standard uncertainty.
@@ -66,9 +67,15 @@ pub struct Reduction {
     pub assumptions: Vec<Assumed>,
 }
 
+/// The limits a fitted drive efficiency's interval must lie in, and its
+/// largest half-width, for η to count as pinned.
+const ETA_PINNED_LO: f64 = 0.3;
+const ETA_PINNED_HI: f64 = 1.05;
+const ETA_PINNED_HALF_WIDTH: f64 = 0.1;
+
 fn pinned_efficiency(e: &Estimate) -> bool {
     let [lo, hi] = e.ci95();
-    lo > 0.3 && hi <= 1.05 && e.half_width() <= 0.1
+    lo > ETA_PINNED_LO && hi <= ETA_PINNED_HI && e.half_width() <= ETA_PINNED_HALF_WIDTH
 }
 
 /// Reduce the arcs of `data` (its `rolling` and `efficiency` are decided here).
@@ -122,12 +129,13 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
             ),
             Ok(f) => {
                 let e = f.estimate(trial.eta_index().expect("free"));
-                let [lo, hi] = e.ci95();
                 (
                     Held::At(a.efficiency.value),
                     format!(
-                        "{coasting} samples coast, but η is not pinned ({:.3} [{lo:.3}, {hi:.3}]): held at {} ({})",
-                        e.value, a.efficiency.value, a.efficiency.source
+                        "{coasting} samples coast, but η is not pinned ({}): held at {} ({})",
+                        with_interval(e.value, Some(e.ci95()), 4),
+                        a.efficiency.value,
+                        a.efficiency.source
                     ),
                 )
             }
@@ -137,6 +145,43 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
             ),
         }
     };
+    let e = match reduce_with(&held, a, vehicle, rho, efficiency, efficiency_reason)? {
+        Reduced::Done(r) => return Ok(*r),
+        Reduced::EfficiencyNotPinned(e) => e,
+    };
+    // η was pinned by the fit with C_rr held and no effect, but the final
+    // model (C_rr free where separable, the effects found) moves it out of
+    // its limits: held as where it is not pinned, and said.
+    let reason = format!(
+        "{coasting} samples coast and pin η with C_rr held, but the final fit gives η {}, outside ({ETA_PINNED_LO}, {ETA_PINNED_HI}] or wider than ±{ETA_PINNED_HALF_WIDTH}: held at {} ({})",
+        with_interval(e.value, Some(e.ci95()), 4),
+        a.efficiency.value,
+        a.efficiency.source
+    );
+    match reduce_with(&held, a, vehicle, rho, Held::At(a.efficiency.value), reason)? {
+        Reduced::Done(r) => Ok(*r),
+        Reduced::EfficiencyNotPinned(_) => unreachable!("η is held"),
+    }
+}
+
+/// What [`reduce_with`] ends in.
+enum Reduced {
+    Done(Box<Reduction>),
+    /// η was fitted, but the final model's estimate is not pinned
+    /// ([`pinned_efficiency`]); the reduction stops there (as soon as the
+    /// value alone is out of its limits, before the intervals' refits).
+    EfficiencyNotPinned(Estimate),
+}
+
+/// [`reduce`] with the efficiency decided (`efficiency`, and why).
+fn reduce_with(
+    held: &RoadLoadData,
+    a: &Assumptions,
+    vehicle: RoadVehicle,
+    rho: f64,
+    efficiency: Held,
+    efficiency_reason: String,
+) -> Result<Reduced, FitError> {
     let sep = separability(
         &held.with(Held::At(a.rolling.value), efficiency, vehicle),
         rho,
@@ -161,6 +206,12 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
     };
     let ext = &out.extended;
     let rho_used = out.diagnosis.noise.as_ref().map_or(0.0, |n| n.rho);
+    if let Some(i) = model.eta_index() {
+        let e = ext.estimate(i);
+        if !(ETA_PINNED_LO..=ETA_PINNED_HI).contains(&e.value) {
+            return Ok(Reduced::EfficiencyNotPinned(e));
+        }
+    }
 
     // Each assumed value moved by its standard uncertainty, the extended model refitted.
     let mut moved: Vec<(&Assumed, Vec<f64>)> = Vec::new();
@@ -287,7 +338,7 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
         Some(i) => total(i, stat(i)),
         None => assumed_estimate(&a.efficiency),
     };
-    Ok(Reduction {
+    let reduction = Reduction {
         robust_intervals: robust,
         separability: sep,
         efficiency_fitted: efficiency == Held::Free,
@@ -305,7 +356,11 @@ pub fn reduce(data: &RoadLoadData, a: &Assumptions) -> Result<Reduction, FitErro
             a.efficiency.clone(),
         ],
         model,
-    })
+    };
+    if reduction.efficiency_fitted && !pinned_efficiency(&reduction.efficiency) {
+        return Ok(Reduced::EfficiencyNotPinned(reduction.efficiency));
+    }
+    Ok(Reduced::Done(Box::new(reduction)))
 }
 
 /// Fewest clusters for a cluster-robust covariance.
