@@ -77,6 +77,10 @@ where
 /// (0.003 σ from the converged reference in 36 iterations instead of 49).
 pub const STOP_DECREMENT_IN_S2: f64 = 1e-4;
 
+/// A damping λ at most this makes a step near-Gauss–Newton: its decrease of
+/// the sum of squares measures the distance to the optimum.
+pub const NEAR_GAUSS_NEWTON_LAMBDA: f64 = 1e-3;
+
 /// The iteration cap of [`levenberg_marquardt`] (its outcome says when it is reached).
 pub const MAX_ITERATIONS: usize = 200;
 
@@ -150,12 +154,14 @@ where
     let mut beta = start.to_vec();
     let mut r = residual(&beta);
     let mut sse = r.norm_squared();
-    let mut lambda = 1e-3;
+    let mut lambda = NEAR_GAUSS_NEWTON_LAMBDA;
     let mut outcome = FitOutcome::MaxIterations;
     let mut two_ago: Option<Vec<f64>> = None;
     // Whether the last step was taken only with damping (the Gauss–Newton step failed).
     let mut last_damped = false;
     let mut iterations = 0;
+    // The Jacobian at β when the damped stop ends the fit there (else computed after).
+    let mut final_jacobian = None;
     for _ in 0..MAX_ITERATIONS {
         iterations += 1;
         let j = jacobian(&beta, &r, scales, &mut residual);
@@ -172,6 +178,7 @@ where
             if let Some(dec) = jtj.clone().cholesky().map(|c| c.solve(&jtr).dot(&jtr)) {
                 if dec <= STOP_DECREMENT_IN_S2 * s2 {
                     outcome = FitOutcome::Converged;
+                    final_jacobian = Some(j);
                     break;
                 }
             }
@@ -195,10 +202,11 @@ where
                 // less than ε·s² leaves the estimates within about √ε standard
                 // errors of the optimum: statistically converged.
                 let s2 = sse_t / (n - p) as f64;
-                let settled = lambda <= 1e-3 && sse - sse_t <= stop_sse_in_s2 * s2;
+                let settled =
+                    lambda <= NEAR_GAUSS_NEWTON_LAMBDA && sse - sse_t <= stop_sse_in_s2 * s2;
                 let small_step = negligible(step.as_slice(), &trial, scales);
                 let damped = lambda >= PATTERN_LAMBDA;
-                last_damped = lambda > 1e-3;
+                last_damped = lambda > NEAR_GAUSS_NEWTON_LAMBDA;
                 let before = std::mem::replace(&mut beta, trial);
                 r = rt;
                 sse = sse_t;
@@ -225,10 +233,8 @@ where
             break;
         }
     }
-    let j = jacobian(&beta, &r, scales, &mut residual);
-    let mut fit = fit_at(what, &j, beta, r, sse, outcome)?;
-    fit.iterations = iterations;
-    Ok(fit)
+    let j = final_jacobian.unwrap_or_else(|| jacobian(&beta, &r, scales, &mut residual));
+    fit_at(what, &j, beta, r, sse, outcome, iterations)
 }
 
 /// The fit at its optimum: covariance (JᵀJ)⁻¹·s² with s² = SSE/(n − p).
@@ -239,6 +245,7 @@ fn fit_at(
     r: DVector<f64>,
     sse: f64,
     outcome: FitOutcome,
+    iterations: usize,
 ) -> Result<Fit, FitError> {
     let inv = covariance_inverse(j).ok_or(FitError::Singular { what: what.into() })?;
     let dof = j.nrows() - j.ncols();
@@ -250,6 +257,6 @@ fn fit_at(
         jacobian: j.clone(),
         dof,
         outcome,
-        iterations: 0,
+        iterations,
     })
 }

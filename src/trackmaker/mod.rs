@@ -209,7 +209,7 @@ pub fn resample_closed(
 /// ([`periodic_recursion`]). The recursion is kept in e = 1 − r, computed
 /// without cancellation, so that a long smoothing (r within 10⁻⁴ of 1) keeps
 /// its digits. The Fourier form, O(n²), is the test's reference
-/// ([`smooth_periodic_by_dft`]) and was the method before issue 31 (2–3 s on
+/// (`smooth_periodic_by_dft`, built for the tests) and was the method before issue 31 (2–3 s on
 /// a scrambled trace of a few thousand rows).
 pub fn smooth_periodic(y: &[f64], length: f64) -> Vec<f64> {
     let n = y.len();
@@ -278,7 +278,8 @@ fn periodic_recursion(
 
 /// The periodic Whittaker smoother by the direct discrete Fourier transform,
 /// O(n²): the reference [`smooth_periodic`] is tested against.
-pub fn smooth_periodic_by_dft(y: &[f64], length: f64) -> Vec<f64> {
+#[cfg(test)]
+fn smooth_periodic_by_dft(y: &[f64], length: f64) -> Vec<f64> {
     let n = y.len();
     if n < 3 || length <= 0.0 {
         return y.to_vec();
