@@ -341,8 +341,9 @@ pub struct Robustness {
     #[serde(skip)]
     pub worst_economy: f64,
     pub worst_mean_speed_kmh: f64,
-    /// (nominal − worst)/nominal.
-    pub loss: f64,
+    /// (nominal − worst)/nominal; none where the plan covers nothing
+    /// nominally (nothing to lose: JSON null).
+    pub loss: Option<f64>,
     /// Still valid (≥ 30 km/h mean) in the worst case.
     pub robust: bool,
 }
@@ -378,7 +379,8 @@ pub fn robustness(car: &Car, track: &Track, laps: u32, label: &str, plan: &Plan)
         economy: nominal.economy(),
         worst_economy: worst.economy(),
         worst_mean_speed_kmh: worst_v,
-        loss: (nominal.economy() - worst.economy()) / nominal.economy(),
+        loss: (nominal.economy() > 0.0)
+            .then(|| (nominal.economy() - worst.economy()) / nominal.economy()),
         robust: cases.iter().all(|r| r.valid),
     }
 }

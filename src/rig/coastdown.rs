@@ -114,7 +114,15 @@ pub fn reduce_summary(
     // a [(km/h)/s] = α + β·V² with α = 3.6·f_r·g·m/m_eff, β = ρ·C_D·A/(2·3.6·m_eff).
     let to_fr = veh.mass_effective_kg / (3.6 * veh.g_mps2 * veh.mass_kg);
     let to_cd = 2.0 * 3.6 * veh.mass_effective_kg / (veh.air_density * veh.frontal_area_m2);
-    let (alpha, beta, has_interval) = if rows.len() >= 3 {
+    // Rows pasted again are one measurement: an interval needs a third
+    // distinct row (another speed, or a repeat with its own time).
+    let distinct = (0..rows.len())
+        .filter(|&i| {
+            let key = |r: &SummaryRow| [r.v_start_kmh, r.v_stop_kmh, r.time_s].map(f64::to_bits);
+            !rows[..i].iter().any(|r| key(r) == key(&rows[i]))
+        })
+        .count();
+    let (alpha, beta, has_interval) = if distinct >= 3 {
         let x = DMatrix::from_fn(rows.len(), 2, |i, j| if j == 0 { 1.0 } else { v[i] * v[i] });
         let f = linear_least_squares("coast-down summary", &x, &DVector::from_vec(a.clone()))?;
         (f.estimate(0), f.estimate(1), true)
@@ -474,6 +482,16 @@ mod tests {
         assert!(!r.has_interval);
         assert_relative_eq!(r.drag_coefficient.value, 0.18140590, max_relative = 1e-6);
         assert_relative_eq!(r.rolling_resistance.value, 0.0051452, max_relative = 1e-4);
+        // The same two rows pasted 20 times are still two measurements (fuzz
+        // case 7/16944 printed a zero-width interval): the same constants, no interval.
+        let pasted: Vec<SummaryRow> = rows.iter().cycle().take(40).cloned().collect();
+        let p = reduce_summary(&pasted, &veh).unwrap();
+        assert!(!p.has_interval);
+        assert_relative_eq!(
+            p.drag_coefficient.value,
+            r.drag_coefficient.value,
+            max_relative = 1e-9
+        );
     }
 
     #[test]

@@ -987,10 +987,13 @@ fn the_fuzzers_findings_stay_fixed() {
 /// this had hidden:
 /// η fitted to 1.06 and the sheet then refused (4885, now held and said) and
 /// an η interval printed as [1.330, 1.330] (5544, now with the digits that
-/// show its width).
+/// show its width). Seed 7 (20,000 cases): a strategy that covers nothing
+/// printed a robustness loss of NaN % (13585, now "—"), and a two-speed
+/// summary's row pasted 20 times gave a zero-width interval (16944: rows given
+/// twice now count once).
 #[test]
 fn the_long_passes_cases_are_no_longer_findings() {
-    let cases: [(u64, u64); 23] = [
+    let cases: [(u64, u64); 25] = [
         (31, 160),
         (1, 755),
         (1, 1612),
@@ -1014,6 +1017,8 @@ fn the_long_passes_cases_are_no_longer_findings() {
         (6, 4885),
         (6, 5544),
         (6, 14796),
+        (7, 13585),
+        (7, 16944),
     ];
     // One after the other: the road-load cases take 2–4 s alone, and the
     // rest of the suite runs beside this test.

@@ -242,11 +242,11 @@ pub fn robustness(
     for r in rows {
         let _ = writeln!(
             s,
-            "    {:<36} {:>6.0} {:>10.0} {:>6.1} % {:>12.2}      {}",
+            "    {:<36} {:>6.0} {:>10.0} {:>8} {:>12.2}      {}",
             r.label,
             r.economy,
             r.worst_economy,
-            r.loss * 100.0,
+            r.loss.map_or("—".into(), |l| format!("{:.1} %", l * 100.0)),
             r.worst_mean_speed_kmh,
             if r.robust { "yes" } else { "no" }
         );

@@ -469,7 +469,7 @@ pub fn coastdown(
         if !sm.has_interval {
             let _ = writeln!(
                 s,
-                "  no interval: two rows determine the two constants exactly; a third row at another speed gives one"
+                "  no interval: two distinct rows determine the two constants exactly (a row given twice counts once); a third row at another speed gives one"
             );
         }
     }
