@@ -23,13 +23,19 @@ impl Range {
 
     /// "a mass in kg between 0.001 and 1000".
     pub fn expected(&self) -> String {
-        let unit = if self.unit.is_empty() || self.unit == "1" {
+        let unit = if dimensionless(self.unit) {
             String::new()
         } else {
             format!(" in {}", self.unit)
         };
         format!("{}{unit} between {} and {}", self.what, self.lo, self.hi)
     }
+}
+
+/// A unit that is no unit (empty, or the sheet's "1" of a pure number):
+/// not printed after a value.
+pub(crate) fn dimensionless(unit: &str) -> bool {
+    unit.is_empty() || unit == "1"
 }
 
 pub(crate) const fn range(what: &'static str, unit: &'static str, lo: f64, hi: f64) -> Range {

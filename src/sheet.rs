@@ -397,8 +397,7 @@ pub fn check_updates(updates: &IndexMap<String, Parameter>) -> Result<(), SheetE
             )));
         }
         if let Some(r) = crate::ranges::outside_sheet_range(k, &p.unit, p.value) {
-            // A pure number's unit "1" is not printed after it.
-            let unit = if p.unit == "1" {
+            let unit = if crate::ranges::dimensionless(&p.unit) {
                 String::new()
             } else {
                 format!(" {}", p.unit)

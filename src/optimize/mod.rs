@@ -369,6 +369,7 @@ pub fn robustness(car: &Car, track: &Track, laps: u32, label: &str, plan: &Plan)
         .iter()
         .map(|r| r.mean_speed_kmh)
         .fold(f64::INFINITY, f64::min);
+    let (economy, worst_economy) = (nominal.economy(), worst.economy());
     Robustness {
         label: label.into(),
         km_per_l: nominal.km_per_l,
@@ -376,11 +377,10 @@ pub fn robustness(car: &Car, track: &Track, laps: u32, label: &str, plan: &Plan)
         worst_km_per_l: worst.km_per_l,
         km_per_kwh: nominal.km_per_kwh,
         worst_km_per_kwh: worst.km_per_kwh,
-        economy: nominal.economy(),
-        worst_economy: worst.economy(),
+        economy,
+        worst_economy,
         worst_mean_speed_kmh: worst_v,
-        loss: (nominal.economy() > 0.0)
-            .then(|| (nominal.economy() - worst.economy()) / nominal.economy()),
+        loss: (economy > 0.0).then(|| (economy - worst_economy) / economy),
         robust: cases.iter().all(|r| r.valid),
     }
 }
