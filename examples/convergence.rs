@@ -20,11 +20,12 @@ fn main() {
         on_kmh: 26.0,
         off_kmh: 36.0,
     };
+    // Each step with the default coasting factor; the reference at its step throughout.
     let at = |dt: f64| RaceOptions {
         dt_s: dt,
         ..RaceOptions::default()
     };
-    let reference = car.race(&track, &band, &at(STEPS[STEPS.len() - 1]));
+    let reference = car.race(&track, &band, &convergence::at(STEPS[STEPS.len() - 1]));
     println!(
         "| dt [s] | km/L | error | mean speed [km/h] | error | max speed [km/h] | ms per race |"
     );
@@ -51,6 +52,24 @@ fn main() {
     }
 }
 
+/// The (step, coasting factor) pairs of the grid study: the steps of
+/// [`STEPS`] down to 0.125 s with the coasting step equal, then 0.5 s with
+/// the coasting step 1.5, 2 and 3 times it; or `--coast F,G,…` at 0.5 s.
+fn candidates() -> Vec<(f64, f64)> {
+    let args: Vec<String> = std::env::args().collect();
+    match args.iter().position(|a| a == "--coast") {
+        Some(i) => args[i + 1]
+            .split(',')
+            .map(|f| (0.5, f.parse().expect("--coast F,G,...: numbers")))
+            .collect(),
+        None => [2.0, 1.0, 0.5, 0.25, 0.125]
+            .map(|dt| (dt, 1.0))
+            .into_iter()
+            .chain([1.5, 2.0, 3.0].map(|f| (0.5, f)))
+            .collect(),
+    }
+}
+
 /// Every default-grid strategy at each step against the reference step 0.0625 s.
 fn grid_study(car: &vera_rig::sim::race::Car, track: &vera_rig::sim::track::Track) {
     let grid = Grid::default();
@@ -60,13 +79,19 @@ fn grid_study(car: &vera_rig::sim::race::Car, track: &vera_rig::sim::track::Trac
         "\n{} grid strategies against dt = {reference_dt} s (knife edges: the converged km/L moves by over 0.1 % when the band moves by 0.001 km/h):",
         reference.len()
     );
-    println!("| dt [s] | p99 km/L error | max (knife edges apart) | over 0.1 % | knife edges | admissibility flips | races/s |");
+    println!("| dt [s] (coasting step [s]) | p99 km/L error | max (knife edges apart) | over 0.1 % | knife edges | admissibility flips | races/s |");
     println!("|---|---|---|---|---|---|---|");
     let mut edges = Vec::new();
-    for dt in [2.0, 1.0, 0.5, 0.25, 0.125] {
-        let st = convergence::study(car, track, &grid, dt, &reference, reference_dt);
+    for (dt, coast) in candidates() {
+        let opts = RaceOptions {
+            dt_s: dt,
+            coast_step_factor: coast,
+            ..RaceOptions::default()
+        };
+        let st = convergence::study(car, track, &grid, &opts, &reference, reference_dt);
         println!(
-            "| {dt} | {:.4} % | {:.4} % | {} | {} | {} | {:.0} |",
+            "| {dt} (coasting {}) | {:.4} % | {:.4} % | {} | {} | {} | {:.0} |",
+            dt * coast,
             st.p99 * 100.0,
             st.max * 100.0,
             st.over,

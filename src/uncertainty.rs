@@ -703,7 +703,10 @@ pub fn propagate(
     let ks: Vec<f64> = ok.iter().map(|r| r.economy).collect();
     let vs: Vec<f64> = ok.iter().map(|r| r.mean_speed_kmh).collect();
     let valid_fraction = ok.iter().filter(|r| r.valid).count() as f64 / ok.len().max(1) as f64;
-    let var_mc = if ks.len() > 1 {
+    // Equal draws have no spread: their sum's rounding (a mean of 20 equal
+    // numbers need not be that number) must not make one.
+    let spread = ks.iter().any(|&k| k != ks[0]);
+    let var_mc = if ks.len() > 1 && spread {
         crate::fit::std_dev(&ks).powi(2)
     } else {
         0.0

@@ -20,6 +20,8 @@ const ADMISSIBLE_KMH: f64 = 30.3;
 #[derive(Debug, Clone)]
 pub struct StepStudy {
     pub dt_s: f64,
+    /// The coasting step as a multiple of `dt_s`.
+    pub coast_step_factor: f64,
     /// 99th percentile and largest relative km/L error, the knife edges left out of the largest.
     pub p99: f64,
     pub max: f64,
@@ -33,14 +35,16 @@ pub struct StepStudy {
     pub races_per_s: f64,
 }
 
-/// The grid raced at the reference step.
+/// The grid raced at the reference step (the same step coasting).
 pub fn reference(car: &Car, track: &Track, grid: &Grid, dt_s: f64) -> Vec<(Strategy, RaceResult)> {
     grid.race_all(car, track, &at(dt_s), &|| {})
 }
 
-fn at(dt_s: f64) -> RaceOptions {
+/// The options of a reference race: `dt_s` throughout, coasting too.
+pub fn at(dt_s: f64) -> RaceOptions {
     RaceOptions {
         dt_s,
+        coast_step_factor: 1.0,
         ..RaceOptions::default()
     }
 }
@@ -49,17 +53,18 @@ fn admissible(r: &RaceResult) -> bool {
     r.valid && r.mean_speed_kmh >= ADMISSIBLE_KMH
 }
 
-/// The grid at `dt_s` against `reference` (raced at `reference_dt_s`).
+/// The grid raced with `opts` (its steps) against `reference` (raced at
+/// `reference_dt_s`).
 pub fn study(
     car: &Car,
     track: &Track,
     grid: &Grid,
-    dt_s: f64,
+    opts: &RaceOptions,
     reference: &[(Strategy, RaceResult)],
     reference_dt_s: f64,
 ) -> StepStudy {
     let t0 = std::time::Instant::now();
-    let races = grid.race_all(car, track, &at(dt_s), &|| {});
+    let races = grid.race_all(car, track, opts, &|| {});
     let races_per_s = races.len() as f64 / t0.elapsed().as_secs_f64();
     let errors: Vec<f64> = races
         .iter()
@@ -93,7 +98,8 @@ pub fn study(
         .map(|(e, _)| *e)
         .fold(0.0, f64::max);
     StepStudy {
-        dt_s,
+        dt_s: opts.dt_s,
+        coast_step_factor: opts.coast_step_factor,
         p99,
         max,
         over: real.len(),

@@ -204,8 +204,16 @@ impl Car {
 /// How a race is run.
 pub struct RaceOptions {
     pub laps: u32,
-    /// Nominal step, s.
+    /// Nominal step with the drive on, s.
     pub dt_s: f64,
+    /// The step with the drive off (the car coasting), as a multiple of
+    /// `dt_s`; a coasting step also ends on the next track row it would
+    /// cross. Default 2 (1 s coasting at the 0.5 s step): the largest the
+    /// convergence study allows (`examples/convergence.rs --grid`, held by
+    /// `tests/it/convergence.rs`): every default-grid strategy within p99
+    /// 0.0063 %, max 0.023 % of the converged km/L, one knife edge, where 3
+    /// (1.5 s) gives p99 0.016 %. The car coasts 93 % of a race.
+    pub coast_step_factor: f64,
     /// Keep a history (plots, logs): a sample at every `sample_s` instant,
     /// at every engine switch and at the finish.
     pub history: bool,
@@ -226,6 +234,7 @@ impl Default for RaceOptions {
         RaceOptions {
             laps: 7,
             dt_s: 0.5,
+            coast_step_factor: 2.0,
             history: false,
             sample_s: 0.5,
             reaction_s: 0.0,

@@ -336,8 +336,10 @@ impl<'a> Racing<'a> {
         let slipping = self.on && self.since_on < slip_s;
         let mut h = if slipping {
             slip_s / 10.0
-        } else {
+        } else if self.on {
             self.opts.dt_s
+        } else {
+            self.coasting_step()
         };
         if let Some((_, at)) = self.pending {
             h = h.min((at - self.t).max(1e-6));
@@ -346,6 +348,30 @@ impl<'a> Racing<'a> {
             h = h.min(slip_s - self.since_on).max(1e-6);
         }
         h
+    }
+
+    /// The coasting step: `dt_s · coast_step_factor`, cut to end at the next
+    /// track row where it would cross one (the grade's rate of change may
+    /// jump there), by s + v·h + a·h²/2 with the last step's acceleration.
+    fn coasting_step(&self) -> f64 {
+        let h = self.opts.dt_s * self.opts.coast_step_factor;
+        let (v, a) = (self.v, self.a_prev);
+        let ahead = self.track.next_row(self.s, self.hint) - self.s;
+        if v <= 0.0 || v * h + 0.5 * a * h * h <= ahead {
+            return h;
+        }
+        // The time to the row: the smaller root of a/2·τ² + v·τ − ahead = 0.
+        let disc = v * v + 2.0 * a * ahead;
+        let tau = if disc > 0.0 {
+            2.0 * ahead / (v + disc.sqrt())
+        } else {
+            ahead / v
+        };
+        if tau < 0.05 * h {
+            h
+        } else {
+            tau.min(h)
+        }
     }
 
     fn step(&mut self, h: f64) -> (f64, f64, Ledger) {

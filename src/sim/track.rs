@@ -276,6 +276,24 @@ impl Track {
         })
     }
 
+    /// The race distance of the first track row after `d` (by more than
+    /// 1 µm): where the altitude's cubic Hermite changes segment, so that its
+    /// second derivative (the grade's rate of change) may jump. `hint`
+    /// carries the segment, as in [`Track::at`].
+    pub fn next_row(&self, d: f64, hint: usize) -> f64 {
+        let x = self.lap_position(d);
+        let i = self.segment(x, hint);
+        let next = self.distance_m[i + 1];
+        if next > x + 1e-6 {
+            d - x + next
+        } else if i + 2 < self.distance_m.len() {
+            d - x + self.distance_m[i + 2]
+        } else {
+            // The lap's last row: the next is the next lap's second.
+            d - x + self.lap_m + self.distance_m[1]
+        }
+    }
+
     /// Segment i with distance_m[i] ≤ x < distance_m[i+1], x in [0, lap).
     fn segment(&self, x: f64, hint: usize) -> usize {
         let n = self.distance_m.len() - 1;
@@ -389,6 +407,20 @@ mod tests {
             t.at(50.0, 0).altitude_m,
             epsilon = 1e-12
         );
+    }
+
+    #[test]
+    fn the_next_row_is_ahead_on_any_lap() {
+        let t = Track::new("t", &rows(&[0.0, 1.0, 3.0, 2.0, 0.0])).unwrap();
+        assert_eq!(t.lap_m, 400.0);
+        assert_relative_eq!(t.next_row(50.0, 0), 100.0);
+        // A row within 1 µm is behind: the next is the one after.
+        assert_relative_eq!(t.next_row(100.0, 0), 200.0);
+        assert_relative_eq!(t.next_row(200.0 - 1e-7, 0), 300.0);
+        // The lap's last row is the next lap's first: then its second.
+        assert_relative_eq!(t.next_row(400.0 - 1e-7, 3), 500.0, epsilon = 1e-6);
+        assert_relative_eq!(t.next_row(450.0, 0), 500.0, epsilon = 1e-9);
+        assert_relative_eq!(t.next_row(2.0 * 400.0 + 350.0, 0), 1200.0, epsilon = 1e-9);
     }
 
     #[test]

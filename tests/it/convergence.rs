@@ -78,7 +78,7 @@ fn every_grid_strategy_at_the_default_step_is_within_the_targets() {
         &car,
         &track,
         &grid,
-        RaceOptions::default().dt_s,
+        &RaceOptions::default(),
         &reference,
         REFERENCE_S,
     );

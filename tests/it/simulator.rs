@@ -88,8 +88,10 @@ fn energy_balance_closes_for_every_strategy_and_track() {
             let e = &r.energy;
             let sum: f64 = e.losses.values().sum::<f64>() + e.kinetic_final_j + e.potential_j;
             assert!(
-                // README: "the ledger closes to ~1e-9 of the engine work".
-                ((e.engine_j - sum) / e.engine_j).abs() < 1e-8,
+                // Issue 28's target: the ledger closes to 1e-6 of the engine work
+                // (README: 1e-9 on Lausitz, 1.5e-7 on Nogaro's grades since the
+                // coasting step is 1 s; a fourth-order error, 8e-9 at half the step).
+                ((e.engine_j - sum) / e.engine_j).abs() <= 1e-6,
                 "{}: {s:?}: {} vs {}",
                 track.name,
                 e.engine_j,
