@@ -464,9 +464,11 @@ impl Car {
 pub(super) struct Deriv {
     pub dv: f64,
     pub rates: Ledger,
-    /// The engine's drive and the track point the rates were taken at (the
-    /// diagnosis's `instant` reads them; the race loop's inlined RK4 drops them).
-    pub drive: Drive,
+    /// The drive force per unit efficiency, N, and the track point the rates
+    /// were taken at (the diagnosis's `instant` reads them; the race loop's
+    /// inlined RK4 drops them). Not the whole [`Drive`]: a copy of it was a
+    /// `memcpy` per evaluation (5 % of a race).
+    pub drive_per_eta_n: f64,
     pub point: TrackPoint,
 }
 
@@ -510,7 +512,18 @@ impl Car {
     /// seconds after the start: T_wheel = T_engine·i·η, fuel = P/(η_e·LHV·ρ).
     /// An electric car: T_wheel = T_shaft·i·η with the motor at the rear
     /// wheel's speed × gear ([`Electric::state`]).
+    #[inline(always)]
     pub(crate) fn drive_at(&self, v: f64, on: bool, since_on: f64) -> Drive {
+        // An engine car coasting: no drive, built in place (the race's
+        // commonest case; the full drive is a call that returns a copy).
+        if !on && matches!(self.powertrain, Powertrain::Engine(_)) {
+            return Drive::default();
+        }
+        self.drive_when_driven(v, on, since_on)
+    }
+
+    /// [`Car::drive_at`] but for a coasting engine car.
+    fn drive_when_driven(&self, v: f64, on: bool, since_on: f64) -> Drive {
         let veh = &self.vehicle;
         let engine = match &self.powertrain {
             Powertrain::Engine(e) => e,
@@ -606,7 +619,7 @@ impl Car {
         Deriv {
             dv,
             rates,
-            drive: d,
+            drive_per_eta_n: d.drive_per_eta_n,
             point: p,
         }
     }
@@ -783,7 +796,7 @@ impl Car {
         Instant {
             accel_mps2: d.dv,
             mass_eff_kg: self.vehicle.effective_mass(on),
-            drive_per_eta_n: d.drive.drive_per_eta_n,
+            drive_per_eta_n: d.drive_per_eta_n,
             fuel_rate_l_s: d.rates.fuel,
             point: d.point,
         }

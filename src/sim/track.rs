@@ -9,6 +9,8 @@ use serde::Serialize;
 
 #[derive(Debug, Clone, Serialize)]
 /// A track: the lap's profile and curvature, sampled along the distance.
+/// [`Track::at`] reads a per-segment copy of the rows made by [`Track::new`]
+/// (one cache line a lookup): a changed track is built anew, not edited.
 pub struct Track {
     pub name: String,
     pub lap_m: f64,
@@ -69,9 +71,22 @@ pub const ASSUMED_WIDTH_M: f64 = 10.0;
 /// The constants of one segment (row i to row i + 1) that every lookup needs.
 #[derive(Debug, Clone, Copy)]
 struct Segment {
+    /// The segment's start on the lap, m, and 1/length, 1/m.
+    s0: f64,
     inv_length: f64,
+    /// The altitude's Hermite data: z at both ends, m, and the slopes
+    /// times the length (h·m_i, h·m_{i+1}), m.
+    z0: f64,
+    z1: f64,
+    m0: f64,
+    m1: f64,
+    /// The row's radius (signed, 0 straight), m, 1/R, 1/m, banking, rad, and its sin.
+    radius_m: f64,
     curvature: f64,
+    bank_rad: f64,
     sin_bank: f64,
+    /// The heading at the segment's start, rad.
+    heading0: f64,
 }
 
 /// The Shell Eco-marathon's least mean speed, km/h (a track file's
@@ -194,14 +209,25 @@ impl Track {
         }
         let bank_rad: Vec<f64> = rows.iter().map(|r| r.3.to_radians()).collect();
         let segments = (0..n - 1)
-            .map(|i| Segment {
-                inv_length: 1.0 / (s[i + 1] - s[i]),
-                curvature: if radius[i] != 0.0 {
-                    1.0 / radius[i]
-                } else {
-                    0.0
-                },
-                sin_bank: bank_rad[i].sin(),
+            .map(|i| {
+                let h = s[i + 1] - s[i];
+                Segment {
+                    s0: s[i],
+                    inv_length: 1.0 / h,
+                    z0: z[i],
+                    z1: z[i + 1],
+                    m0: slope[i] * h,
+                    m1: slope[i + 1] * h,
+                    radius_m: radius[i],
+                    curvature: if radius[i] != 0.0 {
+                        1.0 / radius[i]
+                    } else {
+                        0.0
+                    },
+                    bank_rad: bank_rad[i],
+                    sin_bank: bank_rad[i].sin(),
+                    heading0: heading[i],
+                }
             })
             .collect();
         let breaks = breaks(&s, &radius, &bank_rad);
@@ -236,6 +262,9 @@ impl Track {
             let offset = start - half_step;
             for h in self.heading_rad.iter_mut() {
                 *h += offset;
+            }
+            for seg in self.segments.iter_mut() {
+                seg.heading0 += offset;
             }
         }
         self.plane = Some(plane);
@@ -315,8 +344,10 @@ impl Track {
         if d < 0.0 {
             return d.rem_euclid(lap);
         }
-        // Truncation is floor for d ≥ 0 (and a plain conversion, where floor is a libm call).
-        let mut x = d - ((d * self.inv_lap) as u64) as f64 * lap;
+        // Truncation is floor for d ≥ 0 (and a plain conversion, where floor
+        // is a libm call); through i64, one instruction each way (u64 takes a
+        // dozen on x86-64), exact below 2⁶³ laps.
+        let mut x = d - ((d * self.inv_lap) as i64) as f64 * lap;
         if x >= lap {
             x -= lap;
         } else if x < 0.0 {
@@ -328,20 +359,14 @@ impl Track {
     /// The track at race distance `d` (any number of laps): the altitude's
     /// cubic Hermite on the segment, u = (x − s_i)/h_i,
     /// z = h00·z_i + h10·h·m_i + h01·z_{i+1} + h11·h·m_{i+1}, and its derivative.
+    #[inline(always)]
     pub fn at(&self, d: f64, hint: usize) -> TrackPoint {
         let x = self.lap_position(d);
         let i = self.segment(x, hint);
-        let seg = self.segments[i];
-        let s0 = self.distance_m[i];
-        let h = self.distance_m[i + 1] - s0;
-        let dx = x - s0;
+        let seg = &self.segments[i];
+        let dx = x - seg.s0;
         let u = dx * seg.inv_length;
-        let (z0, z1, m0, m1) = (
-            self.altitude_m[i],
-            self.altitude_m[i + 1],
-            self.slope[i] * h,
-            self.slope[i + 1] * h,
-        );
+        let (z0, z1, m0, m1) = (seg.z0, seg.z1, seg.m0, seg.m1);
         let (u2, u3) = (u * u, u * u * u);
         let z = (2.0 * u3 - 3.0 * u2 + 1.0) * z0
             + (u3 - 2.0 * u2 + u) * m0
@@ -357,11 +382,11 @@ impl Track {
             lap_x: x,
             sin_grade: dz * inv,
             cos_grade: inv,
-            radius_m: self.radius_m[i],
+            radius_m: seg.radius_m,
             curvature: seg.curvature,
-            bank_rad: self.bank_rad[i],
+            bank_rad: seg.bank_rad,
             sin_bank: seg.sin_bank,
-            heading_rad: self.heading_rad[i] + dx * seg.curvature,
+            heading_rad: seg.heading0 + dx * seg.curvature,
             segment: i,
         }
     }
