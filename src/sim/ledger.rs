@@ -55,6 +55,7 @@ macro_rules! ledger {
             }
 
             /// One RK4 update: `self + h/6·(k1 + 2k2 + 2k3 + k4)`, channel by channel.
+            #[inline(always)]
             pub(crate) fn rk4(&self, h: f64, k: [&Ledger; 4]) -> Ledger {
                 let w = |a: f64, k1: f64, k2: f64, k3: f64, k4: f64| {
                     a + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
