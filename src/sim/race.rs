@@ -467,7 +467,7 @@ pub(super) struct Deriv {
     /// The drive force per unit efficiency, N, and the track point the rates
     /// were taken at (the diagnosis's `instant` reads them; the race loop's
     /// inlined RK4 drops them). Not the whole [`Drive`]: a copy of it was a
-    /// `memcpy` per evaluation (5 % of a race).
+    /// `memcpy` per evaluation (4 % of a race's instructions).
     pub drive_per_eta_n: f64,
     pub point: TrackPoint,
 }

@@ -32,6 +32,11 @@ const EVENT_REFINEMENTS: usize = 12;
 const EVENT_TOL_MPS: f64 = 1e-7;
 const EVENT_TOL_M: f64 = 1e-6;
 
+/// A track row nearer than this share of the coasting step is crossed, not
+/// landed on: the kink's error then is that of a step this much shorter,
+/// and a step so short would cost a whole evaluation for nothing.
+const ROW_NEARER_THAN: f64 = 0.05;
+
 /// The race in progress.
 #[derive(Clone)]
 struct Racing<'a> {
@@ -367,7 +372,7 @@ impl<'a> Racing<'a> {
         } else {
             ahead / v
         };
-        if tau < 0.05 * h {
+        if tau < ROW_NEARER_THAN * h {
             h
         } else {
             tau.min(h)
