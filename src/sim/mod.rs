@@ -14,6 +14,7 @@ pub mod race;
 mod stepping;
 pub use stepping::COASTED_TO_A_STOP;
 pub mod track;
+mod trig;
 pub mod vehicle;
 
 use crate::sheet::Sheet;

@@ -628,6 +628,7 @@ impl Car {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn forces_at(
         &self,
+        k: &Lean,
         track: &Track,
         s: f64,
         v: f64,
@@ -641,7 +642,7 @@ impl Car {
         let d = self.drive_at(v, on, since_on);
         let f = self
             .vehicle
-            .forces(v, &p, p.lap_x, d.wheel_torque_nm, on, a_prev);
+            .forces_with(k, v, &p, p.lap_x, d.wheel_torque_nm, on, a_prev);
         (f, d)
     }
 

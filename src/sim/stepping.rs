@@ -543,9 +543,16 @@ impl<'a> Racing<'a> {
     /// The history sample at time `t`, position `s`, speed `v` (the engine as
     /// it is now): the full force breakdown is computed here, only for a history.
     fn sample(&self, t: f64, s: f64, v: f64, ledger: &Ledger, since_on: f64) -> Sample {
-        let (f, d) =
-            self.car
-                .forces_at(self.track, s, v, self.on, since_on, self.a_prev, self.hint);
+        let (f, d) = self.car.forces_at(
+            &self.lean,
+            self.track,
+            s,
+            v,
+            self.on,
+            since_on,
+            self.a_prev,
+            self.hint,
+        );
         Sample {
             t_s: t,
             distance_m: s,

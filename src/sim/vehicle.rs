@@ -38,6 +38,7 @@
 //! near the report's 0.007 ("equal to SKF simulations").
 
 use super::track::TrackPoint;
+use super::trig::{self, UnitAtan};
 use nalgebra::{SMatrix, SVector};
 use serde::Serialize;
 
@@ -164,9 +165,11 @@ pub struct Lean {
     /// Axle lateral forces per unit a_y: M·l_r/L and M·l_f/L, kg.
     front_lateral_per_ay: f64,
     rear_lateral_per_ay: f64,
-    /// ETH stiffness C = scale·atan(load·per_load), N/rad (report D.2 f).
+    /// ETH stiffness C = scale·atan(load·per_load), N/rad (report D.2 f);
+    /// atan from [`trig`] (relative error below 1e-8).
     stiffness_scale: f64,
     stiffness_per_load: f64,
+    atan: &'static UnitAtan,
     /// ½ρ·C_dA and ½ρ·ΔC_dA (the quadratic-drag extension), kg/m.
     half_rho_cda: f64,
     half_rho_dcda: f64,
@@ -184,6 +187,15 @@ pub struct Lean {
     inertia_per_a: [[f64; 3]; 2],
     inv_mass_eff: [f64; 2],
     mass_eff: [f64; 2],
+}
+
+impl Lean {
+    /// One tyre's ETH cornering stiffness C = scale·atan(W·per_load), N/rad,
+    /// at load W, N (report D.2 f; atan from the table).
+    #[inline(always)]
+    fn cornering_stiffness(&self, load_n: f64) -> f64 {
+        self.stiffness_scale * self.atan.atan(load_n * self.stiffness_per_load)
+    }
 }
 
 impl Vehicle {
@@ -245,6 +257,7 @@ impl Vehicle {
             rear_lateral_per_ay: m * lf_l,
             stiffness_scale: (57.806 + 15.101 * pressure) * 2.0 * 180.0 / std::f64::consts::PI,
             stiffness_per_load: 1.0 / (1000.0 * (-0.082 + 0.186 * pressure)),
+            atan: trig::table(),
             half_rho_cda: 0.5 * self.air_density * self.drag_area_m2,
             half_rho_dcda: 0.5 * self.air_density * self.ext.quadratic_cda,
             inv_r: 1.0 / r,
@@ -306,7 +319,11 @@ impl Vehicle {
             (0.5 * wf + dw).max(0.0),
             wr.max(0.0),
         ];
-        let c = each(|i| k.stiffness_scale * (load[i] * k.stiffness_per_load).atan());
+        let c = [
+            k.cornering_stiffness(load[0]),
+            k.cornering_stiffness(load[1]),
+            k.cornering_stiffness(load[2]),
+        ];
         let fyf = k.front_lateral_per_ay * ay;
         let fyr = k.rear_lateral_per_ay * ay;
         let inv_cf = 1.0 / (c[0] + c[1]);
@@ -314,7 +331,7 @@ impl Vehicle {
         out.load = load;
         out.lat = [fyf * c[0] * inv_cf, fyf * c[1] * inv_cf, fyr];
         out.delta = delta;
-        out.steer = fyf * delta.sin();
+        out.steer = fyf * trig::sin_small(delta);
         out.ay = ay;
         out
     }
