@@ -11,10 +11,10 @@
 //! equal intervals (values and slopes 1/(1 + x²) exact at the knots, so the
 //! interpolant is C¹); above 1, atan x = π/2 − atan(1/x). Its error is at
 //! most h⁴/384 · max|atan⁗| = h⁴/384 · 4.67 (h = 1/n; atan⁗ x =
-//! 24x(1 − x²)/(1 + x²)⁴, at most 4.6686 on [0, 1], near x = 0.32) — 7.3e-10
-//! at n = 64. The
-//! interval count is chosen by the study in this module's tests: the
-//! coarsest that keeps the relative error below [`REQUIRED_RELATIVE_ERROR`].
+//! 24x(1 − x²)/(1 + x²)⁴, at most 4.6686 on [0, 1], near x = 0.32): 7.3e-10
+//! at n = 64. The interval count is chosen by the study in this module's
+//! tests: the coarsest that keeps the relative error below
+//! `REQUIRED_RELATIVE_ERROR` (a test constant).
 //! Measured on [0, 20] (largest absolute / relative error against libm):
 //! n = 8: 2.9e-6 / 1.7e-5; 16: 1.8e-7 / 1.1e-6; 32: 1.2e-8 / 6.6e-8;
 //! 64: 7.2e-10 / 4.1e-9; 128: 4.5e-11 / 2.6e-10 (order 4.0 each doubling).
@@ -22,7 +22,8 @@
 use std::f64::consts::FRAC_PI_2;
 use std::sync::LazyLock;
 
-/// Intervals on [0, 1] (2 KiB of coefficients); chosen by the study below.
+/// Intervals on [0, 1] (65 cubics with the one beyond 1, 2 KiB); chosen by
+/// the study below.
 const INTERVALS: usize = 64;
 
 /// The stiffness's relative error allowed: the lateral forces and the steer
