@@ -208,11 +208,14 @@ pub struct RaceOptions {
     pub dt_s: f64,
     /// The step with the drive off (the car coasting), as a multiple of
     /// `dt_s`; a coasting step also ends on the next track row it would
-    /// cross. Default 2 (1 s coasting at the 0.5 s step): the largest the
-    /// convergence study allows (`examples/convergence.rs --grid`, held by
-    /// `tests/it/convergence.rs`): every default-grid strategy within p99
-    /// 0.0063 %, max 0.023 % of the converged km/L, one knife edge, where 3
-    /// (1.5 s) gives p99 0.016 %. The car coasts 93 % of a race.
+    /// cross. Default 2 (1 s coasting at the 0.5 s step): every default-grid
+    /// strategy within p99 0.0008 %, max 0.0047 % of the converged km/L, no
+    /// knife edge (`examples/convergence.rs --grid`, held by
+    /// `tests/it/convergence.rs`). The km/L study would allow 8 (4 s: p99
+    /// 0.0039 %); the ledger's closure (≤ 1e-6 of the engine work, tests in
+    /// `tests/it/simulator.rs`) does not: at 3 the grade extension's closes
+    /// to 1.1e-6 (its stretch ends fall inside steps), at 4 Nogaro's to
+    /// 3.1e-6. The car coasts 93 % of a race.
     pub coast_step_factor: f64,
     /// Keep a history (plots, logs): a sample at every `sample_s` instant,
     /// at every engine switch and at the finish.
@@ -563,6 +566,8 @@ impl Car {
 
     /// The rates at race position `s`, speed `v`: the forces of the track
     /// point there and the ledger's powers. `hint` carries the track segment.
+    /// With `region`, the point's radius, curvature and banking are the
+    /// region's (an RK4 stage of a step: [`Track::region_at`]).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn deriv(
@@ -575,9 +580,16 @@ impl Car {
         on: bool,
         since_on: f64,
         a_prev: f64,
+        region: Option<&TrackPoint>,
     ) -> Deriv {
-        let p = track.at(s, *hint);
+        let mut p = track.at(s, *hint);
         *hint = p.segment;
+        if let Some(q) = region {
+            p.radius_m = q.radius_m;
+            p.curvature = q.curvature;
+            p.bank_rad = q.bank_rad;
+            p.sin_bank = q.sin_bank;
+        }
         let veh = &self.vehicle;
         let v = v.max(0.0);
         let d = self.drive_at(v, on, since_on);
@@ -663,11 +675,18 @@ impl Car {
         h: f64,
     ) -> (f64, f64, Ledger) {
         let (s1, v1, out, _) =
-            self.step_with_stages(k, track, hint, s, v, ledger, on, since_on, a_prev, h);
+            self.step_with_stages(k, track, hint, s, v, ledger, on, since_on, a_prev, h, None);
         (s1, v1, out)
     }
 
     /// [`Car::step`] and its stages, for the step's dense output ([`Stages::at`]).
+    /// With `region` ([`Track::region_at`] of the step's start), every stage
+    /// takes that break region's radius, curvature and banking: for a caller
+    /// whose steps never cross a break (the race locates each), since the
+    /// lateral forces jump there and a last stage a hair past a step that
+    /// ends on a break would otherwise weigh the next region's by h/6.
+    /// Without, each stage takes its own point's (a fixed-step caller whose
+    /// steps may cross a break: the diagnosis's arcs, a replay).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub(super) fn step_with_stages(
@@ -682,8 +701,10 @@ impl Car {
         since_on: f64,
         a_prev: f64,
         h: f64,
+        region: Option<&TrackPoint>,
     ) -> (f64, f64, Ledger, Stages) {
-        let d1 = self.deriv(k, track, hint, s, v, on, since_on, a_prev);
+        let r = region;
+        let d1 = self.deriv(k, track, hint, s, v, on, since_on, a_prev, r);
         let v2 = v + 0.5 * h * d1.dv;
         let d2 = self.deriv(
             k,
@@ -694,6 +715,7 @@ impl Car {
             on,
             since_on + 0.5 * h,
             a_prev,
+            r,
         );
         let v3 = v + 0.5 * h * d2.dv;
         let d3 = self.deriv(
@@ -705,9 +727,10 @@ impl Car {
             on,
             since_on + 0.5 * h,
             a_prev,
+            r,
         );
         let v4 = v + h * d3.dv;
-        let d4 = self.deriv(k, track, hint, s + h * v3, v4, on, since_on + h, a_prev);
+        let d4 = self.deriv(k, track, hint, s + h * v3, v4, on, since_on + h, a_prev, r);
         let s1 = s + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
         let v1 = v + h / 6.0 * (d1.dv + 2.0 * d2.dv + 2.0 * d3.dv + d4.dv);
         let out = ledger.rk4(h, [&d1.rates, &d2.rates, &d3.rates, &d4.rates]);
@@ -793,7 +816,7 @@ impl Car {
         a_prev: f64,
     ) -> Instant {
         let k = self.vehicle.lean();
-        let d = self.deriv(&k, track, hint, s, v, on, since_on, a_prev);
+        let d = self.deriv(&k, track, hint, s, v, on, since_on, a_prev, None);
         Instant {
             accel_mps2: d.dv,
             mass_eff_kg: self.vehicle.effective_mass(on),

@@ -382,6 +382,9 @@ impl<'a> Racing<'a> {
     fn step(&mut self, h: f64) -> (f64, f64, Ledger) {
         let (s, v, on, since_on, a_prev) = (self.s, self.v, self.on, self.since_on, self.a_prev);
         let (car, track) = (self.car, self.track);
+        // A race step never crosses a break (`first_event` locates each):
+        // its stages all take the break region it starts in.
+        let region = track.region_at(s, self.hint);
         let (s1, v1, l1, st) = car.step_with_stages(
             &self.lean,
             track,
@@ -393,6 +396,7 @@ impl<'a> Racing<'a> {
             since_on,
             a_prev,
             h,
+            Some(&region),
         );
         // A history reads the step between its ends: its stages are kept.
         if self.opts.history {

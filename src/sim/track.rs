@@ -93,6 +93,11 @@ struct Segment {
 /// `# rules: min_mean_kmh=X` line replaces it for its event).
 pub const DEFAULT_MIN_MEAN_KMH: f64 = 30.0;
 
+/// A break (where the radius or the banking changes) nearer than this ahead
+/// of a position counts as passed: [`Track::next_break`] looks beyond it and
+/// [`Track::region_at`] reports the region after it, m.
+pub const BREAK_TOL_M: f64 = 1e-6;
+
 /// What the car sees at one position.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackPoint {
@@ -298,11 +303,21 @@ impl Track {
         let first = *self.breaks.first()?;
         let x = self.lap_position(d);
         let lap_start = d - x;
-        let next = self.breaks.partition_point(|&b| b <= x + 1e-6);
+        let next = self.breaks.partition_point(|&b| b <= x + BREAK_TOL_M);
         Some(match self.breaks.get(next) {
             Some(&b) => lap_start + b,
             None => lap_start + self.lap_m + first,
         })
+    }
+
+    /// The track point whose radius, curvature and banking hold for a step
+    /// that starts at `d`: those of the break region the step lies in (a
+    /// break within [`BREAK_TOL_M`] ahead counts as passed, as for
+    /// [`Track::next_break`]). A step never crosses a break (the race
+    /// locates each), so every stage of it takes the region's lateral
+    /// values, also a last stage that lands a hair past the step's end.
+    pub fn region_at(&self, d: f64, hint: usize) -> TrackPoint {
+        self.at(d + BREAK_TOL_M, hint)
     }
 
     /// The race distance of the first track row after `d` (by more than

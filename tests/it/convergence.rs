@@ -32,7 +32,7 @@ fn events_are_exact_and_the_default_race_is_converged() {
         on_kmh: 26.0,
         off_kmh: 36.0,
     };
-    let reference = car.race(&track, &band, &at(REFERENCE_S / 2.0));
+    let reference = car.race(&track, &band, &convergence::at(REFERENCE_S / 2.0));
     for dt in [REFERENCE_S, 0.5, 1.0] {
         let r = car.race(&track, &band, &at(dt));
         // The off speed is met, not overshot (it was 36.0024 km/h with one linear redo).
