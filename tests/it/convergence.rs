@@ -101,3 +101,43 @@ fn every_grid_strategy_at_the_default_step_is_within_the_targets() {
         st.knife_edges.len()
     );
 }
+
+/// A step that ends on a break (a curve's entry or exit) takes the region it
+/// lies in at every RK4 stage: its last stage, at s + h·v₃, lands a hair past
+/// the break and once weighed the curve's steer drag by h/6. The first coast
+/// of a 29–41.5 km/h band crosses the entry at 400 m: where the engine next
+/// starts was 12.5, 32, 32 and 72 mm short of the reference at coasting steps
+/// of 0.5, 1, 1.5 and 2 s; now within 0.2 mm at each.
+#[test]
+fn a_step_that_ends_on_a_curve_entry_does_not_feel_the_curve() {
+    let (car, track) = setup();
+    let band = Strategy::Band {
+        on_kmh: 29.0,
+        off_kmh: 41.5,
+    };
+    let first_restart = |opts: RaceOptions| {
+        let r = car.race(
+            &track,
+            &band,
+            &RaceOptions {
+                history: true,
+                ..opts
+            },
+        );
+        // The history records every switch: the start, the first stop, the restart.
+        let mut switches = r.history.windows(2).filter(|w| w[0].engine != w[1].engine);
+        switches.nth(1).map(|w| w[1].distance_m).unwrap()
+    };
+    let reference = first_restart(convergence::at(REFERENCE_S));
+    for coast in [1.0, 2.0, 3.0, 4.0] {
+        let x = first_restart(RaceOptions {
+            coast_step_factor: coast,
+            ..at(0.5)
+        });
+        assert!(
+            (x - reference).abs() < 1e-3,
+            "coasting {} s: restart at {x} m, reference {reference} m",
+            0.5 * coast
+        );
+    }
+}
