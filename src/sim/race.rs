@@ -15,7 +15,7 @@ use super::electric::{Electric, ElectricState};
 use super::engine::{drive, Engine};
 use super::ledger::Ledger;
 pub use super::ledger::LOSS_NAMES;
-use super::track::{Track, TrackPoint};
+use super::track::{Region, Track, TrackPoint};
 use super::vehicle::{Forces, Lean, Vehicle};
 use serde::Serialize;
 
@@ -580,7 +580,7 @@ impl Car {
         on: bool,
         since_on: f64,
         a_prev: f64,
-        region: Option<&TrackPoint>,
+        region: Option<&Region>,
     ) -> Deriv {
         let mut p = track.at(s, *hint);
         *hint = p.segment;
@@ -701,7 +701,7 @@ impl Car {
         since_on: f64,
         a_prev: f64,
         h: f64,
-        region: Option<&TrackPoint>,
+        region: Option<&Region>,
     ) -> (f64, f64, Ledger, Stages) {
         let r = region;
         let d1 = self.deriv(k, track, hint, s, v, on, since_on, a_prev, r);

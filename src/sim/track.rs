@@ -93,6 +93,16 @@ struct Segment {
 /// `# rules: min_mean_kmh=X` line replaces it for its event).
 pub const DEFAULT_MIN_MEAN_KMH: f64 = 30.0;
 
+/// The lateral side of a break region ([`Track::region_at`]): what a
+/// [`TrackPoint`] holds constant between two breaks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Region {
+    pub radius_m: f64,
+    pub curvature: f64,
+    pub bank_rad: f64,
+    pub sin_bank: f64,
+}
+
 /// A break (where the radius or the banking changes) nearer than this ahead
 /// of a position counts as passed: [`Track::next_break`] looks beyond it and
 /// [`Track::region_at`] reports the region after it, m.
@@ -310,14 +320,20 @@ impl Track {
         })
     }
 
-    /// The track point whose radius, curvature and banking hold for a step
-    /// that starts at `d`: those of the break region the step lies in (a
-    /// break within [`BREAK_TOL_M`] ahead counts as passed, as for
-    /// [`Track::next_break`]). A step never crosses a break (the race
-    /// locates each), so every stage of it takes the region's lateral
-    /// values, also a last stage that lands a hair past the step's end.
-    pub fn region_at(&self, d: f64, hint: usize) -> TrackPoint {
-        self.at(d + BREAK_TOL_M, hint)
+    /// The radius, curvature and banking that hold for a step that starts at
+    /// `d`: those of the break region the step lies in (a break within
+    /// [`BREAK_TOL_M`] ahead counts as passed, as for [`Track::next_break`]).
+    /// A step never crosses a break (the race locates each), so every stage
+    /// of it takes the region's lateral values, also a last stage that lands
+    /// a hair past the step's end. Only the segment lookup of [`Track::at`].
+    pub fn region_at(&self, d: f64, hint: usize) -> Region {
+        let seg = &self.segments[self.segment(self.lap_position(d + BREAK_TOL_M), hint)];
+        Region {
+            radius_m: seg.radius_m,
+            curvature: seg.curvature,
+            bank_rad: seg.bank_rad,
+            sin_bank: seg.sin_bank,
+        }
     }
 
     /// The race distance of the first track row after `d` (by more than
