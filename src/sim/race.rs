@@ -220,8 +220,8 @@ pub struct RaceOptions {
     /// Keep a history (plots, logs): a sample at every `sample_s` instant,
     /// at every engine switch and at the finish.
     pub history: bool,
-    /// The history's fixed interval, s (its samples are integrated to the
-    /// instant, not read off the step that holds it).
+    /// The history's fixed interval, s (its samples are read off the
+    /// continuous extension of the step that holds each instant).
     pub sample_s: f64,
     /// The driver switches this long after the moment the strategy says, s.
     pub reaction_s: f64,
@@ -584,11 +584,8 @@ impl Car {
     ) -> Deriv {
         let mut p = track.at(s, *hint);
         *hint = p.segment;
-        if let Some(q) = region {
-            p.radius_m = q.radius_m;
-            p.curvature = q.curvature;
-            p.bank_rad = q.bank_rad;
-            p.sin_bank = q.sin_bank;
+        if let Some(r) = region {
+            p = p.in_region(r);
         }
         let veh = &self.vehicle;
         let v = v.max(0.0);
@@ -703,8 +700,7 @@ impl Car {
         h: f64,
         region: Option<&Region>,
     ) -> (f64, f64, Ledger, Stages) {
-        let r = region;
-        let d1 = self.deriv(k, track, hint, s, v, on, since_on, a_prev, r);
+        let d1 = self.deriv(k, track, hint, s, v, on, since_on, a_prev, region);
         let v2 = v + 0.5 * h * d1.dv;
         let d2 = self.deriv(
             k,
@@ -715,7 +711,7 @@ impl Car {
             on,
             since_on + 0.5 * h,
             a_prev,
-            r,
+            region,
         );
         let v3 = v + 0.5 * h * d2.dv;
         let d3 = self.deriv(
@@ -727,10 +723,20 @@ impl Car {
             on,
             since_on + 0.5 * h,
             a_prev,
-            r,
+            region,
         );
         let v4 = v + h * d3.dv;
-        let d4 = self.deriv(k, track, hint, s + h * v3, v4, on, since_on + h, a_prev, r);
+        let d4 = self.deriv(
+            k,
+            track,
+            hint,
+            s + h * v3,
+            v4,
+            on,
+            since_on + h,
+            a_prev,
+            region,
+        );
         let s1 = s + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
         let v1 = v + h / 6.0 * (d1.dv + 2.0 * d2.dv + 2.0 * d3.dv + d4.dv);
         let out = ledger.rk4(h, [&d1.rates, &d2.rates, &d3.rates, &d4.rates]);

@@ -80,11 +80,8 @@ struct Segment {
     z1: f64,
     m0: f64,
     m1: f64,
-    /// The row's radius (signed, 0 straight), m, 1/R, 1/m, banking, rad, and its sin.
-    radius_m: f64,
-    curvature: f64,
-    bank_rad: f64,
-    sin_bank: f64,
+    /// The row's radius, curvature and banking.
+    lateral: Region,
     /// The heading at the segment's start, rad.
     heading0: f64,
 }
@@ -94,7 +91,8 @@ struct Segment {
 pub const DEFAULT_MIN_MEAN_KMH: f64 = 30.0;
 
 /// The lateral side of a break region ([`Track::region_at`]): what a
-/// [`TrackPoint`] holds constant between two breaks.
+/// [`TrackPoint`] holds constant between two breaks. Signed radius, m
+/// (0 straight), 1/R, 1/m, banking, rad, and its sin.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Region {
     pub radius_m: f64,
@@ -128,6 +126,19 @@ pub struct TrackPoint {
     pub heading_rad: f64,
     /// Index of the segment, a hint for the next lookup.
     pub segment: usize,
+}
+
+impl TrackPoint {
+    /// This point with a break region's radius, curvature and banking (an
+    /// RK4 stage of a race step: [`Track::region_at`] of the step's start).
+    #[inline(always)]
+    pub fn in_region(mut self, r: &Region) -> TrackPoint {
+        self.radius_m = r.radius_m;
+        self.curvature = r.curvature;
+        self.bank_rad = r.bank_rad;
+        self.sin_bank = r.sin_bank;
+        self
+    }
 }
 
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
@@ -233,14 +244,16 @@ impl Track {
                     z1: z[i + 1],
                     m0: slope[i] * h,
                     m1: slope[i + 1] * h,
-                    radius_m: radius[i],
-                    curvature: if radius[i] != 0.0 {
-                        1.0 / radius[i]
-                    } else {
-                        0.0
+                    lateral: Region {
+                        radius_m: radius[i],
+                        curvature: if radius[i] != 0.0 {
+                            1.0 / radius[i]
+                        } else {
+                            0.0
+                        },
+                        bank_rad: bank_rad[i],
+                        sin_bank: bank_rad[i].sin(),
                     },
-                    bank_rad: bank_rad[i],
-                    sin_bank: bank_rad[i].sin(),
                     heading0: heading[i],
                 }
             })
@@ -273,7 +286,7 @@ impl Track {
         let p = &plane.xy;
         if p.len() == self.distance_m.len() && p.len() >= 2 {
             let start = (p[1][1] - p[0][1]).atan2(p[1][0] - p[0][0]);
-            let half_step = 0.5 * self.segments[0].curvature / self.segments[0].inv_length;
+            let half_step = 0.5 * self.segments[0].lateral.curvature / self.segments[0].inv_length;
             let offset = start - half_step;
             for h in self.heading_rad.iter_mut() {
                 *h += offset;
@@ -289,7 +302,7 @@ impl Track {
     /// The curvature 1/R of segment `i` (row i to row i + 1), 1/m, signed
     /// (+ left, 0 straight).
     pub fn curvature(&self, i: usize) -> f64 {
-        self.segments[i].curvature
+        self.segments[i].lateral.curvature
     }
 
     /// The point of race distance `d` (any number of laps) in the track's
@@ -327,13 +340,7 @@ impl Track {
     /// of it takes the region's lateral values, also a last stage that lands
     /// a hair past the step's end. Only the segment lookup of [`Track::at`].
     pub fn region_at(&self, d: f64, hint: usize) -> Region {
-        let seg = &self.segments[self.segment(self.lap_position(d + BREAK_TOL_M), hint)];
-        Region {
-            radius_m: seg.radius_m,
-            curvature: seg.curvature,
-            bank_rad: seg.bank_rad,
-            sin_bank: seg.sin_bank,
-        }
+        self.segments[self.segment(self.lap_position(d + BREAK_TOL_M), hint)].lateral
     }
 
     /// The race distance of the first track row after `d` (by more than
@@ -413,11 +420,11 @@ impl Track {
             lap_x: x,
             sin_grade: dz * inv,
             cos_grade: inv,
-            radius_m: seg.radius_m,
-            curvature: seg.curvature,
-            bank_rad: seg.bank_rad,
-            sin_bank: seg.sin_bank,
-            heading_rad: seg.heading0 + dx * seg.curvature,
+            radius_m: seg.lateral.radius_m,
+            curvature: seg.lateral.curvature,
+            bank_rad: seg.lateral.bank_rad,
+            sin_bank: seg.lateral.sin_bank,
+            heading_rad: seg.heading0 + dx * seg.lateral.curvature,
             segment: i,
         }
     }
