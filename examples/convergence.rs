@@ -2,7 +2,8 @@
 //! the highest speed of the default race against the step, each against the
 //! converged reference (the smallest step), and with `--grid` every strategy
 //! of the default grid at each step against the reference.
-//! Run: `cargo run --release --example convergence [-- --grid]`.
+//! Run: `cargo run --release --example convergence [-- --grid] [--track nogaro]
+//! [--coast F,G,… [--dt X]]`.
 
 use std::path::Path;
 use std::time::Instant;
@@ -15,7 +16,12 @@ fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let sheet = vera_rig::sheet::Sheet::read(&root.join("data/vera-data.json")).unwrap();
     let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
-    let track = vera_rig::io::read_track(&root.join("data/tracks/lausitz.csv")).unwrap();
+    let args: Vec<String> = std::env::args().collect();
+    let name = match args.iter().position(|a| a == "--track") {
+        Some(i) => args[i + 1].clone(),
+        None => "lausitz".into(),
+    };
+    let track = vera_rig::io::read_track(&root.join(format!("data/tracks/{name}.csv"))).unwrap();
     let band = Strategy::Band {
         on_kmh: 26.0,
         off_kmh: 36.0,
@@ -54,13 +60,18 @@ fn main() {
 
 /// The (step, coasting factor) pairs of the grid study: the steps of
 /// [`STEPS`] down to 0.125 s with the coasting step equal, then 0.5 s with
-/// the coasting step 1.5, 2 and 3 times it; or `--coast F,G,…` at 0.5 s.
+/// the coasting step 1.5, 2 and 3 times it; or `--coast F,G,…` at 0.5 s
+/// (at `--dt X` s where given).
 fn candidates() -> Vec<(f64, f64)> {
     let args: Vec<String> = std::env::args().collect();
+    let dt = match args.iter().position(|a| a == "--dt") {
+        Some(i) => args[i + 1].parse().expect("--dt X: a number"),
+        None => 0.5,
+    };
     match args.iter().position(|a| a == "--coast") {
         Some(i) => args[i + 1]
             .split(',')
-            .map(|f| (0.5, f.parse().expect("--coast F,G,...: numbers")))
+            .map(|f| (dt, f.parse().expect("--coast F,G,...: numbers")))
             .collect(),
         None => [2.0, 1.0, 0.5, 0.25, 0.125]
             .map(|dt| (dt, 1.0))

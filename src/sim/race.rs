@@ -208,14 +208,14 @@ pub struct RaceOptions {
     pub dt_s: f64,
     /// The step with the drive off (the car coasting), as a multiple of
     /// `dt_s`; a coasting step also ends on the next track row it would
-    /// cross. Default 2 (1 s coasting at the 0.5 s step): every default-grid
-    /// strategy within p99 0.0008 %, max 0.0047 % of the converged km/L, no
-    /// knife edge (`examples/convergence.rs --grid`, held by
-    /// `tests/it/convergence.rs`). The km/L study would allow 8 (4 s: p99
-    /// 0.0039 %); the ledger's closure (≤ 1e-6 of the engine work, tests in
-    /// `tests/it/simulator.rs`) does not: at 3 the grade extension's closes
-    /// to 1.1e-6 (its stretch ends fall inside steps), at 4 Nogaro's to
-    /// 3.1e-6. The car coasts 93 % of a race.
+    /// cross. Default 4 (2 s coasting at the 0.5 s step), chosen by the
+    /// grid study on Lausitz and Nogaro (`examples/convergence.rs --grid
+    /// [--track nogaro]`, held by `tests/it/convergence.rs`): every
+    /// default-grid strategy within p99 0.0005 % (Lausitz) and 0.0060 %
+    /// (Nogaro), max 0.0022 % and 0.0171 % of the converged km/L, no knife
+    /// edge, no flip. At 3 s Nogaro fails (p99 0.31 %, 4 flips). The
+    /// ledger closes to round-off at any step (v² is integrated:
+    /// [`StepFrame::squared`]). The car coasts 93 % of a race.
     pub coast_step_factor: f64,
     /// Keep a history (plots, logs): a sample at every `sample_s` instant,
     /// at every engine switch and at the finish.
@@ -237,7 +237,7 @@ impl Default for RaceOptions {
         RaceOptions {
             laps: 7,
             dt_s: 0.5,
-            coast_step_factor: 2.0,
+            coast_step_factor: 4.0,
             history: false,
             sample_s: 0.5,
             reaction_s: 0.0,
@@ -566,8 +566,9 @@ impl Car {
 
     /// The rates at race position `s`, speed `v`: the forces of the track
     /// point there and the ledger's powers. `hint` carries the track segment.
-    /// With `region`, the point's radius, curvature and banking are the
-    /// region's (an RK4 stage of a step: [`Track::region_at`]).
+    /// With a race step's `frame`, the point's radius, curvature and banking
+    /// are its break region's and the grade stretches its start's
+    /// ([`StepFrame`]).
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn deriv(
@@ -580,17 +581,19 @@ impl Car {
         on: bool,
         since_on: f64,
         a_prev: f64,
-        region: Option<&Region>,
+        frame: Option<&StepFrame>,
     ) -> Deriv {
         let mut p = track.at(s, *hint);
         *hint = p.segment;
-        if let Some(r) = region {
-            p = p.in_region(r);
+        let mut lap_x = p.lap_x;
+        if let Some(f) = frame {
+            p = p.in_region(&f.lateral);
+            lap_x = f.lap_x;
         }
         let veh = &self.vehicle;
         let v = v.max(0.0);
         let d = self.drive_at(v, on, since_on);
-        let f = veh.forces_with(k, v, &p, p.lap_x, d.wheel_torque_nm, on, a_prev);
+        let f = veh.forces_with(k, v, &p, lap_x, d.wheel_torque_nm, on, a_prev);
         let eta_sheet = veh.transmission_efficiency;
         let rates = Ledger {
             engine: d.engine_w,
@@ -677,13 +680,11 @@ impl Car {
     }
 
     /// [`Car::step`] and its stages, for the step's dense output ([`Stages::at`]).
-    /// With `region` ([`Track::region_at`] of the step's start), every stage
-    /// takes that break region's radius, curvature and banking: for a caller
-    /// whose steps never cross a break (the race locates each), since the
-    /// lateral forces jump there and a last stage a hair past a step that
-    /// ends on a break would otherwise weigh the next region's by h/6.
-    /// Without, each stage takes its own point's (a fixed-step caller whose
-    /// steps may cross a break: the diagnosis's arcs, a replay).
+    /// With a race step's `frame` ([`StepFrame`]), every stage takes the
+    /// break region and the grade stretches of the step's start, and the
+    /// speed may be integrated as v² (`frame.squared`). Without, each stage
+    /// takes its own point's (a fixed-step caller whose steps may cross a
+    /// break: the diagnosis's arcs, a replay), and RK4 runs on v.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     pub(super) fn step_with_stages(
@@ -698,10 +699,24 @@ impl Car {
         since_on: f64,
         a_prev: f64,
         h: f64,
-        region: Option<&Region>,
+        frame: Option<&StepFrame>,
     ) -> (f64, f64, Ledger, Stages) {
-        let d1 = self.deriv(k, track, hint, s, v, on, since_on, a_prev, region);
-        let v2 = v + 0.5 * h * d1.dv;
+        let squared = frame.is_some_and(|f| f.squared);
+        // The load transfer's acceleration at a stage: a race step's own
+        // stages' (stage 1 the previous step's end, 2 and 3 the stage
+        // before, 4 the line through 1 and 3 at t + h); else the step's start.
+        let tracked = |a: f64| if frame.is_some() { a } else { a_prev };
+        // A stage's speed from the step's start by c·(the rate at speed vi):
+        // on v, v + c·a; on v², √(v² + c·2a·vi).
+        let ahead = |c: f64, a: f64, vi: f64| {
+            if squared {
+                (v * v + 2.0 * c * a * vi).max(0.0).sqrt()
+            } else {
+                v + c * a
+            }
+        };
+        let d1 = self.deriv(k, track, hint, s, v, on, since_on, a_prev, frame);
+        let v2 = ahead(0.5 * h, d1.dv, v);
         let d2 = self.deriv(
             k,
             track,
@@ -710,10 +725,10 @@ impl Car {
             v2,
             on,
             since_on + 0.5 * h,
-            a_prev,
-            region,
+            tracked(d1.dv),
+            frame,
         );
-        let v3 = v + 0.5 * h * d2.dv;
+        let v3 = ahead(0.5 * h, d2.dv, v2);
         let d3 = self.deriv(
             k,
             track,
@@ -722,10 +737,10 @@ impl Car {
             v3,
             on,
             since_on + 0.5 * h,
-            a_prev,
-            region,
+            tracked(d2.dv),
+            frame,
         );
-        let v4 = v + h * d3.dv;
+        let v4 = ahead(h, d3.dv, v3);
         let d4 = self.deriv(
             k,
             track,
@@ -734,11 +749,19 @@ impl Car {
             v4,
             on,
             since_on + h,
-            a_prev,
-            region,
+            tracked(2.0 * d3.dv - d1.dv),
+            frame,
         );
         let s1 = s + h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
-        let v1 = v + h / 6.0 * (d1.dv + 2.0 * d2.dv + 2.0 * d3.dv + d4.dv);
+        // The speed's stage rates: dv/dt, or d(v²)/dt = 2·a·v.
+        let rate = |d: &Deriv, vi: f64| if squared { 2.0 * d.dv * vi } else { d.dv };
+        let k_speed = [rate(&d1, v), rate(&d2, v2), rate(&d3, v3), rate(&d4, v4)];
+        let y1 = h / 6.0 * (k_speed[0] + 2.0 * k_speed[1] + 2.0 * k_speed[2] + k_speed[3]);
+        let v1 = if squared {
+            (v * v + y1).max(0.0).sqrt()
+        } else {
+            v + y1
+        };
         let out = ledger.rk4(h, [&d1.rates, &d2.rates, &d3.rates, &d4.rates]);
         let stages = Stages {
             s0: s,
@@ -746,19 +769,41 @@ impl Car {
             fuel0: ledger.fuel,
             battery0: ledger.battery,
             h,
+            squared,
+            a_end: d4.dv,
             k: [
-                [v, d1.dv, d1.rates.fuel, d1.rates.battery],
-                [v2, d2.dv, d2.rates.fuel, d2.rates.battery],
-                [v3, d3.dv, d3.rates.fuel, d3.rates.battery],
-                [v4, d4.dv, d4.rates.fuel, d4.rates.battery],
+                [v, k_speed[0], d1.rates.fuel, d1.rates.battery],
+                [v2, k_speed[1], d2.rates.fuel, d2.rates.battery],
+                [v3, k_speed[2], d3.rates.fuel, d3.rates.battery],
+                [v4, k_speed[3], d4.rates.fuel, d4.rates.battery],
             ],
         };
         (s1, v1, out, stages)
     }
 }
 
-/// An RK4 step's stages: its start, its length and, per stage, ds/dt, dv/dt,
-/// the fuel rate and the battery power. What the history reads between the
+/// What every RK4 stage of a race step holds fixed ([`Car::step_with_stages`]).
+/// A race step never crosses a break or a grade stretch's end (the race
+/// locates each as an event), so its stages all take the step's start's:
+/// also a last stage that lands a hair past a step that ends on one, which
+/// would otherwise weigh the next region's lateral forces (or the next
+/// stretch's grade) by h/6.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct StepFrame {
+    /// The break region's radius, curvature and banking ([`Track::region_at`]).
+    pub lateral: Region,
+    /// The lap position the grade stretches are read at, m: the step's start
+    /// (a stretch end within [`super::track::BREAK_TOL_M`] ahead as passed).
+    pub lap_x: f64,
+    /// RK4 on v² in place of v: d(v²)/dt = 2·a·v. Then the kinetic energy
+    /// ½·m·v² is advanced with the same weights as the ledger's powers, whose
+    /// balance at each stage is m·a·v, so the ledger closes to round-off
+    /// whatever the step. Not near rest, where √ is not smooth.
+    pub squared: bool,
+}
+
+/// An RK4 step's stages: its start, its length and, per stage, ds/dt, dv/dt
+/// (or d(v²)/dt), the fuel rate and the battery power. What the history reads between the
 /// step's ends.
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Stages {
@@ -767,6 +812,10 @@ pub(super) struct Stages {
     fuel0: f64,
     battery0: f64,
     h: f64,
+    /// The speed column is v², its rate d(v²)/dt ([`StepFrame::squared`]).
+    squared: bool,
+    /// dv/dt at the step's end (its last stage): the next step's load transfer.
+    pub(super) a_end: f64,
     k: [[f64; 4]; 4],
 }
 
@@ -784,12 +833,46 @@ impl Stages {
             t2 - 2.0 / 3.0 * t3,
             -0.5 * t2 + 2.0 / 3.0 * t3,
         ];
-        let y0 = [self.s0, self.v0, self.fuel0, self.battery0];
+        let speed0 = if self.squared {
+            self.v0 * self.v0
+        } else {
+            self.v0
+        };
+        let y0 = [self.s0, speed0, self.fuel0, self.battery0];
         let mut out = [0.0; 4];
         for c in 0..4 {
             out[c] = y0[c] + self.h * (0..4).map(|i| b[i] * self.k[i][c]).sum::<f64>();
         }
+        if self.squared {
+            out[1] = out[1].max(0.0).sqrt();
+        }
         out
+    }
+
+    /// Where inside the step the speed turns (a least speed in a valley, a
+    /// greatest over a crest), as the fraction θ of the step: the root in
+    /// (0, 1) of the continuous extension's slope, the quadratic
+    /// dy/dθ = h·[k₁ + θ·(2k₂ + 2k₃ − 3k₁ − k₄) + θ²·2(k₁ − k₂ − k₃ + k₄)]
+    /// (k₁ at θ = 0, k₄ at θ = 1), by bisection. None unless the rate's sign
+    /// at the start and at the end differ (then the root is one).
+    pub(super) fn turn(&self) -> Option<f64> {
+        let [k1, k2, k3, k4] = [self.k[0][1], self.k[1][1], self.k[2][1], self.k[3][1]];
+        if (k1 < 0.0) == (k4 < 0.0) || k1 == 0.0 || k4 == 0.0 {
+            return None;
+        }
+        let slope =
+            |t: f64| k1 + t * (2.0 * (k2 + k3) - 3.0 * k1 - k4) + t * t * 2.0 * (k1 - k2 - k3 + k4);
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        // 40 halvings: θ to 1e-12 of the step.
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if (slope(mid) < 0.0) == (k1 < 0.0) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(0.5 * (lo + hi))
     }
 }
 
@@ -918,6 +1001,36 @@ impl Car {
 mod tests {
     use super::*;
 
+    /// The turn by hand: stage rates k = (−1, −0.25, −0.25, 1) give the slope
+    /// −1 + θ·(−1 + 3 − 1) + θ²·2(−1 + 0.5 + 1) = −1 + θ + θ², nil at
+    /// θ = (√5 − 1)/2; rates of one sign have no turn.
+    #[test]
+    fn the_speed_turns_where_the_extensions_slope_is_nil() {
+        let stages = |rates: [f64; 4]| {
+            let mut k = [[0.0; 4]; 4];
+            for i in 0..4 {
+                k[i][1] = rates[i];
+            }
+            Stages {
+                s0: 0.0,
+                v0: 10.0,
+                fuel0: 0.0,
+                battery0: 0.0,
+                h: 2.0,
+                squared: false,
+                a_end: 0.0,
+                k,
+            }
+        };
+        let theta = stages([-1.0, -0.25, -0.25, 1.0]).turn().unwrap();
+        assert!((theta - (5f64.sqrt() - 1.0) / 2.0).abs() < 1e-11, "{theta}");
+        assert_eq!(stages([-1.0, -0.5, -0.2, -0.1]).turn(), None);
+        assert_eq!(stages([0.3, 0.5, 0.2, 0.1]).turn(), None);
+        // A crest: the same root, the signs reversed.
+        let crest = stages([1.0, 0.25, 0.25, -1.0]).turn().unwrap();
+        assert!((crest - theta).abs() < 1e-11);
+    }
+
     /// The continuous extension on y′ = cos t (y = sin t, the stages
     /// cos(c_i·h), c = 0, ½, ½, 1): at θ = 1 the step itself, and order 3
     /// inside it: halving the step divides the largest error inside by
@@ -936,6 +1049,8 @@ mod tests {
                 fuel0: 0.0,
                 battery0: 0.0,
                 h,
+                squared: false,
+                a_end: 0.0,
                 k,
             };
             let rk4 = h / 6.0 * (k[0][0] + 2.0 * k[1][0] + 2.0 * k[2][0] + k[3][0]);

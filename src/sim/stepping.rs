@@ -5,8 +5,8 @@
 //! energy ledger at the finish.
 
 use super::ledger::{Ledger, Listed};
-use super::race::{Car, Energy, RaceOptions, RaceResult, Sample, Stages, Strategy};
-use super::track::Track;
+use super::race::{Car, Energy, RaceOptions, RaceResult, Sample, Stages, StepFrame, Strategy};
+use super::track::{Track, BREAK_TOL_M};
 use super::vehicle::Lean;
 use crate::units::KMH_PER_MPS;
 
@@ -36,6 +36,12 @@ const EVENT_TOL_M: f64 = 1e-6;
 /// landed on: the kink's error then is that of a step this much shorter,
 /// and a step so short would cost a whole evaluation for nothing.
 const ROW_NEARER_THAN: f64 = 0.05;
+
+/// A race step from this speed up integrates v² in place of v
+/// ([`StepFrame::squared`]), m/s: nearer rest √ is not smooth on a step's
+/// scale, and from rest d(v²)/dt = 2·a·v is nil, so a standing start
+/// would never move.
+const SQUARED_FROM_MPS: f64 = 1.0;
 
 /// The race in progress.
 #[derive(Clone)]
@@ -78,7 +84,8 @@ struct Racing<'a> {
     /// A schedule's cars at its throttle levels and each interval's level:
     /// the car drives interval i as `levels.0[levels.1[i]]`.
     levels: Option<(&'a [Car], &'a [usize])>,
-    /// The last step's stages, kept only for a history (its dense output).
+    /// The last step's stages (its dense output: a history's instants, a
+    /// speed that turns inside it).
     stages: Stages,
 }
 
@@ -252,9 +259,13 @@ impl<'a> Racing<'a> {
         }
         let mut h = self.step_size();
         let (mut s1, mut v1, mut l1) = self.step(h);
-        let (event, frac) = self.first_event(s1, v1);
+        let (mut event, frac) = self.first_event(s1, v1);
         if event != Event::None && frac < 1.0 {
             (h, s1, v1, l1) = self.locate(event, h, frac, (s1, v1));
+        }
+        if let Some((turned, located)) = self.turned_past(h, v1) {
+            event = turned;
+            (h, s1, v1, l1) = located;
         }
         if self.opts.history {
             // The stages of the step just taken (the located one, if any).
@@ -382,9 +393,13 @@ impl<'a> Racing<'a> {
     fn step(&mut self, h: f64) -> (f64, f64, Ledger) {
         let (s, v, on, since_on, a_prev) = (self.s, self.v, self.on, self.since_on, self.a_prev);
         let (car, track) = (self.car, self.track);
-        // A race step never crosses a break (`first_event` locates each):
-        // its stages all take the break region it starts in.
-        let region = track.region_at(s, self.hint);
+        // A race step never crosses a break or a grade stretch's end
+        // (`first_event` locates each): its stages all take its start's.
+        let frame = StepFrame {
+            lateral: track.region_at(s, self.hint),
+            lap_x: track.lap_position(s + BREAK_TOL_M),
+            squared: v >= SQUARED_FROM_MPS,
+        };
         let (s1, v1, l1, st) = car.step_with_stages(
             &self.lean,
             track,
@@ -396,12 +411,9 @@ impl<'a> Racing<'a> {
             since_on,
             a_prev,
             h,
-            Some(&region),
+            Some(&frame),
         );
-        // A history reads the step between its ends: its stages are kept.
-        if self.opts.history {
-            self.stages = st;
-        }
+        self.stages = st;
         (s1, v1, l1)
     }
 
@@ -415,7 +427,12 @@ impl<'a> Racing<'a> {
             frac = (self.total - s) / (s1 - s);
             event = Event::Finish;
         }
-        if let Some(x) = self.track.next_break(s) {
+        let track = self.track;
+        let lap_x = track.lap_position(s);
+        let grade_end = (self.car.vehicle.ext)
+            .next_grade_end(lap_x, track.lap_m, BREAK_TOL_M)
+            .map(|e| s - lap_x + e);
+        for x in [track.next_break(s), grade_end].into_iter().flatten() {
             if x <= s1 && x < self.total {
                 let f = (x - s) / (s1 - s);
                 if f < frac {
@@ -453,6 +470,52 @@ impl<'a> Racing<'a> {
             }
         }
         (event, frac)
+    }
+
+    /// A speed threshold crossed and crossed back inside the step to speed
+    /// `v1` of length `h`, which its ends do not show: coasting, a dip
+    /// under the on speed in a valley; driving, a rise over the off speed
+    /// on a crest. The speed turns where its continuous extension's slope
+    /// is nil ([`Stages::turn`]); a step to there that is past the
+    /// threshold brackets the crossing, which is then located as any. The
+    /// event and the located step, or None (the step stands, its stages kept).
+    #[allow(clippy::type_complexity)]
+    fn turned_past(&mut self, h: f64, v1: f64) -> Option<(Event, (f64, f64, f64, Ledger))> {
+        if self.schedule.is_some() {
+            return None;
+        }
+        let (v, on) = (self.v, self.on);
+        let (event, threshold) = if on {
+            (Event::Off, self.v_off)
+        } else {
+            (Event::On, self.v_on)
+        };
+        // The ends on the same side, the start not past it already.
+        let same_side = if on {
+            v <= threshold && v1 <= threshold
+        } else {
+            v >= threshold && v1 >= threshold
+        };
+        if !same_side {
+            return None;
+        }
+        let kept = self.stages;
+        let theta = kept.turn()?;
+        let v_turn = kept.at(theta)[1];
+        let past = |x: f64| if on { x > threshold } else { x < threshold };
+        if !past(v_turn) {
+            return None;
+        }
+        let h_turn = theta * h;
+        let (s_t, v_t, l_t) = self.step(h_turn);
+        if !past(v_t) {
+            // The extension dipped, the step to its turn does not: no crossing.
+            self.stages = kept;
+            return None;
+        }
+        let frac = (v - threshold) / (v - v_t);
+        let _ = l_t;
+        Some((event, self.locate(event, h_turn, frac, (s_t, v_t))))
     }
 
     /// The step that ends on the event: from the linear guess `frac` of the
@@ -580,7 +643,10 @@ impl<'a> Racing<'a> {
     }
 
     fn advance(&mut self, s1: f64, v1: f64, l1: Ledger, h: f64) {
-        self.a_prev = (v1 - self.v) / h;
+        // The load transfer's acceleration for the next step's first stage:
+        // this step's end ([`Stages::a_end`]), not its mean (v1 − v)/h,
+        // which lags by half a step (a first-order error in the step).
+        self.a_prev = self.stages.a_end;
         self.t += h;
         if self.on {
             self.on_time += h;

@@ -377,7 +377,7 @@ impl Track {
     /// Position on the lap of race distance `d`, m, in [0, lap): `d` less
     /// whole laps (exact for the laps of a race: Sterbenz), fmod only for a
     /// distance before the start.
-    fn lap_position(&self, d: f64) -> f64 {
+    pub(crate) fn lap_position(&self, d: f64) -> f64 {
         let lap = self.lap_m;
         if d < 0.0 {
             return d.rem_euclid(lap);

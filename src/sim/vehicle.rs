@@ -61,6 +61,24 @@ pub struct Extensions {
     pub drivetrain: Option<f64>,
 }
 
+impl Extensions {
+    /// The lap position of the first end of a grade stretch after `lap_x` (by
+    /// more than `tol`, m) on a lap of `lap_m`, the next lap's (+ `lap_m`)
+    /// past the last: where the grade extension's force jumps. The lap line
+    /// counts as an end (a stretch may hold on one side of it only); an end
+    /// off the lap never comes. None without a grade stretch.
+    pub fn next_grade_end(&self, lap_x: f64, lap_m: f64, tol: f64) -> Option<f64> {
+        if self.grade.is_empty() {
+            return None;
+        }
+        let ends = self.grade.iter().flat_map(|&(a, b, _)| [a, b]);
+        let on_lap = ends.filter(|&e| e > 0.0 && e < lap_m).chain([0.0]);
+        on_lap
+            .map(|e| if e > lap_x + tol { e } else { e + lap_m })
+            .reduce(f64::min)
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 /// The car's chassis, wheels and drivetrain, from the sheet.
 pub struct Vehicle {
@@ -559,6 +577,32 @@ mod hand_computed {
     //! C_dA = 0.05 m², ρ = 1.2, 5 bar, no slip.
     use super::*;
     use approx::assert_relative_eq;
+
+    /// The grade stretches' ends by hand on a 1000 m lap: stretches
+    /// [100, 200) and [900, 1100) (the latter past the lap line), and the lap
+    /// line itself.
+    #[test]
+    fn the_next_grade_end_by_hand() {
+        let ext = Extensions {
+            grade: vec![(100.0, 200.0, 0.01), (900.0, 1100.0, 0.02)],
+            ..Extensions::default()
+        };
+        let next = |x: f64| ext.next_grade_end(x, 1000.0, 1e-6).unwrap();
+        assert_eq!(next(0.0), 100.0);
+        assert_eq!(
+            next(100.0 - 1e-7),
+            200.0,
+            "an end within the tolerance is passed"
+        );
+        assert_eq!(next(150.0), 200.0);
+        assert_eq!(next(200.0), 900.0);
+        // 1100 is off the lap; the lap line is the next end, on the next lap.
+        assert_eq!(next(950.0), 1000.0);
+        assert_eq!(
+            Extensions::default().next_grade_end(5.0, 1000.0, 1e-6),
+            None
+        );
+    }
 
     fn car() -> Vehicle {
         Vehicle {

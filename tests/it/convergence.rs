@@ -8,11 +8,16 @@ use vera_rig::sim::race::{Car, RaceOptions, Strategy};
 use vera_rig::sim::track::Track;
 
 fn setup() -> (Car, Track) {
+    setup_on("lausitz")
+}
+
+/// The bundled sheet's car and the bundled track `name`.
+fn setup_on(name: &str) -> (Car, Track) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let sheet = vera_rig::sheet::Sheet::read(&root.join("data/vera-data.json")).unwrap();
     let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
-    let track = vera_rig::io::read_track(&root.join("data/tracks/lausitz.csv")).unwrap();
-    (car, track)
+    let path = root.join(format!("data/tracks/{name}.csv"));
+    (car, vera_rig::io::read_track(&path).unwrap())
 }
 
 fn at(dt_s: f64) -> RaceOptions {
@@ -68,38 +73,93 @@ fn events_are_exact_and_the_default_race_is_converged() {
 /// Issue 12's targets at the default step: 0.01 % at the 99th percentile,
 /// 0.1 % at most and no admissibility flip. A strategy over 0.1 % is let off
 /// only as a knife edge: its converged km/L itself moves by over 0.1 % when
-/// the band moves by 0.001 km/h (checked at the reference step).
+/// the band moves by 0.001 km/h (checked at the reference step). On the flat
+/// Lausitz and on Nogaro's surveyed hills (whose grades bind the coasting step).
 #[test]
 fn every_grid_strategy_at_the_default_step_is_within_the_targets() {
-    let (car, track) = setup();
-    let grid = Grid::default();
-    let reference = convergence::reference(&car, &track, &grid, REFERENCE_S);
-    let st = convergence::study(
-        &car,
-        &track,
-        &grid,
-        &RaceOptions::default(),
-        &reference,
-        REFERENCE_S,
-    );
-    assert!(
-        st.p99 <= convergence::P99_TOLERANCE,
-        "p99 {:.4} %",
-        st.p99 * 100.0
-    );
-    assert!(
-        st.max <= convergence::MAX_TOLERANCE,
-        "max {:.4} %",
-        st.max * 100.0
-    );
-    assert_eq!(st.over, 0);
-    assert_eq!(st.flips, 0, "admissibility flips");
-    // Knife edges are rare: at most one strategy in a thousand.
-    assert!(
-        st.knife_edges.len() * 1000 <= reference.len(),
-        "{} knife edges",
-        st.knife_edges.len()
-    );
+    for name in ["lausitz", "nogaro"] {
+        let (car, track) = setup_on(name);
+        let grid = Grid::default();
+        let reference = convergence::reference(&car, &track, &grid, REFERENCE_S);
+        let st = convergence::study(
+            &car,
+            &track,
+            &grid,
+            &RaceOptions::default(),
+            &reference,
+            REFERENCE_S,
+        );
+        assert!(
+            st.p99 <= convergence::P99_TOLERANCE,
+            "{name}: p99 {:.4} %",
+            st.p99 * 100.0
+        );
+        assert!(
+            st.max <= convergence::MAX_TOLERANCE,
+            "{name}: max {:.4} %",
+            st.max * 100.0
+        );
+        assert_eq!(st.over, 0, "{name}");
+        assert_eq!(st.flips, 0, "{name}: admissibility flips");
+        // Knife edges are rare: at most one strategy in a thousand.
+        assert!(
+            st.knife_edges.len() * 1000 <= reference.len(),
+            "{name}: {} knife edges",
+            st.knife_edges.len()
+        );
+    }
+}
+
+/// A coasting car whose speed dips under the on speed and rises again inside
+/// one step (a valley) starts its engine there: the step's ends are both
+/// above the on speed, the turn of its continuous extension is not. On
+/// Nogaro a 23–33 km/h band's coast from 4,533 m reaches its least speed
+/// just under 23 km/h in such a dip; the reference starts at 5,118.87 m.
+/// With coasting steps of 1.5 to 4 s the engine did not start there (the
+/// next start was at 6,198 m, the race 41 starts, not 42, and 81 s longer).
+/// Now every coasting step from 1 to 4 s starts it, with the reference's
+/// number of starts; within 0.5 m up to 2 s (the default; 0.02, 0.14 and
+/// 0.32 m at 1, 1.5 and 2 s), within 4 m at 3 and 4 s, which drift that
+/// far by their own error before the dip (they are not admissible steps).
+#[test]
+fn a_dip_under_the_on_speed_inside_a_step_starts_the_engine() {
+    let (car, track) = setup_on("nogaro");
+    let band = Strategy::Band {
+        on_kmh: 23.0,
+        off_kmh: 33.0,
+    };
+    let start_past_5_km = |opts: RaceOptions| {
+        let r = car.race(
+            &track,
+            &band,
+            &RaceOptions {
+                history: true,
+                ..opts
+            },
+        );
+        let start = r
+            .history
+            .windows(2)
+            .filter(|w| !w[0].engine && w[1].engine)
+            .map(|w| w[1].distance_m)
+            .find(|&d| d > 5000.0)
+            .unwrap();
+        (start, r.engine_starts)
+    };
+    let (reference, starts) = start_past_5_km(convergence::at(REFERENCE_S));
+    assert!((reference - 5118.87).abs() < 0.01, "{reference}");
+    for (coast, within_m) in [(2.0, 0.5), (3.0, 0.5), (4.0, 0.5), (6.0, 4.0), (8.0, 4.0)] {
+        let (x, n) = start_past_5_km(RaceOptions {
+            coast_step_factor: coast,
+            ..at(0.5)
+        });
+        assert!(
+            (x - reference).abs() < within_m,
+            "coasting {} s: start at {x} m, reference {reference} m",
+            0.5 * coast
+        );
+        assert_eq!(n, starts, "coasting {} s", 0.5 * coast);
+    }
 }
 
 /// A step that ends on a break (a curve's entry or exit) takes the region it

@@ -299,6 +299,37 @@ fn strategy_off_not_above_on_is_rejected() {
     .is_err());
 }
 
+/// The grade extension's force is constant on its stretch, so its work is
+/// the force times the distance: m·g·slope·200 m a lap. A race step never
+/// crosses a stretch's end (each is located as an event) and RK4 weighs
+/// F·v with the position's own weights, so the ledger's `grade` is that to
+/// the events' 1 µm (14 ends over 1,400 m: 1e-8), at the default step and at
+/// a 4 s coasting step alike (with
+/// the ends inside steps it was off by 1.5e-3 of itself at the 1 s coasting
+/// step, 1.1e-3 at 2 s and 9.5e-3 at 4 s).
+#[test]
+fn a_grade_stretchs_work_is_its_force_times_its_length() {
+    let mut sheet = vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap();
+    sheet.extensions.push(
+        serde_json::json!({"effect": "grade", "value": 0.01, "from_m": 1000.0, "to_m": 1200.0}),
+    );
+    let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
+    let veh = &car.vehicle;
+    let exact = veh.mass_kg * veh.g_mps2 * 0.01 * 200.0 * 7.0;
+    for coast in [4.0, 8.0] {
+        let opts = RaceOptions {
+            coast_step_factor: coast,
+            ..RaceOptions::default()
+        };
+        let grade = car.race(&lausitz(), &BAND, &opts).energy.losses["grade"];
+        assert!(
+            (grade / exact - 1.0).abs() < 1e-8,
+            "coasting {} s: {grade} J against {exact} J",
+            0.5 * coast
+        );
+    }
+}
+
 #[test]
 fn every_extension_acts_and_has_its_own_loss_channel() {
     let base_sheet = vera_rig::sheet::Sheet::read(&root("data/vera-data.json")).unwrap();
@@ -350,8 +381,8 @@ fn every_extension_acts_and_has_its_own_loss_channel() {
             base.km_per_l
         );
         assert!(
-            // README: 3e-7 with a grade extension (its stretch ends fall inside steps).
-            r.energy.closure_error.abs() < 1e-6,
+            // v² is integrated: the ledger closes to round-off at any step.
+            r.energy.closure_error.abs() < 1e-12,
             "{channel}: closure {}",
             r.energy.closure_error
         );
