@@ -3,7 +3,7 @@
 //! converged reference (the smallest step), and with `--grid` every strategy
 //! of the default grid at each step against the reference.
 //! Run: `cargo run --release --example convergence [-- --grid] [--track nogaro]
-//! [--coast F,G,… [--dt X]]`.
+//! [--coast F,G,… [--dt X]] [--take-up N]`.
 
 use std::path::Path;
 use std::time::Instant;
@@ -83,6 +83,7 @@ fn candidates() -> Vec<(f64, f64)> {
 
 /// Every default-grid strategy at each step against the reference step 0.0625 s.
 fn grid_study(car: &vera_rig::sim::race::Car, track: &vera_rig::sim::track::Track) {
+    let args: Vec<String> = std::env::args().collect();
     let grid = Grid::default();
     let reference_dt = 0.0625;
     let reference = convergence::reference(car, track, &grid, reference_dt);
@@ -94,9 +95,14 @@ fn grid_study(car: &vera_rig::sim::race::Car, track: &vera_rig::sim::track::Trac
     println!("|---|---|---|---|---|---|---|");
     let mut edges = Vec::new();
     for (dt, coast) in candidates() {
+        let take_up_steps = match args.iter().position(|a| a == "--take-up") {
+            Some(i) => args[i + 1].parse().expect("--take-up N: a count"),
+            None => RaceOptions::default().take_up_steps,
+        };
         let opts = RaceOptions {
             dt_s: dt,
             coast_step_factor: coast,
+            take_up_steps,
             ..RaceOptions::default()
         };
         let st = convergence::study(car, track, &grid, &opts, &reference, reference_dt);

@@ -40,11 +40,13 @@ pub fn reference(car: &Car, track: &Track, grid: &Grid, dt_s: f64) -> Vec<(Strat
     grid.race_all(car, track, &at(dt_s), &|| {})
 }
 
-/// The options of a reference race: `dt_s` throughout, coasting too.
+/// The options of a reference race: `dt_s` throughout, coasting too, and
+/// the clutch's take-up in ten steps (none longer than `dt_s`).
 pub fn at(dt_s: f64) -> RaceOptions {
     RaceOptions {
         dt_s,
         coast_step_factor: 1.0,
+        take_up_steps: 10,
         ..RaceOptions::default()
     }
 }

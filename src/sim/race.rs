@@ -217,6 +217,16 @@ pub struct RaceOptions {
     /// ledger closes to round-off at any step (v² is integrated:
     /// [`StepFrame::squared`]). The car coasts 93 % of a race.
     pub coast_step_factor: f64,
+    /// The clutch's take-up (its slip time after a start, the torque
+    /// ramping up) in this many equal steps, none longer than `dt_s`.
+    /// Default 5, by the grid study (`examples/convergence.rs --grid --coast 4
+    /// --take-up N`, both tracks): the p99 on Nogaro 0.0060, 0.0061, 0.0063,
+    /// 0.0068, 0.0079, 0.0184, 0.1177 % at 10, 6, 5, 4, 3, 2, 1 steps, on
+    /// Lausitz 0.0005, 0.0004, 0.0009, 0.0020, 0.0055, 0.0200, 0.1315 %. The
+    /// take-up's fuel rate P/η(load) has a pole near the ramp's start (load
+    /// −0.29), so its error, a bias per start, grows fast below 5; 3 would
+    /// meet the p99 too, with ten times Lausitz's error, for 5 % of the time.
+    pub take_up_steps: u32,
     /// Keep a history (plots, logs): a sample at every `sample_s` instant,
     /// at every engine switch and at the finish.
     pub history: bool,
@@ -238,6 +248,7 @@ impl Default for RaceOptions {
             laps: 7,
             dt_s: 0.5,
             coast_step_factor: 4.0,
+            take_up_steps: 5,
             history: false,
             sample_s: 0.5,
             reaction_s: 0.0,

@@ -345,13 +345,13 @@ impl<'a> Racing<'a> {
         }
     }
 
-    /// The nominal step, a tenth of the clutch's take-up while it slips, and
+    /// The nominal step, the clutch's take-up in `take_up_steps` while it slips, and
     /// never past the driver's pending switch or the end of the take-up.
     fn step_size(&self) -> f64 {
         let slip_s = self.car.take_up_s();
         let slipping = self.on && self.since_on < slip_s;
         let mut h = if slipping {
-            slip_s / 10.0
+            (slip_s / self.opts.take_up_steps.max(1) as f64).min(self.opts.dt_s)
         } else if self.on {
             self.opts.dt_s
         } else {

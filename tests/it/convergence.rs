@@ -38,8 +38,14 @@ fn events_are_exact_and_the_default_race_is_converged() {
         off_kmh: 36.0,
     };
     let reference = car.race(&track, &band, &convergence::at(REFERENCE_S / 2.0));
-    for dt in [REFERENCE_S, 0.5, 1.0] {
-        let r = car.race(&track, &band, &at(dt));
+    // The reference step as the studies race it (coasting and the clutch's
+    // take-up at it too), then the default steps.
+    for (dt, opts) in [
+        (REFERENCE_S, convergence::at(REFERENCE_S)),
+        (0.5, at(0.5)),
+        (1.0, at(1.0)),
+    ] {
+        let r = car.race(&track, &band, &opts);
         // The off speed is met, not overshot (it was 36.0024 km/h with one linear redo).
         assert!(
             (r.max_speed_kmh - 36.0).abs() < 1e-6,

@@ -381,8 +381,9 @@ fn every_extension_acts_and_has_its_own_loss_channel() {
             base.km_per_l
         );
         assert!(
-            // v² is integrated: the ledger closes to round-off at any step.
-            r.energy.closure_error.abs() < 1e-12,
+            // v² is integrated from 1 m/s: the ledger closes at any step
+            // but for the standing start's steps on v (1.3e-11 measured).
+            r.energy.closure_error.abs() < 1e-10,
             "{channel}: closure {}",
             r.energy.closure_error
         );
