@@ -3,7 +3,7 @@
 //! converged reference (the smallest step), and with `--grid` every strategy
 //! of the default grid at each step against the reference.
 //! Run: `cargo run --release --example convergence [-- --grid] [--track nogaro]
-//! [--coast F,G,… [--dt X]] [--take-up N]`.
+//! [--coast F,G,… [--dt X]] [--take-up N] [--grade-change X]`.
 
 use std::path::Path;
 use std::time::Instant;
@@ -99,10 +99,15 @@ fn grid_study(car: &vera_rig::sim::race::Car, track: &vera_rig::sim::track::Trac
             Some(i) => args[i + 1].parse().expect("--take-up N: a count"),
             None => RaceOptions::default().take_up_steps,
         };
+        let coast_grade_change = match args.iter().position(|a| a == "--grade-change") {
+            Some(i) => args[i + 1].parse().expect("--grade-change X: a number"),
+            None => RaceOptions::default().coast_grade_change,
+        };
         let opts = RaceOptions {
             dt_s: dt,
             coast_step_factor: coast,
             take_up_steps,
+            coast_grade_change,
             ..RaceOptions::default()
         };
         let st = convergence::study(car, track, &grid, &opts, &reference, reference_dt);

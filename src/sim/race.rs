@@ -207,16 +207,27 @@ pub struct RaceOptions {
     /// Nominal step with the drive on, s.
     pub dt_s: f64,
     /// The step with the drive off (the car coasting), as a multiple of
-    /// `dt_s`; a coasting step also ends on the next track row it would
-    /// cross. Default 4 (2 s coasting at the 0.5 s step), chosen by the
+    /// `dt_s`, shorter over hills (`coast_grade_change`); a coasting step
+    /// also ends on the next track row it would cross. Default 6 (3 s
+    /// coasting at the 0.5 s step), chosen with `coast_grade_change` by the
     /// grid study on Lausitz and Nogaro (`examples/convergence.rs --grid
-    /// [--track nogaro]`, held by `tests/it/convergence.rs`): every
-    /// default-grid strategy within p99 0.0005 % (Lausitz) and 0.0060 %
-    /// (Nogaro), max 0.0022 % and 0.0171 % of the converged km/L, no knife
-    /// edge, no flip. At 3 s Nogaro fails (p99 0.31 %, 4 flips). The
-    /// ledger closes to round-off at any step (v² is integrated:
-    /// [`StepFrame::squared`]). The car coasts 93 % of a race.
+    /// [--track nogaro] --coast F --grade-change X`, held by
+    /// `tests/it/convergence.rs`): every default-grid strategy within p99
+    /// 0.0009 % (Lausitz) and 0.0053 % (Nogaro) of the converged km/L, max
+    /// 0.0037 % and 0.0074 %, no knife edge, no flip. At 4 s Lausitz has 6
+    /// knife edges (the rule allows 3). The ledger closes to round-off at any
+    /// step (v² is integrated: [`StepFrame::squared`]). The car coasts 93 %
+    /// of a race.
     pub coast_step_factor: f64,
+    /// The most the grade (dz/ds) may change over a coasting step: on a
+    /// track segment whose altitude cubic bends by |d²z/ds²| ≤ k the step is
+    /// at most `coast_grade_change / (k·v)` (never under `dt_s`), so that it
+    /// is long where the road is smooth and short over hills. Default 0.005,
+    /// by the grid study at 3 s coasting on Nogaro (it never binds on
+    /// Lausitz): p99 0.0031, 0.0028, 0.0034, 0.0053, 0.0077, 0.16 % at 0.001,
+    /// 0.002, 0.003, 0.005, 0.008, 0.012 (0.31 % and 4 flips without it); the
+    /// largest with a p99 not above that of a fixed 2 s step (0.0063 %).
+    pub coast_grade_change: f64,
     /// The clutch's take-up (its slip time after a start, the torque
     /// ramping up) in this many equal steps, none longer than `dt_s`.
     /// Default 5, by the grid study (`examples/convergence.rs --grid --coast 4
@@ -247,7 +258,8 @@ impl Default for RaceOptions {
         RaceOptions {
             laps: 7,
             dt_s: 0.5,
-            coast_step_factor: 4.0,
+            coast_step_factor: 6.0,
+            coast_grade_change: 0.005,
             take_up_steps: 5,
             history: false,
             sample_s: 0.5,

@@ -370,8 +370,13 @@ impl<'a> Racing<'a> {
     /// track row where it would cross one (the grade's rate of change may
     /// jump there), by s + v·h + a·h²/2 with the last step's acceleration.
     fn coasting_step(&self) -> f64 {
-        let h = self.opts.dt_s * self.opts.coast_step_factor;
+        let mut h = self.opts.dt_s * self.opts.coast_step_factor;
         let (v, a) = (self.v, self.a_prev);
+        // Over a hill the grade may change by `coast_grade_change` a step.
+        let bend = self.track.grade_rate_at(self.s, self.hint) * v;
+        if bend > 0.0 {
+            h = h.min((self.opts.coast_grade_change / bend).max(self.opts.dt_s));
+        }
         let ahead = self.track.next_row(self.s, self.hint) - self.s;
         if v <= 0.0 || v * h + 0.5 * a * h * h <= ahead {
             return h;

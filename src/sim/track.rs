@@ -343,6 +343,19 @@ impl Track {
         self.segments[self.segment(self.lap_position(d + BREAK_TOL_M), hint)].lateral
     }
 
+    /// The largest |d²z/ds²| of the altitude's cubic on the segment at `d`,
+    /// 1/m: how fast the grade changes there. d²z/du² = (12u − 6)·z₀ +
+    /// (6u − 4)·M₀ + (6 − 12u)·z₁ + (6u − 2)·M₁ (M the end slopes times the
+    /// length) is linear in u, so its largest size is at an end; over the
+    /// length squared. `hint` carries the segment, as in [`Track::at`].
+    pub fn grade_rate_at(&self, d: f64, hint: usize) -> f64 {
+        let g = &self.segments[self.segment(self.lap_position(d), hint)];
+        let dz = g.z1 - g.z0;
+        let at_start = 6.0 * dz - 4.0 * g.m0 - 2.0 * g.m1;
+        let at_end = -6.0 * dz + 2.0 * g.m0 + 4.0 * g.m1;
+        at_start.abs().max(at_end.abs()) * g.inv_length * g.inv_length
+    }
+
     /// The race distance of the first track row after `d` (by more than
     /// 1 µm): where the altitude's cubic Hermite changes segment, so that its
     /// second derivative (the grade's rate of change) may jump. `hint`
@@ -470,6 +483,35 @@ mod tests {
             t.at(50.0, 0).altitude_m,
             epsilon = 1e-12
         );
+    }
+
+    /// The grade's rate of change against the altitude's own second
+    /// difference, (z(x − δ) − 2z(x) + z(x + δ))/δ², the largest over each
+    /// segment (greatest at an end: the cubic's second derivative is linear).
+    #[test]
+    fn the_grade_rate_is_the_altitudes_largest_bend_on_the_segment() {
+        let t = Track::new("t", &rows(&[0.0, 1.0, 3.0, 2.0, 0.0])).unwrap();
+        let z = |x: f64| t.at(x, 0).altitude_m;
+        let delta = 0.01;
+        for seg in 0..4 {
+            let start = seg as f64 * 100.0;
+            let fd = (1..100)
+                .map(|j| {
+                    let x = start + j as f64;
+                    ((z(x - delta) - 2.0 * z(x) + z(x + delta)) / (delta * delta)).abs()
+                })
+                .fold(0.0, f64::max);
+            let k = t.grade_rate_at(start + 50.0, 0);
+            // The samples stop 1 m (1 % of the segment) short of each end,
+            // where the linear bend is within 2 % of the largest.
+            assert!(
+                k >= fd - 1e-9 && k <= fd * 1.03 + 1e-9,
+                "segment {seg}: {k} against {fd}"
+            );
+        }
+        // A flat track does not bend.
+        let flat = Track::new("t", &rows(&[5.0, 5.0, 5.0])).unwrap();
+        assert_eq!(flat.grade_rate_at(30.0, 0), 0.0);
     }
 
     #[test]
