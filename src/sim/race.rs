@@ -813,7 +813,7 @@ impl Car {
 /// stretch's grade) by h/6.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct StepFrame {
-    /// The break region's radius, curvature and banking ([`Track::region_at`]).
+    /// The break region's radius, curvature and banking ([`super::track::StepStart::lateral`]).
     pub lateral: Region,
     /// The lap position the grade stretches are read at, m: the step's start
     /// (a stretch end within [`super::track::BREAK_TOL_M`] ahead as passed).
@@ -876,18 +876,35 @@ impl Stages {
     /// greatest over a crest), as the fraction θ of the step: the root in
     /// (0, 1) of the continuous extension's slope, the quadratic
     /// dy/dθ = h·[k₁ + θ·(2k₂ + 2k₃ − 3k₁ − k₄) + θ²·2(k₁ − k₂ − k₃ + k₄)]
-    /// (k₁ at θ = 0, k₄ at θ = 1), by bisection. None unless the rate's sign
-    /// at the start and at the end differ (then the root is one).
+    /// (k₁ at θ = 0, k₄ at θ = 1), solved in closed form. None unless the
+    /// rate's sign at the start and at the end differ (then the root is one).
     pub(super) fn turn(&self) -> Option<f64> {
         let [k1, k2, k3, k4] = [self.k[0][1], self.k[1][1], self.k[2][1], self.k[3][1]];
         if (k1 < 0.0) == (k4 < 0.0) || k1 == 0.0 || k4 == 0.0 {
             return None;
         }
-        let slope =
-            |t: f64| k1 + t * (2.0 * (k2 + k3) - 3.0 * k1 - k4) + t * t * 2.0 * (k1 - k2 - k3 + k4);
+        // a·θ² + b·θ + c, with c = k₁ and a + b + c = k₄ of opposite signs.
+        let (a, b, c) = (
+            2.0 * (k1 - k2 - k3 + k4),
+            2.0 * (k2 + k3) - 3.0 * k1 - k4,
+            k1,
+        );
+        let inside = |t: f64| (0.0..=1.0).contains(&t);
+        let disc = b * b - 4.0 * a * c;
+        if disc >= 0.0 {
+            // The roots without cancellation: q = −(b + sign(b)·√disc)/2,
+            // θ = q/a and c/q (a linear slope where a = 0).
+            let q = -0.5 * (b + b.signum() * disc.sqrt());
+            for t in [q / a, c / q] {
+                if t.is_finite() && inside(t) {
+                    return Some(t);
+                }
+            }
+        }
+        // Rounding put the root a hair outside: bisection.
+        let slope = |t: f64| c + t * (b + t * a);
         let (mut lo, mut hi) = (0.0f64, 1.0f64);
-        // 40 halvings: θ to 1e-12 of the step.
-        for _ in 0..40 {
+        for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
             if (slope(mid) < 0.0) == (k1 < 0.0) {
                 lo = mid;

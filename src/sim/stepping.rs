@@ -6,7 +6,7 @@
 
 use super::ledger::{Ledger, Listed};
 use super::race::{Car, Energy, RaceOptions, RaceResult, Sample, Stages, StepFrame, Strategy};
-use super::track::{Track, BREAK_TOL_M};
+use super::track::{StepStart, Track, BREAK_TOL_M};
 use super::vehicle::Lean;
 use crate::units::KMH_PER_MPS;
 
@@ -87,6 +87,9 @@ struct Racing<'a> {
     /// The last step's stages (its dense output: a history's instants, a
     /// speed that turns inside it).
     stages: Stages,
+    /// The track where the step in progress starts (one lookup for the step
+    /// and every redo of it).
+    start: StepStart,
 }
 
 /// Race `opts.laps` laps from a standing start under `strategy`, or with the
@@ -238,6 +241,7 @@ impl<'a> Racing<'a> {
             next_sample: 0,
             levels: None,
             stages: Stages::default(),
+            start: track.step_start(0.0, 0),
         }
     }
 
@@ -250,6 +254,7 @@ impl<'a> Racing<'a> {
                 self.car = &cars[level[i]];
             }
         }
+        self.start = self.track.step_start(self.s, self.hint);
         let want = self.wanted_engine();
         if let Some(on) = self.driver_acts(want) {
             self.switch_engine(on);
@@ -373,11 +378,11 @@ impl<'a> Racing<'a> {
         let mut h = self.opts.dt_s * self.opts.coast_step_factor;
         let (v, a) = (self.v, self.a_prev);
         // Over a hill the grade may change by `coast_grade_change` a step.
-        let bend = self.track.grade_rate_at(self.s, self.hint) * v;
+        let bend = self.start.grade_rate * v;
         if bend > 0.0 {
             h = h.min((self.opts.coast_grade_change / bend).max(self.opts.dt_s));
         }
-        let ahead = self.track.next_row(self.s, self.hint) - self.s;
+        let ahead = self.start.next_row - self.s;
         if v <= 0.0 || v * h + 0.5 * a * h * h <= ahead {
             return h;
         }
@@ -401,8 +406,8 @@ impl<'a> Racing<'a> {
         // A race step never crosses a break or a grade stretch's end
         // (`first_event` locates each): its stages all take its start's.
         let frame = StepFrame {
-            lateral: track.region_at(s, self.hint),
-            lap_x: track.lap_position(s + BREAK_TOL_M),
+            lateral: self.start.lateral,
+            lap_x: self.start.lap_x,
             squared: v >= SQUARED_FROM_MPS,
         };
         let (s1, v1, l1, st) = car.step_with_stages(

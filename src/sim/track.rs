@@ -90,7 +90,7 @@ struct Segment {
 /// `# rules: min_mean_kmh=X` line replaces it for its event).
 pub const DEFAULT_MIN_MEAN_KMH: f64 = 30.0;
 
-/// The lateral side of a break region ([`Track::region_at`]): what a
+/// The lateral side of a break region ([`StepStart::lateral`]): what a
 /// [`TrackPoint`] holds constant between two breaks. Signed radius, m
 /// (0 straight), 1/R, 1/m, banking, rad, and its sin.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -101,9 +101,31 @@ pub struct Region {
     pub sin_bank: f64,
 }
 
+/// What a race step needs of the track where it starts ([`Track::step_start`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepStart {
+    /// Position on the lap, m (of the start plus [`BREAK_TOL_M`]).
+    pub lap_x: f64,
+    /// The break region the step lies in: a step never crosses a break (the
+    /// race locates each), so every stage of it takes the region's lateral
+    /// values, also a last stage that lands a hair past the step's end.
+    pub lateral: Region,
+    /// The race distance of the next track row, m: where the altitude's
+    /// cubic changes, so that the grade's rate of change may jump.
+    pub next_row: f64,
+    /// The largest |d²z/ds²| of the altitude's cubic on the segment, 1/m:
+    /// how fast the grade changes there. d²z/du² = (12u − 6)·z₀ +
+    /// (6u − 4)·M₀ + (6 − 12u)·z₁ + (6u − 2)·M₁ (M the end slopes times the
+    /// length) is linear in u, so its largest size is at an end; over the
+    /// length squared.
+    pub grade_rate: f64,
+    /// The segment, a hint for the next lookup.
+    pub segment: usize,
+}
+
 /// A break (where the radius or the banking changes) nearer than this ahead
 /// of a position counts as passed: [`Track::next_break`] looks beyond it and
-/// [`Track::region_at`] reports the region after it, m.
+/// [`Track::step_start`] reports the region and row after it, m.
 pub const BREAK_TOL_M: f64 = 1e-6;
 
 /// What the car sees at one position.
@@ -130,7 +152,7 @@ pub struct TrackPoint {
 
 impl TrackPoint {
     /// This point with a break region's radius, curvature and banking (an
-    /// RK4 stage of a race step: [`Track::region_at`] of the step's start).
+    /// RK4 stage of a race step: [`StepStart::lateral`] of the step's start).
     #[inline(always)]
     pub fn in_region(mut self, r: &Region) -> TrackPoint {
         self.radius_m = r.radius_m;
@@ -333,45 +355,40 @@ impl Track {
         })
     }
 
-    /// The radius, curvature and banking that hold for a step that starts at
-    /// `d`: those of the break region the step lies in (a break within
-    /// [`BREAK_TOL_M`] ahead counts as passed, as for [`Track::next_break`]).
-    /// A step never crosses a break (the race locates each), so every stage
-    /// of it takes the region's lateral values, also a last stage that lands
-    /// a hair past the step's end. Only the segment lookup of [`Track::at`].
-    pub fn region_at(&self, d: f64, hint: usize) -> Region {
-        self.segments[self.segment(self.lap_position(d + BREAK_TOL_M), hint)].lateral
-    }
-
-    /// The largest |d²z/ds²| of the altitude's cubic on the segment at `d`,
-    /// 1/m: how fast the grade changes there. d²z/du² = (12u − 6)·z₀ +
-    /// (6u − 4)·M₀ + (6 − 12u)·z₁ + (6u − 2)·M₁ (M the end slopes times the
-    /// length) is linear in u, so its largest size is at an end; over the
-    /// length squared. `hint` carries the segment, as in [`Track::at`].
-    pub fn grade_rate_at(&self, d: f64, hint: usize) -> f64 {
-        let g = &self.segments[self.segment(self.lap_position(d), hint)];
+    /// What a race step that starts at `d` needs of the track, from one
+    /// segment lookup ([`StepStart`]); a row or break within [`BREAK_TOL_M`]
+    /// ahead counts as passed, as for [`Track::next_break`]. `hint` carries
+    /// the segment, as in [`Track::at`].
+    #[inline(always)]
+    pub fn step_start(&self, d: f64, hint: usize) -> StepStart {
+        let ahead = d + BREAK_TOL_M;
+        let lap_x = self.lap_position(ahead);
+        let segment = self.segment(lap_x, hint);
+        let g = &self.segments[segment];
         let dz = g.z1 - g.z0;
         let at_start = 6.0 * dz - 4.0 * g.m0 - 2.0 * g.m1;
         let at_end = -6.0 * dz + 2.0 * g.m0 + 4.0 * g.m1;
-        at_start.abs().max(at_end.abs()) * g.inv_length * g.inv_length
+        StepStart {
+            lap_x,
+            lateral: g.lateral,
+            next_row: ahead - lap_x + self.distance_m[segment + 1],
+            grade_rate: at_start.abs().max(at_end.abs()) * g.inv_length * g.inv_length,
+            segment,
+        }
+    }
+
+    /// The largest |d²z/ds²| of the altitude's cubic on the segment at `d`,
+    /// 1/m ([`StepStart::grade_rate`]).
+    pub fn grade_rate_at(&self, d: f64, hint: usize) -> f64 {
+        self.step_start(d, hint).grade_rate
     }
 
     /// The race distance of the first track row after `d` (by more than
     /// 1 µm): where the altitude's cubic Hermite changes segment, so that its
-    /// second derivative (the grade's rate of change) may jump. `hint`
-    /// carries the segment, as in [`Track::at`].
+    /// second derivative (the grade's rate of change) may jump
+    /// ([`StepStart::next_row`]).
     pub fn next_row(&self, d: f64, hint: usize) -> f64 {
-        let x = self.lap_position(d);
-        let i = self.segment(x, hint);
-        let next = self.distance_m[i + 1];
-        if next > x + 1e-6 {
-            d - x + next
-        } else if i + 2 < self.distance_m.len() {
-            d - x + self.distance_m[i + 2]
-        } else {
-            // The lap's last row: the next is the next lap's second.
-            d - x + self.lap_m + self.distance_m[1]
-        }
+        self.step_start(d, hint).next_row
     }
 
     /// Segment i with distance_m[i] ≤ x < distance_m[i+1], x in [0, lap).
