@@ -207,3 +207,52 @@ fn a_step_that_ends_on_a_curve_entry_does_not_feel_the_curve() {
         );
     }
 }
+
+/// With v² integrated the ledger closes at any step, so the closure no
+/// longer judges the step: each channel against the converged race does.
+/// At the default step every loss channel and the potential energy are
+/// within 0.01 % of the energy put in (the km/L target's share) of the
+/// reference's: the default car on Lausitz and Nogaro, a grade stretch on
+/// Lausitz, the electric template on Nogaro. Measured worst 1.1e-5
+/// (`cargo run --release --example ledger_convergence`, which also runs
+/// every extension and three throttles).
+#[test]
+fn every_ledger_channel_at_the_default_step_is_converged() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let sheet = vera_rig::sheet::Sheet::read(&root.join("data/vera-data.json")).unwrap();
+    let mut graded = sheet.clone();
+    graded.extensions.push(
+        serde_json::json!({"effect": "grade", "value": 0.01, "from_m": 1000.0, "to_m": 1200.0}),
+    );
+    let electric = vera_rig::sim::keys::template_sheet(vera_rig::sim::PowertrainKind::Electric);
+    let band = Strategy::Band {
+        on_kmh: 26.0,
+        off_kmh: 36.0,
+    };
+    for (sheet, track) in [
+        (&sheet, "lausitz"),
+        (&sheet, "nogaro"),
+        (&graded, "lausitz"),
+        (&electric, "nogaro"),
+    ] {
+        let car = vera_rig::sim::car_from_sheet(sheet, "sheet").unwrap();
+        let (_, t) = setup_on(track);
+        let reference = car.race(&t, &band, &convergence::at(REFERENCE_S)).energy;
+        let e = car.race(&t, &band, &RaceOptions::default()).energy;
+        let input = reference.engine_j + reference.battery_j.unwrap_or(0.0);
+        let mut worst = ((e.potential_j - reference.potential_j) / input).abs();
+        for (k, x) in &reference.losses {
+            let y = e.losses.get(k).copied().unwrap_or(0.0);
+            worst = worst.max(((y - x) / input).abs());
+        }
+        assert!(
+            worst < 1e-4,
+            "{track}: a channel off by {worst:.1e} of the input"
+        );
+        assert!(
+            e.closure_error.abs() < 1e-10,
+            "{track}: {}",
+            e.closure_error
+        );
+    }
+}
