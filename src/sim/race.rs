@@ -872,6 +872,42 @@ impl Stages {
         out
     }
 
+    /// Where inside the step column `col` of the continuous extension
+    /// ([`Stages::at`]: 0 the position, 1 the speed) meets `target`, as the
+    /// fraction θ of the step, when its ends lie on either side: regula falsi
+    /// (Illinois) on the cubic from `guess`, to `tol`. No evaluation of the
+    /// model; the race's event search starts from it.
+    pub(super) fn crossing(&self, col: usize, target: f64, guess: f64, tol: f64) -> f64 {
+        let g = |t: f64| self.at(t)[col] - target;
+        let (mut a, mut ga, mut b, mut gb) = (0.0, g(0.0), 1.0, g(1.0));
+        if (ga < 0.0) == (gb < 0.0) {
+            return guess;
+        }
+        let mut t = guess.clamp(0.0, 1.0);
+        let mut replaced_a = None;
+        for _ in 0..30 {
+            let gt = g(t);
+            if gt.abs() <= tol {
+                break;
+            }
+            let side_a = (gt < 0.0) == (ga < 0.0);
+            if side_a {
+                (a, ga) = (t, gt);
+                if replaced_a == Some(true) {
+                    gb *= 0.5;
+                }
+            } else {
+                (b, gb) = (t, gt);
+                if replaced_a == Some(false) {
+                    ga *= 0.5;
+                }
+            }
+            replaced_a = Some(side_a);
+            t = a - ga * (b - a) / (gb - ga);
+        }
+        t
+    }
+
     /// Where inside the step the speed turns (a least speed in a valley, a
     /// greatest over a crest), as the fraction θ of the step: the root in
     /// (0, 1) of the continuous extension's slope, the quadratic

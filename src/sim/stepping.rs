@@ -549,7 +549,12 @@ impl<'a> Racing<'a> {
         let miss = |s: f64, v: f64| if speed { v - target } else { s - target };
         let (mut a, mut ga) = (0.0, miss(self.s, self.v));
         let (mut b, mut gb) = (h, miss(full.0, full.1));
-        let mut hk = h * frac.max(1e-9);
+        // The first try where the step's continuous extension meets the
+        // mark (the linear guess `frac` only starts its search).
+        let theta = self
+            .stages
+            .crossing(speed as usize, target, frac, 0.1 * tol);
+        let mut hk = h * theta.max(1e-9);
         let mut last = None;
         // Which end the previous refinement replaced (Illinois: when the same
         // end is replaced twice running, the other end's value is halved).
