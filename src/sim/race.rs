@@ -1107,6 +1107,35 @@ mod tests {
         assert!((crest - theta).abs() < 1e-11);
     }
 
+    /// The crossing by hand: a speed rising at 1 m/s² from 10 m/s over a 2 s
+    /// step meets 11 m/s at θ = 1/2 and 11.5 m/s at 3/4, from any guess; a
+    /// mark outside the step keeps the guess.
+    #[test]
+    fn an_event_on_the_extension_is_found_by_hand() {
+        let st = Stages {
+            s0: 0.0,
+            v0: 10.0,
+            fuel0: 0.0,
+            battery0: 0.0,
+            h: 2.0,
+            squared: false,
+            a_end: 1.0,
+            k: [
+                [10.0, 1.0, 0.0, 0.0],
+                [11.0, 1.0, 0.0, 0.0],
+                [11.0, 1.0, 0.0, 0.0],
+                [12.0, 1.0, 0.0, 0.0],
+            ],
+        };
+        for guess in [0.1, 0.5, 0.9] {
+            assert!((st.crossing(1, 11.0, guess, 1e-12) - 0.5).abs() < 1e-9);
+            assert!((st.crossing(1, 11.5, guess, 1e-12) - 0.75).abs() < 1e-9);
+        }
+        // The position s = 10·t + t²/2 (t = 2θ) is 10.5 m at t = 1: θ = 1/2.
+        assert!((st.crossing(0, 10.5, 0.2, 1e-12) - 0.5).abs() < 1e-9);
+        assert_eq!(st.crossing(1, 13.0, 0.3, 1e-12), 0.3);
+    }
+
     /// The continuous extension on y′ = cos t (y = sin t, the stages
     /// cos(c_i·h), c = 0, ½, ½, 1): at θ = 1 the step itself, and order 3
     /// inside it: halving the step divides the largest error inside by
