@@ -3,6 +3,7 @@
 //! energy ledger ([`race`]). The simulator never parses CSV: [`car_from_sheet`]
 //! reads the parameter sheet, `io::track` the track files.
 
+mod bracket;
 pub mod calibrate;
 pub mod check;
 pub mod electric;

@@ -879,31 +879,18 @@ impl Stages {
     /// model; the race's event search starts from it.
     pub(super) fn crossing(&self, col: usize, target: f64, guess: f64, tol: f64) -> f64 {
         let g = |t: f64| self.at(t)[col] - target;
-        let (mut a, mut ga, mut b, mut gb) = (0.0, g(0.0), 1.0, g(1.0));
-        if (ga < 0.0) == (gb < 0.0) {
+        let (g0, g1) = (g(0.0), g(1.0));
+        if (g0 < 0.0) == (g1 < 0.0) {
             return guess;
         }
+        let mut bracket = super::bracket::Illinois::new(0.0, g0, 1.0, g1);
         let mut t = guess.clamp(0.0, 1.0);
-        let mut replaced_a = None;
         for _ in 0..30 {
             let gt = g(t);
-            if gt.abs() <= tol {
+            if gt.abs() <= tol || !bracket.open() {
                 break;
             }
-            let side_a = (gt < 0.0) == (ga < 0.0);
-            if side_a {
-                (a, ga) = (t, gt);
-                if replaced_a == Some(true) {
-                    gb *= 0.5;
-                }
-            } else {
-                (b, gb) = (t, gt);
-                if replaced_a == Some(false) {
-                    ga *= 0.5;
-                }
-            }
-            replaced_a = Some(side_a);
-            t = a - ga * (b - a) / (gb - ga);
+            t = bracket.next(t, gt);
         }
         t
     }
@@ -1077,6 +1064,20 @@ impl Car {
 mod tests {
     use super::*;
 
+    /// A step's stages from speed `v0` over `h` s with stage rates `k`, on v.
+    fn stages_of(v0: f64, h: f64, k: [[f64; 4]; 4]) -> Stages {
+        Stages {
+            s0: 0.0,
+            v0,
+            fuel0: 0.0,
+            battery0: 0.0,
+            h,
+            squared: false,
+            a_end: 0.0,
+            k,
+        }
+    }
+
     /// The turn by hand: stage rates k = (−1, −0.25, −0.25, 1) give the slope
     /// −1 + θ·(−1 + 3 − 1) + θ²·2(−1 + 0.5 + 1) = −1 + θ + θ², nil at
     /// θ = (√5 − 1)/2; rates of one sign have no turn.
@@ -1087,16 +1088,7 @@ mod tests {
             for i in 0..4 {
                 k[i][1] = rates[i];
             }
-            Stages {
-                s0: 0.0,
-                v0: 10.0,
-                fuel0: 0.0,
-                battery0: 0.0,
-                h: 2.0,
-                squared: false,
-                a_end: 0.0,
-                k,
-            }
+            stages_of(10.0, 2.0, k)
         };
         let theta = stages([-1.0, -0.25, -0.25, 1.0]).turn().unwrap();
         assert!((theta - (5f64.sqrt() - 1.0) / 2.0).abs() < 1e-11, "{theta}");
@@ -1112,21 +1104,8 @@ mod tests {
     /// mark outside the step keeps the guess.
     #[test]
     fn an_event_on_the_extension_is_found_by_hand() {
-        let st = Stages {
-            s0: 0.0,
-            v0: 10.0,
-            fuel0: 0.0,
-            battery0: 0.0,
-            h: 2.0,
-            squared: false,
-            a_end: 1.0,
-            k: [
-                [10.0, 1.0, 0.0, 0.0],
-                [11.0, 1.0, 0.0, 0.0],
-                [11.0, 1.0, 0.0, 0.0],
-                [12.0, 1.0, 0.0, 0.0],
-            ],
-        };
+        let k = [10.0, 11.0, 11.0, 12.0].map(|v| [v, 1.0, 0.0, 0.0]);
+        let st = stages_of(10.0, 2.0, k);
         for guess in [0.1, 0.5, 0.9] {
             assert!((st.crossing(1, 11.0, guess, 1e-12) - 0.5).abs() < 1e-9);
             assert!((st.crossing(1, 11.5, guess, 1e-12) - 0.75).abs() < 1e-9);
@@ -1148,16 +1127,7 @@ mod tests {
             for i in 0..4 {
                 k[i][0] = (c[i] * h).cos();
             }
-            let st = Stages {
-                s0: 0.0,
-                v0: 0.0,
-                fuel0: 0.0,
-                battery0: 0.0,
-                h,
-                squared: false,
-                a_end: 0.0,
-                k,
-            };
+            let st = stages_of(0.0, h, k);
             let rk4 = h / 6.0 * (k[0][0] + 2.0 * k[1][0] + 2.0 * k[2][0] + k[3][0]);
             assert!((st.at(1.0)[0] - rk4).abs() < 1e-15);
             assert_eq!(st.at(0.0)[0], 0.0);

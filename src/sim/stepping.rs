@@ -528,10 +528,11 @@ impl<'a> Racing<'a> {
         Some((event, self.locate(event, h_turn, frac, (s_t, v_t))))
     }
 
-    /// The step that ends on the event: from the linear guess `frac` of the
-    /// full step `h` (which reached `full`), regula falsi (Illinois) on the
-    /// step length until the speed meets its threshold or the position its
-    /// mark, so that an event costs no accuracy whatever the step.
+    /// The step that ends on the event: from where the full step `h` (which
+    /// reached `full`; `frac` its linear guess) meets the mark on its
+    /// continuous extension, regula falsi (Illinois, [`super::bracket`]) on
+    /// the step length until the speed meets its threshold or the position
+    /// its mark, so that an event costs no accuracy whatever the step.
     fn locate(
         &mut self,
         event: Event,
@@ -547,8 +548,8 @@ impl<'a> Racing<'a> {
             Event::None => unreachable!("no event to locate"),
         };
         let miss = |s: f64, v: f64| if speed { v - target } else { s - target };
-        let (mut a, mut ga) = (0.0, miss(self.s, self.v));
-        let (mut b, mut gb) = (h, miss(full.0, full.1));
+        let mut bracket =
+            super::bracket::Illinois::new(0.0, miss(self.s, self.v), h, miss(full.0, full.1));
         // The first try where the step's continuous extension meets the
         // mark (the linear guess `frac` only starts its search).
         let theta = self
@@ -556,30 +557,14 @@ impl<'a> Racing<'a> {
             .crossing(speed as usize, target, frac, 0.1 * tol);
         let mut hk = h * theta.max(1e-9);
         let mut last = None;
-        // Which end the previous refinement replaced (Illinois: when the same
-        // end is replaced twice running, the other end's value is halved).
-        let mut replaced_a = None;
         for _ in 0..EVENT_REFINEMENTS {
             let (s1, v1, l1) = self.step(hk);
             let g = miss(s1, v1);
             last = Some((hk, s1, v1, l1));
-            if g.abs() <= tol || gb == ga {
+            if g.abs() <= tol || !bracket.open() {
                 break;
             }
-            let side_a = (g < 0.0) == (ga < 0.0);
-            if side_a {
-                (a, ga) = (hk, g);
-                if replaced_a == Some(true) {
-                    gb *= 0.5;
-                }
-            } else {
-                (b, gb) = (hk, g);
-                if replaced_a == Some(false) {
-                    ga *= 0.5;
-                }
-            }
-            replaced_a = Some(side_a);
-            hk = a - ga * (b - a) / (gb - ga);
+            hk = bracket.next(hk, g);
             if !(hk > 0.0 && hk < h) {
                 break;
             }
