@@ -548,6 +548,21 @@ impl Car {
         self.drive_when_driven(v, on, since_on)
     }
 
+    /// The drive of a coasting electric car, the same at every speed: no
+    /// current, so no torque, no friction (the freewheel lets go) and no
+    /// shaft power, only the idle draw through the pack ([`Electric::state`]
+    /// at i = 0). A race step takes it once for its four stages. None for
+    /// an engine car (whose coasting drive is nothing) or a negative
+    /// friction torque (then the friction would act at i = 0).
+    pub(super) fn coasting_drive(&self) -> Option<Drive> {
+        match &self.powertrain {
+            Powertrain::Electric(e) if e.friction_torque_nm >= 0.0 => {
+                Some(self.drive_when_driven(0.0, false, 0.0))
+            }
+            _ => None,
+        }
+    }
+
     /// [`Car::drive_at`] but for a coasting engine car.
     fn drive_when_driven(&self, v: f64, on: bool, since_on: f64) -> Drive {
         let veh = &self.vehicle;
@@ -615,7 +630,10 @@ impl Car {
         }
         let veh = &self.vehicle;
         let v = v.max(0.0);
-        let d = self.drive_at(v, on, since_on);
+        let d = match frame.and_then(|f| f.coasting.as_ref()) {
+            Some(coasting) if !on => *coasting,
+            _ => self.drive_at(v, on, since_on),
+        };
         let f = veh.forces_with(k, v, &p, lap_x, d.wheel_torque_nm, on, a_prev);
         let eta_sheet = veh.transmission_efficiency;
         let rates = Ledger {
@@ -823,6 +841,9 @@ pub(super) struct StepFrame {
     /// balance at each stage is m·a·v, so the ledger closes to round-off
     /// whatever the step. Not near rest, where √ is not smooth.
     pub squared: bool,
+    /// A coasting electric car's drive, the same at every stage
+    /// ([`Car::coasting_drive`]); None: each stage computes its own.
+    pub coasting: Option<Drive>,
 }
 
 /// An RK4 step's stages: its start, its length and, per stage, ds/dt, dv/dt

@@ -90,6 +90,9 @@ struct Racing<'a> {
     /// The track where the step in progress starts (one lookup for the step
     /// and every redo of it).
     start: StepStart,
+    /// The car's drive while it coasts, where it is the same at every speed
+    /// (an electric car's idle draw: [`Car::coasting_drive`]), once per race.
+    coasting: Option<super::race::Drive>,
 }
 
 /// Race `opts.laps` laps from a standing start under `strategy`, or with the
@@ -242,6 +245,7 @@ impl<'a> Racing<'a> {
             levels: None,
             stages: Stages::default(),
             start: track.step_start(0.0, 0),
+            coasting: car.coasting_drive(),
         }
     }
 
@@ -252,6 +256,7 @@ impl<'a> Racing<'a> {
             let s = self.s;
             if let Some(i) = sch.iter().position(|&(a, b)| s >= a - 1e-6 && s < b - 1e-6) {
                 self.car = &cars[level[i]];
+                self.coasting = self.car.coasting_drive();
             }
         }
         self.start = self.track.step_start(self.s, self.hint);
@@ -409,6 +414,7 @@ impl<'a> Racing<'a> {
             lateral: self.start.lateral,
             lap_x: self.start.lap_x,
             squared: v >= SQUARED_FROM_MPS,
+            coasting: self.coasting,
         };
         let (s1, v1, l1, st) = car.step_with_stages(
             &self.lean,
