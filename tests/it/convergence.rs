@@ -27,6 +27,29 @@ fn at(dt_s: f64) -> RaceOptions {
     }
 }
 
+/// The engine's switches of a race with its history: where each lands and
+/// whether it starts (true) or stops the engine; and the race's starts.
+fn switches(
+    car: &Car,
+    track: &Track,
+    band: &Strategy,
+    opts: RaceOptions,
+) -> (Vec<(f64, bool)>, u32) {
+    let r = car.race(
+        track,
+        band,
+        &RaceOptions {
+            history: true,
+            ..opts
+        },
+    );
+    let at = r.history.windows(2).filter(|w| w[0].engine != w[1].engine);
+    (
+        at.map(|w| (w[1].distance_m, w[1].engine)).collect(),
+        r.engine_starts,
+    )
+}
+
 /// The reference step: with 0.03125 s the default race agrees to 1e-6.
 const REFERENCE_S: f64 = 0.0625;
 
@@ -135,22 +158,12 @@ fn a_dip_under_the_on_speed_inside_a_step_starts_the_engine() {
         off_kmh: 33.0,
     };
     let start_past_5_km = |opts: RaceOptions| {
-        let r = car.race(
-            &track,
-            &band,
-            &RaceOptions {
-                history: true,
-                ..opts
-            },
-        );
-        let start = r
-            .history
-            .windows(2)
-            .filter(|w| !w[0].engine && w[1].engine)
-            .map(|w| w[1].distance_m)
-            .find(|&d| d > 5000.0)
+        let (switches, starts) = switches(&car, &track, &band, opts);
+        let start = switches
+            .into_iter()
+            .find(|&(d, on)| on && d > 5000.0)
             .unwrap();
-        (start, r.engine_starts)
+        (start.0, starts)
     };
     let (reference, starts) = start_past_5_km(convergence::at(REFERENCE_S));
     assert!((reference - 5118.87).abs() < 0.01, "{reference}");
@@ -182,17 +195,8 @@ fn a_step_that_ends_on_a_curve_entry_does_not_feel_the_curve() {
         off_kmh: 41.5,
     };
     let first_restart = |opts: RaceOptions| {
-        let r = car.race(
-            &track,
-            &band,
-            &RaceOptions {
-                history: true,
-                ..opts
-            },
-        );
         // The history records every switch: the start, the first stop, the restart.
-        let mut switches = r.history.windows(2).filter(|w| w[0].engine != w[1].engine);
-        switches.nth(1).map(|w| w[1].distance_m).unwrap()
+        switches(&car, &track, &band, opts).0[1].0
     };
     let reference = first_restart(convergence::at(REFERENCE_S));
     for coast in [1.0, 2.0, 3.0, 4.0] {
