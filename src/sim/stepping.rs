@@ -523,14 +523,13 @@ impl<'a> Racing<'a> {
             return None;
         }
         let h_turn = theta * h;
-        let (s_t, v_t, l_t) = self.step(h_turn);
+        let (s_t, v_t, _) = self.step(h_turn);
         if !past(v_t) {
             // The extension dipped, the step to its turn does not: no crossing.
             self.stages = kept;
             return None;
         }
         let frac = (v - threshold) / (v - v_t);
-        let _ = l_t;
         Some((event, self.locate(event, h_turn, frac, (s_t, v_t))))
     }
 
