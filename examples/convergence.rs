@@ -3,7 +3,10 @@
 //! converged reference (the smallest step), and with `--grid` every strategy
 //! of the default grid at each step against the reference.
 //! Run: `cargo run --release --example convergence [-- --grid] [--track nogaro]
-//! [--coast F,G,… [--dt X]] [--take-up N] [--grade-change X]`.
+//! [--coast F,G,… [--dt X]] [--take-up N] [--grade-change X]
+//! [--car electric [--throttle U] [--drive F,G,…]] [--worst]` (`--drive`: the
+//! electric car's driving step factors, each tried at every coasting
+//! candidate; `--worst`: each candidate's ten largest errors).
 
 use std::path::Path;
 use std::time::Instant;
@@ -14,9 +17,32 @@ const STEPS: [f64; 7] = [2.0, 1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125];
 
 fn main() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let sheet = vera_rig::sheet::Sheet::read(&root.join("data/vera-data.json")).unwrap();
-    let car = vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap();
     let args: Vec<String> = std::env::args().collect();
+    let arg = |flag: &str| {
+        args.iter()
+            .position(|a| a == flag)
+            .map(|i| args[i + 1].clone())
+    };
+    // The bundled sheet's car, or `--car electric` the electric template's
+    // (at `--throttle U`, 0–1, where given).
+    let car = match arg("--car").as_deref() {
+        Some("electric") => {
+            let sheet =
+                vera_rig::sim::keys::template_sheet(vera_rig::sim::PowertrainKind::Electric);
+            let car = vera_rig::sim::car_from_sheet(&sheet, "electric template").unwrap();
+            match arg("--throttle") {
+                Some(u) => car
+                    .with_throttle(u.parse().expect("--throttle U: 0-1"))
+                    .unwrap(),
+                None => car,
+            }
+        }
+        Some(other) => panic!("--car {other}: expected electric (or no --car: the bundled sheet)"),
+        None => {
+            let sheet = vera_rig::sheet::Sheet::read(&root.join("data/vera-data.json")).unwrap();
+            vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap()
+        }
+    };
     let name = match args.iter().position(|a| a == "--track") {
         Some(i) => args[i + 1].clone(),
         None => "lausitz".into(),
@@ -33,7 +59,8 @@ fn main() {
     };
     let reference = car.race(&track, &band, &convergence::at(STEPS[STEPS.len() - 1]));
     println!(
-        "| dt [s] | km/L | error | mean speed [km/h] | error | max speed [km/h] | ms per race |"
+        "| dt [s] | {} | error | mean speed [km/h] | error | max speed [km/h] | ms per race |",
+        reference.economy_unit()
     );
     println!("|---|---|---|---|---|---|---|");
     for dt in STEPS {
@@ -46,8 +73,8 @@ fn main() {
         let ms = t0.elapsed().as_secs_f64() * 1e3 / n as f64;
         println!(
             "| {dt} | {:.3} | {:+.2e} | {:.4} | {:+.2e} | {:.4} | {ms:.2} |",
-            r.km_per_l,
-            r.km_per_l / reference.km_per_l - 1.0,
+            r.economy(),
+            r.economy() / reference.economy() - 1.0,
             r.mean_speed_kmh,
             r.mean_speed_kmh / reference.mean_speed_kmh - 1.0,
             r.max_speed_kmh,
@@ -91,10 +118,21 @@ fn grid_study(car: &vera_rig::sim::race::Car, track: &vera_rig::sim::track::Trac
         "\n{} grid strategies against dt = {reference_dt} s (knife edges: the converged km/L moves by over 0.1 % when the band moves by 0.001 km/h):",
         reference.len()
     );
-    println!("| dt [s] (coasting step [s]) | p99 km/L error | max (knife edges apart) | over 0.1 % | knife edges | admissibility flips | races/s |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| dt [s] (coasting step [s]) | p99 economy error | max (knife edges apart) | over 0.1 % | knife edges | admissibility flips | stalled (flips only) | races/s |");
+    println!("|---|---|---|---|---|---|---|---|");
     let mut edges = Vec::new();
-    for (dt, coast) in candidates() {
+    // `--drive F,G,…`: an electric car's driving step factors, each at every candidate.
+    let drives: Vec<f64> = match args.iter().position(|a| a == "--drive") {
+        Some(i) => args[i + 1]
+            .split(',')
+            .map(|f| f.parse().expect("--drive F,G,...: numbers"))
+            .collect(),
+        None => vec![RaceOptions::default().electric_drive_step_factor],
+    };
+    let runs = candidates()
+        .into_iter()
+        .flat_map(|c| drives.iter().map(move |&d| (c, d)));
+    for ((dt, coast), drive) in runs {
         let take_up_steps = match args.iter().position(|a| a == "--take-up") {
             Some(i) => args[i + 1].parse().expect("--take-up N: a count"),
             None => RaceOptions::default().take_up_steps,
@@ -108,19 +146,31 @@ fn grid_study(car: &vera_rig::sim::race::Car, track: &vera_rig::sim::track::Trac
             coast_step_factor: coast,
             take_up_steps,
             coast_grade_change,
+            electric_drive_step_factor: drive,
             ..RaceOptions::default()
         };
         let st = convergence::study(car, track, &grid, &opts, &reference, reference_dt);
         println!(
-            "| {dt} (coasting {}) | {:.4} % | {:.4} % | {} | {} | {} | {:.0} |",
+            "| {dt} (coasting {}{}) | {:.4} % | {:.4} % | {} | {} | {} | {} | {:.0} |",
             dt * coast,
+            if car.electric().is_some() {
+                format!(", driving {}", dt * drive)
+            } else {
+                String::new()
+            },
             st.p99 * 100.0,
             st.max * 100.0,
             st.over,
             st.knife_edges.len(),
             st.flips,
+            st.stalled,
             st.races_per_s
         );
+        if args.iter().any(|a| a == "--worst") {
+            for (s, e) in &st.worst {
+                println!("  worst: {s:?}: {:.4} %", e * 100.0);
+            }
+        }
         edges.extend(st.knife_edges.into_iter().map(|k| (dt, k)));
     }
     for (dt, (s, e, sens)) in edges {

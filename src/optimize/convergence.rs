@@ -22,7 +22,9 @@ pub struct StepStudy {
     pub dt_s: f64,
     /// The coasting step as a multiple of `dt_s`.
     pub coast_step_factor: f64,
-    /// 99th percentile and largest relative km/L error, the knife edges left out of the largest.
+    /// 99th percentile and largest relative economy error (km/L, an
+    /// electric car's km/kWh) of the races that finish, the knife edges
+    /// left out of the largest.
     pub p99: f64,
     pub max: f64,
     /// Strategies over [`MAX_TOLERANCE`] that are not knife edges.
@@ -33,6 +35,10 @@ pub struct StepStudy {
     pub flips: usize,
     /// Races per second of the sweep at this step.
     pub races_per_s: f64,
+    /// The ten strategies with the largest errors, largest first (knife edges included).
+    pub worst: Vec<(Strategy, f64)>,
+    /// Strategies whose reference race does not finish (judged by `flips` only).
+    pub stalled: usize,
 }
 
 /// The grid raced at the reference step (the same step coasting).
@@ -47,6 +53,7 @@ pub fn at(dt_s: f64) -> RaceOptions {
         dt_s,
         coast_step_factor: 1.0,
         take_up_steps: 10,
+        electric_drive_step_factor: 1.0,
         ..RaceOptions::default()
     }
 }
@@ -56,7 +63,14 @@ fn admissible(r: &RaceResult) -> bool {
 }
 
 /// The grid raced with `opts` (its steps) against `reference` (raced at
-/// `reference_dt_s`).
+/// `reference_dt_s`). The economy is judged over the strategies whose
+/// reference race finishes: a race that stalls (a finish-line coast that
+/// rolls to rest short of the line) has no economy to be judged by, only
+/// its admissibility (counted in `flips`). Its figure would measure the
+/// stall rule instead: the race ends after 10 s at rest, counted in whole
+/// steps, and an electric car's idle draw runs on through them (with 3 s
+/// coasting steps the electric template's stalled finish variants differ by
+/// 0.01 % from the reference for that alone).
 pub fn study(
     car: &Car,
     track: &Track,
@@ -68,38 +82,44 @@ pub fn study(
     let t0 = std::time::Instant::now();
     let races = grid.race_all(car, track, opts, &|| {});
     let races_per_s = races.len() as f64 / t0.elapsed().as_secs_f64();
-    let errors: Vec<f64> = races
+    let laps = opts.laps;
+    let judged: Vec<(Strategy, f64)> = races
         .iter()
         .zip(reference)
-        .map(|((_, a), (_, b))| (a.km_per_l / b.km_per_l - 1.0).abs())
+        .filter(|(_, (_, b))| b.finished(track, laps))
+        .map(|((s, a), (_, b))| (*s, (a.economy() / b.economy() - 1.0).abs()))
         .collect();
+    let stalled = races.len() - judged.len();
     let flips = races
         .iter()
         .zip(reference)
         .filter(|((_, a), (_, b))| admissible(a) != admissible(b))
         .count();
-    let mut sorted = errors.clone();
+    let mut sorted: Vec<f64> = judged.iter().map(|j| j.1).collect();
     sorted.sort_by(f64::total_cmp);
-    let p99 = sorted[sorted.len() * 99 / 100];
+    let p99 = sorted.get(sorted.len() * 99 / 100).copied().unwrap_or(0.0);
     // Only the outliers are examined for knife edges (four reference races each).
-    let outliers: Vec<(Strategy, f64, f64)> = races
+    let outliers: Vec<(Strategy, f64, f64)> = judged
         .par_iter()
-        .zip(&errors)
-        .filter(|(_, &e)| e > MAX_TOLERANCE)
-        .map(|((s, _), &e)| {
+        .filter(|(_, e)| *e > MAX_TOLERANCE)
+        .map(|(s, e)| {
             let sens = band_sensitivity(car, track, s, &at(reference_dt_s), KNIFE_EDGE_DELTA_KMH);
-            (*s, e, sens)
+            (*s, *e, sens)
         })
         .collect();
     let (knife_edges, real): (Vec<_>, Vec<_>) =
         outliers.into_iter().partition(|o| o.2 > MAX_TOLERANCE);
-    let max = errors
+    let max = judged
         .iter()
-        .zip(&races)
-        .filter(|(_, (s, _))| !knife_edges.iter().any(|k| k.0 == *s))
-        .map(|(e, _)| *e)
+        .filter(|(s, _)| !knife_edges.iter().any(|k| k.0 == *s))
+        .map(|(_, e)| *e)
         .fold(0.0, f64::max);
+    let mut worst = judged;
+    worst.sort_by(|a, b| b.1.total_cmp(&a.1));
+    worst.truncate(10);
     StepStudy {
+        worst,
+        stalled,
         dt_s: opts.dt_s,
         coast_step_factor: opts.coast_step_factor,
         p99,

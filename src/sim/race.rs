@@ -238,6 +238,19 @@ pub struct RaceOptions {
     /// −0.29), so its error, a bias per start, grows fast below 5; 3 would
     /// meet the p99 too, with ten times Lausitz's error, for 5 % of the time.
     pub take_up_steps: u32,
+    /// An electric car's step with the drive on, as a multiple of `dt_s`,
+    /// shortened over hills and cut at track rows as a coasting step is
+    /// (its drive is smooth: no clutch to take up, the current limit
+    /// applies at once, so the engine's 0.5 s is not what it needs). Default
+    /// 4 (2 s), by the grid study of the electric template on Lausitz and
+    /// Nogaro at throttles 1, 0.6 and 0.35 (`examples/convergence.rs --grid
+    /// --car electric --throttle U [--track nogaro] --coast 6 --drive F`,
+    /// held by `tests/it/convergence.rs` at throttle 1): worst p99 over the
+    /// six 0.0048, 0.0050, 0.0080, 0.0160 % at 1.5, 2, 3, 4 s, worst max
+    /// 0.011, 0.011, 0.025, 0.81 % (4 s: one strategy over 0.1 %, one flip).
+    /// 3 s also meets the targets, at half the margin, and is no faster (the
+    /// bench race 4.38 M instructions against 2 s's 4.34 M; 0.5 s 5.76 M).
+    pub electric_drive_step_factor: f64,
     /// Keep a history (plots, logs): a sample at every `sample_s` instant,
     /// at every engine switch and at the finish.
     pub history: bool,
@@ -261,6 +274,7 @@ impl Default for RaceOptions {
             coast_step_factor: 6.0,
             coast_grade_change: 0.005,
             take_up_steps: 5,
+            electric_drive_step_factor: 4.0,
             history: false,
             sample_s: 0.5,
             reaction_s: 0.0,
@@ -498,6 +512,37 @@ pub(super) struct Deriv {
     pub point: TrackPoint,
 }
 
+/// A coasting electric car's drive ([`Car::coasting_drive`]): what of
+/// [`Drive`] is not zero at no current. Four numbers, not the whole drive,
+/// so that a race step's stages build it in place (a copy of the whole
+/// drive per stage was a `memcpy`).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct IdleDraw {
+    /// The efficiency the drive sees ([`Drive::eta`]).
+    pub eta: f64,
+    /// The pack's chemical power, its loss and the idle draw, W ([`ElectricState`]).
+    pub battery_w: f64,
+    pub battery_loss_w: f64,
+    pub idle_w: f64,
+}
+
+impl IdleDraw {
+    /// The drive it stands for: every other channel nil.
+    #[inline(always)]
+    fn drive(&self) -> Drive {
+        Drive {
+            eta: self.eta,
+            electric: ElectricState {
+                battery_w: self.battery_w,
+                battery_loss_w: self.battery_loss_w,
+                idle_w: self.idle_w,
+                ..ElectricState::default()
+            },
+            ..Drive::default()
+        }
+    }
+}
+
 /// What the drive delivers at one instant (all zero with an engine off;
 /// an electric car's idle draw at all times).
 #[derive(Debug, Clone, Copy, Default)]
@@ -554,10 +599,16 @@ impl Car {
     /// at i = 0). A race step takes it once for its four stages. None for
     /// an engine car (whose coasting drive is nothing) or a negative
     /// friction torque (then the friction would act at i = 0).
-    pub(super) fn coasting_drive(&self) -> Option<Drive> {
+    pub(super) fn coasting_drive(&self) -> Option<IdleDraw> {
         match &self.powertrain {
             Powertrain::Electric(e) if e.friction_torque_nm >= 0.0 => {
-                Some(self.drive_when_driven(0.0, false, 0.0))
+                let d = self.drive_when_driven(0.0, false, 0.0);
+                Some(IdleDraw {
+                    eta: d.eta,
+                    battery_w: d.electric.battery_w,
+                    battery_loss_w: d.electric.battery_loss_w,
+                    idle_w: d.electric.idle_w,
+                })
             }
             _ => None,
         }
@@ -631,7 +682,7 @@ impl Car {
         let veh = &self.vehicle;
         let v = v.max(0.0);
         let d = match frame.and_then(|f| f.coasting.as_ref()) {
-            Some(coasting) if !on => *coasting,
+            Some(coasting) if !on => coasting.drive(),
             _ => self.drive_at(v, on, since_on),
         };
         let f = veh.forces_with(k, v, &p, lap_x, d.wheel_torque_nm, on, a_prev);
@@ -843,7 +894,7 @@ pub(super) struct StepFrame {
     pub squared: bool,
     /// A coasting electric car's drive, the same at every stage
     /// ([`Car::coasting_drive`]); None: each stage computes its own.
-    pub coasting: Option<Drive>,
+    pub coasting: Option<IdleDraw>,
 }
 
 /// An RK4 step's stages: its start, its length and, per stage, ds/dt, dv/dt

@@ -32,7 +32,7 @@ const EVENT_REFINEMENTS: usize = 12;
 const EVENT_TOL_MPS: f64 = 1e-7;
 const EVENT_TOL_M: f64 = 1e-6;
 
-/// A track row nearer than this share of the coasting step is crossed, not
+/// A track row nearer than this share of a long step is crossed, not
 /// landed on: the kink's error then is that of a step this much shorter,
 /// and a step so short would cost a whole evaluation for nothing.
 const ROW_NEARER_THAN: f64 = 0.05;
@@ -92,7 +92,7 @@ struct Racing<'a> {
     start: StepStart,
     /// The car's drive while it coasts, where it is the same at every speed
     /// (an electric car's idle draw: [`Car::coasting_drive`]), once per race.
-    coasting: Option<super::race::Drive>,
+    coasting: Option<super::race::IdleDraw>,
 }
 
 /// Race `opts.laps` laps from a standing start under `strategy`, or with the
@@ -362,10 +362,12 @@ impl<'a> Racing<'a> {
         let slipping = self.on && self.since_on < slip_s;
         let mut h = if slipping {
             (slip_s / self.opts.take_up_steps.max(1) as f64).min(self.opts.dt_s)
+        } else if self.on && self.car.electric().is_some() {
+            self.long_step(self.opts.electric_drive_step_factor)
         } else if self.on {
             self.opts.dt_s
         } else {
-            self.coasting_step()
+            self.long_step(self.opts.coast_step_factor)
         };
         if let Some((_, at)) = self.pending {
             h = h.min((at - self.t).max(1e-6));
@@ -376,11 +378,13 @@ impl<'a> Racing<'a> {
         h
     }
 
-    /// The coasting step: `dt_s · coast_step_factor`, cut to end at the next
-    /// track row where it would cross one (the grade's rate of change may
-    /// jump there), by s + v·h + a·h²/2 with the last step's acceleration.
-    fn coasting_step(&self) -> f64 {
-        let mut h = self.opts.dt_s * self.opts.coast_step_factor;
+    /// A long step, `dt_s · factor` (coasting: `coast_step_factor`; an
+    /// electric car driving: `electric_drive_step_factor`), shorter over
+    /// hills (`coast_grade_change`) and cut to end at the next track row
+    /// where it would cross one (the grade's rate of change may jump there),
+    /// by s + v·h + a·h²/2 with the last step's acceleration.
+    fn long_step(&self, factor: f64) -> f64 {
+        let mut h = self.opts.dt_s * factor;
         let (v, a) = (self.v, self.a_prev);
         // Over a hill the grade may change by `coast_grade_change` a step.
         let bend = self.start.grade_rate * v;

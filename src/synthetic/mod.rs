@@ -202,6 +202,7 @@ pub fn race_log(
             dt_s: TRUTH_DT_S,
             // The truth coasts at its own fine step too.
             coast_step_factor: 1.0,
+            electric_drive_step_factor: 1.0,
             history: true,
             // The history at the logger's own instants (no interpolation); a
             // logger with a phase reads a history 50 times finer instead.

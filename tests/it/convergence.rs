@@ -103,11 +103,22 @@ fn events_are_exact_and_the_default_race_is_converged() {
 /// 0.1 % at most and no admissibility flip. A strategy over 0.1 % is let off
 /// only as a knife edge: its converged km/L itself moves by over 0.1 % when
 /// the band moves by 0.001 km/h (checked at the reference step). On the flat
-/// Lausitz and on Nogaro's surveyed hills (whose grades bind the coasting step).
+/// Lausitz and on Nogaro's surveyed hills (whose grades bind the coasting
+/// step); the bundled car and the electric template (its km/kWh, at its
+/// 2 s driving step), each on both.
 #[test]
 fn every_grid_strategy_at_the_default_step_is_within_the_targets() {
-    for name in ["lausitz", "nogaro"] {
+    let electric = vera_rig::sim::keys::template_sheet(vera_rig::sim::PowertrainKind::Electric);
+    let electric = vera_rig::sim::car_from_sheet(&electric, "electric template").unwrap();
+    let cases = ["lausitz", "nogaro"].into_iter().flat_map(|name| {
         let (car, track) = setup_on(name);
+        [(name, car, track.clone()), (name, electric.clone(), track)]
+    });
+    for (name, car, track) in cases {
+        let name = match car.electric() {
+            Some(_) => format!("{name}, electric"),
+            None => name.to_string(),
+        };
         let grid = Grid::default();
         let reference = convergence::reference(&car, &track, &grid, REFERENCE_S);
         let st = convergence::study(
