@@ -241,15 +241,17 @@ pub struct RaceOptions {
     /// An electric car's step with the drive on, as a multiple of `dt_s`,
     /// shortened over hills and cut at track rows as a coasting step is
     /// (its drive is smooth: no clutch to take up, the current limit
-    /// applies at once, so the engine's 0.5 s is not what it needs). Default
-    /// 4 (2 s), by the grid study of the electric template on Lausitz and
+    /// applies at once); under 1 m/s (a standing start) `dt_s`. Default 4
+    /// (2 s), by the grid study of the electric template on Lausitz and
     /// Nogaro at throttles 1, 0.6 and 0.35 (`examples/convergence.rs --grid
     /// --car electric --throttle U [--track nogaro] --coast 6 --drive F`,
-    /// held by `tests/it/convergence.rs` at throttle 1): worst p99 over the
-    /// six 0.0048, 0.0050, 0.0080, 0.0160 % at 1.5, 2, 3, 4 s, worst max
-    /// 0.011, 0.011, 0.025, 0.81 % (4 s: one strategy over 0.1 %, one flip).
-    /// 3 s also meets the targets, at half the margin, and is no faster (the
-    /// bench race 4.38 M instructions against 2 s's 4.34 M; 0.5 s 5.76 M).
+    /// held by `tests/it/convergence.rs` at throttle 1): the worst p99 over
+    /// the six 0.0049, 0.0048, 0.0050, 0.0083, 0.0172 % at 0.5, 1.5, 2, 3,
+    /// 4 s, the worst max 0.011, 0.011, 0.012, 0.025, 0.81 % (4 s: one
+    /// strategy over 0.1 %, one flip). Up to 2 s the step adds nothing to
+    /// the coasting's error; 3 s also meets the targets, at half the
+    /// margin, and is no faster (the bench race 4.40 M instructions against
+    /// 2 s's 4.35 M; 0.5 s 5.76 M).
     pub electric_drive_step_factor: f64,
     /// Keep a history (plots, logs): a sample at every `sample_s` instant,
     /// at every engine switch and at the finish.

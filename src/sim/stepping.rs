@@ -362,7 +362,9 @@ impl<'a> Racing<'a> {
         let slipping = self.on && self.since_on < slip_s;
         let mut h = if slipping {
             (slip_s / self.opts.take_up_steps.max(1) as f64).min(self.opts.dt_s)
-        } else if self.on && self.car.electric().is_some() {
+        } else if self.on && self.car.electric().is_some() && self.v >= SQUARED_FROM_MPS {
+            // (Under 1 m/s, a standing start, the speed is on v and the
+            // ledger closes only to the step's error: the nominal step.)
             self.long_step(self.opts.electric_drive_step_factor)
         } else if self.on {
             self.opts.dt_s

@@ -58,7 +58,10 @@ fn the_ledger_closes_from_the_pack_to_the_road() {
             assert!(r.valid, "{name} {throttle}: {:?}", r.invalid);
             let e = &r.energy;
             let battery = e.battery_j.unwrap();
-            assert!(e.closure_error.abs() <= 1e-6, "{name} {throttle}: {e:?}");
+            // Round-off but for the standing start (on v, under 1 m/s, at the
+            // nominal step): 3.4e-13 at most (the 2 s driving step from rest
+            // left 9.2e-11).
+            assert!(e.closure_error.abs() <= 1e-11, "{name} {throttle}: {e:?}");
             for k in [
                 "battery",
                 "controller",
