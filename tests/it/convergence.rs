@@ -228,7 +228,7 @@ fn a_step_that_ends_on_a_curve_entry_does_not_feel_the_curve() {
 /// At the default step every loss channel and the potential energy are
 /// within 0.01 % of the energy put in (the km/L target's share) of the
 /// reference's: the default car on Lausitz and Nogaro, a grade stretch on
-/// Lausitz, the electric template on Nogaro. Measured worst 1.1e-5
+/// Lausitz, the electric template on Nogaro. Measured worst 1.0e-5
 /// (`cargo run --release --example ledger_convergence`, which also runs
 /// every extension and three throttles).
 #[test]

@@ -122,8 +122,10 @@ fn a_partial_throttle_draws_less_current_and_pulses_longer() {
 
 #[test]
 fn the_default_step_is_converged_for_an_electric_race() {
-    // The engine car's 0.5 s step, judged on the electric car against 0.02 s:
-    // the switches are located exactly, the drive law is smooth between them.
+    // The default steps (0.5 s, coasting at up to 3 s, driving at up to
+    // 2 s), judged against 0.02 s (the same factors): the switches are
+    // located exactly, the drive law is smooth between them. Measured
+    // 7.8e-6 (full throttle) and 1.2e-5 (half).
     let t = track("nogaro");
     let car = electric(&[]);
     for throttle in [1.0, 0.5] {
