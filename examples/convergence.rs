@@ -43,10 +43,7 @@ fn main() {
             vera_rig::sim::car_from_sheet(&sheet, "sheet").unwrap()
         }
     };
-    let name = match args.iter().position(|a| a == "--track") {
-        Some(i) => args[i + 1].clone(),
-        None => "lausitz".into(),
-    };
+    let name = arg("--track").unwrap_or_else(|| "lausitz".into());
     let track = vera_rig::io::read_track(&root.join(format!("data/tracks/{name}.csv"))).unwrap();
     let band = Strategy::Band {
         on_kmh: 26.0,

@@ -141,6 +141,14 @@ fn every_grid_strategy_at_the_default_step_is_within_the_targets() {
         );
         assert_eq!(st.over, 0, "{name}");
         assert_eq!(st.flips, 0, "{name}: admissibility flips");
+        // The economy is judged over the races that finish in the reference
+        // (660-1,116 of the 3,186 stall): most of the grid.
+        assert!(
+            st.stalled * 2 < reference.len(),
+            "{name}: {} of {} stall",
+            st.stalled,
+            reference.len()
+        );
         // Knife edges are rare: at most one strategy in a thousand.
         assert!(
             st.knife_edges.len() * 1000 <= reference.len(),
