@@ -377,20 +377,6 @@ impl Track {
         }
     }
 
-    /// The largest |d²z/ds²| of the altitude's cubic on the segment at `d`,
-    /// 1/m ([`StepStart::grade_rate`]).
-    pub fn grade_rate_at(&self, d: f64, hint: usize) -> f64 {
-        self.step_start(d, hint).grade_rate
-    }
-
-    /// The race distance of the first track row after `d` (by more than
-    /// 1 µm): where the altitude's cubic Hermite changes segment, so that its
-    /// second derivative (the grade's rate of change) may jump
-    /// ([`StepStart::next_row`]).
-    pub fn next_row(&self, d: f64, hint: usize) -> f64 {
-        self.step_start(d, hint).next_row
-    }
-
     /// Segment i with distance_m[i] ≤ x < distance_m[i+1], x in [0, lap).
     fn segment(&self, x: f64, hint: usize) -> usize {
         let n = self.distance_m.len() - 1;
@@ -518,7 +504,7 @@ mod tests {
                     ((z(x - delta) - 2.0 * z(x) + z(x + delta)) / (delta * delta)).abs()
                 })
                 .fold(0.0, f64::max);
-            let k = t.grade_rate_at(start + 50.0, 0);
+            let k = t.step_start(start + 50.0, 0).grade_rate;
             // The samples stop 1 m (1 % of the segment) short of each end,
             // where the linear bend is within 2 % of the largest.
             assert!(
@@ -528,21 +514,29 @@ mod tests {
         }
         // A flat track does not bend.
         let flat = Track::new("t", &rows(&[5.0, 5.0, 5.0])).unwrap();
-        assert_eq!(flat.grade_rate_at(30.0, 0), 0.0);
+        assert_eq!(flat.step_start(30.0, 0).grade_rate, 0.0);
     }
 
     #[test]
     fn the_next_row_is_ahead_on_any_lap() {
         let t = Track::new("t", &rows(&[0.0, 1.0, 3.0, 2.0, 0.0])).unwrap();
         assert_eq!(t.lap_m, 400.0);
-        assert_relative_eq!(t.next_row(50.0, 0), 100.0);
+        assert_relative_eq!(t.step_start(50.0, 0).next_row, 100.0);
         // A row within 1 µm is behind: the next is the one after.
-        assert_relative_eq!(t.next_row(100.0, 0), 200.0);
-        assert_relative_eq!(t.next_row(200.0 - 1e-7, 0), 300.0);
+        assert_relative_eq!(t.step_start(100.0, 0).next_row, 200.0);
+        assert_relative_eq!(t.step_start(200.0 - 1e-7, 0).next_row, 300.0);
         // The lap's last row is the next lap's first: then its second.
-        assert_relative_eq!(t.next_row(400.0 - 1e-7, 3), 500.0, epsilon = 1e-6);
-        assert_relative_eq!(t.next_row(450.0, 0), 500.0, epsilon = 1e-9);
-        assert_relative_eq!(t.next_row(2.0 * 400.0 + 350.0, 0), 1200.0, epsilon = 1e-9);
+        assert_relative_eq!(
+            t.step_start(400.0 - 1e-7, 3).next_row,
+            500.0,
+            epsilon = 1e-6
+        );
+        assert_relative_eq!(t.step_start(450.0, 0).next_row, 500.0, epsilon = 1e-9);
+        assert_relative_eq!(
+            t.step_start(2.0 * 400.0 + 350.0, 0).next_row,
+            1200.0,
+            epsilon = 1e-9
+        );
     }
 
     #[test]
