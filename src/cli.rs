@@ -109,7 +109,7 @@ pub struct RaceArgs {
     pub off_kmh: f64,
     #[arg(long, default_value_t = 500.0, value_parser = parse_finish_m)]
     pub finish_m: f64,
-    /// Integration step with the drive on, s; coasting steps are up to six times it, shorter over hills (events are located exactly; at 0.5 s, coasting at up to 3 s, km/L is within 1e-5 of the converged value).
+    /// Integration step with the drive on, s; coasting steps are up to six times it and an electric car's driving steps up to four times it, both shorter over hills (events are located exactly; at 0.5 s, coasting at up to 3 s, km/L is within 1e-5 of the converged value).
     #[arg(long, default_value_t = 0.5, value_parser = parse_dt)]
     pub dt: f64,
     /// Race the plan in this file (what `optimize` wrote to <reports>/strategy.json: the grid
